@@ -1,0 +1,128 @@
+"""Shared input checks: one place for shape, finiteness and definiteness tests.
+
+Every public function of tandem validates its inputs through these helpers, so that a
+bad input always gets the same kind of error (see :mod:`tandem.errors`) and the checks
+are not copied from module to module.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from tandem.errors import InputError, NonFiniteError, NotPositiveDefiniteError, ShapeError
+
+FloatArray = NDArray[np.float64]
+
+
+def _shape_str(shape: Sequence[int | None]) -> str:
+    return "(" + ", ".join("n" if s is None else str(s) for s in shape) + ("," if len(shape) == 1 else "") + ")"
+
+
+def as_array(value: ArrayLike, name: str) -> FloatArray:
+    """``value`` as a float64 array, or a :class:`ShapeError` naming ``name``."""
+    try:
+        arr = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ShapeError(f"{name} must be an array of numbers, got {value!r:.80}") from exc
+    return arr
+
+
+def check_finite(arr: FloatArray, name: str) -> FloatArray:
+    """Raise :class:`NonFiniteError` if ``arr`` holds NaN or infinity."""
+    # A dot product is the cheapest reduction that turns any NaN or inf into a non-finite
+    # number; only if it is not finite do we pay for the exact elementwise test (it may
+    # also overflow for huge but finite entries).
+    flat = arr.reshape(-1)
+    if flat.size and not math.isfinite(float(flat @ flat)) and not np.isfinite(flat).all():
+        bad = np.flatnonzero(~np.isfinite(flat))
+        raise NonFiniteError(
+            f"{name} must be finite, but holds {flat[bad[0]]} at flat index {bad[0]} "
+            f"({bad.size} non-finite entries)"
+        )
+    return arr
+
+
+def vector(value: ArrayLike, size: int, name: str) -> FloatArray:
+    """A finite float vector of length ``size``."""
+    arr = as_array(value, name)
+    if arr.shape != (size,):
+        raise ShapeError(f"{name} must have shape ({size},), got {arr.shape}")
+    return check_finite(arr, name)
+
+
+def matrix(value: ArrayLike, rows: int, cols: int, name: str) -> FloatArray:
+    """A finite float matrix of shape ``(rows, cols)``."""
+    arr = as_array(value, name)
+    if arr.shape != (rows, cols):
+        raise ShapeError(f"{name} must have shape ({rows}, {cols}), got {arr.shape}")
+    return check_finite(arr, name)
+
+
+def batched(value: ArrayLike, tail: Sequence[int | None], name: str) -> FloatArray:
+    """A finite array whose trailing dimensions are ``tail`` (``None`` = any size).
+
+    Leading dimensions are free; they are the batch dimensions.
+    """
+    arr = as_array(value, name)
+    k = len(tail)
+    if arr.ndim < k or any(t is not None and s != t for s, t in zip(arr.shape[-k:], tail, strict=True)):
+        raise ShapeError(
+            f"{name} must have shape (..., {_shape_str(tail)[1:-1].rstrip(',')}), got {arr.shape}"
+        )
+    return check_finite(arr, name)
+
+
+def pose(value: ArrayLike, name: str) -> FloatArray:
+    """A 4×4 homogeneous transform with an orthonormal, right-handed rotation."""
+    arr = matrix(value, 4, 4, name)
+    rot = arr[:3, :3]
+    if not np.allclose(rot.T @ rot, np.eye(3), atol=1e-6) or np.linalg.det(rot) < 0.0:
+        raise ShapeError(f"{name} must be a rigid transform: its 3×3 block is not a rotation")
+    if not np.allclose(arr[3], [0.0, 0.0, 0.0, 1.0]):
+        raise ShapeError(f"{name} must be a homogeneous transform: its last row must be [0, 0, 0, 1]")
+    return arr
+
+
+def spd(value: ArrayLike, size: int, name: str, *, allow_scalar: bool = True) -> FloatArray:
+    """A symmetric positive definite ``size``×``size`` matrix.
+
+    A positive scalar ``s`` means ``s·I`` when ``allow_scalar`` is true.
+    """
+    arr = as_array(value, name)
+    if arr.ndim == 0 and allow_scalar:
+        check_finite(arr, name)
+        if not arr > 0.0:
+            raise NotPositiveDefiniteError(f"{name} must be positive, got {float(arr)}")
+        return float(arr) * np.eye(size)
+    if arr.shape != (size, size):
+        expected = f"a positive scalar or a ({size}, {size}) matrix" if allow_scalar else f"shape ({size}, {size})"
+        raise ShapeError(f"{name} must be {expected}, got shape {arr.shape}")
+    check_finite(arr, name)
+    if not np.allclose(arr, arr.T, rtol=1e-9, atol=1e-12 * max(1.0, float(np.abs(arr).max()))):
+        raise NotPositiveDefiniteError(f"{name} must be symmetric")
+    try:
+        np.linalg.cholesky(arr)
+    except np.linalg.LinAlgError:
+        eig = float(np.linalg.eigvalsh(arr).min())
+        raise NotPositiveDefiniteError(
+            f"{name} must be positive definite; its smallest eigenvalue is {eig:.3g}"
+        ) from None
+    return arr
+
+
+def positive(value: float, name: str, *, allow_zero: bool = False) -> float:
+    """A finite float that is > 0 (or ≥ 0 with ``allow_zero``)."""
+    try:
+        x = float(value)
+    except (TypeError, ValueError) as exc:
+        raise ShapeError(f"{name} must be a number, got {value!r:.80}") from exc
+    if not math.isfinite(x):
+        raise NonFiniteError(f"{name} must be finite, got {x}")
+    if x < 0.0 or (x == 0.0 and not allow_zero):
+        bound = "≥ 0" if allow_zero else "> 0"
+        raise InputError(f"{name} must be {bound}, got {x}")
+    return x
