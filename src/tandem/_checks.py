@@ -19,7 +19,12 @@ FloatArray = NDArray[np.float64]
 
 
 def _shape_str(shape: Sequence[int | None]) -> str:
-    return "(" + ", ".join("n" if s is None else str(s) for s in shape) + ("," if len(shape) == 1 else "") + ")"
+    return (
+        "("
+        + ", ".join("n" if s is None else str(s) for s in shape)
+        + ("," if len(shape) == 1 else "")
+        + ")"
+    )
 
 
 def as_array(value: ArrayLike, name: str) -> FloatArray:
@@ -69,7 +74,9 @@ def batched(value: ArrayLike, tail: Sequence[int | None], name: str) -> FloatArr
     """
     arr = as_array(value, name)
     k = len(tail)
-    if arr.ndim < k or any(t is not None and s != t for s, t in zip(arr.shape[-k:], tail, strict=True)):
+    if arr.ndim < k or any(
+        t is not None and s != t for s, t in zip(arr.shape[-k:], tail, strict=True)
+    ):
         raise ShapeError(
             f"{name} must have shape (..., {_shape_str(tail)[1:-1].rstrip(',')}), got {arr.shape}"
         )
@@ -83,7 +90,9 @@ def pose(value: ArrayLike, name: str) -> FloatArray:
     if not np.allclose(rot.T @ rot, np.eye(3), atol=1e-6) or np.linalg.det(rot) < 0.0:
         raise ShapeError(f"{name} must be a rigid transform: its 3×3 block is not a rotation")
     if not np.allclose(arr[3], [0.0, 0.0, 0.0, 1.0]):
-        raise ShapeError(f"{name} must be a homogeneous transform: its last row must be [0, 0, 0, 1]")
+        raise ShapeError(
+            f"{name} must be a homogeneous transform: its last row must be [0, 0, 0, 1]"
+        )
     return arr
 
 
@@ -99,7 +108,11 @@ def spd(value: ArrayLike, size: int, name: str, *, allow_scalar: bool = True) ->
             raise NotPositiveDefiniteError(f"{name} must be positive, got {float(arr)}")
         return float(arr) * np.eye(size)
     if arr.shape != (size, size):
-        expected = f"a positive scalar or a ({size}, {size}) matrix" if allow_scalar else f"shape ({size}, {size})"
+        expected = (
+            f"a positive scalar or a ({size}, {size}) matrix"
+            if allow_scalar
+            else f"shape ({size}, {size})"
+        )
         raise ShapeError(f"{name} must be {expected}, got shape {arr.shape}")
     check_finite(arr, name)
     if not np.allclose(arr, arr.T, rtol=1e-9, atol=1e-12 * max(1.0, float(np.abs(arr).max()))):
@@ -114,14 +127,20 @@ def spd(value: ArrayLike, size: int, name: str, *, allow_scalar: bool = True) ->
     return arr
 
 
-def positive(value: float, name: str, *, allow_zero: bool = False) -> float:
-    """A finite float that is > 0 (or ≥ 0 with ``allow_zero``)."""
+def scalar(value: float, name: str) -> float:
+    """A finite float."""
     try:
         x = float(value)
     except (TypeError, ValueError) as exc:
         raise ShapeError(f"{name} must be a number, got {value!r:.80}") from exc
     if not math.isfinite(x):
         raise NonFiniteError(f"{name} must be finite, got {x}")
+    return x
+
+
+def positive(value: float, name: str, *, allow_zero: bool = False) -> float:
+    """A finite float that is > 0 (or ≥ 0 with ``allow_zero``)."""
+    x = scalar(value, name)
     if x < 0.0 or (x == 0.0 and not allow_zero):
         bound = "≥ 0" if allow_zero else "> 0"
         raise InputError(f"{name} must be {bound}, got {x}")

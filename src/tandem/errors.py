@@ -60,7 +60,7 @@ class SingularityError(TandemError, ArithmeticError):
 # --- load distribution --------------------------------------------------------------
 
 
-class InfeasibleDistribution(TandemError):
+class InfeasibleDistribution(TandemError):  # noqa: N818 - the name the issue gives
     """No wrench distribution satisfies the constraints.
 
     Attributes:

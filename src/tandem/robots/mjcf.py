@@ -1,0 +1,70 @@
+"""The same arm as a MuJoCo model, built from the very URDF text Pinocchio reads.
+
+MuJoCo is tandem's independent physics engine. Building its model from the prepared
+URDF (paths resolved, locked joints fixed, base placed; see :mod:`tandem.robots._urdf`)
+means the plant and the controller's model can differ only where the engines do.
+"""
+
+from __future__ import annotations
+
+import re
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+if TYPE_CHECKING:
+    import mujoco
+
+    from tandem.robots.model import ArmModel
+
+EE_SITE = "tandem_ee"
+"""The name of the site placed at the end-effector frame."""
+
+_COMPILER = (
+    '<mujoco><compiler strippath="false" discardvisual="true" fusestatic="true" '
+    'balanceinertia="false" angle="radian"/></mujoco>'
+)
+
+
+def _mat_to_quat(rot: np.ndarray) -> np.ndarray:
+    import mujoco
+
+    quat = np.zeros(4)
+    mujoco.mju_mat2Quat(quat, np.ascontiguousarray(rot).reshape(-1))
+    return quat
+
+
+def mujoco_spec(arm: ArmModel, *, geometry: bool = True) -> mujoco.MjSpec:
+    """A MuJoCo ``MjSpec`` of ``arm``, with a site ``tandem_ee`` at the end-effector.
+
+    Args:
+        arm: the arm.
+        geometry: keep the URDF's collision geometry. Without it the model holds only
+            the kinematics and the inertias (enough for dynamics cross-checks, and it
+            needs no mesh files).
+    """
+    import mujoco
+
+    xml = arm.urdf_xml
+    if not geometry:
+        xml = re.sub(r"<collision\b.*?</collision>", "", xml, flags=re.DOTALL)
+        xml = re.sub(r"<visual\b.*?</visual>", "", xml, flags=re.DOTALL)
+    xml = re.sub(r"(<robot\b[^>]*>)", lambda m: m.group(1) + _COMPILER, xml, count=1)
+    spec = mujoco.MjSpec.from_string(xml)
+    model = arm.pinocchio_model
+    frame = model.frames[arm._frame_id]
+    joint_name = model.names[frame.parentJoint]
+    body_name = arm.prepared_urdf.child_link[joint_name]
+    body = spec.body(body_name)
+    placement = frame.placement
+    body.add_site(
+        name=EE_SITE,
+        pos=np.array(placement.translation),
+        quat=_mat_to_quat(np.array(placement.rotation)),
+    )
+    return spec
+
+
+def mujoco_model(arm: ArmModel, *, geometry: bool = True) -> mujoco.MjModel:
+    """The compiled MuJoCo model of :func:`mujoco_spec`."""
+    return mujoco_spec(arm, geometry=geometry).compile()

@@ -1,0 +1,312 @@
+"""ArmModel: one robot arm over Pinocchio, giving the quantities of the paper's eq 1.
+
+    D(q) q̈ + C(q, q̇) q̇ + G(q) = τ + Jᵀ F                                  (eq 1)
+
+``F`` is the wrench that the environment (the held object) exerts on the end-effector,
+world-aligned at the end-effector frame's origin, and ``J`` is the 6×n Jacobian in the
+same frame (Pinocchio's ``LOCAL_WORLD_ALIGNED``). The paper writes ``H`` for ``C``;
+here ``C`` is the Christoffel form, so that ``Ḋ − 2C`` is skew-symmetric.
+
+A model is not thread-safe: it owns one Pinocchio ``Data`` work area. Use one model per
+thread (models pickle, so a dask worker gets its own copy).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any, NamedTuple
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import ArrayLike, NDArray
+
+from tandem import _checks
+from tandem.errors import UnknownFrameError
+from tandem.robots._urdf import PreparedUrdf
+
+FloatArray = NDArray[np.float64]
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+class ArmDynamics(NamedTuple):
+    """The terms of eq 1 at one state ``(q, q̇)``. All arrays are fresh copies."""
+
+    mass: FloatArray
+    """D(q), the joint-space inertia matrix (nv×nv, symmetric positive definite)."""
+    coriolis: FloatArray
+    """C(q, q̇), Christoffel form: ``Ḋ − 2C`` is skew-symmetric (nv×nv)."""
+    gravity: FloatArray
+    """G(q), the generalised gravity torque [N m] (nv)."""
+    bias: FloatArray
+    """C(q, q̇) q̇ + G(q) [N m] (nv)."""
+    jacobian: FloatArray
+    """J(q), 6×nv, world-aligned at the end-effector origin: [linear; angular]."""
+    jacobian_dot_qd: FloatArray
+    """J̇ q̇, the end-effector's classical acceleration at q̈ = 0 (6)."""
+    ee_pose: FloatArray
+    """The end-effector pose in the world, a 4×4 homogeneous matrix."""
+
+
+class ArmModel:
+    """A robot arm: a kinematic chain from a URDF, with one end-effector frame.
+
+    Build one with :func:`tandem.robots.load` or :func:`tandem.robots.from_urdf`.
+    """
+
+    def __init__(
+        self,
+        prepared: PreparedUrdf,
+        ee_frame: str,
+        *,
+        name: str,
+        urdf_path: Path | None,
+        base_world: FloatArray,
+        locked_joints: Mapping[str, float],
+        task_rows: Sequence[int] = (0, 1, 2, 3, 4, 5),
+    ) -> None:
+        self._prepared = prepared
+        self.name = name
+        self.urdf_path = urdf_path
+        self.base_world = base_world.copy()
+        self.locked_joints = dict(locked_joints)
+        model = pin.buildModelFromXML(prepared.xml)
+        if not model.existFrame(ee_frame):
+            frames = sorted({f.name for f in model.frames} - {"universe"})
+            raise UnknownFrameError(
+                f"the model {name!r} has no frame {ee_frame!r}; its frames are {frames}"
+            )
+        self._model = model
+        self._data = model.createData()
+        self._frame_id = model.getFrameId(ee_frame)
+        self.ee_frame = ee_frame
+        self.ee_parent_joint = model.names[model.frames[self._frame_id].parentJoint]
+        self.task_rows = tuple(int(r) for r in task_rows)
+        self.nq = int(model.nq)
+        self.nv = int(model.nv)
+        self.joint_names = tuple(model.names[1:])
+        self.lower = np.array(model.lowerPositionLimit, dtype=float)  # [rad] or [m]
+        self.upper = np.array(model.upperPositionLimit, dtype=float)
+        self.velocity_limit = np.array(model.velocityLimit, dtype=float)  # [rad/s] or [m/s]
+        self.effort_limit = np.array(model.effortLimit, dtype=float)  # [N m] or [N]
+        self._shape_q = (self.nq,)
+        self._shape_v = (self.nv,)
+
+    # --- construction helpers -----------------------------------------------------
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        return (
+            _rebuild,
+            (
+                self._prepared,
+                self.ee_frame,
+                self.name,
+                self.urdf_path,
+                self.base_world,
+                self.locked_joints,
+                self.task_rows,
+            ),
+        )
+
+    def __repr__(self) -> str:
+        return f"ArmModel({self.name!r}, nv={self.nv}, ee_frame={self.ee_frame!r})"
+
+    @property
+    def pinocchio_model(self) -> pin.Model:
+        """The underlying Pinocchio model (read it; don't modify it)."""
+        return self._model
+
+    @property
+    def urdf_xml(self) -> str:
+        """The prepared URDF text that both Pinocchio and MuJoCo read."""
+        return self._prepared.xml
+
+    @property
+    def prepared_urdf(self) -> PreparedUrdf:
+        return self._prepared
+
+    @property
+    def redundant(self) -> bool:
+        """True when the arm has more joints than task directions."""
+        return self.nv > len(self.task_rows)
+
+    def neutral(self) -> FloatArray:
+        """The neutral configuration (zeros for revolute and prismatic joints)."""
+        return np.array(pin.neutral(self._model))
+
+    def random_configuration(self, rng: np.random.Generator | None = None) -> FloatArray:
+        """A configuration drawn uniformly within the position limits."""
+        rng = np.random.default_rng() if rng is None else rng
+        lo = np.maximum(self.lower, -np.pi)
+        hi = np.minimum(self.upper, np.pi)
+        return lo + (hi - lo) * rng.random(self.nq)
+
+    # --- input checks -------------------------------------------------------------
+
+    def _state(self, q: ArrayLike, qd: ArrayLike) -> tuple[FloatArray, FloatArray]:
+        """``q`` and ``q̇`` as float arrays, checked for shape and finiteness.
+
+        The common case (float64 arrays of the right shape, all finite) costs two shape
+        comparisons and one dot product each; anything else goes through the full checks
+        so that the error names the argument.
+        """
+        if (
+            type(q) is np.ndarray
+            and type(qd) is np.ndarray
+            and q.shape == self._shape_q
+            and qd.shape == self._shape_v
+            and q.dtype == np.float64
+            and qd.dtype == np.float64
+            and math.isfinite(q.dot(q) + qd.dot(qd))
+        ):
+            return q, qd
+        return (
+            _checks.vector(q, self.nq, "q [rad]"),
+            _checks.vector(qd, self.nv, "qd [rad/s]"),
+        )
+
+    def _vector_v(self, value: ArrayLike, name: str) -> FloatArray:
+        return _checks.vector(value, self.nv, name)
+
+    # --- eq 1 -----------------------------------------------------------------------
+
+    def dynamics(self, q: ArrayLike, qd: ArrayLike) -> ArmDynamics:
+        """D, C, G, C q̇ + G, J, J̇ q̇ and the end-effector pose at ``(q, q̇)`` (eq 1)."""
+        q, qd = self._state(q, qd)
+        model, data, fid = self._model, self._data, self._frame_id
+        coriolis = pin.computeCoriolisMatrix(model, data, q, qd)  # also J, J̇ and oMi
+        jacobian = pin.getFrameJacobian(model, data, fid, _LWA)
+        jdot = pin.getFrameJacobianTimeVariation(model, data, fid, _LWA)
+        pose = pin.updateFramePlacement(model, data, fid).homogeneous
+        mass = pin.crba(model, data, q)  # symmetric copy
+        gravity = pin.computeGeneralizedGravity(model, data, q).copy()
+        return ArmDynamics(
+            mass, coriolis.copy(), gravity, coriolis.dot(qd) + gravity, jacobian, jdot.dot(qd), pose
+        )
+
+    def mass_matrix(self, q: ArrayLike) -> FloatArray:
+        """D(q) alone."""
+        q = _checks.vector(q, self.nq, "q [rad]")
+        return pin.crba(self._model, self._data, q)
+
+    def gravity(self, q: ArrayLike) -> FloatArray:
+        """G(q) alone [N m]."""
+        q = _checks.vector(q, self.nq, "q [rad]")
+        return pin.computeGeneralizedGravity(self._model, self._data, q).copy()
+
+    def potential_energy(self, q: ArrayLike) -> float:
+        """The arm's gravitational potential energy [J] (world z up, g = 9.81 m/s²)."""
+        q = _checks.vector(q, self.nq, "q [rad]")
+        return float(pin.computePotentialEnergy(self._model, self._data, q))
+
+    def kinetic_energy(self, q: ArrayLike, qd: ArrayLike) -> float:
+        """½ q̇ᵀ D(q) q̇ [J]."""
+        q, qd = self._state(q, qd)
+        return float(pin.computeKineticEnergy(self._model, self._data, q, qd))
+
+    def jacobian(self, q: ArrayLike) -> FloatArray:
+        """J(q), 6×nv, world-aligned at the end-effector origin."""
+        q = _checks.vector(q, self.nq, "q [rad]")
+        return pin.computeFrameJacobian(self._model, self._data, q, self._frame_id, _LWA)
+
+    def ee_pose(self, q: ArrayLike) -> FloatArray:
+        """The end-effector pose in the world (4×4)."""
+        q = _checks.vector(q, self.nq, "q [rad]")
+        pin.forwardKinematics(self._model, self._data, q)
+        return pin.updateFramePlacement(self._model, self._data, self._frame_id).homogeneous
+
+    def ee_twist(self, q: ArrayLike, qd: ArrayLike) -> FloatArray:
+        """J q̇: the end-effector's [linear; angular] velocity in the world."""
+        q, qd = self._state(q, qd)
+        return self.jacobian(q).dot(qd)
+
+    def inverse_dynamics(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike) -> FloatArray:
+        """B = D q̈ + C q̇ + G, the free-space inverse dynamics (B of eq 32) [N m]."""
+        q, qd = self._state(q, qd)
+        qdd = self._vector_v(qdd, "qdd [rad/s²]")
+        return pin.rnea(self._model, self._data, q, qd, qdd).copy()
+
+    def forward_dynamics(
+        self,
+        q: ArrayLike,
+        qd: ArrayLike,
+        tau: ArrayLike,
+        ee_wrench: ArrayLike | None = None,
+    ) -> FloatArray:
+        """q̈ from eq 1: D q̈ + C q̇ + G = τ + Jᵀ F.
+
+        Args:
+            q, qd: the state.
+            tau: joint torques [N m].
+            ee_wrench: F, the wrench [N, N m] that the environment (the held object)
+                exerts on the end-effector, world-aligned at its origin. None means 0.
+        """
+        q, qd = self._state(q, qd)
+        tau = self._vector_v(tau, "tau [N m]")
+        if ee_wrench is not None:
+            wrench = _checks.vector(ee_wrench, 6, "ee_wrench [N, N m]")
+            jac = pin.computeFrameJacobian(self._model, self._data, q, self._frame_id, _LWA)
+            tau = tau + jac.T.dot(wrench)
+        return pin.aba(self._model, self._data, q, qd, tau).copy()
+
+    def opspace(self, q: ArrayLike, qd: ArrayLike, *, rows: Sequence[int] | None = None) -> Any:
+        """The operational-space model of eq 2 (see :mod:`tandem.robots.opspace`)."""
+        from tandem.robots.opspace import opspace
+
+        return opspace(self, q, qd, rows=rows)
+
+    def inverse_kinematics(
+        self,
+        position_world: ArrayLike,
+        q0: ArrayLike | None = None,
+        *,
+        tolerance: float = 1e-10,  # [m]
+        max_iterations: int = 200,
+    ) -> FloatArray:
+        """A configuration whose end-effector origin is at ``position_world`` [m].
+
+        Position only, by damped least squares from ``q0`` (default: neutral), kept within
+        the joint limits. Raises :class:`~tandem.errors.InputError` when the point is
+        not reached (out of reach, or a local minimum).
+        """
+        from tandem.errors import InputError
+
+        target = _checks.vector(position_world, 3, "position_world [m]")
+        q = self.neutral() if q0 is None else _checks.vector(q0, self.nq, "q0 [rad]").copy()
+        rows = [r for r in self.task_rows if r < 3] or [0, 1, 2]
+        err = np.zeros(len(rows))
+        for _ in range(max_iterations):
+            pose = self.ee_pose(q)
+            err = (target - pose[:3, 3])[rows]
+            if float(err @ err) < tolerance**2:
+                return q
+            jac = self.jacobian(q)[rows]
+            damping = 1e-6 + 1e-2 * float(err @ err)
+            step = jac.T @ np.linalg.solve(jac @ jac.T + damping * np.eye(len(rows)), err)
+            q = np.clip(q + step, self.lower, self.upper)
+        raise InputError(
+            f"inverse kinematics did not reach {target.tolist()} (residual "
+            f"{float(np.linalg.norm(err)):.3g} m after {max_iterations} iterations); "
+            "the point may be out of reach: give another q0 or target"
+        )
+
+
+def _rebuild(
+    prepared: PreparedUrdf,
+    ee_frame: str,
+    name: str,
+    urdf_path: Path | None,
+    base_world: FloatArray,
+    locked_joints: Mapping[str, float],
+    task_rows: Sequence[int],
+) -> ArmModel:
+    return ArmModel(
+        prepared,
+        ee_frame,
+        name=name,
+        urdf_path=urdf_path,
+        base_world=base_world,
+        locked_joints=locked_joints,
+        task_rows=task_rows,
+    )

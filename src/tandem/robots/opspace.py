@@ -1,0 +1,121 @@
+"""The operational-space model of the paper's eq 2, for square and redundant arms.
+
+For a square, non-singular J (as many task directions as joints) eq 2 reads
+
+    D(x) = J⁻ᵀ D J⁻¹,   H(x, ẋ) = J⁻ᵀ (C − D J⁻¹ J̇) J⁻¹,   G(x) = J⁻ᵀ G          (eq 2)
+
+(the paper prints ``J̈⁻¹`` where ``J⁻¹ J̇ J⁻¹`` is meant). For a redundant arm J has no
+inverse and the dynamically consistent form takes its place (Khatib):
+
+    Λ = (J D⁻¹ Jᵀ)⁻¹,   J̄ = D⁻¹ Jᵀ Λ,   N = I − J̄ J,
+    μ = J̄ᵀ C q̇ − Λ J̇ q̇ = H(x, ẋ) ẋ,   p = J̄ᵀ G,   H(x, ẋ) = J̄ᵀ C J̄ − Λ J̇ J̄.
+
+With a square J, J̄ = J⁻¹ and these are exactly eq 2. Near a singularity (the smallest
+singular value σ_min of J below ``singular_threshold``) Λ is damped,
+
+    Λ = (J D⁻¹ Jᵀ + λ² I)⁻¹,   λ² = max_damping · tr(J D⁻¹ Jᵀ)/m · (1 − (σ_min/threshold)²),
+
+so that it stays finite; ``damping`` reports λ² and ``sigma_min`` the measure. The
+result is never NaN or infinite for finite inputs.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, NamedTuple
+
+import numpy as np
+import pinocchio as pin
+import scipy.linalg.lapack as lapack
+from numpy.typing import ArrayLike, NDArray
+
+if TYPE_CHECKING:
+    from tandem.robots.model import ArmModel
+
+FloatArray = NDArray[np.float64]
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+SINGULAR_THRESHOLD = 1e-2
+"""σ_min(J) below which Λ is damped."""
+MAX_DAMPING = 1e-2
+"""λ² at σ_min = 0, relative to the mean eigenvalue of J D⁻¹ Jᵀ."""
+
+
+class OpSpace(NamedTuple):
+    """The operational-space model at one state (eq 2). m is the number of task rows."""
+
+    mass: FloatArray
+    """Λ = D(x), the task-space inertia (m×m) [kg, kg m²]."""
+    coriolis: FloatArray
+    """H(x, ẋ), the task-space Coriolis matrix (m×m)."""
+    coriolis_force: FloatArray
+    """μ = J̄ᵀ C q̇ − Λ J̇ q̇, the task-space Coriolis and centrifugal force (m)."""
+    gravity: FloatArray
+    """p = G(x) = J̄ᵀ G, the task-space gravity force (m)."""
+    jacobian: FloatArray
+    """J, the task rows of the world-aligned end-effector Jacobian (m×nv)."""
+    jacobian_inverse: FloatArray
+    """J̄ = D⁻¹ Jᵀ Λ, the dynamically consistent inverse (nv×m); J⁻¹ for a square J."""
+    nullspace: FloatArray
+    """N = I − J̄ J, the dynamically consistent null-space projector (nv×nv)."""
+    sigma_min: float
+    """The smallest singular value of J: the distance to a singularity."""
+    damping: float
+    """λ², the damping added to J D⁻¹ Jᵀ (0 away from singularities)."""
+
+    @property
+    def singular(self) -> bool:
+        """True when the damped form was used."""
+        return self.damping > 0.0
+
+
+def opspace(
+    arm: ArmModel,
+    q: ArrayLike,
+    qd: ArrayLike,
+    *,
+    rows: Sequence[int] | None = None,
+    singular_threshold: float = SINGULAR_THRESHOLD,
+    max_damping: float = MAX_DAMPING,
+) -> OpSpace:
+    """The operational-space model (eq 2) of ``arm`` at ``(q, q̇)``.
+
+    Args:
+        arm: the arm.
+        q, qd: its state.
+        rows: the Jacobian rows that form the task (default: ``arm.task_rows``).
+        singular_threshold: σ_min(J) below which Λ is damped.
+        max_damping: λ² at σ_min = 0, relative to the mean eigenvalue of J D⁻¹ Jᵀ.
+    """
+    q, qd = arm._state(q, qd)
+    model, data, fid = arm._model, arm._data, arm._frame_id
+    coriolis = pin.computeCoriolisMatrix(model, data, q, qd)
+    jac = pin.getFrameJacobian(model, data, fid, _LWA)
+    jdot = pin.getFrameJacobianTimeVariation(model, data, fid, _LWA)
+    gravity = pin.computeGeneralizedGravity(model, data, q)
+    mass_inv = pin.computeMinverse(model, data, q)
+    task = arm.task_rows if rows is None else tuple(rows)
+    if task != (0, 1, 2, 3, 4, 5):
+        jac = jac[task, :]
+        jdot = jdot[task, :]
+    m = jac.shape[0]
+
+    jm = jac.dot(mass_inv)  # J D⁻¹
+    lam_inv = jm.dot(jac.T)  # Λ⁻¹ = J D⁻¹ Jᵀ
+    sv2 = lapack.dsyevd(jac.dot(jac.T), compute_v=0)[0]  # σ(J)², ascending
+    sigma_min = float(np.sqrt(max(sv2[0], 0.0))) if m <= arm.nv else 0.0
+    damping = 0.0
+    if sigma_min < singular_threshold:
+        ratio = sigma_min / singular_threshold
+        damping = max_damping * float(np.trace(lam_inv)) / m * (1.0 - ratio * ratio)
+        lam_inv = lam_inv + damping * np.eye(m)
+    _, lam, info = lapack.dposv(lam_inv, np.eye(m))
+    if info != 0:  # only reachable with damping disabled
+        lam = np.linalg.pinv(lam_inv, hermitian=True)
+    lam = 0.5 * (lam + lam.T)
+    jbar = jm.T.dot(lam)  # J̄ = D⁻¹ Jᵀ Λ
+    nullspace = np.eye(arm.nv) - jbar.dot(jac)
+    h_x = jbar.T.dot(coriolis.dot(jbar)) - lam.dot(jdot.dot(jbar))
+    mu = jbar.T.dot(coriolis.dot(qd)) - lam.dot(jdot.dot(qd))
+    p = jbar.T.dot(gravity)
+    return OpSpace(lam, h_x, mu, p, jac.copy(), jbar, nullspace, sigma_min, damping)
