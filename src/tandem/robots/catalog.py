@@ -10,7 +10,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from tandem import _checks
-from tandem.errors import ModelNotFoundError
+from tandem.errors import InputError, ModelNotFoundError
 from tandem.robots import _urdf, planar2
 from tandem.robots.model import ArmModel
 
@@ -140,7 +140,7 @@ def from_urdf(
         raise ModelNotFoundError(f"no URDF file at {str(urdf_path)!r}")
     rows = tuple(int(r) for r in task_rows)
     if not rows or len(set(rows)) != len(rows) or not all(0 <= r < 6 for r in rows):
-        raise ModelNotFoundError(f"task_rows must be distinct indices in 0..5, got {rows}")
+        raise InputError(f"task_rows must be distinct indices in 0..5, got {rows}")
     return _build(
         urdf_path.read_text(),
         ee_frame,

@@ -1,0 +1,428 @@
+"""tandem.robots: eq 1 and eq 2 against finite differences, identities and MuJoCo."""
+
+from __future__ import annotations
+
+import pickle
+
+import mujoco
+import numpy as np
+import pinocchio as pin
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from tandem.errors import (
+    InputError,
+    ModelError,
+    ModelNotFoundError,
+    NonFiniteError,
+    ShapeError,
+    UnknownFrameError,
+)
+from tandem.robots import ArmModel, from_urdf, load
+from tandem.robots.mjcf import EE_SITE, mujoco_model
+
+NAMES = ("panda", "ur5", "planar2")
+ARMS = {name: load(name) for name in NAMES}
+PROPS = settings(max_examples=25, deadline=None)
+
+
+def _rotation(rng: np.random.Generator) -> np.ndarray:
+    quat = rng.standard_normal(4)
+    quat /= np.linalg.norm(quat)
+    rot = np.zeros(9)
+    mujoco.mju_quat2Mat(rot, quat)
+    return rot.reshape(3, 3)
+
+
+def _random_base(rng: np.random.Generator) -> np.ndarray:
+    base = np.eye(4)
+    base[:3, :3] = _rotation(rng)
+    base[:3, 3] = rng.uniform(-1.0, 1.0, 3)
+    return base
+
+
+def _state(arm: ArmModel, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    rng = np.random.default_rng(seed)
+    return arm.random_configuration(rng), rng.uniform(-2.0, 2.0, arm.nv)
+
+
+arm_and_seed = st.tuples(st.sampled_from(NAMES), st.integers(0, 2**31 - 1))
+
+
+@PROPS
+@given(arm_and_seed)
+def test_mass_matrix_is_symmetric_positive_definite(case: tuple[str, int]) -> None:
+    arm = ARMS[case[0]]
+    q, qd = _state(arm, case[1])
+    mass = arm.dynamics(q, qd).mass
+    np.testing.assert_allclose(mass, mass.T, atol=1e-12)
+    assert np.linalg.eigvalsh(mass).min() > 0.0
+
+
+@PROPS
+@given(arm_and_seed)
+def test_ddot_minus_2c_is_skew_symmetric(case: tuple[str, int]) -> None:
+    arm = ARMS[case[0]]
+    q, qd = _state(arm, case[1])
+    h = 1e-6
+    mass_dot = (arm.mass_matrix(q + h * qd) - arm.mass_matrix(q - h * qd)) / (2 * h)
+    skew = mass_dot - 2.0 * arm.dynamics(q, qd).coriolis
+    scale = 1.0 + np.abs(mass_dot).max()
+    np.testing.assert_allclose(skew + skew.T, 0.0, atol=1e-6 * scale)
+
+
+def _rotation_log(rot: np.ndarray) -> np.ndarray:
+    return np.array(pin.log3(rot))
+
+
+@PROPS
+@given(arm_and_seed)
+def test_jacobian_matches_finite_differences_of_the_pose(case: tuple[str, int]) -> None:
+    arm = ARMS[case[0]]
+    q, _ = _state(arm, case[1])
+    jac = arm.dynamics(q, np.zeros(arm.nv)).jacobian
+    h = 1e-6
+    numeric = np.zeros((6, arm.nv))
+    for i in range(arm.nv):
+        dq = np.zeros(arm.nv)
+        dq[i] = h
+        plus, minus = arm.ee_pose(q + dq), arm.ee_pose(q - dq)
+        numeric[:3, i] = (plus[:3, 3] - minus[:3, 3]) / (2 * h)
+        numeric[3:, i] = _rotation_log(plus[:3, :3] @ minus[:3, :3].T) / (2 * h)
+    np.testing.assert_allclose(jac, numeric, atol=1e-7)
+
+
+@PROPS
+@given(arm_and_seed)
+def test_jacobian_dot_qd_matches_finite_differences(case: tuple[str, int]) -> None:
+    arm = ARMS[case[0]]
+    q, qd = _state(arm, case[1])
+    h = 1e-6
+    numeric = (arm.jacobian(q + h * qd) - arm.jacobian(q - h * qd)) @ qd / (2 * h)
+    np.testing.assert_allclose(arm.dynamics(q, qd).jacobian_dot_qd, numeric, atol=1e-6)
+
+
+@PROPS
+@given(arm_and_seed)
+def test_gravity_is_the_gradient_of_the_potential_energy(case: tuple[str, int]) -> None:
+    arm = ARMS[case[0]]
+    q, _ = _state(arm, case[1])
+    h = 1e-6
+    grad = np.array(
+        [
+            (arm.potential_energy(q + h * e) - arm.potential_energy(q - h * e)) / (2 * h)
+            for e in np.eye(arm.nv)
+        ]
+    )
+    np.testing.assert_allclose(arm.dynamics(q, np.zeros(arm.nv)).gravity, grad, atol=1e-6)
+
+
+@PROPS
+@given(arm_and_seed)
+def test_bias_is_coriolis_times_velocity_plus_gravity(case: tuple[str, int]) -> None:
+    arm = ARMS[case[0]]
+    q, qd = _state(arm, case[1])
+    dyn = arm.dynamics(q, qd)
+    np.testing.assert_allclose(dyn.bias, dyn.coriolis @ qd + dyn.gravity, atol=1e-10)
+    np.testing.assert_allclose(dyn.bias, arm.inverse_dynamics(q, qd, np.zeros(arm.nv)), atol=1e-9)
+    np.testing.assert_allclose(2 * arm.kinetic_energy(q, qd), qd @ dyn.mass @ qd, rtol=1e-10)
+
+
+@PROPS
+@given(arm_and_seed)
+def test_forward_dynamics_inverts_inverse_dynamics_with_an_ee_wrench(case: tuple[str, int]) -> None:
+    arm = ARMS[case[0]]
+    q, qd = _state(arm, case[1])
+    rng = np.random.default_rng(case[1] + 1)
+    tau, wrench = rng.standard_normal(arm.nv), rng.standard_normal(6) * 5
+    qdd = arm.forward_dynamics(q, qd, tau, ee_wrench=wrench)
+    # eq 1: D q̈ + C q̇ + G = τ + Jᵀ F, F being the wrench on the end-effector.
+    expected = tau + arm.jacobian(q).T @ wrench
+    np.testing.assert_allclose(arm.inverse_dynamics(q, qd, qdd), expected, atol=1e-8)
+
+
+def test_an_upward_push_on_the_hand_lifts_a_planar_arm() -> None:
+    """The wrench convention: F is what the environment does to the end-effector."""
+    arm = ARMS["planar2"]
+    q = np.array([0.0, 0.0])
+    tau = arm.gravity(q)  # hold still
+    qdd = arm.forward_dynamics(q, np.zeros(2), tau, ee_wrench=[0, 0, 10.0, 0, 0, 0])
+    ee_acc = arm.jacobian(q) @ qdd
+    assert ee_acc[2] > 0.0
+
+
+def test_planar2_matches_the_textbook_formulas() -> None:
+    arm = ARMS["planar2"]
+    l1 = l2 = 0.5
+    m1 = m2 = 1.0
+    r = 0.02
+    inertia = m1 * l1**2 / 12 + m1 * r**2 / 4
+    lc = 0.25
+    rng = np.random.default_rng(7)
+    for _ in range(10):
+        q1, q2 = rng.uniform(-np.pi, np.pi, 2)
+        pose = arm.ee_pose([q1, q2])
+        np.testing.assert_allclose(
+            pose[[0, 2], 3],
+            [l1 * np.cos(q1) + l2 * np.cos(q1 + q2), l1 * np.sin(q1) + l2 * np.sin(q1 + q2)],
+            atol=1e-12,
+        )
+        d11 = m1 * lc**2 + m2 * (l1**2 + lc**2 + 2 * l1 * lc * np.cos(q2)) + 2 * inertia
+        d12 = m2 * (lc**2 + l1 * lc * np.cos(q2)) + inertia
+        d22 = m2 * lc**2 + inertia
+        np.testing.assert_allclose(arm.mass_matrix([q1, q2]), [[d11, d12], [d12, d22]], atol=1e-12)
+        g = 9.81
+        g1 = (m1 * lc + m2 * l1) * g * np.cos(q1) + m2 * lc * g * np.cos(q1 + q2)
+        g2 = m2 * lc * g * np.cos(q1 + q2)
+        np.testing.assert_allclose(arm.gravity([q1, q2]), [g1, g2], atol=1e-12)
+
+
+# --- eq 2 ---------------------------------------------------------------------------
+
+
+@PROPS
+@given(arm_and_seed)
+def test_opspace_identities(case: tuple[str, int]) -> None:
+    arm = ARMS[case[0]]
+    q, qd = _state(arm, case[1])
+    ops = arm.opspace(q, qd)
+    dyn = arm.dynamics(q, qd)
+    rows = list(arm.task_rows)
+    jac = dyn.jacobian[rows]
+    sv = np.linalg.svd(jac, compute_uv=False)
+    assert ops.sigma_min == pytest.approx(sv.min(), rel=1e-8, abs=1e-12)
+    assert np.isfinite(ops.mass).all() and np.isfinite(ops.coriolis).all()
+    if ops.singular:
+        return
+    lam_inv = jac @ np.linalg.solve(dyn.mass, jac.T)
+    np.testing.assert_allclose(ops.mass @ lam_inv, np.eye(len(rows)), atol=1e-6)
+    np.testing.assert_allclose(jac @ ops.jacobian_inverse, np.eye(len(rows)), atol=1e-6)
+    np.testing.assert_allclose(ops.nullspace @ ops.jacobian_inverse, 0.0, atol=1e-6)
+    np.testing.assert_allclose(ops.nullspace @ ops.nullspace, ops.nullspace, atol=1e-6)
+    np.testing.assert_allclose(ops.gravity, ops.jacobian_inverse.T @ dyn.gravity, atol=1e-8)
+
+
+@PROPS
+@given(st.sampled_from(("ur5", "planar2")), st.integers(0, 2**31 - 1))
+def test_eq2_for_a_square_jacobian(name: str, seed: int) -> None:
+    arm = ARMS[name]
+    q, qd = _state(arm, seed)
+    ops = arm.opspace(q, qd)
+    if ops.singular:
+        return
+    dyn = arm.dynamics(q, qd)
+    jac = dyn.jacobian[list(arm.task_rows)]
+    jinv = np.linalg.inv(jac)
+    h = 1e-6
+    jdot = (arm.jacobian(q + h * qd) - arm.jacobian(q - h * qd))[list(arm.task_rows)] / (2 * h)
+    mass_x = jinv.T @ dyn.mass @ jinv  # eq 2: D(x) = J⁻ᵀ D J⁻¹
+    coriolis_x = jinv.T @ (dyn.coriolis - dyn.mass @ jinv @ jdot) @ jinv  # H(x, ẋ)
+    scale = np.abs(mass_x).max()
+    np.testing.assert_allclose(ops.mass, mass_x, atol=1e-7 * scale)
+    np.testing.assert_allclose(ops.coriolis, coriolis_x, atol=1e-4 * (1 + np.abs(coriolis_x).max()))
+    np.testing.assert_allclose(ops.gravity, jinv.T @ dyn.gravity, atol=1e-7 * scale * 10)
+    xd = jac @ qd
+    np.testing.assert_allclose(ops.coriolis_force, ops.coriolis @ xd, atol=1e-6 * (1 + scale))
+
+
+def test_opspace_near_a_singularity_is_damped_and_finite() -> None:
+    arm = ARMS["planar2"]
+    for q2 in (0.0, 1e-9, 1e-4):  # the stretched-out arm is singular
+        ops = arm.opspace([0.3, q2], [0.1, 0.2])
+        assert ops.singular
+        assert ops.sigma_min < 1e-2
+        for field in (ops.mass, ops.coriolis, ops.jacobian_inverse, ops.nullspace):
+            assert np.isfinite(field).all()
+    ur5 = ARMS["ur5"]
+    ops = ur5.opspace(np.zeros(6), np.zeros(6))  # the UR5's zero pose is singular
+    assert ops.singular and np.isfinite(ops.mass).all()
+
+
+def test_opspace_damping_grows_as_the_singularity_nears() -> None:
+    arm = ARMS["planar2"]
+    damping = [arm.opspace([0.3, q2], [0.0, 0.0]).damping for q2 in (1e-2, 5e-3, 1e-3, 0.0)]
+    assert damping == sorted(damping) and damping[0] >= 0.0 and damping[-1] > 0.0
+
+
+# --- MuJoCo cross-check ---------------------------------------------------------------
+
+
+@settings(max_examples=10, deadline=None)
+@given(arm_and_seed)
+def test_mujoco_agrees_on_mass_bias_and_jacobian(case: tuple[str, int]) -> None:
+    rng = np.random.default_rng(case[1])
+    arm = load(case[0], base=_random_base(rng))
+    model = mujoco_model(arm, geometry=False)
+    data = mujoco.MjData(model)
+    for _ in range(3):
+        q, qd = arm.random_configuration(rng), rng.uniform(-2, 2, arm.nv)
+        data.qpos[:], data.qvel[:] = q, qd
+        mujoco.mj_forward(model, data)
+        mass = np.zeros((model.nv, model.nv))
+        mujoco.mj_fullM(model, data, mass)
+        jacp, jacr = np.zeros((3, model.nv)), np.zeros((3, model.nv))
+        mujoco.mj_jacSite(model, data, jacp, jacr, model.site(EE_SITE).id)
+        dyn = arm.dynamics(q, qd)
+        np.testing.assert_allclose(mass, dyn.mass, atol=1e-8)
+        np.testing.assert_allclose(data.qfrc_bias, dyn.bias, atol=1e-8)
+        np.testing.assert_allclose(np.vstack([jacp, jacr]), dyn.jacobian, atol=1e-8)
+        np.testing.assert_allclose(data.site_xpos[0], dyn.ee_pose[:3, 3], atol=1e-10)
+
+
+def test_mujoco_model_with_collision_geometry_compiles() -> None:
+    for name in NAMES:
+        assert mujoco_model(ARMS[name]).nv == ARMS[name].nv
+
+
+# --- the models themselves ------------------------------------------------------------
+
+
+def test_named_robots_have_the_documented_shape() -> None:
+    panda, ur5, planar = ARMS["panda"], ARMS["ur5"], ARMS["planar2"]
+    assert (panda.nq, panda.nv, panda.ee_frame) == (7, 7, "panda_hand")
+    assert "panda_finger_joint1" not in panda.joint_names
+    assert panda.effort_limit.tolist() == [87, 87, 87, 87, 12, 12, 12]
+    assert (ur5.nq, ur5.nv) == (6, 6)
+    assert (planar.nq, planar.nv) == (2, 2)
+    for arm in (panda, ur5, planar):
+        assert arm.urdf_path is not None and arm.urdf_path.is_file()
+        assert len(arm.joint_names) == arm.nv
+        assert (arm.lower < arm.upper).all() and (arm.velocity_limit > 0).all()
+
+
+def test_base_pose_moves_the_end_effector_rigidly() -> None:
+    rng = np.random.default_rng(3)
+    base = _random_base(rng)
+    for name in NAMES:
+        moved = load(name, base=base)
+        q = ARMS[name].random_configuration(rng)
+        np.testing.assert_allclose(moved.ee_pose(q), base @ ARMS[name].ee_pose(q), atol=1e-12)
+
+
+def test_from_urdf_with_a_locked_joint_value() -> None:
+    path = ARMS["panda"].urdf_path
+    arm = from_urdf(
+        path,
+        "panda_leftfinger",
+        locked_joints={"panda_finger_joint1": 0.02, "panda_finger_joint2": 0.02},
+    )
+    full = pin.buildModelFromUrdf(str(path))
+    data = full.createData()
+    q = ARMS["panda"].random_configuration(np.random.default_rng(0))
+    pin.framesForwardKinematics(full, data, np.concatenate([q, [0.02, 0.02]]))
+    expected = data.oMf[full.getFrameId("panda_leftfinger")].homogeneous
+    np.testing.assert_allclose(arm.ee_pose(q), expected, atol=1e-12)
+
+
+def test_models_pickle() -> None:
+    arm = pickle.loads(pickle.dumps(ARMS["panda"]))
+    q, qd = _state(arm, 0)
+    np.testing.assert_array_equal(arm.dynamics(q, qd).mass, ARMS["panda"].dynamics(q, qd).mass)
+
+
+def test_inverse_kinematics_reaches_a_reachable_point() -> None:
+    arm = ARMS["panda"]
+    q_true = arm.random_configuration(np.random.default_rng(5))
+    target = arm.ee_pose(q_true)[:3, 3]
+    q = arm.inverse_kinematics(target, q0=q_true + 0.1)
+    np.testing.assert_allclose(arm.ee_pose(q)[:3, 3], target, atol=1e-8)
+
+
+def test_inverse_kinematics_out_of_reach_is_a_clear_error() -> None:
+    with pytest.raises(InputError, match="out of reach"):
+        ARMS["planar2"].inverse_kinematics([5.0, 0.0, 0.0])
+
+
+# --- bad inputs, one test each ---------------------------------------------------------
+
+
+def test_unknown_robot_name_lists_the_robots() -> None:
+    with pytest.raises(ModelNotFoundError, match=r"panda.*planar2.*ur5"):
+        load("kuka")
+
+
+def test_missing_urdf_file() -> None:
+    with pytest.raises(ModelNotFoundError, match="no URDF file"):
+        from_urdf("/nonexistent/robot.urdf", "ee")
+
+
+def test_unknown_ee_frame_lists_the_frames() -> None:
+    with pytest.raises(UnknownFrameError, match="panda_hand"):
+        from_urdf(ARMS["panda"].urdf_path, "gripper_tip")
+
+
+def test_unknown_locked_joint_lists_the_joints() -> None:
+    with pytest.raises(UnknownFrameError, match="panda_joint1"):
+        from_urdf(ARMS["panda"].urdf_path, "panda_hand", locked_joints=("elbow",))
+
+
+def test_base_that_is_not_a_rigid_transform() -> None:
+    with pytest.raises(ShapeError, match="rotation"):
+        load("panda", base=np.diag([2.0, 1.0, 1.0, 1.0]))
+
+
+def test_base_with_the_wrong_shape() -> None:
+    with pytest.raises(ShapeError, match="base"):
+        load("panda", base=np.eye(3))
+
+
+def test_malformed_urdf(tmp_path) -> None:
+    bad = tmp_path / "bad.urdf"
+    bad.write_text("<robot><link name='a'>")
+    with pytest.raises(ModelError, match="not valid XML"):
+        from_urdf(bad, "a")
+
+
+def test_q_with_the_wrong_shape() -> None:
+    with pytest.raises(ShapeError, match=r"q .*\(7,\)"):
+        ARMS["panda"].dynamics(np.zeros(6), np.zeros(7))
+
+
+def test_qd_with_the_wrong_shape() -> None:
+    with pytest.raises(ShapeError, match="qd"):
+        ARMS["panda"].dynamics(np.zeros(7), np.zeros(9))
+
+
+def test_nan_in_q() -> None:
+    q = np.zeros(7)
+    q[3] = np.nan
+    with pytest.raises(NonFiniteError, match="q"):
+        ARMS["panda"].dynamics(q, np.zeros(7))
+
+
+def test_inf_in_qd() -> None:
+    qd = np.zeros(7)
+    qd[0] = np.inf
+    with pytest.raises(NonFiniteError, match="qd"):
+        ARMS["panda"].opspace(np.zeros(7), qd)
+
+
+def test_q_as_a_list_and_int_dtype_is_accepted() -> None:
+    dyn = ARMS["planar2"].dynamics([0, 1], [0, 0])
+    assert dyn.mass.shape == (2, 2)
+
+
+def test_q_that_is_not_numeric() -> None:
+    with pytest.raises(ShapeError, match="numbers"):
+        ARMS["planar2"].dynamics(["a", "b"], [0, 0])
+
+
+def test_nan_torque_in_forward_dynamics() -> None:
+    with pytest.raises(NonFiniteError, match="tau"):
+        ARMS["planar2"].forward_dynamics([0, 0], [0, 0], [np.nan, 0])
+
+
+def test_ee_wrench_with_the_wrong_shape() -> None:
+    with pytest.raises(ShapeError, match="ee_wrench"):
+        ARMS["planar2"].forward_dynamics([0, 0], [0, 0], [0, 0], ee_wrench=[1.0, 2.0, 3.0])
+
+
+def test_qdd_with_the_wrong_shape() -> None:
+    with pytest.raises(ShapeError, match="qdd"):
+        ARMS["planar2"].inverse_dynamics([0, 0], [0, 0], [0, 0, 0])
+
+
+def test_bad_task_rows() -> None:
+    with pytest.raises(InputError, match="task_rows"):
+        from_urdf(ARMS["panda"].urdf_path, "panda_hand", task_rows=(0, 7))
