@@ -22,6 +22,7 @@ result is never NaN or infinite for finite inputs.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from functools import lru_cache
 from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
@@ -69,6 +70,13 @@ class OpSpace(NamedTuple):
         return self.damping > 0.0
 
 
+@lru_cache(maxsize=16)
+def _eye(n: int) -> FloatArray:
+    eye = np.eye(n)
+    eye.setflags(write=False)
+    return eye
+
+
 def opspace(
     arm: ArmModel,
     q: ArrayLike,
@@ -108,13 +116,12 @@ def opspace(
     if sigma_min < singular_threshold:
         ratio = sigma_min / singular_threshold
         damping = max_damping * float(np.trace(lam_inv)) / m * (1.0 - ratio * ratio)
-        lam_inv = lam_inv + damping * np.eye(m)
-    _, lam, info = lapack.dposv(lam_inv, np.eye(m))
+        lam_inv = lam_inv + damping * _eye(m)
+    _, lam, info = lapack.dposv(lam_inv, _eye(m))  # Cholesky solve: symmetric to rounding
     if info != 0:  # only reachable with damping disabled
         lam = np.linalg.pinv(lam_inv, hermitian=True)
-    lam = 0.5 * (lam + lam.T)
     jbar = jm.T.dot(lam)  # J̄ = D⁻¹ Jᵀ Λ
-    nullspace = np.eye(arm.nv) - jbar.dot(jac)
+    nullspace = _eye(arm.nv) - jbar.dot(jac)
     h_x = jbar.T.dot(coriolis.dot(jbar)) - lam.dot(jdot.dot(jbar))
     mu = jbar.T.dot(coriolis.dot(qd)) - lam.dot(jdot.dot(qd))
     p = jbar.T.dot(gravity)
