@@ -426,3 +426,17 @@ def test_qdd_with_the_wrong_shape() -> None:
 def test_bad_task_rows() -> None:
     with pytest.raises(InputError, match="task_rows"):
         from_urdf(ARMS["panda"].urdf_path, "panda_hand", task_rows=(0, 7))
+
+
+def test_opspace_rows_out_of_range() -> None:
+    with pytest.raises(InputError, match="rows"):
+        ARMS["panda"].opspace(np.zeros(7), np.zeros(7), rows=(0, 6))
+
+
+def test_opspace_on_a_subset_of_rows() -> None:
+    arm = ARMS["panda"]
+    q, qd = _state(arm, 11)
+    ops = arm.opspace(q, qd, rows=(0, 1, 2))
+    jac = arm.jacobian(q)[:3]
+    lam_inv = jac @ np.linalg.solve(arm.mass_matrix(q), jac.T)
+    np.testing.assert_allclose(ops.mass @ lam_inv, np.eye(3), atol=1e-8)

@@ -145,3 +145,14 @@ def positive(value: float, name: str, *, allow_zero: bool = False) -> float:
         bound = "≥ 0" if allow_zero else "> 0"
         raise InputError(f"{name} must be {bound}, got {x}")
     return x
+
+
+def task_rows(rows: Sequence[int], name: str = "task_rows") -> tuple[int, ...]:
+    """Distinct row indices into a 6-row wrench or twist, in 0..5."""
+    try:
+        out = tuple(int(r) for r in rows)
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"{name} must be a sequence of integers in 0..5, got {rows!r}") from exc
+    if not out or len(set(out)) != len(out) or not all(0 <= r < 6 for r in out):
+        raise InputError(f"{name} must be distinct indices in 0..5, got {out}")
+    return out

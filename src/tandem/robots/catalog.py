@@ -10,7 +10,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from tandem import _checks
-from tandem.errors import InputError, ModelNotFoundError
+from tandem.errors import ModelNotFoundError
 from tandem.robots import _urdf, planar2
 from tandem.robots.model import ArmModel
 
@@ -138,9 +138,7 @@ def from_urdf(
     urdf_path = Path(path).expanduser()
     if not urdf_path.is_file():
         raise ModelNotFoundError(f"no URDF file at {str(urdf_path)!r}")
-    rows = tuple(int(r) for r in task_rows)
-    if not rows or len(set(rows)) != len(rows) or not all(0 <= r < 6 for r in rows):
-        raise InputError(f"task_rows must be distinct indices in 0..5, got {rows}")
+    rows = _checks.task_rows(task_rows)
     return _build(
         urdf_path.read_text(),
         ee_frame,

@@ -28,6 +28,8 @@ from tandem.robots._urdf import PreparedUrdf
 
 FloatArray = NDArray[np.float64]
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+_F64 = np.dtype(np.float64)
+_isfinite = math.isfinite
 
 
 class ArmDynamics(NamedTuple):
@@ -127,6 +129,11 @@ class ArmModel:
         return self._prepared
 
     @property
+    def position_limits(self) -> tuple[FloatArray, FloatArray]:
+        """(lower, upper) joint position limits from the URDF [rad or m]."""
+        return self.lower, self.upper
+
+    @property
     def redundant(self) -> bool:
         """True when the arm has more joints than task directions."""
         return self.nv > len(self.task_rows)
@@ -151,16 +158,17 @@ class ArmModel:
         comparisons and one dot product each; anything else goes through the full checks
         so that the error names the argument.
         """
-        if (
-            type(q) is np.ndarray
-            and type(qd) is np.ndarray
-            and q.shape == self._shape_q
-            and qd.shape == self._shape_v
-            and q.dtype == np.float64
-            and qd.dtype == np.float64
-            and math.isfinite(q.dot(q) + qd.dot(qd))
-        ):
-            return q, qd
+        try:
+            fast = (
+                q.shape == self._shape_q  # type: ignore[union-attr]
+                and qd.shape == self._shape_v  # type: ignore[union-attr]
+                and q.dtype is _F64  # type: ignore[union-attr]
+                and qd.dtype is _F64  # type: ignore[union-attr]
+            )
+        except AttributeError:
+            fast = False
+        if fast and _isfinite(q.dot(q) + qd.dot(qd)):  # type: ignore[union-attr]
+            return q, qd  # type: ignore[return-value]
         return (
             _checks.vector(q, self.nq, "q [rad]"),
             _checks.vector(qd, self.nv, "qd [rad/s]"),
@@ -180,9 +188,10 @@ class ArmModel:
         jdot = pin.getFrameJacobianTimeVariation(model, data, fid, _LWA)
         pose = pin.updateFramePlacement(model, data, fid).homogeneous
         mass = pin.crba(model, data, q)  # symmetric copy
-        gravity = pin.computeGeneralizedGravity(model, data, q).copy()
+        gravity = pin.computeGeneralizedGravity(model, data, q)
+        # Pinocchio's Python bindings return fresh arrays, so nothing here aliases `data`.
         return ArmDynamics(
-            mass, coriolis.copy(), gravity, coriolis.dot(qd) + gravity, jacobian, jdot.dot(qd), pose
+            mass, coriolis, gravity, coriolis.dot(qd) + gravity, jacobian, jdot.dot(qd), pose
         )
 
     def mass_matrix(self, q: ArrayLike) -> FloatArray:

@@ -21,6 +21,7 @@ result is never NaN or infinite for finite inputs.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from functools import lru_cache
 from typing import TYPE_CHECKING, NamedTuple
@@ -30,11 +31,15 @@ import pinocchio as pin
 import scipy.linalg.lapack as lapack
 from numpy.typing import ArrayLike, NDArray
 
+from tandem import _checks
+
 if TYPE_CHECKING:
     from tandem.robots.model import ArmModel
 
 FloatArray = NDArray[np.float64]
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+_dsyevd = lapack.dsyevd
+_dposv = lapack.dposv
 
 SINGULAR_THRESHOLD = 1e-2
 """σ_min(J) below which Λ is damped."""
@@ -102,7 +107,7 @@ def opspace(
     jdot = pin.getFrameJacobianTimeVariation(model, data, fid, _LWA)
     gravity = pin.computeGeneralizedGravity(model, data, q)
     mass_inv = pin.computeMinverse(model, data, q)
-    task = arm.task_rows if rows is None else tuple(rows)
+    task = arm.task_rows if rows is None else _checks.task_rows(rows, "rows")
     if task != (0, 1, 2, 3, 4, 5):
         jac = jac[task, :]
         jdot = jdot[task, :]
@@ -110,19 +115,20 @@ def opspace(
 
     jm = jac.dot(mass_inv)  # J D⁻¹
     lam_inv = jm.dot(jac.T)  # Λ⁻¹ = J D⁻¹ Jᵀ
-    sv2 = lapack.dsyevd(jac.dot(jac.T), compute_v=0)[0]  # σ(J)², ascending
-    sigma_min = float(np.sqrt(max(sv2[0], 0.0))) if m <= arm.nv else 0.0
+    sv2 = _dsyevd(jac.dot(jac.T), 0)[0]  # σ(J)², ascending (positional args: f2py is faster)
+    sigma_min = math.sqrt(max(float(sv2[0]), 0.0)) if m <= arm.nv else 0.0
     damping = 0.0
     if sigma_min < singular_threshold:
         ratio = sigma_min / singular_threshold
         damping = max_damping * float(np.trace(lam_inv)) / m * (1.0 - ratio * ratio)
         lam_inv = lam_inv + damping * _eye(m)
-    _, lam, info = lapack.dposv(lam_inv, _eye(m))  # Cholesky solve: symmetric to rounding
+    _, lam, info = _dposv(lam_inv, _eye(m))  # Cholesky solve: symmetric to rounding
     if info != 0:  # only reachable with damping disabled
         lam = np.linalg.pinv(lam_inv, hermitian=True)
     jbar = jm.T.dot(lam)  # J̄ = D⁻¹ Jᵀ Λ
     nullspace = _eye(arm.nv) - jbar.dot(jac)
-    h_x = jbar.T.dot(coriolis.dot(jbar)) - lam.dot(jdot.dot(jbar))
-    mu = jbar.T.dot(coriolis.dot(qd)) - lam.dot(jdot.dot(qd))
+    k = jbar.T.dot(coriolis) - lam.dot(jdot)  # J̄ᵀ C − Λ J̇, so H = k J̄ and μ = k q̇
+    h_x = k.dot(jbar)
+    mu = k.dot(qd)
     p = jbar.T.dot(gravity)
-    return OpSpace(lam, h_x, mu, p, jac.copy(), jbar, nullspace, sigma_min, damping)
+    return OpSpace(lam, h_x, mu, p, jac, jbar, nullspace, sigma_min, damping)
