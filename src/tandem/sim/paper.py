@@ -1,0 +1,280 @@
+"""The ``paper`` engine: two arms joined by the sensor spring, integrated with scipy.
+
+The plant is the paper's model (eq 1 for real arms, eq 2 for the reduced one), the
+controllers are eqs 3 and 4 with the desired-force feed-forward, and the coupling is the
+sensor spring: it exerts ``+F_c`` on the leader's end-effector and ``−F_c`` on the
+follower's, ``F_c = k_s(x2 − x1 − L)``. In the reduced model the closed loop is exactly
+eqs 7 and 8::
+
+    D1 ẍ1 + (H1 + k_v) ẋ1 + k_p (x1 − x1d) = −(F_d − F_c)
+    D2 ẍ2 + H2 ẋ2 − k_f (F_d − F_c) = F_d − F_c
+
+Two loops:
+
+* continuous (default): the control is a function of the state, the closed loop is one
+  ODE integrated at tight tolerance, and the log is sampled every ``control_dt``;
+* discrete: the controller runs every ``control_dt`` and its torques are held (zero-order
+  hold) while the plant is integrated between samples; the sensor reading can then be
+  delayed by a whole number of samples. This is the loop of a real controller.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+from numpy.typing import ArrayLike
+from scipy.integrate import solve_ivp
+
+from tandem._checks import FloatArray, positive, vector
+from tandem.control import ArmFeedback, Team
+from tandem.errors import InputError, SimulationError
+from tandem.sim.log import Recorder, Trajectory
+
+
+class Body(Protocol):
+    """One arm as the engine integrates it (a point of eq 2 or a joint-space arm of eq 1)."""
+
+    @property
+    def state_size(self) -> int: ...
+
+    def feedback(self, state: FloatArray) -> ArmFeedback: ...
+
+    def derivative(
+        self, state: FloatArray, feedback: ArmFeedback, command: FloatArray, ee_force: FloatArray
+    ) -> FloatArray: ...
+
+    def configuration(self, state: FloatArray) -> FloatArray: ...
+
+
+@dataclass(frozen=True)
+class Solver:
+    """Integrator settings (scipy ``solve_ivp``).
+
+    The defaults are tight enough that V is monotone to round-off along a proven run.
+    """
+
+    method: str = "DOP853"
+    rtol: float = 1e-9
+    atol: float = 1e-11
+    divergence_limit: float = 1e6  # stop when |state| exceeds this (an unstable run)
+
+
+@dataclass(frozen=True)
+class Disturbance:
+    """Constant forces [N] on the end-effectors that the controllers do not know about,
+    in the task dimensions, world frame: for instance a payload the gravity compensation
+    leaves out (``m g`` minus the modelled ``m̂ g``). ``None`` means none."""
+
+    leader: FloatArray | None = None
+    follower: FloatArray | None = None
+
+
+def sample_times(duration: float, control_dt: float) -> FloatArray:
+    """``0, dt, 2 dt, …`` up to ``duration`` [s] (``duration`` itself appended if off-grid)."""
+    duration = positive(duration, "duration")
+    control_dt = positive(control_dt, "control_dt")
+    if control_dt > duration:
+        raise InputError(f"control_dt ({control_dt} s) must not exceed duration ({duration} s)")
+    n = math.floor(duration / control_dt + 1e-9)
+    grid = control_dt * np.arange(n + 1)
+    if duration - grid[-1] > 1e-9 * duration:
+        grid = np.append(grid, duration)
+    return np.minimum(grid, duration)
+
+
+class _Loop:
+    """The closed loop of two bodies, a team and a sensor: the right-hand side."""
+
+    def __init__(self, team: Team, leader: Body, follower: Body, disturbance: Disturbance) -> None:
+        self.team = team
+        self.leader = leader
+        self.follower = follower
+        self.split = leader.state_size
+        m = team.dof
+        self.d1 = (
+            np.zeros(m)
+            if disturbance.leader is None
+            else vector(disturbance.leader, m, "disturbance.leader")
+        )
+        self.d2 = (
+            np.zeros(m)
+            if disturbance.follower is None
+            else vector(disturbance.follower, m, "disturbance.follower")
+        )
+
+    def feedback(self, state: FloatArray) -> tuple[ArmFeedback, ArmFeedback]:
+        return (
+            self.leader.feedback(state[: self.split]),
+            self.follower.feedback(state[self.split :]),
+        )
+
+    def sensor_force(self, leader: ArmFeedback, follower: ArmFeedback) -> FloatArray:
+        return self.team.sensor.measure(leader.position, follower.position)
+
+    def derivative(
+        self, state: FloatArray, commands: tuple[FloatArray, FloatArray] | None
+    ) -> FloatArray:
+        """``ẏ`` with the given held commands, or with the control of this state (``None``)."""
+        fb1, fb2 = self.feedback(state)
+        fc = self.sensor_force(fb1, fb2)
+        tau1, tau2 = self.team.torques(fb1, fb2, fc) if commands is None else commands
+        return np.concatenate(
+            [
+                self.leader.derivative(state[: self.split], fb1, tau1, fc + self.d1),
+                self.follower.derivative(state[self.split :], fb2, tau2, -fc + self.d2),
+            ]
+        )
+
+    def record(
+        self,
+        recorder: Recorder,
+        t: float,
+        state: FloatArray,
+        reading: FloatArray | None = None,
+        commands: tuple[FloatArray, FloatArray] | None = None,
+    ) -> None:
+        fb1, fb2 = self.feedback(state)
+        fc = self.sensor_force(fb1, fb2)
+        reading = fc if reading is None else reading
+        if commands is None:
+            commands = self.team.torques(fb1, fb2, reading)
+        generalised = (
+            self.leader.configuration(state[: self.split]),
+            self.follower.configuration(state[self.split :]),
+        )
+        recorder.record(t, fb1, fb2, generalised, commands, fc, reading)
+
+
+def _divergence_event(limit: float) -> Callable[[float, FloatArray], float]:
+    def event(t: float, y: FloatArray) -> float:
+        return limit - float(np.abs(y).max())
+
+    event.terminal = True  # type: ignore[attr-defined]
+    return event
+
+
+def simulate(
+    team: Team,
+    leader: Body,
+    follower: Body,
+    leader_state: ArrayLike,
+    follower_state: ArrayLike,
+    *,
+    duration: float,
+    control_dt: float,
+    discrete: bool = False,
+    sensor_delay: float = 0.0,
+    disturbance: Disturbance | None = None,
+    solver: Solver | None = None,
+) -> Trajectory:
+    """Run the closed loop of eqs 3–8 from the given initial states.
+
+    Args:
+        team: the leader, follower and sensor.
+        leader, follower: the two bodies (:class:`~tandem.sim.point.PointArm` or
+            :class:`~tandem.sim.joint.JointArm`).
+        leader_state, follower_state: their initial states ``[q, q̇]`` (or ``[x, ẋ]``).
+        duration: simulated time [s].
+        control_dt: control period and log period [s].
+        discrete: zero-order-hold control at ``control_dt`` instead of continuous control.
+        sensor_delay: delay of the force reading [s], a multiple of ``control_dt``
+            (discrete loop only).
+        disturbance: forces the controllers do not compensate.
+        solver: integrator settings.
+
+    Returns:
+        The :class:`Trajectory`, sampled at :func:`sample_times`. It stops early, with
+        ``diverged`` true, if the state leaves ``solver.divergence_limit``.
+
+    Raises:
+        SimulationError: the integrator failed.
+    """
+    solver = solver or Solver()
+    loop = _Loop(team, leader, follower, disturbance or Disturbance())
+    y0 = np.concatenate(
+        [
+            vector(leader_state, leader.state_size, "leader_state"),
+            vector(follower_state, follower.state_size, "follower_state"),
+        ]
+    )
+    times = sample_times(duration, control_dt)
+    delay = positive(sensor_delay, "sensor_delay", allow_zero=True)
+    if delay and not discrete:
+        raise InputError("sensor_delay needs the discrete loop (discrete=True)")
+    recorder = Recorder(team)
+    if discrete:
+        diverged = _run_discrete(loop, recorder, y0, times, control_dt, delay, solver)
+    else:
+        diverged = _run_continuous(loop, recorder, y0, times, solver)
+    return recorder.trajectory(diverged=diverged)
+
+
+def _run_continuous(
+    loop: _Loop, recorder: Recorder, y0: FloatArray, times: FloatArray, solver: Solver
+) -> bool:
+    sol = solve_ivp(
+        lambda t, y: loop.derivative(y, None),
+        (float(times[0]), float(times[-1])),
+        y0,
+        method=solver.method,
+        t_eval=times,
+        rtol=solver.rtol,
+        atol=solver.atol,
+        events=_divergence_event(solver.divergence_limit),
+    )
+    if sol.status == -1:
+        raise SimulationError(f"the integrator failed: {sol.message}")
+    for k in range(sol.t.shape[0]):
+        loop.record(recorder, float(sol.t[k]), sol.y[:, k])
+    return sol.status == 1
+
+
+def _run_discrete(
+    loop: _Loop,
+    recorder: Recorder,
+    y0: FloatArray,
+    times: FloatArray,
+    control_dt: float,
+    delay: float,
+    solver: Solver,
+) -> bool:
+    lag = round(delay / control_dt)
+    if abs(lag * control_dt - delay) > 1e-9 * max(delay, control_dt):
+        raise InputError(
+            f"sensor_delay ({delay} s) must be a multiple of control_dt ({control_dt} s)"
+        )
+    readings: deque[FloatArray] = deque(maxlen=lag + 1)
+    state = y0
+    event = _divergence_event(solver.divergence_limit)
+    for k, t in enumerate(times):
+        fb1, fb2 = loop.feedback(state)
+        fc = loop.sensor_force(fb1, fb2)
+        if not readings:
+            readings.extend([fc] * (lag + 1))
+        else:
+            readings.append(fc)
+        reading = readings[0]
+        commands = loop.team.torques(fb1, fb2, reading)
+        loop.record(recorder, float(t), state, reading, commands)
+        if k + 1 == times.shape[0]:
+            break
+        sol = solve_ivp(
+            lambda _t, y, u=commands: loop.derivative(y, u),
+            (float(t), float(times[k + 1])),
+            state,
+            method=solver.method,
+            rtol=solver.rtol,
+            atol=solver.atol,
+            events=event,
+        )
+        if sol.status == -1:
+            raise SimulationError(f"the integrator failed at t = {t:.6g} s: {sol.message}")
+        if sol.status == 1:
+            return True
+        state = sol.y[:, -1]
+    return False
