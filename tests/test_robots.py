@@ -440,3 +440,8 @@ def test_opspace_on_a_subset_of_rows() -> None:
     jac = arm.jacobian(q)[:3]
     lam_inv = jac @ np.linalg.solve(arm.mass_matrix(q), jac.T)
     np.testing.assert_allclose(ops.mass @ lam_inv, np.eye(3), atol=1e-8)
+
+
+def test_huge_but_finite_joint_values_are_accepted() -> None:
+    dyn = ARMS["planar2"].dynamics(np.array([1e200, -1e200]), np.zeros(2))
+    assert np.isfinite(dyn.mass).all()

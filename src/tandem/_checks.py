@@ -38,11 +38,8 @@ def as_array(value: ArrayLike, name: str) -> FloatArray:
 
 def check_finite(arr: FloatArray, name: str) -> FloatArray:
     """Raise :class:`NonFiniteError` if ``arr`` holds NaN or infinity."""
-    # A dot product is the cheapest reduction that turns any NaN or inf into a non-finite
-    # number; only if it is not finite do we pay for the exact elementwise test (it may
-    # also overflow for huge but finite entries).
     flat = arr.reshape(-1)
-    if flat.size and not math.isfinite(float(flat @ flat)) and not np.isfinite(flat).all():
+    if not np.isfinite(flat).all():
         bad = np.flatnonzero(~np.isfinite(flat))
         raise NonFiniteError(
             f"{name} must be finite, but holds {flat[bad[0]]} at flat index {bad[0]} "

@@ -94,6 +94,8 @@ class ArmModel:
         self.effort_limit = np.array(model.effortLimit, dtype=float)  # [N m] or [N]
         self._shape_q = (self.nq,)
         self._shape_v = (self.nv,)
+        self._ones_q = np.ones(self.nq)
+        self._ones_v = np.ones(self.nv)
 
     # --- construction helpers -----------------------------------------------------
 
@@ -167,7 +169,9 @@ class ArmModel:
             )
         except AttributeError:
             fast = False
-        if fast and _isfinite(q.dot(q) + qd.dot(qd)):  # type: ignore[union-attr]
+        # A dot with ones is a sum through BLAS (cheaper than ndarray.sum): NaN and ±inf
+        # survive it, and only values near 1e308 can overflow (then the full check runs).
+        if fast and _isfinite(q.dot(self._ones_q) + qd.dot(self._ones_v)):  # type: ignore[union-attr]
             return q, qd  # type: ignore[return-value]
         return (
             _checks.vector(q, self.nq, "q [rad]"),
