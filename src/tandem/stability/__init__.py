@@ -1,1 +1,47 @@
-"""Placeholder: filled in by its issue."""
+"""tandem.stability: the paper's Lyapunov argument (eqs 14–20), as code that runs.
+
+- :func:`lyapunov` / :func:`lyapunov_terms` / :func:`point_lyapunov`: V of eq 14 in its
+  joint-space kinetic-energy form, for one state or a trajectory.
+- :func:`predicted_vdot` (eq 20 plus extra dissipation) and :func:`numeric_vdot`.
+- :func:`certify` → :class:`Certificate`: V non-increasing, the largest V̇, and
+  convergence of e1, e2, e_f (the LaSalle step the paper leaves out).
+
+The functions are pure and work on arrays, so any engine can call them.
+"""
+
+from __future__ import annotations
+
+from tandem.stability.certificate import Certificate, certify
+from tandem.stability.lyapunov import (
+    LyapunovTerms,
+    damping_power,
+    follower_damping_power,
+    follower_metric,
+    follower_target,
+    force_error,
+    kinetic_energy,
+    lyapunov,
+    lyapunov_terms,
+    null_space_damping_power,
+    numeric_vdot,
+    point_lyapunov,
+    predicted_vdot,
+)
+
+__all__ = [
+    "Certificate",
+    "LyapunovTerms",
+    "certify",
+    "damping_power",
+    "follower_damping_power",
+    "follower_metric",
+    "follower_target",
+    "force_error",
+    "kinetic_energy",
+    "lyapunov",
+    "lyapunov_terms",
+    "null_space_damping_power",
+    "numeric_vdot",
+    "point_lyapunov",
+    "predicted_vdot",
+]
