@@ -101,6 +101,21 @@ class ResultsError(TandemError):
     """A results directory cannot be written or read."""
 
 
+# --- stability ----------------------------------------------------------------------
+
+
+class ProofError(TandemError):
+    """A step of the symbolic Lyapunov derivation (eq 14 → eq 20) does not reduce to zero.
+
+    Attributes:
+        report: the :class:`tandem.stability.ProofReport` with each step's residual.
+    """
+
+    def __init__(self, message: str, *, report: Any = None):
+        super().__init__(message)
+        self.report = report
+
+
 __all__ = [
     "GainError",
     "InfeasibleDistribution",
@@ -109,6 +124,7 @@ __all__ = [
     "ModelNotFoundError",
     "NonFiniteError",
     "NotPositiveDefiniteError",
+    "ProofError",
     "ResultsError",
     "ScenarioError",
     "ShapeError",
