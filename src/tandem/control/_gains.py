@@ -53,9 +53,8 @@ def scalar_multiple(mat: FloatArray) -> float | None:
 
 
 FOLLOWER_GAIN_RULE = (
-    "k_f must be a scalar > -1 (or c·I with c > -1); a full matrix k_f is allowed only with a "
-    "constant follower mass D2 (the point model), where (I + k_f)⁻¹ D2 must be symmetric "
-    "positive definite"
+    "allowed: a scalar k_f > -1 for any arm, or a matrix k_f with a constant follower mass D2 "
+    "(the point model) and (I + k_f)⁻¹ D2 symmetric positive definite"
 )
 
 
@@ -74,9 +73,8 @@ def follower_gain(value: ArrayLike, dof: int, name: str, *, unproven: bool) -> F
         kf = float(arr)
         if kf <= -1.0 and not unproven:
             raise GainError(
-                f"{name} must be > -1, got {kf}: eq 14 weighs the follower by (k_f + 1)⁻¹, "
-                f"which is not positive for k_f ≤ -1 ({FOLLOWER_GAIN_RULE}); "
-                "pass unproven=True to simulate it anyway"
+                f"{name} must be > -1, got {kf}: eq 14 weighs the follower's energy by "
+                "(k_f + 1)⁻¹, not positive for k_f ≤ -1 (opt in with unproven to simulate it)"
             )
         return kf * np.eye(dof)
     try:

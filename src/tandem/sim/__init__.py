@@ -1,10 +1,17 @@
-"""Simulation engines. The ``paper`` engine integrates the paper's closed loop with scipy."""
+"""Simulation engines.
+
+The ``paper`` engine (:func:`simulate`) integrates the paper's closed loop with scipy:
+point masses of eq 2 (:class:`PointArm` with a :class:`ConstantMass`, :class:`VaryingMass`
+or :class:`OperationalMass`) or real arms in joint space (:class:`~tandem.sim.joint.JointArm`).
+:func:`run_scenario` runs a scenario file's setup and certifies it.
+"""
 
 from __future__ import annotations
 
 from tandem.sim.log import Recorder, Trajectory
 from tandem.sim.paper import Body, Disturbance, Solver, sample_times, simulate
 from tandem.sim.point import ConstantMass, OperationalMass, PointArm, TaskMass, VaryingMass
+from tandem.sim.runner import run_scenario, run_setup, trajectory_columns
 
 __all__ = [
     "Body",
@@ -17,6 +24,9 @@ __all__ = [
     "TaskMass",
     "Trajectory",
     "VaryingMass",
+    "run_scenario",
+    "run_setup",
     "sample_times",
     "simulate",
+    "trajectory_columns",
 ]

@@ -25,7 +25,10 @@ from tandem.errors import ShapeError
 class TaskMass(Protocol):
     """An operational-space inertia ``D(x)`` with its Coriolis matrix ``H(x, ẋ)``."""
 
-    dof: int
+    @property
+    def dof(self) -> int:
+        """Task dimensions."""
+        ...
 
     @property
     def constant(self) -> FloatArray | None:
@@ -114,7 +117,11 @@ class VaryingMass:
         self._function = function
         self._gradient = gradient
         self._step = float(step)
-        self.dof = int(dof)
+        self._dof = int(dof)
+
+    @property
+    def dof(self) -> int:
+        return self._dof
 
     @property
     def constant(self) -> None:

@@ -1,0 +1,133 @@
+"""The ``tandem`` command line: a thin layer over scenarios, the engine and results.
+
+* ``tandem simulate FILE --out DIR`` runs a scenario file and writes
+  ``DIR/timeseries.csv``, ``DIR/summary.json`` and the figures (PNG). Exit status 0 when
+  the run completed (``summary.json``'s ``passed`` carries the certificate's verdict), 2
+  on a bad scenario file (one line naming the bad key), 1 when the simulation failed.
+* ``tandem demo [--out DIR]`` runs the demo scenario into ``./tandem-demo/`` and prints
+  a short summary.
+"""
+
+from __future__ import annotations
+
+import importlib.resources
+from pathlib import Path
+from typing import TYPE_CHECKING, Annotated
+
+import typer
+
+from tandem.errors import ScenarioError, TandemError
+
+if TYPE_CHECKING:
+    from tandem.results import Results
+
+__all__ = ["app", "demo_scenario_text", "main"]
+
+EXIT_OK = 0
+EXIT_FAILED = 1  # the run could not be completed
+EXIT_BAD_FILE = 2  # the scenario file is bad (as for a usage error)
+
+app = typer.Typer(
+    add_completion=False,
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+    help="Two robot arms holding one object: leader/follower position-force control "
+    "(Kim, Jeon, Kim) with a Lyapunov certificate.",
+)
+
+
+def _fail(message: str, code: int) -> typer.Exit:
+    """Print one line ``error: …`` on stderr and return the exit to raise."""
+    typer.echo("error: " + " ".join(message.split()), err=True)
+    return typer.Exit(code)
+
+
+def _run(scenario_path: Path | None, text: str | None, out: Path) -> Results:
+    """Load, run and save a scenario (from a file or from text); returns the results."""
+    from tandem.scenario import load_scenario, parse_scenario
+    from tandem.sim.runner import run_scenario
+
+    try:
+        if scenario_path is not None:
+            scenario = load_scenario(scenario_path)
+        else:
+            assert text is not None
+            scenario = parse_scenario(text, filename="demo.toml")
+        results = run_scenario(scenario)
+    except ScenarioError as exc:
+        raise _fail(str(exc), EXIT_BAD_FILE) from None
+    except TandemError as exc:
+        raise _fail(f"the run failed: {exc}", EXIT_FAILED) from None
+    try:
+        results.save(out, figures=True)
+    except TandemError as exc:
+        raise _fail(str(exc), EXIT_FAILED) from None
+    return results
+
+
+@app.command()
+def simulate(
+    file: Annotated[Path, typer.Argument(help="the scenario file (TOML)", show_default=False)],
+    out: Annotated[Path, typer.Option("--out", "-o", help="the folder for the results")] = Path(
+        "tandem-out"
+    ),
+) -> None:
+    """Run a scenario file and write timeseries.csv, summary.json and figures into --out."""
+    summary = _run(file, None, out).summary
+    verdict = "passed" if summary.get("passed") else "failed"
+    typer.echo(f"{file}: run completed, certificate {verdict}; results in {out}/")
+
+
+def demo_scenario_text() -> str:
+    """The text of the demo scenario (shipped in the package as ``tandem/_demo/demo.toml``)."""
+    resource = importlib.resources.files("tandem") / "_demo" / "demo.toml"
+    return resource.read_text(encoding="utf-8")
+
+
+@app.command()
+def demo(
+    out: Annotated[Path, typer.Option("--out", "-o", help="the folder for the results")] = Path(
+        "tandem-demo"
+    ),
+) -> None:
+    """Run the demo scenario and say what happened."""
+    try:
+        text = demo_scenario_text()
+    except OSError as exc:
+        raise _fail(
+            f"the demo scenario is missing from the installation: {exc}", EXIT_FAILED
+        ) from None
+    summary = _run(None, text, out).summary
+    info = summary["scenario"]
+    typer.echo(f"tandem demo: {info.get('description') or info.get('name') or 'the demo scenario'}")
+    typer.echo(
+        f"  ran {info['duration']:g} s of the '{info['engine']}' engine with model "
+        f"{info['model']!r} ({info['dof']} task dimensions), "
+        f"control period {info['control_dt']:g} s"
+    )
+    if summary.get("passed"):
+        typer.echo(
+            f"  certificate PASSED: V fell from {summary['V0']:.4g} J to "
+            f"{summary['V_final']:.3g} J without rising (largest rise "
+            f"{summary['max_rise']:.2g} J); final errors "
+            f"|e1| = {summary['final_position_error']:.2g} m, "
+            f"|e_f| = {summary['final_force_error']:.2g} N"
+        )
+    else:
+        typer.echo("  certificate FAILED: " + "; ".join(summary.get("failures") or ["(no reason)"]))
+    names = ", ".join(p.name for p in sorted(out.glob("*.png")))
+    typer.echo(f"  results: {out}/summary.json, {out}/timeseries.csv; figures: {names}")
+
+
+@app.callback()
+def _root() -> None:
+    """tandem: leader/follower control of two arms holding one object."""
+
+
+def main() -> None:
+    """The console script ``tandem``."""
+    app()
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main()

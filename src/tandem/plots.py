@@ -1,0 +1,188 @@
+"""Figures of a run: V with its predicted bound, the errors, the forces.
+
+Each ``plot_*`` function draws one quantity of a :class:`~tandem.results.Results` on a
+matplotlib axes (a new figure when ``ax`` is None) and returns the axes. matplotlib is
+imported only when a figure is drawn, with the non-interactive Agg backend unless one is
+already chosen. Plots compute no physics: they draw the results' columns.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from tandem.results import Results
+
+__all__ = [
+    "FIGURES",
+    "figures",
+    "plot_force_errors",
+    "plot_forces",
+    "plot_lyapunov",
+    "plot_position_errors",
+    "plot_positions",
+    "plot_vdot",
+    "save_figures",
+]
+
+FIGURES = ("lyapunov", "errors", "forces", "positions")
+"""The PNG files :func:`save_figures` writes (``<name>.png``)."""
+
+
+def _pyplot() -> Any:
+    import matplotlib
+
+    if "matplotlib.pyplot" not in __import__("sys").modules:
+        matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _axes(ax: Any) -> Any:
+    if ax is not None:
+        return ax
+    _, new = _pyplot().subplots(figsize=(7.0, 3.5), layout="constrained")
+    return new
+
+
+def _axis_names(results: Results, count: int) -> list[str]:
+    axes = list(results.summary.get("axes") or [])
+    return axes if len(axes) == count else [str(i) for i in range(count)]
+
+
+def plot_lyapunov(results: Results, ax: Any = None) -> Any:
+    """V(t) of eq 14, the V that eq 20 predicts (``V0 + ∫ V̇_pred``), and the bound V ≤ V0."""
+    ax = _axes(ax)
+    t = results.t
+    ax.plot(t, results["V"], label="V (eq 14)", lw=1.8)
+    ax.plot(t, results["V_pred"], "--", label="V0 + ∫ V̇ of eq 20", lw=1.2)
+    v0 = results["V"][0]
+    if np.isfinite(v0):
+        ax.axhline(v0, color="0.5", ls=":", lw=1.0, label="bound V ≤ V0")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("V [J]")
+    verdict = results.summary.get("passed")
+    ax.set_title(f"Lyapunov function: certificate {'passed' if verdict else 'failed'}")
+    ax.legend(loc="upper right")
+    ax.grid(True, alpha=0.3)
+    return ax
+
+
+def plot_vdot(results: Results, ax: Any = None) -> Any:
+    """The numeric dV/dt along the run and the V̇ eq 20 predicts."""
+    ax = _axes(ax)
+    t = results.t
+    ax.plot(t, results["Vdot"], label="numeric dV/dt", lw=1.6)
+    ax.plot(t, results["Vdot_pred"], "--", label="eq 20 (+ extra dissipation)", lw=1.2)
+    ax.axhline(0.0, color="0.5", lw=0.8)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("V̇ [W]")
+    ax.legend(loc="lower right")
+    ax.grid(True, alpha=0.3)
+    return ax
+
+
+def plot_position_errors(results: Results, ax: Any = None) -> Any:
+    """|e1| and |e2| of eqs 9, 10 [m] on a log scale."""
+    ax = _axes(ax)
+    t = results.t
+    for prefix, label in (("e1", "|e1| leader"), ("e2", "|e2| follower (x2d of eq 16)")):
+        norm = np.linalg.norm(results.vector(prefix), axis=1)
+        ax.semilogy(t, np.maximum(norm, 1e-16), label=label)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("position error [m]")
+    ax.legend(loc="upper right")
+    ax.grid(True, which="both", alpha=0.3)
+    return ax
+
+
+def plot_force_errors(results: Results, ax: Any = None) -> Any:
+    """|e_f| = |F_c − F_d| of eq 11 [N] on a log scale."""
+    ax = _axes(ax)
+    norm = np.linalg.norm(results.vector("ef"), axis=1)
+    ax.semilogy(results.t, np.maximum(norm, 1e-16), color="C3", label="|e_f| = |F_c − F_d|")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("force error [N]")
+    ax.legend(loc="upper right")
+    ax.grid(True, which="both", alpha=0.3)
+    return ax
+
+
+def plot_forces(results: Results, ax: Any = None) -> Any:
+    """The sensor force F_c per task axis and the desired F_d (dashed) [N]."""
+    ax = _axes(ax)
+    fc = results.vector("Fc")
+    desired = results.summary.get("desired_force")
+    desired = np.full(fc.shape[1], np.nan) if desired is None else np.asarray(desired, dtype=float)
+    for i, name in enumerate(_axis_names(results, fc.shape[1])):
+        (line,) = ax.plot(results.t, fc[:, i], label=f"F_c {name}")
+        ax.axhline(desired[i], color=line.get_color(), ls="--", lw=1.0, label=f"F_d {name}")
+    if results.has("Fc_read"):
+        read = results.vector("Fc_read")
+        for i in range(read.shape[1]):
+            ax.plot(results.t, read[:, i], ":", lw=1.0, label=f"reading {i}")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("sensor force [N]")
+    ax.set_title("Internal force (tension positive)")
+    ax.legend(loc="best", fontsize="small")
+    ax.grid(True, alpha=0.3)
+    return ax
+
+
+def plot_positions(results: Results, ax: Any = None) -> Any:
+    """The end-effector positions per task axis with their targets (dashed) [m]."""
+    ax = _axes(ax)
+    targets = [
+        np.asarray(results.summary.get(key, []), dtype=float)
+        for key in ("leader_target", "follower_target")
+    ]
+    for arm, prefix in enumerate(("x1", "x2")):
+        x = results.vector(prefix)
+        for i, name in enumerate(_axis_names(results, x.shape[1])):
+            (line,) = ax.plot(results.t, x[:, i], label=f"{prefix} {name}")
+            if targets[arm].shape == (x.shape[1],):
+                ax.axhline(targets[arm][i], color=line.get_color(), ls="--", lw=1.0)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("position [m]")
+    ax.set_title("End-effectors (targets dashed)")
+    ax.legend(loc="best", fontsize="small")
+    ax.grid(True, alpha=0.3)
+    return ax
+
+
+def figures(results: Results) -> dict[str, Any]:
+    """The figures of :data:`FIGURES`, by name (matplotlib Figure objects)."""
+    plt = _pyplot()
+    out: dict[str, Any] = {}
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(7.5, 6.0), sharex=True, layout="constrained")
+    plot_lyapunov(results, top)
+    plot_vdot(results, bottom)
+    out["lyapunov"] = fig
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(7.5, 6.0), sharex=True, layout="constrained")
+    plot_position_errors(results, top)
+    plot_force_errors(results, bottom)
+    out["errors"] = fig
+    fig, ax = plt.subplots(figsize=(7.5, 4.0), layout="constrained")
+    plot_forces(results, ax)
+    out["forces"] = fig
+    fig, ax = plt.subplots(figsize=(7.5, 4.0), layout="constrained")
+    plot_positions(results, ax)
+    out["positions"] = fig
+    return out
+
+
+def save_figures(results: Results, directory: str | Path) -> list[Path]:
+    """Write the figures as ``<name>.png`` into ``directory``; returns their paths."""
+    plt = _pyplot()
+    folder = Path(directory)
+    paths = []
+    for name, fig in figures(results).items():
+        path = folder / f"{name}.png"
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        paths.append(path)
+    return paths

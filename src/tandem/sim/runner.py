@@ -1,0 +1,188 @@
+"""From a scenario to results: build, run the paper engine, certify.
+
+The certificate is :func:`tandem.stability.certify`'s; this module only collects its
+inputs (V, the predicted V̇ and the errors of eqs 9–11) from the trajectory.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+from scipy.integrate import cumulative_trapezoid
+
+from tandem._checks import FloatArray
+from tandem.control import Team
+from tandem.errors import ScenarioError
+from tandem.results import Results
+from tandem.scenario import Scenario, Setup
+from tandem.sim import _energy
+from tandem.sim.log import Trajectory
+from tandem.sim.paper import Disturbance, Solver, simulate
+from tandem.stability.certificate import certify
+from tandem.stability.lyapunov import numeric_vdot
+
+__all__ = ["run_scenario", "run_setup", "trajectory_columns"]
+
+
+def run_scenario(scenario: Scenario) -> Results:
+    """Run a checked scenario and certify the run.
+
+    Raises:
+        ScenarioError: the scenario asks for an engine that is not available.
+        SimulationError: the integrator failed.
+    """
+    if scenario.engine != "paper":
+        raise ScenarioError(
+            f'engine: the {scenario.engine!r} engine is not available yet; use engine = "paper"',
+            key="engine",
+        )
+    return run_setup(scenario.build())
+
+
+def run_setup(setup: Setup) -> Results:
+    """Run a built scenario (:meth:`Scenario.build`) with the paper engine."""
+    scenario = setup.scenario
+    solver = Solver(
+        method=scenario.solver.method, rtol=scenario.solver.rtol, atol=scenario.solver.atol
+    )
+    start = time.perf_counter()
+    trajectory = simulate(
+        setup.team,
+        setup.leader,
+        setup.follower,
+        setup.leader_state,
+        setup.follower_state,
+        duration=scenario.duration,
+        control_dt=scenario.control_dt,
+        discrete=scenario.discrete,
+        sensor_delay=scenario.sensor_delay,
+        disturbance=Disturbance(setup.disturbance_leader, setup.disturbance_follower),
+        solver=solver,
+    )
+    wall_time = time.perf_counter() - start
+    columns = trajectory_columns(setup.team, trajectory, joint_space=not scenario.is_point)
+    summary = _summary(setup, trajectory, columns)
+    summary["wall_time"] = wall_time
+    return Results(columns, summary)
+
+
+def _errors(team: Team, trajectory: Trajectory) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """e1, e2 (from the eq 16 target), e_f along the run (eqs 9–11)."""
+    e1 = trajectory.x1 - team.leader.target
+    e2 = trajectory.x2 - team.follower_target()
+    ef = trajectory.fc - team.desired_force
+    return e1, e2, ef
+
+
+def trajectory_columns(
+    team: Team, trajectory: Trajectory, *, joint_space: bool
+) -> dict[str, FloatArray]:
+    """The flat columns of ``timeseries.csv`` (see :mod:`tandem.results`)."""
+    t = trajectory.t
+    values = trajectory.V
+    finite = bool(np.isfinite(values).all()) and t.shape[0] >= 2
+    vdot = numeric_vdot(t, values) if finite else np.full(t.shape, np.nan)
+    v_pred = (
+        values[0] + cumulative_trapezoid(trajectory.Vdot_pred, t, initial=0.0)
+        if finite
+        else np.full(t.shape, np.nan)
+    )
+    columns: dict[str, FloatArray] = {
+        "t": t,
+        "V": values,
+        "Vdot": vdot,
+        "V_pred": v_pred,
+        "Vdot_pred": trajectory.Vdot_pred,
+    }
+    e1, e2, ef = _errors(team, trajectory)
+    vectors: list[tuple[str, FloatArray]] = [
+        ("x1", trajectory.x1), ("x2", trajectory.x2), ("v1", trajectory.v1), ("v2", trajectory.v2),
+        ("Fc", trajectory.fc),
+    ]  # fmt: skip
+    if not np.array_equal(trajectory.fc, trajectory.fc_measured):
+        vectors.append(("Fc_read", trajectory.fc_measured))
+    vectors += [("e1", e1), ("e2", e2), ("ef", ef)]
+    if joint_space:
+        vectors += [
+            ("q1", trajectory.q1), ("q2", trajectory.q2),
+            ("tau1", trajectory.tau1), ("tau2", trajectory.tau2),
+        ]  # fmt: skip
+    else:
+        vectors += [("f1", trajectory.tau1), ("f2", trajectory.tau2)]
+    for prefix, array in vectors:
+        for i in range(array.shape[1]):
+            columns[f"{prefix}_{i}"] = array[:, i]
+    return columns
+
+
+def _summary(
+    setup: Setup, trajectory: Trajectory, columns: dict[str, FloatArray]
+) -> dict[str, Any]:
+    scenario, team = setup.scenario, setup.team
+    e1, e2, ef = _errors(team, trajectory)
+    described: dict[str, Any] = {
+        "scenario": {
+            "name": scenario.name,
+            "description": scenario.description,
+            "engine": scenario.engine,
+            "model": scenario.arms.model,
+            "dof": team.dof,
+            "duration": scenario.duration,
+            "control_dt": scenario.control_dt,
+            "discrete": scenario.discrete,
+            "sensor_delay": scenario.sensor_delay,
+        },
+        "axes": list(setup.axes),
+        "leader_target": team.leader.target,
+        "follower_target": team.follower_target(),
+        "desired_force": team.desired_force,
+        "diverged": trajectory.diverged,
+        "t_end": float(trajectory.t[-1]),
+        "final_follower_error": float(np.linalg.norm(e2[-1])),
+    }
+    failures: list[str] = []
+    if trajectory.diverged:
+        failures.append(f"the state diverged; the run stopped at t = {trajectory.t[-1]:.6g} s")
+    if not _energy.proven(team) or trajectory.t.shape[0] < 2:
+        reason = (
+            "k_f is outside the proof (k_f ≤ −1): eq 14 is no Lyapunov function, there is "
+            "nothing to certify"
+            if not _energy.proven(team)
+            else "too few samples to certify"
+        )
+        failures.append(reason)
+        verdict: dict[str, Any] = {
+            "passed": False,
+            "certified": False,
+            "V0": None,
+            "V_final": None,
+            "max_Vdot": None,
+            "final_position_error": float(np.linalg.norm(e1[-1])),
+            "final_force_error": float(np.linalg.norm(ef[-1])),
+        }
+        return {**verdict, "failures": failures, **described}
+    tolerances = scenario.certificate
+    certificate = certify(
+        trajectory.t,
+        trajectory.V,
+        trajectory.Vdot_pred,
+        e1,
+        e2,
+        ef,
+        rtol=tolerances.rtol,
+        atol=tolerances.atol,
+        position_tol=tolerances.position_tol,
+        force_tol=tolerances.force_tol,
+        settle_fraction=tolerances.settle_fraction,
+    )
+    failures += certificate.failures
+    numbers = certificate.summary()
+    return {
+        **numbers,
+        "passed": bool(certificate.passed and not trajectory.diverged),
+        "certified": True,
+        "failures": failures,
+        **described,
+    }
