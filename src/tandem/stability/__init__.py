@@ -5,13 +5,20 @@
 - :func:`predicted_vdot` (eq 20 plus extra dissipation) and :func:`numeric_vdot`.
 - :func:`certify` → :class:`Certificate`: V non-increasing, the largest V̇, and
   convergence of e1, e2, e_f (the LaSalle step the paper leaves out).
+- :func:`prove` / :func:`derive` → :class:`ProofReport`: eq 14 → 15 → 20 with sympy,
+  for general n and explicit n = 1, 2, 3, under stated :class:`Premises`.
+- :mod:`tandem.stability.limits`: where "always stable" stops holding (kf ≤ −1, a
+  delayed force measurement, a sampled controller, a wrong payload) for the 1-D point
+  model: :func:`margins`, :func:`plot_limits`.
 
 The functions are pure and work on arrays, so any engine can call them.
 """
 
 from __future__ import annotations
 
+from tandem.stability import limits
 from tandem.stability.certificate import Certificate, certify
+from tandem.stability.limits import LinearLoop, margins, plot_limits
 from tandem.stability.lyapunov import (
     LyapunovTerms,
     damping_power,
@@ -27,21 +34,31 @@ from tandem.stability.lyapunov import (
     point_lyapunov,
     predicted_vdot,
 )
+from tandem.stability.proof import Premises, ProofReport, ProofStep, derive, prove
 
 __all__ = [
     "Certificate",
+    "LinearLoop",
     "LyapunovTerms",
+    "Premises",
+    "ProofReport",
+    "ProofStep",
     "certify",
     "damping_power",
+    "derive",
     "follower_damping_power",
     "follower_metric",
     "follower_target",
     "force_error",
     "kinetic_energy",
+    "limits",
     "lyapunov",
     "lyapunov_terms",
+    "margins",
     "null_space_damping_power",
     "numeric_vdot",
+    "plot_limits",
     "point_lyapunov",
     "predicted_vdot",
+    "prove",
 ]

@@ -32,7 +32,10 @@ class Certificate:
     (:func:`~tandem.stability.follower_target`); any other x2d contradicts F_d and e2 then
     settles at a constant, not at 0. So ``e2`` must be measured from the eq 16 target, and
     then e2 = e1 + ks⁻¹ e_f → 0 follows from e1 → 0 and e_f → 0 (eq 18). The certificate
-    checks all three norms over the last ``settle_fraction`` of the run.
+    checks all three norms over the last ``settle_fraction`` of the run, and also that V
+    itself has fallen to ``energy_rtol·V0`` there (``converged_energy``): V → 0 exactly when the
+    whole state converges, so this catches motion the errors cannot see, such as a
+    redundant arm's undamped null-space motion (e1, e2, e_f settle, V does not).
 
     **Why they converge (LaSalle; the step the paper skips).** V (eq 14) is positive
     definite and radially unbounded in (ė1, e1, ė2, e_f) — for kp, ks SPD and kf > −1 — and
@@ -58,11 +61,13 @@ class Certificate:
       gravity compensation with the wrong payload (``tandem.stability.limits``).
 
     Attributes:
-        passed: V non-increasing, predicted V̇ ≤ 0, and all errors converged.
+        passed: V non-increasing, predicted V̇ ≤ 0, the errors converged and V fell to
+            ``energy_rtol·V0`` (or ``atol``).
         V_nonincreasing: ``max_rise ≤ rise_tolerance``.
         vdot_nonpositive: the predicted V̇ (eq 20 with its extra terms) was ≤ 0 throughout.
-        converged: e1, e2 and e_f all converged.
+        converged: e1, e2, e_f and V all converged.
         converged_e1, converged_e2, converged_ef: ``tail_* ≤`` its tolerance.
+        converged_energy: ``tail_energy ≤ energy_tolerance``.
         V0, V_final: V at the first and last samples [J].
         max_rise: the largest rise of V above its running minimum, ``max_j (V_j −
             min_{i≤j} V_i)`` [J]: it also catches a slow creep over many samples.
@@ -74,7 +79,9 @@ class Certificate:
         final_e1, final_e2: ``|e1|``, ``|e2|`` at the last sample [m].
         final_ef: ``|e_f|`` at the last sample [N].
         tail_e1, tail_e2, tail_ef: the largest norms over the settling window.
+        tail_energy: the largest V over the settling window [J].
         position_tol [m], force_tol [N]: the convergence tolerances.
+        energy_tolerance: ``max(energy_rtol·|V0|, atol)`` [J].
         settle_time: the start of the settling window [s].
         duration: t_end − t_0 [s]; samples: the number of samples.
     """
@@ -86,6 +93,7 @@ class Certificate:
     converged_e1: bool
     converged_e2: bool
     converged_ef: bool
+    converged_energy: bool
     V0: float
     V_final: float
     max_rise: float
@@ -99,8 +107,10 @@ class Certificate:
     tail_e1: float
     tail_e2: float
     tail_ef: float
+    tail_energy: float
     position_tol: float
     force_tol: float
+    energy_tolerance: float
     settle_time: float
     duration: float
     samples: int
@@ -126,6 +136,11 @@ class Certificate:
                     f"|{name}| is {value:.3g} {unit} after t = {self.settle_time:.3g} s, above "
                     f"the tolerance {tol:.3g} {unit}"
                 )
+        if not self.converged_energy:
+            reasons.append(
+                f"V is still {self.tail_energy:.3g} J after t = {self.settle_time:.3g} s (V0 = "
+                f"{self.V0:.3g} J), above {self.energy_tolerance:.3g} J: something still moves"
+            )
         return reasons
 
     def summary(self) -> dict[str, bool | float | int]:
@@ -170,6 +185,7 @@ def certify(
     atol: float = 1e-9,
     position_tol: float = 1e-3,
     force_tol: float = 1e-2,
+    energy_rtol: float = 1e-2,
     settle_fraction: float = 0.05,
 ) -> Certificate:
     """Check eq 20 and convergence along one sampled trajectory.
@@ -187,6 +203,8 @@ def certify(
             minimum by at most ``rtol·|V0| + atol``.
         position_tol: convergence tolerance on |e1| and |e2| [m].
         force_tol: convergence tolerance on |e_f| [N].
+        energy_rtol: V must fall to ``energy_rtol·|V0|`` (or ``atol``) in the settling
+            window [-].
         settle_fraction: the final fraction of the run (0 < f ≤ 1) over which the errors
             must stay within their tolerances (at least the last sample), so that an
             oscillation that happens to cross zero at the end does not pass.
@@ -205,6 +223,7 @@ def certify(
     abs_tol = positive(atol, "atol", allow_zero=True)
     pos_tol = positive(position_tol, "position_tol")
     frc_tol = positive(force_tol, "force_tol")
+    energy_rel = positive(energy_rtol, "energy_rtol")
     fraction = positive(settle_fraction, "settle_fraction")
     if fraction > 1.0:
         raise InputError(f"settle_fraction must be in (0, 1], got {fraction}")
@@ -221,11 +240,14 @@ def certify(
     norms2 = np.linalg.norm(err2, axis=1)
     normsf = np.linalg.norm(errf, axis=1)
     tail_e1, tail_e2, tail_ef = (float(n[tail].max()) for n in (norms1, norms2, normsf))
+    tail_v = float(values[tail].max())
+    energy_tolerance = max(energy_rel * abs(float(values[0])), abs_tol)
 
     nonincreasing = max_rise <= rise_tolerance
     nonpositive = float(predicted.max()) <= abs_tol
     ok1, ok2, okf = tail_e1 <= pos_tol, tail_e2 <= pos_tol, tail_ef <= frc_tol
-    converged = ok1 and ok2 and okf
+    ok_v = tail_v <= energy_tolerance
+    converged = ok1 and ok2 and okf and ok_v
     return Certificate(
         passed=bool(nonincreasing and nonpositive and converged),
         V_nonincreasing=bool(nonincreasing),
@@ -234,6 +256,7 @@ def certify(
         converged_e1=bool(ok1),
         converged_e2=bool(ok2),
         converged_ef=bool(okf),
+        converged_energy=bool(ok_v),
         V0=float(values[0]),
         V_final=float(values[-1]),
         max_rise=max_rise,
@@ -247,8 +270,10 @@ def certify(
         tail_e1=tail_e1,
         tail_e2=tail_e2,
         tail_ef=tail_ef,
+        tail_energy=tail_v,
         position_tol=pos_tol,
         force_tol=frc_tol,
+        energy_tolerance=energy_tolerance,
         settle_time=settle_time,
         duration=float(t[-1] - t[0]),
         samples=int(count),
