@@ -16,7 +16,8 @@ dotted name of the bad key, e.g. ``leader.kp``. The format::
     leader_mass = 2.0         # "point" only: D1 [kg], a scalar or a dof×dof SPD matrix
     follower_mass = 3.0       # "point" only: D2 [kg]
     # arms only: leader_base, follower_base ([m], the follower faces the leader),
-    # ee_frame and locked_joints (URDF), null_damping [N·m·s/rad]
+    # axes (the task's world axes, e.g. ["x", "z"]; default: the model's translational
+    # task rows), ee_frame and locked_joints (URDF), null_damping [N·m·s/rad]
     [leader]
     kp = 100.0                # [N/m], scalar or SPD matrix
     kv = 20.0                 # [N·s/m]
@@ -106,6 +107,9 @@ class ArmsSection(_Section):
     follower_mass: Annotated[Number | Matrix | None, _field(_GAIN)] = None
     leader_base: Annotated[Vector | None, _field("a list of 3 numbers [m]")] = None
     follower_base: Annotated[Vector | None, _field("a list of 3 numbers [m]")] = None
+    axes: Annotated[
+        list[Literal["x", "y", "z"]] | None, _field('a list of world axes, e.g. ["x", "z"]')
+    ] = None
     ee_frame: Annotated[str | None, _field("a frame name")] = None
     locked_joints: Annotated[list[str] | None, _field("a list of joint names")] = None
     null_damping: Annotated[Number, _field(_NUMBER)] = 1.0
@@ -297,7 +301,8 @@ def _from_pydantic(exc: ValidationError) -> ScenarioError:
     if error["type"] == "missing":
         return ScenarioError(f"{key}: missing (a required key)", key=key)
     if error["type"] in ("literal_error",) or expected is None:
-        return ScenarioError(f"{key}: {error['msg'].lower()}", key=key)
+        msg = str(error["msg"])
+        return ScenarioError(f"{key}: {msg[:1].lower()}{msg[1:]}", key=key)
     got = error.get("input")
     return ScenarioError(f"{key}: must be {expected}, got {got!r:.60}", key=key)
 
@@ -365,8 +370,21 @@ def _required_vec(value: ArrayLike, size: int, key: str) -> FloatArray:
         return _checks.vector(value, size, key)
 
 
+def _robot_axes(scenario: Scenario) -> tuple[int, ...] | None:
+    """The task rows a scenario asks for (``[arms] axes``), or None for the model's own."""
+    axes = scenario.arms.axes
+    if axes is None:
+        return None
+    if not axes or len(set(axes)) != len(axes):
+        raise _bad("arms.axes", f"must name distinct world axes, got {axes}")
+    return tuple(sorted("xyz".index(a) for a in axes))
+
+
 def _robot_dof(scenario: Scenario) -> int:
     """The task dimensions of a joint-space model, loading nothing but the catalogue."""
+    rows = _robot_axes(scenario)
+    if rows is not None:
+        return len(rows)
     return 2 if scenario.arms.model == "planar2" else 3
 
 
@@ -399,14 +417,24 @@ def _check_times(scenario: Scenario) -> None:
         raise _bad("certificate.settle_fraction", f"must be in (0, 1], got {cert.settle_fraction}")
 
 
+def _unknown_model(model: str) -> ScenarioError:
+    return _bad(
+        "arms.model",
+        f"unknown model {model!r}: use one of {', '.join(MODELS)} or the path of an existing "
+        ".urdf file",
+    )
+
+
 def _dof(scenario: Scenario) -> int:
     arms = scenario.arms
+    if arms.model not in MODELS and not arms.model.lower().endswith(".urdf"):
+        raise _unknown_model(arms.model)
     if scenario.is_point:
         if arms.dof is None:
             raise _bad("arms.dof", 'missing: model = "point" needs the task dimension, 1..6')
         if not 1 <= arms.dof <= 6:
             raise _bad("arms.dof", f"must be between 1 and 6, got {arms.dof}")
-        for name in ("leader_base", "follower_base", "ee_frame", "locked_joints"):
+        for name in ("leader_base", "follower_base", "axes", "ee_frame", "locked_joints"):
             if getattr(arms, name) is not None:
                 raise _bad(f"arms.{name}", 'only applies to joint-space arms, not model = "point"')
         return arms.dof
@@ -533,12 +561,8 @@ def _load_arm(scenario: Scenario, base: FloatArray) -> Any:
         path = Path(arms.model).expanduser()
         if not path.is_absolute() and scenario.source is not None:
             path = Path(scenario.source) / path
-        if path.suffix.lower() != ".urdf" or not path.is_file():
-            raise _bad(
-                "arms.model",
-                f"unknown model {arms.model!r}: use one of {', '.join(MODELS)} or the path "
-                "of an existing .urdf file",
-            )
+        if not path.is_file():
+            raise _unknown_model(arms.model)
         if arms.ee_frame is None:
             raise _bad("arms.ee_frame", "missing: a URDF model needs its end-effector frame")
     with _key("arms.ee_frame"):
@@ -557,8 +581,9 @@ def _build_arms(scenario: Scenario, dof: int) -> Setup:
     )
     model1 = _load_arm(scenario, facing_base(base1, facing=False))
     model2 = _load_arm(scenario, facing_base(base2, facing=True))
-    with _key("arms.model"):
-        leader, follower = JointArm(model1), JointArm(model2)
+    rows = _robot_axes(scenario)
+    with _key("arms.model" if rows is None else "arms.axes"):
+        leader, follower = JointArm(model1, rows), JointArm(model2, rows)
     if leader.dof != dof:
         raise _bad("arms.model", f"has {leader.dof} translational task rows; expected {dof}")
     team = _team(scenario, dof, None)

@@ -1,0 +1,130 @@
+"""The command line: tandem simulate and tandem demo."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from tandem.cli import app, demo_scenario_text
+from test_scenario import BAD_CASES, POINT, bad_text, edited
+
+ROOT = Path(__file__).resolve().parents[1]
+runner = CliRunner()
+SHORT = POINT.replace("duration = 10.0", "duration = 1.0")
+
+
+def _write(tmp_path: Path, text: str, name: str = "s.toml") -> Path:
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def test_simulate_writes_the_results(tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    result = runner.invoke(app, ["simulate", str(_write(tmp_path, SHORT)), "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    names = sorted(p.name for p in out.iterdir())
+    assert names == [
+        "errors.png",
+        "forces.png",
+        "lyapunov.png",
+        "positions.png",
+        "summary.json",
+        "timeseries.csv",
+    ]
+    header = (out / "timeseries.csv").read_text().splitlines()[0].split(",")
+    for column in ("t", "V", "Vdot", "x1_0", "x2_0", "Fc_0"):
+        assert column in header
+    summary = json.loads((out / "summary.json").read_text())
+    for key in ("passed", "V0", "V_final", "max_Vdot", "final_position_error", "final_force_error"):
+        assert key in summary
+    table = np.loadtxt(out / "timeseries.csv", delimiter=",", skiprows=1)
+    assert table.shape == (1001, len(header))
+
+
+def test_simulate_exits_0_when_the_certificate_fails(tmp_path: Path) -> None:
+    """A completed run exits 0; summary.json carries the verdict (here: not converged)."""
+    text = SHORT.replace("duration = 1.0", "duration = 0.2")
+    out = tmp_path / "out"
+    result = runner.invoke(app, ["simulate", str(_write(tmp_path, text)), "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["passed"] is False
+    assert summary["failures"]
+
+
+def test_simulate_an_unproven_gain_completes_and_fails(tmp_path: Path) -> None:
+    text = edited(edited(SHORT, "follower", "kf", "-2.0"), "follower", "unproven", "true")
+    out = tmp_path / "out"
+    result = runner.invoke(app, ["simulate", str(_write(tmp_path, text)), "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["passed"] is False and summary["V0"] is None
+
+
+@pytest.mark.parametrize("name", sorted(BAD_CASES))
+def test_bad_key_exits_2_with_one_line(name: str, tmp_path: Path) -> None:
+    text, key = bad_text(name)
+    out = tmp_path / "out"
+    result = runner.invoke(app, ["simulate", str(_write(tmp_path, text)), "--out", str(out)])
+    assert result.exit_code == 2
+    lines = result.output.strip().splitlines()
+    assert len(lines) == 1, result.output
+    assert lines[0].startswith(f"error: {key}: ")
+    assert not out.exists()  # nothing half-written
+
+
+def test_mujoco_engine_exits_2_clearly(tmp_path: Path) -> None:
+    text = edited(SHORT, "", "engine", '"mujoco"')
+    result = runner.invoke(
+        app, ["simulate", str(_write(tmp_path, text)), "--out", str(tmp_path / "o")]
+    )
+    assert result.exit_code == 2
+    lines = result.output.strip().splitlines()
+    assert len(lines) == 1
+    assert "mujoco" in lines[0] and "not available yet" in lines[0]
+
+
+def test_missing_file_and_bad_toml_exit_2(tmp_path: Path) -> None:
+    result = runner.invoke(
+        app, ["simulate", str(tmp_path / "nope.toml"), "--out", str(tmp_path / "o")]
+    )
+    assert result.exit_code == 2
+    assert len(result.output.strip().splitlines()) == 1
+    result = runner.invoke(
+        app, ["simulate", str(_write(tmp_path, "engine = ")), "--out", str(tmp_path / "o")]
+    )
+    assert result.exit_code == 2
+    assert "not valid TOML" in result.output
+
+
+def test_demo_runs_and_reports(tmp_path: Path) -> None:
+    out = tmp_path / "demo"
+    result = runner.invoke(app, ["demo", "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    assert "certificate PASSED" in result.output
+    assert str(out) in result.output
+    assert (out / "lyapunov.png").is_file()
+    assert json.loads((out / "summary.json").read_text())["passed"] is True
+
+
+def test_packaged_demo_is_the_repository_demo() -> None:
+    assert demo_scenario_text() == (ROOT / "scenarios" / "demo.toml").read_text()
+
+
+def test_console_script_entry_point(tmp_path: Path) -> None:
+    """`python -m tandem.cli` is the same program as the `tandem` console script."""
+    path = _write(tmp_path, edited(SHORT, "leader", "kp", "-1.0"))
+    proc = subprocess.run(
+        [sys.executable, "-m", "tandem.cli", "simulate", str(path), "--out", str(tmp_path / "o")],
+        capture_output=True, text=True, check=False,
+    )  # fmt: skip
+    assert proc.returncode == 2
+    assert proc.stderr.strip() == "error: leader.kp: must be positive, got -1.0"
+    assert proc.stdout == ""

@@ -1,0 +1,244 @@
+"""tandem.control: the laws of eqs 3 and 4, the sensor, gain rules, torques."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import tandem.control as control
+from tandem.control import ArmFeedback, Follower, Leader, Sensor, Team, task_torque
+from tandem.errors import GainError, InputError, ShapeError
+from tandem.robots import load
+
+
+def test_public_api_is_pinned() -> None:
+    assert sorted(control.__all__) == sorted(
+        [
+            "FOLLOWER_GAIN_RULE",
+            "ArmFeedback",
+            "Follower",
+            "Leader",
+            "Sensor",
+            "Team",
+            "null_damping_torque",
+            "nullspace_projector",
+            "self_motion",
+            "task_torque",
+        ]
+    )
+    for name in control.__all__:
+        assert getattr(control, name) is not None
+
+
+# --- the laws ---------------------------------------------------------------------------
+
+
+def test_leader_law_is_eq3_with_feedforward() -> None:
+    """T1 = J1ᵀ[kp(x1d − x1) − kv ẋ1 − F_d] + G1, here with J = I and G = 0."""
+    leader = Leader(100.0, 20.0, [0.2])
+    force = leader.force([0.05], [0.3], [10.0])
+    assert force == pytest.approx([100.0 * 0.15 - 20.0 * 0.3 - 10.0])
+    assert leader.feedforward(np.array([10.0])) == pytest.approx([-10.0])
+
+
+def test_follower_law_is_eq4_with_feedforward() -> None:
+    """T2 = J2ᵀ[kf(F_d − F_c) + F_d] + G2."""
+    follower = Follower(0.5, [10.0])
+    assert follower.force([4.0], [123.0]) == pytest.approx([0.5 * 6.0 + 10.0])
+    assert follower.feedforward == pytest.approx([10.0])
+    assert follower.damping is None  # off by default: it is not in the paper
+
+
+def test_follower_damping_is_optional_and_opposes_velocity() -> None:
+    follower = Follower(0.5, [10.0], damping=3.0)
+    assert follower.force([10.0], [2.0]) == pytest.approx([10.0 - 6.0])
+
+
+def test_matrix_gains_act_as_matrices() -> None:
+    kp = np.array([[100.0, 10.0], [10.0, 50.0]])
+    leader = Leader(kp, 5.0, [0.0, 0.0])
+    force = leader.force([-0.1, 0.2], [0.0, 0.0], [0.0, 0.0])
+    assert force == pytest.approx(kp @ [0.1, -0.2])
+
+
+def test_sensor_is_tension_positive() -> None:
+    sensor = Sensor(1000.0, 0.5)
+    assert sensor.measure([0.0], [0.51]) == pytest.approx([10.0])  # stretched
+    assert sensor.measure([0.0], [0.49]) == pytest.approx([-10.0])  # compressed
+
+
+def test_scalar_length_lies_on_the_first_axis() -> None:
+    sensor = Sensor(1000.0, 0.3)
+    assert sensor.length_vector(3) == pytest.approx([0.3, 0.0, 0.0])
+    assert sensor.measure([0.0, 0.0, 0.0], [0.3, 0.0, 0.01]) == pytest.approx([0.0, 0.0, 10.0])
+
+
+def test_vector_length_and_matrix_stiffness() -> None:
+    stiffness = np.array([[1000.0, 100.0], [100.0, 500.0]])
+    sensor = Sensor(stiffness, [0.3, 0.1])
+    x1, x2 = np.array([0.1, 0.2]), np.array([0.45, 0.25])
+    assert sensor.measure(x1, x2) == pytest.approx(stiffness @ (x2 - x1 - [0.3, 0.1]))
+    with pytest.raises(ShapeError):
+        sensor.measure([0.0], [0.0])
+
+
+def test_rest_offset_is_eq16_with_length() -> None:
+    sensor = Sensor(1000.0, 0.5)
+    assert sensor.rest_offset([10.0]) == pytest.approx([0.51])
+
+
+def test_team_follower_target_and_errors() -> None:
+    team = Team(Leader(100.0, 20.0, [0.2]), Follower(0.5, [10.0]), Sensor(1000.0, 0.5))
+    assert team.follower_target() == pytest.approx([0.71])
+    e1, e2, ef = team.errors([0.25], [0.7])
+    assert e1 == pytest.approx([0.05])
+    assert e2 == pytest.approx([-0.01])
+    assert ef == pytest.approx([1000.0 * (0.7 - 0.25 - 0.5) - 10.0])
+    assert ef == pytest.approx(-1000.0 * (e1 - e2))  # eq 18
+
+
+def test_team_point_forces_give_eqs_7_8() -> None:
+    """With the sensor force +F_c on the leader and −F_c on the follower, the forces of
+    the two laws add up to the right-hand sides of eqs 7 and 8."""
+    kp, kv, kf, ks, length, fd, x1d = 100.0, 20.0, 0.5, 1000.0, 0.5, 10.0, 0.2
+    team = Team(Leader(kp, kv, [x1d]), Follower(kf, [fd]), Sensor(ks, length))
+    x1, v1, x2, v2 = 0.05, 0.3, 0.6, -0.2
+    f1, f2 = team.forces([x1], [v1], [x2], [v2])
+    fc = ks * (x2 - x1 - length)
+    # eq 7: D1 ẍ1 + kv ẋ1 + kp (x1 − x1d) = −(F_d − F_c)
+    assert (f1 + fc)[0] == pytest.approx(-kv * v1 - kp * (x1 - x1d) - (fd - fc))
+    # eq 8: D2 ẍ2 − kf (F_d − F_c) = F_d − F_c
+    assert (f2 - fc)[0] == pytest.approx(kf * (fd - fc) + (fd - fc))
+
+
+def test_team_rejects_mismatched_dimensions() -> None:
+    with pytest.raises(ShapeError):
+        Team(Leader(1.0, 1.0, [0.0, 0.0]), Follower(0.5, [1.0]), Sensor(10.0, 0.1))
+    with pytest.raises(ShapeError):
+        Team(Leader(1.0, 1.0, [0.0]), Follower(0.5, [1.0]), Sensor(10.0, [0.1, 0.0]))
+
+
+# --- gain rules -------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("bad", [0.0, -1.0, [[1.0, 2.0], [2.0, 1.0]], [[1.0, 0.5], [0.0, 1.0]]])
+def test_leader_gains_must_be_spd(bad: object) -> None:
+    with pytest.raises(GainError):
+        Leader(bad, 1.0, [0.0, 0.0])  # type: ignore[arg-type]
+    with pytest.raises(GainError):
+        Leader(1.0, bad, [0.0, 0.0])  # type: ignore[arg-type]
+
+
+def test_sensor_stiffness_must_be_spd() -> None:
+    with pytest.raises(GainError):
+        Sensor(-5.0, 0.1)
+
+
+@pytest.mark.parametrize("kf", [-1.0, -1.5, -10.0])
+def test_kf_at_or_below_minus_one_is_rejected(kf: float) -> None:
+    with pytest.raises(GainError, match="> -1"):
+        Follower(kf, [1.0])
+
+
+def test_kf_below_minus_one_needs_the_opt_in() -> None:
+    follower = Follower(-1.5, [1.0], unproven=True)
+    assert follower.kf_scalar == pytest.approx(-1.5)
+
+
+def test_multiple_of_identity_counts_as_scalar() -> None:
+    follower = Follower(0.7 * np.eye(3), [1.0, 0.0, 0.0])
+    assert follower.kf_scalar == pytest.approx(0.7)
+    follower.check_mass(None)  # fine for a configuration-dependent D2
+    with pytest.raises(GainError):
+        Follower(-2.0 * np.eye(2), [1.0, 0.0])
+
+
+def test_matrix_kf_needs_a_constant_mass() -> None:
+    follower = Follower(np.diag([0.5, 2.0]), [1.0, 0.0])
+    assert follower.kf_scalar is None
+    with pytest.raises(GainError, match="configuration"):
+        follower.check_mass(None)
+
+
+def test_matrix_kf_with_constant_mass_keeps_the_weight_spd() -> None:
+    follower = Follower(np.diag([0.5, 2.0]), [1.0, 0.0])
+    follower.check_mass(np.diag([2.0, 3.0]))  # (I + kf)⁻¹ D2 diagonal and positive
+    with pytest.raises(GainError, match="symmetric"):
+        follower.check_mass(np.array([[2.0, 1.0], [1.0, 2.0]]))  # (I + kf)⁻¹ D2 not symmetric
+
+
+def test_matrix_kf_with_negative_eigenvalue_below_minus_one_is_rejected() -> None:
+    follower = Follower(np.diag([0.5, -1.5]), [1.0, 0.0])
+    with pytest.raises(GainError):
+        follower.check_mass(np.eye(2))
+
+
+def test_follower_damping_must_be_psd() -> None:
+    with pytest.raises(GainError):
+        Follower(0.5, [1.0], damping=-1.0)
+    with pytest.raises(GainError):
+        Follower(0.5, [1.0, 0.0], damping=[[1.0, 0.0], [0.0, -1.0]])
+    Follower(0.5, [1.0, 0.0], damping=[[1.0, 0.0], [0.0, 0.0]])
+
+
+def test_null_damping_must_be_nonnegative() -> None:
+    with pytest.raises(InputError):
+        Leader(1.0, 1.0, [0.0], null_damping=-1.0)
+
+
+# --- torques ------------------------------------------------------------------------------
+
+
+def _feedback(arm_name: str, seed: int) -> tuple[object, ArmFeedback]:
+    arm = load(arm_name)
+    rng = np.random.default_rng(seed)
+    q = arm.random_configuration(rng)
+    qd = rng.standard_normal(arm.nv)
+    dyn = arm.dynamics(q, qd)
+    rows = [0, 2] if arm_name == "planar2" else [0, 1, 2]
+    jac = dyn.jacobian[rows]
+    fb = ArmFeedback(
+        position=dyn.ee_pose[:3, 3][rows],
+        velocity=jac @ qd,
+        jacobian=jac,
+        gravity=dyn.gravity,
+        mass=dyn.mass,
+        joint_velocity=qd,
+    )
+    return arm, fb
+
+
+def test_point_feedback_maps_force_to_itself() -> None:
+    fb = ArmFeedback.point([0.1, 0.2], [0.0, 1.0], np.eye(2) * 2.0)
+    leader = Leader(10.0, 1.0, [0.0, 0.0])
+    assert leader.torque(fb, [0.0, 0.0]) == pytest.approx(
+        leader.force([0.1, 0.2], [0.0, 1.0], [0.0, 0.0])
+    )
+
+
+def test_torque_is_jacobian_transpose_plus_gravity() -> None:
+    _, fb = _feedback("planar2", 1)
+    force = np.array([3.0, -2.0])
+    assert task_torque(fb, force, 5.0) == pytest.approx(fb.jacobian.T @ force + fb.gravity)
+
+
+@pytest.mark.parametrize("arm_name", ["panda", "ur5"])
+def test_null_space_damping_neither_moves_the_task_nor_adds_energy(arm_name: str) -> None:
+    for seed in range(5):
+        _, fb = _feedback(arm_name, seed)
+        assert fb.redundancy > 0
+        tau_null = control.null_damping_torque(fb, 2.0)
+        # dynamically consistent: no task acceleration, J D⁻¹ τ_null = 0
+        task_accel = fb.jacobian @ np.linalg.solve(fb.mass, tau_null)
+        assert np.abs(task_accel).max() < 1e-8 * max(1.0, np.abs(tau_null).max())
+        # it removes power k |N q̇|² ≥ 0
+        power = float(fb.joint_velocity @ tau_null)
+        motion = control.self_motion(fb)
+        assert power == pytest.approx(-2.0 * float(motion @ motion), rel=1e-8, abs=1e-12)
+        assert power <= 1e-12
+
+
+def test_square_arm_has_no_null_space() -> None:
+    _, fb = _feedback("planar2", 3)
+    assert control.nullspace_projector(fb) is None
+    assert control.null_damping_torque(fb, 1.0) == pytest.approx([0.0, 0.0])

@@ -1,0 +1,243 @@
+"""Scenario files: parsing, consistency checks, one ScenarioError naming each bad key."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tandem.errors import ScenarioError
+from tandem.scenario import load_scenario, parse_scenario
+from tandem.sim.runner import run_scenario
+
+ROOT = Path(__file__).resolve().parents[1]
+POINT = (ROOT / "scenarios" / "point1d.toml").read_text()
+DEMO = (ROOT / "scenarios" / "demo.toml").read_text()
+
+
+def edited(text: str, section: str, key: str, value: str | None) -> str:
+    """``text`` with ``key`` of ``[section]`` ("" = top level) set to the TOML ``value``,
+    or removed when ``value`` is None."""
+    lines = text.splitlines()
+    current, start, found = "", 0 if section == "" else None, None
+    for index, line in enumerate(lines):
+        stripped = line.strip()
+        if stripped.startswith("[") and stripped.endswith("]"):
+            current = stripped.strip("[]").strip()
+            if current == section:
+                start = index + 1
+            continue
+        if current == section and stripped.split("=")[0].strip() == key and "=" in stripped:
+            found = index
+            break
+    if start is None:
+        lines += [f"[{section}]"]
+        start = len(lines)
+    if found is not None:
+        if value is None:
+            del lines[found]
+        else:
+            lines[found] = f"{key} = {value}"
+    elif value is not None:
+        lines.insert(start, f"{key} = {value}")
+    return "\n".join(lines) + "\n"
+
+
+# (base text, section, key, new TOML value or None to delete, the key the error must name)
+BAD_CASES = {
+    "kp-negative": (POINT, "leader", "kp", "-100.0", "leader.kp"),
+    "kp-string": (POINT, "leader", "kp", '"stiff"', "leader.kp"),
+    "kp-unknown-key": (POINT, "leader", "kq", "100.0", "leader.kq"),
+    "kv-zero": (POINT, "leader", "kv", "0.0", "leader.kv"),
+    "target-missing": (POINT, "leader", "target", None, "leader.target"),
+    "target-length": (POINT, "leader", "target", "[0.2, 0.1]", "leader.target"),
+    "kf-minus-one": (POINT, "follower", "kf", "-1.0", "follower.kf"),
+    "kf-bool": (POINT, "follower", "kf", "true", "follower.kf"),
+    "desired-force-length": (
+        POINT,
+        "follower",
+        "desired_force",
+        "[1.0, 2.0]",
+        "follower.desired_force",
+    ),
+    "damping-negative": (POINT, "follower", "damping", "-1.0", "follower.damping"),
+    "stiffness-zero": (POINT, "sensor", "stiffness", "0.0", "sensor.stiffness"),
+    "length-length": (POINT, "sensor", "length", "[0.5, 0.1]", "sensor.length"),
+    "initial-leader-missing": (POINT, "initial", "leader", None, "initial.leader"),
+    "initial-follower-string": (POINT, "initial", "follower", '"here"', "initial.follower"),
+    "initial-q-on-point": (POINT, "initial", "q_leader", "[0.1]", "initial.q_leader"),
+    "duration-negative": (POINT, "", "duration", "-1.0", "duration"),
+    "control-dt-zero": (POINT, "", "control_dt", "0.0", "control_dt"),
+    "control-dt-too-long": (POINT, "", "control_dt", "20.0", "control_dt"),
+    "engine-unknown": (POINT, "", "engine", '"ode"', "engine"),
+    "engine-missing": (POINT, "", "engine", None, "engine"),
+    "top-level-typo": (POINT, "", "durration", "1.0", "durration"),
+    "sensor-delay-continuous": (POINT, "", "sensor_delay", "0.002", "sensor_delay"),
+    "model-unknown": (POINT, "arms", "model", '"robotx"', "arms.model"),
+    "dof-too-large": (POINT, "arms", "dof", "7", "arms.dof"),
+    "dof-float": (POINT, "arms", "dof", "1.5", "arms.dof"),
+    "leader-mass-negative": (POINT, "arms", "leader_mass", "-2.0", "arms.leader_mass"),
+    "follower-mass-shape": (
+        POINT,
+        "arms",
+        "follower_mass",
+        "[[3.0, 0.0], [0.0, 3.0]]",
+        "arms.follower_mass",
+    ),
+    "follower-mass-missing": (POINT, "arms", "follower_mass", None, "arms.follower_mass"),
+    "base-on-point": (POINT, "arms", "leader_base", "[0.0, 0.0, 0.0]", "arms.leader_base"),
+    "solver-method": (POINT, "solver", "method", '"Euler"', "solver.method"),
+    "certificate-tolerance": (
+        POINT,
+        "certificate",
+        "position_tol",
+        "0.0",
+        "certificate.position_tol",
+    ),
+    "planar2-mass": (DEMO, "arms", "leader_mass", "2.0", "arms.leader_mass"),
+    "planar2-dof": (DEMO, "arms", "dof", "3", "arms.dof"),
+    "planar2-unreachable": (DEMO, "initial", "leader", "[5.0, 5.0]", "initial.leader"),
+    "planar2-base-length": (DEMO, "arms", "follower_base", "[1.2, 0.0]", "arms.follower_base"),
+    "planar2-q-length": (DEMO, "initial", "q_follower", "[0.1, 0.2, 0.3]", "initial.q_follower"),
+    "planar2-axes": (DEMO, "arms", "axes", '["x", "w"]', "arms.axes"),
+    "axes-on-point": (POINT, "arms", "axes", '["x"]', "arms.axes"),
+    "urdf-missing": (DEMO, "arms", "model", '"nowhere.urdf"', "arms.model"),
+}
+
+
+def bad_text(name: str) -> tuple[str, str]:
+    """The scenario text of a bad case and the key its error must name."""
+    base, section, key, value, expected = BAD_CASES[name]
+    return edited(base, section, key, value), expected
+
+
+def test_the_shipped_scenarios_parse() -> None:
+    for path in sorted((ROOT / "scenarios").glob("*.toml")):
+        scenario = load_scenario(path)
+        assert scenario.engine == "paper"
+
+
+def test_issue_example_builds_the_right_team() -> None:
+    setup = parse_scenario(POINT).build()
+    assert setup.team.leader.target == pytest.approx([0.2])
+    assert setup.team.follower_target() == pytest.approx([0.71])
+    assert setup.leader_state == pytest.approx([0.0, 0.0])
+    assert setup.follower_state == pytest.approx([0.5, 0.0])
+
+
+def _edits(text: str, changes: list[tuple[str, str, str]]) -> str:
+    for section, key, value in changes:
+        text = edited(text, section, key, value)
+    return text
+
+
+# the issue's example in two task dimensions
+POINT_2D = _edits(
+    POINT.replace("dof = 1", "dof = 2"),
+    [
+        ("leader", "target", "[0.2, 0.0]"),
+        ("follower", "desired_force", "[10.0, 0.0]"),
+        ("initial", "leader", "[0.0, 0.0]"),
+        ("initial", "follower", "[0.5, 0.0]"),
+    ],
+)
+
+
+def test_matrix_entries_and_vector_length() -> None:
+    text = _edits(
+        POINT_2D,
+        [
+            ("arms", "leader_mass", "[[2.0, 0.1], [0.1, 1.0]]"),
+            ("leader", "kp", "[[100.0, 0.0], [0.0, 50.0]]"),
+            ("follower", "kf", "[[0.5, 0.0], [0.0, 2.0]]"),
+            ("sensor", "length", "[0.5, 0.05]"),
+        ],
+    )
+    setup = parse_scenario(text).build()
+    assert setup.team.leader.kp == pytest.approx(np.diag([100.0, 50.0]))
+    assert setup.team.sensor.length_vector(2) == pytest.approx([0.5, 0.05])
+
+
+def test_matrix_kf_must_keep_the_weight_spd() -> None:
+    text = _edits(
+        POINT_2D,
+        [
+            ("arms", "follower_mass", "[[3.0, 1.0], [1.0, 3.0]]"),
+            ("follower", "kf", "[[0.5, 0.0], [0.0, 2.0]]"),
+        ],
+    )
+    with pytest.raises(ScenarioError) as info:
+        parse_scenario(text)
+    assert info.value.key == "follower.kf"
+
+
+def test_kf_below_minus_one_needs_unproven() -> None:
+    text = edited(POINT, "follower", "kf", "-2.0")
+    with pytest.raises(ScenarioError):
+        parse_scenario(text)
+    scenario = parse_scenario(edited(text, "follower", "unproven", "true"))
+    assert scenario.build().team.follower.kf_scalar == pytest.approx(-2.0)
+
+
+@pytest.mark.parametrize("name", sorted(BAD_CASES))
+def test_each_bad_key_is_named(name: str) -> None:
+    text, key = bad_text(name)
+    with pytest.raises(ScenarioError) as info:
+        parse_scenario(text)
+    assert info.value.key == key
+    message = str(info.value)
+    assert message.startswith(f"{key}: ")
+    assert "\n" not in message
+
+
+def test_unknown_key_lists_the_valid_ones() -> None:
+    with pytest.raises(ScenarioError, match="kp, kv, target"):
+        parse_scenario(edited(POINT, "leader", "kq", "1.0"))
+
+
+def test_missing_and_bad_files() -> None:
+    with pytest.raises(ScenarioError, match="no such scenario file"):
+        load_scenario(ROOT / "no-such-file.toml")
+    with pytest.raises(ScenarioError, match="not valid TOML") as info:
+        parse_scenario("engine = ")
+    assert info.value.key is None
+
+
+def test_mujoco_engine_parses_but_does_not_run() -> None:
+    scenario = parse_scenario(edited(POINT, "", "engine", '"mujoco"'))
+    with pytest.raises(ScenarioError, match="not available yet") as info:
+        run_scenario(scenario)
+    assert info.value.key == "engine"
+
+
+def test_planar2_initial_positions_are_reached() -> None:
+    setup = parse_scenario(DEMO).build()
+    assert setup.axes == ("x", "z")
+    assert setup.leader.ee_position(setup.leader_state[:2]) == pytest.approx([0.4, 0.3], abs=1e-9)
+    assert setup.follower.ee_position(setup.follower_state[:2]) == pytest.approx(
+        [0.7, 0.3], abs=1e-9
+    )
+
+
+def test_joint_angles_can_be_given_instead() -> None:
+    text = edited(DEMO, "initial", "leader", None)
+    text = edited(text, "initial", "q_leader", "[0.9, -1.2]")
+    setup = parse_scenario(text).build()
+    assert setup.leader_state[:2] == pytest.approx([0.9, -1.2])
+
+
+def test_relative_urdf_path_is_resolved_against_the_file(tmp_path: Path) -> None:
+    from tandem.robots import planar2
+
+    (tmp_path / "arm.urdf").write_text(planar2.urdf_text())
+    text = edited(DEMO, "arms", "model", '"arm.urdf"')
+    text = edited(text, "arms", "ee_frame", '"ee"')
+    (tmp_path / "s.toml").write_text(text)
+    with pytest.raises(ScenarioError) as info:  # a URDF's task is x, y, z by default
+        load_scenario(tmp_path / "s.toml")
+    assert info.value.key == "leader.target"
+    (tmp_path / "s.toml").write_text(edited(text, "arms", "axes", '["x", "z"]'))
+    setup = load_scenario(tmp_path / "s.toml").build()
+    assert setup.axes == ("x", "z")
+    assert setup.leader.ee_position(setup.leader_state[:2]) == pytest.approx([0.4, 0.3], abs=1e-9)
