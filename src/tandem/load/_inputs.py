@@ -1,0 +1,182 @@
+"""Input handling shared by the load-distribution functions (private).
+
+The per-array checks themselves are :mod:`tandem._checks`; this module applies them to
+the arm-indexed arguments (biases, Jacobians, weights, internal wrenches) so that every
+public function names a bad argument the same way, e.g. ``jacobians[1]``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from tandem._checks import FloatArray, as_array, batched, check_finite, spd
+from tandem.errors import InputError, NotPositiveDefiniteError, ShapeError
+from tandem.load.grasp import Geometry
+
+_vecmat = getattr(np, "vecmat", None)
+_F64 = np.dtype(np.float64)
+_SEQUENCES = (list, tuple)
+
+
+def vecmat(vector: FloatArray, mat: FloatArray) -> FloatArray:
+    """``vᵀ M`` over leading batch dimensions: ``(..., 6), (..., 6, n) -> (..., n)``."""
+    if _vecmat is not None:
+        return _vecmat(vector, mat)
+    return np.matmul(vector[..., None, :], mat)[..., 0, :]  # pragma: no cover (numpy < 2.2)
+
+
+def vecdot(a: FloatArray, b: FloatArray) -> FloatArray:
+    """``a · b`` over the last axis, with broadcasting."""
+    return np.einsum("...i,...i->...", a, b)
+
+
+def per_arm(value: Any, name: str, arms: int | None = None) -> list[Any]:
+    """Split an arm-indexed argument (a sequence, or an array whose first axis is the arm)."""
+    if type(value) in _SEQUENCES:
+        items = list(value)
+    elif isinstance(value, np.ndarray):
+        items = list(value) if value.ndim >= 1 else []
+    elif isinstance(value, Sequence) and not isinstance(value, str):
+        items = list(value)
+    else:
+        raise ShapeError(
+            f"{name} must be a sequence with one entry per arm, got {type(value).__name__}"
+        )
+    if arms is None and len(items) < 2:
+        raise ShapeError(f"{name} must have one entry per arm, at least 2, got {len(items)}")
+    if arms is not None and len(items) != arms:
+        raise ShapeError(f"{name} must have {arms} entries (one per arm), got {len(items)}")
+    return items
+
+
+def unchecked_arm_arrays(
+    biases: Any, jacobians: Any
+) -> tuple[Sequence[FloatArray], Sequence[FloatArray]] | None:
+    """The biases and Jacobians as they are, if they already have the right types and shapes.
+
+    A fast path for callers that check finiteness on what they compute from the arrays
+    (and call :func:`arm_arrays` to name the culprit if that fails). None otherwise.
+    """
+    if type(biases) not in _SEQUENCES or type(jacobians) not in _SEQUENCES:
+        return None
+    if len(biases) != len(jacobians) or len(biases) < 2:
+        return None
+    for b, j in zip(biases, jacobians, strict=True):
+        if not (
+            type(b) is np.ndarray and type(j) is np.ndarray and b.dtype is _F64 and j.dtype is _F64
+        ):
+            return None
+        if b.ndim != 1 or j.shape != (6, b.shape[0]):
+            return None
+    return biases, jacobians
+
+
+def arm_arrays(
+    biases: Any, jacobians: Any, *, arms: int | None = None, batch: bool = True
+) -> tuple[list[FloatArray], list[FloatArray]]:
+    """Validated ``B_k`` ``(..., n_k)`` and ``J_k`` ``(..., 6, n_k)``, one per arm.
+
+    With ``batch=False`` there may be no leading dimensions.
+    """
+    b_items = per_arm(biases, "biases", arms)
+    j_items = per_arm(jacobians, "jacobians", len(b_items))
+    bs: list[FloatArray] = []
+    js: list[FloatArray] = []
+    for k, (b_value, j_value) in enumerate(zip(b_items, j_items, strict=True)):
+        b = batched(b_value, (None,), f"biases[{k}]")
+        j = batched(j_value, (6, b.shape[-1]), f"jacobians[{k}]")
+        if not batch and (b.ndim != 1 or j.ndim != 2):
+            raise ShapeError(
+                f"biases[{k}] and jacobians[{k}] must have shapes (n,) and (6, n) (no batch "
+                f"dimensions here), got {b.shape} and {j.shape}"
+            )
+        bs.append(b)
+        js.append(j)
+    return bs, js
+
+
+def arm_weights(
+    weights: Any, sizes: Sequence[int], *, batch: bool = True
+) -> list[FloatArray] | None:
+    """One SPD weight per arm (a positive scalar means ``s·I``), or None.
+
+    With ``batch`` a weight may also be a stack ``(..., n, n)``.
+    """
+    if weights is None:
+        return None
+    items = per_arm(weights, "weights", len(sizes))
+    out = []
+    for k, (value, n) in enumerate(zip(items, sizes, strict=True)):
+        name = f"weights[{k}]"
+        arr = as_array(value, name)
+        if arr.ndim > 2 and batch:
+            out.append(_spd_stack(arr, n, name))
+        else:
+            out.append(spd(arr, n, name))
+    return out
+
+
+def _spd_stack(arr: FloatArray, size: int, name: str) -> FloatArray:
+    """A stack ``(..., size, size)`` of symmetric positive definite matrices."""
+    if arr.shape[-2:] != (size, size):
+        raise ShapeError(f"{name} must have shape (..., {size}, {size}), got {arr.shape}")
+    check_finite(arr, name)
+    scale = max(1.0, float(np.abs(arr).max()))
+    if not np.allclose(arr, np.swapaxes(arr, -1, -2), rtol=1e-9, atol=1e-12 * scale):
+        raise NotPositiveDefiniteError(f"{name} must be symmetric")
+    try:
+        np.linalg.cholesky(arr)
+    except np.linalg.LinAlgError:
+        raise NotPositiveDefiniteError(
+            f"{name} must be positive definite (a matrix of the stack is not)"
+        ) from None
+    return arr
+
+
+def weighted(weight: FloatArray | None, vector: FloatArray) -> FloatArray:
+    """``W v`` over batch dimensions (``v`` itself when there is no weight)."""
+    if weight is None:
+        return vector
+    return np.matmul(weight, vector[..., None])[..., 0]
+
+
+def internal_wrenches(
+    internal: ArrayLike | None, geo: Geometry, name: str = "internal"
+) -> FloatArray | None:
+    """Per-arm internal wrenches ``(..., N, 6)`` in null(W), from any accepted form.
+
+    Accepted: ``(..., N−1, 6)`` star coordinates (the internal wrenches of arms 0…N−2 at
+    their grasp points; the last arm balances them); ``(..., N, 6)`` per-arm wrenches that
+    already satisfy ``W F_int = 0``; and for two arms ``(6,)``, eq 31's ``F_i``.
+    """
+    if internal is None:
+        return None
+    arr = as_array(internal, name)
+    n = geo.arms
+    if arr.shape == (6,) and n == 2:
+        arr = arr[None]
+    tail = arr.shape[-2:]
+    if tail == (n - 1, 6):
+        check_finite(arr, name)
+        return geo.internal_from_coordinates(arr)
+    if tail == (n, 6):
+        check_finite(arr, name)
+        flat = arr.reshape(*arr.shape[:-2], 6 * n)
+        residual = np.matmul(geo.grasp, flat[..., None])[..., 0]
+        scale = float(np.abs(arr).max()) if arr.size else 0.0
+        worst = float(np.abs(residual).max()) if residual.size else 0.0
+        if worst > 1e-9 * max(scale, 1e-300):
+            raise InputError(
+                f"{name} given per arm, shape (..., {n}, 6), must lie in the null space of W "
+                f"(Σ W_k F_k = 0), but |W·{name}| reaches {worst:.3g} (entries up to {scale:.3g})"
+            )
+        return arr
+    two = " or (6,) (eq 31's F_i)" if n == 2 else ""
+    raise ShapeError(
+        f"{name} must have shape (..., {n - 1}, 6) (the internal wrenches of arms 0…{n - 2}), "
+        f"(..., {n}, 6) (per arm, in null(W)){two}, got {arr.shape}"
+    )

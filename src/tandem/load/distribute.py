@@ -1,0 +1,370 @@
+"""The full constrained load distribution: every wrench component free, ``W F = F_o``.
+
+Where the paper fixes the form of the partition (eq 31) and optimises θ alone, this
+module optimises all ``6N`` wrench components,
+
+    minimise   Σ_k τ_kᵀ Q_k τ_k,    τ_k = B_k − J_kᵀ F_k                   (eq 32, 33)
+    subject to W F = F_o                                                   (eq 28/29)
+               |τ_k| ≤ τ_max,k                 (joint torque limits)
+               l ≤ F_int ≤ u                   (bounds on the internal wrench)
+               f_k in a linearised friction cone (contact grasps)
+
+The equality is eliminated exactly: ``F = W⁺F_o + Z y`` with ``Z`` the star basis of
+null(W) (:func:`tandem.load.grasp.internal_basis`) and ``y`` the ``6(N−1)`` internal
+coordinates. Because ``W⁺F_o`` has no internal part, the internal wrench of a
+distribution, its orthogonal projection ``(I − W⁺W) F`` onto null(W), is exactly ``Z y``.
+For two arms with ``offsets=None`` it is ``±(F_1 − F_2)/2``: eq 31's ``F_i`` at θ = ½.
+
+What remains is a small dense QP in ``y`` (:class:`~tandem.load.problem.DistributionProblem`)
+with ``τ = c − G y``, ``c_k = B_k − J_kᵀ (W⁺F_o)_k`` and ``G_k = J_kᵀ Z_k``:
+``H = GᵀQG``, ``g = −GᵀQc``, and the torque limits are ``c − τ_max ≤ G y ≤ c + τ_max``.
+DAQP solves it through its own API (qpsolvers is the declared solver layer; any of its
+solvers can be named instead).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import daqp
+import numpy as np
+from numpy.typing import ArrayLike
+
+from tandem._checks import FloatArray, vector
+from tandem.errors import InputError, NonFiniteError, SingularityError
+from tandem.load._inputs import arm_arrays, arm_weights, unchecked_arm_arrays
+from tandem.load.grasp import Geometry, geometry
+from tandem.load.limits import friction_cones
+from tandem.load.limits import internal_bounds as parse_internal_bounds
+from tandem.load.limits import torque_limits as parse_torque_limits
+from tandem.load.problem import DistributionProblem, infeasible, violations
+
+__all__ = ["Distribution", "distribute"]
+
+_concat = np.concatenate
+_solve_daqp = daqp.solve
+_SHAPE6 = (6,)
+_F64 = np.dtype(np.float64)
+_DAQP_INFEASIBLE = -1
+_DAQP_NONCONVEX = -5
+
+
+@dataclass(eq=False, slots=True)
+class Distribution:
+    """The result of :func:`distribute` (qpsolvers-style: check ``found``).
+
+    Attributes:
+        wrenches: ``(N, 6)`` [N, N m], what the object exerts on each end-effector,
+            world-aligned at the grasp points; ``W F = F_o``.
+        torques: ``[τ_1, …, τ_N]`` [N m] (eq 32, 33).
+        energy: ``Σ_k τ_kᵀ Q_k τ_k`` [N² m²].
+        found: whether the solver reported an optimum (NaN wrenches otherwise).
+        solve_time: seconds spent in the solver (the whole call takes a few µs more).
+        solver: ``"daqp"``, a qpsolvers name, or ``"closed form"`` when there was no
+            constraint to solve for.
+        problem: the QP that was solved.
+        multipliers: the solver's dual values, one per constraint row (None if unknown).
+    """
+
+    wrenches: FloatArray
+    torques: list[FloatArray]
+    energy: float
+    found: bool
+    solve_time: float
+    solver: str
+    problem: DistributionProblem = field(repr=False)
+    multipliers: FloatArray | None = field(default=None, repr=False)
+
+    @property
+    def internal(self) -> FloatArray:
+        """The internal wrench of each arm, ``(I − W⁺W) F`` as ``(N, 6)``."""
+        return self.wrenches - self.problem.particular
+
+    @property
+    def active(self) -> tuple[str, ...]:
+        """The labels of the constraints active at the optimum (nonzero multipliers)."""
+        if self.multipliers is None:
+            return ()
+        labels = self.problem.labels
+        return tuple(labels[i] for i in np.flatnonzero(self.multipliers))
+
+
+def _arms(
+    biases: Any, jacobians: Any, wrench: Any
+) -> tuple[Sequence[FloatArray], Sequence[FloatArray], FloatArray, bool]:
+    """Biases, Jacobians and ``F_o``; the last item says whether finiteness is checked."""
+    fast = unchecked_arm_arrays(biases, jacobians)
+    if (
+        fast is not None
+        and type(wrench) is np.ndarray
+        and wrench.dtype is _F64
+        and wrench.shape == _SHAPE6
+    ):
+        return fast[0], fast[1], wrench, False
+    bs, js = arm_arrays(biases, jacobians, batch=False)
+    return bs, js, vector(wrench, 6, "wrench"), True
+
+
+_SIGNS: dict[tuple[int, ...], FloatArray] = {}
+
+
+def _star_signs(sizes: Sequence[int]) -> FloatArray:
+    """``(n_1 + n_2, 1)``: +1 on arm 1's rows, −1 on arm 2's (``Z = [I6; −I6]``)."""
+    key = tuple(sizes)
+    found = _SIGNS.get(key)
+    if found is None:
+        found = np.concatenate([np.ones(sizes[0]), -np.ones(sizes[1])])[:, None]
+        found.setflags(write=False)
+        _SIGNS[key] = found
+    return found
+
+
+_SEGMENTS: dict[tuple[int, ...], tuple[tuple[str, int, int], ...]] = {}
+
+
+def _torque_segments(sizes: Sequence[int]) -> tuple[tuple[str, int, int], ...]:
+    """The row blocks of torque limits on every arm (cached per arm sizes)."""
+    key = tuple(sizes)
+    found = _SEGMENTS.get(key)
+    if found is None:
+        found = _SEGMENTS[key] = tuple(("torque", k, n) for k, n in enumerate(sizes))
+    return found
+
+
+def _torque_rows(geo: Geometry, js: Sequence[FloatArray]) -> FloatArray:
+    """``G = [J_kᵀ Z_k]_k`` ``(Σ n_k, 6(N−1))``: ``τ = c − G y``."""
+    return _concat([j.T @ geo.basis[6 * k : 6 * k + 6] for k, j in enumerate(js)])
+
+
+def _block_diagonal(blocks: Sequence[FloatArray]) -> FloatArray:
+    size = sum(b.shape[0] for b in blocks)
+    out = np.zeros((size, size))
+    start = 0
+    for b in blocks:
+        n = b.shape[0]
+        out[start : start + n, start : start + n] = b
+        start += n
+    return out
+
+
+def distribute(
+    biases: Any,
+    jacobians: Any,
+    wrench: ArrayLike,
+    *,
+    torque_limits: Any,
+    internal_bounds: Any = None,
+    friction: Any = None,
+    weights: Any = None,
+    offsets: ArrayLike | None = None,
+    solver: str = "daqp",
+) -> Distribution:
+    """The energy-optimal distribution of ``F_o`` over N ≥ 2 arms, under limits.
+
+    Args:
+        biases: ``B_k`` ``(n_k,)`` [N m], one per arm.
+        jacobians: ``J_k`` ``(6, n_k)``, world-aligned at the end-effectors.
+        wrench: ``F_o`` ``(6,)`` [N, N m], the object's wrench on the arms at its
+            reference point.
+        torque_limits: per arm, ``|τ_k| ≤ limit``: an array ``(n_k,)`` [N m] (inf for a
+            free joint), a scalar, an object with an ``effort_limit`` attribute (an
+            :class:`~tandem.robots.ArmModel`, whose URDF gives the limits), or None for
+            an unlimited arm. None for the whole argument means no torque limits.
+        internal_bounds: ``(lower, upper)``, each broadcastable to ``(N, 6)`` (±inf or
+            None for no bound), on each arm's internal wrench ``(I − W⁺W) F``,
+            world-aligned at its grasp point [N, N m]: e.g. a minimum grip along the line
+            between two grasps, or a ceiling on the squeeze.
+        friction: per arm a :class:`~tandem.load.limits.FrictionCone` or None.
+        weights: per arm an SPD ``(n_k, n_k)`` matrix or positive scalar ``Q_k``; None
+            for ``Σ |τ_k|²``.
+        offsets: ``(N, 3)`` grasp points relative to the reference point, world frame
+            [m] (eq 29); None for ``W = [I6 …]``.
+        solver: ``"daqp"`` (the default, called directly) or a name in
+            ``qpsolvers.available_solvers``.
+
+    Returns:
+        The :class:`Distribution`. With no constraint at all it is the closed form
+        ``y = −H⁻¹ g`` and no solver runs.
+
+    Raises:
+        InfeasibleDistribution: no distribution meets the constraints; ``violated``
+            names the limit broken most, e.g. ``"torque_limits[0][3]"``, and
+            ``problem`` is the QP.
+        SingularityError: the optimum is not unique (some internal wrench changes no
+            torque: the Jacobians are singular along it).
+        ShapeError, NonFiniteError, InputError: bad inputs.
+    """
+    bs, js, f_o, checked = _arms(biases, jacobians, wrench)
+    arms = len(bs)
+    geo = geometry(offsets, arms)
+    sizes = [b.shape[0] for b in bs]
+    qs = None if weights is None else arm_weights(weights, sizes, batch=False)
+    limits = torque_limits if torque_limits is None else parse_torque_limits(torque_limits, sizes)
+    bounds = None if internal_bounds is None else parse_internal_bounds(internal_bounds, arms)
+    cones = friction_cones(friction, arms)
+    if solver != "daqp":
+        import qpsolvers
+
+        if solver not in qpsolvers.available_solvers:
+            raise InputError(
+                f"unknown solver {solver!r}; available: {', '.join(qpsolvers.available_solvers)}"
+            )
+
+    # --- the QP in y ----------------------------------------------------------------
+    flat_particular = geo.pseudo_inverse @ f_o
+    particular = flat_particular.reshape(arms, 6)
+    if geo.offsets is None:
+        # every arm's share of W⁺F_o is F_o / N: one product for all arms
+        jt = _concat([j.T for j in js])
+        c = _concat(bs) - jt @ flat_particular[:6]
+        g_rows = jt * _star_signs(sizes) if arms == 2 else _torque_rows(geo, js)
+    else:
+        c = _concat([b - p @ j for b, p, j in zip(bs, particular, js, strict=True)])
+        g_rows = _torque_rows(geo, js)
+    if qs is None:
+        hessian = g_rows.T @ g_rows
+        qc = c
+    else:
+        q_block = _block_diagonal(qs)
+        hessian = g_rows.T @ q_block @ g_rows
+        qc = q_block @ c
+    gradient = -(qc @ g_rows)
+    offset = float(c @ qc)
+    if not math.isfinite(offset + float(gradient @ gradient)):
+        if not checked:
+            arm_arrays(biases, jacobians, batch=False)
+            vector(wrench, 6, "wrench")
+        raise NonFiniteError("the inputs are too large: the distribution QP overflows")
+
+    segments: list[tuple[str, int, int]] = []
+    mats: list[FloatArray] = []
+    lows: list[FloatArray] = []
+    highs: list[FloatArray] = []
+    if limits is not None:
+        per, joined = limits
+        if joined is not None:
+            segments += _torque_segments(sizes)
+            mats.append(g_rows)
+            lows.append(c - joined)
+            highs.append(c + joined)
+        else:
+            start = 0
+            for k, (lim_k, n) in enumerate(zip(per, sizes, strict=True)):
+                if lim_k is not None:
+                    segments.append(("torque", k, n))
+                    mats.append(g_rows[start : start + n])
+                    lows.append(c[start : start + n] - lim_k)
+                    highs.append(c[start : start + n] + lim_k)
+                start += n
+    components: tuple[int, ...] = ()
+    if bounds is not None:
+        low, high = (b.reshape(-1) for b in bounds)
+        bounded = np.flatnonzero(np.isfinite(low) | np.isfinite(high))
+        if bounded.size:
+            components = tuple(int(i) for i in bounded)
+            segments.append(("internal", -1, int(bounded.size)))
+            mats.append(geo.basis[bounded])
+            lows.append(low[bounded])
+            highs.append(high[bounded])
+    for k, d, low_k, high_k in cones:
+        shift = d @ particular[k, :3]
+        segments.append(("friction", k, d.shape[0]))
+        mats.append(d @ geo.basis[6 * k : 6 * k + 3])
+        lows.append(low_k - shift)
+        highs.append(high_k - shift)
+    if len(mats) == 1:
+        a_mat, lower, upper = mats[0], lows[0], highs[0]
+    elif mats:
+        a_mat, lower, upper = _concat(mats), _concat(lows), _concat(highs)
+    else:
+        a_mat = np.zeros((0, gradient.shape[0]))
+        lower = upper = np.zeros(0)
+    problem = DistributionProblem(
+        hessian,
+        gradient,
+        a_mat,
+        lower,
+        upper,
+        particular,
+        geo.basis,
+        offset,
+        tuple(segments),
+        components,
+    )
+
+    # --- solve ----------------------------------------------------------------------
+    multipliers = None
+    found = True
+    if not mats:
+        name = "closed form"
+        t0 = time.perf_counter()
+        y = _closed_form(hessian, gradient)
+        solve_time = time.perf_counter() - t0
+    elif solver == "daqp":
+        name = "daqp"
+        t0 = time.perf_counter()
+        y, _, exitflag, info = _solve_daqp(hessian, gradient, a_mat, upper, lower, eps_prox=0)
+        solve_time = time.perf_counter() - t0
+        if exitflag == _DAQP_INFEASIBLE:
+            raise infeasible(problem)
+        if exitflag == _DAQP_NONCONVEX:
+            raise _singular()
+        found = exitflag > 0
+        multipliers = info["lam"]
+    else:
+        name = solver
+        y, found, solve_time = _solve_qpsolvers(problem, solver)
+    if not found:
+        y = np.full(gradient.shape[0], np.nan)
+        multipliers = None
+
+    # --- the result -----------------------------------------------------------------
+    tau = c - g_rows @ y
+    energy = float(tau @ tau) if qs is None else float(tau @ q_block @ tau)
+    wrenches = particular + (geo.basis @ y).reshape(arms, 6)
+    if arms == 2:
+        torques = [tau[: sizes[0]], tau[sizes[0] :]]
+    else:
+        torques = np.split(tau, np.cumsum(sizes[:-1]))
+    return Distribution(wrenches, torques, energy, found, solve_time, name, problem, multipliers)
+
+
+def _closed_form(hessian: FloatArray, gradient: FloatArray) -> FloatArray:
+    """``y = −H⁻¹ g``, the unconstrained optimum; a singular ``H`` is refused."""
+    try:
+        chol = np.linalg.cholesky(hessian)
+    except np.linalg.LinAlgError:
+        raise _singular() from None
+    if float(np.min(np.diag(chol))) ** 2 <= 1e-12 * float(np.max(np.diag(hessian))):
+        raise _singular()
+    return np.linalg.solve(chol.T, np.linalg.solve(chol, -gradient))
+
+
+def _singular() -> SingularityError:
+    return SingularityError(
+        "the distribution is not unique: some internal wrench changes no joint torque (the "
+        "Jacobians are singular along it), so the QP's Hessian is singular"
+    )
+
+
+def _solve_qpsolvers(problem: DistributionProblem, solver: str) -> tuple[FloatArray, bool, float]:
+    """Solve through :func:`qpsolvers.solve_problem`; raise if the problem is infeasible."""
+    import qpsolvers
+
+    try:
+        np.linalg.cholesky(problem.hessian)
+    except np.linalg.LinAlgError:
+        raise _singular() from None
+    t0 = time.perf_counter()
+    solution = qpsolvers.solve_problem(problem.to_qpsolvers(), solver=solver)
+    solve_time = time.perf_counter() - t0
+    if solution.found and solution.x is not None:
+        return np.asarray(solution.x, dtype=np.float64), True, solve_time
+    broken = violations(problem)
+    if broken:
+        raise infeasible(problem, broken)
+    return np.full(problem.gradient.shape[0], np.nan), False, solve_time

@@ -1,0 +1,180 @@
+"""The limits a distribution must respect: joint torques, internal wrench, friction.
+
+Each parser turns a user-facing argument of :func:`tandem.load.distribute` into arrays,
+with an error that names the argument (``torque_limits[1]``, ``friction[0].normal``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from tandem._checks import FloatArray, as_array, positive, vector
+from tandem.errors import InputError, NonFiniteError, ShapeError
+from tandem.load._inputs import per_arm
+
+__all__ = ["NO_BOUND", "FrictionCone"]
+
+NO_BOUND = 1e30  # DAQP's "no bound"; larger magnitudes are clipped to it
+_F64 = np.dtype(np.float64)
+_concat = np.concatenate
+_minimum = np.minimum.reduce
+
+
+@dataclass(frozen=True)
+class FrictionCone:
+    """A linearised Coulomb cone on the force of one contact grasp.
+
+    Attributes:
+        normal: the contact normal, world frame, pointing from the object into the
+            end-effector: the direction in which the object pushes on the end-effector.
+            Normalised on use.
+        coefficient: the friction coefficient μ > 0.
+        facets: sides of the inscribed pyramid (≥ 3); its faces use ``μ cos(π/facets)``,
+            so the linearisation never allows more than the true cone.
+        min_normal: the least normal force [N] (a minimum grip); 0 by default.
+
+    Only the force is constrained; the torque of the grasp stays free (a contact that can
+    transmit torque, such as a gripper pad pressed on a face).
+    """
+
+    normal: tuple[float, float, float] | FloatArray
+    coefficient: float
+    facets: int = 4
+    min_normal: float = 0.0
+
+    def rows(self, name: str = "friction") -> tuple[FloatArray, FloatArray, FloatArray]:
+        """``(D, lower, upper)`` with the cone ``lower ≤ D f ≤ upper``; ``D`` is ``(facets+1, 3)``.
+
+        The first ``facets`` rows are the pyramid's faces (``≤ 0``), the last is the normal
+        force (``≥ min_normal``).
+        """
+        n = vector(self.normal, 3, f"{name}.normal")
+        norm = math.sqrt(float(n @ n))
+        if norm == 0.0:
+            raise InputError(f"{name}.normal must be a non-zero vector")
+        n = n / norm
+        mu = positive(self.coefficient, f"{name}.coefficient")
+        if not isinstance(self.facets, int) or isinstance(self.facets, bool) or self.facets < 3:
+            raise InputError(f"{name}.facets must be an integer ≥ 3, got {self.facets!r}")
+        grip = positive(self.min_normal, f"{name}.min_normal", allow_zero=True)
+        t1 = np.cross(n, [1.0, 0.0, 0.0] if abs(n[0]) < 0.9 else [0.0, 1.0, 0.0])
+        t1 /= np.linalg.norm(t1)
+        t2 = np.cross(n, t1)
+        angles = 2.0 * np.pi * np.arange(self.facets) / self.facets
+        tangents = np.cos(angles)[:, None] * t1 + np.sin(angles)[:, None] * t2
+        faces = tangents - mu * math.cos(math.pi / self.facets) * n
+        lower = np.concatenate([np.full(self.facets, -NO_BOUND), [grip]])
+        upper = np.concatenate([np.zeros(self.facets), [NO_BOUND]])
+        return np.vstack([faces, n]), lower, upper
+
+
+def torque_limit(value: Any, n: int, k: int) -> FloatArray | None:
+    """Arm k's symmetric torque limit ``(n,)`` [N m], from an array, a scalar or an ArmModel.
+
+    Anything with an ``effort_limit`` attribute (a :class:`~tandem.robots.ArmModel`)
+    gives its URDF limits. Limits must be ≥ 0; inf means an unlimited joint.
+    """
+    if type(value) is np.ndarray and value.dtype is _F64 and value.shape == (n,):
+        return value  # NaN and negative entries are caught by torque_limits()
+    name = f"torque_limits[{k}]"
+    if value is None:
+        return None
+    if hasattr(value, "effort_limit"):
+        value = value.effort_limit
+        name += ".effort_limit"
+    if type(value) is np.ndarray and value.dtype is _F64 and value.shape == (n,):
+        return value  # NaN and negative entries are caught by torque_limits()
+    arr = as_array(value, name)
+    if arr.ndim == 0:
+        arr = np.full(n, float(arr))
+    if arr.shape != (n,):
+        raise ShapeError(
+            f"{name} must be a scalar or have shape ({n},), one limit per joint, got {arr.shape}"
+        )
+    _check_limit(arr, name)
+    return arr
+
+
+def _check_limit(arr: FloatArray, name: str) -> None:
+    if np.isnan(arr).any():
+        raise NonFiniteError(f"{name} must not hold NaN (use inf for an unlimited joint)")
+    if (arr < 0.0).any():
+        j = int(np.flatnonzero(arr < 0.0)[0])
+        raise InputError(f"{name} must be ≥ 0 (|τ| ≤ limit), but joint {j} has {arr[j]}")
+
+
+def torque_limits(
+    value: Any, sizes: list[int]
+) -> tuple[list[FloatArray | None], FloatArray | None] | None:
+    """Every arm's torque limit (None for an unlimited arm), or None for no limits at all.
+
+    Returns the per-arm list and, when every arm has a limit, their concatenation.
+    """
+    if value is None:
+        return None
+    items = per_arm(value, "torque_limits", len(sizes))
+    out = [torque_limit(v, n, k) for k, (v, n) in enumerate(zip(items, sizes, strict=True))]
+    given = [lim for lim in out if lim is not None]
+    if not given:
+        return out, None
+    joined = _concat(given)
+    if not _minimum(joined) >= 0.0:  # false for NaN too
+        for k, lim in enumerate(out):
+            if lim is not None:
+                _check_limit(lim, f"torque_limits[{k}]")
+    return out, (joined if len(given) == len(out) else None)
+
+
+def internal_bounds(bounds: Any, arms: int) -> tuple[FloatArray, FloatArray] | None:
+    """``(lower, upper)``, each ``(N, 6)``, on the internal wrench; None if not given."""
+    if bounds is None:
+        return None
+    try:
+        low_value, high_value = bounds
+    except (TypeError, ValueError):
+        raise ShapeError(
+            "internal_bounds must be a pair (lower, upper); use None for a side without bound"
+        ) from None
+    out = []
+    for side, value, default in (("lower", low_value, -np.inf), ("upper", high_value, np.inf)):
+        name = f"internal_bounds {side}"
+        arr = np.full((arms, 6), default) if value is None else as_array(value, name)
+        try:
+            arr = np.broadcast_to(arr, (arms, 6)).astype(np.float64)
+        except ValueError:
+            raise ShapeError(
+                f"{name} must broadcast to ({arms}, 6) (per arm, per component), got {arr.shape}"
+            ) from None
+        if np.isnan(arr).any():
+            raise NonFiniteError(f"{name} must not hold NaN (use ±inf for no bound)")
+        out.append(arr)
+    low, high = out
+    if (low > high).any():
+        k, i = (int(v) for v in np.argwhere(low > high)[0])
+        raise InputError(
+            f"internal_bounds: lower > upper for arm {k}, component {i} "
+            f"({low[k, i]} > {high[k, i]})"
+        )
+    return low, high
+
+
+def friction_cones(
+    friction: Any, arms: int
+) -> list[tuple[int, FloatArray, FloatArray, FloatArray]]:
+    """``(arm, D, lower, upper)`` for every arm that has a :class:`FrictionCone`."""
+    if friction is None:
+        return []
+    out = []
+    for k, cone in enumerate(per_arm(friction, "friction", arms)):
+        if cone is None:
+            continue
+        if not isinstance(cone, FrictionCone):
+            raise InputError(
+                f"friction[{k}] must be a FrictionCone or None, got {type(cone).__name__}"
+            )
+        out.append((k, *cone.rows(f"friction[{k}]")))
+    return out

@@ -1,0 +1,148 @@
+"""The QP behind :func:`tandem.load.distribute`, kept for inspection and diagnosis.
+
+In the internal coordinates ``y`` (``F = W⁺F_o + Z y``) the distribution problem is
+
+    minimise ½ yᵀ H y + gᵀ y    subject to    lower ≤ A y ≤ upper
+
+and its energy is ``2 (½ yᵀHy + gᵀy) + energy_offset``. When it has no solution,
+:func:`violations` finds which constraints are to blame: an elastic LP allows every row a
+slack and minimises their sum (each row normalised), and the rows left with a positive
+slack are the ones that cannot all hold.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, NamedTuple
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from tandem._checks import FloatArray
+from tandem.errors import InfeasibleDistribution
+from tandem.load.limits import NO_BOUND
+
+__all__ = ["DistributionProblem", "infeasible", "violations"]
+
+
+class DistributionProblem(NamedTuple):
+    """The QP :func:`~tandem.load.distribute` solves, in the internal coordinates ``y``.
+
+    Attributes:
+        hessian: ``H`` ``(m, m)``, ``m = 6(N−1)``.
+        gradient: ``g`` ``(m,)``.
+        constraints: ``A`` ``(rows, m)``.
+        lower, upper: ``(rows,)``; magnitudes of 1e30 mean "no bound".
+        particular: ``W⁺ F_o`` as ``(N, 6)``, the distribution at ``y = 0``.
+        basis: ``Z`` ``(6N, m)``, the star basis of null(W).
+        energy_offset: ``Σ_k c_kᵀ Q_k c_k`` [N² m²], the energy at ``y = 0``.
+        segments: the row blocks in order, ``(kind, arm, count)``, kind ``"torque"``,
+            ``"internal"`` or ``"friction"``; :attr:`labels` names every row.
+        internal_components: for the ``"internal"`` rows, the flat index ``6 k + i`` of
+            the bounded component i of arm k.
+    """
+
+    hessian: FloatArray
+    gradient: FloatArray
+    constraints: FloatArray
+    lower: FloatArray
+    upper: FloatArray
+    particular: FloatArray
+    basis: FloatArray
+    energy_offset: float
+    segments: tuple[tuple[str, int, int], ...]
+    internal_components: tuple[int, ...] = ()
+
+    @property
+    def labels(self) -> tuple[str, ...]:
+        """One name per constraint row, e.g. ``"torque_limits[0][3]"``."""
+        out: list[str] = []
+        internal = iter(self.internal_components)
+        for kind, arm, count in self.segments:
+            if kind == "torque":
+                out += [f"torque_limits[{arm}][{j}]" for j in range(count)]
+            elif kind == "internal":
+                for flat in (next(internal) for _ in range(count)):
+                    out.append(f"internal_bounds[{flat // 6}][{flat % 6}]")
+            else:
+                out += [f"friction[{arm}].facets[{j}]" for j in range(count - 1)]
+                out.append(f"friction[{arm}].min_normal")
+        return tuple(out)
+
+    def wrenches(self, coordinates: ArrayLike) -> FloatArray:
+        """``F = W⁺F_o + Z y`` as ``(N, 6)``."""
+        y = np.asarray(coordinates, dtype=np.float64)
+        return self.particular + (self.basis @ y).reshape(self.particular.shape)
+
+    def energy(self, coordinates: ArrayLike) -> float:
+        """``Σ_k τ_kᵀ Q_k τ_k`` [N² m²] at ``y``."""
+        y = np.asarray(coordinates, dtype=np.float64)
+        return float(y @ self.hessian @ y + 2.0 * self.gradient @ y + self.energy_offset)
+
+    def to_qpsolvers(self) -> Any:
+        """The same QP as a :class:`qpsolvers.Problem`, in its ``G y ≤ h`` form."""
+        import qpsolvers
+
+        upper = self.upper < NO_BOUND
+        lower = self.lower > -NO_BOUND
+        g_mat = np.vstack([self.constraints[upper], -self.constraints[lower]])
+        h = np.concatenate([self.upper[upper], -self.lower[lower]])
+        if g_mat.shape[0] == 0:
+            return qpsolvers.Problem(self.hessian, self.gradient)
+        return qpsolvers.Problem(self.hessian, self.gradient, g_mat, h)
+
+
+def violations(problem: DistributionProblem) -> list[tuple[str, float]]:
+    """The rows that cannot all hold, ``(label, least violation)``, largest first.
+
+    The violation of a row is in its own unit (N m for a torque limit, N or N m for an
+    internal bound, N for a friction row). Empty when the constraints are feasible.
+    """
+    from scipy.optimize import linprog
+
+    a = problem.constraints
+    rows, m = a.shape
+    norms = np.maximum(np.linalg.norm(a, axis=1), 1e-300)
+    has_low = problem.lower > -NO_BOUND
+    has_high = problem.upper < NO_BOUND
+    eye = np.eye(rows)
+    # variables [y, s_low, s_high]; A y + s_low ≥ lower and A y − s_high ≤ upper
+    a_ub = np.vstack(
+        [
+            np.hstack([-a[has_low], -eye[has_low], np.zeros((int(has_low.sum()), rows))]),
+            np.hstack([a[has_high], np.zeros((int(has_high.sum()), rows)), -eye[has_high]]),
+        ]
+    )
+    b_ub = np.concatenate([-problem.lower[has_low], problem.upper[has_high]])
+    cost = np.concatenate([np.zeros(m), 1.0 / norms, 1.0 / norms])
+    bounds = [(None, None)] * m + [(0.0, None)] * (2 * rows)
+    res = linprog(cost, A_ub=a_ub, b_ub=b_ub, bounds=bounds, method="highs")
+    if res.status != 0:  # pragma: no cover (the elastic LP is always feasible and bounded)
+        return [("unknown", math.nan)]
+    slack = res.x[m : m + rows] + res.x[m + rows :]
+    size = np.maximum(
+        np.where(has_low, np.abs(problem.lower), 0.0),
+        np.where(has_high, np.abs(problem.upper), 0.0),
+    )
+    bad = np.flatnonzero(slack > 1e-7 * (1.0 + size))
+    labels = problem.labels
+    order = bad[np.argsort(-slack[bad] / norms[bad], kind="stable")]
+    return [(labels[i], float(slack[i])) for i in order]
+
+
+def infeasible(
+    problem: DistributionProblem, found: list[tuple[str, float]] | None = None
+) -> InfeasibleDistribution:
+    """The :class:`InfeasibleDistribution` for ``problem``, naming the violated limits."""
+    if found is None:
+        found = violations(problem)
+    if not found:
+        found = [("unknown", math.nan)]
+    listed = "; ".join(f"{label} by {amount:.3g}" for label, amount in found[:4])
+    more = f" (and {len(found) - 4} more)" if len(found) > 4 else ""
+    return InfeasibleDistribution(
+        "no wrench distribution satisfies the constraints; the least violation breaks "
+        f"{listed}{more} (torque limits in N m, internal bounds in N or N m, friction rows in N)",
+        problem=problem,
+        violated=found[0][0],
+    )

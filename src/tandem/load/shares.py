@@ -1,0 +1,133 @@
+"""Energy-optimal shares for N arms: the master–slave extension the paper promises.
+
+Each arm k carries a share ``θ_k`` of the object's wrench (eq 31 for N arms, see
+:func:`tandem.load.split.split_shares`), so its torque is affine in its own share,
+``τ_k = c_k − θ_k a_k`` with ``a_k = J_kᵀ W_k⁻¹ F_o`` and ``c_k = B_k − J_kᵀ F_int,k``.
+The energy ``Σ_k τ_kᵀ Q_k τ_k`` is therefore separable,
+
+    E(θ) = Σ_k (α_k θ_k² − 2 β_k θ_k + γ_k),   α_k = a_kᵀQ_k a_k,  β_k = a_kᵀQ_k c_k,
+
+and minimising it on the simplex (``θ_k ≥ 0``, ``Σ θ_k = 1``) is a QP with a diagonal
+Hessian. Its KKT conditions give ``θ_k = max(0, (β_k − ν)/α_k)`` with the multiplier ν
+fixed by ``Σ θ_k = 1``; the sum is piecewise linear and decreasing in ν, so ν is found
+exactly by sorting the breakpoints ``β_k`` (no iteration, no clamp). For two arms this is
+eq 37 clamped to [0, 1].
+
+An arm whose Jacobian annihilates its share (``α_k ≈ 0``) pays nothing for any share:
+such arms take whatever the others leave (split evenly among them), and the multiplier is
+then ν ≥ 0. A zero load gives equal shares.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from tandem._checks import FloatArray, vector
+from tandem.errors import SingularityError
+from tandem.load._inputs import arm_arrays, arm_weights, internal_wrenches, vecdot, weighted
+from tandem.load._zero import ZERO_RATIO, annihilated
+from tandem.load.grasp import geometry
+
+__all__ = ["optimal_shares", "simplex_shares"]
+
+
+def simplex_shares(curvatures: ArrayLike, slopes: ArrayLike) -> FloatArray:
+    """Exact minimiser of ``Σ_k (α_k θ_k² − 2 β_k θ_k)`` on the simplex.
+
+    Args:
+        curvatures: ``α_k ≥ 0``; arms with ``α_k = 0`` must have ``β_k = 0`` and absorb
+            the share the others leave, evenly.
+        slopes: ``β_k``.
+    """
+    alpha = np.asarray(curvatures, dtype=np.float64)
+    beta = np.asarray(slopes, dtype=np.float64)
+    pos = alpha > 0.0
+    free = ~pos
+    theta = np.zeros(alpha.shape)
+    if free.any() and (np.maximum(beta[pos], 0.0) / alpha[pos]).sum() <= 1.0:
+        # ν = 0: the costed arms take their unconstrained optimum, the free arms the rest.
+        theta[pos] = np.maximum(beta[pos], 0.0) / alpha[pos]
+        theta[free] = (1.0 - theta[pos].sum()) / free.sum()
+        return theta
+    idx = np.flatnonzero(pos)
+    order = idx[np.argsort(-beta[idx], kind="stable")]
+    b_sorted = beta[order]
+    inv = 1.0 / alpha[order]
+    cum_inv = np.cumsum(inv)
+    cum_t = np.cumsum(b_sorted * inv)
+    # g at each breakpoint β_(m): Σ_{i≤m} (β_(i) − β_(m)) / α_(i); non-decreasing in m.
+    g_at = cum_t - b_sorted * cum_inv
+    m = int(np.searchsorted(g_at, 1.0, side="right"))  # active set: the top m arms
+    nu = (cum_t[m - 1] - 1.0) / cum_inv[m - 1]
+    active = order[:m]
+    theta[active] = np.maximum((beta[active] - nu) / alpha[active], 0.0)
+    # The active arm with the smallest curvature takes the remainder: its share is the
+    # least well conditioned, and this makes Σ θ = 1 hold to rounding.
+    stiff = active[np.argmin(alpha[active])]
+    theta[stiff] = 0.0
+    theta[stiff] = max(0.0, 1.0 - theta.sum())
+    return theta
+
+
+def optimal_shares(
+    biases: Any,
+    jacobians: Any,
+    wrench: ArrayLike,
+    internal: ArrayLike | None = None,
+    *,
+    weights: Any = None,
+    offsets: ArrayLike | None = None,
+) -> FloatArray:
+    """Shares ``θ`` (N,) on the simplex that minimise ``Σ_k τ_kᵀ Q_k τ_k`` exactly.
+
+    Args:
+        biases: ``B_k`` ``(n_k,)`` [N m] for N ≥ 2 arms.
+        jacobians: ``J_k`` ``(6, n_k)``, world-aligned.
+        wrench: ``F_o`` ``(6,)`` [N, N m], the object's wrench on the arms.
+        internal: the internal wrenches, ``(N−1, 6)`` for arms 0…N−2 at their grasp
+            points (the last arm balances them), ``(N, 6)`` per arm in null(W), or for
+            two arms eq 31's ``F_i`` ``(6,)``. None for zero.
+        weights: one SPD ``(n_k, n_k)`` matrix (or positive scalar) per arm; None for
+            ``Σ |τ_k|²``.
+        offsets: ``(N, 3)`` grasp points [m] (eq 29); None for ``W = [I6 …]``.
+
+    Returns:
+        θ with ``θ_k ≥ 0`` and ``Σ θ_k = 1``. For two arms ``θ[0]`` equals
+        :func:`~tandem.load.theta.optimal_theta`.
+
+    Raises:
+        SingularityError: ``F_o ≠ 0`` but every Jacobian annihilates it.
+    """
+    bs, js = arm_arrays(biases, jacobians, batch=False)
+    arms = len(bs)
+    f_o = vector(wrench, 6, "wrench")
+    geo = geometry(offsets, arms)
+    extra = internal_wrenches(internal, geo)
+    qs = arm_weights(weights, [b.shape[0] for b in bs], batch=False)
+    shifted = geo.shift(f_o)
+    alpha = np.empty(arms)
+    beta = np.empty(arms)
+    gamma = np.empty(arms)
+    for k in range(arms):
+        q = None if qs is None else qs[k]
+        a = shifted[k] @ js[k]
+        c = bs[k] if extra is None else bs[k] - extra[k] @ js[k]
+        qa = weighted(q, a)
+        alpha[k] = vecdot(a, qa)
+        beta[k] = vecdot(qa, c)
+        gamma[k] = vecdot(c, weighted(q, c))
+    threshold = ZERO_RATIO * gamma.sum()
+    if not alpha.sum() > threshold:
+        if annihilated(shifted, js, qs):
+            raise SingularityError(
+                "the shares are undetermined: every Jacobian annihilates the object wrench "
+                "(J_kᵀ W_k⁻¹ F_o ≈ 0 for all arms), so no share changes any torque"
+            )
+        return np.full(arms, 1.0 / arms)
+    negligible = alpha <= threshold / arms
+    alpha[negligible] = 0.0
+    beta[negligible] = 0.0
+    return simplex_shares(alpha, beta)
