@@ -72,7 +72,10 @@ class Certificate:
         max_rise: the largest rise of V above its running minimum, ``max_j (V_j −
             min_{i≤j} V_i)`` [J]: it also catches a slow creep over many samples.
         rise_tolerance: ``rtol·|V0| + atol`` [J].
-        max_Vdot: the largest numeric dV/dt along the trajectory [W] (> 0 flags a rise).
+        max_Vdot: the largest slope of V between consecutive samples, max ΔV/Δt [W]:
+            > 0 exactly when V rose somewhere (a numeric V̇ of first order; the
+            second-order :func:`~tandem.stability.numeric_vdot` is used for
+            ``vdot_mismatch``).
         max_Vdot_predicted: the largest predicted V̇ [W] (≤ 0 by eq 20).
         vdot_mismatch: ``max |numeric V̇ − predicted V̇|`` [W], a check that the
             trajectory follows eqs 12, 13 (its size depends on the sampling).
@@ -261,7 +264,7 @@ def certify(
         V_final=float(values[-1]),
         max_rise=max_rise,
         rise_tolerance=rise_tolerance,
-        max_Vdot=float(vdot_numeric.max()),
+        max_Vdot=float((np.diff(values) / np.diff(t)).max()),
         max_Vdot_predicted=float(predicted.max()),
         vdot_mismatch=float(np.abs(vdot_numeric - predicted).max()),
         final_e1=float(norms1[-1]),

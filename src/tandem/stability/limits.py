@@ -23,7 +23,7 @@ eq 16, e_f = ks (e2 − e1))::
 
 w1 = w2 = 0 except in (d). :func:`margins` gathers (a)–(d) in a JSON-serialisable dict
 and :func:`plot_limits` draws them. Reproduce the numbers in ``docs/stability.md`` with
-``python -m tandem.stability.limits``.
+``python -m tandem.stability``.
 """
 
 from __future__ import annotations
@@ -646,7 +646,7 @@ def plot_limits(
 
 def _main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
-        prog="python -m tandem.stability.limits",
+        prog="python -m tandem.stability",
         description="Print the margins of the 1-D point model as JSON (and draw them).",
     )
     parser.add_argument("--mass-leader", type=float, default=2.0)
@@ -679,6 +679,3 @@ def _main(argv: Sequence[str] | None = None) -> int:
         plot_limits(loop, args.plot, control_dt=args.control_dt)
     return 0
 
-
-if __name__ == "__main__":
-    raise SystemExit(_main())

@@ -583,10 +583,12 @@ def numeric_vdot(time: ArrayLike, lyapunov_values: ArrayLike) -> FloatArray:
     Interior samples use :func:`numpy.gradient`'s second-order formula, which is exact
     for quadratics on non-uniform grids; the two end samples use one-sided first-order
     differences. Both are positively weighted sums of the differences between adjacent
-    samples, so the result is ≤ 0 everywhere whenever V never rises from one sample to
-    the next: a positive value always marks a real rise, never an artefact of the
+    samples, so the result is ≤ 0 (up to round-off) wherever V does not rise from one
+    sample to the next: a positive value marks a real rise, not an artefact of the
     formula (a second-order one-sided end formula would report ``V̇(0) > 0`` for a V that
-    starts flat, as it does from rest).
+    starts flat, as it does from rest). The converse does not hold: a short rise next to
+    a larger fall can average out; :func:`~tandem.stability.certify` therefore checks the
+    samples themselves.
 
     Args:
         time: t [s], ``(T,)`` strictly increasing, T ≥ 2.
