@@ -194,17 +194,10 @@ def _feedback(arm_name: str, seed: int) -> tuple[object, ArmFeedback]:
     rng = np.random.default_rng(seed)
     q = arm.random_configuration(rng)
     qd = rng.standard_normal(arm.nv)
-    dyn = arm.dynamics(q, qd)
     rows = [0, 2] if arm_name == "planar2" else [0, 1, 2]
-    jac = dyn.jacobian[rows]
-    fb = ArmFeedback(
-        position=dyn.ee_pose[:3, 3][rows],
-        velocity=jac @ qd,
-        jacobian=jac,
-        gravity=dyn.gravity,
-        mass=dyn.mass,
-        joint_velocity=qd,
-    )
+    fb = ArmFeedback.from_dynamics(arm.dynamics(q, qd), qd, rows)
+    assert fb.position == pytest.approx(arm.ee_pose(q)[:3, 3][rows])
+    assert fb.velocity == pytest.approx(arm.ee_twist(q, qd)[rows])
     return arm, fb
 
 

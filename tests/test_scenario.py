@@ -241,3 +241,15 @@ def test_relative_urdf_path_is_resolved_against_the_file(tmp_path: Path) -> None
     setup = load_scenario(tmp_path / "s.toml").build()
     assert setup.axes == ("x", "z")
     assert setup.leader.ee_position(setup.leader_state[:2]) == pytest.approx([0.4, 0.3], abs=1e-9)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("path", sorted((ROOT / "scenarios").glob("*.toml")), ids=lambda p: p.stem)
+def test_shipped_scenarios_run_in_short_form(path: Path) -> None:
+    """Every shipped scenario runs (cut to 0.2 s here; `tandem simulate` runs it in full)."""
+    text = edited(path.read_text(), "", "duration", "0.2")
+    results = run_scenario(parse_scenario(text, source=path.parent))
+    assert results.t[-1] == pytest.approx(0.2)
+    values = results["V"]
+    if "unproven" not in text:
+        assert np.diff(values).max() <= 1e-6 * values[0]

@@ -27,6 +27,20 @@ from tandem.sim.point import christoffel_coriolis
 PROPS = settings(max_examples=12, deadline=None)
 
 
+def test_public_api_is_pinned() -> None:
+    import tandem.sim as sim
+
+    assert sorted(sim.__all__) == sorted(
+        [
+            "Body", "ConstantMass", "Disturbance", "OperationalMass", "PointArm", "Recorder",
+            "Solver", "TaskMass", "Trajectory", "VaryingMass", "run_scenario", "run_setup",
+            "sample_times", "simulate", "trajectory_columns",
+        ]
+    )  # fmt: skip
+    for name in sim.__all__:
+        assert getattr(sim, name) is not None
+
+
 # --- an independent reference: eqs 7 and 8 as printed, integrated on their own -----------
 
 

@@ -14,7 +14,9 @@ The reduced model of the paper is the special case ``J = I``, ``G = 0``, ``D = D
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -51,6 +53,25 @@ class ArmFeedback:
     def redundancy(self) -> int:
         """Joints beyond the task dimensions (0 for a square Jacobian)."""
         return int(self.jacobian.shape[1] - self.jacobian.shape[0])
+
+    @classmethod
+    def from_dynamics(
+        cls, dynamics: Any, joint_velocity: ArrayLike, rows: Sequence[int]
+    ) -> ArmFeedback:
+        """The feedback of a real arm from its :class:`~tandem.robots.ArmDynamics` at
+        ``(q, q̇)``: the task rows ``rows`` (a subset of 0, 1, 2 = x, y, z) of the
+        end-effector position and of the world-aligned Jacobian."""
+        picked = list(rows)
+        qd = np.asarray(joint_velocity, dtype=float)
+        jac = np.asarray(dynamics.jacobian)[picked]
+        return cls(
+            position=np.asarray(dynamics.ee_pose)[:3, 3][picked],
+            velocity=jac @ qd,
+            jacobian=jac,
+            gravity=np.asarray(dynamics.gravity),
+            mass=np.asarray(dynamics.mass),
+            joint_velocity=qd,
+        )
 
     @classmethod
     def point(cls, position: ArrayLike, velocity: ArrayLike, mass: ArrayLike) -> ArmFeedback:

@@ -10,7 +10,7 @@ import numpy as np
 
 from tandem._checks import FloatArray
 from tandem.control import Team
-from tandem.stability.lyapunov import (
+from tandem.stability import (
     damping_power,
     follower_damping_power,
     lyapunov,

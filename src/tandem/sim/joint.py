@@ -63,16 +63,7 @@ class JointArm:
 
     def feedback(self, state: FloatArray) -> ArmFeedback:
         q, qd = state[: self.nv], state[self.nv :]
-        dyn = self.arm.dynamics(q, qd)
-        jac = dyn.jacobian[self._rows]
-        return ArmFeedback(
-            position=dyn.ee_pose[:3, 3][self._rows],
-            velocity=jac @ qd,
-            jacobian=jac,
-            gravity=dyn.gravity,
-            mass=dyn.mass,
-            joint_velocity=qd,
-        )
+        return ArmFeedback.from_dynamics(self.arm.dynamics(q, qd), qd, self._rows)
 
     def wrench(self, ee_force: FloatArray) -> FloatArray:
         """The 6-vector wrench [N, N·m] with the task force in its task rows."""

@@ -20,8 +20,7 @@ from tandem.scenario import Scenario, Setup
 from tandem.sim import _energy
 from tandem.sim.log import Trajectory
 from tandem.sim.paper import Disturbance, Solver, simulate
-from tandem.stability.certificate import certify
-from tandem.stability.lyapunov import numeric_vdot
+from tandem.stability import certify, numeric_vdot
 
 __all__ = ["run_scenario", "run_setup", "trajectory_columns"]
 
