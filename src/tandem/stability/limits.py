@@ -678,4 +678,3 @@ def _main(argv: Sequence[str] | None = None) -> int:
     if args.plot is not None:
         plot_limits(loop, args.plot, control_dt=args.control_dt)
     return 0
-
