@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
 from tandem.control import Follower, Leader, Sensor, Team
-from tandem.errors import InputError, ModelError
+from tandem.errors import GainError, InputError, ModelError
 from tandem.robots import load
 from tandem.sim import (
     ConstantMass,
@@ -32,9 +32,9 @@ def test_public_api_is_pinned() -> None:
 
     assert sorted(sim.__all__) == sorted(
         [
-            "Body", "ConstantMass", "Disturbance", "OperationalMass", "PointArm", "Recorder",
-            "Solver", "TaskMass", "Trajectory", "VaryingMass", "run_scenario", "run_setup",
-            "sample_times", "simulate", "trajectory_columns",
+            "Body", "ConstantMass", "Disturbance", "JointArm", "OperationalMass", "PointArm",
+            "Recorder", "Solver", "TaskMass", "Trajectory", "VaryingMass", "facing_base",
+            "run_scenario", "run_setup", "sample_times", "simulate", "trajectory_columns",
         ]
     )  # fmt: skip
     for name in sim.__all__:
@@ -385,6 +385,24 @@ def test_redundant_panda_settles_with_null_space_damping() -> None:
     numeric = np.gradient(run.V, run.t)
     assert np.abs(numeric - run.Vdot_pred)[2:-2].max() < 0.05 * np.abs(run.Vdot_pred).max()
     assert run.V[-1] < 0.1 * run.V[0]
+
+
+def test_matrix_kf_is_refused_with_a_varying_follower_mass() -> None:
+    team = Team(
+        Leader(100.0, 20.0, [0.0, 0.0]), Follower(np.diag([0.5, 2.0]), [1.0, 0.0]), Sensor(1e3, 0.3)
+    )
+    leader = PointArm(ConstantMass(2.0, 2))
+    follower = PointArm(VaryingMass(lambda x: np.eye(2) * (2.0 + x[0] ** 2), 2))
+    with pytest.raises(GainError):
+        simulate(
+            team,
+            leader,
+            follower,
+            np.zeros(4),
+            np.array([0.3, 0, 0, 0]),
+            duration=0.1,
+            control_dt=0.01,
+        )
 
 
 def test_joint_arm_needs_nq_equal_nv() -> None:

@@ -8,6 +8,7 @@ or :class:`OperationalMass`) or real arms in joint space (:class:`~tandem.sim.jo
 
 from __future__ import annotations
 
+from tandem.sim.joint import JointArm, facing_base
 from tandem.sim.log import Recorder, Trajectory
 from tandem.sim.paper import Body, Disturbance, Solver, sample_times, simulate
 from tandem.sim.point import ConstantMass, OperationalMass, PointArm, TaskMass, VaryingMass
@@ -17,6 +18,7 @@ __all__ = [
     "Body",
     "ConstantMass",
     "Disturbance",
+    "JointArm",
     "OperationalMass",
     "PointArm",
     "Recorder",
@@ -24,6 +26,7 @@ __all__ = [
     "TaskMass",
     "Trajectory",
     "VaryingMass",
+    "facing_base",
     "run_scenario",
     "run_setup",
     "sample_times",

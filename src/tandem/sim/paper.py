@@ -192,9 +192,13 @@ def simulate(
         ``diverged`` true, if the state leaves ``solver.divergence_limit``.
 
     Raises:
+        GainError: a matrix ``k_f`` with a follower whose mass is not constant.
         SimulationError: the integrator failed.
     """
     solver = solver or Solver()
+    # a matrix k_f keeps eq 14 only with a constant follower mass (Follower.check_mass)
+    task_mass = getattr(follower, "task_mass", None)
+    team.follower.check_mass(None if task_mass is None else task_mass.constant)
     loop = _Loop(team, leader, follower, disturbance or Disturbance())
     y0 = np.concatenate(
         [
