@@ -84,7 +84,9 @@ def identify_load(
     if w.ndim != 2 or w.shape[1] != 6:
         raise ShapeError(f"wrenches must have shape (J, 6), got {w.shape}")
     if t.shape != (w.shape[0], 4, 4):
-        raise ShapeError(f"poses must have shape ({w.shape[0]}, 4, 4), one per reading, got {t.shape}")
+        raise ShapeError(
+            f"poses must have shape ({w.shape[0]}, 4, 4), one per reading, got {t.shape}"
+        )
     g = vector(gravity, 3, "gravity")
     g_norm2 = float(g @ g)
     if g_norm2 == 0.0:
@@ -92,7 +94,8 @@ def identify_load(
     count = w.shape[0]
     if count < 2:
         raise UnidentifiableLoadError(
-            f"at least two readings with different end-effector orientations are needed, got {count}"
+            "at least two readings with different end-effector orientations are needed, "
+            f"got {count}"
         )
     rotations = np.stack([pose(t[j], f"poses[{j}]")[:3, :3] for j in range(count)])
 
@@ -124,7 +127,7 @@ def identify_load(
     n2 = float(torque_res @ torque_res)
     return LoadEstimate(
         mass=mass,
-        com=moment / mass,
+        com=np.asarray(moment / mass, dtype=np.float64),
         residual=math.sqrt((f2 + n2) / (6 * count)),
         force_residual=math.sqrt(f2 / (3 * count)),
         torque_residual=math.sqrt(n2 / (3 * count)),

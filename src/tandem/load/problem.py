@@ -6,8 +6,9 @@ In the internal coordinates ``y`` (``F = W⁺F_o + Z y``) the distribution probl
 
 and its energy is ``2 (½ yᵀHy + gᵀy) + energy_offset``. When it has no solution,
 :func:`violations` finds which constraints are to blame: an elastic LP allows every row a
-slack and minimises their sum (each row normalised), and the rows left with a positive
-slack are the ones that cannot all hold.
+slack and minimises their sum, and the rows left with a positive
+slack are the ones that cannot all hold. Each slack is in its row's own unit (N m for a
+torque limit, N or N m for an internal bound, N for a friction row).
 """
 
 from __future__ import annotations
@@ -93,16 +94,15 @@ class DistributionProblem(NamedTuple):
 
 
 def violations(problem: DistributionProblem) -> list[tuple[str, float]]:
-    """The rows that cannot all hold, ``(label, least violation)``, largest first.
+    """The rows that cannot all hold, ``(label, violation)``, largest first.
 
-    The violation of a row is in its own unit (N m for a torque limit, N or N m for an
-    internal bound, N for a friction row). Empty when the constraints are feasible.
+    The violations are those of the distribution that minimises their sum (an L1
+    elastic LP), each in its row's unit. Empty when the constraints are feasible.
     """
     from scipy.optimize import linprog
 
     a = problem.constraints
     rows, m = a.shape
-    norms = np.maximum(np.linalg.norm(a, axis=1), 1e-300)
     has_low = problem.lower > -NO_BOUND
     has_high = problem.upper < NO_BOUND
     eye = np.eye(rows)
@@ -114,7 +114,7 @@ def violations(problem: DistributionProblem) -> list[tuple[str, float]]:
         ]
     )
     b_ub = np.concatenate([-problem.lower[has_low], problem.upper[has_high]])
-    cost = np.concatenate([np.zeros(m), 1.0 / norms, 1.0 / norms])
+    cost = np.concatenate([np.zeros(m), np.ones(2 * rows)])
     bounds = [(None, None)] * m + [(0.0, None)] * (2 * rows)
     res = linprog(cost, A_ub=a_ub, b_ub=b_ub, bounds=bounds, method="highs")
     if res.status != 0:  # pragma: no cover (the elastic LP is always feasible and bounded)
@@ -126,7 +126,7 @@ def violations(problem: DistributionProblem) -> list[tuple[str, float]]:
     )
     bad = np.flatnonzero(slack > 1e-7 * (1.0 + size))
     labels = problem.labels
-    order = bad[np.argsort(-slack[bad] / norms[bad], kind="stable")]
+    order = bad[np.argsort(-slack[bad], kind="stable")]
     return [(labels[i], float(slack[i])) for i in order]
 
 

@@ -50,6 +50,7 @@ _RHO2 = ZERO_RATIO
 _CHUNK = 2048
 
 _SHAPE6 = (6,)
+_INF = math.inf
 _array = np.array
 
 
@@ -171,8 +172,8 @@ def _load_annihilated(x: _Arrays, mask: NDArray[np.bool_]) -> NDArray[np.bool_]:
 
 def _solve(x: _Arrays) -> FloatArray:
     """The unclamped θ* of eq 37 over the batch (0.5 where the load is zero)."""
-    num, den, cc = _chunked_terms(x)
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+    with np.errstate(all="ignore"):  # overflow is reported below
+        num, den, cc = _chunked_terms(x)
         regular = den > _RHO2 * cc
         theta = np.where(regular, num / np.where(regular, den, 1.0), 0.5)
     if not regular.all():
@@ -234,9 +235,9 @@ def optimal_theta(
     """
     if internal is None and weights is None and offsets is None:
         # Fast path for one unweighted pair with eq 28: every product in two matrix-vector
-        # products and one 4×4 Gram matrix. Bad shapes raise or fail the comparisons
-        # below, and NaN/inf make the `den >` test false: all fall through to the
-        # validating path.
+        # products and one 4×4 Gram matrix. Bad shapes raise, and NaN/inf fail the
+        # comparisons below: all fall through to the validating path, which names the
+        # bad input.
         try:
             b1, b2 = biases
             j1, j2 = jacobians
@@ -247,12 +248,15 @@ def optimal_theta(
                 z = _array((a1, b1, wrench.dot(j2), b2))  # type: ignore[union-attr]
                 g0, g1, g2, g3 = z.dot(z.T).tolist()
                 den = g0[0] + g2[2]
-                if den > _RHO2 * (g1[1] + g3[3]):
+                # false for NaN; `< inf` also catches an infinite entry of a Jacobian
+                if _RHO2 * (g1[1] + g3[3]) < den < _INF:
                     theta = (g0[1] - g2[3] + g2[2]) / den
-                    if clamp:
-                        return 0.0 if theta < 0.0 else (1.0 if theta > 1.0 else theta)
-                    return theta
-        except (AttributeError, TypeError, ValueError):
+                    if -_INF < theta < _INF:
+                        if clamp:
+                            return 0.0 if theta < 0.0 else (1.0 if theta > 1.0 else theta)
+                        return theta
+        except (AttributeError, TypeError, ValueError, RuntimeWarning):
+            # RuntimeWarning: an infinite input, when warnings are errors
             pass
     x = _validate(biases, jacobians, wrench, internal, weights, offsets)
     return _result(_solve(x), clamp)
@@ -323,6 +327,9 @@ def even_split_residual(
     optimum is ``θ* = ½ + residual / (a_1ᵀQ_1 a_1 + a_2ᵀQ_2 a_2)``.
     """
     x = _validate(biases, jacobians, wrench, internal, weights, offsets)
-    num, den, _ = _chunked_terms(x)
-    residual = num - 0.5 * den
+    with np.errstate(all="ignore"):
+        num, den, _ = _chunked_terms(x)
+        residual = num - 0.5 * den
+    if not np.isfinite(residual).all():
+        raise InputError("the inputs are too large: the terms of eq 37 overflow")
     return float(residual) if residual.ndim == 0 else np.asarray(residual)

@@ -1,0 +1,378 @@
+"""The constrained distribution: closed form where nothing binds, cvxpy where limits bind."""
+
+from __future__ import annotations
+
+import math
+from types import SimpleNamespace
+
+import cvxpy as cp
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from tandem.errors import (
+    InfeasibleDistribution,
+    InputError,
+    NonFiniteError,
+    NotPositiveDefiniteError,
+    ShapeError,
+    SingularityError,
+)
+from tandem.load import (
+    DistributionProblem,
+    FrictionCone,
+    distribute,
+    optimal_split,
+    optimal_theta,
+)
+from test_load_reference import energy_ref, grasp, random_arms, random_spd, random_wrench
+
+SEEDS = st.integers(0, 2**32 - 1)
+
+
+def _kkt(bs, js, f_o, offsets=None, weights=None):
+    """The unconstrained optimum over all 6N components, from its KKT system."""
+    arms = len(bs)
+    w = grasp(offsets, arms)
+    qs = weights or [np.eye(len(b)) for b in bs]
+    h = np.zeros((6 * arms, 6 * arms))
+    g = np.zeros(6 * arms)
+    for k in range(arms):
+        h[6 * k : 6 * k + 6, 6 * k : 6 * k + 6] = js[k] @ qs[k] @ js[k].T
+        g[6 * k : 6 * k + 6] = js[k] @ qs[k] @ bs[k]
+    kkt = np.block([[h, w.T], [w, np.zeros((6, 6))]])
+    sol = np.linalg.solve(kkt, np.concatenate([g, f_o]))
+    return sol[: 6 * arms].reshape(arms, 6)
+
+
+def _cvxpy(bs, js, f_o, *, limits=None, bounds=None, offsets=None, weights=None, cones=None):
+    """The same QP written directly over the wrenches (cvxpy + clarabel, reference only)."""
+    arms = len(bs)
+    w = grasp(offsets, arms)
+    proj = np.eye(6 * arms) - np.linalg.pinv(w) @ w
+    f = cp.Variable(6 * arms)
+    taus = [bs[k] - js[k].T @ f[6 * k : 6 * k + 6] for k in range(arms)]
+    qs = weights or [np.eye(len(b)) for b in bs]
+    cons = [w @ f == f_o]
+    if limits is not None:
+        cons += [cp.abs(t) <= lim for t, lim in zip(taus, limits, strict=True)]
+    if bounds is not None:
+        low, high = (np.broadcast_to(b, (arms, 6)).reshape(-1) for b in bounds)
+        internal = proj @ f
+        fin_l, fin_h = np.isfinite(low), np.isfinite(high)
+        if fin_l.any():
+            cons.append(internal[fin_l] >= low[fin_l])
+        if fin_h.any():
+            cons.append(internal[fin_h] <= high[fin_h])
+    for k, (normal, mu) in (cones or {}).items():
+        n = np.asarray(normal, dtype=float) / np.linalg.norm(normal)
+        force = f[6 * k : 6 * k + 3]
+        fn = n @ force
+        cons.append(cp.norm(force - fn * n) <= mu * fn)
+    obj = sum(cp.quad_form(t, q) for t, q in zip(taus, qs, strict=True))
+    problem = cp.Problem(cp.Minimize(obj), cons)
+    problem.solve(solver=cp.CLARABEL)
+    if f.value is None:
+        return None, float(problem.value)  # inf: infeasible
+    return np.asarray(f.value).reshape(arms, 6), float(problem.value)
+
+
+def _instance(rng, sizes, *, bias_scale=10.0):
+    bs, js = random_arms(rng, sizes, bias_scale=bias_scale)
+    return bs, js, random_wrench(rng)
+
+
+def _drawn(seed, arms, offsets, weights):
+    """A random N-arm instance with 6–7 joints per arm, and optional offsets and weights."""
+    rng = np.random.default_rng(seed)
+    sizes = rng.integers(6, 8, arms)
+    bs, js, f_o = _instance(rng, sizes)
+    off = rng.normal(0.0, 0.4, (arms, 3)) if offsets else None
+    ws = [random_spd(rng, n) for n in sizes] if weights else None
+    return sizes, bs, js, f_o, off, ws
+
+
+@settings(max_examples=50, deadline=None)
+@given(seed=SEEDS, arms=st.integers(2, 4), offsets=st.booleans(), weights=st.booleans())
+def test_equals_the_closed_form_where_no_constraint_is_active(seed, arms, offsets, weights):
+    sizes, bs, js, f_o, off, ws = _drawn(seed, arms, offsets, weights)
+    want = _kkt(bs, js, f_o, off, ws)
+    free = distribute(bs, js, f_o, torque_limits=None, offsets=off, weights=ws)
+    assert free.solver == "closed form" and free.found
+    np.testing.assert_allclose(free.wrenches, want, rtol=1e-8, atol=1e-8)
+    roomy = distribute(
+        bs, js, f_o, torque_limits=[np.full(n, 1e6) for n in sizes], offsets=off, weights=ws
+    )
+    assert roomy.solver == "daqp" and roomy.active == ()
+    np.testing.assert_allclose(roomy.wrenches, want, rtol=1e-8, atol=1e-8)
+    np.testing.assert_allclose(grasp(off, arms) @ roomy.wrenches.reshape(-1), f_o, atol=1e-9)
+    assert roomy.energy == pytest.approx(energy_ref(bs, js, want, ws), rel=1e-9)
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=SEEDS, arms=st.integers(2, 3), offsets=st.booleans(), weights=st.booleans())
+def test_matches_cvxpy_where_torque_limits_bind(seed, arms, offsets, weights):
+    sizes, bs, js, f_o, off, ws = _drawn(seed, arms, offsets, weights)
+    free = distribute(bs, js, f_o, torque_limits=None, offsets=off, weights=ws)
+    # limits at 85 % of the unconstrained peak torque of each arm: some must bind
+    limits = [np.full(n, 0.85 * np.abs(t).max()) for n, t in zip(sizes, free.torques, strict=True)]
+    try:
+        got = distribute(bs, js, f_o, torque_limits=limits, offsets=off, weights=ws)
+    except InfeasibleDistribution:
+        _, value = _cvxpy(bs, js, f_o, limits=limits, offsets=off, weights=ws)
+        assert not math.isfinite(value)  # cvxpy agrees: infeasible
+        return
+    want, value = _cvxpy(bs, js, f_o, limits=limits, offsets=off, weights=ws)
+    assert want is not None, "cvxpy finds the problem infeasible, tandem does not"
+    assert got.active, "the limits were meant to bind"
+    assert got.energy == pytest.approx(value, rel=1e-5)
+    np.testing.assert_allclose(got.wrenches, want, atol=1e-3 * (1 + np.abs(want).max()))
+    for t, lim in zip(got.torques, limits, strict=True):
+        assert np.all(np.abs(t) <= lim + 1e-6)
+    assert got.energy >= free.energy - 1e-9
+
+
+def test_internal_bounds_match_cvxpy():
+    rng = np.random.default_rng(5)
+    bs, js, f_o = _instance(rng, [7, 7])
+    free = distribute(bs, js, f_o, torque_limits=None)
+    squeeze = free.internal[0, 0]
+    # a minimum grip along x beyond the free optimum, and a ceiling on arm 2's torque z
+    low = np.full((2, 6), -np.inf)
+    high = np.full((2, 6), np.inf)
+    low[0, 0] = squeeze + 5.0
+    high[1, 5] = free.internal[1, 5] - 1.0
+    got = distribute(bs, js, f_o, torque_limits=None, internal_bounds=(low, high))
+    want, value = _cvxpy(bs, js, f_o, bounds=(low, high))
+    assert got.energy == pytest.approx(value, rel=1e-6)
+    np.testing.assert_allclose(got.wrenches, want, atol=1e-4)
+    assert got.internal[0, 0] == pytest.approx(squeeze + 5.0, abs=1e-6)
+    assert set(got.active) == {"internal_bounds[0][0]", "internal_bounds[1][5]"}
+    # the internal wrench is the projection onto null(W): (F_1 − F_2)/2 for eq 28
+    np.testing.assert_allclose(got.internal[0], (got.wrenches[0] - got.wrenches[1]) / 2, atol=1e-12)
+
+
+def test_internal_bounds_with_offsets_and_three_arms_match_cvxpy():
+    rng = np.random.default_rng(6)
+    bs, js, f_o = _instance(rng, [7, 6, 7])
+    off = rng.normal(0.0, 0.4, (3, 3))
+    bounds = (-2.0, 2.0)  # every internal component within ±2
+    got = distribute(bs, js, f_o, torque_limits=None, internal_bounds=bounds, offsets=off)
+    want, value = _cvxpy(bs, js, f_o, bounds=bounds, offsets=off)
+    assert got.energy == pytest.approx(value, rel=1e-6)
+    np.testing.assert_allclose(got.wrenches, want, atol=1e-4)
+    assert np.all(np.abs(got.internal) <= 2.0 + 1e-6)
+
+
+def test_friction_cone_is_between_the_true_cones():
+    rng = np.random.default_rng(7)
+    bs, js, f_o = _instance(rng, [7, 7])
+    normals = {0: (1.0, 0.0, 0.2), 1: (-1.0, 0.1, 0.0)}
+    mu, facets = 0.5, 6
+    cones = [FrictionCone(normals[0], mu, facets), FrictionCone(normals[1], mu, facets)]
+    got = distribute(bs, js, f_o, torque_limits=None, friction=cones)
+    _, outer = _cvxpy(bs, js, f_o, cones={k: (n, mu) for k, n in normals.items()})
+    _, inner = _cvxpy(
+        bs, js, f_o, cones={k: (n, mu * math.cos(math.pi / facets)) for k, n in normals.items()}
+    )
+    assert outer * (1 - 1e-6) <= got.energy <= inner * (1 + 1e-6)
+    for k, n in normals.items():
+        n = np.asarray(n) / np.linalg.norm(n)
+        force = got.wrenches[k, :3]
+        fn = force @ n
+        assert fn >= -1e-9 and np.linalg.norm(force - fn * n) <= mu * fn + 1e-6
+
+
+def test_minimum_grip_is_respected():
+    rng = np.random.default_rng(8)
+    bs, js, f_o = _instance(rng, [7, 7])
+    cones = [FrictionCone((1.0, 0.0, 0.0), 0.8, 4, min_normal=40.0), None]
+    got = distribute(bs, js, f_o, torque_limits=None, friction=cones)
+    assert got.wrenches[0, 0] >= 40.0 - 1e-6
+    assert "friction[0].min_normal" in got.active
+
+
+def test_saves_energy_over_the_theta_only_split():
+    rng = np.random.default_rng(9)
+    for _ in range(20):
+        bs, js, f_o = _instance(rng, [7, 7])
+        full = distribute(bs, js, f_o, torque_limits=None)
+        theta_only = optimal_split(bs, js, f_o)
+        assert full.energy <= theta_only.energy + 1e-9
+
+
+def test_torque_limits_from_arm_models():
+    rng = np.random.default_rng(10)
+    bs, js, f_o = _instance(rng, [7, 7])
+    arm = SimpleNamespace(effort_limit=np.array([87.0, 87, 87, 87, 12, 12, 12]))
+    by_model = distribute(bs, js, f_o, torque_limits=(arm, arm))
+    by_array = distribute(bs, js, f_o, torque_limits=(arm.effort_limit, arm.effort_limit))
+    np.testing.assert_array_equal(by_model.wrenches, by_array.wrenches)
+    scalar = distribute(bs, js, f_o, torque_limits=(12.0, None))
+    assert np.all(np.abs(scalar.torques[0]) <= 12.0 + 1e-6)
+    assert all(label.startswith("torque_limits[0]") for label in scalar.problem.labels)
+
+
+def test_panda_effort_limits():
+    robots = pytest.importorskip("tandem.robots")
+    try:
+        arm = robots.load("panda")
+    except Exception as exc:  # pragma: no cover (robot data not installed)
+        pytest.skip(f"no panda model: {exc}")
+    rng = np.random.default_rng(11)
+    dyn = [arm.dynamics(arm.random_configuration(rng), np.zeros(arm.nv)) for _ in range(2)]
+    bs = [d.bias for d in dyn]
+    js = [d.jacobian for d in dyn]
+    f_o = np.array([0.0, 0.0, -9.81 * 8.0, 0.0, 0.0, 0.0])
+    got = distribute(bs, js, f_o, torque_limits=(arm, arm))
+    for t in got.torques:
+        assert np.all(np.abs(t) <= arm.effort_limit + 1e-6)
+    np.testing.assert_allclose(got.wrenches.sum(axis=0), f_o, atol=1e-9)
+
+
+def test_qpsolvers_backend_agrees_with_daqp():
+    rng = np.random.default_rng(12)
+    bs, js, f_o = _instance(rng, [7, 7])
+    free = distribute(bs, js, f_o, torque_limits=None)
+    limits = [np.full(7, 0.8 * np.abs(t).max()) for t in free.torques]
+    fast = distribute(bs, js, f_o, torque_limits=limits)
+    other = distribute(bs, js, f_o, torque_limits=limits, solver="quadprog")
+    assert other.solver == "quadprog" and other.found
+    np.testing.assert_allclose(other.wrenches, fast.wrenches, atol=1e-6)
+    with pytest.raises(InputError, match="available"):
+        distribute(bs, js, f_o, torque_limits=limits, solver="nope")
+
+
+def test_problem_is_inspectable():
+    rng = np.random.default_rng(13)
+    bs, js, f_o = _instance(rng, [7, 7])
+    got = distribute(bs, js, f_o, torque_limits=(30.0, 30.0))
+    p = got.problem
+    assert isinstance(p, DistributionProblem)
+    assert len(p.labels) == p.constraints.shape[0] == 14
+    y = np.linalg.lstsq(p.basis, (got.wrenches - p.particular).reshape(-1), rcond=None)[0]
+    np.testing.assert_allclose(p.wrenches(y), got.wrenches, atol=1e-10)
+    assert p.energy(y) == pytest.approx(got.energy, rel=1e-9)
+    qp = p.to_qpsolvers()
+    assert qp.G.shape[0] == 28
+
+
+# --- failures -----------------------------------------------------------------------
+
+
+def test_infeasible_torque_limits_name_the_joint():
+    rng = np.random.default_rng(14)
+    bs, js, f_o = _instance(rng, [7, 7])
+    bs[0][4] = 50.0  # a bias torque on arm 0's joint 4 that no wrench can cancel ...
+    js[0][:, 4] = 0.0  # ... because the joint does not feel the end-effector wrench
+    with pytest.raises(InfeasibleDistribution) as info:
+        distribute(bs, js, f_o, torque_limits=(np.full(7, 30.0), np.full(7, 30.0)))
+    assert info.value.violated == "torque_limits[0][4]"
+    assert isinstance(info.value.problem, DistributionProblem)
+    assert "torque_limits[0][4] by 20" in str(info.value)
+
+
+def test_infeasible_with_a_qpsolvers_backend_too():
+    rng = np.random.default_rng(15)
+    bs, js, f_o = _instance(rng, [7, 7])
+    with pytest.raises(InfeasibleDistribution) as info:
+        distribute(bs, js, 100 * f_o, torque_limits=(1.0, 1.0), solver="quadprog")
+    assert info.value.violated.startswith("torque_limits[")
+
+
+def test_grip_against_a_squeeze_ceiling_is_infeasible():
+    rng = np.random.default_rng(16)
+    bs, js, f_o = _instance(rng, [7, 7])
+    f_o = np.zeros(6)
+    cones = [FrictionCone((1.0, 0.0, 0.0), 0.5, min_normal=30.0), None]
+    high = np.full((2, 6), np.inf)
+    high[0, 0] = 10.0  # arm 0's internal force along x at most 10 N, but the grip needs 30
+    with pytest.raises(InfeasibleDistribution) as info:
+        distribute(bs, js, f_o, torque_limits=None, friction=cones, internal_bounds=(None, high))
+    assert info.value.violated in {"friction[0].min_normal", "internal_bounds[0][0]"}
+    assert "friction[0].min_normal" in str(info.value) or "internal_bounds[0][0]" in str(info.value)
+
+
+@pytest.mark.parametrize("with_limits", [True, False])
+def test_singular_jacobians_are_refused(with_limits):
+    rng = np.random.default_rng(17)
+    bs, js, f_o = _instance(rng, [7, 7])
+    for j in js:
+        j[2] = 0.0  # no arm feels a z force: the z internal force is free, the optimum not unique
+    with pytest.raises(SingularityError, match="not unique"):
+        distribute(bs, js, f_o, torque_limits=(1e3, 1e3) if with_limits else None)
+
+
+def test_one_singular_arm_is_fine():
+    rng = np.random.default_rng(18)
+    bs, js, f_o = _instance(rng, [7, 7])
+    js[0][2] = 0.0
+    got = distribute(bs, js, f_o, torque_limits=None)
+    np.testing.assert_allclose(got.wrenches, _kkt(bs, js, f_o), atol=1e-8)
+
+
+def test_bad_limits():
+    rng = np.random.default_rng(19)
+    bs, js, f_o = _instance(rng, [7, 7])
+    with pytest.raises(InputError, match="≥ 0"):
+        distribute(bs, js, f_o, torque_limits=(np.full(7, -1.0), np.full(7, 10.0)))
+    with pytest.raises(InputError, match="joint 3"):
+        distribute(
+            bs, js, f_o, torque_limits=(np.full(7, 10.0), np.array([1.0, 1, 1, -1, 1, 1, 1]))
+        )
+    with pytest.raises(NonFiniteError, match="torque_limits\\[1\\]"):
+        distribute(bs, js, f_o, torque_limits=(np.full(7, 10.0), np.full(7, np.nan)))
+    with pytest.raises(ShapeError, match="torque_limits\\[0\\]"):
+        distribute(bs, js, f_o, torque_limits=(np.full(6, 10.0), np.full(7, 10.0)))
+    with pytest.raises(ShapeError, match="2 entries"):
+        distribute(bs, js, f_o, torque_limits=(10.0,))
+    with pytest.raises(InputError, match="lower > upper"):
+        distribute(bs, js, f_o, torque_limits=None, internal_bounds=(1.0, -1.0))
+    with pytest.raises(ShapeError, match="pair"):
+        distribute(bs, js, f_o, torque_limits=None, internal_bounds=np.ones(6))
+    with pytest.raises(InputError, match="facets"):
+        distribute(
+            bs, js, f_o, torque_limits=None, friction=[FrictionCone((1, 0, 0), 0.5, 2), None]
+        )
+    with pytest.raises(InputError, match="coefficient"):
+        distribute(bs, js, f_o, torque_limits=None, friction=[FrictionCone((1, 0, 0), 0.0), None])
+    with pytest.raises(InputError, match="non-zero"):
+        distribute(bs, js, f_o, torque_limits=None, friction=[FrictionCone((0, 0, 0), 0.5), None])
+    with pytest.raises(InputError, match="FrictionCone"):
+        distribute(bs, js, f_o, torque_limits=None, friction=[(1, 0, 0), None])
+
+
+@pytest.mark.parametrize("where", ["b1", "j0", "wrench"])
+def test_non_finite_inputs_are_named(where):
+    rng = np.random.default_rng(20)
+    bs, js, f_o = _instance(rng, [7, 7])
+    names = {"b1": "biases\\[1\\]", "j0": "jacobians\\[0\\]", "wrench": "wrench"}
+    target = {"b1": bs[1], "j0": js[0], "wrench": f_o}[where]
+    target.flat[2] = np.nan
+    with pytest.raises(NonFiniteError, match=names[where]):
+        distribute(bs, js, f_o, torque_limits=(30.0, 30.0))
+
+
+def test_bad_shapes():
+    rng = np.random.default_rng(21)
+    bs, js, f_o = _instance(rng, [7, 7])
+    with pytest.raises(ShapeError, match="jacobians\\[1\\]"):
+        distribute(bs, [js[0], js[1].T], f_o, torque_limits=None)
+    with pytest.raises(ShapeError, match="wrench"):
+        distribute(bs, js, np.ones(3), torque_limits=None)
+    with pytest.raises(InputError, match="offsets"):
+        distribute(bs, js, f_o, torque_limits=None, offsets=np.zeros((3, 3)))
+    with pytest.raises(NotPositiveDefiniteError):
+        distribute(bs, js, f_o, torque_limits=None, weights=(np.eye(7), -np.eye(7)))
+
+
+def test_consistent_with_optimal_theta_when_the_split_is_forced():
+    # with the internal wrench pinned to zero the QP can only choose how much of F_o each
+    # arm carries along the eq 28 split direction... which is not a constraint distribute
+    # has; but with symmetric arms both optima are the even split.
+    rng = np.random.default_rng(22)
+    bs, js, f_o = _instance(rng, [7, 7])
+    got = distribute([bs[0], bs[0]], [js[0], js[0]], f_o, torque_limits=None)
+    np.testing.assert_allclose(got.wrenches[0], got.wrenches[1], atol=1e-9)
+    assert optimal_theta([bs[0], bs[0]], [js[0], js[0]], f_o) == pytest.approx(0.5)

@@ -1,0 +1,146 @@
+"""N-arm energy-optimal shares on the simplex."""
+
+from __future__ import annotations
+
+import cvxpy as cp
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from tandem.errors import InputError, ShapeError, SingularityError
+from tandem.load import internal_basis, optimal_shares, optimal_theta, split_shares
+from tandem.load.shares import simplex_shares
+from test_load_reference import block, energy_ref, random_arms, random_spd, random_wrench
+
+SEEDS = st.integers(0, 2**32 - 1)
+
+
+def _cvxpy_shares(bs, js, f_o, internal_per_arm=None, offsets=None, weights=None):
+    """The simplex QP written out in cvxpy over the reference torques (an independent solver)."""
+    arms = len(bs)
+    theta = cp.Variable(arms)
+    terms = []
+    for k in range(arms):
+        shifted = np.linalg.solve(block(None if offsets is None else offsets[k]), f_o)
+        extra = np.zeros(6) if internal_per_arm is None else internal_per_arm[k]
+        tau = bs[k] - js[k].T @ extra - (js[k].T @ shifted) * theta[k]
+        q = np.eye(len(bs[k])) if weights is None else weights[k]
+        terms.append(cp.quad_form(tau, q))
+    problem = cp.Problem(cp.Minimize(sum(terms)), [theta >= 0, cp.sum(theta) == 1])
+    problem.solve(solver=cp.CLARABEL)
+    return np.asarray(theta.value)
+
+
+def _energy(bs, js, f_o, shares, internal=None, offsets=None, weights=None):
+    return energy_ref(bs, js, split_shares(f_o, shares, internal, offsets), weights)
+
+
+@settings(max_examples=50, deadline=None)
+@given(
+    seed=SEEDS,
+    arms=st.integers(2, 5),
+    internal=st.booleans(),
+    offsets=st.booleans(),
+    weights=st.booleans(),
+)
+def test_shares_match_an_independent_solver(seed, arms, internal, offsets, weights):
+    rng = np.random.default_rng(seed)
+    sizes = rng.integers(3, 8, arms)
+    bs, js = random_arms(rng, sizes, bias_scale=rng.uniform(0.5, 20.0))
+    f_o = random_wrench(rng, rng.uniform(1.0, 40.0))
+    off = rng.normal(0.0, 0.4, (arms, 3)) if offsets else None
+    coords = rng.normal(0.0, 3.0, (arms - 1, 6)) if internal else None
+    per_arm = (
+        None
+        if coords is None
+        else (internal_basis(off, arms=arms) @ coords.reshape(-1)).reshape(arms, 6)
+    )
+    ws = [random_spd(rng, n) for n in sizes] if weights else None
+    got = optimal_shares(bs, js, f_o, coords, weights=ws, offsets=off)
+    assert got.shape == (arms,)
+    assert np.all(got >= 0.0) and got.sum() == pytest.approx(1.0, abs=1e-12)
+    ref = _cvxpy_shares(bs, js, f_o, per_arm, off, ws)
+    e_got = _energy(bs, js, f_o, got, coords, off, ws)
+    e_ref = _energy(
+        bs, js, f_o, np.clip(ref, 0, None) / np.clip(ref, 0, None).sum(), coords, off, ws
+    )
+    assert e_got <= e_ref * (1 + 1e-9) + 1e-9  # never worse than the reference solver
+    np.testing.assert_allclose(got, ref, atol=2e-5)  # and the same point (clarabel's tolerance)
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=SEEDS, internal=st.booleans())
+def test_two_arms_equal_optimal_theta(seed, internal):
+    rng = np.random.default_rng(seed)
+    bs, js = random_arms(rng, rng.integers(2, 8, 2), bias_scale=rng.uniform(0.1, 40.0))
+    f_o = random_wrench(rng, rng.uniform(0.5, 50.0))
+    f_i = random_wrench(rng, 5.0) if internal else None
+    shares = optimal_shares(bs, js, f_o, f_i)
+    theta = optimal_theta(bs, js, f_o, f_i)
+    assert shares[0] == pytest.approx(theta, abs=1e-12)
+    assert shares[1] == pytest.approx(1.0 - theta, abs=1e-12)
+
+
+def test_shares_beat_every_vertex_and_random_point():
+    rng = np.random.default_rng(3)
+    bs, js = random_arms(rng, [7, 6, 7, 5])
+    f_o = random_wrench(rng)
+    best = optimal_shares(bs, js, f_o)
+    e_best = _energy(bs, js, f_o, best)
+    for candidate in list(np.eye(4)) + list(rng.dirichlet(np.ones(4), 200)):
+        assert e_best <= _energy(bs, js, f_o, candidate) + 1e-9
+
+
+def test_zero_load_gives_equal_shares():
+    rng = np.random.default_rng(4)
+    bs, js = random_arms(rng, [7, 7, 7])
+    np.testing.assert_array_equal(optimal_shares(bs, js, np.zeros(6)), np.full(3, 1 / 3))
+
+
+def test_annihilated_load_is_singular():
+    rng = np.random.default_rng(5)
+    bs, _ = random_arms(rng, [7, 7, 7])
+    with pytest.raises(SingularityError, match="every Jacobian"):
+        optimal_shares(bs, [np.zeros((6, 7))] * 3, random_wrench(rng))
+
+
+def test_an_arm_that_cannot_feel_its_share_takes_the_rest():
+    rng = np.random.default_rng(6)
+    bs, js = random_arms(rng, [7, 7, 7])
+    js[2] = np.zeros((6, 7))  # arm 3 is free to take any share at no cost
+    f_o = random_wrench(rng)
+    got = optimal_shares(bs, js, f_o)
+    assert got.sum() == pytest.approx(1.0) and np.all(got >= 0)
+    e_got = _energy(bs, js, f_o, got)
+    for candidate in rng.dirichlet(np.ones(3), 300):
+        assert e_got <= _energy(bs, js, f_o, candidate) + 1e-9
+
+
+def test_simplex_solver_cases():
+    # interior optimum: α θ = β − ν with Σ θ = 1
+    np.testing.assert_allclose(simplex_shares([1.0, 1.0], [0.7, 0.3]), [0.7, 0.3])
+    # one share pushed to the boundary
+    np.testing.assert_allclose(simplex_shares([1.0, 1.0, 1.0], [2.0, 0.0, -5.0]), [1.0, 0.0, 0.0])
+    # ties
+    np.testing.assert_allclose(simplex_shares([2.0, 2.0, 2.0], [1.0, 1.0, 1.0]), np.full(3, 1 / 3))
+    # costless arms absorb the slack evenly (ν = 0)
+    np.testing.assert_allclose(simplex_shares([1.0, 0.0, 0.0], [0.4, 0.0, 0.0]), [0.4, 0.3, 0.3])
+    # ... unless the costed arms want more than everything (ν > 0)
+    np.testing.assert_allclose(simplex_shares([1.0, 1.0, 0.0], [0.9, 0.9, 0.0]), [0.5, 0.5, 0.0])
+
+
+def test_bad_inputs():
+    rng = np.random.default_rng(7)
+    bs, js = random_arms(rng, [7, 7, 7])
+    f_o = random_wrench(rng)
+    with pytest.raises(ShapeError, match="internal"):
+        optimal_shares(bs, js, f_o, np.ones(6))  # (6,) is only for two arms
+    with pytest.raises(InputError, match="null space"):
+        optimal_shares(bs, js, f_o, np.ones((3, 6)))
+    with pytest.raises(ShapeError, match="no batch"):
+        optimal_shares([np.ones((2, 7))] * 3, [np.ones((2, 6, 7))] * 3, f_o)
+    with pytest.raises(ShapeError, match="wrench"):
+        optimal_shares(bs, js, f_o[:3])
+    with pytest.raises(InputError, match="offsets"):
+        optimal_shares(bs, js, f_o, offsets=np.zeros((2, 3)))
