@@ -146,8 +146,8 @@ def test_issue_example_matches_eqs_7_8_and_converges() -> None:
     assert run.x2[-1] == pytest.approx([0.71], abs=1e-8)
     # V is eq 14 and never rises
     expected = eq_14(d1, d2, kp, kf, ks, run.x1, run.v1, run.v2, run.fc, x1d, fd)
-    assert np.abs(run.V - expected).max() < 1e-9 * expected[0]
-    assert np.diff(run.V).max() <= 1e-9 * run.V[0]
+    assert np.abs(run.lyapunov - expected).max() < 1e-9 * expected[0]
+    assert np.diff(run.lyapunov).max() <= 1e-9 * run.lyapunov[0]
 
 
 @pytest.mark.parametrize("m", [2, 3])
@@ -165,7 +165,7 @@ def test_matrix_masses_and_gains_match_eqs_7_8(m: int) -> None:
     assert np.abs(run.x1 - x1).max() < 1e-7
     assert np.abs(run.x2 - x2).max() < 1e-7
     expected = eq_14(d1, d2, kp, kf, ks, run.x1, run.v1, run.v2, run.fc, x1d, fd)
-    assert np.abs(run.V - expected).max() < 1e-9 * max(1.0, expected[0])
+    assert np.abs(run.lyapunov - expected).max() < 1e-9 * max(1.0, expected[0])
 
 
 def test_matrix_kf_with_constant_mass_matches_eqs_7_8() -> None:
@@ -182,8 +182,8 @@ def test_matrix_kf_with_constant_mass_matches_eqs_7_8() -> None:
     assert np.abs(run.x1 - x1).max() < 1e-7
     assert np.abs(run.x2 - x2).max() < 1e-7
     expected = eq_14(d1, d2, kp, kf, ks, run.x1, run.v1, run.v2, run.fc, x1d, fd)
-    assert np.abs(run.V - expected).max() < 1e-9 * expected[0]
-    assert np.diff(run.V).max() <= 1e-9 * run.V[0]
+    assert np.abs(run.lyapunov - expected).max() < 1e-9 * expected[0]
+    assert np.diff(run.lyapunov).max() <= 1e-9 * run.lyapunov[0]
 
 
 @st.composite
@@ -218,15 +218,15 @@ def test_v_never_rises_for_random_spd_masses_and_gains(case: dict[str, np.ndarra
     run = _point_run(
         case["d1"], case["d2"], team, case["x1_0"], case["x2_0"], duration=2.0, control_dt=5e-3
     )
-    rise = run.V - np.minimum.accumulate(run.V)
-    assert rise.max() <= 1e-8 * run.V[0] + 1e-12
-    assert run.Vdot_pred.max() <= 0.0
+    rise = run.lyapunov - np.minimum.accumulate(run.lyapunov)
+    assert rise.max() <= 1e-8 * run.lyapunov[0] + 1e-12
+    assert run.vdot_predicted.max() <= 0.0
     kf = float(case["kf"]) * np.eye(team.dof)
     expected = eq_14(
         case["d1"], case["d2"], case["kp"], kf, case["ks"], run.x1, run.v1, run.v2, run.fc,
         case["x1d"], case["fd"],
     )  # fmt: skip
-    assert np.abs(run.V - expected).max() <= 1e-9 * expected[0] + 1e-12
+    assert np.abs(run.lyapunov - expected).max() <= 1e-9 * expected[0] + 1e-12
 
 
 # --- the optional follower damping ------------------------------------------------------------
@@ -243,13 +243,16 @@ def test_follower_damping_keeps_vdot_nonpositive_and_its_term_is_predicted() -> 
 
     plain, damped = run_with(None), run_with(30.0)
     for run in (plain, damped):
-        assert np.diff(run.V).max() <= 1e-9 * run.V[0]
-        assert run.Vdot_pred.max() <= 0.0
-    numeric = np.gradient(damped.V, damped.t)
-    assert np.abs(numeric - damped.Vdot_pred)[1:-1].max() < 1e-3 * np.abs(damped.Vdot_pred).max()
-    extra = damped.Vdot_pred - (-5.0 * damped.v1[:, 0] ** 2)
+        assert np.diff(run.lyapunov).max() <= 1e-9 * run.lyapunov[0]
+        assert run.vdot_predicted.max() <= 0.0
+    numeric = np.gradient(damped.lyapunov, damped.t)
+    assert (
+        np.abs(numeric - damped.vdot_predicted)[1:-1].max()
+        < 1e-3 * np.abs(damped.vdot_predicted).max()
+    )
+    extra = damped.vdot_predicted - (-5.0 * damped.v1[:, 0] ** 2)
     assert extra == pytest.approx(-30.0 / 1.5 * damped.v2[:, 0] ** 2, abs=1e-12)
-    assert damped.V[-1] < plain.V[-1]
+    assert damped.lyapunov[-1] < plain.lyapunov[-1]
 
 
 def test_undamped_follower_still_converges_lasalle() -> None:
@@ -293,7 +296,7 @@ def test_varying_mass_keeps_v_nonincreasing() -> None:
     leader, follower = PointArm(VaryingMass(mass, 2)), PointArm(VaryingMass(mass, 2))
     start1, start2 = leader.initial_state([0.0, 0.0]), follower.initial_state([0.4, 0.0])
     run = simulate(team, leader, follower, start1, start2, duration=6.0, control_dt=1e-2)
-    assert np.diff(run.V).max() <= 1e-8 * run.V[0]
+    assert np.diff(run.lyapunov).max() <= 1e-8 * run.lyapunov[0]
     assert run.x1[-1] == pytest.approx([0.3, 0.1], abs=1e-3)
 
 
@@ -325,7 +328,7 @@ def test_planar2_joint_space_reproduces_the_point_model_with_its_operational_mas
     assert np.abs(joint.x1 - joint.x1[0]).max() > 0.05  # it really moved
     assert np.abs(joint.x1 - point.x1).max() < 1e-8
     assert np.abs(joint.x2 - point.x2).max() < 1e-8
-    assert np.abs(joint.V - point.V).max() < 1e-7 * joint.V[0]
+    assert np.abs(joint.lyapunov - point.lyapunov).max() < 1e-7 * joint.lyapunov[0]
 
 
 def test_planar2_converges_and_v_never_rises() -> None:
@@ -335,7 +338,7 @@ def test_planar2_converges_and_v_never_rises() -> None:
     assert body1.ee_position(s1[:2]) == pytest.approx([0.4, 0.3], abs=1e-9)
     assert body2.ee_position(s2[:2]) == pytest.approx([0.7, 0.3], abs=1e-9)
     run = simulate(PLANAR_TEAM, body1, body2, s1, s2, duration=3.0, control_dt=1e-2)
-    assert np.diff(run.V).max() <= 1e-9 * run.V[0]
+    assert np.diff(run.lyapunov).max() <= 1e-9 * run.lyapunov[0]
     assert run.x1[-1] == pytest.approx([0.5, 0.35], abs=1e-6)
     assert run.fc[-1] == pytest.approx([5.0, 0.0], abs=1e-4)
 
@@ -380,11 +383,13 @@ def test_redundant_panda_settles_with_null_space_damping() -> None:
         Sensor(1000.0, 0.3),
     )
     run = simulate(team, body1, body2, s1, s2, duration=1.0, control_dt=1e-2)
-    assert np.diff(run.V).max() <= 1e-8 * run.V[0]
+    assert np.diff(run.lyapunov).max() <= 1e-8 * run.lyapunov[0]
     # the prediction includes the null-space dissipation: it matches the numeric V̇
-    numeric = np.gradient(run.V, run.t)
-    assert np.abs(numeric - run.Vdot_pred)[2:-2].max() < 0.05 * np.abs(run.Vdot_pred).max()
-    assert run.V[-1] < 0.1 * run.V[0]
+    numeric = np.gradient(run.lyapunov, run.t)
+    assert (
+        np.abs(numeric - run.vdot_predicted)[2:-2].max() < 0.05 * np.abs(run.vdot_predicted).max()
+    )
+    assert run.lyapunov[-1] < 0.1 * run.lyapunov[0]
 
 
 def test_matrix_kf_is_refused_with_a_varying_follower_mass() -> None:
@@ -445,7 +450,7 @@ def test_unproven_gain_diverges_and_has_no_v() -> None:
     run = _issue_run(team, 0.51, duration=20.0, control_dt=1e-2)
     assert run.diverged
     assert run.t[-1] < 20.0
-    assert np.isnan(run.V).all()
+    assert np.isnan(run.lyapunov).all()
 
 
 def test_disturbance_shifts_the_equilibrium() -> None:

@@ -33,8 +33,8 @@ class Trajectory:
         fc: the sensor force ``F_c = k_s(x2 − x1 − L)`` [N] at the sample.
         fc_measured: the reading the follower used (differs from fc with a delay).
         kinetic1, kinetic2: ``½ q̇ᵀ D(q) q̇`` of each arm [J].
-        V: eq 14 [J] (NaN when k_f is outside the proof).
-        Vdot_pred: eq 20 plus the extra dissipation [W] (NaN likewise).
+        lyapunov: V of eq 14 [J] (NaN when k_f is outside the proof).
+        vdot_predicted: V̇ of eq 20 plus the extra dissipation [W] (NaN likewise).
         diverged: the run stopped early because the state blew up.
     """
 
@@ -53,8 +53,8 @@ class Trajectory:
     fc_measured: FloatArray
     kinetic1: FloatArray
     kinetic2: FloatArray
-    V: FloatArray
-    Vdot_pred: FloatArray
+    lyapunov: FloatArray
+    vdot_predicted: FloatArray
     diverged: bool = False
 
 
@@ -112,7 +112,7 @@ class Recorder:
         log = {key: np.asarray(rows) for key, rows in self._rows.items()}
         return Trajectory(
             **{key: log[key] for key in _FIELDS},
-            V=_energy.lyapunov_values(self.team, log),
-            Vdot_pred=_energy.predicted_vdots(self.team, log),
+            lyapunov=_energy.lyapunov_values(self.team, log),
+            vdot_predicted=_energy.predicted_vdots(self.team, log),
             diverged=diverged,
         )

@@ -80,11 +80,11 @@ def trajectory_columns(
 ) -> dict[str, FloatArray]:
     """The flat columns of ``timeseries.csv`` (see :mod:`tandem.results`)."""
     t = trajectory.t
-    values = trajectory.V
+    values = trajectory.lyapunov
     finite = bool(np.isfinite(values).all()) and t.shape[0] >= 2
     vdot = numeric_vdot(t, values) if finite else np.full(t.shape, np.nan)
     v_pred = (
-        values[0] + cumulative_trapezoid(trajectory.Vdot_pred, t, initial=0.0)
+        values[0] + cumulative_trapezoid(trajectory.vdot_predicted, t, initial=0.0)
         if finite
         else np.full(t.shape, np.nan)
     )
@@ -93,7 +93,7 @@ def trajectory_columns(
         "V": values,
         "Vdot": vdot,
         "V_pred": v_pred,
-        "Vdot_pred": trajectory.Vdot_pred,
+        "Vdot_pred": trajectory.vdot_predicted,
     }
     e1, e2, ef = _errors(team, trajectory)
     vectors: list[tuple[str, FloatArray]] = [
@@ -165,8 +165,8 @@ def _summary(
     tolerances = scenario.certificate
     certificate = certify(
         trajectory.t,
-        trajectory.V,
-        trajectory.Vdot_pred,
+        trajectory.lyapunov,
+        trajectory.vdot_predicted,
         e1,
         e2,
         ef,
