@@ -33,9 +33,9 @@ class Certificate:
     settles at a constant, not at 0. So ``e2`` must be measured from the eq 16 target, and
     then e2 = e1 + ks⁻¹ e_f → 0 follows from e1 → 0 and e_f → 0 (eq 18). The certificate
     checks all three norms over the last ``settle_fraction`` of the run, and also that V
-    itself has fallen to ``energy_rtol·V0`` there (``converged_energy``): V → 0 exactly when the
-    whole state converges, so this catches motion the errors cannot see, such as a
-    redundant arm's undamped null-space motion (e1, e2, e_f settle, V does not).
+    itself has fallen to ``energy_rtol·V0`` there (``converged_energy``): V → 0 exactly
+    when the whole state converges, so this catches motion the errors cannot see, such as
+    a redundant arm's undamped null-space motion (e1, e2, e_f settle, V does not).
 
     **Why they converge (LaSalle; the step the paper skips).** V (eq 14) is positive
     definite and radially unbounded in (ė1, e1, ė2, e_f) — for kp, ks SPD and kf > −1 — and
@@ -50,7 +50,10 @@ class Certificate:
 
     The invariant set is the equilibrium alone, so it is globally asymptotically stable.
     No follower damping is needed: the follower's motion always stretches the sensor,
-    which moves the damped leader. The argument fails — and so does convergence — when
+    which moves the damped leader. LaSalle gives no rate, though: a light follower on a
+    stiff sensor can take long to settle, and a finite run then fails the convergence
+    checks (the optional follower damping speeds it up). The argument fails — and so does
+    convergence — when
 
     - kf ≤ −1 (V is not positive definite; for kf < −1 the loop is unstable, at kf = −1
       the follower floats: it has no restoring force);

@@ -34,6 +34,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -41,6 +42,9 @@ from scipy.linalg import expm
 
 from tandem._checks import FloatArray, as_array, check_finite, positive, spd
 from tandem.errors import InputError
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 __all__ = [
     "DelayMargin",
@@ -557,8 +561,8 @@ def plot_limits(
     payload_mass_errors: Sequence[float] | None = None,
     leader_share: float = 0.5,
     gravity: float = -9.81,
-    ax: object = None,
-) -> object:
+    ax: Any = None,
+) -> Figure:
     """A 2×2 figure of (a)–(d); writes a PNG to ``path`` when given.
 
     Panels: (a) the spectral abscissa against kf, with the boundary; (b) the delay margin
