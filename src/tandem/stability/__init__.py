@@ -16,6 +16,8 @@ The functions are pure and work on arrays, so any engine can call them.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, Any
+
 from tandem.stability import limits
 from tandem.stability.certificate import Certificate, certify
 from tandem.stability.limits import LinearLoop, margins, plot_limits
@@ -34,7 +36,21 @@ from tandem.stability.lyapunov import (
     point_lyapunov,
     predicted_vdot,
 )
-from tandem.stability.proof import Premises, ProofReport, ProofStep, derive, prove
+
+if TYPE_CHECKING:
+    from tandem.stability.proof import Premises, ProofReport, ProofStep, derive, prove
+
+_PROOF_NAMES = frozenset({"Premises", "ProofReport", "ProofStep", "derive", "prove"})
+
+
+def __getattr__(name: str) -> Any:
+    # The symbolic proof needs sympy (about a quarter of a second to import): load it
+    # only when asked for, so that simulations and the CLI start fast.
+    if name in _PROOF_NAMES:
+        from tandem.stability import proof
+
+        return getattr(proof, name)
+    raise AttributeError(f"module 'tandem.stability' has no attribute {name!r}")
 
 __all__ = [
     "Certificate",
