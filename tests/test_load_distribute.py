@@ -376,3 +376,15 @@ def test_consistent_with_optimal_theta_when_the_split_is_forced():
     got = distribute([bs[0], bs[0]], [js[0], js[0]], f_o, torque_limits=None)
     np.testing.assert_allclose(got.wrenches[0], got.wrenches[1], atol=1e-9)
     assert optimal_theta([bs[0], bs[0]], [js[0], js[0]], f_o) == pytest.approx(0.5)
+
+
+def test_one_limit_shared_by_every_arm():
+    rng = np.random.default_rng(23)
+    bs, js, f_o = _instance(rng, [7, 7])
+    arm = SimpleNamespace(effort_limit=np.full(7, 30.0))
+    per_arm = distribute(bs, js, f_o, torque_limits=(np.full(7, 30.0), np.full(7, 30.0)))
+    for shared in (np.full(7, 30.0), [30.0] * 7, 30.0, arm):
+        got = distribute(bs, js, f_o, torque_limits=shared)
+        np.testing.assert_array_equal(got.wrenches, per_arm.wrenches)
+    with pytest.raises(ShapeError, match="2 entries"):
+        distribute(bs, js, f_o, torque_limits=[30.0, 30.0, 30.0])

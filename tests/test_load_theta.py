@@ -208,7 +208,8 @@ def test_batched_equals_one_by_one(seed, internal, offsets, weights):
         assert got[i] == pytest.approx(one, rel=1e-10, abs=1e-12)
 
 
-def test_large_batches_are_chunked_without_changing_the_result():
+def test_large_batches_are_chunked_without_changing_the_result(monkeypatch):
+    monkeypatch.setattr("tandem.load.theta._CHUNK", 512)
     rng = np.random.default_rng(15)
     count = 10_000
     b = [rng.normal(0, 10, (count, 7)) for _ in range(2)]

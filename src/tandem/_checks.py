@@ -69,6 +69,15 @@ def batched(value: ArrayLike, tail: Sequence[int | None], name: str) -> FloatArr
 
     Leading dimensions are free; they are the batch dimensions.
     """
+    return check_finite(batched_shape(value, tail, name), name)
+
+
+def batched_shape(value: ArrayLike, tail: Sequence[int | None], name: str) -> FloatArray:
+    """:func:`batched` without the finiteness test.
+
+    For large batches whose caller tests the finiteness of what it computes from them
+    (and calls :func:`batched` to name the culprit when that test fails).
+    """
     arr = as_array(value, name)
     k = len(tail)
     if arr.ndim < k or any(
@@ -77,7 +86,7 @@ def batched(value: ArrayLike, tail: Sequence[int | None], name: str) -> FloatArr
         raise ShapeError(
             f"{name} must have shape (..., {_shape_str(tail)[1:-1].rstrip(',')}), got {arr.shape}"
         )
-    return check_finite(arr, name)
+    return arr
 
 
 def pose(value: ArrayLike, name: str) -> FloatArray:

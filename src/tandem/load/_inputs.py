@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from tandem._checks import FloatArray, as_array, batched, check_finite, spd
+from tandem._checks import FloatArray, as_array, batched, batched_shape, check_finite, spd
 from tandem.errors import InputError, NotPositiveDefiniteError, ShapeError
 from tandem.load.grasp import Geometry
 
@@ -76,19 +76,26 @@ def unchecked_arm_arrays(
 
 
 def arm_arrays(
-    biases: Any, jacobians: Any, *, arms: int | None = None, batch: bool = True
+    biases: Any,
+    jacobians: Any,
+    *,
+    arms: int | None = None,
+    batch: bool = True,
+    finite: bool = True,
 ) -> tuple[list[FloatArray], list[FloatArray]]:
     """Validated ``B_k`` ``(..., n_k)`` and ``J_k`` ``(..., 6, n_k)``, one per arm.
 
-    With ``batch=False`` there may be no leading dimensions.
+    With ``batch=False`` there may be no leading dimensions. With ``finite=False`` only
+    the shapes are checked (the caller tests what it computes).
     """
+    check = batched if finite else batched_shape
     b_items = per_arm(biases, "biases", arms)
     j_items = per_arm(jacobians, "jacobians", len(b_items))
     bs: list[FloatArray] = []
     js: list[FloatArray] = []
     for k, (b_value, j_value) in enumerate(zip(b_items, j_items, strict=True)):
-        b = batched(b_value, (None,), f"biases[{k}]")
-        j = batched(j_value, (6, b.shape[-1]), f"jacobians[{k}]")
+        b = check(b_value, (None,), f"biases[{k}]")
+        j = check(j_value, (6, b.shape[-1]), f"jacobians[{k}]")
         if not batch and (b.ndim != 1 or j.ndim != 2):
             raise ShapeError(
                 f"biases[{k}] and jacobians[{k}] must have shapes (n,) and (6, n) (no batch "

@@ -112,12 +112,25 @@ def _arms(
 _SIGNS: dict[tuple[int, ...], FloatArray] = {}
 
 
-def _star_signs(sizes: Sequence[int]) -> FloatArray:
-    """``(n_1 + n_2, 1)``: +1 on arm 1's rows, −1 on arm 2's (``Z = [I6; −I6]``)."""
+def _star_signs(arms: int, sizes: Sequence[int]) -> FloatArray:
+    """``(Σ n_k, 6(N−1))`` signs with ``G = tile(Jᵀ) ⊙ signs`` for ``offsets=None``.
+
+    In the star basis arm ``j < N−1`` moves with ``+y_j`` and the last arm with
+    ``−Σ_j y_j``; ``Jᵀ`` stacks every ``J_kᵀ`` over one copy of the 6 columns, so ``G``
+    is ``Jᵀ`` tiled over the N−1 column blocks with these signs (0 off arm j's block).
+    """
     key = tuple(sizes)
     found = _SIGNS.get(key)
     if found is None:
-        found = np.concatenate([np.ones(sizes[0]), -np.ones(sizes[1])])[:, None]
+        rows = []
+        for k, n in enumerate(sizes):
+            block = np.zeros((n, arms - 1))
+            if k < arms - 1:
+                block[:, k] = 1.0
+            else:
+                block[:, :] = -1.0
+            rows.append(np.repeat(block, 6, axis=1))
+        found = np.concatenate(rows)
         found.setflags(write=False)
         _SIGNS[key] = found
     return found
@@ -133,11 +146,6 @@ def _torque_segments(sizes: Sequence[int]) -> tuple[tuple[str, int, int], ...]:
     if found is None:
         found = _SEGMENTS[key] = tuple(("torque", k, n) for k, n in enumerate(sizes))
     return found
-
-
-def _torque_rows(geo: Geometry, js: Sequence[FloatArray]) -> FloatArray:
-    """``G = [J_kᵀ Z_k]_k`` ``(Σ n_k, 6(N−1))``: ``τ = c − G y``."""
-    return _concat([j.T @ geo.basis[6 * k : 6 * k + 6] for k, j in enumerate(js)])
 
 
 def _block_diagonal(blocks: Sequence[FloatArray]) -> FloatArray:
@@ -203,7 +211,7 @@ def distribute(
     geo = geometry(offsets, arms)
     sizes = [b.shape[0] for b in bs]
     qs = None if weights is None else arm_weights(weights, sizes, batch=False)
-    limits = torque_limits if torque_limits is None else parse_torque_limits(torque_limits, sizes)
+    limits = None if torque_limits is None else parse_torque_limits(torque_limits, sizes)
     bounds = None if internal_bounds is None else parse_internal_bounds(internal_bounds, arms)
     cones = friction_cones(friction, arms)
     if solver != "daqp":
@@ -214,92 +222,43 @@ def distribute(
                 f"unknown solver {solver!r}; available: {', '.join(qpsolvers.available_solvers)}"
             )
 
-    # --- the QP in y ----------------------------------------------------------------
-    flat_particular = geo.pseudo_inverse @ f_o
-    particular = flat_particular.reshape(arms, 6)
-    if geo.offsets is None:
-        # every arm's share of W⁺F_o is F_o / N: one product for all arms
-        jt = _concat([j.T for j in js])
-        c = _concat(bs) - jt @ flat_particular[:6]
-        g_rows = jt * _star_signs(sizes) if arms == 2 else _torque_rows(geo, js)
-    else:
-        c = _concat([b - p @ j for b, p, j in zip(bs, particular, js, strict=True)])
-        g_rows = _torque_rows(geo, js)
-    if qs is None:
-        hessian = g_rows.T @ g_rows
-        qc = c
-    else:
-        q_block = _block_diagonal(qs)
-        hessian = g_rows.T @ q_block @ g_rows
-        qc = q_block @ c
-    gradient = -(qc @ g_rows)
-    offset = float(c @ qc)
-    if not math.isfinite(offset + float(gradient @ gradient)):
+    c, g_rows, q_block, hessian, gradient, share = _objective(geo, bs, js, f_o, qs)
+    offset = float(c @ (c if q_block is None else q_block @ c))
+    if not math.isfinite(offset):  # every NaN or inf of B, J or F_o reaches c
         if not checked:
             arm_arrays(biases, jacobians, batch=False)
             vector(wrench, 6, "wrench")
         raise NonFiniteError("the inputs are too large: the distribution QP overflows")
-
-    segments: list[tuple[str, int, int]] = []
-    mats: list[FloatArray] = []
-    lows: list[FloatArray] = []
-    highs: list[FloatArray] = []
-    if limits is not None:
-        per, joined = limits
-        if joined is not None:
-            segments += _torque_segments(sizes)
-            mats.append(g_rows)
-            lows.append(c - joined)
-            highs.append(c + joined)
-        else:
-            start = 0
-            for k, (lim_k, n) in enumerate(zip(per, sizes, strict=True)):
-                if lim_k is not None:
-                    segments.append(("torque", k, n))
-                    mats.append(g_rows[start : start + n])
-                    lows.append(c[start : start + n] - lim_k)
-                    highs.append(c[start : start + n] + lim_k)
-                start += n
-    components: tuple[int, ...] = ()
-    if bounds is not None:
-        low, high = (b.reshape(-1) for b in bounds)
-        bounded = np.flatnonzero(np.isfinite(low) | np.isfinite(high))
-        if bounded.size:
-            components = tuple(int(i) for i in bounded)
-            segments.append(("internal", -1, int(bounded.size)))
-            mats.append(geo.basis[bounded])
-            lows.append(low[bounded])
-            highs.append(high[bounded])
-    for k, d, low_k, high_k in cones:
-        shift = d @ particular[k, :3]
-        segments.append(("friction", k, d.shape[0]))
-        mats.append(d @ geo.basis[6 * k : 6 * k + 3])
-        lows.append(low_k - shift)
-        highs.append(high_k - shift)
-    if len(mats) == 1:
-        a_mat, lower, upper = mats[0], lows[0], highs[0]
-    elif mats:
-        a_mat, lower, upper = _concat(mats), _concat(lows), _concat(highs)
+    if cones or bounds is not None or (limits is not None and limits[1] is None):
+        a_mat, lower, upper, segments, components = _constraints(
+            geo, f_o, c, g_rows, sizes, limits, bounds, cones
+        )
+    elif limits is not None and limits[1] is not None:
+        # the common case: torque limits on every arm and nothing else
+        joined = limits[1]
+        a_mat, lower, upper = g_rows, c - joined, c + joined
+        segments, components = _torque_segments(sizes), ()
     else:
-        a_mat = np.zeros((0, gradient.shape[0]))
-        lower = upper = np.zeros(0)
+        a_mat = lower = upper = None
+        segments, components = (), ()
     problem = DistributionProblem(
         hessian,
         gradient,
-        a_mat,
-        lower,
-        upper,
-        particular,
+        _NO_ROWS if a_mat is None else a_mat,
+        _NO_BOUNDS if lower is None else lower,
+        _NO_BOUNDS if upper is None else upper,
+        f_o,
+        geo.pseudo_inverse,
         geo.basis,
         offset,
-        tuple(segments),
+        segments,
         components,
     )
 
     # --- solve ----------------------------------------------------------------------
     multipliers = None
     found = True
-    if not mats:
+    if a_mat is None:
         name = "closed form"
         t0 = time.perf_counter()
         y = _closed_form(hessian, gradient)
@@ -314,23 +273,115 @@ def distribute(
         if exitflag == _DAQP_NONCONVEX:
             raise _singular()
         found = exitflag > 0
-        multipliers = info["lam"]
+        multipliers = info["lam"] if found else None
     else:
         name = solver
         y, found, solve_time = _solve_qpsolvers(problem, solver)
     if not found:
         y = np.full(gradient.shape[0], np.nan)
-        multipliers = None
 
     # --- the result -----------------------------------------------------------------
     tau = c - g_rows @ y
-    energy = float(tau @ tau) if qs is None else float(tau @ q_block @ tau)
-    wrenches = particular + (geo.basis @ y).reshape(arms, 6)
-    if arms == 2:
-        torques = [tau[: sizes[0]], tau[sizes[0] :]]
+    energy = float(tau @ tau) if q_block is None else float(tau @ q_block @ tau)
+    internal = (geo.basis @ y).reshape(arms, 6)
+    if share is not None:  # offsets=None: every arm's part of W⁺F_o is F_o / N
+        wrenches = internal + share
+        torques = [tau[: sizes[0]], tau[sizes[0] :]] if arms == 2 else _split(tau, sizes)
     else:
-        torques = np.split(tau, np.cumsum(sizes[:-1]))
+        wrenches = internal + problem.particular
+        torques = _split(tau, sizes)
     return Distribution(wrenches, torques, energy, found, solve_time, name, problem, multipliers)
+
+
+_NO_ROWS = np.zeros((0, 0))
+_NO_BOUNDS = np.zeros(0)
+
+
+def _split(tau: FloatArray, sizes: Sequence[int]) -> list[FloatArray]:
+    return np.split(tau, np.cumsum(sizes[:-1]))
+
+
+def _objective(
+    geo: Geometry,
+    bs: Sequence[FloatArray],
+    js: Sequence[FloatArray],
+    f_o: FloatArray,
+    qs: Sequence[FloatArray] | None,
+) -> tuple[FloatArray, FloatArray, FloatArray | None, FloatArray, FloatArray, FloatArray | None]:
+    """``(c, G, Q, H, g, share)``: ``τ = c − G y``, ``H = GᵀQG``, ``g = −GᵀQc``.
+
+    ``Q`` is None for identities; ``share`` is ``F_o / N``, every arm's part of
+    ``W⁺F_o``, when ``offsets=None`` (None otherwise).
+    """
+    share = None
+    if geo.offsets is None:
+        # every arm's part of W⁺F_o is F_o / N: one product for all arms
+        share = f_o * (1.0 / geo.arms)
+        jt = _concat([j.T for j in js])
+        c = _concat(bs) - jt @ share
+        signs = _star_signs(geo.arms, [b.shape[0] for b in bs])
+        g_rows = jt * signs if geo.arms == 2 else np.tile(jt, (1, geo.arms - 1)) * signs
+    else:
+        particular = (geo.pseudo_inverse @ f_o).reshape(geo.arms, 6)
+        c = _concat([b - p @ j for b, p, j in zip(bs, particular, js, strict=True)])
+        g_rows = _concat([j.T @ geo.basis[6 * k : 6 * k + 6] for k, j in enumerate(js)])
+    if qs is None:
+        return c, g_rows, None, g_rows.T @ g_rows, -(c @ g_rows), share
+    q_block = _block_diagonal(qs)
+    return c, g_rows, q_block, g_rows.T @ q_block @ g_rows, -((q_block @ c) @ g_rows), share
+
+
+def _constraints(
+    geo: Geometry,
+    f_o: FloatArray,
+    c: FloatArray,
+    g_rows: FloatArray,
+    sizes: Sequence[int],
+    limits: tuple[list[FloatArray | None], FloatArray | None] | None,
+    bounds: tuple[FloatArray, FloatArray] | None,
+    cones: list[tuple[int, FloatArray, FloatArray, FloatArray]],
+) -> tuple[
+    FloatArray | None,
+    FloatArray | None,
+    FloatArray | None,
+    tuple[tuple[str, int, int], ...],
+    tuple[int, ...],
+]:
+    """``(A, lower, upper, segments, internal components)`` of every constraint row."""
+    segments: list[tuple[str, int, int]] = []
+    mats: list[FloatArray] = []
+    lows: list[FloatArray] = []
+    highs: list[FloatArray] = []
+    if limits is not None:
+        start = 0
+        for k, (lim_k, n) in enumerate(zip(limits[0], sizes, strict=True)):
+            if lim_k is not None:  # c − τ_max ≤ G y ≤ c + τ_max
+                segments.append(("torque", k, n))
+                mats.append(g_rows[start : start + n])
+                lows.append(c[start : start + n] - lim_k)
+                highs.append(c[start : start + n] + lim_k)
+            start += n
+    components: tuple[int, ...] = ()
+    if bounds is not None:  # the internal wrench is exactly Z y
+        low, high = (b.reshape(-1) for b in bounds)
+        bounded = np.flatnonzero(np.isfinite(low) | np.isfinite(high))
+        if bounded.size:
+            components = tuple(int(i) for i in bounded)
+            segments.append(("internal", -1, int(bounded.size)))
+            mats.append(geo.basis[bounded])
+            lows.append(low[bounded])
+            highs.append(high[bounded])
+    if cones:
+        particular = (geo.pseudo_inverse @ f_o).reshape(geo.arms, 6)
+    for k, d, low_k, high_k in cones:  # on the force f_k = (W⁺F_o)_k + Z_k y
+        shift = d @ particular[k, :3]
+        segments.append(("friction", k, d.shape[0]))
+        mats.append(d @ geo.basis[6 * k : 6 * k + 3])
+        lows.append(low_k - shift)
+        highs.append(high_k - shift)
+    if not mats:
+        return None, None, None, (), ()
+    return _concat(mats), _concat(lows), _concat(highs), tuple(segments), components
 
 
 def _closed_form(hessian: FloatArray, gradient: FloatArray) -> FloatArray:

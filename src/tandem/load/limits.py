@@ -76,18 +76,23 @@ def torque_limit(value: Any, n: int, k: int) -> FloatArray | None:
     """Arm k's symmetric torque limit ``(n,)`` [N m], from an array, a scalar or an ArmModel.
 
     Anything with an ``effort_limit`` attribute (a :class:`~tandem.robots.ArmModel`)
-    gives its URDF limits. Limits must be ≥ 0; inf means an unlimited joint.
+    gives its URDF limits. Limits must be ≥ 0; inf means an unlimited joint. A float
+    array of the right shape is returned as is: :func:`torque_limits` checks its values.
     """
-    if type(value) is np.ndarray and value.dtype is _F64 and value.shape == (n,):
-        return value  # NaN and negative entries are caught by torque_limits()
-    name = f"torque_limits[{k}]"
-    if value is None:
-        return None
-    if hasattr(value, "effort_limit"):
-        value = value.effort_limit
-        name += ".effort_limit"
-    if type(value) is np.ndarray and value.dtype is _F64 and value.shape == (n,):
-        return value  # NaN and negative entries are caught by torque_limits()
+    if type(value) is not np.ndarray:
+        if value is None:
+            return None
+        effort = getattr(value, "effort_limit", None)
+        if effort is not None:
+            if type(effort) is np.ndarray and effort.dtype is _F64 and effort.shape == (n,):
+                return effort
+            return _limit_array(effort, n, f"torque_limits[{k}].effort_limit")
+    elif value.dtype is _F64 and value.shape == (n,):
+        return value
+    return _limit_array(value, n, f"torque_limits[{k}]")
+
+
+def _limit_array(value: Any, n: int, name: str) -> FloatArray:
     arr = as_array(value, name)
     if arr.ndim == 0:
         arr = np.full(n, float(arr))
@@ -112,11 +117,14 @@ def torque_limits(
 ) -> tuple[list[FloatArray | None], FloatArray | None] | None:
     """Every arm's torque limit (None for an unlimited arm), or None for no limits at all.
 
-    Returns the per-arm list and, when every arm has a limit, their concatenation.
+    ``value`` is one entry per arm, or one entry shared by every arm: a scalar, an object
+    with ``effort_limit``, or a 1-D limit whose length is every arm's joint count (and
+    not the number of arms). Returns the per-arm list and, when every arm has a limit,
+    their concatenation.
     """
     if value is None:
         return None
-    items = per_arm(value, "torque_limits", len(sizes))
+    items = _shared(value, sizes) or per_arm(value, "torque_limits", len(sizes))
     out = [torque_limit(v, n, k) for k, (v, n) in enumerate(zip(items, sizes, strict=True))]
     given = [lim for lim in out if lim is not None]
     if not given:
@@ -127,6 +135,25 @@ def torque_limits(
             if lim is not None:
                 _check_limit(lim, f"torque_limits[{k}]")
     return out, (joined if len(given) == len(out) else None)
+
+
+def _shared(value: Any, sizes: list[int]) -> list[Any] | None:
+    """``[value] * N`` if ``value`` is one limit meant for every arm, else None."""
+    if type(value) in (list, tuple):
+        if len(value) == len(sizes) or len(set(sizes)) != 1 or len(value) != sizes[0]:
+            return None
+        if all(isinstance(v, (int, float)) for v in value):
+            return [np.asarray(value, dtype=np.float64)] * len(sizes)
+        return None
+    if isinstance(value, (int, float)) or hasattr(value, "effort_limit"):
+        return [value] * len(sizes)
+    uniform = len(set(sizes)) == 1
+    if isinstance(value, np.ndarray) and (
+        value.ndim == 0
+        or (value.ndim == 1 and uniform and value.shape[0] == sizes[0] != len(sizes))
+    ):
+        return [value] * len(sizes)
+    return None
 
 
 def internal_bounds(bounds: Any, arms: int) -> tuple[FloatArray, FloatArray] | None:

@@ -34,7 +34,8 @@ class DistributionProblem(NamedTuple):
         gradient: ``g`` ``(m,)``.
         constraints: ``A`` ``(rows, m)``.
         lower, upper: ``(rows,)``; magnitudes of 1e30 mean "no bound".
-        particular: ``W⁺ F_o`` as ``(N, 6)``, the distribution at ``y = 0``.
+        wrench: ``F_o`` ``(6,)`` [N, N m].
+        pseudo_inverse: ``W⁺`` ``(6N, 6)``; :attr:`particular` is ``W⁺ F_o``.
         basis: ``Z`` ``(6N, m)``, the star basis of null(W).
         energy_offset: ``Σ_k c_kᵀ Q_k c_k`` [N² m²], the energy at ``y = 0``.
         segments: the row blocks in order, ``(kind, arm, count)``, kind ``"torque"``,
@@ -48,11 +49,17 @@ class DistributionProblem(NamedTuple):
     constraints: FloatArray
     lower: FloatArray
     upper: FloatArray
-    particular: FloatArray
+    wrench: FloatArray
+    pseudo_inverse: FloatArray
     basis: FloatArray
     energy_offset: float
     segments: tuple[tuple[str, int, int], ...]
     internal_components: tuple[int, ...] = ()
+
+    @property
+    def particular(self) -> FloatArray:
+        """``W⁺ F_o`` as ``(N, 6)``: the distribution at ``y = 0``, with no internal part."""
+        return (self.pseudo_inverse @ self.wrench).reshape(-1, 6)
 
     @property
     def labels(self) -> tuple[str, ...]:
@@ -73,7 +80,8 @@ class DistributionProblem(NamedTuple):
     def wrenches(self, coordinates: ArrayLike) -> FloatArray:
         """``F = W⁺F_o + Z y`` as ``(N, 6)``."""
         y = np.asarray(coordinates, dtype=np.float64)
-        return self.particular + (self.basis @ y).reshape(self.particular.shape)
+        particular = self.particular
+        return particular + (self.basis @ y).reshape(particular.shape)
 
     def energy(self, coordinates: ArrayLike) -> float:
         """``Σ_k τ_kᵀ Q_k τ_k`` [N² m²] at ``y``."""

@@ -29,13 +29,14 @@ Eq 39. θ* = ½ exactly when ``a_1ᵀQ_1 τ_1(½) = a_2ᵀQ_2 τ_2(½)`` (see
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from tandem._checks import FloatArray, batched
+from tandem._checks import FloatArray, batched, batched_shape
 from tandem.errors import InputError, SingularityError
 from tandem.load._inputs import arm_arrays, arm_weights, vecdot, vecmat, weighted
 from tandem.load._zero import ZERO_RATIO, annihilated
@@ -47,7 +48,7 @@ __all__ = ["OptimalSplit", "even_split_residual", "optimal_split", "optimal_thet
 # The load counts as zero when den ≤ _RHO2 · Σ c_kᵀQ_k c_k (see tandem.load._zero).
 _RHO2 = ZERO_RATIO
 # Batches are processed in chunks of about this many instances (cache-sized temporaries).
-_CHUNK = 2048
+_CHUNK = 8192
 
 _SHAPE6 = (6,)
 _INF = math.inf
@@ -74,10 +75,14 @@ def _validate(
     internal: ArrayLike | None,
     weights: Any,
     offsets: ArrayLike | None,
+    *,
+    finite: bool = True,
 ) -> _Arrays:
-    bs, js = arm_arrays(biases, jacobians, arms=2)
-    f_o = batched(wrench, (6,), "wrench")
-    f_i = None if internal is None else batched(internal, (6,), "internal")
+    """The inputs, validated; with ``finite=False`` only their shapes (see :func:`_solve`)."""
+    bs, js = arm_arrays(biases, jacobians, arms=2, finite=finite)
+    check = batched if finite else batched_shape
+    f_o = check(wrench, (6,), "wrench")
+    f_i = None if internal is None else check(internal, (6,), "internal")
     ws = arm_weights(weights, [b.shape[-1] for b in bs])
     geo = geometry(offsets, 2)
     shapes = [b.shape[:-1] for b in bs] + [j.shape[:-2] for j in js] + [f_o.shape[:-1]]
@@ -170,14 +175,21 @@ def _load_annihilated(x: _Arrays, mask: NDArray[np.bool_]) -> NDArray[np.bool_]:
     return out
 
 
-def _solve(x: _Arrays) -> FloatArray:
-    """The unclamped θ* of eq 37 over the batch (0.5 where the load is zero)."""
-    with np.errstate(all="ignore"):  # overflow is reported below
+def _solve(x: _Arrays, recheck: Callable[[], object] | None = None) -> FloatArray:
+    """The unclamped θ* of eq 37 over the batch (0.5 where the load is zero).
+
+    ``recheck`` validates the inputs' finiteness when ``x`` was built without it: every
+    NaN or inf of an input reaches ``den`` or ``Σ cᵀQc`` (a NaN times zero is NaN), so
+    the inputs need only be checked when those are not finite.
+    """
+    with np.errstate(all="ignore"):  # non-finite values are reported below
         num, den, cc = _chunked_terms(x)
         regular = den > _RHO2 * cc
         theta = np.where(regular, num / np.where(regular, den, 1.0), 0.5)
     if not regular.all():
         if not (np.isfinite(den) & np.isfinite(cc)).all():
+            if recheck is not None:
+                recheck()
             raise InputError("the inputs are too large: the terms of eq 37 overflow")
         singular = _load_annihilated(x, ~regular)
         if singular.any():
@@ -191,6 +203,8 @@ def _solve(x: _Arrays) -> FloatArray:
                 f"(J_kᵀ W_k⁻¹ F_o ≈ 0 for both arms){where}, so no share changes any torque"
             )
     if not np.isfinite(theta).all():
+        if recheck is not None:
+            recheck()
         raise InputError("the inputs are too large: θ of eq 37 overflows")
     return theta
 
@@ -242,24 +256,26 @@ def optimal_theta(
             b1, b2 = biases
             j1, j2 = jacobians
             if wrench.shape == _SHAPE6:  # type: ignore[union-attr]
-                a1 = wrench.dot(j1)  # type: ignore[union-attr]
-                (_,) = a1.shape  # J_1 must be (6, n)
-                # (4, n) only if every row has a1's shape; ragged rows raise ValueError.
-                z = _array((a1, b1, wrench.dot(j2), b2))  # type: ignore[union-attr]
+                dot = wrench.dot  # type: ignore[union-attr]
+                # (4, n) only if every row has the shape of J_1ᵀF_o: ragged rows raise
+                # ValueError, and a batched J_1 makes the Gram entries lists: TypeError below.
+                z = _array((dot(j1), b1, dot(j2), b2))
                 g0, g1, g2, g3 = z.dot(z.T).tolist()
-                den = g0[0] + g2[2]
+                r = g2[2]
+                den = g0[0] + r
                 # false for NaN; `< inf` also catches an infinite entry of a Jacobian
                 if _RHO2 * (g1[1] + g3[3]) < den < _INF:
-                    theta = (g0[1] - g2[3] + g2[2]) / den
-                    if -_INF < theta < _INF:
+                    theta = (g0[1] - g2[3] + r) / den
+                    if theta - theta == 0.0:  # finite (overflow falls through)
                         if clamp:
                             return 0.0 if theta < 0.0 else (1.0 if theta > 1.0 else theta)
                         return theta
         except (AttributeError, TypeError, ValueError, RuntimeWarning):
             # RuntimeWarning: an infinite input, when warnings are errors
             pass
-    x = _validate(biases, jacobians, wrench, internal, weights, offsets)
-    return _result(_solve(x), clamp)
+    x = _validate(biases, jacobians, wrench, internal, weights, offsets, finite=False)
+    theta = _solve(x, lambda: _validate(biases, jacobians, wrench, internal, weights, offsets))
+    return _result(theta, clamp)
 
 
 @dataclass(frozen=True)
