@@ -66,7 +66,29 @@ def test_shares_match_an_independent_solver(seed, arms, internal, offsets, weigh
         bs, js, f_o, np.clip(ref, 0, None) / np.clip(ref, 0, None).sum(), coords, off, ws
     )
     assert e_got <= e_ref * (1 + 1e-9) + 1e-9  # never worse than the reference solver
-    np.testing.assert_allclose(got, ref, atol=2e-5)  # and the same point (clarabel's tolerance)
+    assert e_got == pytest.approx(e_ref, rel=1e-6)  # and as good, to clarabel's accuracy
+    _assert_kkt(bs, js, f_o, got, coords, off, ws)  # exactly optimal: the KKT conditions
+
+
+def _assert_kkt(bs, js, f_o, theta, internal, offsets, weights):
+    """KKT of min Σ τ_kᵀQτ_k on the simplex, from the reference torques.
+
+    τ_k = c_k − θ_k a_k with a_k = J_kᵀ W_k⁻¹ F_o, so dE/dθ_k = −2 a_kᵀQ_k τ_k: the same
+    value (−λ) for every share > 0, and ≥ −λ where the share is 0.
+    """
+    wrenches = split_shares(f_o, theta, internal, offsets)
+    grads = []
+    for k in range(len(bs)):
+        a = js[k].T @ np.linalg.solve(block(None if offsets is None else offsets[k]), f_o)
+        tau = bs[k] - js[k].T @ wrenches[k]
+        q = np.eye(len(bs[k])) if weights is None else weights[k]
+        grads.append(-2.0 * a @ q @ tau)
+    grads = np.array(grads)
+    tol = 1e-8 * (1.0 + np.abs(grads).max())
+    positive = theta > 1e-12
+    lam = -grads[positive].mean()
+    np.testing.assert_allclose(grads[positive], -lam, atol=tol)
+    assert np.all(grads[~positive] >= -lam - tol)
 
 
 @settings(max_examples=60, deadline=None)
