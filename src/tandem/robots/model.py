@@ -61,7 +61,6 @@ class ArmModel:
         self,
         prepared: PreparedUrdf,
         ee_frame: str,
-        *,
         name: str,
         urdf_path: Path | None,
         base_world: FloatArray,
@@ -101,7 +100,7 @@ class ArmModel:
 
     def __reduce__(self) -> tuple[Any, ...]:
         return (
-            _rebuild,
+            ArmModel,
             (
                 self._prepared,
                 self.ee_frame,
@@ -304,22 +303,3 @@ class ArmModel:
             "the point may be out of reach: give another q0 or target"
         )
 
-
-def _rebuild(
-    prepared: PreparedUrdf,
-    ee_frame: str,
-    name: str,
-    urdf_path: Path | None,
-    base_world: FloatArray,
-    locked_joints: Mapping[str, float],
-    task_rows: Sequence[int],
-) -> ArmModel:
-    return ArmModel(
-        prepared,
-        ee_frame,
-        name=name,
-        urdf_path=urdf_path,
-        base_world=base_world,
-        locked_joints=locked_joints,
-        task_rows=task_rows,
-    )
