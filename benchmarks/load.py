@@ -1,6 +1,6 @@
 """Timings of tandem.load (issue 3), all measured in one run; prints one JSON object.
 
-Run: ``python benchmarks/load.py`` (``TANDEM_BENCH_REPEATS`` sets the repeats, default 21).
+Run: ``python benchmarks/load.py`` (``TANDEM_BENCH_REPEATS`` sets the repeats, default 31).
 
 Instances are two Franka Panda arms (``tandem.robots.load("panda")``, real Pinocchio
 dynamics) at random configurations, random joint velocities and accelerations
@@ -11,10 +11,17 @@ and says so in ``"instances"``.
 
 Goals (issue 3): ``optimal_theta`` ≤ 3 µs per call for one 7-DOF pair; batched ≥ 5 million
 instances/s; ``distribute`` ≤ 30 µs per solve; ≥ 100× faster than cvxpy on the same problem.
+
+Every figure is the median over the repeats (``*_min`` is the best repeat, a view of the
+cost without interference from other processes). ``reference_numpy_matvec_us`` times one
+bare ``F @ J`` (6 × 7) to show how fast the machine was during the run. cvxpy (with
+Clarabel) solves the same QP over the wrenches two ways: a parametrised (DPP) problem
+re-solved with new values, cvxpy's fastest use, and a problem built afresh per solve.
 """
 
 from __future__ import annotations
 
+import gc
 import json
 import os
 import platform
@@ -32,17 +39,19 @@ MASS = 10.0  # [kg]
 G_WORLD = np.array([0.0, 0.0, -9.81])
 
 
-def _seconds_per_call(fn: Callable[[], object], calls: int) -> float:
+def _seconds_per_call(fn: Callable[..., object], calls: int, args: tuple[Any, ...]) -> float:
     start = time.perf_counter_ns()
     for _ in range(calls):
-        fn()
+        fn(*args)
     return (time.perf_counter_ns() - start) * 1e-9 / calls
 
 
-def _median(fn: Callable[[], object], calls: int, repeats: int) -> float:
-    """Median over ``repeats`` of the mean time per call [s], after a warm-up."""
-    _seconds_per_call(fn, max(1, calls // 10))
-    return statistics.median(_seconds_per_call(fn, calls) for _ in range(repeats))
+def _timings(
+    fn: Callable[..., object], calls: int, repeats: int, args: tuple[Any, ...] = ()
+) -> list[float]:
+    """``repeats`` mean times per call of ``fn(*args)`` [s], after a warm-up."""
+    _seconds_per_call(fn, max(1, calls // 10), args)
+    return [_seconds_per_call(fn, calls, args) for _ in range(repeats)]
 
 
 def _instances(count: int, rng: np.random.Generator) -> tuple[str, list[dict[str, Any]]]:
@@ -115,18 +124,22 @@ def _cvxpy_problems(limits_nm: list[np.ndarray]) -> tuple[Any, Callable[[dict[st
 
 
 def main() -> None:
-    repeats = int(os.environ.get("TANDEM_BENCH_REPEATS", "21"))
+    repeats = int(os.environ.get("TANDEM_BENCH_REPEATS", "31"))
     rng = np.random.default_rng(0)
     source, pool = _instances(400, rng)
     limits_nm = [
         np.asarray(getattr(lim, "effort_limit", lim), dtype=float) for lim in pool[0]["limits"]
     ]
 
+    # --- how fast is this machine right now: one bare numpy product -------------------
+    w0, j0 = pool[0]["wrench"], pool[0]["j"][0]
+    reference = _timings(w0.dot, 20000, repeats, (j0,))
+
     # --- optimal_theta, one 7-DOF pair ------------------------------------------------
     single = []
     for inst in pool[:repeats]:
         args = (inst["b"], inst["j"], inst["wrench"])
-        single.append(_median(lambda args=args: optimal_theta(*args), 20000, 1))
+        single += _timings(optimal_theta, 20000, 1, args)
     theta_us = statistics.median(single) * 1e6
 
     # --- optimal_theta, batched -------------------------------------------------------
@@ -135,13 +148,17 @@ def main() -> None:
     b_batch = [np.stack([pool[i]["b"][k] for i in pick]) for k in range(2)]
     j_batch = [np.stack([pool[i]["j"][k] for i in pick]) for k in range(2)]
     w_batch = np.stack([pool[i]["wrench"] for i in pick]) + rng.normal(0.0, 1.0, (count, 6))
-    batched_s = _median(lambda: optimal_theta(b_batch, j_batch, w_batch), 1, max(5, repeats // 2))
+    batched = _timings(optimal_theta, 1, max(5, repeats // 2), (b_batch, j_batch, w_batch))
+    batched_s = statistics.median(batched)
     check = optimal_theta(b_batch, j_batch, w_batch)
     spot = [int(i) for i in rng.integers(0, count, 50)]
     batch_error = max(
         abs(check[i] - optimal_theta([b[i] for b in b_batch], [j[i] for j in j_batch], w_batch[i]))
         for i in spot
     )
+
+    del b_batch, j_batch, w_batch, check  # free ~170 MB before the µs timings
+    gc.collect()
 
     # --- distribute with the Panda's torque limits ------------------------------------
     feasible = []
@@ -160,7 +177,8 @@ def main() -> None:
         for inst in timed:
             distribute(inst["b"], inst["j"], inst["wrench"], torque_limits=inst["limits"])
 
-    distribute_us = _median(run_all, 1, repeats) / len(timed) * 1e6
+    dist_runs = [t / len(timed) for t in _timings(run_all, 1, repeats)]
+    distribute_us = statistics.median(dist_runs) * 1e6
     solver_us = statistics.median(inst["dist"].solve_time for inst in timed) * 1e6
 
     # --- the same problems through cvxpy, in this run ---------------------------------
@@ -179,8 +197,8 @@ def main() -> None:
         for inst in sample[:20]:
             solve_fresh(inst)
 
-    cvxpy_param_us = _median(param_all, 1, 5) / len(sample) * 1e6
-    cvxpy_fresh_us = _median(fresh_all, 1, 3) / 20 * 1e6
+    cvxpy_param_us = statistics.median(_timings(param_all, 1, 5)) / len(sample) * 1e6
+    cvxpy_fresh_us = statistics.median(_timings(fresh_all, 1, 3)) / 20 * 1e6
 
     # --- energy: the full QP against the θ-only split (eq 31 with eq 37) ---------------
     savings = []
@@ -206,11 +224,16 @@ def main() -> None:
             "processor": platform.machine(),
         },
         "repeats": repeats,
+        "reference_numpy_matvec_us": round(statistics.median(reference) * 1e6, 3),
+        "reference_numpy_matvec_min_us": round(min(reference) * 1e6, 3),
         "optimal_theta_single_us": round(theta_us, 3),
+        "optimal_theta_single_min_us": round(min(single) * 1e6, 3),
         "optimal_theta_batched_instances_per_s": round(count / batched_s),
+        "optimal_theta_batched_best_instances_per_s": round(count / min(batched)),
         "optimal_theta_batch_size": count,
         "optimal_theta_batch_max_abs_error_vs_single": batch_error,
         "distribute_us": round(distribute_us, 2),
+        "distribute_min_us": round(min(dist_runs) * 1e6, 2),
         "distribute_daqp_solve_us": round(solver_us, 2),
         "distribute_instances_timed": len(timed),
         "distribute_feasible_fraction": round(len(feasible) / len(pool), 3),

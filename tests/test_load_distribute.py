@@ -388,3 +388,13 @@ def test_one_limit_shared_by_every_arm():
         np.testing.assert_array_equal(got.wrenches, per_arm.wrenches)
     with pytest.raises(ShapeError, match="2 entries"):
         distribute(bs, js, f_o, torque_limits=[30.0, 30.0, 30.0])
+
+
+def test_closed_form_problem_has_no_rows():
+    rng = np.random.default_rng(24)
+    bs, js, f_o = _instance(rng, [7, 7])
+    got = distribute(bs, js, f_o, torque_limits=None)
+    assert got.problem.constraints.shape == (0, 6) and got.problem.labels == ()
+    assert got.active == () and got.multipliers is None
+    qp = got.problem.to_qpsolvers()
+    assert qp.G is None

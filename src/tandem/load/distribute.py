@@ -112,15 +112,14 @@ def _arms(
 _SIGNS: dict[tuple[int, ...], FloatArray] = {}
 
 
-def _star_signs(arms: int, sizes: Sequence[int]) -> FloatArray:
+def _star_signs(arms: int, sizes: tuple[int, ...]) -> FloatArray:
     """``(Σ n_k, 6(N−1))`` signs with ``G = tile(Jᵀ) ⊙ signs`` for ``offsets=None``.
 
     In the star basis arm ``j < N−1`` moves with ``+y_j`` and the last arm with
     ``−Σ_j y_j``; ``Jᵀ`` stacks every ``J_kᵀ`` over one copy of the 6 columns, so ``G``
     is ``Jᵀ`` tiled over the N−1 column blocks with these signs (0 off arm j's block).
     """
-    key = tuple(sizes)
-    found = _SIGNS.get(key)
+    found = _SIGNS.get(sizes)
     if found is None:
         rows = []
         for k, n in enumerate(sizes):
@@ -132,19 +131,18 @@ def _star_signs(arms: int, sizes: Sequence[int]) -> FloatArray:
             rows.append(np.repeat(block, 6, axis=1))
         found = np.concatenate(rows)
         found.setflags(write=False)
-        _SIGNS[key] = found
+        _SIGNS[sizes] = found
     return found
 
 
 _SEGMENTS: dict[tuple[int, ...], tuple[tuple[str, int, int], ...]] = {}
 
 
-def _torque_segments(sizes: Sequence[int]) -> tuple[tuple[str, int, int], ...]:
+def _torque_segments(sizes: tuple[int, ...]) -> tuple[tuple[str, int, int], ...]:
     """The row blocks of torque limits on every arm (cached per arm sizes)."""
-    key = tuple(sizes)
-    found = _SEGMENTS.get(key)
+    found = _SEGMENTS.get(sizes)
     if found is None:
-        found = _SEGMENTS[key] = tuple(("torque", k, n) for k, n in enumerate(sizes))
+        found = _SEGMENTS[sizes] = tuple(("torque", k, n) for k, n in enumerate(sizes))
     return found
 
 
@@ -209,7 +207,7 @@ def distribute(
     bs, js, f_o, checked = _arms(biases, jacobians, wrench)
     arms = len(bs)
     geo = geometry(offsets, arms)
-    sizes = [b.shape[0] for b in bs]
+    sizes = tuple([b.shape[0] for b in bs])
     qs = None if weights is None else arm_weights(weights, sizes, batch=False)
     limits = None if torque_limits is None else parse_torque_limits(torque_limits, sizes)
     bounds = None if internal_bounds is None else parse_internal_bounds(internal_bounds, arms)
@@ -222,7 +220,7 @@ def distribute(
                 f"unknown solver {solver!r}; available: {', '.join(qpsolvers.available_solvers)}"
             )
 
-    c, g_rows, q_block, hessian, gradient, share = _objective(geo, bs, js, f_o, qs)
+    c, g_rows, q_block, hessian, gradient, share = _objective(geo, bs, js, f_o, qs, sizes)
     offset = float(c @ (c if q_block is None else q_block @ c))
     if not math.isfinite(offset):  # every NaN or inf of B, J or F_o reaches c
         if not checked:
@@ -244,7 +242,7 @@ def distribute(
     problem = DistributionProblem(
         hessian,
         gradient,
-        _NO_ROWS if a_mat is None else a_mat,
+        np.zeros((0, gradient.shape[0])) if a_mat is None else a_mat,
         _NO_BOUNDS if lower is None else lower,
         _NO_BOUNDS if upper is None else upper,
         f_o,
@@ -293,7 +291,6 @@ def distribute(
     return Distribution(wrenches, torques, energy, found, solve_time, name, problem, multipliers)
 
 
-_NO_ROWS = np.zeros((0, 0))
 _NO_BOUNDS = np.zeros(0)
 
 
@@ -307,6 +304,7 @@ def _objective(
     js: Sequence[FloatArray],
     f_o: FloatArray,
     qs: Sequence[FloatArray] | None,
+    sizes: tuple[int, ...],
 ) -> tuple[FloatArray, FloatArray, FloatArray | None, FloatArray, FloatArray, FloatArray | None]:
     """``(c, G, Q, H, g, share)``: ``τ = c − G y``, ``H = GᵀQG``, ``g = −GᵀQc``.
 
@@ -319,7 +317,7 @@ def _objective(
         share = f_o * (1.0 / geo.arms)
         jt = _concat([j.T for j in js])
         c = _concat(bs) - jt @ share
-        signs = _star_signs(geo.arms, [b.shape[0] for b in bs])
+        signs = _star_signs(geo.arms, sizes)
         g_rows = jt * signs if geo.arms == 2 else np.tile(jt, (1, geo.arms - 1)) * signs
     else:
         particular = (geo.pseudo_inverse @ f_o).reshape(geo.arms, 6)

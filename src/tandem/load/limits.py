@@ -7,6 +7,7 @@ with an error that names the argument (``torque_limits[1]``, ``friction[0].norma
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -21,6 +22,7 @@ __all__ = ["NO_BOUND", "FrictionCone"]
 NO_BOUND = 1e30  # DAQP's "no bound"; larger magnitudes are clipped to it
 _F64 = np.dtype(np.float64)
 _concat = np.concatenate
+_SEQUENCES = (list, tuple)
 _minimum = np.minimum.reduce
 
 
@@ -113,7 +115,7 @@ def _check_limit(arr: FloatArray, name: str) -> None:
 
 
 def torque_limits(
-    value: Any, sizes: list[int]
+    value: Any, sizes: Sequence[int]
 ) -> tuple[list[FloatArray | None], FloatArray | None] | None:
     """Every arm's torque limit (None for an unlimited arm), or None for no limits at all.
 
@@ -124,7 +126,10 @@ def torque_limits(
     """
     if value is None:
         return None
-    items = _shared(value, sizes) or per_arm(value, "torque_limits", len(sizes))
+    if type(value) in _SEQUENCES and len(value) == len(sizes):
+        items = value  # one entry per arm, the common case
+    else:
+        items = _shared(value, sizes) or per_arm(value, "torque_limits", len(sizes))
     out = [torque_limit(v, n, k) for k, (v, n) in enumerate(zip(items, sizes, strict=True))]
     given = [lim for lim in out if lim is not None]
     if not given:
@@ -137,9 +142,9 @@ def torque_limits(
     return out, (joined if len(given) == len(out) else None)
 
 
-def _shared(value: Any, sizes: list[int]) -> list[Any] | None:
+def _shared(value: Any, sizes: Sequence[int]) -> list[Any] | None:
     """``[value] * N`` if ``value`` is one limit meant for every arm, else None."""
-    if type(value) in (list, tuple):
+    if type(value) in _SEQUENCES:
         if len(value) == len(sizes) or len(set(sizes)) != 1 or len(value) != sizes[0]:
             return None
         if all(isinstance(v, (int, float)) for v in value):
