@@ -37,7 +37,12 @@ def main() -> None:
     rng = np.random.default_rng(0)
     q = arm.random_configuration(rng)
     qd = rng.uniform(-1.0, 1.0, arm.nv)
-    results: dict[str, object] = {"robot": "panda", "nv": arm.nv, "calls": calls, "repeats": repeats}
+    results: dict[str, object] = {
+        "robot": "panda",
+        "nv": arm.nv,
+        "calls": calls,
+        "repeats": repeats,
+    }
     for name, fn, goal in (
         ("dynamics", lambda: arm.dynamics(q, qd), 10.0),
         ("opspace", lambda: arm.opspace(q, qd), 20.0),

@@ -385,7 +385,9 @@ def test_one_limit_shared_by_every_arm():
     per_arm = distribute(bs, js, f_o, torque_limits=(np.full(7, 30.0), np.full(7, 30.0)))
     for shared in (np.full(7, 30.0), [30.0] * 7, 30.0, arm):
         got = distribute(bs, js, f_o, torque_limits=shared)
-        np.testing.assert_array_equal(got.wrenches, per_arm.wrenches)
+        # the per-arm call may run in the C kernel and the shared one in NumPy: equal to
+        # rounding
+        np.testing.assert_allclose(got.wrenches, per_arm.wrenches, rtol=1e-12, atol=1e-12)
     with pytest.raises(ShapeError, match="2 entries"):
         distribute(bs, js, f_o, torque_limits=[30.0, 30.0, 30.0])
 

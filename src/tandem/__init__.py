@@ -22,7 +22,6 @@ if TYPE_CHECKING:
     from tandem.control import Follower, Leader, Sensor, Team
     from tandem.load import (
         Distribution,
-        distribute,
         grasp_matrix,
         identify_load,
         internal_basis,
@@ -30,8 +29,9 @@ if TYPE_CHECKING:
         optimal_shares,
         optimal_split,
         optimal_theta,
-        split,
     )
+    from tandem.load.distribute import distribute
+    from tandem.load.split import split
     from tandem.results import Results
     from tandem.robots import ArmDynamics, ArmModel, OpSpace, from_urdf, load
     from tandem.scenario import Scenario, load_scenario

@@ -35,6 +35,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from tandem._checks import FloatArray, vector
+from tandem._native import kernel
 from tandem.errors import InputError, NonFiniteError, SingularityError
 from tandem.load._inputs import arm_arrays, arm_weights, unchecked_arm_arrays
 from tandem.load.grasp import Geometry, geometry
@@ -51,6 +52,9 @@ _SHAPE6 = (6,)
 _F64 = np.dtype(np.float64)
 _DAQP_INFEASIBLE = -1
 _DAQP_NONCONVEX = -5
+_distribute2 = kernel("distribute2")
+_distribute2_finish = kernel("distribute2_finish")
+_clock = time.perf_counter
 
 
 @dataclass(eq=False, slots=True)
@@ -204,6 +208,17 @@ def distribute(
             torque: the Jacobians are singular along it).
         ShapeError, NonFiniteError, InputError: bad inputs.
     """
+    if (
+        _distribute2 is not None
+        and solver == "daqp"
+        and offsets is None
+        and weights is None
+        and internal_bounds is None
+        and friction is None
+    ):
+        fast = _two_arms(biases, jacobians, wrench, torque_limits)
+        if fast is not None:
+            return fast
     bs, js, f_o, checked = _arms(biases, jacobians, wrench)
     arms = len(bs)
     geo = geometry(offsets, arms)
@@ -292,6 +307,59 @@ def distribute(
 
 
 _NO_BOUNDS = np.zeros(0)
+_empty = np.empty
+
+
+def _two_arms(biases: Any, jacobians: Any, wrench: Any, torque_limits: Any) -> Distribution | None:
+    """:func:`distribute` for the common case, assembled in C; None for any other case.
+
+    Two arms, ``W = [I6 I6]``, no weights, torque limits on both arms (arrays or
+    ArmModels) and nothing else. It builds the same QP as the general path
+    (``F_1 = F_o/2 + y``, ``F_2 = F_o/2 − y``; see :func:`_objective` and
+    :func:`_constraints`). Whatever does not fit the kernels exactly (other types, other
+    layouts, non-finite values, negative limits) returns None, and the general path
+    validates it and raises the proper error.
+    """
+    assert _distribute2 is not None and _distribute2_finish is not None
+    try:
+        b1, b2 = biases
+        j1, j2 = jacobians
+        l1, l2 = torque_limits
+        l1 = getattr(l1, "effort_limit", l1)
+        l2 = getattr(l2, "effort_limit", l2)
+        n = b1.shape[0] + b2.shape[0]
+    except (AttributeError, TypeError, ValueError, IndexError):
+        return None
+    c, g_rows, hessian, gradient = _empty(n), _empty((n, 6)), _empty((6, 6)), _empty(6)
+    lower, upper = _empty(n), _empty(n)
+    offset = _distribute2(
+        b1, b2, j1, j2, wrench, l1, l2, c, g_rows, hessian, gradient, lower, upper
+    )
+    if offset is None:
+        return None
+    geo = geometry(None, 2)
+    sizes = (b1.shape[0], b2.shape[0])
+    problem = DistributionProblem(
+        hessian, gradient, g_rows, lower, upper, wrench, geo.pseudo_inverse, geo.basis,
+        offset, _torque_segments(sizes),
+    )  # fmt: skip
+    t0 = _clock()
+    y, _, exitflag, info = _solve_daqp(hessian, gradient, g_rows, upper, lower, eps_prox=0)
+    solve_time = _clock() - t0
+    if exitflag == _DAQP_INFEASIBLE:
+        raise infeasible(problem)
+    if exitflag == _DAQP_NONCONVEX:
+        raise _singular()
+    found = exitflag > 0
+    if not found:
+        y = np.full(6, np.nan)
+    tau, wrenches = _empty(n), _empty((2, 6))
+    energy = _distribute2_finish(c, g_rows, y, wrench, tau, wrenches)
+    if energy is None:  # pragma: no cover - the layouts were checked above
+        return None
+    torques = [tau[: sizes[0]], tau[sizes[0] :]]
+    multipliers = info["lam"] if found else None
+    return Distribution(wrenches, torques, energy, found, solve_time, "daqp", problem, multipliers)
 
 
 def _split(tau: FloatArray, sizes: Sequence[int]) -> list[FloatArray]:

@@ -37,6 +37,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from tandem._checks import FloatArray, batched, batched_shape
+from tandem._native import kernel
 from tandem.errors import InputError, SingularityError
 from tandem.load._inputs import arm_arrays, arm_weights, vecdot, vecmat, weighted
 from tandem.load._zero import ZERO_RATIO, annihilated
@@ -52,6 +53,7 @@ _CHUNK = 8192
 
 _SHAPE6 = (6,)
 _INF = math.inf
+_theta_terms = kernel("theta_terms")
 _array = np.array
 
 
@@ -248,6 +250,25 @@ def optimal_theta(
         SingularityError: ``F_o ≠ 0`` but both Jacobians annihilate it.
     """
     if internal is None and weights is None and offsets is None:
+        if _theta_terms is not None:
+            # The C kernel takes one unweighted pair of contiguous float64 arrays of
+            # matching shapes (it returns None for anything else); NaN/inf fail the
+            # comparisons below, and everything that fails falls through to the
+            # validating path, which names the bad input.
+            try:
+                b1, b2 = biases
+                j1, j2 = jacobians
+                terms = _theta_terms(b1, b2, j1, j2, wrench)
+            except (TypeError, ValueError):
+                terms = None
+            if terms is not None:
+                num, den, cc = terms
+                if _RHO2 * cc < den < _INF:
+                    theta = num / den
+                    if theta - theta == 0.0:
+                        if clamp:
+                            return 0.0 if theta < 0.0 else (1.0 if theta > 1.0 else theta)
+                        return theta
         # Fast path for one unweighted pair with eq 28: every product in two matrix-vector
         # products and one 4×4 Gram matrix. Bad shapes raise, and NaN/inf fail the
         # comparisons below: all fall through to the validating path, which names the

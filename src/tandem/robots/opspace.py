@@ -32,6 +32,7 @@ import scipy.linalg.lapack as lapack
 from numpy.typing import ArrayLike, NDArray
 
 from tandem import _checks
+from tandem._native import kernel
 
 if TYPE_CHECKING:
     from tandem.robots.model import ArmModel
@@ -39,6 +40,8 @@ if TYPE_CHECKING:
 FloatArray = NDArray[np.float64]
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 _dsyevd = lapack.dsyevd
+_empty = np.empty
+_opspace_core = kernel("opspace_core")
 _dposv = lapack.dposv
 
 SINGULAR_THRESHOLD = 1e-2
@@ -112,6 +115,17 @@ def opspace(
         jac = jac[task, :]
         jdot = jdot[task, :]
     m = jac.shape[0]
+
+    if _opspace_core is not None:  # the same algebra in C (None: take the NumPy path)
+        n = arm.nv
+        lam, h_x, mu, p = _empty((m, m)), _empty((m, m)), _empty(m), _empty(m)
+        jbar, nullspace = _empty((n, m)), _empty((n, n))
+        core = _opspace_core(
+            jac, mass_inv, coriolis, jdot, qd, gravity, singular_threshold, max_damping,
+            lam, h_x, mu, p, jbar, nullspace,
+        )  # fmt: skip
+        if core is not None:
+            return OpSpace(lam, h_x, mu, p, jac, jbar, nullspace, core[0], core[1])
 
     jm = jac.dot(mass_inv)  # J D⁻¹
     lam_inv = jm.dot(jac.T)  # Λ⁻¹ = J D⁻¹ Jᵀ

@@ -1,0 +1,426 @@
+/*
+ * tandem._kernels: small dense kernels for the hot paths of a 1 kHz control loop.
+ *
+ * Each function takes NumPy arrays through the buffer protocol (C-contiguous float64,
+ * the exact shapes documented below) and writes into output arrays that the caller
+ * allocated. A function returns None when an input does not have that layout; the Python
+ * caller then takes its pure-NumPy path, which validates the inputs and raises the proper
+ * error. So the kernels never decide what is valid: they only make the valid case fast.
+ *
+ * The Python modules that call them hold the equations and their documentation:
+ *   theta_terms      -> tandem.load.theta      (eq 37)
+ *   opspace_core     -> tandem.robots.opspace  (eq 2, dynamically consistent form)
+ *   distribute2      -> tandem.load.distribute (the QP of eqs 28, 32, 33)
+ */
+#define PY_SSIZE_T_CLEAN
+#include <Python.h>
+#include <math.h>
+#include <string.h>
+
+#define MAX_TASK 6
+
+/* Get a C-contiguous float64 buffer of ndim dims and the given extents (-1: any).
+ * Returns 1 on success, 0 when the layout does not fit (no exception left set). */
+static int get_buffer(PyObject *obj, Py_buffer *view, int writable, int ndim, Py_ssize_t d0,
+                      Py_ssize_t d1) {
+    int flags = PyBUF_C_CONTIGUOUS | PyBUF_FORMAT | (writable ? PyBUF_WRITABLE : 0);
+    if (PyObject_GetBuffer(obj, view, flags) != 0) {
+        PyErr_Clear();
+        return 0;
+    }
+    const char *fmt = view->format;
+    int format_ok = fmt != NULL && ((fmt[0] == 'd' && fmt[1] == '\0') ||
+                                    ((fmt[0] == '<' || fmt[0] == '=' || fmt[0] == '@') &&
+                                     fmt[1] == 'd' && fmt[2] == '\0'));
+    if (!format_ok || view->itemsize != 8 || view->ndim != ndim ||
+        (d0 >= 0 && view->shape[0] != d0) || (ndim > 1 && d1 >= 0 && view->shape[1] != d1)) {
+        PyBuffer_Release(view);
+        return 0;
+    }
+    return 1;
+}
+
+#define MAX_BUFFERS 16
+typedef struct {
+    Py_buffer views[MAX_BUFFERS];
+    int count;
+} Buffers;
+
+static void release_all(Buffers *b) {
+    for (int i = 0; i < b->count; i++) PyBuffer_Release(&b->views[i]);
+    b->count = 0;
+}
+
+/* Acquire the next buffer; returns its data pointer or NULL (layout mismatch). */
+static double *take(Buffers *b, PyObject *obj, int writable, int ndim, Py_ssize_t d0,
+                    Py_ssize_t d1) {
+    if (b->count >= MAX_BUFFERS) return NULL;
+    Py_buffer *v = &b->views[b->count];
+    if (!get_buffer(obj, v, writable, ndim, d0, d1)) return NULL;
+    b->count++;
+    return (double *)v->buf;
+}
+
+static Py_ssize_t extent(Buffers *b, int i, int axis) { return b->views[i].shape[axis]; }
+
+/* --- eq 37 ------------------------------------------------------------------------- */
+
+/* theta_terms(b1 (n1,), b2 (n2,), j1 (6, n1), j2 (6, n2), wrench (6,)) -> (num, den, cc)
+ * with a_k = J_kᵀ F_o: num = a1·b1 − a2·b2 + a2·a2, den = a1·a1 + a2·a2,
+ * cc = b1·b1 + b2·b2. */
+static PyObject *theta_terms(PyObject *self, PyObject *args) {
+    PyObject *ob1, *ob2, *oj1, *oj2, *of;
+    if (!PyArg_UnpackTuple(args, "theta_terms", 5, 5, &ob1, &ob2, &oj1, &oj2, &of)) return NULL;
+    Buffers bufs = {.count = 0};
+    double *b1 = take(&bufs, ob1, 0, 1, -1, -1);
+    double *b2 = b1 ? take(&bufs, ob2, 0, 1, -1, -1) : NULL;
+    if (!b2) {
+        release_all(&bufs);
+        Py_RETURN_NONE;
+    }
+    Py_ssize_t n1 = extent(&bufs, 0, 0), n2 = extent(&bufs, 1, 0);
+    double *j1 = take(&bufs, oj1, 0, 2, 6, n1);
+    double *j2 = j1 ? take(&bufs, oj2, 0, 2, 6, n2) : NULL;
+    double *f = j2 ? take(&bufs, of, 0, 1, 6, -1) : NULL;
+    if (!f) {
+        release_all(&bufs);
+        Py_RETURN_NONE;
+    }
+    double a1b1 = 0, a1a1 = 0, a2b2 = 0, a2a2 = 0, cc = 0;
+    for (Py_ssize_t i = 0; i < n1; i++) {
+        double a = 0;
+        for (int r = 0; r < 6; r++) a += f[r] * j1[r * n1 + i];
+        a1b1 += a * b1[i];
+        a1a1 += a * a;
+        cc += b1[i] * b1[i];
+    }
+    for (Py_ssize_t i = 0; i < n2; i++) {
+        double a = 0;
+        for (int r = 0; r < 6; r++) a += f[r] * j2[r * n2 + i];
+        a2b2 += a * b2[i];
+        a2a2 += a * a;
+        cc += b2[i] * b2[i];
+    }
+    release_all(&bufs);
+    return Py_BuildValue("(ddd)", a1b1 - a2b2 + a2a2, a1a1 + a2a2, cc);
+}
+
+/* --- small dense linear algebra ------------------------------------------------------ */
+
+/* The smallest singular value of the m×n matrix x (m ≤ n, row-major), by one-sided
+ * Jacobi on its rows (accurate for small singular values). x is overwritten. */
+static double smallest_singular_value(double *x, int m, int n) {
+    const double eps = 1e-15;
+    for (int sweep = 0; sweep < 60; sweep++) {
+        int rotated = 0;
+        for (int p = 0; p < m - 1; p++) {
+            for (int q = p + 1; q < m; q++) {
+                double alpha = 0, beta = 0, gamma = 0;
+                double *xp = x + (Py_ssize_t)p * n, *xq = x + (Py_ssize_t)q * n;
+                for (int k = 0; k < n; k++) {
+                    alpha += xp[k] * xp[k];
+                    beta += xq[k] * xq[k];
+                    gamma += xp[k] * xq[k];
+                }
+                if (gamma == 0.0 || fabs(gamma) <= eps * sqrt(alpha * beta)) continue;
+                rotated = 1;
+                double zeta = (beta - alpha) / (2.0 * gamma);
+                double t = (zeta >= 0 ? 1.0 : -1.0) / (fabs(zeta) + sqrt(1.0 + zeta * zeta));
+                double c = 1.0 / sqrt(1.0 + t * t), s = c * t;
+                for (int k = 0; k < n; k++) {
+                    double u = xp[k], v = xq[k];
+                    xp[k] = c * u - s * v;
+                    xq[k] = s * u + c * v;
+                }
+            }
+        }
+        if (!rotated) break;
+    }
+    double smallest = INFINITY;
+    for (int p = 0; p < m; p++) {
+        double norm2 = 0;
+        for (int k = 0; k < n; k++) norm2 += x[(Py_ssize_t)p * n + k] * x[(Py_ssize_t)p * n + k];
+        if (norm2 < smallest) smallest = norm2;
+    }
+    return sqrt(smallest);
+}
+
+/* The inverse of the m×m SPD matrix a (row-major) into inv, by Cholesky.
+ * Returns 0 when a is not numerically positive definite. */
+static int spd_inverse(const double *a, double *inv, int m) {
+    double l[MAX_TASK * MAX_TASK] = {0};
+    for (int i = 0; i < m; i++) {
+        for (int j = 0; j <= i; j++) {
+            double s = a[i * m + j];
+            for (int k = 0; k < j; k++) s -= l[i * m + k] * l[j * m + k];
+            if (i == j) {
+                if (!(s > 0.0)) return 0;
+                l[i * m + i] = sqrt(s);
+            } else {
+                l[i * m + j] = s / l[j * m + j];
+            }
+        }
+    }
+    /* inv = L⁻ᵀ L⁻¹: first W = L⁻¹ (lower triangular), then inv = Wᵀ W. */
+    double w[MAX_TASK * MAX_TASK] = {0};
+    for (int col = 0; col < m; col++) {
+        for (int i = col; i < m; i++) {
+            double s = (i == col) ? 1.0 : 0.0;
+            for (int k = col; k < i; k++) s -= l[i * m + k] * w[k * m + col];
+            w[i * m + col] = s / l[i * m + i];
+        }
+    }
+    for (int i = 0; i < m; i++) {
+        for (int j = i; j < m; j++) {
+            double s = 0;
+            for (int k = j; k < m; k++) s += w[k * m + i] * w[k * m + j];
+            inv[i * m + j] = s;
+            inv[j * m + i] = s;
+        }
+    }
+    return 1;
+}
+
+/* --- eq 2 ---------------------------------------------------------------------------- */
+
+/* opspace_core(jac (m,n), minv (n,n), coriolis (n,n), jdot (m,n), qd (n,), gravity (n,),
+ *              threshold, max_damping,
+ *              lam (m,m), h (m,m), mu (m,), p (m,), jbar (n,m), null (n,n))
+ *   -> (sigma_min, damping), or None (layout, or Λ⁻¹ not positive definite).
+ * Λ = (J D⁻¹ Jᵀ + λ² I)⁻¹, J̄ = D⁻¹ Jᵀ Λ, N = I − J̄ J, K = J̄ᵀ C − Λ J̇,
+ * H = K J̄, μ = K q̇, p = J̄ᵀ G. */
+static PyObject *opspace_core(PyObject *self, PyObject *args) {
+    PyObject *oj, *ominv, *oc, *ojd, *oqd, *og, *olam, *oh, *omu, *op, *ojbar, *onull;
+    double threshold, max_damping;
+    if (!PyArg_ParseTuple(args, "OOOOOOddOOOOOO", &oj, &ominv, &oc, &ojd, &oqd, &og, &threshold,
+                          &max_damping, &olam, &oh, &omu, &op, &ojbar, &onull))
+        return NULL;
+    Buffers bufs = {.count = 0};
+    double *jac = take(&bufs, oj, 0, 2, -1, -1);
+    if (!jac) Py_RETURN_NONE;
+    int m = (int)extent(&bufs, 0, 0), n = (int)extent(&bufs, 0, 1);
+    if (m < 1 || m > MAX_TASK || n < 1) {
+        release_all(&bufs);
+        Py_RETURN_NONE;
+    }
+    double *minv = take(&bufs, ominv, 0, 2, n, n);
+    double *cor = minv ? take(&bufs, oc, 0, 2, n, n) : NULL;
+    double *jdot = cor ? take(&bufs, ojd, 0, 2, m, n) : NULL;
+    double *qd = jdot ? take(&bufs, oqd, 0, 1, n, -1) : NULL;
+    double *grav = qd ? take(&bufs, og, 0, 1, n, -1) : NULL;
+    double *lam = grav ? take(&bufs, olam, 1, 2, m, m) : NULL;
+    double *h = lam ? take(&bufs, oh, 1, 2, m, m) : NULL;
+    double *mu = h ? take(&bufs, omu, 1, 1, m, -1) : NULL;
+    double *p = mu ? take(&bufs, op, 1, 1, m, -1) : NULL;
+    double *jbar = p ? take(&bufs, ojbar, 1, 2, n, m) : NULL;
+    double *null = jbar ? take(&bufs, onull, 1, 2, n, n) : NULL;
+    if (!null) {
+        release_all(&bufs);
+        Py_RETURN_NONE;
+    }
+    double *work = PyMem_Malloc(sizeof(double) * (size_t)(3 * m * n));
+    if (!work) {
+        release_all(&bufs);
+        return PyErr_NoMemory();
+    }
+    double *jm = work, *k = work + m * n, *x = work + 2 * m * n;
+    double a[MAX_TASK * MAX_TASK];
+
+    /* J D⁻¹ and Λ⁻¹ = J D⁻¹ Jᵀ */
+    for (int r = 0; r < m; r++)
+        for (int j = 0; j < n; j++) {
+            double s = 0;
+            for (int i = 0; i < n; i++) s += jac[r * n + i] * minv[i * n + j];
+            jm[r * n + j] = s;
+        }
+    double trace = 0;
+    for (int r = 0; r < m; r++) {
+        for (int c = r; c < m; c++) {
+            double s = 0;
+            for (int i = 0; i < n; i++) s += jm[r * n + i] * jac[c * n + i];
+            a[r * m + c] = s;
+        }
+        trace += a[r * m + r];
+    }
+    for (int r = 0; r < m; r++)
+        for (int c = 0; c < r; c++) a[r * m + c] = a[c * m + r];
+
+    /* σ_min(J), and the damping near a singularity */
+    double sigma_min = 0.0;
+    if (m <= n) {
+        memcpy(x, jac, sizeof(double) * (size_t)(m * n));
+        sigma_min = smallest_singular_value(x, m, n);
+    }
+    double damping = 0.0;
+    if (sigma_min < threshold) {
+        double ratio = sigma_min / threshold;
+        damping = max_damping * trace / m * (1.0 - ratio * ratio);
+        for (int r = 0; r < m; r++) a[r * m + r] += damping;
+    }
+    if (!spd_inverse(a, lam, m)) {
+        PyMem_Free(work);
+        release_all(&bufs);
+        Py_RETURN_NONE;
+    }
+
+    /* J̄ = (J D⁻¹)ᵀ Λ, N = I − J̄ J */
+    for (int i = 0; i < n; i++)
+        for (int c = 0; c < m; c++) {
+            double s = 0;
+            for (int r = 0; r < m; r++) s += jm[r * n + i] * lam[r * m + c];
+            jbar[i * m + c] = s;
+        }
+    for (int i = 0; i < n; i++)
+        for (int j = 0; j < n; j++) {
+            double s = (i == j) ? 1.0 : 0.0;
+            for (int r = 0; r < m; r++) s -= jbar[i * m + r] * jac[r * n + j];
+            null[i * n + j] = s;
+        }
+    /* K = J̄ᵀ C − Λ J̇, H = K J̄, μ = K q̇, p = J̄ᵀ G */
+    for (int r = 0; r < m; r++)
+        for (int j = 0; j < n; j++) {
+            double s = 0;
+            for (int i = 0; i < n; i++) s += jbar[i * m + r] * cor[i * n + j];
+            for (int l = 0; l < m; l++) s -= lam[r * m + l] * jdot[l * n + j];
+            k[r * n + j] = s;
+        }
+    for (int r = 0; r < m; r++) {
+        for (int c = 0; c < m; c++) {
+            double s = 0;
+            for (int i = 0; i < n; i++) s += k[r * n + i] * jbar[i * m + c];
+            h[r * m + c] = s;
+        }
+        double s_mu = 0, s_p = 0;
+        for (int i = 0; i < n; i++) {
+            s_mu += k[r * n + i] * qd[i];
+            s_p += jbar[i * m + r] * grav[i];
+        }
+        mu[r] = s_mu;
+        p[r] = s_p;
+    }
+    PyMem_Free(work);
+    release_all(&bufs);
+    return Py_BuildValue("(dd)", sigma_min, damping);
+}
+
+/* --- the two-arm distribution QP (W = [I6 I6]) ----------------------------------------- */
+
+/* distribute2(b1 (n1,), b2 (n2,), j1 (6,n1), j2 (6,n2), wrench (6,), lim1 (n1,), lim2 (n2,),
+ *             c (n,), g_rows (n,6), hessian (6,6), gradient (6,), lower (n,), upper (n,))
+ *   -> c·c, or None (a layout that does not fit, a limit that is negative or NaN, or a
+ *      non-finite result: the caller's NumPy path then names the problem).
+ * F_1 = F_o/2 + y, F_2 = F_o/2 − y; τ = c − G y with c_k = B_k − J_kᵀ F_o/2,
+ * G = [J_1ᵀ; −J_2ᵀ]; H = GᵀG, g = −Gᵀc; c − τ_max ≤ G y ≤ c + τ_max. */
+static PyObject *distribute2(PyObject *self, PyObject *args) {
+    PyObject *ob1, *ob2, *oj1, *oj2, *of, *ol1, *ol2, *oc, *og, *oh, *ograd, *olo, *oup;
+    if (!PyArg_UnpackTuple(args, "distribute2", 13, 13, &ob1, &ob2, &oj1, &oj2, &of, &ol1, &ol2,
+                           &oc, &og, &oh, &ograd, &olo, &oup))
+        return NULL;
+    Buffers bufs = {.count = 0};
+    double *b1 = take(&bufs, ob1, 0, 1, -1, -1);
+    double *b2 = b1 ? take(&bufs, ob2, 0, 1, -1, -1) : NULL;
+    if (!b2) {
+        release_all(&bufs);
+        Py_RETURN_NONE;
+    }
+    Py_ssize_t n1 = extent(&bufs, 0, 0), n2 = extent(&bufs, 1, 0), n = n1 + n2;
+    double *j1 = take(&bufs, oj1, 0, 2, 6, n1);
+    double *j2 = j1 ? take(&bufs, oj2, 0, 2, 6, n2) : NULL;
+    double *f = j2 ? take(&bufs, of, 0, 1, 6, -1) : NULL;
+    double *lim1 = f ? take(&bufs, ol1, 0, 1, n1, -1) : NULL;
+    double *lim2 = lim1 ? take(&bufs, ol2, 0, 1, n2, -1) : NULL;
+    double *c = lim2 ? take(&bufs, oc, 1, 1, n, -1) : NULL;
+    double *g = c ? take(&bufs, og, 1, 2, n, 6) : NULL;
+    double *hess = g ? take(&bufs, oh, 1, 2, 6, 6) : NULL;
+    double *grad = hess ? take(&bufs, ograd, 1, 1, 6, -1) : NULL;
+    double *lo = grad ? take(&bufs, olo, 1, 1, n, -1) : NULL;
+    double *up = lo ? take(&bufs, oup, 1, 1, n, -1) : NULL;
+    if (!up) {
+        release_all(&bufs);
+        Py_RETURN_NONE;
+    }
+    double half[6];
+    for (int r = 0; r < 6; r++) half[r] = 0.5 * f[r];
+    double offset = 0, check = 0;
+    int limits_ok = 1;
+    for (Py_ssize_t i = 0; i < n; i++) {
+        int first = i < n1;
+        Py_ssize_t col = first ? i : i - n1, cols = first ? n1 : n2;
+        const double *jk = first ? j1 : j2;
+        double lim = first ? lim1[col] : lim2[col];
+        if (!(lim >= 0.0)) limits_ok = 0; /* negative or NaN */
+        double s = first ? b1[col] : b2[col];
+        for (int r = 0; r < 6; r++) {
+            double v = jk[r * cols + col];
+            s -= v * half[r];
+            g[i * 6 + r] = first ? v : -v;
+        }
+        c[i] = s;
+        lo[i] = s - lim;
+        up[i] = s + lim;
+        offset += s * s;
+    }
+    for (int r = 0; r < 6; r++) {
+        double s = 0;
+        for (Py_ssize_t i = 0; i < n; i++) s -= g[i * 6 + r] * c[i];
+        grad[r] = s;
+        check += s;
+        for (int q = r; q < 6; q++) {
+            double t = 0;
+            for (Py_ssize_t i = 0; i < n; i++) t += g[i * 6 + r] * g[i * 6 + q];
+            hess[r * 6 + q] = t;
+            hess[q * 6 + r] = t;
+            check += t;
+        }
+    }
+    release_all(&bufs);
+    if (!limits_ok || !isfinite(offset) || !isfinite(check)) Py_RETURN_NONE;
+    return PyFloat_FromDouble(offset);
+}
+
+/* distribute2_finish(c (n,), g_rows (n,6), y (6,), wrench (6,), tau (n,), wrenches (2,6))
+ *   -> τᵀτ, or None. τ = c − G y, F_1 = F_o/2 + y, F_2 = F_o/2 − y. */
+static PyObject *distribute2_finish(PyObject *self, PyObject *args) {
+    PyObject *oc, *og, *oy, *of, *otau, *ow;
+    if (!PyArg_UnpackTuple(args, "distribute2_finish", 6, 6, &oc, &og, &oy, &of, &otau, &ow))
+        return NULL;
+    Buffers bufs = {.count = 0};
+    double *c = take(&bufs, oc, 0, 1, -1, -1);
+    if (!c) Py_RETURN_NONE;
+    Py_ssize_t n = extent(&bufs, 0, 0);
+    double *g = take(&bufs, og, 0, 2, n, 6);
+    double *y = g ? take(&bufs, oy, 0, 1, 6, -1) : NULL;
+    double *f = y ? take(&bufs, of, 0, 1, 6, -1) : NULL;
+    double *tau = f ? take(&bufs, otau, 1, 1, n, -1) : NULL;
+    double *w = tau ? take(&bufs, ow, 1, 2, 2, 6) : NULL;
+    if (!w) {
+        release_all(&bufs);
+        Py_RETURN_NONE;
+    }
+    double energy = 0;
+    for (Py_ssize_t i = 0; i < n; i++) {
+        double s = c[i];
+        for (int r = 0; r < 6; r++) s -= g[i * 6 + r] * y[r];
+        tau[i] = s;
+        energy += s * s;
+    }
+    for (int r = 0; r < 6; r++) {
+        w[r] = 0.5 * f[r] + y[r];
+        w[6 + r] = 0.5 * f[r] - y[r];
+    }
+    release_all(&bufs);
+    return PyFloat_FromDouble(energy);
+}
+
+static PyMethodDef methods[] = {
+    {"theta_terms", theta_terms, METH_VARARGS, "The terms (num, den, cc) of eq 37."},
+    {"opspace_core", opspace_core, METH_VARARGS, "The dense part of the operational space."},
+    {"distribute2", distribute2, METH_VARARGS, "The two-arm distribution QP's matrices."},
+    {"distribute2_finish", distribute2_finish, METH_VARARGS, "Torques and wrenches of y."},
+    {NULL, NULL, 0, NULL},
+};
+
+static struct PyModuleDef module = {PyModuleDef_HEAD_INIT, "tandem._kernels",
+                                    "Small dense kernels for tandem's hot paths.", -1, methods};
+
+PyMODINIT_FUNC PyInit__kernels(void) { return PyModule_Create(&module); }

@@ -1,0 +1,139 @@
+"""The C kernels agree with the NumPy paths they accelerate, and step aside when unsure."""
+
+from __future__ import annotations
+
+import importlib
+import os
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from tandem import _native
+from tandem.load import distribute, optimal_theta
+from tandem.robots import load
+
+# the packages re-export functions of the same names as these modules
+distribute_module = importlib.import_module("tandem.load.distribute")
+theta_module = importlib.import_module("tandem.load.theta")
+opspace_module = importlib.import_module("tandem.robots.opspace")
+needs_kernels = pytest.mark.skipif(not _native.AVAILABLE, reason="C kernels not built")
+ARMS = {name: load(name) for name in ("panda", "ur5", "planar2")}
+
+
+def test_kernels_are_built_in_ci() -> None:
+    if os.environ.get("CI") and not os.environ.get("TANDEM_NO_KERNELS"):
+        assert _native.AVAILABLE, "the C kernels failed to build"
+
+
+@needs_kernels
+@settings(max_examples=30, deadline=None)
+@given(st.sampled_from(sorted(ARMS)), st.integers(0, 2**31 - 1), st.booleans())
+def test_opspace_kernel_matches_numpy(name: str, seed: int, near_singular: bool) -> None:
+    arm = ARMS[name]
+    rng = np.random.default_rng(seed)
+    q = arm.random_configuration(rng)
+    if near_singular and name == "planar2":
+        q[1] = rng.uniform(-1e-3, 1e-3)
+    qd = rng.uniform(-2, 2, arm.nv)
+    fast = arm.opspace(q, qd)
+    saved = opspace_module._opspace_core
+    opspace_module._opspace_core = None
+    try:
+        slow = arm.opspace(q, qd)
+    finally:
+        opspace_module._opspace_core = saved
+    assert fast.sigma_min == pytest.approx(slow.sigma_min, rel=1e-7, abs=1e-9)
+    assert fast.damping == pytest.approx(slow.damping, rel=1e-6, abs=1e-12)
+    for a, b in zip(fast, slow, strict=True):
+        scale = 1.0 + np.abs(b).max()
+        np.testing.assert_allclose(a, b, atol=1e-8 * scale)
+
+
+def _pair(rng: np.random.Generator, n1: int = 7, n2: int = 7):
+    bs = (rng.normal(0, 5, n1), rng.normal(0, 5, n2))
+    js = (rng.normal(0, 1, (6, n1)), rng.normal(0, 1, (6, n2)))
+    f_o = rng.normal(0, 20, 6)
+    return bs, js, f_o
+
+
+@needs_kernels
+@settings(max_examples=50, deadline=None)
+@given(st.integers(0, 2**31 - 1), st.integers(1, 9), st.integers(1, 9), st.booleans())
+def test_theta_kernel_matches_numpy(seed: int, n1: int, n2: int, clamp: bool) -> None:
+    bs, js, f_o = _pair(np.random.default_rng(seed), n1, n2)
+    fast = optimal_theta(bs, js, f_o, clamp=clamp)
+    saved = theta_module._theta_terms
+    theta_module._theta_terms = None
+    try:
+        slow = optimal_theta(bs, js, f_o, clamp=clamp)
+    finally:
+        theta_module._theta_terms = saved
+    assert fast == pytest.approx(slow, rel=1e-10, abs=1e-12)
+
+
+@needs_kernels
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 2**31 - 1), st.floats(1.0, 60.0))
+def test_distribute_kernel_matches_numpy(seed: int, limit: float) -> None:
+    bs, js, f_o = _pair(np.random.default_rng(seed))
+    limits = (np.full(7, limit), np.full(7, limit))
+    saved = distribute_module._distribute2
+
+    def both():
+        outcomes = []
+        for kernel in (saved, None):
+            distribute_module._distribute2 = kernel
+            try:
+                outcomes.append(distribute(bs, js, f_o, torque_limits=limits))
+            except Exception as exc:  # the same error both ways
+                outcomes.append(type(exc))
+            finally:
+                distribute_module._distribute2 = saved
+        return outcomes
+
+    fast, slow = both()
+    if isinstance(fast, type) or isinstance(slow, type):
+        assert fast == slow
+        return
+    assert fast.found == slow.found
+    assert fast.energy == pytest.approx(slow.energy, rel=1e-7, abs=1e-9)
+    np.testing.assert_allclose(fast.wrenches, slow.wrenches, atol=1e-6 * (1 + abs(f_o).max()))
+    for a, b in zip(fast.torques, slow.torques, strict=True):
+        np.testing.assert_allclose(a, b, atol=1e-6 * (1 + np.abs(b).max()))
+    np.testing.assert_allclose(fast.problem.hessian, slow.problem.hessian, rtol=1e-12, atol=1e-9)
+
+
+def test_non_contiguous_inputs_take_the_numpy_path_with_the_same_result() -> None:
+    rng = np.random.default_rng(4)
+    bs, js, f_o = _pair(rng)
+    fortran = tuple(np.asfortranarray(j) for j in js)
+    assert optimal_theta(bs, fortran, f_o) == pytest.approx(optimal_theta(bs, js, f_o), rel=1e-12)
+    strided = np.zeros(12)
+    strided[::2] = f_o
+    limits = (np.full(7, 40.0), np.full(7, 40.0))
+    a = distribute(bs, js, strided[::2], torque_limits=limits)
+    b = distribute(bs, js, f_o, torque_limits=limits)
+    np.testing.assert_allclose(a.wrenches, b.wrenches, atol=1e-8)
+
+
+def test_a_negative_limit_is_still_refused_on_the_fast_path() -> None:
+    from tandem.errors import InputError
+
+    bs, js, f_o = _pair(np.random.default_rng(5))
+    bad = np.full(7, 30.0)
+    bad[2] = -1.0
+    with pytest.raises(InputError, match="joint 2"):
+        distribute(bs, js, f_o, torque_limits=(np.full(7, 30.0), bad))
+
+
+def test_nan_in_a_jacobian_is_still_reported_on_the_fast_path() -> None:
+    from tandem.errors import NonFiniteError
+
+    bs, js, f_o = _pair(np.random.default_rng(6))
+    js[1][3, 3] = np.nan
+    with pytest.raises(NonFiniteError):
+        distribute(bs, js, f_o, torque_limits=(np.full(7, 30.0), np.full(7, 30.0)))
+    with pytest.raises(NonFiniteError):
+        optimal_theta(bs, js, f_o)
