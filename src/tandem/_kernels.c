@@ -9,6 +9,7 @@
  *
  * The Python modules that call them hold the equations and their documentation:
  *   theta_terms      -> tandem.load.theta      (eq 37)
+ *   bias_terms       -> tandem.robots.model    (eq 1)
  *   opspace_core     -> tandem.robots.opspace  (eq 2, dynamically consistent form)
  *   distribute2      -> tandem.load.distribute (the QP of eqs 28, 32, 33)
  */
@@ -179,6 +180,40 @@ static int spd_inverse(const double *a, double *inv, int m) {
         }
     }
     return 1;
+}
+
+/* --- eq 1 ---------------------------------------------------------------------------- */
+
+/* bias_terms(coriolis (n,n), qd (n,), gravity (n,), jdot (6,n), bias (n,), jdot_qd (6,))
+ *   -> True, or None. bias = C q̇ + G, jdot_qd = J̇ q̇. */
+static PyObject *bias_terms(PyObject *self, PyObject *args) {
+    PyObject *oc, *oqd, *og, *ojd, *ob, *oout;
+    if (!PyArg_UnpackTuple(args, "bias_terms", 6, 6, &oc, &oqd, &og, &ojd, &ob, &oout)) return NULL;
+    Buffers bufs = {.count = 0};
+    double *qd = take(&bufs, oqd, 0, 1, -1, -1);
+    if (!qd) Py_RETURN_NONE;
+    Py_ssize_t n = extent(&bufs, 0, 0);
+    double *cor = take(&bufs, oc, 0, 2, n, n);
+    double *grav = cor ? take(&bufs, og, 0, 1, n, -1) : NULL;
+    double *jdot = grav ? take(&bufs, ojd, 0, 2, 6, n) : NULL;
+    double *bias = jdot ? take(&bufs, ob, 1, 1, n, -1) : NULL;
+    double *out = bias ? take(&bufs, oout, 1, 1, 6, -1) : NULL;
+    if (!out) {
+        release_all(&bufs);
+        Py_RETURN_NONE;
+    }
+    for (Py_ssize_t i = 0; i < n; i++) {
+        double s = grav[i];
+        for (Py_ssize_t j = 0; j < n; j++) s += cor[i * n + j] * qd[j];
+        bias[i] = s;
+    }
+    for (int r = 0; r < 6; r++) {
+        double s = 0;
+        for (Py_ssize_t j = 0; j < n; j++) s += jdot[r * n + j] * qd[j];
+        out[r] = s;
+    }
+    release_all(&bufs);
+    Py_RETURN_TRUE;
 }
 
 /* --- eq 2 ---------------------------------------------------------------------------- */
@@ -413,6 +448,7 @@ static PyObject *distribute2_finish(PyObject *self, PyObject *args) {
 }
 
 static PyMethodDef methods[] = {
+    {"bias_terms", bias_terms, METH_VARARGS, "C q̇ + G and J̇ q̇."},
     {"theta_terms", theta_terms, METH_VARARGS, "The terms (num, den, cc) of eq 37."},
     {"opspace_core", opspace_core, METH_VARARGS, "The dense part of the operational space."},
     {"distribute2", distribute2, METH_VARARGS, "The two-arm distribution QP's matrices."},

@@ -23,6 +23,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from tandem import _checks
+from tandem._native import kernel
 from tandem.errors import UnknownFrameError
 from tandem.robots._urdf import PreparedUrdf
 
@@ -30,6 +31,8 @@ FloatArray = NDArray[np.float64]
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 _F64 = np.dtype(np.float64)
 _isfinite = math.isfinite
+_empty = np.empty
+_bias_terms = kernel("bias_terms")
 
 
 class ArmDynamics(NamedTuple):
@@ -193,6 +196,10 @@ class ArmModel:
         mass = pin.crba(model, data, q)  # symmetric copy
         gravity = pin.computeGeneralizedGravity(model, data, q)
         # Pinocchio's Python bindings return fresh arrays, so nothing here aliases `data`.
+        if _bias_terms is not None:
+            bias, jdot_qd = _empty(self.nv), _empty(6)
+            if _bias_terms(coriolis, qd, gravity, jdot, bias, jdot_qd) is not None:
+                return ArmDynamics(mass, coriolis, gravity, bias, jacobian, jdot_qd, pose)
         return ArmDynamics(
             mass, coriolis, gravity, coriolis.dot(qd) + gravity, jacobian, jdot.dot(qd), pose
         )
