@@ -309,4 +309,3 @@ class ArmModel:
             f"{float(np.linalg.norm(err)):.3g} m after {max_iterations} iterations); "
             "the point may be out of reach: give another q0 or target"
         )
-

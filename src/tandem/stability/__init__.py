@@ -52,6 +52,7 @@ def __getattr__(name: str) -> Any:
         return getattr(proof, name)
     raise AttributeError(f"module 'tandem.stability' has no attribute {name!r}")
 
+
 __all__ = [
     "Certificate",
     "LinearLoop",
