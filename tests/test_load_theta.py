@@ -394,7 +394,7 @@ def test_weights_must_be_spd():
         optimal_theta(bs, js, f_o, weights=(0.0, 1.0))
     with pytest.raises(ShapeError, match="weights\\[0\\]"):
         optimal_theta(bs, js, f_o, weights=(np.eye(3), np.eye(4)))
-    with pytest.raises(NotPositiveDefiniteError, match="stack"):
+    with pytest.raises(NotPositiveDefiniteError, match="every sample"):
         optimal_theta(bs, js, f_o, weights=(np.stack([np.eye(4), -np.eye(4)]), np.eye(4)))
 
 

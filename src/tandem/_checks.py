@@ -120,15 +120,25 @@ def spd(value: ArrayLike, size: int, name: str, *, allow_scalar: bool = True) ->
             else f"shape ({size}, {size})"
         )
         raise ShapeError(f"{name} must be {expected}, got shape {arr.shape}")
+    return spd_stack(arr, size, name)
+
+
+def spd_stack(value: ArrayLike, size: int, name: str) -> FloatArray:
+    """One or a stack ``(..., size, size)`` of symmetric positive definite matrices."""
+    arr = as_array(value, name)
+    if arr.ndim < 2 or arr.shape[-2:] != (size, size):
+        raise ShapeError(f"{name} must have shape (..., {size}, {size}), got {arr.shape}")
     check_finite(arr, name)
-    if not np.allclose(arr, arr.T, rtol=1e-9, atol=1e-12 * max(1.0, float(np.abs(arr).max()))):
-        raise NotPositiveDefiniteError(f"{name} must be symmetric")
+    every = " in every sample" if arr.ndim > 2 else ""
+    scale = max(1.0, float(np.abs(arr).max())) if arr.size else 1.0
+    if not np.allclose(arr, np.swapaxes(arr, -1, -2), rtol=1e-9, atol=1e-12 * scale):
+        raise NotPositiveDefiniteError(f"{name} must be symmetric{every}")
     try:
         np.linalg.cholesky(arr)
     except np.linalg.LinAlgError:
         eig = float(np.linalg.eigvalsh(arr).min())
         raise NotPositiveDefiniteError(
-            f"{name} must be positive definite; its smallest eigenvalue is {eig:.3g}"
+            f"{name} must be positive definite{every}; its smallest eigenvalue is {eig:.3g}"
         ) from None
     return arr
 

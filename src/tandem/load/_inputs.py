@@ -13,8 +13,16 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from tandem._checks import FloatArray, as_array, batched, batched_shape, check_finite, spd
-from tandem.errors import InputError, NotPositiveDefiniteError, ShapeError
+from tandem._checks import (
+    FloatArray,
+    as_array,
+    batched,
+    batched_shape,
+    check_finite,
+    spd,
+    spd_stack,
+)
+from tandem.errors import InputError, ShapeError
 from tandem.load.grasp import Geometry
 
 _vecmat = getattr(np, "vecmat", None)
@@ -121,27 +129,10 @@ def arm_weights(
         name = f"weights[{k}]"
         arr = as_array(value, name)
         if arr.ndim > 2 and batch:
-            out.append(_spd_stack(arr, n, name))
+            out.append(spd_stack(arr, n, name))
         else:
             out.append(spd(arr, n, name))
     return out
-
-
-def _spd_stack(arr: FloatArray, size: int, name: str) -> FloatArray:
-    """A stack ``(..., size, size)`` of symmetric positive definite matrices."""
-    if arr.shape[-2:] != (size, size):
-        raise ShapeError(f"{name} must have shape (..., {size}, {size}), got {arr.shape}")
-    check_finite(arr, name)
-    scale = max(1.0, float(np.abs(arr).max()))
-    if not np.allclose(arr, np.swapaxes(arr, -1, -2), rtol=1e-9, atol=1e-12 * scale):
-        raise NotPositiveDefiniteError(f"{name} must be symmetric")
-    try:
-        np.linalg.cholesky(arr)
-    except np.linalg.LinAlgError:
-        raise NotPositiveDefiniteError(
-            f"{name} must be positive definite (a matrix of the stack is not)"
-        ) from None
-    return arr
 
 
 def weighted(weight: FloatArray | None, vector: FloatArray) -> FloatArray:

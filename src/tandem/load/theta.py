@@ -217,6 +217,43 @@ def _result(theta: FloatArray, clamp: bool) -> float | FloatArray:
     return float(theta) if theta.ndim == 0 else theta
 
 
+def _single_pair(biases: Any, jacobians: Any, wrench: Any) -> float | None:
+    """Unclamped θ* for one unweighted pair with eq 28, or None to take the general path.
+
+    Two fast routes: the C kernel (contiguous float64 arrays of matching shapes, else it
+    returns None), then NumPy with every product in two matrix-vector products and one
+    4×4 Gram matrix. Bad shapes raise, and NaN/inf fail the comparisons below: all of
+    that returns None, and the validating path names the bad input.
+    """
+    try:
+        b1, b2 = biases
+        j1, j2 = jacobians
+        terms = None if _theta_terms is None else _theta_terms(b1, b2, j1, j2, wrench)
+        if terms is not None:
+            num, den, cc = terms
+        elif wrench.shape == _SHAPE6:
+            dot = wrench.dot
+            # (4, n) only if every row has the shape of J_1ᵀF_o: ragged rows raise
+            # ValueError, and a batched J_1 makes the Gram entries lists: TypeError below.
+            z = _array((dot(j1), b1, dot(j2), b2))
+            g0, g1, g2, g3 = z.dot(z.T).tolist()
+            r = g2[2]
+            den = g0[0] + r
+            num = g0[1] - g2[3] + r
+            cc = g1[1] + g3[3]
+        else:
+            return None
+        # false for NaN; `< inf` also catches an infinite entry of a Jacobian
+        if _RHO2 * cc < den < _INF:
+            theta = num / den
+            if theta - theta == 0.0:  # finite (overflow falls through)
+                return float(theta)
+    except (AttributeError, TypeError, ValueError, RuntimeWarning):
+        # RuntimeWarning: an infinite input, when warnings are errors
+        pass
+    return None
+
+
 def optimal_theta(
     biases: Any,
     jacobians: Any,
@@ -250,50 +287,11 @@ def optimal_theta(
         SingularityError: ``F_o ≠ 0`` but both Jacobians annihilate it.
     """
     if internal is None and weights is None and offsets is None:
-        if _theta_terms is not None:
-            # The C kernel takes one unweighted pair of contiguous float64 arrays of
-            # matching shapes (it returns None for anything else); NaN/inf fail the
-            # comparisons below, and everything that fails falls through to the
-            # validating path, which names the bad input.
-            try:
-                b1, b2 = biases
-                j1, j2 = jacobians
-                terms = _theta_terms(b1, b2, j1, j2, wrench)
-            except (TypeError, ValueError):
-                terms = None
-            if terms is not None:
-                num, den, cc = terms
-                if _RHO2 * cc < den < _INF:
-                    theta = num / den
-                    if theta - theta == 0.0:
-                        if clamp:
-                            return 0.0 if theta < 0.0 else (1.0 if theta > 1.0 else theta)
-                        return theta
-        # Fast path for one unweighted pair with eq 28: every product in two matrix-vector
-        # products and one 4×4 Gram matrix. Bad shapes raise, and NaN/inf fail the
-        # comparisons below: all fall through to the validating path, which names the
-        # bad input.
-        try:
-            b1, b2 = biases
-            j1, j2 = jacobians
-            if wrench.shape == _SHAPE6:  # type: ignore[union-attr]
-                dot = wrench.dot  # type: ignore[union-attr]
-                # (4, n) only if every row has the shape of J_1ᵀF_o: ragged rows raise
-                # ValueError, and a batched J_1 makes the Gram entries lists: TypeError below.
-                z = _array((dot(j1), b1, dot(j2), b2))
-                g0, g1, g2, g3 = z.dot(z.T).tolist()
-                r = g2[2]
-                den = g0[0] + r
-                # false for NaN; `< inf` also catches an infinite entry of a Jacobian
-                if _RHO2 * (g1[1] + g3[3]) < den < _INF:
-                    theta = (g0[1] - g2[3] + r) / den
-                    if theta - theta == 0.0:  # finite (overflow falls through)
-                        if clamp:
-                            return 0.0 if theta < 0.0 else (1.0 if theta > 1.0 else theta)
-                        return theta
-        except (AttributeError, TypeError, ValueError, RuntimeWarning):
-            # RuntimeWarning: an infinite input, when warnings are errors
-            pass
+        single = _single_pair(biases, jacobians, wrench)
+        if single is not None:
+            if clamp:
+                return 0.0 if single < 0.0 else (1.0 if single > 1.0 else single)
+            return single
     x = _validate(biases, jacobians, wrench, internal, weights, offsets, finite=False)
     theta = _solve(x, lambda: _validate(biases, jacobians, wrench, internal, weights, offsets))
     return _result(theta, clamp)

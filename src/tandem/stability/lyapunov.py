@@ -28,7 +28,16 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from tandem._checks import FloatArray, as_array, batched, check_finite, matrix, spd, vector
+from tandem._checks import (
+    FloatArray,
+    as_array,
+    batched,
+    check_finite,
+    matrix,
+    spd,
+    spd_stack,
+    vector,
+)
 from tandem.errors import GainError, InputError, NotPositiveDefiniteError, ShapeError
 
 __all__ = [
@@ -95,19 +104,7 @@ def _mass(value: ArrayLike, size: int, batch: tuple[int, ...], name: str) -> Flo
             f"{name} must be a positive scalar, a ({size}, {size}) matrix or one matrix per "
             f"sample {(*batch, size, size)}, got shape {arr.shape}"
         )
-    check_finite(arr, name)
-    scale = max(1.0, float(np.abs(arr).max()))
-    if not np.allclose(arr, np.swapaxes(arr, -1, -2), rtol=1e-9, atol=1e-12 * scale):
-        raise NotPositiveDefiniteError(f"{name} must be symmetric in every sample")
-    try:
-        np.linalg.cholesky(arr)
-    except np.linalg.LinAlgError:
-        worst = float(np.linalg.eigvalsh(arr).min())
-        raise NotPositiveDefiniteError(
-            f"{name} must be positive definite in every sample; its smallest eigenvalue is "
-            f"{worst:.3g}"
-        ) from None
-    return arr
+    return spd_stack(arr, size, name)
 
 
 def _quadratic(vectors: FloatArray, weight: FloatArray) -> FloatArray:
