@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import pickle
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -228,10 +229,10 @@ def test_eq2_for_a_square_jacobian(name: str, seed: int) -> None:
 
 def test_opspace_near_a_singularity_is_damped_and_finite() -> None:
     arm = ARMS["planar2"]
-    for q2 in (0.0, 1e-9, 1e-4):  # the stretched-out arm is singular
+    for q2 in (0.0, 1e-9, 1e-7):  # the stretched-out arm is singular
         ops = arm.opspace([0.3, q2], [0.1, 0.2])
         assert ops.singular
-        assert ops.sigma_min < 1e-2
+        assert ops.sigma_min < 1e-6
         for field in (ops.mass, ops.coriolis, ops.jacobian_inverse, ops.nullspace):
             assert np.isfinite(field).all()
     ur5 = ARMS["ur5"]
@@ -241,8 +242,31 @@ def test_opspace_near_a_singularity_is_damped_and_finite() -> None:
 
 def test_opspace_damping_grows_as_the_singularity_nears() -> None:
     arm = ARMS["planar2"]
-    damping = [arm.opspace([0.3, q2], [0.0, 0.0]).damping for q2 in (1e-2, 5e-3, 1e-3, 0.0)]
-    assert damping == sorted(damping) and damping[0] >= 0.0 and damping[-1] > 0.0
+    steps = (1e-3, 3e-5, 2e-5, 1e-5, 1e-6, 0.0)
+    damping = [arm.opspace([0.3, q2], [0.0, 0.0]).damping for q2 in steps]
+    assert damping == sorted(damping) and damping[0] == 0.0 and damping[-1] > 0.0
+    assert len(set(damping)) > 3  # it grows smoothly, not in one step
+
+
+def test_opspace_is_exact_eq2_on_random_states_of_every_robot() -> None:
+    rng = np.random.default_rng(2024)
+    for arm in ARMS.values():
+        rows = list(arm.task_rows)
+        for _ in range(300):
+            q, qd = arm.random_configuration(rng), rng.uniform(-1, 1, arm.nv)
+            ops = arm.opspace(q, qd)
+            jac = arm.jacobian(q)[rows]
+            lam_inv = jac @ np.linalg.solve(arm.mass_matrix(q), jac.T)
+            if np.linalg.cond(lam_inv) > 1e10:  # too close to a singularity to invert exactly
+                continue
+            assert not ops.singular
+            np.testing.assert_allclose(ops.mass @ lam_inv, np.eye(len(rows)), atol=1e-5)
+
+
+def test_a_task_row_the_arm_cannot_move_is_damped_not_infinite() -> None:
+    ops = ARMS["planar2"].opspace([0.3, 0.4], [0.0, 0.0], rows=(5,))  # rotation about z
+    assert ops.singular and ops.sigma_min == 0.0
+    assert np.isfinite(ops.mass).all() and ops.mass[0, 0] > 0.0
 
 
 # --- MuJoCo cross-check ---------------------------------------------------------------
@@ -445,3 +469,135 @@ def test_opspace_on_a_subset_of_rows() -> None:
 def test_huge_but_finite_joint_values_are_accepted() -> None:
     dyn = ARMS["planar2"].dynamics(np.array([1e200, -1e200]), np.zeros(2))
     assert np.isfinite(dyn.mass).all()
+
+
+# --- URDFs of other shapes ---------------------------------------------------------------
+
+_LINK = (
+    "<link name='{name}'><inertial><mass value='{mass}'/><origin xyz='0.25 0 0'/>"
+    "<inertia ixx='0.001' iyy='0.02' izz='0.02' ixy='0' ixz='0' iyz='0'/></inertial></link>"
+)
+
+
+def _urdf(tmp_path, joints: list[tuple[str, str, str]], mass: float = 1.0, extra: str = "") -> str:
+    """A chain base → l0 → l1 …, one joint (name, type, axis) per link."""
+    parts = ["<robot name='chain'><link name='base'/>"]
+    parent = "base"
+    for k, (name, kind, axis) in enumerate(joints):
+        limit = (
+            "" if kind == "continuous" else "<limit lower='-2' upper='2' effort='9' velocity='3'/>"
+        )
+        parts.append(
+            f"<joint name='{name}' type='{kind}'><parent link='{parent}'/><child link='l{k}'/>"
+            f"<origin xyz='{0.5 if k else 0} 0 0'/><axis xyz='{axis}'/>{limit}</joint>"
+        )
+        parts.append(_LINK.format(name=f"l{k}", mass=mass))
+        parent = f"l{k}"
+    parts.append(extra + "</robot>")
+    path = tmp_path / "chain.urdf"
+    path.write_text("".join(parts))
+    return str(path)
+
+
+def _agrees_with_mujoco(arm: ArmModel, seed: int = 0) -> None:
+    model = mujoco_model(arm, geometry=False)
+    data = mujoco.MjData(model)
+    rng = np.random.default_rng(seed)
+    q, qd = rng.uniform(-1.5, 1.5, arm.nq), rng.uniform(-1, 1, arm.nv)
+    data.qpos[:], data.qvel[:] = q, qd
+    mujoco.mj_forward(model, data)
+    mass = np.zeros((model.nv, model.nv))
+    mujoco.mj_fullM(model, data, mass)
+    jacp, jacr = np.zeros((3, model.nv)), np.zeros((3, model.nv))
+    mujoco.mj_jacSite(model, data, jacp, jacr, model.site(EE_SITE).id)
+    dyn = arm.dynamics(q, qd)
+    np.testing.assert_allclose(mass, dyn.mass, atol=1e-10)
+    np.testing.assert_allclose(data.qfrc_bias, dyn.bias, atol=1e-10)
+    np.testing.assert_allclose(np.vstack([jacp, jacr]), dyn.jacobian, atol=1e-10)
+
+
+def test_a_one_joint_arm_has_a_6_by_1_jacobian(tmp_path) -> None:
+    arm = from_urdf(_urdf(tmp_path, [("j0", "revolute", "0 1 0")]), "l0")
+    dyn = arm.dynamics([0.3], [0.5])
+    assert dyn.jacobian.shape == (6, 1) and dyn.jacobian_dot_qd.shape == (6,)
+    assert arm.jacobian([0.3]).shape == (6, 1)
+    ops = arm.opspace([0.3], [0.5], rows=(0,))
+    assert ops.mass.shape == (1, 1) and np.isfinite(ops.mass).all()
+    assert arm.forward_dynamics([0.3], [0.5], [0.0], ee_wrench=np.ones(6)).shape == (1,)
+    _agrees_with_mujoco(arm)
+
+
+def test_continuous_and_prismatic_joints_use_plain_coordinates(tmp_path) -> None:
+    joints = [
+        ("j0", "continuous", "0 0 1"),
+        ("j1", "prismatic", "1 0 0"),
+        ("j2", "revolute", "0 1 0"),
+    ]
+    arm = from_urdf(_urdf(tmp_path, joints), "l2")
+    assert (arm.nq, arm.nv) == (3, 3)
+    assert arm.lower[0] == -np.inf and arm.upper[0] == np.inf
+    assert arm.effort_limit[0] == np.inf and arm.effort_limit[1] == 9.0
+    assert np.isfinite(arm.random_configuration(np.random.default_rng(0))).all()
+    _agrees_with_mujoco(arm)
+
+
+def test_a_model_with_no_moving_joint_is_refused(tmp_path) -> None:
+    path = _urdf(tmp_path, [("j0", "fixed", "0 0 1")])
+    with pytest.raises(ModelError, match="no moving joint"):
+        from_urdf(path, "l0")
+    with pytest.raises(ModelError, match="no moving joint"):
+        from_urdf(ARMS["planar2"].urdf_path, "ee", locked_joints=("joint1", "joint2"))
+
+
+def test_a_negative_mass_is_refused(tmp_path) -> None:
+    with pytest.raises(ModelError, match="mass"):
+        from_urdf(_urdf(tmp_path, [("j0", "revolute", "0 1 0")], mass=-1.0), "l0")
+
+
+def test_a_zero_joint_axis_is_refused(tmp_path) -> None:
+    with pytest.raises(ModelError, match="axis"):
+        from_urdf(_urdf(tmp_path, [("j0", "revolute", "0 0 0")]), "l0")
+
+
+def test_a_nan_in_the_urdf_is_refused(tmp_path) -> None:
+    path = tmp_path / "nan.urdf"
+    path.write_text(
+        Path(_urdf(tmp_path, [("j0", "revolute", "0 1 0")]))
+        .read_text()
+        .replace("xyz='0.25 0 0'", "xyz='nan 0 0'")
+    )
+    with pytest.raises(ModelError):
+        from_urdf(path, "l0")
+
+
+def test_a_robot_name_that_is_not_a_string() -> None:
+    with pytest.raises(ModelNotFoundError, match="panda"):
+        load(["panda"])  # type: ignore[arg-type]
+
+
+def test_a_urdf_path_that_is_not_a_path() -> None:
+    with pytest.raises(ModelNotFoundError, match="path"):
+        from_urdf(None, "ee")  # type: ignore[arg-type]
+
+
+def test_an_ee_frame_that_is_not_a_string() -> None:
+    with pytest.raises(UnknownFrameError, match="panda_hand"):
+        from_urdf(ARMS["panda"].urdf_path, None)  # type: ignore[arg-type]
+
+
+def test_an_ee_frame_fixed_to_the_world_gets_a_world_site(tmp_path) -> None:
+    arm = from_urdf(_urdf(tmp_path, [("j0", "revolute", "0 1 0")]), "base")
+    model = mujoco_model(arm, geometry=False)
+    assert model.site(EE_SITE).bodyid[0] == 0
+
+
+def test_a_missing_collision_mesh_is_named(tmp_path) -> None:
+    mesh = (
+        "<link name='extra'><collision><geometry><mesh filename='nowhere.stl'/></geometry>"
+        "</collision></link><joint name='fx' type='fixed'><parent link='l0'/>"
+        "<child link='extra'/></joint>"
+    )
+    arm = from_urdf(_urdf(tmp_path, [("j0", "revolute", "0 1 0")], extra=mesh), "l0")
+    with pytest.raises(ModelNotFoundError, match=r"nowhere\.stl"):
+        mujoco_model(arm)
+    assert mujoco_model(arm, geometry=False).nv == 1

@@ -19,6 +19,7 @@
 #include <string.h>
 
 #define MAX_TASK 6
+#define MIN_DAMPING 1e-12 /* the damping's floor at a singularity (a task row J cannot move) */
 
 /* Get a C-contiguous float64 buffer of ndim dims and the given extents (-1: any).
  * Returns 1 on success, 0 when the layout does not fit (no exception left set). */
@@ -108,9 +109,9 @@ static PyObject *theta_terms(PyObject *self, PyObject *args) {
 
 /* --- small dense linear algebra ------------------------------------------------------ */
 
-/* The smallest singular value of the m×n matrix x (m ≤ n, row-major), by one-sided
- * Jacobi on its rows (accurate for small singular values). x is overwritten. */
-static double smallest_singular_value(double *x, int m, int n) {
+/* The smallest and largest singular values of the m×n matrix x (m ≤ n, row-major), by
+ * one-sided Jacobi on its rows (accurate for small singular values). x is overwritten. */
+static void singular_value_range(double *x, int m, int n, double *smallest, double *largest) {
     const double eps = 1e-15;
     for (int sweep = 0; sweep < 60; sweep++) {
         int rotated = 0;
@@ -137,13 +138,15 @@ static double smallest_singular_value(double *x, int m, int n) {
         }
         if (!rotated) break;
     }
-    double smallest = INFINITY;
+    double lo = INFINITY, hi = 0.0;
     for (int p = 0; p < m; p++) {
         double norm2 = 0;
         for (int k = 0; k < n; k++) norm2 += x[(Py_ssize_t)p * n + k] * x[(Py_ssize_t)p * n + k];
-        if (norm2 < smallest) smallest = norm2;
+        if (norm2 < lo) lo = norm2;
+        if (norm2 > hi) hi = norm2;
     }
-    return sqrt(smallest);
+    *smallest = sqrt(lo);
+    *largest = sqrt(hi);
 }
 
 /* The inverse of the m×m SPD matrix a (row-major) into inv, by Cholesky.
@@ -222,7 +225,7 @@ static PyObject *bias_terms(PyObject *self, PyObject *args) {
  *              threshold, max_damping,
  *              lam (m,m), h (m,m), mu (m,), p (m,), jbar (n,m), null (n,n))
  *   -> (sigma_min, damping), or None (layout, or Λ⁻¹ not positive definite).
- * Λ = (J D⁻¹ Jᵀ + λ² I)⁻¹, J̄ = D⁻¹ Jᵀ Λ, N = I − J̄ J, K = J̄ᵀ C − Λ J̇,
+ * Λ = (J D⁻¹ Jᵀ + λ² I)⁻¹ (λ² > 0 when σ_min/σ_max < threshold), J̄ = D⁻¹ Jᵀ Λ, N = I − J̄ J, K = J̄ᵀ C − Λ J̇,
  * H = K J̄, μ = K q̇, p = J̄ᵀ G. */
 static PyObject *opspace_core(PyObject *self, PyObject *args) {
     PyObject *oj, *ominv, *oc, *ojd, *oqd, *og, *olam, *oh, *omu, *op, *ojbar, *onull;
@@ -281,15 +284,18 @@ static PyObject *opspace_core(PyObject *self, PyObject *args) {
         for (int c = 0; c < r; c++) a[r * m + c] = a[c * m + r];
 
     /* σ_min(J), and the damping near a singularity */
-    double sigma_min = 0.0;
+    double sigma_min = 0.0, sigma_max = 0.0;
     if (m <= n) {
         memcpy(x, jac, sizeof(double) * (size_t)(m * n));
-        sigma_min = smallest_singular_value(x, m, n);
+        singular_value_range(x, m, n, &sigma_min, &sigma_max);
     }
+    double relative = sigma_max > 0.0 ? sigma_min / sigma_max : 0.0;
     double damping = 0.0;
-    if (sigma_min < threshold) {
-        double ratio = sigma_min / threshold;
-        damping = max_damping * trace / m * (1.0 - ratio * ratio);
+    if (relative < threshold) {
+        double ratio = relative / threshold;
+        double scale = max_damping * trace / m;
+        if (!(scale > MIN_DAMPING)) scale = MIN_DAMPING;
+        damping = scale * (1.0 - ratio * ratio);
         for (int r = 0; r < m; r++) a[r * m + r] += damping;
     }
     if (!spd_inverse(a, lam, m)) {

@@ -22,6 +22,10 @@ from numpy.typing import NDArray
 from tandem.errors import ModelError, ModelNotFoundError, UnknownFrameError
 
 WORLD_LINK = "tandem_world"
+UNLIMITED = 1e30
+"""Written for an effort or velocity limit the URDF does not give (read back as inf)."""
+UNLIMITED_ANGLE = 1e6
+"""[rad] the position limits written for a continuous joint (read back as ±inf)."""
 BASE_JOINT = "tandem_base_joint"
 
 
@@ -129,6 +133,8 @@ class PreparedUrdf:
     """Link name → the parent link of the joint that carries it (absent for the root)."""
     moving_joints: tuple[str, ...]
     """Names of the joints that move (not fixed, not locked), in file order."""
+    unbounded_joints: tuple[str, ...] = ()
+    """Continuous joints of the file, turned into revolute joints without position limits."""
 
 
 def prepare(
@@ -184,6 +190,35 @@ def prepare(
             for sub in joint.findall(tag):
                 joint.remove(sub)
 
+    unbounded = []
+    for name, joint in joints.items():
+        kind = joint.get("type", "")
+        if kind in ("revolute", "continuous", "prismatic"):
+            axis_elem = joint.find("axis")
+            if axis_elem is not None:
+                try:
+                    values = [float(v) for v in axis_elem.get("xyz", "1 0 0").split()]
+                except ValueError:
+                    values = []
+                if len(values) != 3 or not all(map(math.isfinite, values)) or not any(values):
+                    raise ModelError(
+                        f"joint {name!r} has the axis {axis_elem.get('xyz')!r}; "
+                        "an axis must be three finite numbers, not all zero"
+                    )
+        if kind == "continuous":
+            # A continuous joint becomes a revolute one without position limits, so that q
+            # is an angle in both engines (Pinocchio would otherwise use (cos, sin) pairs).
+            joint.set("type", "revolute")
+            limit = joint.find("limit")
+            if limit is None:
+                limit = ET.SubElement(joint, "limit")
+            for key in ("effort", "velocity"):
+                if limit.get(key) is None:
+                    limit.set(key, repr(UNLIMITED))
+            limit.set("lower", repr(-UNLIMITED_ANGLE))
+            limit.set("upper", repr(UNLIMITED_ANGLE))
+            unbounded.append(name)
+
     child_link = {}
     parent_link = {}
     for name, joint in joints.items():
@@ -225,4 +260,5 @@ def prepare(
         child_link=child_link,
         parent_link=parent_link,
         moving_joints=moving,
+        unbounded_joints=tuple(unbounded),
     )

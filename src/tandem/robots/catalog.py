@@ -92,7 +92,7 @@ def load(name: str, *, base: ArrayLike | None = None) -> ArmModel:
     UR5 with the end-effector frame ``"ee_link"``; ``"planar2"`` is the two-link planar arm
     of :mod:`tandem.robots.planar2`.
     """
-    entry = ROBOTS.get(name)
+    entry = ROBOTS.get(name) if isinstance(name, str) else None
     if entry is None:
         raise ModelNotFoundError(
             f"unknown robot {name!r}; the robots are {sorted(ROBOTS)} "
@@ -135,6 +135,8 @@ def from_urdf(
             folder, its parents and example-robot-data are always searched).
         task_rows: the rows of the 6×n Jacobian that form the task space.
     """
+    if not isinstance(path, str | Path):
+        raise ModelNotFoundError(f"path must be the URDF file's path, got {path!r:.80}")
     urdf_path = Path(path).expanduser()
     if not urdf_path.is_file():
         raise ModelNotFoundError(f"no URDF file at {str(urdf_path)!r}")

@@ -8,9 +8,12 @@ means the plant and the controller's model can differ only where the engines do.
 from __future__ import annotations
 
 import re
+from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
+
+from tandem.errors import ModelNotFoundError
 
 if TYPE_CHECKING:
     import mujoco
@@ -45,17 +48,25 @@ def mujoco_spec(arm: ArmModel, *, geometry: bool = True) -> mujoco.MjSpec:
     """
     import mujoco
 
-    xml = arm.urdf_xml
+    xml = re.sub(r"<visual\b.*?</visual>", "", arm.urdf_xml, flags=re.DOTALL)  # not simulated
     if not geometry:
         xml = re.sub(r"<collision\b.*?</collision>", "", xml, flags=re.DOTALL)
-        xml = re.sub(r"<visual\b.*?</visual>", "", xml, flags=re.DOTALL)
+    missing = sorted(
+        {f for f in re.findall(r'<mesh[^>]*filename="([^"]+)"', xml) if not Path(f).is_file()}
+    )
+    if missing:
+        raise ModelNotFoundError(
+            f"the collision mesh files {missing} of {arm.name!r} do not exist; "
+            "use geometry=False for a model without collision geometry"
+        )
     xml = re.sub(r"(<robot\b[^>]*>)", lambda m: m.group(1) + _COMPILER, xml, count=1)
     spec = mujoco.MjSpec.from_string(xml)
     model = arm.pinocchio_model
     frame = model.frames[arm._frame_id]
-    joint_name = model.names[frame.parentJoint]
-    body_name = arm.prepared_urdf.child_link[joint_name]
-    body = spec.body(body_name)
+    if frame.parentJoint == 0:  # a frame fixed to the world
+        body = spec.worldbody
+    else:
+        body = spec.body(arm.prepared_urdf.child_link[model.names[frame.parentJoint]])
     placement = frame.placement
     body.add_site(
         name=EE_SITE,

@@ -24,7 +24,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from tandem import _checks
 from tandem._native import kernel
-from tandem.errors import UnknownFrameError
+from tandem.errors import ModelError, UnknownFrameError
+from tandem.robots import _urdf
 from tandem.robots._urdf import PreparedUrdf
 
 FloatArray = NDArray[np.float64]
@@ -75,8 +76,16 @@ class ArmModel:
         self.urdf_path = urdf_path
         self.base_world = base_world.copy()
         self.locked_joints = dict(locked_joints)
-        model = pin.buildModelFromXML(prepared.xml)
-        if not model.existFrame(ee_frame):
+        try:
+            model = pin.buildModelFromXML(prepared.xml)
+        except (ValueError, RuntimeError) as exc:
+            raise ModelError(f"Pinocchio cannot read the URDF of {name!r}: {exc}") from exc
+        if model.nv == 0:
+            raise ModelError(
+                f"the model {name!r} has no moving joint (all are fixed or locked); an arm "
+                "needs at least one"
+            )
+        if not isinstance(ee_frame, str) or not model.existFrame(ee_frame):
             frames = sorted({f.name for f in model.frames} - {"universe"})
             raise UnknownFrameError(
                 f"the model {name!r} has no frame {ee_frame!r}; its frames are {frames}"
@@ -94,6 +103,12 @@ class ArmModel:
         self.upper = np.array(model.upperPositionLimit, dtype=float)
         self.velocity_limit = np.array(model.velocityLimit, dtype=float)  # [rad/s] or [m/s]
         self.effort_limit = np.array(model.effortLimit, dtype=float)  # [N m] or [N]
+        for limit in (self.velocity_limit, self.effort_limit):
+            limit[limit >= _urdf.UNLIMITED] = np.inf
+        for joint in prepared.unbounded_joints:  # continuous joints: no position limits
+            index = model.idx_qs[model.getJointId(joint)]
+            self.lower[index], self.upper[index] = -np.inf, np.inf
+        _check_inertias(model, name)
         self._shape_q = (self.nq,)
         self._shape_v = (self.nv,)
         self._ones_q = np.ones(self.nq)
@@ -192,6 +207,8 @@ class ArmModel:
         coriolis = pin.computeCoriolisMatrix(model, data, q, qd)  # also J, J̇ and oMi
         jacobian = pin.getFrameJacobian(model, data, fid, _LWA)
         jdot = pin.getFrameJacobianTimeVariation(model, data, fid, _LWA)
+        if self.nv == 1:  # Pinocchio returns a 6×1 matrix as a vector
+            jacobian, jdot = jacobian.reshape(6, 1), jdot.reshape(6, 1)
         pose = pin.updateFramePlacement(model, data, fid).homogeneous
         mass = pin.crba(model, data, q)  # symmetric copy
         gravity = pin.computeGeneralizedGravity(model, data, q)
@@ -227,7 +244,8 @@ class ArmModel:
     def jacobian(self, q: ArrayLike) -> FloatArray:
         """J(q), 6×nv, world-aligned at the end-effector origin."""
         q = _checks.vector(q, self.nq, "q [rad]")
-        return pin.computeFrameJacobian(self._model, self._data, q, self._frame_id, _LWA)
+        jac = pin.computeFrameJacobian(self._model, self._data, q, self._frame_id, _LWA)
+        return jac.reshape(6, self.nv)
 
     def ee_pose(self, q: ArrayLike) -> FloatArray:
         """The end-effector pose in the world (4×4)."""
@@ -265,8 +283,7 @@ class ArmModel:
         tau = self._vector_v(tau, "tau [N m]")
         if ee_wrench is not None:
             wrench = _checks.vector(ee_wrench, 6, "ee_wrench [N, N m]")
-            jac = pin.computeFrameJacobian(self._model, self._data, q, self._frame_id, _LWA)
-            tau = tau + jac.T.dot(wrench)
+            tau = tau + self.jacobian(q).T.dot(wrench)
         return pin.aba(self._model, self._data, q, qd, tau).copy()
 
     def opspace(self, q: ArrayLike, qd: ArrayLike, *, rows: Sequence[int] | None = None) -> Any:
@@ -308,4 +325,20 @@ class ArmModel:
             f"inverse kinematics did not reach {target.tolist()} (residual "
             f"{float(np.linalg.norm(err)):.3g} m after {max_iterations} iterations); "
             "the point may be out of reach: give another q0 or target"
+        )
+
+
+def _check_inertias(model: pin.Model, name: str) -> None:
+    """Refuse a model whose links have negative masses or an indefinite mass matrix."""
+    for joint, inertia in zip(model.names[1:], list(model.inertias)[1:], strict=True):
+        if not inertia.mass >= 0.0:
+            raise ModelError(
+                f"the body moved by joint {joint!r} of {name!r} has mass {inertia.mass}; "
+                "masses must be ≥ 0"
+            )
+    mass = pin.crba(model, model.createData(), pin.neutral(model))
+    if not np.isfinite(mass).all() or np.linalg.eigvalsh(mass).min() <= 0.0:
+        raise ModelError(
+            f"the joint-space inertia of {name!r} is not positive definite at the neutral "
+            "configuration; check the URDF's <inertial> elements"
         )

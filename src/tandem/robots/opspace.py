@@ -8,12 +8,16 @@ For a square, non-singular J (as many task directions as joints) eq 2 reads
 inverse and the dynamically consistent form takes its place (Khatib):
 
     Λ = (J D⁻¹ Jᵀ)⁻¹,   J̄ = D⁻¹ Jᵀ Λ,   N = I − J̄ J,
-    μ = J̄ᵀ C q̇ − Λ J̇ q̇ = H(x, ẋ) ẋ,   p = J̄ᵀ G,   H(x, ẋ) = J̄ᵀ C J̄ − Λ J̇ J̄.
+    μ = J̄ᵀ C q̇ − Λ J̇ q̇,   p = J̄ᵀ G,   H(x, ẋ) = J̄ᵀ C J̄ − Λ J̇ J̄.
 
-With a square J, J̄ = J⁻¹ and these are exactly eq 2. Near a singularity (the smallest
-singular value σ_min of J below ``singular_threshold``) Λ is damped,
+(μ = H ẋ holds for a square J; for a redundant one μ also carries the null-space
+velocity, since J̄ J ≠ I.)
 
-    Λ = (J D⁻¹ Jᵀ + λ² I)⁻¹,   λ² = max_damping · tr(J D⁻¹ Jᵀ)/m · (1 − (σ_min/threshold)²),
+With a square J, J̄ = J⁻¹ and these are exactly eq 2. Near a singularity (the
+ratio ρ = σ_min/σ_max of J's extreme singular values below ``singular_threshold``) Λ is
+damped,
+
+    Λ = (J D⁻¹ Jᵀ + λ² I)⁻¹,   λ² = max_damping · tr(J D⁻¹ Jᵀ)/m · (1 − (ρ/threshold)²),
 
 so that it stays finite; ``damping`` reports λ² and ``sigma_min`` the measure. The
 result is never NaN or infinite for finite inputs.
@@ -44,10 +48,15 @@ _empty = np.empty
 _opspace_core = kernel("opspace_core")
 _dposv = lapack.dposv
 
-SINGULAR_THRESHOLD = 1e-2
-"""σ_min(J) below which Λ is damped."""
-MAX_DAMPING = 1e-2
+SINGULAR_THRESHOLD = 1e-5
+"""σ_min(J)/σ_max(J) below which Λ is damped (J mixes metres and radians, so the
+threshold is relative). Random configurations of the Panda, UR5 and planar arm fall below
+it in well under 0.1 % of draws, and there the exact inverse would already have lost
+most of its digits."""
+MAX_DAMPING = 1e-6
 """λ² at σ_min = 0, relative to the mean eigenvalue of J D⁻¹ Jᵀ."""
+MIN_DAMPING = 1e-12
+"""The floor of λ² at a singularity (for task rows that J cannot move at all)."""
 
 
 class OpSpace(NamedTuple):
@@ -68,7 +77,8 @@ class OpSpace(NamedTuple):
     nullspace: FloatArray
     """N = I − J̄ J, the dynamically consistent null-space projector (nv×nv)."""
     sigma_min: float
-    """The smallest singular value of J: the distance to a singularity."""
+    """The smallest singular value of J: the distance to a singularity (0 when J has more
+    task rows than joints)."""
     damping: float
     """λ², the damping added to J D⁻¹ Jᵀ (0 away from singularities)."""
 
@@ -100,7 +110,7 @@ def opspace(
         arm: the arm.
         q, qd: its state.
         rows: the Jacobian rows that form the task (default: ``arm.task_rows``).
-        singular_threshold: σ_min(J) below which Λ is damped.
+        singular_threshold: σ_min(J)/σ_max(J) below which Λ is damped.
         max_damping: λ² at σ_min = 0, relative to the mean eigenvalue of J D⁻¹ Jᵀ.
     """
     q, qd = arm._state(q, qd)
@@ -108,6 +118,8 @@ def opspace(
     coriolis = pin.computeCoriolisMatrix(model, data, q, qd)
     jac = pin.getFrameJacobian(model, data, fid, _LWA)
     jdot = pin.getFrameJacobianTimeVariation(model, data, fid, _LWA)
+    if arm.nv == 1:  # Pinocchio returns a 6×1 matrix as a vector
+        jac, jdot = jac.reshape(6, 1), jdot.reshape(6, 1)
     gravity = pin.computeGeneralizedGravity(model, data, q)
     mass_inv = pin.computeMinverse(model, data, q)
     task = arm.task_rows if rows is None else _checks.task_rows(rows, "rows")
@@ -131,10 +143,13 @@ def opspace(
     lam_inv = jm.dot(jac.T)  # Λ⁻¹ = J D⁻¹ Jᵀ
     sv2 = _dsyevd(jac.dot(jac.T), 0)[0]  # σ(J)², ascending (positional args: f2py is faster)
     sigma_min = math.sqrt(max(float(sv2[0]), 0.0)) if m <= arm.nv else 0.0
+    sigma_max = math.sqrt(max(float(sv2[-1]), 0.0))
+    relative = sigma_min / sigma_max if sigma_max > 0.0 else 0.0
     damping = 0.0
-    if sigma_min < singular_threshold:
-        ratio = sigma_min / singular_threshold
-        damping = max_damping * float(np.trace(lam_inv)) / m * (1.0 - ratio * ratio)
+    if relative < singular_threshold:
+        ratio = relative / singular_threshold
+        scale = max(max_damping * float(np.trace(lam_inv)) / m, MIN_DAMPING)
+        damping = scale * (1.0 - ratio * ratio)
         lam_inv = lam_inv + damping * _eye(m)
     _, lam, info = _dposv(lam_inv, _eye(m))  # Cholesky solve: symmetric to rounding
     if info != 0:  # only reachable with damping disabled
