@@ -85,3 +85,8 @@ def test_scalar_rejects_text() -> None:
 def test_task_rows_rejects_duplicates() -> None:
     with pytest.raises(InputError, match="distinct"):
         _checks.task_rows((0, 0))
+
+
+def test_complex_values_are_refused() -> None:
+    with pytest.raises(ShapeError, match="complex"):
+        _checks.vector([1.0 + 2.0j, 0.0], 2, "v")

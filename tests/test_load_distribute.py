@@ -400,3 +400,32 @@ def test_closed_form_problem_has_no_rows():
     assert got.active == () and got.multipliers is None
     qp = got.problem.to_qpsolvers()
     assert qp.G is None
+
+
+def test_zero_torque_limits_are_infeasible_not_nan():
+    # DAQP gives up on equal bounds (an over-determined active set); the verdict must
+    # still be a clear InfeasibleDistribution, never found=False with NaN wrenches.
+    rng = np.random.default_rng(77)
+    bs, js, f_o = _instance(rng, [7, 7])
+    for limit in (0.0, 1e-12):
+        with pytest.raises(InfeasibleDistribution) as info:
+            distribute(bs, js, f_o, torque_limits=(np.full(7, limit), np.full(7, limit)))
+        assert info.value.violated is not None and info.value.problem is not None
+
+
+def test_equal_internal_bounds_pin_the_internal_wrench():
+    rng = np.random.default_rng(78)
+    bs, js, f_o = _instance(rng, [7, 7])
+    pinned = np.array([[0.5] * 6, [-0.5] * 6])
+    got = distribute(bs, js, f_o, torque_limits=None, internal_bounds=(pinned, pinned))
+    assert got.found
+    np.testing.assert_allclose(got.internal, pinned, atol=1e-9)
+
+
+def test_the_problem_keeps_its_own_copy_of_the_wrench():
+    rng = np.random.default_rng(79)
+    bs, js, f_o = _instance(rng, [7, 7])
+    got = distribute(bs, js, f_o, torque_limits=(np.full(7, 50.0), np.full(7, 50.0)))
+    before = got.internal.copy()
+    f_o[:] = 0.0
+    np.testing.assert_array_equal(got.internal, before)

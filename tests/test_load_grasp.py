@@ -79,3 +79,10 @@ def test_bad_arm_count():
         grasp_matrix(arms=1)
     with pytest.raises(InputError):
         internal_basis(arms=2.5)  # type: ignore[arg-type]
+
+
+def test_numpy_integer_arm_counts_are_accepted_and_floats_refused():
+    np.testing.assert_array_equal(grasp_matrix(arms=np.int64(3)), grasp_matrix(arms=3))
+    for bad in (2.0, 3.0, True):
+        with pytest.raises(InputError, match="integer"):
+            grasp_matrix(arms=bad)

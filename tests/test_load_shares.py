@@ -166,3 +166,11 @@ def test_bad_inputs():
         optimal_shares(bs, js, f_o[:3])
     with pytest.raises(InputError, match="offsets"):
         optimal_shares(bs, js, f_o, offsets=np.zeros((2, 3)))
+
+
+def test_a_wrench_so_large_the_energy_overflows_is_an_input_error():
+    rng = np.random.default_rng(5)
+    with pytest.raises(InputError, match="too large"):
+        optimal_shares(
+            [np.ones(7)] * 3, [rng.normal(size=(6, 7)) for _ in range(3)], np.ones(6) * 1e160
+        )

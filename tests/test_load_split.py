@@ -157,3 +157,13 @@ def test_joint_torques_bad_inputs():
         joint_torques([np.full(7, np.nan), bs[1]], js, np.zeros((2, 6)))
     with pytest.raises(ShapeError, match="at least 2"):
         joint_torques([bs[0]], [js[0]], np.zeros((1, 6)))
+
+
+def test_batch_shapes_that_do_not_broadcast_are_a_shape_error():
+    with pytest.raises(ShapeError, match="broadcast"):
+        split(np.ones((3, 6)), np.array([0.1, 0.2]))
+
+
+def test_complex_wrenches_are_refused():
+    with pytest.raises(ShapeError, match="complex"):
+        split(np.ones(6) * (1 + 1j), 0.5)

@@ -402,3 +402,16 @@ def test_overflow_is_reported():
     bs, js, f_o, _ = _instance(33, sizes=(7, 7))
     with pytest.raises(InputError, match="too large"):
         optimal_theta(bs, [j * 1e160 for j in js], f_o * 1e160)
+
+
+def test_integer_inputs_are_computed_in_floating_point():
+    b = [np.full(7, 3 * 10**9), np.full(7, 10**9)]
+    j = [np.full((6, 7), 3, dtype=np.int64), np.ones((6, 7), dtype=np.int64)]
+    f_o = np.arange(1, 7)
+    expected = optimal_theta([x.astype(float) for x in b], [x.astype(float) for x in j], f_o * 1.0)
+    assert optimal_theta(b, j, f_o, clamp=False) == pytest.approx(
+        optimal_theta(
+            [x.astype(float) for x in b], [x.astype(float) for x in j], f_o * 1.0, clamp=False
+        )
+    )
+    assert 0.0 <= expected <= 1.0

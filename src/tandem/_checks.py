@@ -29,6 +29,8 @@ def _shape_str(shape: Sequence[int | None]) -> str:
 
 def as_array(value: ArrayLike, name: str) -> FloatArray:
     """``value`` as a float64 array, or a :class:`ShapeError` naming ``name``."""
+    if np.iscomplexobj(value):
+        raise ShapeError(f"{name} must be real numbers, got complex values")
     try:
         arr = np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError) as exc:

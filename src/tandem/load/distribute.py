@@ -260,7 +260,7 @@ def distribute(
         np.zeros((0, gradient.shape[0])) if a_mat is None else a_mat,
         _NO_BOUNDS if lower is None else lower,
         _NO_BOUNDS if upper is None else upper,
-        f_o,
+        f_o.copy(),
         geo.pseudo_inverse,
         geo.basis,
         offset,
@@ -278,15 +278,7 @@ def distribute(
         solve_time = time.perf_counter() - t0
     elif solver == "daqp":
         name = "daqp"
-        t0 = time.perf_counter()
-        y, _, exitflag, info = _solve_daqp(hessian, gradient, a_mat, upper, lower, eps_prox=0)
-        solve_time = time.perf_counter() - t0
-        if exitflag == _DAQP_INFEASIBLE:
-            raise infeasible(problem)
-        if exitflag == _DAQP_NONCONVEX:
-            raise _singular()
-        found = exitflag > 0
-        multipliers = info["lam"] if found else None
+        y, found, solve_time, multipliers = _daqp(problem)
     else:
         name = solver
         y, found, solve_time = _solve_qpsolvers(problem, solver)
@@ -340,17 +332,10 @@ def _two_arms(biases: Any, jacobians: Any, wrench: Any, torque_limits: Any) -> D
     geo = geometry(None, 2)
     sizes = (b1.shape[0], b2.shape[0])
     problem = DistributionProblem(
-        hessian, gradient, g_rows, lower, upper, wrench, geo.pseudo_inverse, geo.basis,
+        hessian, gradient, g_rows, lower, upper, wrench.copy(), geo.pseudo_inverse, geo.basis,
         offset, _torque_segments(sizes),
     )  # fmt: skip
-    t0 = _clock()
-    y, _, exitflag, info = _solve_daqp(hessian, gradient, g_rows, upper, lower, eps_prox=0)
-    solve_time = _clock() - t0
-    if exitflag == _DAQP_INFEASIBLE:
-        raise infeasible(problem)
-    if exitflag == _DAQP_NONCONVEX:
-        raise _singular()
-    found = exitflag > 0
+    y, found, solve_time, multipliers = _daqp(problem)
     if not found:
         y = np.full(6, np.nan)
     tau, wrenches = _empty(n), _empty((2, 6))
@@ -358,8 +343,31 @@ def _two_arms(biases: Any, jacobians: Any, wrench: Any, torque_limits: Any) -> D
     if energy is None:  # pragma: no cover - the layouts were checked above
         return None
     torques = [tau[: sizes[0]], tau[sizes[0] :]]
-    multipliers = info["lam"] if found else None
     return Distribution(wrenches, torques, energy, found, solve_time, "daqp", problem, multipliers)
+
+
+def _daqp(problem: DistributionProblem) -> tuple[FloatArray, bool, float, FloatArray | None]:
+    """``(y, found, solve_time, multipliers)`` from DAQP, raising on infeasibility.
+
+    DAQP answers "infeasible" (−1) and "not convex" (−5) definitively. Its other failures
+    (an over-determined initial active set (−6), as with equal lower and upper bounds,
+    cycling, the iteration limit) say nothing about the problem, so quadprog, through
+    qpsolvers, settles those cases: it finds the optimum or names the broken limit.
+    """
+    t0 = _clock()
+    y, _, exitflag, info = _solve_daqp(
+        problem.hessian, problem.gradient, problem.constraints, problem.upper, problem.lower,
+        eps_prox=0,
+    )  # fmt: skip
+    solve_time = _clock() - t0
+    if exitflag > 0:
+        return y, True, solve_time, info["lam"]
+    if exitflag == _DAQP_INFEASIBLE:
+        raise infeasible(problem)
+    if exitflag == _DAQP_NONCONVEX:
+        raise _singular()
+    y, found, more_time = _solve_qpsolvers(problem, "quadprog")
+    return y, found, solve_time + more_time, None
 
 
 def _split(tau: FloatArray, sizes: Sequence[int]) -> list[FloatArray]:

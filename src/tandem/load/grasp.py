@@ -22,6 +22,7 @@ arms and ``offsets=None`` this is eq 24 and eq 31: ``F_i2 = −F_i1``.
 
 from __future__ import annotations
 
+import operator
 from collections import OrderedDict
 from dataclasses import dataclass
 
@@ -109,14 +110,17 @@ def geometry(offsets: ArrayLike | None, arms: int | None = None) -> Geometry:
         arms: N; required when ``offsets`` is None, checked against it otherwise.
     """
     if offsets is None:
-        found = _bare.get(2 if arms is None else arms)
+        count = 2 if arms is None else arms
+        found = _bare.get(count) if type(count) is int else None
         if found is not None:
             return found
-        if arms is None:
-            arms = 2
-        if not isinstance(arms, int) or isinstance(arms, bool) or arms < 2:
-            raise InputError(f"the number of arms must be an integer ≥ 2, got {arms!r}")
-        found = _bare[arms] = _build(arms, None)
+        try:
+            number = operator.index(count)  # ints and NumPy integers, not floats or bools
+        except TypeError:
+            number = -1
+        if isinstance(count, bool) or number < 2:
+            raise InputError(f"the number of arms must be an integer ≥ 2, got {count!r}")
+        found = _bare[number] = _build(number, None)
         return found
     rows = np.shape(offsets)[0] if np.ndim(offsets) == 2 else -1
     if arms is not None and rows != arms:

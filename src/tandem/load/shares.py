@@ -26,7 +26,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from tandem._checks import FloatArray, vector
-from tandem.errors import SingularityError
+from tandem.errors import InputError, SingularityError
 from tandem.load._inputs import arm_arrays, arm_weights, internal_wrenches, vecdot, weighted
 from tandem.load._zero import ZERO_RATIO, annihilated
 from tandem.load.grasp import geometry
@@ -111,14 +111,17 @@ def optimal_shares(
     alpha = np.empty(arms)
     beta = np.empty(arms)
     gamma = np.empty(arms)
-    for k in range(arms):
-        q = None if qs is None else qs[k]
-        a = shifted[k] @ js[k]
-        c = bs[k] if extra is None else bs[k] - extra[k] @ js[k]
-        qa = weighted(q, a)
-        alpha[k] = vecdot(a, qa)
-        beta[k] = vecdot(qa, c)
-        gamma[k] = vecdot(c, weighted(q, c))
+    with np.errstate(over="ignore", invalid="ignore"):  # overflow is reported below
+        for k in range(arms):
+            q = None if qs is None else qs[k]
+            a = shifted[k] @ js[k]
+            c = bs[k] if extra is None else bs[k] - extra[k] @ js[k]
+            qa = weighted(q, a)
+            alpha[k] = vecdot(a, qa)
+            beta[k] = vecdot(qa, c)
+            gamma[k] = vecdot(c, weighted(q, c))
+    if not (np.isfinite(alpha).all() and np.isfinite(beta).all() and np.isfinite(gamma).all()):
+        raise InputError("the inputs are too large: the energy's terms overflow")
     threshold = ZERO_RATIO * gamma.sum()
     if not alpha.sum() > threshold:
         if annihilated(shifted, js, qs):

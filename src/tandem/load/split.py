@@ -55,6 +55,15 @@ def split(
     share = check_finite(as_array(theta, "theta"), "theta")
     internal_arr = None if internal is None else batched(internal, (6,), "internal")
     geo = geometry(offsets, 2)
+    shapes = [share.shape, f_o.shape[:-1]] + (
+        [] if internal_arr is None else [internal_arr.shape[:-1]]
+    )
+    try:
+        np.broadcast_shapes(*shapes)
+    except ValueError:
+        raise ShapeError(
+            f"the batch shapes of theta, wrench and internal do not broadcast: {shapes}"
+        ) from None
     shares = np.stack(np.broadcast_arrays(share, 1.0 - share), axis=-1)
     out = shares[..., None] * geo.shift(f_o)
     if internal_arr is not None:

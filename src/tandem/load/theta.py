@@ -52,6 +52,7 @@ _RHO2 = ZERO_RATIO
 _CHUNK = 8192
 
 _SHAPE6 = (6,)
+_F64 = np.dtype(np.float64)
 _INF = math.inf
 _theta_terms = kernel("theta_terms")
 _array = np.array
@@ -231,7 +232,7 @@ def _single_pair(biases: Any, jacobians: Any, wrench: Any) -> float | None:
         terms = None if _theta_terms is None else _theta_terms(b1, b2, j1, j2, wrench)
         if terms is not None:
             num, den, cc = terms
-        elif wrench.shape == _SHAPE6:
+        elif wrench.shape == _SHAPE6 and wrench.dtype == j1.dtype == j2.dtype == _F64:
             dot = wrench.dot
             # (4, n) only if every row has the shape of J_1ᵀF_o: ragged rows raise
             # ValueError, and a batched J_1 makes the Gram entries lists: TypeError below.
