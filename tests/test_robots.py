@@ -601,3 +601,13 @@ def test_a_missing_collision_mesh_is_named(tmp_path) -> None:
     with pytest.raises(ModelNotFoundError, match=r"nowhere\.stl"):
         mujoco_model(arm)
     assert mujoco_model(arm, geometry=False).nv == 1
+
+
+def test_finite_inputs_that_overflow_are_an_input_error() -> None:
+    arm, q = ARMS["panda"], ARMS["panda"].neutral()
+    with pytest.raises(InputError, match="overflow"):
+        arm.dynamics(q, np.full(7, 1e155))
+    with pytest.raises(InputError, match="overflow"):
+        arm.opspace(q, np.full(7, 1e155))
+    with pytest.raises(InputError, match="overflow"):
+        arm.forward_dynamics(q, np.zeros(7), np.full(7, 1e308))

@@ -188,7 +188,7 @@ static int spd_inverse(const double *a, double *inv, int m) {
 /* --- eq 1 ---------------------------------------------------------------------------- */
 
 /* bias_terms(coriolis (n,n), qd (n,), gravity (n,), jdot (6,n), bias (n,), jdot_qd (6,))
- *   -> True, or None. bias = C q̇ + G, jdot_qd = J̇ q̇. */
+ *   -> True, False when a result overflows, or None (layout). bias = C q̇ + G, jdot_qd = J̇ q̇. */
 static PyObject *bias_terms(PyObject *self, PyObject *args) {
     PyObject *oc, *oqd, *og, *ojd, *ob, *oout;
     if (!PyArg_UnpackTuple(args, "bias_terms", 6, 6, &oc, &oqd, &og, &ojd, &ob, &oout)) return NULL;
@@ -210,12 +210,16 @@ static PyObject *bias_terms(PyObject *self, PyObject *args) {
         for (Py_ssize_t j = 0; j < n; j++) s += cor[i * n + j] * qd[j];
         bias[i] = s;
     }
+    double check = 0;
+    for (Py_ssize_t i = 0; i < n; i++) check += bias[i];
     for (int r = 0; r < 6; r++) {
         double s = 0;
         for (Py_ssize_t j = 0; j < n; j++) s += jdot[r * n + j] * qd[j];
         out[r] = s;
+        check += s;
     }
     release_all(&bufs);
+    if (!isfinite(check)) Py_RETURN_FALSE; /* finite inputs so large the terms overflow */
     Py_RETURN_TRUE;
 }
 
@@ -339,8 +343,15 @@ static PyObject *opspace_core(PyObject *self, PyObject *args) {
         mu[r] = s_mu;
         p[r] = s_p;
     }
+    double check = 0;
+    for (int r = 0; r < m; r++) {
+        check += mu[r] + p[r];
+        for (int c = 0; c < m; c++) check += h[r * m + c] + lam[r * m + c];
+    }
+    for (int i = 0; i < n * n; i++) check += null[i];
     PyMem_Free(work);
     release_all(&bufs);
+    if (!isfinite(check)) Py_RETURN_NONE; /* overflow: the NumPy path reports it */
     return Py_BuildValue("(dd)", sigma_min, damping);
 }
 

@@ -24,7 +24,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from tandem import _checks
 from tandem._native import kernel
-from tandem.errors import ModelError, UnknownFrameError
+from tandem.errors import InputError, ModelError, UnknownFrameError
 from tandem.robots import _urdf
 from tandem.robots._urdf import PreparedUrdf
 
@@ -215,11 +215,16 @@ class ArmModel:
         # Pinocchio's Python bindings return fresh arrays, so nothing here aliases `data`.
         if _bias_terms is not None:
             bias, jdot_qd = _empty(self.nv), _empty(6)
-            if _bias_terms(coriolis, qd, gravity, jdot, bias, jdot_qd) is not None:
+            done = _bias_terms(coriolis, qd, gravity, jdot, bias, jdot_qd)
+            if done:
                 return ArmDynamics(mass, coriolis, gravity, bias, jacobian, jdot_qd, pose)
-        return ArmDynamics(
-            mass, coriolis, gravity, coriolis.dot(qd) + gravity, jacobian, jdot.dot(qd), pose
-        )
+            if done is False:
+                raise _overflow("dynamics")
+        with np.errstate(over="ignore", invalid="ignore"):  # overflow is reported below
+            bias, jdot_qd = coriolis.dot(qd) + gravity, jdot.dot(qd)
+        if not _isfinite(bias.dot(self._ones_v) + jdot_qd.sum()):
+            raise _overflow("dynamics")
+        return ArmDynamics(mass, coriolis, gravity, bias, jacobian, jdot_qd, pose)
 
     def mass_matrix(self, q: ArrayLike) -> FloatArray:
         """D(q) alone."""
@@ -284,7 +289,10 @@ class ArmModel:
         if ee_wrench is not None:
             wrench = _checks.vector(ee_wrench, 6, "ee_wrench [N, N m]")
             tau = tau + self.jacobian(q).T.dot(wrench)
-        return pin.aba(self._model, self._data, q, qd, tau).copy()
+        qdd = pin.aba(self._model, self._data, q, qd, tau)
+        if not _isfinite(qdd.dot(self._ones_v)):
+            raise _overflow("forward_dynamics")
+        return qdd
 
     def opspace(self, q: ArrayLike, qd: ArrayLike, *, rows: Sequence[int] | None = None) -> Any:
         """The operational-space model of eq 2 (see :mod:`tandem.robots.opspace`)."""
@@ -306,8 +314,6 @@ class ArmModel:
         the joint limits. Raises :class:`~tandem.errors.InputError` when the point is
         not reached (out of reach, or a local minimum).
         """
-        from tandem.errors import InputError
-
         target = _checks.vector(position_world, 3, "position_world [m]")
         q = self.neutral() if q0 is None else _checks.vector(q0, self.nq, "q0 [rad]").copy()
         rows = [r for r in self.task_rows if r < 3] or [0, 1, 2]
@@ -326,6 +332,13 @@ class ArmModel:
             f"{float(np.linalg.norm(err)):.3g} m after {max_iterations} iterations); "
             "the point may be out of reach: give another q0 or target"
         )
+
+
+def _overflow(what: str) -> InputError:
+    return InputError(
+        f"{what}: the inputs are finite but so large that the result overflows; "
+        "check their units and magnitudes"
+    )
 
 
 def _check_inertias(model: pin.Model, name: str) -> None:

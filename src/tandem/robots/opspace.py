@@ -37,6 +37,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from tandem import _checks
 from tandem._native import kernel
+from tandem.errors import InputError
 
 if TYPE_CHECKING:
     from tandem.robots.model import ArmModel
@@ -139,25 +140,31 @@ def opspace(
         if core is not None:
             return OpSpace(lam, h_x, mu, p, jac, jbar, nullspace, core[0], core[1])
 
-    jm = jac.dot(mass_inv)  # J D⁻¹
-    lam_inv = jm.dot(jac.T)  # Λ⁻¹ = J D⁻¹ Jᵀ
-    sv2 = _dsyevd(jac.dot(jac.T), 0)[0]  # σ(J)², ascending (positional args: f2py is faster)
-    sigma_min = math.sqrt(max(float(sv2[0]), 0.0)) if m <= arm.nv else 0.0
-    sigma_max = math.sqrt(max(float(sv2[-1]), 0.0))
-    relative = sigma_min / sigma_max if sigma_max > 0.0 else 0.0
-    damping = 0.0
-    if relative < singular_threshold:
-        ratio = relative / singular_threshold
-        scale = max(max_damping * float(np.trace(lam_inv)) / m, MIN_DAMPING)
-        damping = scale * (1.0 - ratio * ratio)
-        lam_inv = lam_inv + damping * _eye(m)
-    _, lam, info = _dposv(lam_inv, _eye(m))  # Cholesky solve: symmetric to rounding
-    if info != 0:  # only reachable with damping disabled
-        lam = np.linalg.pinv(lam_inv, hermitian=True)
-    jbar = jm.T.dot(lam)  # J̄ = D⁻¹ Jᵀ Λ
-    nullspace = _eye(arm.nv) - jbar.dot(jac)
-    k = jbar.T.dot(coriolis) - lam.dot(jdot)  # J̄ᵀ C − Λ J̇, so H = k J̄ and μ = k q̇
-    h_x = k.dot(jbar)
-    mu = k.dot(qd)
-    p = jbar.T.dot(gravity)
+    with np.errstate(over="ignore", invalid="ignore"):  # overflow is reported below
+        jm = jac.dot(mass_inv)  # J D⁻¹
+        lam_inv = jm.dot(jac.T)  # Λ⁻¹ = J D⁻¹ Jᵀ
+        sv2 = _dsyevd(jac.dot(jac.T), 0)[0]  # σ(J)², ascending (positional args: f2py is faster)
+        sigma_min = math.sqrt(max(float(sv2[0]), 0.0)) if m <= arm.nv else 0.0
+        sigma_max = math.sqrt(max(float(sv2[-1]), 0.0))
+        relative = sigma_min / sigma_max if sigma_max > 0.0 else 0.0
+        damping = 0.0
+        if relative < singular_threshold:
+            ratio = relative / singular_threshold
+            scale = max(max_damping * float(np.trace(lam_inv)) / m, MIN_DAMPING)
+            damping = scale * (1.0 - ratio * ratio)
+            lam_inv = lam_inv + damping * _eye(m)
+        _, lam, info = _dposv(lam_inv, _eye(m))  # Cholesky solve: symmetric to rounding
+        if info != 0:  # only reachable with damping disabled
+            lam = np.linalg.pinv(lam_inv, hermitian=True)
+        jbar = jm.T.dot(lam)  # J̄ = D⁻¹ Jᵀ Λ
+        nullspace = _eye(arm.nv) - jbar.dot(jac)
+        k = jbar.T.dot(coriolis) - lam.dot(jdot)  # J̄ᵀ C − Λ J̇, so H = k J̄ and μ = k q̇
+        h_x = k.dot(jbar)
+        mu = k.dot(qd)
+        p = jbar.T.dot(gravity)
+    if not math.isfinite(lam.sum() + h_x.sum() + mu.sum() + p.sum() + nullspace.sum()):
+        raise InputError(
+            "opspace: the inputs are finite but so large that the result overflows; "
+            "check their units and magnitudes"
+        )
     return OpSpace(lam, h_x, mu, p, jac, jbar, nullspace, sigma_min, damping)
