@@ -11,7 +11,7 @@ PUBLIC = {
     "ArmDynamics", "ArmModel", "Certificate", "Distribution", "Follower", "Leader",
     "OpSpace", "Results", "Scenario", "Sensor", "TandemError", "Team", "__version__",
     "certify", "distribute", "errors", "from_urdf", "grasp_matrix", "identify_load",
-    "internal_basis", "joint_torques", "load", "load_scenario", "lyapunov",
+    "internal_basis", "joint_torques", "load_scenario", "lyapunov",
     "optimal_shares", "optimal_split", "optimal_theta", "prove", "run_scenario",
     "simulate", "split",
 }  # fmt: skip
@@ -54,3 +54,14 @@ def test_py_typed_is_shipped() -> None:
     from importlib.resources import files
 
     assert files("tandem").joinpath("py.typed").is_file()
+
+
+def test_tandem_load_is_always_the_load_subpackage() -> None:
+    # a facade name must not share its name with a subpackage: importing the subpackage
+    # would silently replace it
+    import importlib
+    import pkgutil
+
+    for name in {m.name for m in pkgutil.iter_modules(tandem.__path__)} & set(tandem.__all__):
+        assert getattr(tandem, name) is importlib.import_module(f"tandem.{name}"), name
+    assert importlib.import_module("tandem.load") is tandem.load

@@ -67,10 +67,18 @@ def test_sensor_is_tension_positive() -> None:
     assert sensor.measure([0.0], [0.49]) == pytest.approx([-10.0])  # compressed
 
 
-def test_scalar_length_lies_on_the_first_axis() -> None:
+def test_scalar_length_is_the_same_in_every_dimension() -> None:
+    # F_c = k_s (x2 − x1 − L) with a scalar L, read as NumPy reads it
     sensor = Sensor(1000.0, 0.3)
-    assert sensor.length_vector(3) == pytest.approx([0.3, 0.0, 0.0])
-    assert sensor.measure([0.0, 0.0, 0.0], [0.3, 0.0, 0.01]) == pytest.approx([0.0, 0.0, 10.0])
+    assert sensor.length_vector(3) == pytest.approx([0.3, 0.3, 0.3])
+    assert sensor.measure([0.0, 0.0, 0.0], [0.3, 0.3, 0.31]) == pytest.approx([0.0, 0.0, 10.0])
+
+
+def test_follower_gain_matrices_that_no_mass_can_make_valid_are_refused() -> None:
+    for bad in (np.diag([-3.0, 1.0]), [[0.0, -2.0], [2.0, 0.0]], [[1.0, 5.0], [0.0, 1.0]]):
+        with pytest.raises(GainError, match="eigenvalues"):
+            Follower(bad, [1.0, 0.0])
+    Follower(np.diag([0.5, 2.0]), [1.0, 0.0])  # diagonalisable, positive: may be valid
 
 
 def test_vector_length_and_matrix_stiffness() -> None:
@@ -168,9 +176,10 @@ def test_matrix_kf_with_constant_mass_keeps_the_weight_spd() -> None:
 
 
 def test_matrix_kf_with_negative_eigenvalue_below_minus_one_is_rejected() -> None:
-    follower = Follower(np.diag([0.5, -1.5]), [1.0, 0.0])
     with pytest.raises(GainError):
-        follower.check_mass(np.eye(2))
+        Follower(np.diag([0.5, -1.5]), [1.0, 0.0])
+    follower = Follower(np.diag([0.5, -1.5]), [1.0, 0.0], unproven=True)  # the limits study
+    follower.check_mass(np.eye(2))  # unproven: not checked
 
 
 def test_follower_damping_must_be_psd() -> None:

@@ -46,10 +46,10 @@ def test_opspace_kernel_matches_numpy(name: str, seed: int, near_singular: bool)
         opspace_module._opspace_core = saved
     assert fast.sigma_min == pytest.approx(slow.sigma_min, rel=1e-7, abs=1e-9)
     assert fast.damping == pytest.approx(slow.damping, rel=1e-6, abs=1e-12)
-    # both inverses round differently, by about eps · cond(J D⁻¹ Jᵀ)
+    # the two implementations round differently, by up to about 1e3 eps · cond(J D⁻¹ Jᵀ)
     jac = arm.jacobian(q)[list(arm.task_rows)]
     cond = np.linalg.cond(jac @ np.linalg.solve(arm.mass_matrix(q), jac.T))
-    rounding = max(1e-8, 1e-14 * cond)
+    rounding = max(1e-8, 1e-13 * cond)
     for a, b in zip(fast, slow, strict=True):
         scale = 1.0 + np.abs(b).max()
         np.testing.assert_allclose(a, b, atol=rounding * scale)

@@ -258,7 +258,9 @@ def test_follower_damping_keeps_vdot_nonpositive_and_its_term_is_predicted() -> 
 def test_undamped_follower_still_converges_lasalle() -> None:
     """No follower damping: V̇ = −ė1ᵀ k_v ė1 only, yet the errors converge (the follower
     moves the damped leader through the sensor)."""
-    team = Team(Leader(100.0, 20.0, [0.2, 0.0]), Follower(2.0, [5.0, 1.0]), Sensor(800.0, 0.4))
+    team = Team(
+        Leader(100.0, 20.0, [0.2, 0.0]), Follower(2.0, [5.0, 1.0]), Sensor(800.0, [0.4, 0.0])
+    )
     run = _point_run(
         np.eye(2) * 2.0,
         np.eye(2) * 3.0,
@@ -292,7 +294,9 @@ def test_varying_mass_keeps_v_nonincreasing() -> None:
     def mass(x: np.ndarray) -> np.ndarray:
         return np.array([[2.0 + np.sin(3.0 * x[0]), 0.3 * x[1]], [0.3 * x[1], 1.5 + x[0] ** 2]])
 
-    team = Team(Leader(150.0, 15.0, [0.3, 0.1]), Follower(0.5, [5.0, 0.0]), Sensor(1000.0, 0.4))
+    team = Team(
+        Leader(150.0, 15.0, [0.3, 0.1]), Follower(0.5, [5.0, 0.0]), Sensor(1000.0, [0.4, 0.0])
+    )
     leader, follower = PointArm(VaryingMass(mass, 2)), PointArm(VaryingMass(mass, 2))
     start1, start2 = leader.initial_state([0.0, 0.0]), follower.initial_state([0.4, 0.0])
     run = simulate(team, leader, follower, start1, start2, duration=6.0, control_dt=1e-2)
@@ -309,7 +313,9 @@ def _planar_pair() -> tuple[JointArm, JointArm]:
     return JointArm(arm1), JointArm(arm2)
 
 
-PLANAR_TEAM = Team(Leader(200.0, 40.0, [0.5, 0.35]), Follower(1.0, [5.0, 0.0]), Sensor(2000.0, 0.3))
+PLANAR_TEAM = Team(
+    Leader(200.0, 40.0, [0.5, 0.35]), Follower(1.0, [5.0, 0.0]), Sensor(2000.0, [0.3, 0.0])
+)
 
 
 def test_planar2_joint_space_reproduces_the_point_model_with_its_operational_mass() -> None:
@@ -349,7 +355,9 @@ def test_small_motion_matches_the_constant_mass_point_model() -> None:
     body1, body2 = _planar_pair()
     s1 = body1.initial_state(position=[0.5, 0.35])
     s2 = body2.initial_state(position=[0.805, 0.35], seeds=[s1[:2]])
-    team = Team(Leader(200.0, 40.0, [0.501, 0.351]), Follower(1.0, [5.0, 0.0]), Sensor(2000.0, 0.3))
+    team = Team(
+        Leader(200.0, 40.0, [0.501, 0.351]), Follower(1.0, [5.0, 0.0]), Sensor(2000.0, [0.3, 0.0])
+    )
     joint = simulate(team, body1, body2, s1, s2, duration=0.5, control_dt=1e-2)
     masses = []
     for body, state in ((body1, s1), (body2, s2)):

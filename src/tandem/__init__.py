@@ -5,7 +5,8 @@ Application to Load Distribution*: leader/follower position-force control with i
 Lyapunov certificate (eqs 1–20) and energy-optimal load distribution (eqs 21–39).
 
 The facade below is the public API. Names are imported on first use, so that
-``import tandem`` (and the ``tandem`` command) start fast; the subpackages are
+``import tandem`` (and the ``tandem`` command) start fast. ``tandem.load`` is the load
+distribution subpackage; the robot loader is ``tandem.robots.load``. The subpackages are
 ``tandem.robots``, ``tandem.load``, ``tandem.control``, ``tandem.stability``,
 ``tandem.sim``, ``tandem.scenario``, ``tandem.results`` and ``tandem.plots``.
 """
@@ -33,7 +34,7 @@ if TYPE_CHECKING:
     from tandem.load.distribute import distribute
     from tandem.load.split import split
     from tandem.results import Results
-    from tandem.robots import ArmDynamics, ArmModel, OpSpace, from_urdf, load
+    from tandem.robots import ArmDynamics, ArmModel, OpSpace, from_urdf
     from tandem.scenario import Scenario, load_scenario
     from tandem.sim import run_scenario, simulate
     from tandem.stability import Certificate, certify, lyapunov, prove
@@ -45,7 +46,6 @@ _LAZY = {
     "ArmModel": "tandem.robots",
     "OpSpace": "tandem.robots",
     "from_urdf": "tandem.robots",
-    "load": "tandem.robots",
     "Distribution": "tandem.load",
     "distribute": "tandem.load",
     "grasp_matrix": "tandem.load",
@@ -107,7 +107,6 @@ __all__ = [
     "identify_load",
     "internal_basis",
     "joint_torques",
-    "load",
     "load_scenario",
     "lyapunov",
     "optimal_shares",

@@ -84,9 +84,23 @@ def follower_gain(value: ArrayLike, dof: int, name: str, *, unproven: bool) -> F
     c = scalar_multiple(mat)
     if c is not None:
         return follower_gain(c, dof, name, unproven=unproven)
-    if abs(float(np.linalg.det(np.eye(dof) + mat))) < 1e-12 and not unproven:
-        raise GainError(f"{name}: I + k_f is singular; {FOLLOWER_GAIN_RULE}")
+    if not unproven and not _similar_to_positive_diagonal(np.eye(dof) + mat):
+        # (I + k_f)⁻¹ D2 can be SPD for some SPD D2 only if I + k_f is diagonalisable with
+        # real positive eigenvalues; no follower mass can repair any other matrix.
+        raise GainError(
+            f"{name}: I + k_f must have real positive eigenvalues and be diagonalisable, so "
+            f"that (I + k_f)⁻¹ D2 can be positive definite; {FOLLOWER_GAIN_RULE}"
+        )
     return mat
+
+
+def _similar_to_positive_diagonal(mat: FloatArray) -> bool:
+    """Whether ``mat`` = V Λ V⁻¹ with Λ real, positive and V well conditioned."""
+    values, vectors = np.linalg.eig(mat)
+    scale = max(1.0, float(np.abs(values).max()))
+    if np.abs(values.imag).max() > 1e-12 * scale or values.real.min() <= 1e-12 * scale:
+        return False
+    return bool(np.linalg.cond(vectors) < 1e8)
 
 
 def check_follower_mass(

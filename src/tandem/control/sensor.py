@@ -24,8 +24,9 @@ class Sensor:
     Args:
         stiffness: ``k_s`` [N/m], a positive scalar or an SPD matrix in the task dimensions.
         length: ``L`` [m], the offset ``x2 − x1`` at which the sensor reads zero. A vector
-            gives it per task dimension; a scalar ``L`` means ``L`` along the first task
-            axis and 0 along the others (the two arms face each other along that axis).
+            gives it per task dimension; a scalar ``L`` is the same in every dimension
+            (``F_c = k_s (x2 − x1 − L)`` read with NumPy broadcasting), so for arms that face
+            each other along one axis give a vector such as ``[0.3, 0.0]``.
         dof: the task dimensions; inferred from a matrix ``stiffness`` or a vector
             ``length``, otherwise the sensor adapts to whatever dimension it is used in.
     """
@@ -73,8 +74,7 @@ class Sensor:
             else:
                 ks = np.asarray(self.stiffness)
             if isinstance(self.length, float):
-                ln = np.zeros(dof)
-                ln[0] = self.length
+                ln = np.full(dof, self.length)
             else:
                 ln = np.asarray(self.length)
             ks.flags.writeable = False
@@ -87,7 +87,7 @@ class Sensor:
         return self._matrices(dof)[0]
 
     def length_vector(self, dof: int) -> FloatArray:
-        """``L`` as a vector in the task dimensions [m] (a scalar lies on the first axis)."""
+        """``L`` as a vector in the task dimensions [m] (a scalar in every dimension)."""
         return self._matrices(dof)[1]
 
     def measure(self, leader_position: ArrayLike, follower_position: ArrayLike) -> FloatArray:
