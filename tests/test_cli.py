@@ -128,3 +128,60 @@ def test_console_script_entry_point(tmp_path: Path) -> None:
     assert proc.returncode == 2
     assert proc.stderr.strip() == "error: leader.kp: must be positive, got -1.0"
     assert proc.stdout == ""
+
+
+def test_an_out_path_that_is_a_file_exits_2_before_running(tmp_path: Path) -> None:
+    blocker = tmp_path / "afile"
+    blocker.write_text("keep me")
+    result = runner.invoke(app, ["simulate", str(_write(tmp_path, SHORT)), "--out", str(blocker)])
+    assert result.exit_code == 2
+    assert "--out" in result.output and "not a folder" in result.output
+    assert blocker.read_text() == "keep me"
+
+
+def test_results_are_readable_by_others(tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    assert (
+        runner.invoke(app, ["simulate", str(_write(tmp_path, SHORT)), "--out", str(out)]).exit_code
+        == 0
+    )
+    assert out.stat().st_mode & 0o055  # mkdtemp's 0700 is not kept
+
+
+def test_a_file_with_a_byte_order_mark_is_read(tmp_path: Path) -> None:
+    path = tmp_path / "bom.toml"
+    path.write_bytes(b"\xef\xbb\xbf" + SHORT.encode())
+    result = runner.invoke(app, ["simulate", str(path), "--out", str(tmp_path / "out")])
+    assert result.exit_code == 0, result.output
+
+
+def test_an_unproven_matrix_kf_runs_and_certifies_nothing(tmp_path: Path) -> None:
+    text = """
+engine = "paper"
+duration = 0.5
+control_dt = 0.001
+[arms]
+model = "point"
+dof = 2
+leader_mass = 2.0
+follower_mass = [[3.0, 0.5], [0.5, 2.0]]
+[leader]
+kp = 100.0
+kv = 20.0
+target = [0.2, 0.0]
+[follower]
+kf = [[1.0, 0.5], [0.0, 1.0]]
+desired_force = [10.0, 0.0]
+unproven = true
+[sensor]
+stiffness = 1000.0
+length = [0.5, 0.0]
+[initial]
+leader = [0.0, 0.0]
+follower = [0.5, 0.0]
+"""
+    out = tmp_path / "out"
+    result = runner.invoke(app, ["simulate", str(_write(tmp_path, text)), "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["passed"] is False and "nothing to certify" in summary["failures"][0]

@@ -244,3 +244,9 @@ def test_square_arm_has_no_null_space() -> None:
     _, fb = _feedback("planar2", 3)
     assert control.nullspace_projector(fb) is None
     assert control.null_damping_torque(fb, 1.0) == pytest.approx([0.0, 0.0])
+
+
+def test_one_dimensional_targets_and_forces_may_be_scalars() -> None:
+    leader, follower = Leader(100.0, 20.0, 0.2), Follower(0.5, 10.0)
+    assert leader.target.shape == (1,) and follower.desired_force.shape == (1,)
+    assert Sensor(1000.0, 0.5).measure(0.0, 0.6) == pytest.approx([100.0])

@@ -197,11 +197,14 @@ def test_opspace_identities(case: tuple[str, int]) -> None:
     if ops.singular:
         return
     lam_inv = jac @ np.linalg.solve(dyn.mass, jac.T)
-    np.testing.assert_allclose(ops.mass @ lam_inv, np.eye(len(rows)), atol=1e-6)
-    np.testing.assert_allclose(jac @ ops.jacobian_inverse, np.eye(len(rows)), atol=1e-6)
-    np.testing.assert_allclose(ops.nullspace @ ops.jacobian_inverse, 0.0, atol=1e-6)
-    np.testing.assert_allclose(ops.nullspace @ ops.nullspace, ops.nullspace, atol=1e-6)
-    np.testing.assert_allclose(ops.gravity, ops.jacobian_inverse.T @ dyn.gravity, atol=1e-8)
+    # an exact inverse is exact to rounding times the conditioning of J D⁻¹ Jᵀ
+    tol = max(1e-9, 1e-14 * np.linalg.cond(lam_inv))
+    np.testing.assert_allclose(ops.mass @ lam_inv, np.eye(len(rows)), atol=tol)
+    np.testing.assert_allclose(jac @ ops.jacobian_inverse, np.eye(len(rows)), atol=tol)
+    np.testing.assert_allclose(ops.nullspace @ ops.jacobian_inverse, 0.0, atol=tol)
+    np.testing.assert_allclose(ops.nullspace @ ops.nullspace, ops.nullspace, atol=tol)
+    scale = 1.0 + np.abs(ops.gravity).max()
+    np.testing.assert_allclose(ops.gravity, ops.jacobian_inverse.T @ dyn.gravity, atol=tol * scale)
 
 
 @PROPS
@@ -212,6 +215,8 @@ def test_eq2_for_a_square_jacobian(name: str, seed: int) -> None:
     ops = arm.opspace(q, qd)
     if ops.singular:
         return
+    if np.linalg.cond(arm.jacobian(q)[list(arm.task_rows)]) > 1e4:
+        return  # too close to a singularity for the explicit J⁻¹ of eq 2 to be a reference
     dyn = arm.dynamics(q, qd)
     jac = dyn.jacobian[list(arm.task_rows)]
     jinv = np.linalg.inv(jac)

@@ -51,8 +51,10 @@ def check_finite(arr: FloatArray, name: str) -> FloatArray:
 
 
 def vector(value: ArrayLike, size: int, name: str) -> FloatArray:
-    """A finite float vector of length ``size``."""
+    """A finite float vector of length ``size`` (a scalar is a vector of length 1)."""
     arr = as_array(value, name)
+    if arr.ndim == 0 and size == 1:
+        arr = arr.reshape(1)
     if arr.shape != (size,):
         raise ShapeError(f"{name} must have shape ({size},), got {arr.shape}")
     return check_finite(arr, name)

@@ -44,6 +44,7 @@ def _fail(message: str, code: int) -> typer.Exit:
 
 def _run(scenario_path: Path | None, text: str | None, out: Path) -> Results:
     """Load, run and save a scenario (from a file or from text); returns the results."""
+    from tandem.results import unwritable
     from tandem.scenario import load_scenario, parse_scenario
     from tandem.sim.runner import run_scenario
 
@@ -53,6 +54,12 @@ def _run(scenario_path: Path | None, text: str | None, out: Path) -> Results:
         else:
             assert text is not None
             scenario = parse_scenario(text, filename="demo.toml")
+    except ScenarioError as exc:
+        raise _fail(str(exc), EXIT_BAD_FILE) from None
+    problem = unwritable(out)
+    if problem is not None:  # say so before a long run, not after it
+        raise _fail(f"--out {out}: {problem}", EXIT_BAD_FILE)
+    try:
         results = run_scenario(scenario)
     except ScenarioError as exc:
         raise _fail(str(exc), EXIT_BAD_FILE) from None

@@ -42,7 +42,7 @@ import numpy as np
 from tandem._checks import FloatArray
 from tandem.errors import ResultsError
 
-__all__ = ["SUMMARY_FILE", "TIMESERIES_FILE", "Results", "write_atomically"]
+__all__ = ["SUMMARY_FILE", "TIMESERIES_FILE", "Results", "unwritable", "write_atomically"]
 
 TIMESERIES_FILE = "timeseries.csv"
 SUMMARY_FILE = "summary.json"
@@ -66,6 +66,27 @@ def _json_value(value: Any) -> Any:
     return value
 
 
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def unwritable(directory: str | Path) -> str | None:
+    """Why results cannot be written to ``directory``, or None when they can."""
+    target = Path(directory)
+    if target.exists() and not target.is_dir():
+        return "exists and is not a folder"
+    parent = target
+    while not parent.exists():  # the nearest folder that exists must take new entries
+        parent = parent.parent
+    if not parent.is_dir():
+        return f"{parent} is not a folder"
+    if not os.access(parent, os.W_OK | os.X_OK):
+        return f"{parent} is not writable"
+    return None
+
+
 def write_atomically(directory: str | Path, writer: Callable[[Path], None]) -> Path:
     """Call ``writer(tmp)`` on a fresh temporary folder, then move its files to ``directory``.
 
@@ -81,6 +102,7 @@ def write_atomically(directory: str | Path, writer: Callable[[Path], None]) -> P
         if target.exists() and not target.is_dir():
             raise ResultsError(f"{target} exists and is not a directory")
         tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", dir=target.parent))
+        tmp.chmod(0o777 & ~_umask())  # mkdtemp makes 0700; the results are for everyone
     except OSError as exc:
         raise ResultsError(f"cannot write results to {target}: {exc}") from exc
     try:

@@ -254,7 +254,7 @@ def load_scenario(path: str | Path) -> Scenario:
     """Read, parse and check a scenario file. Raises :class:`ScenarioError`."""
     file = Path(path)
     try:
-        text = file.read_text(encoding="utf-8")
+        text = file.read_text(encoding="utf-8-sig")  # a byte-order mark is no error
     except FileNotFoundError:
         raise ScenarioError(f"{file}: no such scenario file") from None
     except (OSError, UnicodeDecodeError) as exc:

@@ -10,9 +10,11 @@ import numpy as np
 
 from tandem._checks import FloatArray
 from tandem.control import Team
+from tandem.errors import InputError
 from tandem.stability import (
     damping_power,
     follower_damping_power,
+    follower_metric,
     lyapunov,
     point_lyapunov,
     predicted_vdot,
@@ -43,6 +45,14 @@ def lyapunov_values(team: Team, log: dict[str, FloatArray]) -> FloatArray:
     if team.follower.kf_scalar is not None:
         return np.asarray(lyapunov(log["kinetic1"], log["kinetic2"], e1, ef, kp, kf, ks))
     # A matrix k_f: only with a constant point mass, where (I + k_f)⁻¹ D2 is the weight.
+    # An unproven one (or a real arm's mass) has no such weight: there is nothing to
+    # certify, as for k_f ≤ −1.
+    if "mass2" not in log or log["mass2"].shape[-1] != team.dof:
+        return np.full(log["t"].shape, np.nan)
+    try:
+        follower_metric(kf, log["mass2"][0])
+    except InputError:
+        return np.full(log["t"].shape, np.nan)
     terms = point_lyapunov(
         log["x1"],
         log["v1"],
@@ -67,7 +77,7 @@ def predicted_vdots(team: Team, log: dict[str, FloatArray]) -> FloatArray:
 
     (``self1``, ``self2`` in ``log`` are the self-motions ``N q̇``). NaN outside the proof.
     """
-    if not proven(team):
+    if not proven(team) or not np.isfinite(lyapunov_values(team, log)[:1]).all():
         return np.full(log["t"].shape, np.nan)
     follower = team.follower
     dissipation = [

@@ -144,11 +144,12 @@ def _summary(
     failures: list[str] = []
     if trajectory.diverged:
         failures.append(f"the state diverged; the run stopped at t = {trajectory.t[-1]:.6g} s")
-    if not _energy.proven(team) or trajectory.t.shape[0] < 2:
+    unproven = not _energy.proven(team) or not np.isfinite(trajectory.lyapunov[:1]).all()
+    if unproven or trajectory.t.shape[0] < 2:
         reason = (
-            "k_f is outside the proof (k_f ≤ −1): eq 14 is no Lyapunov function, there is "
-            "nothing to certify"
-            if not _energy.proven(team)
+            "k_f is outside the proof (k_f ≤ −1, or a matrix k_f without a valid "
+            "(I + k_f)⁻¹ D2): eq 14 is no Lyapunov function, there is nothing to certify"
+            if unproven
             else "too few samples to certify"
         )
         failures.append(reason)
