@@ -146,6 +146,10 @@ def opspace(
         sv2 = _dsyevd(jac.dot(jac.T), 0)[0]  # σ(J)², ascending (positional args: f2py is faster)
         sigma_min = math.sqrt(max(float(sv2[0]), 0.0)) if m <= arm.nv else 0.0
         sigma_max = math.sqrt(max(float(sv2[-1]), 0.0))
+        if m <= arm.nv and sigma_min < 1e-3 * sigma_max:
+            # eig(J Jᵀ) has lost the small singular values' digits: recompute them from J
+            sv = np.linalg.svd(jac, compute_uv=False)
+            sigma_min, sigma_max = float(sv[-1]), float(sv[0])
         relative = sigma_min / sigma_max if sigma_max > 0.0 else 0.0
         damping = 0.0
         if relative < singular_threshold:
