@@ -282,21 +282,27 @@ def test_a_task_row_the_arm_cannot_move_is_damped_not_infinite() -> None:
 def test_mujoco_agrees_on_mass_bias_and_jacobian(case: tuple[str, int]) -> None:
     rng = np.random.default_rng(case[1])
     arm = load(case[0], base=_random_base(rng))
-    model = mujoco_model(arm, geometry=False)
-    data = mujoco.MjData(model)
     for _ in range(3):
         q, qd = arm.random_configuration(rng), rng.uniform(-2, 2, arm.nv)
-        data.qpos[:], data.qvel[:] = q, qd
-        mujoco.mj_forward(model, data)
-        mass = np.zeros((model.nv, model.nv))
-        mujoco.mj_fullM(model, data, mass)
-        jacp, jacr = np.zeros((3, model.nv)), np.zeros((3, model.nv))
-        mujoco.mj_jacSite(model, data, jacp, jacr, model.site(EE_SITE).id)
-        dyn = arm.dynamics(q, qd)
-        np.testing.assert_allclose(mass, dyn.mass, atol=1e-8)
-        np.testing.assert_allclose(data.qfrc_bias, dyn.bias, atol=1e-8)
-        np.testing.assert_allclose(np.vstack([jacp, jacr]), dyn.jacobian, atol=1e-8)
-        np.testing.assert_allclose(data.site_xpos[0], dyn.ee_pose[:3, 3], atol=1e-10)
+        _agrees_with_mujoco(arm, q, qd, atol=1e-8)
+
+
+def _agrees_with_mujoco(arm: ArmModel, q: np.ndarray, qd: np.ndarray, atol: float) -> None:
+    """MuJoCo, loading the same URDF, agrees on D, C q̇ + G, J and the pose."""
+    model = mujoco_model(arm, geometry=False)
+    data = mujoco.MjData(model)
+    data.qpos[:], data.qvel[:] = q, qd
+    mujoco.mj_forward(model, data)
+    mass = np.zeros((model.nv, model.nv))
+    mujoco.mj_fullM(model, data, mass)
+    jacp, jacr = np.zeros((3, model.nv)), np.zeros((3, model.nv))
+    site = model.site(EE_SITE).id
+    mujoco.mj_jacSite(model, data, jacp, jacr, site)
+    dyn = arm.dynamics(q, qd)
+    np.testing.assert_allclose(mass, dyn.mass, atol=atol)
+    np.testing.assert_allclose(data.qfrc_bias, dyn.bias, atol=atol)
+    np.testing.assert_allclose(np.vstack([jacp, jacr]), dyn.jacobian, atol=atol)
+    np.testing.assert_allclose(data.site_xpos[site], dyn.ee_pose[:3, 3], atol=1e-10)
 
 
 def test_mujoco_model_with_collision_geometry_compiles() -> None:
@@ -504,21 +510,10 @@ def _urdf(tmp_path, joints: list[tuple[str, str, str]], mass: float = 1.0, extra
     return str(path)
 
 
-def _agrees_with_mujoco(arm: ArmModel, seed: int = 0) -> None:
-    model = mujoco_model(arm, geometry=False)
-    data = mujoco.MjData(model)
+def _random_state_agrees_with_mujoco(arm: ArmModel, seed: int = 0) -> None:
     rng = np.random.default_rng(seed)
     q, qd = rng.uniform(-1.5, 1.5, arm.nq), rng.uniform(-1, 1, arm.nv)
-    data.qpos[:], data.qvel[:] = q, qd
-    mujoco.mj_forward(model, data)
-    mass = np.zeros((model.nv, model.nv))
-    mujoco.mj_fullM(model, data, mass)
-    jacp, jacr = np.zeros((3, model.nv)), np.zeros((3, model.nv))
-    mujoco.mj_jacSite(model, data, jacp, jacr, model.site(EE_SITE).id)
-    dyn = arm.dynamics(q, qd)
-    np.testing.assert_allclose(mass, dyn.mass, atol=1e-10)
-    np.testing.assert_allclose(data.qfrc_bias, dyn.bias, atol=1e-10)
-    np.testing.assert_allclose(np.vstack([jacp, jacr]), dyn.jacobian, atol=1e-10)
+    _agrees_with_mujoco(arm, q, qd, atol=1e-10)
 
 
 def test_a_one_joint_arm_has_a_6_by_1_jacobian(tmp_path) -> None:
@@ -529,7 +524,7 @@ def test_a_one_joint_arm_has_a_6_by_1_jacobian(tmp_path) -> None:
     ops = arm.opspace([0.3], [0.5], rows=(0,))
     assert ops.mass.shape == (1, 1) and np.isfinite(ops.mass).all()
     assert arm.forward_dynamics([0.3], [0.5], [0.0], ee_wrench=np.ones(6)).shape == (1,)
-    _agrees_with_mujoco(arm)
+    _random_state_agrees_with_mujoco(arm)
 
 
 def test_continuous_and_prismatic_joints_use_plain_coordinates(tmp_path) -> None:
@@ -543,7 +538,7 @@ def test_continuous_and_prismatic_joints_use_plain_coordinates(tmp_path) -> None
     assert arm.lower[0] == -np.inf and arm.upper[0] == np.inf
     assert arm.effort_limit[0] == np.inf and arm.effort_limit[1] == 9.0
     assert np.isfinite(arm.random_configuration(np.random.default_rng(0))).all()
-    _agrees_with_mujoco(arm)
+    _random_state_agrees_with_mujoco(arm)
 
 
 def test_a_model_with_no_moving_joint_is_refused(tmp_path) -> None:
