@@ -88,6 +88,9 @@ BAD_CASES = {
     "follower-mass-missing": (POINT, "arms", "follower_mass", None, "arms.follower_mass"),
     "base-on-point": (POINT, "arms", "leader_base", "[0.0, 0.0, 0.0]", "arms.leader_base"),
     "solver-method": (POINT, "solver", "method", '"Euler"', "solver.method"),
+    "solver-rtol-loose": (POINT, "solver", "rtol", "0.5", "solver.rtol"),
+    "solver-rtol-below-limit": (POINT, "solver", "rtol", "1e-20", "solver.rtol"),
+    "solver-atol-loose": (POINT, "solver", "atol", "0.1", "solver.atol"),
     "certificate-tolerance": (
         POINT,
         "certificate",

@@ -63,6 +63,12 @@ def plot_lyapunov(results: Results, ax: Any = None) -> Any:
     v0 = results["V"][0]
     if np.isfinite(v0):
         ax.axhline(v0, color="0.5", ls=":", lw=1.0, label="bound V ≤ V0")
+    else:
+        ax.set_xlim(t[0], t[-1])
+        ax.text(
+            0.5, 0.5, "no Lyapunov function:\nk_f is outside the proof (eq 14)",
+            transform=ax.transAxes, ha="center", va="center",
+        )  # fmt: skip
     ax.set_xlabel("t [s]")
     ax.set_ylabel("V [J]")
     verdict = results.summary.get("passed")

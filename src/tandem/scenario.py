@@ -405,7 +405,17 @@ def _check_times(scenario: Scenario) -> None:
         raise _bad("sensor_delay", f"must be a multiple of control_dt ({dt} s), got {delay}")
     for name in ("rtol", "atol"):
         with _key(f"solver.{name}"):
-            _checks.positive(getattr(scenario.solver, name), f"solver.{name}")
+            value = _checks.positive(getattr(scenario.solver, name), f"solver.{name}")
+        if value > 1e-3:
+            raise _bad(
+                f"solver.{name}",
+                f"must be ≤ 1e-3, got {value}: a looser integration makes V's monotonicity "
+                "meaningless",
+            )
+    if scenario.solver.rtol < 1e-13:
+        raise _bad(
+            "solver.rtol", f"must be ≥ 1e-13 (the integrator's limit), got {scenario.solver.rtol}"
+        )
     cert = scenario.certificate
     for name in ("rtol", "atol"):
         with _key(f"certificate.{name}"):
