@@ -78,13 +78,14 @@ class ArmFeedback:
         """The reduced model's arm: a point with operational-space mass D(x) (eq 2), J = I."""
         x = vector(position, np.size(position), "position")
         m = x.shape[0]
+        v = vector(velocity, m, "velocity")
         return cls(
             position=x,
-            velocity=vector(velocity, m, "velocity"),
+            velocity=v,
             jacobian=np.eye(m),
             gravity=np.zeros(m),
             mass=matrix(mass, m, m, "mass"),
-            joint_velocity=vector(velocity, m, "velocity"),
+            joint_velocity=v,
         )
 
 

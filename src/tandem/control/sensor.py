@@ -94,6 +94,11 @@ class Sensor:
         """``F_c = k_s (x2 − x1 − L)`` [N] for end-effector positions x1, x2 [m] (eq 17 with L)."""
         x1 = vector(leader_position, np.size(leader_position), "leader_position")
         x2 = vector(follower_position, x1.shape[0], "follower_position")
+        return self.force(x1, x2)
+
+    def force(self, x1: FloatArray, x2: FloatArray) -> FloatArray:
+        """:meth:`measure` without the input checks, for the simulation loop: ``x1`` and
+        ``x2`` must already be float vectors of the same task dimension."""
         ks, length = self._matrices(x1.shape[0])
         return ks @ (x2 - x1 - length)
 

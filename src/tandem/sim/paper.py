@@ -114,7 +114,8 @@ class _Loop:
         )
 
     def sensor_force(self, leader: ArmFeedback, follower: ArmFeedback) -> FloatArray:
-        return self.team.sensor.measure(leader.position, follower.position)
+        # the states come from the integrator: no need to re-check them at every step
+        return self.team.sensor.force(leader.position, follower.position)
 
     def derivative(
         self, state: FloatArray, commands: tuple[FloatArray, FloatArray] | None

@@ -194,6 +194,10 @@ class PointArm:
     def __init__(self, mass: TaskMass) -> None:
         self.task_mass = mass
         self.dof = mass.dof
+        self._jacobian = np.eye(self.dof)  # J = I and G = 0 at every step: build them once
+        self._gravity = np.zeros(self.dof)
+        self._jacobian.flags.writeable = False
+        self._gravity.flags.writeable = False
 
     @property
     def state_size(self) -> int:
@@ -210,8 +214,8 @@ class PointArm:
         return ArmFeedback(
             position=x,
             velocity=v,
-            jacobian=np.eye(self.dof),
-            gravity=np.zeros(self.dof),
+            jacobian=self._jacobian,
+            gravity=self._gravity,
             mass=self.task_mass.mass(x),
             joint_velocity=v,
         )
