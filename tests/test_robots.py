@@ -287,11 +287,31 @@ def test_mujoco_agrees_on_mass_bias_and_jacobian(case: tuple[str, int]) -> None:
         _agrees_with_mujoco(arm, q, qd, atol=1e-8)
 
 
-def _agrees_with_mujoco(arm: ArmModel, q: np.ndarray, qd: np.ndarray, atol: float) -> None:
-    """MuJoCo, loading the same URDF, agrees on D, C q̇ + G, J and the pose."""
+@settings(max_examples=10, deadline=None)
+@given(arm_and_seed)
+def test_mujoco_agrees_with_armature_and_damping(case: tuple[str, int]) -> None:
+    """D includes the armature in both engines; MuJoCo's damped q̈ is ABA at τ − d q̇."""
+    rng = np.random.default_rng(case[1])
+    nv = ARMS[case[0]].nv
+    armature, damping = rng.uniform(0.0, 0.5, nv), rng.uniform(0.0, 3.0, nv)
+    arm = load(case[0], base=_random_base(rng), armature=armature, damping=damping)
+    np.testing.assert_array_equal(arm.armature, armature)
+    np.testing.assert_array_equal(arm.damping, damping)
+    for _ in range(3):
+        q, qd = arm.random_configuration(rng), rng.uniform(-2, 2, arm.nv)
+        _agrees_with_mujoco(arm, q, qd, atol=1e-8, tau=rng.uniform(-5, 5, arm.nv))
+
+
+def _agrees_with_mujoco(
+    arm: ArmModel, q: np.ndarray, qd: np.ndarray, atol: float, tau: np.ndarray | None = None
+) -> None:
+    """MuJoCo, loading the same URDF, agrees on D, C q̇ + G, J and the pose, and its q̈
+    under the torque ``tau`` (None: 0) and the joint damping is ABA's at τ − d q̇."""
+    tau = np.zeros(arm.nv) if tau is None else tau
     model = mujoco_model(arm, geometry=False)
     data = mujoco.MjData(model)
     data.qpos[:], data.qvel[:] = q, qd
+    data.qfrc_applied[:] = tau
     mujoco.mj_forward(model, data)
     mass = np.zeros((model.nv, model.nv))
     mujoco.mj_fullM(model, data, mass)
@@ -303,6 +323,64 @@ def _agrees_with_mujoco(arm: ArmModel, q: np.ndarray, qd: np.ndarray, atol: floa
     np.testing.assert_allclose(data.qfrc_bias, dyn.bias, atol=atol)
     np.testing.assert_allclose(np.vstack([jacp, jacr]), dyn.jacobian, atol=atol)
     np.testing.assert_allclose(data.site_xpos[site], dyn.ee_pose[:3, 3], atol=1e-10)
+    qdd = arm.forward_dynamics(q, qd, tau - arm.damping * qd)
+    # D (q̈_mujoco − q̈) is the torque mismatch, which is what both engines round
+    torque_scale = 1.0 + np.abs(tau).max()
+    np.testing.assert_allclose(dyn.mass @ (data.qacc - qdd), 0.0, atol=atol * torque_scale)
+
+
+@PROPS
+@given(arm_and_seed)
+def test_armature_is_on_the_diagonal_of_every_dynamics_term(case: tuple[str, int]) -> None:
+    bare = ARMS[case[0]]
+    rng = np.random.default_rng(case[1])
+    armature = rng.uniform(0.0, 0.5, bare.nv)
+    arm = load(case[0], armature=armature)
+    q, qd = _state(arm, case[1])
+    qdd = rng.standard_normal(arm.nv)
+    dyn, dyn0 = arm.dynamics(q, qd), bare.dynamics(q, qd)
+    np.testing.assert_allclose(dyn.mass, dyn0.mass + np.diag(armature), atol=1e-12)
+    np.testing.assert_allclose(arm.mass_matrix(q), dyn.mass, atol=1e-12)
+    np.testing.assert_allclose(dyn.bias, dyn0.bias, atol=1e-12)  # a constant D term: no C
+    tau = arm.inverse_dynamics(q, qd, qdd)
+    np.testing.assert_allclose(tau, bare.inverse_dynamics(q, qd, qdd) + armature * qdd, atol=1e-9)
+    np.testing.assert_allclose(arm.forward_dynamics(q, qd, tau), qdd, atol=1e-8)
+    np.testing.assert_allclose(2 * arm.kinetic_energy(q, qd), qd @ dyn.mass @ qd, rtol=1e-10)
+    jac = dyn.jacobian[list(arm.task_rows)]
+    ops = arm.opspace(q, qd)
+    if not ops.singular:
+        lam_inv = jac @ np.linalg.solve(dyn.mass, jac.T)
+        tol = max(1e-9, 1e-14 * np.linalg.cond(lam_inv))
+        np.testing.assert_allclose(ops.mass @ lam_inv, np.eye(len(jac)), atol=tol)
+
+
+def test_joint_parameters_default_to_zero_armature_and_the_urdf_damping() -> None:
+    for arm in ARMS.values():
+        np.testing.assert_array_equal(arm.armature, np.zeros(arm.nv))
+    np.testing.assert_array_equal(ARMS["panda"].damping, np.full(7, 0.003))  # its URDF's
+    np.testing.assert_array_equal(ARMS["ur5"].damping, np.zeros(6))
+    arm = load("planar2", armature=0.1, damping=2.0)  # a scalar is every joint's
+    np.testing.assert_array_equal(arm.armature, [0.1, 0.1])
+    np.testing.assert_array_equal(arm.damping, [2.0, 2.0])
+    assert load("panda", damping=0.0).damping.tolist() == [0.0] * 7
+    assert not arm.armature.flags.writeable and not arm.damping.flags.writeable
+
+
+def test_damping_is_not_in_the_controllers_dynamics_terms() -> None:
+    arm, bare = load("panda", damping=5.0), ARMS["panda"]
+    q, qd = _state(arm, 3)
+    for field, reference in zip(arm.dynamics(q, qd), bare.dynamics(q, qd), strict=True):
+        np.testing.assert_array_equal(field, reference)
+    np.testing.assert_array_equal(arm.forward_dynamics(q, qd, qd), bare.forward_dynamics(q, qd, qd))
+
+
+def test_models_with_armature_and_damping_pickle() -> None:
+    arm = load("ur5", armature=np.linspace(0.1, 0.6, 6), damping=np.arange(6.0))
+    copy = pickle.loads(pickle.dumps(arm))
+    np.testing.assert_array_equal(copy.armature, arm.armature)
+    np.testing.assert_array_equal(copy.damping, arm.damping)
+    q, qd = _state(arm, 0)
+    np.testing.assert_array_equal(copy.dynamics(q, qd).mass, arm.dynamics(q, qd).mass)
 
 
 def test_mujoco_model_with_collision_geometry_compiles() -> None:
@@ -407,6 +485,41 @@ def test_malformed_urdf(tmp_path) -> None:
     bad.write_text("<robot><link name='a'>")
     with pytest.raises(ModelError, match="not valid XML"):
         from_urdf(bad, "a")
+
+
+def test_negative_armature() -> None:
+    with pytest.raises(InputError, match=r"armature .*≥ 0.*joint 1"):
+        load("planar2", armature=[0.1, -0.1])
+
+
+def test_nan_armature() -> None:
+    with pytest.raises(NonFiniteError, match="armature"):
+        load("planar2", armature=np.nan)
+
+
+def test_armature_with_the_wrong_length() -> None:
+    with pytest.raises(ShapeError, match=r"armature .*\(7,\)"):
+        load("panda", armature=[0.1, 0.1])
+
+
+def test_negative_damping() -> None:
+    with pytest.raises(InputError, match=r"damping .*≥ 0"):
+        load("planar2", damping=-1.0)
+
+
+def test_infinite_damping() -> None:
+    with pytest.raises(NonFiniteError, match="damping"):
+        from_urdf(ARMS["planar2"].urdf_path, "ee", damping=[np.inf, 0.0])
+
+
+def test_damping_with_the_wrong_length() -> None:
+    with pytest.raises(ShapeError, match=r"damping .*\(2,\)"):
+        load("planar2", damping=np.zeros((2, 2)))
+
+
+def test_armature_that_is_not_numeric() -> None:
+    with pytest.raises(ShapeError, match="armature"):
+        load("planar2", armature="heavy")
 
 
 def test_q_with_the_wrong_shape() -> None:

@@ -59,6 +59,8 @@ def _build(
     base: ArrayLike | None,
     package_dirs: Sequence[str | Path],
     task_rows: Sequence[int],
+    armature: ArrayLike | None,
+    damping: ArrayLike | None,
 ) -> ArmModel:
     base_world = _base(base)
     locked = _locked_map(locked_joints)
@@ -77,15 +79,31 @@ def _build(
         base_world=base_world,
         locked_joints=locked,
         task_rows=task_rows,
+        armature=armature,
+        damping=damping,
     )
 
 
-def load(name: str, *, base: ArrayLike | None = None) -> ArmModel:
+def load(
+    name: str,
+    *,
+    base: ArrayLike | None = None,
+    armature: ArrayLike | None = None,
+    damping: ArrayLike | None = None,
+) -> ArmModel:
     """A named robot: ``"panda"``, ``"ur5"`` or ``"planar2"``.
 
     Args:
         name: the robot's name (see :data:`ROBOTS`).
         base: the 4×4 pose of the arm's base in the world; None is the identity.
+        armature: rotor inertia added to each joint, a scalar (every joint) or one value
+            per joint (nv), ≥ 0 [kg m² for a revolute joint, kg for a prismatic one];
+            None is 0. It is part of D(q), so of every dynamics term and of V.
+        damping: viscous joint damping of the plant, a scalar or one value per joint,
+            ≥ 0 [N m s/rad or N s/m]; None takes the URDF's ``<dynamics damping=...>``
+            (0 where there is none; 0.003 for the Panda). It is not in the terms of
+            eq 1: a plant (MuJoCo, see :func:`tandem.robots.mjcf.mujoco_spec`) or a
+            controller applies ``−damping · q̇``.
 
     ``"panda"`` is the 7-DOF Franka Panda from example-robot-data with its fingers locked
     at 0 and the end-effector frame ``"panda_hand"``; ``"ur5"`` is example-robot-data's
@@ -111,6 +129,8 @@ def load(name: str, *, base: ArrayLike | None = None) -> ArmModel:
         base=base,
         package_dirs=(),
         task_rows=entry.task_rows,
+        armature=armature,
+        damping=damping,
     )
 
 
@@ -122,6 +142,8 @@ def from_urdf(
     base: ArrayLike | None = None,
     package_dirs: Sequence[str | Path] = (),
     task_rows: Sequence[int] = (0, 1, 2, 3, 4, 5),
+    armature: ArrayLike | None = None,
+    damping: ArrayLike | None = None,
 ) -> ArmModel:
     """An ArmModel from any URDF file.
 
@@ -134,6 +156,7 @@ def from_urdf(
         package_dirs: folders in which to look for ``package://NAME/...`` (the URDF's own
             folder, its parents and example-robot-data are always searched).
         task_rows: the rows of the 6×n Jacobian that form the task space.
+        armature, damping: as in :func:`load` (one value per joint of this URDF).
     """
     if not isinstance(path, str | Path):
         raise ModelNotFoundError(f"path must be the URDF file's path, got {path!r:.80}")
@@ -150,4 +173,6 @@ def from_urdf(
         base=base,
         package_dirs=package_dirs,
         task_rows=rows,
+        armature=armature,
+        damping=damping,
     )

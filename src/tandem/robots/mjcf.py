@@ -40,6 +40,10 @@ def _mat_to_quat(rot: np.ndarray) -> np.ndarray:
 def mujoco_spec(arm: ArmModel, *, geometry: bool = True) -> mujoco.MjSpec:
     """A MuJoCo ``MjSpec`` of ``arm``, with a site ``tandem_ee`` at the end-effector.
 
+    Every joint gets the arm's ``armature`` [kg m² or kg] and its linear ``damping``
+    [N m s/rad or N s/m], so that MuJoCo's mass matrix is the controller's D(q) and its
+    passive force is ``−damping · q̇``.
+
     Args:
         arm: the arm.
         geometry: keep the URDF's collision geometry. Without it the model holds only
@@ -61,6 +65,10 @@ def mujoco_spec(arm: ArmModel, *, geometry: bool = True) -> mujoco.MjSpec:
         )
     xml = re.sub(r"(<robot\b[^>]*>)", lambda m: m.group(1) + _COMPILER, xml, count=1)
     spec = mujoco.MjSpec.from_string(xml)
+    for name, armature, damping in zip(arm.joint_names, arm.armature, arm.damping, strict=True):
+        joint = spec.joint(name)
+        joint.armature = float(armature)
+        joint.damping = np.array([damping, 0.0, 0.0])  # MuJoCo 4: linear, then higher orders
     model = arm.pinocchio_model
     frame = model.frames[arm._frame_id]
     if frame.parentJoint == 0:  # a frame fixed to the world

@@ -24,7 +24,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from tandem import _checks
 from tandem._native import kernel
-from tandem.errors import InputError, ModelError, UnknownFrameError
+from tandem.errors import InputError, ModelError, ShapeError, UnknownFrameError
 from tandem.robots import _urdf
 from tandem.robots._urdf import PreparedUrdf
 
@@ -40,7 +40,8 @@ class ArmDynamics(NamedTuple):
     """The terms of eq 1 at one state ``(q, q̇)``. All arrays are fresh copies."""
 
     mass: FloatArray
-    """D(q), the joint-space inertia matrix (nv×nv, symmetric positive definite)."""
+    """D(q), the joint-space inertia matrix (nv×nv, symmetric positive definite), with the
+    joints' armature on its diagonal."""
     coriolis: FloatArray
     """C(q, q̇), Christoffel form: ``Ḋ − 2C`` is skew-symmetric (nv×nv)."""
     gravity: FloatArray
@@ -70,6 +71,8 @@ class ArmModel:
         base_world: FloatArray,
         locked_joints: Mapping[str, float],
         task_rows: Sequence[int] = (0, 1, 2, 3, 4, 5),
+        armature: ArrayLike | None = None,
+        damping: ArrayLike | None = None,
     ) -> None:
         self._prepared = prepared
         self.name = name
@@ -90,6 +93,20 @@ class ArmModel:
             raise UnknownFrameError(
                 f"the model {name!r} has no frame {ee_frame!r}; its frames are {frames}"
             )
+        self.armature = _joint_parameter(armature, model.nv, "armature [kg m² or kg]")
+        """Rotor inertia added to each joint's diagonal of D(q) (nv) [kg m² or kg]."""
+        urdf_damping = np.array(model.damping, dtype=float)  # <dynamics damping=...>
+        self.damping = (
+            urdf_damping
+            if damping is None
+            else _joint_parameter(damping, model.nv, "damping [N m s/rad or N s/m]")
+        )
+        """Viscous joint damping of the plant (nv) [N m s/rad or N s/m]: τ_damping = −d q̇.
+        Not in the terms of eq 1; a plant or a controller applies it."""
+        for parameter in (self.armature, self.damping):
+            parameter.setflags(write=False)  # Pinocchio holds a copy: changes would not reach it
+        model.armature = self.armature  # crba, aba, rnea and Minv include it
+        model.damping = self.damping  # no Pinocchio algorithm reads it
         self._model = model
         self._data = model.createData()
         self._frame_id = model.getFrameId(ee_frame)
@@ -127,6 +144,8 @@ class ArmModel:
                 self.base_world,
                 self.locked_joints,
                 self.task_rows,
+                self.armature,
+                self.damping,
             ),
         )
 
@@ -227,7 +246,7 @@ class ArmModel:
         return ArmDynamics(mass, coriolis, gravity, bias, jacobian, jdot_qd, pose)
 
     def mass_matrix(self, q: ArrayLike) -> FloatArray:
-        """D(q) alone."""
+        """D(q) alone (armature included)."""
         q = _checks.vector(q, self.nq, "q [rad]")
         return pin.crba(self._model, self._data, q)
 
@@ -242,9 +261,12 @@ class ArmModel:
         return float(pin.computePotentialEnergy(self._model, self._data, q))
 
     def kinetic_energy(self, q: ArrayLike, qd: ArrayLike) -> float:
-        """½ q̇ᵀ D(q) q̇ [J]."""
+        """½ q̇ᵀ D(q) q̇ [J] (the armature's rotor energy included)."""
         q, qd = self._state(q, qd)
-        return float(pin.computeKineticEnergy(self._model, self._data, q, qd))
+        # From D itself: Pinocchio 4.1's computeKineticEnergy adds the armature of some
+        # joint types only (axis-aligned revolute joints, not unaligned ones).
+        mass = pin.crba(self._model, self._data, q)
+        return 0.5 * float(qd.dot(mass.dot(qd)))
 
     def jacobian(self, q: ArrayLike) -> FloatArray:
         """J(q), 6×nv, world-aligned at the end-effector origin."""
@@ -339,6 +361,22 @@ def _overflow(what: str) -> InputError:
         f"{what}: the inputs are finite but so large that the result overflows; "
         "check their units and magnitudes"
     )
+
+
+def _joint_parameter(value: ArrayLike | None, nv: int, name: str) -> FloatArray:
+    """A per-joint parameter ≥ 0: None (zeros), a scalar for every joint, or an nv-vector."""
+    if value is None:
+        return np.zeros(nv)
+    arr = _checks.as_array(value, name)
+    if arr.ndim == 0:
+        arr = np.full(nv, float(arr))
+    elif arr.shape != (nv,):
+        raise ShapeError(f"{name} must be a scalar or have shape ({nv},), got {arr.shape}")
+    _checks.check_finite(arr, name)
+    if (arr < 0.0).any():
+        index = int(np.flatnonzero(arr < 0.0)[0])
+        raise InputError(f"{name} must be ≥ 0 for every joint, got {arr[index]} at joint {index}")
+    return arr.copy()
 
 
 def _check_inertias(model: pin.Model, name: str) -> None:
