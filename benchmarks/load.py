@@ -11,6 +11,8 @@ and says so in ``"instances"``.
 
 Goals (issue 3): ``optimal_theta`` ≤ 3 µs per call for one 7-DOF pair; batched ≥ 5 million
 instances/s; ``distribute`` ≤ 30 µs per solve; ≥ 100× faster than cvxpy on the same problem.
+Issue 7: ``optimal_theta`` with an internal wrench ``F_i`` (eq 37 as printed) ≤ 1 µs for one
+pair; ``optimal_theta_internal_offsets_us`` times the same with the grasp offsets of eq 29.
 
 Every figure is the median over the repeats (``*_min`` is the best repeat, a view of the
 cost without interference from other processes). ``reference_numpy_matvec_us`` times one
@@ -37,21 +39,29 @@ from tandem.load import distribute, optimal_split, optimal_theta
 
 MASS = 10.0  # [kg]
 G_WORLD = np.array([0.0, 0.0, -9.81])
+OFFSETS = np.array([[0.0, -0.3, 0.0], [0.0, 0.3, 0.0]])  # grasps at the ends of a 0.6 m beam
 
 
-def _seconds_per_call(fn: Callable[..., object], calls: int, args: tuple[Any, ...]) -> float:
+def _seconds_per_call(
+    fn: Callable[..., object], calls: int, args: tuple[Any, ...], kwargs: dict[str, Any]
+) -> float:
     start = time.perf_counter_ns()
     for _ in range(calls):
-        fn(*args)
+        fn(*args, **kwargs)
     return (time.perf_counter_ns() - start) * 1e-9 / calls
 
 
 def _timings(
-    fn: Callable[..., object], calls: int, repeats: int, args: tuple[Any, ...] = ()
+    fn: Callable[..., object],
+    calls: int,
+    repeats: int,
+    args: tuple[Any, ...] = (),
+    kwargs: dict[str, Any] | None = None,
 ) -> list[float]:
-    """``repeats`` mean times per call of ``fn(*args)`` [s], after a warm-up."""
-    _seconds_per_call(fn, max(1, calls // 10), args)
-    return [_seconds_per_call(fn, calls, args) for _ in range(repeats)]
+    """``repeats`` mean times per call of ``fn(*args, **kwargs)`` [s], after a warm-up."""
+    keywords = kwargs or {}
+    _seconds_per_call(fn, max(1, calls // 10), args, keywords)
+    return [_seconds_per_call(fn, calls, args, keywords) for _ in range(repeats)]
 
 
 def _instances(count: int, rng: np.random.Generator) -> tuple[str, list[dict[str, Any]]]:
@@ -142,6 +152,19 @@ def main() -> None:
         single += _timings(optimal_theta, 20000, 1, args)
     theta_us = statistics.median(single) * 1e6
 
+    # --- optimal_theta with an internal wrench F_i (eq 37 as printed), and with eq 29 ---
+    # a squeeze [N] and a twist [N m] at arm 1's grasp (its own generator, so that the
+    # instances of the other figures stay those of earlier runs)
+    internals = np.random.default_rng(1).normal(0.0, 5.0, (repeats, 6))
+    with_internal = []
+    with_offsets = []
+    for inst, f_i in zip(pool[:repeats], internals, strict=True):
+        args = (inst["b"], inst["j"], inst["wrench"], f_i)
+        with_internal += _timings(optimal_theta, 20000, 1, args)
+        with_offsets += _timings(optimal_theta, 20000, 1, args, {"offsets": OFFSETS})
+    internal_us = statistics.median(with_internal) * 1e6
+    offsets_us = statistics.median(with_offsets) * 1e6
+
     # --- optimal_theta, batched -------------------------------------------------------
     count = int(os.environ.get("TANDEM_BENCH_BATCH", "200000"))
     pick = rng.integers(0, len(pool), count)
@@ -228,6 +251,9 @@ def main() -> None:
         "reference_numpy_matvec_min_us": round(min(reference) * 1e6, 3),
         "optimal_theta_single_us": round(theta_us, 3),
         "optimal_theta_single_min_us": round(min(single) * 1e6, 3),
+        "optimal_theta_internal_us": round(internal_us, 3),
+        "optimal_theta_internal_min_us": round(min(with_internal) * 1e6, 3),
+        "optimal_theta_internal_offsets_us": round(offsets_us, 3),
         "optimal_theta_batched_instances_per_s": round(count / batched_s),
         "optimal_theta_batched_best_instances_per_s": round(count / min(batched)),
         "optimal_theta_batch_size": count,
@@ -254,6 +280,7 @@ def main() -> None:
         },
         "goals": {
             "optimal_theta_single_us<=3": theta_us <= 3.0,
+            "optimal_theta_internal_us<=1 (issue 7)": internal_us <= 1.0,
             "batched>=5e6_per_s": count / batched_s >= 5e6,
             "distribute_us<=30": distribute_us <= 30.0,
             "speedup_vs_cvxpy>=100 (parametrised)": cvxpy_param_us / distribute_us >= 100,

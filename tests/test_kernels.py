@@ -13,6 +13,7 @@ from hypothesis import strategies as st
 from tandem import _native
 from tandem.load import distribute, optimal_theta
 from tandem.robots import load
+from test_load_reference import theta_energy
 
 # the packages re-export functions of the same names as these modules
 distribute_module = importlib.import_module("tandem.load.distribute")
@@ -62,19 +63,116 @@ def _pair(rng: np.random.Generator, n1: int = 7, n2: int = 7):
     return bs, js, f_o
 
 
+def _numpy_theta(*args, **kwargs):
+    """optimal_theta with the kernel switched off (the validating NumPy path)."""
+    saved = theta_module._theta_pair
+    theta_module._theta_pair = None
+    try:
+        return optimal_theta(*args, **kwargs)
+    finally:
+        theta_module._theta_pair = saved
+
+
+def _reference_vertex(bs, js, f_o, f_i, offsets):
+    """The minimiser of the reference E(θ) (eq 36 through the reference split)."""
+    e_m, e_0, e_p = (theta_energy(bs, js, f_o, t, f_i, offsets) for t in (-1.0, 0.0, 1.0))
+    return 0.5 * (e_m - e_p) / (e_m - 2.0 * e_0 + e_p)
+
+
 @needs_kernels
 @settings(max_examples=50, deadline=None)
 @given(st.integers(0, 2**31 - 1), st.integers(1, 9), st.integers(1, 9), st.booleans())
 def test_theta_kernel_matches_numpy(seed: int, n1: int, n2: int, clamp: bool) -> None:
     bs, js, f_o = _pair(np.random.default_rng(seed), n1, n2)
     fast = optimal_theta(bs, js, f_o, clamp=clamp)
-    saved = theta_module._theta_terms
-    theta_module._theta_terms = None
-    try:
-        slow = optimal_theta(bs, js, f_o, clamp=clamp)
-    finally:
-        theta_module._theta_terms = saved
+    slow = _numpy_theta(bs, js, f_o, clamp=clamp)
     assert fast == pytest.approx(slow, rel=1e-10, abs=1e-12)
+
+
+@needs_kernels
+@settings(max_examples=80, deadline=None)
+@given(
+    st.integers(0, 2**31 - 1),
+    st.integers(1, 9),
+    st.integers(1, 9),
+    st.booleans(),
+    st.floats(0.0, 30.0),
+    st.sampled_from(["C", "F", "strided"]),
+)
+def test_theta_kernel_with_internal_force_and_offsets_matches_a_dense_scan(
+    seed: int, n1: int, n2: int, offsets: bool, internal_scale: float, layout: str
+) -> None:
+    rng = np.random.default_rng(seed)
+    bs, js, f_o = _pair(rng, n1, n2)
+    f_i = rng.normal(0, internal_scale, 6)
+    off = rng.normal(0, 0.4, (2, 3)) if offsets else None
+    if layout == "F":
+        js = tuple(np.asfortranarray(j) for j in js)
+    elif layout == "strided":  # every other column of a wider array
+        js = tuple(np.repeat(j, 2, axis=1)[:, ::2] for j in js)
+        bs = tuple(np.repeat(b, 3)[::3] for b in bs)
+    fast = optimal_theta(bs, js, f_o, f_i, clamp=False, offsets=off)
+    assert theta_module._theta_pair(bs, js, f_o, f_i, off, False) == fast  # the kernel answered
+    slow = _numpy_theta(bs, js, f_o, f_i, clamp=False, offsets=off)
+    assert fast == pytest.approx(slow, rel=1e-10, abs=1e-12)
+    # independent reference: the vertex of the reference quadratic, and a dense scan
+    assert fast == pytest.approx(_reference_vertex(bs, js, f_o, f_i, off), rel=1e-8, abs=1e-9)
+    grid = fast + np.linspace(-1.0, 1.0, 401)
+    energies = np.array([theta_energy(bs, js, f_o, t, f_i, off) for t in grid])
+    assert theta_energy(bs, js, f_o, fast, f_i, off) <= energies.min() * (1 + 1e-12) + 1e-9
+    assert abs(grid[np.argmin(energies)] - fast) <= 0.005
+    clamped = optimal_theta(bs, js, f_o, f_i, offsets=off)
+    assert clamped == min(max(fast, 0.0), 1.0)
+    assert clamped == pytest.approx(
+        _numpy_theta(bs, js, f_o, f_i, offsets=off), rel=1e-10, abs=1e-12
+    )
+
+
+@needs_kernels
+def test_theta_kernel_uses_the_libraries_zero_threshold() -> None:
+    from tandem import _kernels
+    from tandem.load._zero import ZERO_RATIO
+
+    assert _kernels.ZERO_RATIO == ZERO_RATIO
+
+
+@needs_kernels
+@pytest.mark.parametrize("where", ["internal", "offsets", "wrench", "j1", "b0"])
+@pytest.mark.parametrize("bad", [np.nan, np.inf])
+def test_theta_kernel_steps_aside_for_non_finite_inputs(where: str, bad: float) -> None:
+    from tandem.errors import NonFiniteError
+
+    rng = np.random.default_rng(7)
+    bs, js, f_o = _pair(rng)
+    bs, js = [b.copy() for b in bs], [j.copy() for j in js]
+    f_i, off = rng.normal(0, 3, 6), rng.normal(0, 0.4, (2, 3))
+    target = {"internal": f_i, "offsets": off, "wrench": f_o, "j1": js[1], "b0": bs[0]}[where]
+    target.flat[2] = bad
+    assert theta_module._theta_pair(bs, js, f_o, f_i, off, True) is None
+    name = {"j1": r"jacobians\[1\]", "b0": r"biases\[0\]"}.get(where, where)
+    with pytest.raises(NonFiniteError, match=name):
+        optimal_theta(bs, js, f_o, f_i, offsets=off)
+
+
+@needs_kernels
+def test_theta_kernel_steps_aside_for_other_layouts_and_zero_loads() -> None:
+    rng = np.random.default_rng(8)
+    bs, js, f_o = _pair(rng)
+    f_i = rng.normal(0, 3, 6)
+    pair = theta_module._theta_pair
+    assert pair(bs, js, np.zeros(6), f_i, None, True) is None  # zero load: 0.5 from the Python path
+    assert optimal_theta(bs, js, np.zeros(6), f_i) == 0.5
+    assert pair(np.array(bs), js, f_o, f_i, None, True) is None  # not a list or tuple
+    assert pair(bs, js, f_o.astype(np.float32), f_i, None, True) is None
+    assert pair(bs, js, f_o, f_i[:5], None, True) is None
+    assert pair(bs, js, f_o, f_i, np.zeros((3, 3)), True) is None
+    assert pair(bs, [js[0], js[1][:, :6]], f_o, None, None, True) is None
+    assert pair([*bs, bs[0]], [*js, js[0]], f_o, None, None, True) is None
+    assert pair(bs, js, list(f_o), None, None, True) is None
+    assert pair(bs, js, f_o, None, None, "no") is None  # clamp must be a bool
+    assert pair(bs, js, f_o, None, None, True) == optimal_theta(bs, js, f_o)
+    # batched inputs are not one pair
+    assert pair([np.stack([bs[0]] * 2), bs[1]], js, f_o, None, None, True) is None
 
 
 @needs_kernels

@@ -415,3 +415,14 @@ def test_integer_inputs_are_computed_in_floating_point():
         )
     )
     assert 0.0 <= expected <= 1.0
+
+
+@pytest.mark.parametrize("clamp", ["no", 1, None, 0.0])
+def test_clamp_must_be_a_bool(clamp):
+    bs, js, f_o, _ = _instance(34, sizes=(7, 7))
+    with pytest.raises(InputError, match="clamp must be True or False"):
+        optimal_theta(bs, js, f_o, clamp=clamp)
+    with pytest.raises(InputError, match="clamp must be True or False"):
+        optimal_theta(bs, js, f_o, np.ones(6), clamp=clamp)
+    numpy_false = optimal_theta(bs, js, f_o, clamp=np.False_)
+    assert numpy_false == pytest.approx(optimal_theta(bs, js, f_o, clamp=False), rel=1e-12)

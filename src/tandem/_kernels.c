@@ -8,7 +8,7 @@
  * error. So the kernels never decide what is valid: they only make the valid case fast.
  *
  * The Python modules that call them hold the equations and their documentation:
- *   theta_terms      -> tandem.load.theta      (eq 37)
+ *   theta_pair       -> tandem.load.theta      (eq 37, one pair)
  *   bias_terms       -> tandem.robots.model    (eq 1)
  *   opspace_core     -> tandem.robots.opspace  (eq 2, dynamically consistent form)
  *   distribute2      -> tandem.load.distribute (the QP of eqs 28, 32, 33)
@@ -19,7 +19,17 @@
 #include <string.h>
 
 #define MAX_TASK 6
+#define ZERO_RATIO 0x1p-100 /* tandem.load._zero.ZERO_RATIO: the load counts as zero */
 #define MIN_DAMPING 1e-12 /* the damping's floor at a singularity (a task row J cannot move) */
+
+/* Whether a buffer holds native float64 numbers. */
+static int is_float64(const Py_buffer *view) {
+    const char *fmt = view->format;
+    return fmt != NULL && view->itemsize == 8 &&
+           ((fmt[0] == 'd' && fmt[1] == '\0') ||
+            ((fmt[0] == '<' || fmt[0] == '=' || fmt[0] == '@') && fmt[1] == 'd' &&
+             fmt[2] == '\0'));
+}
 
 /* Get a C-contiguous float64 buffer of ndim dims and the given extents (-1: any).
  * Returns 1 on success, 0 when the layout does not fit (no exception left set). */
@@ -30,11 +40,7 @@ static int get_buffer(PyObject *obj, Py_buffer *view, int writable, int ndim, Py
         PyErr_Clear();
         return 0;
     }
-    const char *fmt = view->format;
-    int format_ok = fmt != NULL && ((fmt[0] == 'd' && fmt[1] == '\0') ||
-                                    ((fmt[0] == '<' || fmt[0] == '=' || fmt[0] == '@') &&
-                                     fmt[1] == 'd' && fmt[2] == '\0'));
-    if (!format_ok || view->itemsize != 8 || view->ndim != ndim ||
+    if (!is_float64(view) || view->ndim != ndim ||
         (d0 >= 0 && view->shape[0] != d0) || (ndim > 1 && d1 >= 0 && view->shape[1] != d1)) {
         PyBuffer_Release(view);
         return 0;
@@ -67,44 +73,188 @@ static Py_ssize_t extent(Buffers *b, int i, int axis) { return b->views[i].shape
 
 /* --- eq 37 ------------------------------------------------------------------------- */
 
-/* theta_terms(b1 (n1,), b2 (n2,), j1 (6, n1), j2 (6, n2), wrench (6,)) -> (num, den, cc)
- * with a_k = J_kᵀ F_o: num = a1·b1 − a2·b2 + a2·a2, den = a1·a1 + a2·a2,
- * cc = b1·b1 + b2·b2. */
-static PyObject *theta_terms(PyObject *self, PyObject *args) {
-    PyObject *ob1, *ob2, *oj1, *oj2, *of;
-    if (!PyArg_UnpackTuple(args, "theta_terms", 5, 5, &ob1, &ob2, &oj1, &oj2, &of)) return NULL;
-    Buffers bufs = {.count = 0};
-    double *b1 = take(&bufs, ob1, 0, 1, -1, -1);
-    double *b2 = b1 ? take(&bufs, ob2, 0, 1, -1, -1) : NULL;
-    if (!b2) {
-        release_all(&bufs);
+/* Any float64 buffer of ndim dims and the given extents (-1: any), strided or not.
+ * Returns 1 on success, 0 when it does not fit (no exception left set). */
+static int get_strided(PyObject *obj, Py_buffer *view, int ndim, const Py_ssize_t *dims) {
+    if (PyObject_GetBuffer(obj, view, PyBUF_STRIDES | PyBUF_FORMAT) != 0) {
+        PyErr_Clear();
+        return 0;
+    }
+    int ok = is_float64(view) && view->ndim == ndim;
+    for (int i = 0; ok && i < ndim; i++) ok = dims[i] < 0 || view->shape[i] == dims[i];
+    if (!ok) PyBuffer_Release(view);
+    return ok;
+}
+
+/* One arm of eq 37 read through strides: J (6, n) at j, B (n,) at b. */
+typedef struct {
+    const char *b, *j;
+    Py_ssize_t n, sb, sj0, sj1;
+} Arm;
+
+/* The eq 37 inputs of one instance: s_k = W_k⁻¹ F_o and arm k's internal wrench e_k. */
+typedef struct {
+    double s[2][6], e[2][6];
+    int internal;
+} Loads;
+
+/* s_k and e_k from F_o, F_i (or NULL) and the offsets r_k (or NULL), eqs 29 and 31':
+ * s_k = [f; n − r_k × f], e_1 = F_i, e_2 = −W_2⁻¹ W_1 F_i = −[f_i; n_i + (r_1 − r_2) × f_i].
+ * Returns 0 if one of these inputs is not finite. */
+static int loads(const double *f, const double *fi, const double *r1, const double *r2,
+                 Loads *out) {
+    double check = 0.0;
+    for (int k = 0; k < 2; k++) {
+        const double *r = k == 0 ? r1 : r2;
+        for (int i = 0; i < 6; i++) out->s[k][i] = f[i];
+        if (r) {
+            out->s[k][3] -= r[1] * f[2] - r[2] * f[1];
+            out->s[k][4] -= r[2] * f[0] - r[0] * f[2];
+            out->s[k][5] -= r[0] * f[1] - r[1] * f[0];
+        }
+        for (int i = 0; i < 6; i++) check += out->s[k][i] * 0.0;
+    }
+    out->internal = fi != NULL;
+    if (fi) {
+        for (int i = 0; i < 6; i++) {
+            out->e[0][i] = fi[i];
+            out->e[1][i] = -fi[i];
+        }
+        if (r1) {
+            double d[3] = {r1[0] - r2[0], r1[1] - r2[1], r1[2] - r2[2]};
+            out->e[1][3] -= d[1] * fi[2] - d[2] * fi[1];
+            out->e[1][4] -= d[2] * fi[0] - d[0] * fi[2];
+            out->e[1][5] -= d[0] * fi[1] - d[1] * fi[0];
+        }
+        for (int i = 0; i < 6; i++) check += (out->e[0][i] + out->e[1][i]) * 0.0;
+    }
+    return check == 0.0; /* NaN for an inf or NaN */
+}
+
+/* a·c, a·a and c·c of one arm, a = Jᵀ s, c = B − Jᵀ e. A NaN or inf of B or J reaches
+ * a·a or c·c (it is multiplied by finite numbers), so those tell whether B and J are. */
+static void arm_terms(const Arm *arm, const double *s, const double *e, double *ac, double *aa,
+                      double *cc) {
+    double sa = 0, sq = 0, sc = 0;
+    for (Py_ssize_t i = 0; i < arm->n; i++) {
+        const char *col = arm->j + i * arm->sj1;
+        double a = 0, t = 0;
+        for (int r = 0; r < 6; r++) {
+            double v = *(const double *)(col + r * arm->sj0);
+            a += s[r] * v;
+            if (e) t += e[r] * v;
+        }
+        double c = *(const double *)(arm->b + i * arm->sb) - t;
+        sa += a * c;
+        sq += a * a;
+        sc += c * c;
+    }
+    *ac = sa;
+    *aa = sq;
+    *cc = sc;
+}
+
+/* The terms of eq 37 (Q = I): num = a1·c1 − a2·c2 + a2·a2, den = a1·a1 + a2·a2,
+ * cc = c1·c1 + c2·c2. Returns 1 when den and cc are finite. */
+static int theta_instance(const Arm *arm1, const Arm *arm2, const Loads *ld, double *num,
+                          double *den, double *cc) {
+    double ac1, aa1, cc1, ac2, aa2, cc2;
+    arm_terms(arm1, ld->s[0], ld->internal ? ld->e[0] : NULL, &ac1, &aa1, &cc1);
+    arm_terms(arm2, ld->s[1], ld->internal ? ld->e[1] : NULL, &ac2, &aa2, &cc2);
+    *num = ac1 - ac2 + aa2;
+    *den = aa1 + aa2;
+    *cc = cc1 + cc2;
+    return isfinite(*den) && isfinite(*cc);
+}
+
+/* The two items of a list or tuple of length 2 (borrowed), or 0. */
+static int pair_items(PyObject *seq, PyObject **first, PyObject **second) {
+    if (PyTuple_CheckExact(seq) && PyTuple_GET_SIZE(seq) == 2) {
+        *first = PyTuple_GET_ITEM(seq, 0);
+        *second = PyTuple_GET_ITEM(seq, 1);
+        return 1;
+    }
+    if (PyList_CheckExact(seq) && PyList_GET_SIZE(seq) == 2) {
+        *first = PyList_GET_ITEM(seq, 0);
+        *second = PyList_GET_ITEM(seq, 1);
+        return 1;
+    }
+    return 0;
+}
+
+/* Acquire B_k and J_k of both arms, each with `batch` leading dimensions of extent m
+ * (batch = 0 or 1). Returns the number of views taken (4), or 0 (all released). */
+static int take_arms(Py_buffer *views, PyObject *biases, PyObject *jacobians, int batch,
+                     Py_ssize_t m, Arm *arms) {
+    PyObject *b[2], *j[2];
+    if (!pair_items(biases, &b[0], &b[1]) || !pair_items(jacobians, &j[0], &j[1])) return 0;
+    int taken = 0;
+    for (int k = 0; k < 2; k++) {
+        Py_ssize_t bdims[2] = {m, -1};
+        if (!get_strided(b[k], &views[taken], batch + 1, batch ? bdims : bdims + 1)) break;
+        Py_buffer *vb = &views[taken++];
+        Py_ssize_t n = vb->shape[batch];
+        Py_ssize_t jdims[3] = {m, 6, n};
+        if (!get_strided(j[k], &views[taken], batch + 2, batch ? jdims : jdims + 1)) break;
+        Py_buffer *vj = &views[taken++];
+        arms[k] = (Arm){vb->buf, vj->buf, n, vb->strides[batch], vj->strides[batch],
+                        vj->strides[batch + 1]};
+    }
+    if (taken == 4) return 4;
+    for (int i = 0; i < taken; i++) PyBuffer_Release(&views[i]);
+    return 0;
+}
+
+/* A (d0,) or (d0, d1) float64 vector/matrix copied out of any layout into out; 0 if unfit. */
+static int small_copy(PyObject *obj, int ndim, const Py_ssize_t *dims, double *out) {
+    Py_buffer v;
+    if (!get_strided(obj, &v, ndim, dims)) return 0;
+    Py_ssize_t rows = ndim == 1 ? 1 : v.shape[0], cols = v.shape[ndim - 1];
+    for (Py_ssize_t r = 0; r < rows; r++)
+        for (Py_ssize_t c = 0; c < cols; c++)
+            out[r * cols + c] =
+                *(const double *)((const char *)v.buf + (ndim == 1 ? 0 : r * v.strides[0]) +
+                                  c * v.strides[ndim - 1]);
+    PyBuffer_Release(&v);
+    return 1;
+}
+
+/* theta_pair(biases, jacobians, wrench, internal, offsets, clamp) -> θ or None
+ *   biases (B_1 (n1,), B_2 (n2,)), jacobians (J_1 (6, n1), J_2 (6, n2)) as a list or
+ *   tuple; wrench F_o (6,); internal F_i (6,) or None; offsets (2, 3) or None (eq 28);
+ *   clamp True or False.
+ * Any float64 layout. θ* of eq 37 with Q = I (clamped to [0, 1] with clamp=True), or
+ * None when an input does not fit, is not finite, or the load counts as zero
+ * (den ≤ ZERO_RATIO · cc): the validating Python path then names the problem or
+ * returns 0.5. Called once per control step, hence METH_FASTCALL. */
+static PyObject *theta_pair(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
+    if (nargs != 6) {
+        PyErr_SetString(PyExc_TypeError, "theta_pair takes 6 arguments");
+        return NULL;
+    }
+    PyObject *ointernal = args[3], *ooffsets = args[4], *oclamp = args[5];
+    if (oclamp != Py_True && oclamp != Py_False) Py_RETURN_NONE;
+    static const Py_ssize_t six[1] = {6}, two_by_three[2] = {2, 3};
+    double f[6], fi[6], off[6];
+    if (!small_copy(args[2], 1, six, f)) Py_RETURN_NONE;
+    int has_internal = ointernal != Py_None, has_offsets = ooffsets != Py_None;
+    if (has_internal && !small_copy(ointernal, 1, six, fi)) Py_RETURN_NONE;
+    if (has_offsets && !small_copy(ooffsets, 2, two_by_three, off)) Py_RETURN_NONE;
+    Loads ld;
+    if (!loads(f, has_internal ? fi : NULL, has_offsets ? off : NULL,
+               has_offsets ? off + 3 : NULL, &ld))
         Py_RETURN_NONE;
-    }
-    Py_ssize_t n1 = extent(&bufs, 0, 0), n2 = extent(&bufs, 1, 0);
-    double *j1 = take(&bufs, oj1, 0, 2, 6, n1);
-    double *j2 = j1 ? take(&bufs, oj2, 0, 2, 6, n2) : NULL;
-    double *f = j2 ? take(&bufs, of, 0, 1, 6, -1) : NULL;
-    if (!f) {
-        release_all(&bufs);
-        Py_RETURN_NONE;
-    }
-    double a1b1 = 0, a1a1 = 0, a2b2 = 0, a2a2 = 0, cc = 0;
-    for (Py_ssize_t i = 0; i < n1; i++) {
-        double a = 0;
-        for (int r = 0; r < 6; r++) a += f[r] * j1[r * n1 + i];
-        a1b1 += a * b1[i];
-        a1a1 += a * a;
-        cc += b1[i] * b1[i];
-    }
-    for (Py_ssize_t i = 0; i < n2; i++) {
-        double a = 0;
-        for (int r = 0; r < 6; r++) a += f[r] * j2[r * n2 + i];
-        a2b2 += a * b2[i];
-        a2a2 += a * a;
-        cc += b2[i] * b2[i];
-    }
-    release_all(&bufs);
-    return Py_BuildValue("(ddd)", a1b1 - a2b2 + a2a2, a1a1 + a2a2, cc);
+    Py_buffer views[4];
+    Arm arms[2];
+    if (!take_arms(views, args[0], args[1], 0, -1, arms)) Py_RETURN_NONE;
+    double num, den, cc;
+    int finite = theta_instance(&arms[0], &arms[1], &ld, &num, &den, &cc);
+    for (int i = 0; i < 4; i++) PyBuffer_Release(&views[i]);
+    if (!finite || !(den > ZERO_RATIO * cc)) Py_RETURN_NONE;
+    double theta = num / den;
+    if (!isfinite(theta)) Py_RETURN_NONE;
+    if (oclamp == Py_True) theta = theta < 0.0 ? 0.0 : (theta > 1.0 ? 1.0 : theta);
+    return PyFloat_FromDouble(theta);
 }
 
 /* --- small dense linear algebra ------------------------------------------------------ */
@@ -466,7 +616,7 @@ static PyObject *distribute2_finish(PyObject *self, PyObject *args) {
 
 static PyMethodDef methods[] = {
     {"bias_terms", bias_terms, METH_VARARGS, "C q̇ + G and J̇ q̇."},
-    {"theta_terms", theta_terms, METH_VARARGS, "The terms (num, den, cc) of eq 37."},
+    {"theta_pair", (PyCFunction)(void (*)(void))theta_pair, METH_FASTCALL, "The unclamped θ* of eq 37 for one pair."},
     {"opspace_core", opspace_core, METH_VARARGS, "The dense part of the operational space."},
     {"distribute2", distribute2, METH_VARARGS, "The two-arm distribution QP's matrices."},
     {"distribute2_finish", distribute2_finish, METH_VARARGS, "Torques and wrenches of y."},
@@ -476,4 +626,13 @@ static PyMethodDef methods[] = {
 static struct PyModuleDef module = {PyModuleDef_HEAD_INIT, "tandem._kernels",
                                     "Small dense kernels for tandem's hot paths.", -1, methods};
 
-PyMODINIT_FUNC PyInit__kernels(void) { return PyModule_Create(&module); }
+PyMODINIT_FUNC PyInit__kernels(void) {
+    PyObject *mod = PyModule_Create(&module);
+    PyObject *ratio = mod ? PyFloat_FromDouble(ZERO_RATIO) : NULL;
+    if (!ratio || PyModule_AddObject(mod, "ZERO_RATIO", ratio) != 0) {
+        Py_XDECREF(ratio);
+        Py_XDECREF(mod);
+        return NULL;
+    }
+    return mod;
+}

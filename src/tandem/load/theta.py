@@ -54,8 +54,7 @@ _CHUNK = 8192
 _SHAPE6 = (6,)
 _F64 = np.dtype(np.float64)
 _INF = math.inf
-_theta_terms = kernel("theta_terms")
-_array = np.array
+_theta_pair = kernel("theta_pair")
 
 
 @dataclass(frozen=True)
@@ -212,47 +211,17 @@ def _solve(x: _Arrays, recheck: Callable[[], object] | None = None) -> FloatArra
     return theta
 
 
+def _flag(value: object, name: str) -> bool:
+    """``value`` as a bool; anything but True, False or a NumPy bool is an InputError."""
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    raise InputError(f"{name} must be True or False, got {value!r:.80}")
+
+
 def _result(theta: FloatArray, clamp: bool) -> float | FloatArray:
     if clamp:
         theta = np.clip(theta, 0.0, 1.0)
     return float(theta) if theta.ndim == 0 else theta
-
-
-def _single_pair(biases: Any, jacobians: Any, wrench: Any) -> float | None:
-    """Unclamped θ* for one unweighted pair with eq 28, or None to take the general path.
-
-    Two fast routes: the C kernel (contiguous float64 arrays of matching shapes, else it
-    returns None), then NumPy with every product in two matrix-vector products and one
-    4×4 Gram matrix. Bad shapes raise, and NaN/inf fail the comparisons below: all of
-    that returns None, and the validating path names the bad input.
-    """
-    try:
-        b1, b2 = biases
-        j1, j2 = jacobians
-        terms = None if _theta_terms is None else _theta_terms(b1, b2, j1, j2, wrench)
-        if terms is not None:
-            num, den, cc = terms
-        elif wrench.shape == _SHAPE6 and wrench.dtype == j1.dtype == j2.dtype == _F64:
-            dot = wrench.dot
-            # (4, n) only if every row has the shape of J_1ᵀF_o: ragged rows raise
-            # ValueError, and a batched J_1 makes the Gram entries lists: TypeError below.
-            z = _array((dot(j1), b1, dot(j2), b2))
-            g0, g1, g2, g3 = z.dot(z.T).tolist()
-            r = g2[2]
-            den = g0[0] + r
-            num = g0[1] - g2[3] + r
-            cc = g1[1] + g3[3]
-        else:
-            return None
-        # false for NaN; `< inf` also catches an infinite entry of a Jacobian
-        if _RHO2 * cc < den < _INF:
-            theta = num / den
-            if theta - theta == 0.0:  # finite (overflow falls through)
-                return float(theta)
-    except (AttributeError, TypeError, ValueError, RuntimeWarning):
-        # RuntimeWarning: an infinite input, when warnings are errors
-        pass
-    return None
 
 
 def optimal_theta(
@@ -287,12 +256,14 @@ def optimal_theta(
         ShapeError, NonFiniteError, NotPositiveDefiniteError: bad inputs.
         SingularityError: ``F_o ≠ 0`` but both Jacobians annihilate it.
     """
-    if internal is None and weights is None and offsets is None:
-        single = _single_pair(biases, jacobians, wrench)
+    if weights is None and _theta_pair is not None:
+        # One pair, any float64 layout: the kernel checks the shapes, the finiteness and
+        # that clamp is a bool, and returns None for anything else (and for a zero
+        # load), which the validating path below then handles.
+        single = _theta_pair(biases, jacobians, wrench, internal, offsets, clamp)
         if single is not None:
-            if clamp:
-                return 0.0 if single < 0.0 else (1.0 if single > 1.0 else single)
             return single
+    clamp = _flag(clamp, "clamp")
     x = _validate(biases, jacobians, wrench, internal, weights, offsets, finite=False)
     theta = _solve(x, lambda: _validate(biases, jacobians, wrench, internal, weights, offsets))
     return _result(theta, clamp)
