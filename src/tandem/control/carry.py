@@ -1,0 +1,432 @@
+"""Two arms carry one object: eqs 3 and 4 in 6-D, fed by the optimal load split (eq 31, 37).
+
+The controller sees what a real cell gives it: each arm's joint state and its wrist
+sensor's reading. Its own model of each arm (an :class:`~tandem.robots.ArmModel`) gives
+``D``, ``C q̇ + G``, the 6×n world-aligned Jacobian and the end-effector pose.
+
+Conventions (DESIGN.md): ``F_k`` is the wrench the object exerts on end-effector k,
+world-aligned at its origin; the sensor reports what the flange applies to the gripper,
+in the sensor frame, so ``F_k = −blockdiag(R_k, R_k) · reading``. The laws, with the
+desired wrenches ``F_d,k`` of the split as named feed-forwards::
+
+    leader   (eq 3):  τ1 = J1ᵀ [K_p e1 − K_v (ẋ1 − ẋ1d) − F_d,1] + G1,  e1 = [x1d − x1; log(R1d R1ᵀ)]
+    follower (eq 4):  τ2 = J2ᵀ [k_f (F_2 − F_d,2) − F_d,2] + G2
+
+(the paper's ``k_f (F_d − F_c) + F_d`` with its tension ``F_c = −F_2`` and ``F_d = −F_d,2``).
+The closed follower loop is ``D2 ẍ2 + … = (1 + k_f)(F_2 − F_d,2)``: it holds the wrench
+the split asks of it. The split is eq 31 with eq 37's θ* at every step::
+
+    F̂_o = m̂ (g − a_ref) (force, at the estimated centre of mass), F_d,1 = θ* W_1⁻¹ F̂_o + F_i,
+    F_d,2 = (1 − θ*) W_2⁻¹ F̂_o − W_2⁻¹ W_1 F_i
+
+The run has three phases: *approach* (both arms position-controlled into the grasp
+poses, no load), *identify* (the grippers close, both arms hold still, and the load's
+mass, and its centre of mass where the readings allow, is estimated with
+:func:`tandem.load.identify_load`), *carry* (the leader tracks the object's
+minimum-jerk path through its grasp, the follower holds its share).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from tandem._checks import FloatArray
+from tandem.control._gains import follower_gain
+from tandem.control.path import (
+    MinJerkPath,
+    cross3,
+    interpolate_pose,
+    min_jerk,
+    rotation_exp,
+    rotation_log,
+)
+from tandem.errors import GainError, UnidentifiableLoadError
+
+__all__ = [
+    "CarryCommand",
+    "CarryController",
+    "CarryGains",
+    "CarryPlan",
+    "sensor_wrench",
+    "split_pair",
+]
+
+GRAVITY_WORLD = np.array([0.0, 0.0, -9.81])  # [m/s²]
+
+
+@dataclass(frozen=True)
+class CarryGains:
+    """Gains of the two laws (the same PD serves both arms while they are positioned).
+
+    Attributes:
+        kp, kp_rot: ``K_p`` [N/m], [N m/rad].
+        kv, kv_rot: ``K_v`` [N s/m], [N m s/rad].
+        kf: the follower's force gain ``k_f`` > −1 (eq 4).
+        stiffness, torsional_stiffness: the sensors' ``k_s`` [N/m], ``k_r`` [N m/rad]
+            (for V's spring terms).
+    """
+
+    kp: float
+    kp_rot: float
+    kv: float
+    kv_rot: float
+    kf: float
+    stiffness: float
+    torsional_stiffness: float
+
+    def __post_init__(self) -> None:
+        for name in ("kp", "kp_rot", "kv", "kv_rot", "stiffness", "torsional_stiffness"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0.0):
+                raise GainError(f"{name} must be a finite number > 0, got {value}")
+        follower_gain(self.kf, 1, "kf", unproven=False)
+
+
+@dataclass(frozen=True)
+class CarryPlan:
+    """What the cell is asked to do, in the controller's terms.
+
+    Attributes:
+        grasp_offsets: per arm, the grasp point in the object frame [m].
+        grasp_rotations: per arm, the end-effector orientation in the object frame.
+        object_start: the object's planned start pose in the world (4×4).
+        path: the object's centre-of-mass path in the world during the carry.
+        approach_time: how long the arms take to move into the grasp [s].
+        close_time: when the grippers close [s] (≥ approach_time).
+        identify_time: how long the arms hold still after closing [s].
+        internal_wrench: ``F_i`` [N, N m], arm 1's internal wrench (eq 31).
+    """
+
+    grasp_offsets: tuple[FloatArray, ...]
+    grasp_rotations: tuple[FloatArray, ...]
+    object_start: FloatArray
+    path: MinJerkPath
+    approach_time: float
+    close_time: float
+    identify_time: float
+    internal_wrench: FloatArray
+
+    @property
+    def carry_time(self) -> float:
+        """When the carry starts [s]."""
+        return self.close_time + self.identify_time
+
+    def grasp_pose(self, k: int, object_pose: FloatArray) -> FloatArray:
+        """Arm k's end-effector pose (4×4) when the object is at ``object_pose``."""
+        pose = np.eye(4)
+        pose[:3, :3] = object_pose[:3, :3] @ self.grasp_rotations[k]
+        pose[:3, 3] = object_pose[:3, :3] @ self.grasp_offsets[k] + object_pose[:3, 3]
+        return pose
+
+
+@dataclass
+class CarryCommand:
+    """One control step's output and what the monitors log."""
+
+    torques: list[FloatArray]
+    close_grasp: bool
+    phase: str
+    theta: float
+    desired_wrenches: FloatArray  # (2, 6) [N, N m]
+    load_wrench: FloatArray  # F̂_o (6) [N, N m]
+    energy: float  # Σ|τ_k(θ*)|² of eqs 32–33 [N² m²]
+    energy_even: float  # the same at θ = ½
+    lyapunov: float  # V [J]
+    position_error: float  # |x1d − x1| [m]
+    force_error: float  # |F_2 − F_d,2| force part [N]
+    wrenches: FloatArray  # (2, 6) F_k as the controller read them
+
+
+def sensor_wrench(reading: FloatArray, rotation_world: FloatArray) -> FloatArray:
+    """``F_k``, the wrench the object exerts on the end-effector, world-aligned [N, N m],
+    from the sensor's reading of what the flange applies to the gripper (sensor frame)."""
+    out = np.empty(6)
+    out[:3] = rotation_world @ -reading[:3]
+    out[3:] = rotation_world @ -reading[3:6]
+    return out
+
+
+@dataclass
+class _Identification:
+    readings: list[FloatArray] = field(default_factory=list)
+    poses: list[FloatArray] = field(default_factory=list)
+    mass: float = 0.0
+    com_object: FloatArray = field(default_factory=lambda: np.zeros(3))
+    done: bool = False
+
+
+class CarryController:
+    """The two-arm carry controller (see the module docstring).
+
+    Args:
+        arms: the controller's models of the leader (0) and the follower (1).
+        plan: the task.
+        gains: the gains.
+        start_poses: each arm's end-effector pose (4×4) at t = 0 (from its encoders).
+    """
+
+    def __init__(
+        self,
+        arms: Sequence[object],
+        plan: CarryPlan,
+        gains: CarryGains,
+        start_poses: Sequence[FloatArray],
+    ) -> None:
+        if len(arms) != 2:
+            raise GainError(f"the carry controller drives two arms, got {len(arms)}")
+        self.arms = tuple(arms)
+        self.plan = plan
+        self.gains = gains
+        self.start_poses = tuple(np.array(p, dtype=float) for p in start_poses)
+        self.grasp_start = tuple(plan.grasp_pose(k, plan.object_start) for k in range(2))
+        self._kp = np.r_[np.full(3, gains.kp), np.full(3, gains.kp_rot)]
+        self._kv = np.r_[np.full(3, gains.kv), np.full(3, gains.kv_rot)]
+        self._ks_inv = np.r_[
+            np.full(3, 1.0 / gains.stiffness), np.full(3, 1.0 / gains.torsional_stiffness)
+        ]
+        self._closed = False
+        self._id = _Identification()
+        # the leader's grasp: the object's reference point from the leader's pose
+        self._leader_in_object = np.eye(4)
+        self._leader_in_object[:3, :3] = plan.grasp_rotations[0]
+        self._leader_in_object[:3, 3] = plan.grasp_offsets[0]
+        self._object_in_leader = np.linalg.inv(self._leader_in_object)
+        self._zero6 = np.zeros(6)
+
+    # --- estimates ---------------------------------------------------------------------
+
+    @property
+    def mass_estimate(self) -> float:
+        """m̂ [kg] (0 until the identification ends)."""
+        return self._id.mass
+
+    @property
+    def com_estimate(self) -> FloatArray:
+        """ĉ, the centre of mass in the object frame [m] (0 where not identifiable)."""
+        return self._id.com_object
+
+    def _object_pose(self, leader_pose: FloatArray) -> FloatArray:
+        return leader_pose @ self._object_in_leader
+
+    def _finish_identification(self) -> None:
+        """m̂ and ĉ from the readings of the hold (:func:`tandem.load.identify_load`).
+
+        Both wrists are read as one virtual sensor at the leader's end-effector. The hold
+        has one orientation, so the centre of mass along gravity is not observable: it is
+        taken at the object's origin (its nominal), and only the horizontal components
+        are estimated; when even those are not, ĉ is the origin and m̂ the force balance.
+        """
+        from tandem.load import identify_load
+
+        ident = self._id
+        wrenches, poses = np.array(ident.readings), np.array(ident.poses)
+        up_leader = poses[-1][:3, :3].T @ -GRAVITY_WORLD / 9.81  # gravity's axis, leader frame
+        try:
+            estimate = identify_load(wrenches, poses)
+            ident.mass = estimate.mass
+            com_leader = estimate.com - float(estimate.com @ up_leader) * up_leader
+        except UnidentifiableLoadError as exc:
+            if "centre of mass" not in str(exc):
+                raise
+            g = GRAVITY_WORLD
+            ident.mass = float((wrenches[:, :3] @ g).sum() / (len(wrenches) * float(g @ g)))
+            com_leader = self._object_in_leader[:3, 3].copy()
+        # the COM along gravity at the object origin's height
+        origin_leader = self._object_in_leader[:3, 3]
+        com_leader += float(origin_leader @ up_leader) * up_leader
+        ident.com_object = self._leader_in_object[:3, :3] @ com_leader + self._leader_in_object[:3, 3]
+        ident.done = True
+
+    # --- the laws ------------------------------------------------------------------------
+
+    def _pd(
+        self, dyn: object, qd: FloatArray, target: FloatArray, target_twist: FloatArray
+    ) -> tuple[FloatArray, FloatArray]:
+        """The PD wrench ``K_p e − K_v (ẋ − ẋ_d)`` and the 6-D pose error e."""
+        pose = dyn.ee_pose  # type: ignore[attr-defined]
+        error = np.empty(6)
+        error[:3] = target[:3, 3] - pose[:3, 3]
+        error[3:] = rotation_log(target[:3, :3] @ pose[:3, :3].T)
+        twist = dyn.jacobian @ qd  # type: ignore[attr-defined]
+        return self._kp * error - self._kv * (twist - target_twist), error
+
+    def step(
+        self,
+        t: float,
+        joint_states: Sequence[tuple[FloatArray, FloatArray]],
+        readings: Sequence[FloatArray],
+    ) -> CarryCommand:
+        """The torques for the next control period, from encoders and wrist sensors."""
+        plan = self.plan
+        dyns = [arm.dynamics(q, qd) for arm, (q, qd) in zip(self.arms, joint_states, strict=True)]  # type: ignore[attr-defined]
+        qds = [qd for _, qd in joint_states]
+        wrenches = np.array(
+            [sensor_wrench(r, d.ee_pose[:3, :3]) for r, d in zip(readings, dyns, strict=True)]
+        )
+        close = False
+        if t < plan.close_time:
+            phase = "approach"
+            s, ds, _ = min_jerk(t / plan.approach_time)
+            targets = [
+                interpolate_pose(
+                    self.start_poses[k], self.grasp_start[k], s, ds / plan.approach_time
+                )
+                for k in range(2)
+            ]
+        elif t < plan.carry_time:
+            phase = "identify"
+            if not self._closed:
+                self._closed, close = True, True
+            targets = [(self.grasp_start[k], self._zero6) for k in range(2)]
+            if t >= plan.close_time + 0.5 * plan.identify_time:
+                self._id.readings.append(
+                    wrenches[0]
+                    + _shift(wrenches[1], dyns[1].ee_pose[:3, 3] - dyns[0].ee_pose[:3, 3])
+                )
+                self._id.poses.append(dyns[0].ee_pose)
+        else:
+            phase = "carry"
+            if not self._id.done:
+                self._finish_identification()
+            targets = []
+        if phase != "carry":
+            torques = []
+            errors = []
+            for k in range(2):
+                u, e = self._pd(dyns[k], qds[k], *targets[k])
+                torques.append(dyns[k].jacobian.T @ u + dyns[k].gravity)
+                errors.append(e)
+            zero = np.zeros((2, 6))
+            energy = float(sum(float(d.bias @ d.bias) for d in dyns))
+            return CarryCommand(
+                torques,
+                close,
+                phase,
+                0.5,
+                zero,
+                np.zeros(6),
+                energy,
+                energy,
+                math.nan,
+                float(np.linalg.norm(errors[0][:3])),
+                math.nan,
+                wrenches,
+            )
+        return self._carry(t, dyns, qds, wrenches)
+
+    def _carry(self, t: float, dyns: list, qds: list, wrenches: FloatArray) -> CarryCommand:
+        from tandem.load import optimal_theta
+
+        plan, gains = self.plan, self.gains
+        position, velocity, acceleration = plan.path.at(t)
+        # F̂_o at the estimated centre of mass, and the grasp points relative to it
+        object_pose = self._object_pose(dyns[0].ee_pose)
+        com_world = object_pose[:3, :3] @ self._id.com_object + object_pose[:3, 3]
+        load = np.zeros(6)
+        load[:3] = self._id.mass * (GRAVITY_WORLD - acceleration)
+        offsets = np.stack((dyns[0].ee_pose[:3, 3] - com_world, dyns[1].ee_pose[:3, 3] - com_world))
+        biases = (dyns[0].bias, dyns[1].bias)
+        jacobians = (dyns[0].jacobian, dyns[1].jacobian)
+        internal = plan.internal_wrench
+        theta = float(optimal_theta(biases, jacobians, load, internal, offsets=offsets))
+        desired = split_pair(load, theta, internal, offsets)
+        even = split_pair(load, 0.5, internal, offsets)
+        # the leader places the object: its end-effector target is the grasp target less
+        # the deflection its sensor will have under F_d,1 (eq 16's k_s⁻¹ F_d, in 6-D)
+        target1 = plan.grasp_pose(0, self._object_target(position))
+        target1[:3, 3] -= desired[0, :3] / gains.stiffness
+        target1[:3, :3] = rotation_exp(-desired[0, 3:] / gains.torsional_stiffness) @ target1[:3, :3]
+        twist1 = np.zeros(6)
+        twist1[:3] = velocity  # the path does not rotate the object
+        u1, e1 = self._pd(dyns[0], qds[0], target1, twist1)
+        u1 -= desired[0]  # the leader's feed-forward −F_d,1
+        u2 = gains.kf * (wrenches[1] - desired[1]) - desired[1]  # eq 4, feed-forward −F_d,2
+        tau1 = dyns[0].jacobian.T @ u1 + dyns[0].gravity
+        tau2 = dyns[1].jacobian.T @ u2 + dyns[1].gravity
+        return CarryCommand(
+            torques=[tau1, tau2],
+            close_grasp=False,
+            phase="carry",
+            theta=theta,
+            desired_wrenches=desired,
+            load_wrench=load,
+            energy=_energy(dyns, desired),
+            energy_even=_energy(dyns, even),
+            lyapunov=self._lyapunov(dyns, qds, e1, wrenches, desired),
+            position_error=_norm3(e1[:3]),
+            force_error=_norm3(wrenches[1, :3] - desired[1, :3]),
+            wrenches=wrenches,
+        )
+
+    def _object_target(self, position_world: FloatArray) -> FloatArray:
+        pose = self.plan.object_start.copy()
+        pose[:3, 3] = position_world
+        return pose
+
+    def _lyapunov(
+        self, dyns: list, qds: list, e1: FloatArray, wrenches: FloatArray, desired: FloatArray
+    ) -> float:
+        """V of eq 14 with the object (DESIGN: a star of sensors) [J].
+
+        ``½ q̇1ᵀD1q̇1 + ½ e1ᵀK_p e1 + (1 + k_f)⁻¹ ½ q̇2ᵀD2q̇2 + Σ_k ½ e_f,kᵀ K_s⁻¹ e_f,k
+        + ½ m̂ |v̂_o|²``, with ``e_f,k = F_k − F_d,k`` from the readings and the object's
+        velocity estimated by the leader's end-effector velocity.
+        """
+        kinetic1 = 0.5 * float(qds[0] @ dyns[0].mass @ qds[0])
+        kinetic2 = 0.5 * float(qds[1] @ dyns[1].mass @ qds[1])
+        ef = wrenches - desired
+        springs = 0.5 * float(np.sum(ef * ef * self._ks_inv))
+        velocity = dyns[0].jacobian[:3] @ qds[0]
+        obj = 0.5 * self._id.mass * float(velocity @ velocity)
+        return (
+            kinetic1
+            + 0.5 * float(e1 @ (self._kp * e1))
+            + kinetic2 / (1.0 + self.gains.kf)
+            + springs
+            + obj
+        )
+
+
+def split_pair(
+    load: FloatArray, theta: float, internal: FloatArray, offsets: FloatArray
+) -> FloatArray:
+    """Eq 31 with eq 29 for one pair, the 1 kHz form of :func:`tandem.load.split`::
+
+        F_1 = θ W_1⁻¹ F_o + F_i,   F_2 = (1 − θ) W_2⁻¹ F_o − W_2⁻¹ W_1 F_i
+
+    with ``W_k⁻¹ [f; n] = [f; n − r_k × f]`` (the wrench moved to grasp point k).
+    """
+    out = np.empty((2, 6))
+    force, moment = load[:3], load[3:]
+    r1, r2 = offsets[0], offsets[1]
+    fi, ni = internal[:3], internal[3:]
+    out[0, :3] = theta * force + fi
+    out[0, 3:] = theta * (moment - cross3(r1, force)) + ni
+    out[1, :3] = (1.0 - theta) * force - fi
+    # −W_2⁻¹ W_1 F_i: the moment of F_i about the reference point, moved to grasp 2
+    out[1, 3:] = (1.0 - theta) * (moment - cross3(r2, force)) - (ni + cross3(r1 - r2, fi))
+    return out
+
+
+def _shift(wrench: FloatArray, offset_world: FloatArray) -> FloatArray:
+    """A wrench moved to a point ``−offset`` away: the torque gains ``offset × force``."""
+    out = wrench.copy()
+    out[3:] += cross3(offset_world, wrench[:3])
+    return out
+
+
+def _norm3(v: FloatArray) -> float:
+    return math.sqrt(float(v @ v))
+
+
+def _energy(dyns: list, wrenches: FloatArray) -> float:
+    """``Σ_k |B_k − J_kᵀ F_k|²`` (eqs 32–33) with ``B_k = C q̇ + G``."""
+    total = 0.0
+    for d, w in zip(dyns, wrenches, strict=True):
+        tau = d.bias - d.jacobian.T @ w
+        total += float(tau @ tau)
+    return total

@@ -1,0 +1,160 @@
+"""Reference paths: minimum-jerk segments in position, and pose interpolation.
+
+A minimum-jerk segment from ``a`` to ``b`` in time ``T`` is ``a + (b − a) s(τ)`` with
+``τ = t / T`` and ``s = 10τ³ − 15τ⁴ + 6τ⁵``: zero velocity and acceleration at both ends
+(Flash and Hogan's profile). A :class:`MinJerkPath` chains such segments through
+waypoints and holds the last one.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from tandem._checks import FloatArray, positive
+from tandem.errors import InputError
+
+__all__ = [
+    "MinJerkPath",
+    "cross3",
+    "interpolate_pose",
+    "min_jerk",
+    "rotation_exp",
+    "rotation_log",
+    "waypoints_from",
+]
+
+
+def min_jerk(tau: float) -> tuple[float, float, float]:
+    """``(s, ds/dτ, d²s/dτ²)`` of the minimum-jerk profile at ``τ`` (clamped to [0, 1])."""
+    if tau <= 0.0:
+        return 0.0, 0.0, 0.0
+    if tau >= 1.0:
+        return 1.0, 0.0, 0.0
+    t2 = tau * tau
+    t3 = t2 * tau
+    s = t3 * (10.0 - 15.0 * tau + 6.0 * t2)
+    ds = 30.0 * t2 * (1.0 - 2.0 * tau + t2)
+    dds = 60.0 * tau * (1.0 - 3.0 * tau + 2.0 * t2)
+    return s, ds, dds
+
+
+@dataclass(frozen=True)
+class MinJerkPath:
+    """Positions through ``waypoints`` [m], one minimum-jerk segment of ``durations[i]``
+    [s] between consecutive waypoints, starting at ``start_time`` [s]; held at the ends.
+    """
+
+    waypoints: FloatArray  # (K + 1, 3) [m]
+    durations: FloatArray  # (K,) [s]
+    start_time: float = 0.0  # [s]
+
+    @classmethod
+    def through(
+        cls, waypoints: ArrayLike, durations: ArrayLike, start_time: float = 0.0
+    ) -> MinJerkPath:
+        """A checked path: ``K + 1`` points in 3-D and ``K`` positive durations."""
+        points = np.array(waypoints, dtype=float)
+        times = np.atleast_1d(np.array(durations, dtype=float))
+        if points.ndim != 2 or points.shape[1] != 3 or points.shape[0] < 1:
+            raise InputError(f"waypoints must have shape (K + 1, 3), got {points.shape}")
+        if times.shape != (points.shape[0] - 1,):
+            raise InputError(
+                f"durations must have one entry per segment ({points.shape[0] - 1}), "
+                f"got {times.shape[0]}"
+            )
+        if not (np.isfinite(points).all() and np.isfinite(times).all()):
+            raise InputError("waypoints and durations must be finite")
+        for i, value in enumerate(times):
+            positive(float(value), f"durations[{i}]")
+        return cls(points, times, float(start_time))
+
+    @property
+    def end_time(self) -> float:
+        """When the last segment ends [s]."""
+        return self.start_time + float(self.durations.sum())
+
+    def at(self, t: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Position [m], velocity [m/s] and acceleration [m/s²] at time ``t`` [s]."""
+        local = t - self.start_time
+        for i, duration in enumerate(self.durations):
+            if local < duration:
+                a, b = self.waypoints[i], self.waypoints[i + 1]
+                s, ds, dds = min_jerk(local / duration)
+                delta = b - a
+                return a + s * delta, (ds / duration) * delta, (dds / duration**2) * delta
+            local -= duration
+        zero = np.zeros(3)
+        return self.waypoints[-1].copy(), zero, zero.copy()
+
+
+def rotation_log(rotation: FloatArray) -> FloatArray:
+    """The rotation vector ``r`` (axis · angle, |r| ≤ π) of a rotation matrix."""
+    r = rotation
+    cos_angle = 0.5 * (r[0, 0] + r[1, 1] + r[2, 2] - 1.0)
+    axis2 = np.array([r[2, 1] - r[1, 2], r[0, 2] - r[2, 0], r[1, 0] - r[0, 1]])  # 2 sin θ n
+    if cos_angle > 1.0 - 1e-12:
+        return 0.5 * axis2
+    if cos_angle > -0.99:
+        angle = math.acos(cos_angle)
+        return (angle / (2.0 * math.sin(angle))) * axis2
+    # near π: the axis from the symmetric part
+    angle = math.acos(max(cos_angle, -1.0))
+    sym = 0.5 * (r + r.T) - cos_angle * np.eye(3)
+    column = int(np.argmax(np.diag(sym)))
+    n = sym[:, column] / math.sqrt(max(sym[column, column], 1e-300))
+    if n @ axis2 < 0.0:
+        n = -n
+    return angle * n
+
+
+def rotation_exp(rotation_vector: FloatArray) -> FloatArray:
+    """The rotation matrix of a rotation vector (a float (3,) array; Rodrigues' formula)."""
+    x, y, z = rotation_vector.tolist()
+    angle = math.sqrt(x * x + y * y + z * z)
+    if angle < 1e-12:
+        return np.eye(3)
+    x, y, z = x / angle, y / angle, z / angle
+    s, c = math.sin(angle), math.cos(angle)
+    v = 1.0 - c
+    return np.array(
+        (
+            (c + x * x * v, x * y * v - z * s, x * z * v + y * s),
+            (y * x * v + z * s, c + y * y * v, y * z * v - x * s),
+            (z * x * v - y * s, z * y * v + x * s, c + z * z * v),
+        )
+    )
+
+
+def cross3(a: FloatArray, b: FloatArray) -> FloatArray:
+    """``a × b`` for two float (3,) arrays (``np.cross`` costs ten times more)."""
+    a0, a1, a2 = a.tolist()
+    b0, b1, b2 = b.tolist()
+    return np.array((a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0))
+
+
+def interpolate_pose(
+    start: FloatArray, end: FloatArray, s: float, ds: float
+) -> tuple[FloatArray, FloatArray]:
+    """The pose (4×4) and twist ``[v, ω]`` at phase ``s`` ∈ [0, 1] with rate ``ds`` [1/s]
+    of the straight line and the geodesic rotation from ``start`` to ``end``."""
+    rotation = rotation_log(end[:3, :3] @ start[:3, :3].T)  # world frame
+    delta = end[:3, 3] - start[:3, 3]
+    pose = np.eye(4)
+    pose[:3, :3] = rotation_exp(s * rotation) @ start[:3, :3]
+    pose[:3, 3] = start[:3, 3] + s * delta
+    twist = np.empty(6)
+    twist[:3], twist[3:] = ds * delta, ds * rotation
+    return pose, twist
+
+
+def waypoints_from(
+    start_world: Sequence[float], displacements_world: Sequence[Sequence[float]]
+) -> FloatArray:
+    """Waypoints from a start point and cumulative displacements from it [m]."""
+    start = np.asarray(start_world, dtype=float)
+    return np.vstack([start, start + np.asarray(displacements_world, dtype=float).reshape(-1, 3)])

@@ -1,0 +1,105 @@
+"""The MuJoCo plant: what a real cell gives its controller, and what only a monitor sees.
+
+:class:`Plant` owns one ``MjData`` over a :class:`~tandem.sim.mujoco.scene.Scene`. The
+controller's side reads joint positions and velocities (:meth:`Plant.joint_state`) and the
+wrist sensors (:meth:`Plant.sensor_reading`, in each sensor's own frame, as a real
+force/torque sensor reports it). Everything else is privileged and named so:
+``true_object_pose``, ``true_object_twist``.
+
+One control period is ``substeps`` physics steps with the torques held (zero-order hold).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from tandem._checks import FloatArray
+from tandem.sim.mujoco.scene import Scene
+
+__all__ = ["Plant"]
+
+
+class Plant:
+    """One run's physics state over a compiled scene.
+
+    Args:
+        scene: the compiled scene.
+        joint_positions: per arm, its initial joint angles [rad].
+    """
+
+    def __init__(self, scene: Scene, joint_positions: list[FloatArray]) -> None:
+        import mujoco
+
+        self._mj = mujoco
+        self.scene = scene
+        self.model = scene.model
+        self.data = mujoco.MjData(self.model)
+        for adr, q in zip(scene.qpos_arm, joint_positions, strict=True):
+            self.data.qpos[adr] = q
+        mujoco.mj_forward(self.model, self.data)
+        self._ctrl = self.data.ctrl
+        self._sensordata = self.data.sensordata
+        self._qpos, self._qvel = self.data.qpos, self.data.qvel
+
+    @property
+    def time(self) -> float:
+        """The physics time [s]."""
+        return float(self.data.time)
+
+    def joint_state(self, k: int) -> tuple[FloatArray, FloatArray]:
+        """Arm k's ``(q, q̇)`` [rad, rad/s]: what its encoders read."""
+        return self._qpos[self.scene.qpos_arm[k]], self._qvel[self.scene.dof_arm[k]]
+
+    def sensor_reading(self, k: int) -> FloatArray:
+        """Arm k's wrist sensor, ``[force, torque]`` in the sensor frame [N, N m].
+
+        MuJoCo's force/torque sensor reports what the flange applies to the handle (the
+        gripper side); the wrench the object exerts on the end-effector is its negative.
+        """
+        return self._sensordata[self.scene.sensor_arm[k]]
+
+    def close_grasp(self) -> None:
+        """The grippers close (the grasp welds turn on) and the fixture lets go."""
+        eq_active = self.data.eq_active
+        for index in self.scene.grasp_eq:
+            eq_active[index] = 1
+        eq_active[self.scene.fixture_eq] = 0
+
+    @property
+    def grasp_closed(self) -> bool:
+        return bool(self.data.eq_active[self.scene.grasp_eq[0]])
+
+    def step(self, torques: list[FloatArray], substeps: int) -> None:
+        """Hold the joint torques [N m] for ``substeps`` physics steps."""
+        for act, tau in zip(self.scene.actuator_arm, torques, strict=True):
+            self._ctrl[act] = tau
+        self._mj.mj_step(self.model, self.data, nstep=substeps)
+
+    def unstable(self) -> bool:
+        """MuJoCo's own verdict: a non-finite or huge acceleration was met."""
+        warning = self.data.warning[self._mj.mjtWarning.mjWARN_BADQACC]
+        return bool(warning.number > 0)
+
+    # --- privileged (monitors and results only) --------------------------------------
+
+    def true_object_pose(self) -> FloatArray:
+        """The object's true pose in the world (4×4): privileged."""
+        b = self.scene.object_body
+        pose = np.eye(4)
+        pose[:3, :3] = self.data.xmat[b].reshape(3, 3)
+        pose[:3, 3] = self.data.xpos[b]
+        return pose
+
+    def true_object_twist(self) -> FloatArray:
+        """The object's true ``[v, ω]`` at its centre of mass, world frame: privileged."""
+        dof = self.scene.dof_object
+        v = self._qvel[dof : dof + 3].copy()
+        omega_body = self._qvel[dof + 3 : dof + 6]
+        return np.r_[v, self.data.xmat[self.scene.object_body].reshape(3, 3) @ omega_body]
+
+    def state(self) -> FloatArray:
+        """The full physics state (``mj_getState``, ``mjSTATE_INTEGRATION``)."""
+        spec = self._mj.mjtState.mjSTATE_INTEGRATION
+        out = np.empty(self._mj.mj_stateSize(self.model, spec))
+        self._mj.mj_getState(self.model, self.data, out, spec)
+        return out

@@ -1,0 +1,425 @@
+"""The MuJoCo scene: N arms, one free object, and a 6-axis wrist compliance per grasp.
+
+Each arm comes from the very URDF text its controller's :class:`~tandem.robots.ArmModel`
+reads (:func:`tandem.robots.mjcf.mujoco_spec`, with the same joint armature and damping),
+attached to one world spec under the prefix ``arm{k}/``. The scene adds, per arm k:
+
+* a *handle* body ``arm{k}/tandem_handle`` at the end-effector frame, joined to the
+  end-effector link by three slide joints and one ball joint: the wrist force/torque
+  sensor's compliance. Their MuJoCo joint stiffness is the scenario's ``k_s`` [N/m] and
+  ``k_r`` [N m/rad] (the ball joint's spring is MuJoCo's rotation-vector spring, so its
+  potential ``½ k_r |r|²`` is exact on SO(3)), their damping ``b_s`` [N s/m] and
+  ``b_r`` [N m s/rad];
+* a site ``arm{k}/tandem_ft`` on the handle with MuJoCo ``force`` and ``torque`` sensors
+  ``arm{k}/force`` and ``arm{k}/torque``: what the flange applies to the handle, in the
+  sensor (end-effector) frame;
+* a weld ``arm{k}/grasp`` between the handle and the object, inactive until the grasp
+  closes (the handle is the gripper: rigid with the object once closed);
+* a motor per arm joint, ``arm{k}/<joint>``, gear 1: ``ctrl`` is the joint torque [N m].
+
+The object is a free body ``object`` (box, beam or cylinder). The handles' mass belongs to
+the object once the grasp closes, so the object body carries the scenario's mass minus the
+handles', and its inertia likewise: the rigid assembly has exactly the scenario's mass and
+inertia. Until the grasp closes a weld ``fixture`` holds the object in the world (the
+object waits in a fixture that lets go when the grippers close). Contacts are off: the
+arms, the object and the floor never collide (a carrying study, not a grasping one).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+from tandem._checks import FloatArray
+from tandem.errors import InputError
+from tandem.robots.mjcf import EE_SITE, mujoco_spec
+from tandem.robots.model import ArmModel
+
+__all__ = [
+    "HANDLE_INERTIA",
+    "HANDLE_MASS",
+    "Compliance",
+    "Grasp",
+    "ObjectBody",
+    "Scene",
+    "build_scene",
+    "max_stable_timestep",
+]
+
+HANDLE_MASS = 0.1
+"""[kg] the moving part of each wrist sensor and gripper (part of the object once closed)."""
+HANDLE_INERTIA = 1e-3
+"""[kg m²] its rotational inertia about each axis."""
+STABILITY_MARGIN = 0.5
+"""The largest ω·dt the semi-implicit integrator is allowed for a compliance mode."""
+
+Shape = Literal["box", "cylinder"]
+
+
+@dataclass(frozen=True)
+class Compliance:
+    """A wrist sensor's compliance (section 2's sensor, one per arm).
+
+    Attributes:
+        stiffness: ``k_s`` [N/m], translational, > 0.
+        torsional_stiffness: ``k_r`` [N m/rad], rotational, > 0.
+        damping: ``b_s`` [N s/m] ≥ 0.
+        torsional_damping: ``b_r`` [N m s/rad] ≥ 0.
+    """
+
+    stiffness: float
+    torsional_stiffness: float
+    damping: float
+    torsional_damping: float
+
+
+@dataclass(frozen=True)
+class Grasp:
+    """Where arm k holds the object.
+
+    Attributes:
+        offset_object: the grasp point in the object frame [m].
+        rotation_object: the end-effector frame's orientation in the object frame (3×3).
+        compliance: the wrist sensor between the end-effector and the object.
+    """
+
+    offset_object: FloatArray
+    rotation_object: FloatArray
+    compliance: Compliance
+
+
+@dataclass(frozen=True)
+class ObjectBody:
+    """The carried object, a rigid body.
+
+    Attributes:
+        shape: ``"box"`` (a beam is a long box) or ``"cylinder"`` (axis along object x).
+        size: box: full extents (x, y, z) [m]; cylinder: (radius, length) [m].
+        mass: the total mass [kg] (handles included once the grasp closes).
+        inertia: principal moments about the centre of mass, object axes [kg m²].
+        position_world: the initial position of its centre of mass [m].
+        rotation_world: its initial orientation (3×3).
+    """
+
+    shape: Shape
+    size: FloatArray
+    mass: float
+    inertia: FloatArray
+    position_world: FloatArray
+    rotation_world: FloatArray
+
+
+@dataclass(frozen=True)
+class Scene:
+    """A compiled scene and the names of its parts (see the module docstring).
+
+    Attributes:
+        model: the compiled ``mujoco.MjModel``.
+        spec: the ``mujoco.MjSpec`` it was compiled from (``spec.to_xml()``).
+        arms: the controllers' arm models, in scene order.
+        grasps: one :class:`Grasp` per arm.
+        body: the object.
+        qpos_arm, dof_arm: per arm, the ``qpos`` and ``qvel`` addresses of its joints.
+        actuator_arm: per arm, the actuator indices of its joints.
+        sensor_arm: per arm, the ``sensordata`` addresses of ``[force(3), torque(3)]``.
+        grasp_eq: per arm, the index of its grasp weld; ``fixture_eq`` the fixture's.
+        object_body: the object's body index; ``qpos_object``/``dof_object`` its free joint.
+        handle_body: per arm, the handle's body index.
+        physics_dt: the physics time step [s].
+    """
+
+    model: object
+    spec: object
+    arms: tuple[ArmModel, ...]
+    grasps: tuple[Grasp, ...]
+    body: ObjectBody
+    qpos_arm: tuple[np.ndarray, ...]
+    dof_arm: tuple[np.ndarray, ...]
+    actuator_arm: tuple[np.ndarray, ...]
+    sensor_arm: tuple[np.ndarray, ...]
+    grasp_eq: tuple[int, ...]
+    fixture_eq: int
+    object_body: int
+    qpos_object: int
+    dof_object: int
+    handle_body: tuple[int, ...]
+    physics_dt: float
+
+
+def max_stable_timestep(compliance: Compliance) -> float:
+    """The largest physics step [s] that integrates this wrist compliance stably.
+
+    The stiffest modes are the handle oscillating on the sensor's springs,
+    ``ω_t = √(k_s / m_h)`` and ``ω_r = √(k_r / I_h)``; MuJoCo's joint springs are explicit,
+    so the step must keep ``ω dt ≤ 0.5`` for both.
+    """
+    omega = max(
+        np.sqrt(compliance.stiffness / HANDLE_MASS),
+        np.sqrt(compliance.torsional_stiffness / HANDLE_INERTIA),
+    )
+    return float(STABILITY_MARGIN / omega)
+
+
+def _quat(rotation: FloatArray) -> FloatArray:
+    import mujoco
+
+    quat = np.zeros(4)
+    mujoco.mju_mat2Quat(quat, np.ascontiguousarray(rotation, dtype=float).reshape(-1))
+    return quat
+
+
+def _shape_inertia(shape: Shape, size: FloatArray, mass: float) -> FloatArray:
+    """Principal moments of a uniform box or cylinder (axis along x) [kg m²]."""
+    if shape == "box":
+        x, y, z = size
+        return mass / 12.0 * np.array([y * y + z * z, x * x + z * z, x * x + y * y])
+    radius, length = size
+    axial = 0.5 * mass * radius * radius
+    transverse = mass * (3.0 * radius * radius + length * length) / 12.0
+    return np.array([axial, transverse, transverse])
+
+
+def default_inertia(shape: Shape, size: Sequence[float], mass: float) -> FloatArray:
+    """The inertia of a uniform solid of this shape and mass [kg m²]."""
+    return _shape_inertia(shape, np.asarray(size, dtype=float), float(mass))
+
+
+def _object_core(body: ObjectBody, grasps: Sequence[Grasp]) -> tuple[float, FloatArray, FloatArray]:
+    """Mass, centre of mass (object frame) and inertia about it of the object without its
+    grippers, so that with them it has the scenario's mass, centre of mass at the object
+    origin, and the scenario's inertia plus each gripper's own ``HANDLE_INERTIA``."""
+    handles = HANDLE_MASS * len(grasps)
+    mass = body.mass - handles
+    if mass <= 0.0:
+        raise InputError(
+            f"object.mass: must exceed the {len(grasps)} grippers' {handles} kg, got {body.mass}"
+        )
+    offsets = np.array([g.offset_object for g in grasps])
+    com = -HANDLE_MASS * offsets.sum(axis=0) / mass
+    inertia = np.diag(body.inertia).astype(float)
+    for r in offsets:  # the grippers' share, about the object origin (parallel axes)
+        inertia -= HANDLE_MASS * (float(r @ r) * np.eye(3) - np.outer(r, r))
+    inertia -= mass * (float(com @ com) * np.eye(3) - np.outer(com, com))  # to the core's COM
+    if np.linalg.eigvalsh(inertia).min() <= 0.0:
+        raise InputError(
+            "object.inertia: too small for an object with grippers at these grasp points "
+            f"(each {HANDLE_MASS} kg); give a larger inertia"
+        )
+    return mass, com, inertia
+
+
+def _add_object(spec: object, body: ObjectBody, grasps: Sequence[Grasp]) -> None:
+    import mujoco
+
+    mass, com, inertia = _object_core(body, grasps)
+    obj = spec.worldbody.add_body(  # type: ignore[attr-defined]
+        name="object", pos=body.position_world, quat=_quat(body.rotation_world)
+    )
+    obj.add_freejoint(name="object")
+    values, axes = np.linalg.eigh(inertia)
+    if np.linalg.det(axes) < 0.0:
+        axes[:, 0] = -axes[:, 0]
+    obj.explicitinertial = True
+    obj.mass = mass
+    obj.inertia = values
+    obj.iquat = _quat(axes)
+    obj.ipos = com
+    if body.shape == "box":
+        geom_type, size = mujoco.mjtGeom.mjGEOM_BOX, 0.5 * body.size
+    else:
+        geom_type = mujoco.mjtGeom.mjGEOM_CYLINDER
+        size = np.array([body.size[0], 0.5 * body.size[1], 0.0])
+    geom = obj.add_geom(
+        name="object", type=geom_type, size=size, rgba=[0.85, 0.55, 0.2, 1.0], mass=0.0
+    )
+    if body.shape == "cylinder":  # MuJoCo's cylinder axis is z; the object's is x
+        geom.quat = np.array([np.sqrt(0.5), 0.0, np.sqrt(0.5), 0.0])
+    geom.contype, geom.conaffinity = 0, 0
+
+
+def _add_handle(spec: object, k: int, grasp: Grasp) -> None:
+    import mujoco
+
+    site = spec.site(f"arm{k}/{EE_SITE}")  # type: ignore[attr-defined]
+    c = grasp.compliance
+    handle = site.parent.add_body(
+        name=f"arm{k}/tandem_handle",
+        pos=site.pos,
+        quat=site.quat,
+        mass=HANDLE_MASS,
+        inertia=[HANDLE_INERTIA] * 3,
+    )
+    for axis, name in zip(np.eye(3), "xyz", strict=True):
+        handle.add_joint(
+            name=f"arm{k}/tandem_sensor_{name}",
+            type=mujoco.mjtJoint.mjJNT_SLIDE,
+            axis=axis,
+            stiffness=c.stiffness,
+            damping=[c.damping, 0.0, 0.0],
+        )
+    handle.add_joint(
+        name=f"arm{k}/tandem_sensor_rot",
+        type=mujoco.mjtJoint.mjJNT_BALL,
+        stiffness=c.torsional_stiffness,
+        damping=[c.torsional_damping, 0.0, 0.0],
+    )
+    geom = handle.add_geom(
+        type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+        size=[0.03, 0.02, 0.0],
+        rgba=[0.2, 0.2, 0.25, 1.0],
+        mass=0.0,
+    )
+    geom.contype, geom.conaffinity = 0, 0
+    handle.add_site(name=f"arm{k}/tandem_ft")
+    for kind, sensor_type in (("force", mujoco.mjtSensor.mjSENS_FORCE), ("torque", mujoco.mjtSensor.mjSENS_TORQUE)):
+        spec.add_sensor(  # type: ignore[attr-defined]
+            name=f"arm{k}/{kind}",
+            type=sensor_type,
+            objtype=mujoco.mjtObj.mjOBJ_SITE,
+            objname=f"arm{k}/tandem_ft",
+        )
+
+
+def _weld(spec: object, name: str, body1: str, body2: str, pose12: FloatArray, timeconst: float, active: bool) -> None:
+    """A weld keeping ``body2`` at ``pose12`` (4×4) in ``body1``'s frame (stiff, critically damped)."""
+    import mujoco
+
+    eq = spec.add_equality(  # type: ignore[attr-defined]
+        name=name,
+        type=mujoco.mjtEq.mjEQ_WELD,
+        objtype=mujoco.mjtObj.mjOBJ_BODY,
+        name1=body1,
+        name2=body2,
+    )
+    # data: anchor (3), pose of body2 in body1 (3 + quaternion 4), torque scale, unused
+    eq.data = np.array([0.0, 0.0, 0.0, *pose12[:3, 3], *_quat(pose12[:3, :3]), 1.0, 0.0])
+    eq.solref = [timeconst, 1.0]
+    eq.solimp = [0.9999, 0.9999, 0.001, 0.5, 2.0]
+    eq.active = active
+
+
+def _decorate(spec: object, body: ObjectBody, arms: Sequence[ArmModel]) -> None:
+    """Floor, light and cameras (rendering only)."""
+    import mujoco
+
+    world = spec.worldbody  # type: ignore[attr-defined]
+    floor = world.add_geom(
+        name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[3.0, 3.0, 0.1], rgba=[0.8, 0.82, 0.85, 1]
+    )
+    floor.contype, floor.conaffinity = 0, 0
+    bases = np.array([arm.base_world[:3, 3] for arm in arms])
+    centre = 0.5 * (bases.min(axis=0) + bases.max(axis=0))
+    centre[2] = max(float(body.position_world[2]), 0.3)
+    world.add_light(pos=[centre[0], centre[1], 3.0], dir=[0.0, 0.0, -1.0], diffuse=[0.8, 0.8, 0.8])
+    span = float(np.ptp(bases[:, :2], axis=0).max()) + 1.0
+    eye = centre + np.array([0.0, -1.6 * span, 0.7 * span])
+    forward = centre - eye
+    forward /= np.linalg.norm(forward)
+    right = np.cross(forward, [0.0, 0.0, 1.0])
+    right /= np.linalg.norm(right)
+    up = np.cross(right, forward)
+    world.add_camera(name="overview", pos=eye, quat=_quat(np.column_stack([right, up, -forward])))
+    top = centre + np.array([0.0, 0.0, 1.5 * span])
+    world.add_camera(name="top", pos=top, quat=[1.0, 0.0, 0.0, 0.0])
+
+
+def build_scene(
+    arms: Sequence[ArmModel],
+    grasps: Sequence[Grasp],
+    body: ObjectBody,
+    *,
+    physics_dt: float,
+    geometry: bool = True,
+) -> Scene:
+    """Compile the scene (see the module docstring).
+
+    Args:
+        arms: the controllers' arm models with their bases placed.
+        grasps: one grasp per arm.
+        body: the object, at its initial pose.
+        physics_dt: the physics step [s].
+        geometry: keep the arms' collision meshes (for rendering; never for contacts).
+    """
+    import mujoco
+
+    if len(arms) != len(grasps):
+        raise InputError(f"one grasp per arm: {len(arms)} arms, {len(grasps)} grasps")
+    spec = mujoco.MjSpec()
+    spec.modelname = "tandem"
+    spec.option.timestep = physics_dt
+    spec.option.gravity = [0.0, 0.0, -9.81]
+    spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    spec.compiler.degree = False
+    spec.visual.global_.offwidth = 1280
+    spec.visual.global_.offheight = 720
+    for k, arm in enumerate(arms):
+        spec.attach(mujoco_spec(arm, geometry=geometry), prefix=f"arm{k}/", frame=spec.worldbody.add_frame())
+        for joint in arm.joint_names:
+            spec.add_actuator(
+                name=f"arm{k}/{joint}",
+                target=f"arm{k}/{joint}",
+                trntype=mujoco.mjtTrn.mjTRN_JOINT,
+                gear=[1.0, 0, 0, 0, 0, 0],
+            )
+        _add_handle(spec, k, grasps[k])
+    for geom in spec.geoms:
+        geom.contype, geom.conaffinity = 0, 0
+    _add_object(spec, body, grasps)
+    timeconst = 2.0 * physics_dt
+    for k, grasp in enumerate(grasps):
+        pose = np.eye(4)  # the object in the handle (= grasp) frame
+        pose[:3, :3] = grasp.rotation_object.T
+        pose[:3, 3] = -grasp.rotation_object.T @ grasp.offset_object
+        _weld(spec, f"arm{k}/grasp", f"arm{k}/tandem_handle", "object", pose, timeconst, False)
+    world_pose = np.eye(4)
+    world_pose[:3, :3], world_pose[:3, 3] = body.rotation_world, body.position_world
+    _weld(spec, "fixture", "world", "object", world_pose, timeconst, True)
+    _decorate(spec, body, arms)
+    model = spec.compile()
+    return _index(model, spec, arms, grasps, body, physics_dt)
+
+
+def _index(
+    model: object,
+    spec: object,
+    arms: Sequence[ArmModel],
+    grasps: Sequence[Grasp],
+    body: ObjectBody,
+    physics_dt: float,
+) -> Scene:
+    m = model
+    qpos, dof, act, sensors, handles, welds = [], [], [], [], [], []
+    for k, arm in enumerate(arms):
+        joints = [m.joint(f"arm{k}/{j}") for j in arm.joint_names]  # type: ignore[attr-defined]
+        qpos.append(np.array([int(j.qposadr[0]) for j in joints]))
+        dof.append(np.array([int(j.dofadr[0]) for j in joints]))
+        act.append(np.array([m.actuator(f"arm{k}/{j}").id for j in arm.joint_names]))  # type: ignore[attr-defined]
+        force = m.sensor(f"arm{k}/force")  # type: ignore[attr-defined]
+        torque = m.sensor(f"arm{k}/torque")  # type: ignore[attr-defined]
+        sensors.append(
+            np.r_[np.arange(3) + int(force.adr[0]), np.arange(3) + int(torque.adr[0])]
+        )
+        handles.append(int(m.body(f"arm{k}/tandem_handle").id))  # type: ignore[attr-defined]
+        welds.append(int(m.equality(f"arm{k}/grasp").id))  # type: ignore[attr-defined]
+    free = m.joint("object")  # type: ignore[attr-defined]
+    return Scene(
+        model=model,
+        spec=spec,
+        arms=tuple(arms),
+        grasps=tuple(grasps),
+        body=body,
+        qpos_arm=tuple(qpos),
+        dof_arm=tuple(dof),
+        actuator_arm=tuple(act),
+        sensor_arm=tuple(sensors),
+        grasp_eq=tuple(welds),
+        fixture_eq=int(m.equality("fixture").id),  # type: ignore[attr-defined]
+        object_body=int(m.body("object").id),  # type: ignore[attr-defined]
+        qpos_object=int(free.qposadr[0]),
+        dof_object=int(free.dofadr[0]),
+        handle_body=tuple(handles),
+        physics_dt=float(physics_dt),
+    )
