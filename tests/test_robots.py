@@ -20,7 +20,7 @@ from tandem.errors import (
     ShapeError,
     UnknownFrameError,
 )
-from tandem.robots import ArmModel, from_urdf, load
+from tandem.robots import ArmModel, from_urdf, load, opspace
 from tandem.robots.mjcf import EE_SITE, mujoco_model
 
 NAMES = ("panda", "ur5", "planar2")
@@ -546,6 +546,36 @@ def test_inf_in_qd() -> None:
         ARMS["panda"].opspace(np.zeros(7), qd)
 
 
+@PROPS
+@given(
+    st.sampled_from(NAMES),
+    st.integers(0, 2**31 - 1),
+    st.sampled_from(("q", "qd")),
+    st.sampled_from((np.nan, np.inf, -np.inf)),
+    st.booleans(),
+)
+def test_any_non_finite_state_entry_is_named(
+    name: str, seed: int, which: str, bad: float, zeros: bool
+) -> None:
+    """The fast state check (sums of the entries) misses no NaN or ±inf, nor inf − inf."""
+    arm = ARMS[name]
+    q, qd = _state(arm, seed)
+    if zeros:
+        q, qd = np.zeros(arm.nq), np.zeros(arm.nv)
+    rng = np.random.default_rng(seed)
+    target = q if which == "q" else qd
+    i = rng.integers(arm.nv)
+    target[i] = bad
+    target[(i + 1) % arm.nv] = -bad  # inf − inf is NaN in the sum
+    with pytest.raises(NonFiniteError, match=rf"^{which} "):
+        arm.dynamics(q, qd)
+
+
+def test_a_huge_but_finite_state_passes_the_full_check() -> None:
+    q = np.array([1e308, 1e308])  # the fast sum overflows: the full check runs and accepts it
+    assert np.isfinite(ARMS["planar2"].dynamics(q, np.zeros(2)).mass).all()
+
+
 def test_q_as_a_list_and_int_dtype_is_accepted() -> None:
     dyn = ARMS["planar2"].dynamics([0, 1], [0, 0])
     assert dyn.mass.shape == (2, 2)
@@ -579,6 +609,73 @@ def test_bad_task_rows() -> None:
 def test_opspace_rows_out_of_range() -> None:
     with pytest.raises(InputError, match="rows"):
         ARMS["panda"].opspace(np.zeros(7), np.zeros(7), rows=(0, 6))
+
+
+def test_opspace_rows_that_are_not_whole_numbers() -> None:
+    with pytest.raises(InputError, match="rows must be whole numbers"):
+        ARMS["panda"].opspace(np.zeros(7), np.zeros(7), rows=(0.7, 1.2))  # type: ignore[arg-type]
+
+
+def test_task_rows_that_are_not_whole_numbers() -> None:
+    with pytest.raises(InputError, match="task_rows must be whole numbers"):
+        from_urdf(ARMS["panda"].urdf_path, "panda_hand", task_rows=(0.5, 1, 2))  # type: ignore[arg-type]
+
+
+def test_whole_float_rows_are_rows() -> None:
+    q, qd = _state(ARMS["panda"], 2)
+    np.testing.assert_array_equal(
+        ARMS["panda"].opspace(q, qd, rows=(0.0, 1.0)).mass,  # type: ignore[arg-type]
+        ARMS["panda"].opspace(q, qd, rows=(0, 1)).mass,
+    )
+
+
+def test_an_infinite_ik_tolerance_is_refused() -> None:
+    with pytest.raises(InputError, match="tolerance"):
+        ARMS["planar2"].inverse_kinematics([5.0, 0.0, 0.0], tolerance=np.inf)
+
+
+def test_a_loose_ik_tolerance_is_refused() -> None:
+    with pytest.raises(InputError, match=r"tolerance must be in \(0, 0.001\]"):
+        ARMS["panda"].inverse_kinematics([0.3, 0.0, 0.5], tolerance=0.5)
+
+
+def test_a_zero_ik_tolerance_is_refused() -> None:
+    with pytest.raises(InputError, match="tolerance"):
+        ARMS["panda"].inverse_kinematics([0.3, 0.0, 0.5], tolerance=0.0)
+
+
+def test_a_nan_ik_tolerance_is_refused() -> None:
+    with pytest.raises(NonFiniteError, match="tolerance"):
+        ARMS["panda"].inverse_kinematics([0.3, 0.0, 0.5], tolerance=np.nan)
+
+
+def test_bad_ik_iteration_counts_are_refused() -> None:
+    for bad in (0, -3, 2.5, 10**9):
+        with pytest.raises(InputError, match="max_iterations"):
+            ARMS["panda"].inverse_kinematics([0.3, 0.0, 0.5], max_iterations=bad)  # type: ignore[arg-type]
+
+
+def test_bad_singular_thresholds_are_refused() -> None:
+    arm = ARMS["planar2"]
+    for bad in (1.0, -1e-3, 2.0):
+        with pytest.raises(InputError, match="singular_threshold"):
+            arm.opspace([0.3, 0.4], [0.0, 0.0], singular_threshold=bad)
+    with pytest.raises(NonFiniteError, match="singular_threshold"):
+        arm.opspace([0.3, 0.4], [0.0, 0.0], singular_threshold=np.nan)
+
+
+def test_bad_max_damping_is_refused() -> None:
+    with pytest.raises(InputError, match="max_damping"):
+        ARMS["planar2"].opspace([0.3, 0.4], [0.0, 0.0], max_damping=-1.0)
+
+
+def test_the_opspace_function_is_the_method() -> None:
+    arm = ARMS["ur5"]
+    q, qd = _state(arm, 4)
+    a = opspace(arm, q, qd, rows=(0, 1, 2), singular_threshold=1e-3, max_damping=1e-5)
+    b = arm.opspace(q, qd, rows=(0, 1, 2), singular_threshold=1e-3, max_damping=1e-5)
+    for x, y in zip(a, b, strict=True):
+        np.testing.assert_array_equal(x, y)
 
 
 def test_opspace_on_a_subset_of_rows() -> None:

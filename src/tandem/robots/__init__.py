@@ -8,7 +8,7 @@
 """
 
 from tandem.robots.catalog import ROBOTS, from_urdf, load
-from tandem.robots.model import ArmDynamics, ArmModel
-from tandem.robots.opspace import OpSpace, opspace
+from tandem.robots.model import ArmDynamics, ArmModel, opspace
+from tandem.robots.opspace import OpSpace
 
 __all__ = ["ROBOTS", "ArmDynamics", "ArmModel", "OpSpace", "from_urdf", "load", "opspace"]

@@ -11,7 +11,7 @@ from numpy.typing import ArrayLike
 
 from tandem import _checks
 from tandem.errors import ModelNotFoundError
-from tandem.robots import _urdf, planar2
+from tandem.robots import _urdf, model, planar2
 from tandem.robots.model import ArmModel
 
 
@@ -163,7 +163,7 @@ def from_urdf(
     urdf_path = Path(path).expanduser()
     if not urdf_path.is_file():
         raise ModelNotFoundError(f"no URDF file at {str(urdf_path)!r}")
-    rows = _checks.task_rows(task_rows)
+    rows = model.task_rows(task_rows, "task_rows")
     return _build(
         urdf_path.read_text(),
         ee_frame,

@@ -27,12 +27,14 @@ from tandem._native import kernel
 from tandem.errors import InputError, ModelError, ShapeError, UnknownFrameError
 from tandem.robots import _urdf
 from tandem.robots._urdf import PreparedUrdf
+from tandem.robots.opspace import MAX_DAMPING, SINGULAR_THRESHOLD, OpSpace, operational_space
 
 FloatArray = NDArray[np.float64]
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 _F64 = np.dtype(np.float64)
-_isfinite = math.isfinite
-_empty = np.empty
+_ALL_ROWS = (0, 1, 2, 3, 4, 5)
+MAX_IK_TOLERANCE = 1e-3
+"""The loosest residual [m] that inverse_kinematics may call reached."""
 _bias_terms = kernel("bias_terms")
 
 
@@ -126,9 +128,8 @@ class ArmModel:
             index = model.idx_qs[model.getJointId(joint)]
             self.lower[index], self.upper[index] = -np.inf, np.inf
         _check_inertias(model, name)
-        self._shape_q = (self.nq,)
-        self._shape_v = (self.nv,)
-        self._ones_q = np.ones(self.nq)
+        # the fast path of _state needs q and q̇ of one length (else it never applies)
+        self._fast_shape = (self.nv,) if self.nq == self.nv else None
         self._ones_v = np.ones(self.nv)
 
     # --- construction helpers -----------------------------------------------------
@@ -192,23 +193,24 @@ class ArmModel:
     def _state(self, q: ArrayLike, qd: ArrayLike) -> tuple[FloatArray, FloatArray]:
         """``q`` and ``q̇`` as float arrays, checked for shape and finiteness.
 
-        The common case (float64 arrays of the right shape, all finite) costs two shape
-        comparisons and one dot product each; anything else goes through the full checks
-        so that the error names the argument.
+        Checked once, then trusted: a state that is already float64 arrays of the right
+        shape, all finite (what a simulation or a previous call hands on), costs two type
+        tests, two shape and two dtype comparisons and two float sums. Anything else
+        goes through the full checks, so that the error names the argument.
         """
-        try:
-            fast = (
-                q.shape == self._shape_q  # type: ignore[union-attr]
-                and qd.shape == self._shape_v  # type: ignore[union-attr]
-                and q.dtype is _F64  # type: ignore[union-attr]
-                and qd.dtype is _F64  # type: ignore[union-attr]
-            )
-        except AttributeError:
-            fast = False
-        # A dot with ones is a sum through BLAS (cheaper than ndarray.sum): NaN and ±inf
-        # survive it, and only values near 1e308 can overflow (then the full check runs).
-        if fast and _isfinite(q.dot(self._ones_q) + qd.dot(self._ones_v)):  # type: ignore[union-attr]
-            return q, qd  # type: ignore[return-value]
+        if (
+            type(q) is np.ndarray
+            and type(qd) is np.ndarray
+            and q.shape == self._fast_shape
+            and qd.shape == self._fast_shape
+            and q.dtype is _F64
+            and qd.dtype is _F64
+            # A sum of Python floats keeps any NaN or ±inf and never warns (NumPy's sums
+            # warn on inf − inf and overflow); one that overflows (entries near 1e308)
+            # only sends the state to the full check.
+            and math.isfinite(sum(q.tolist()) + sum(qd.tolist()))
+        ):
+            return q, qd
         return (
             _checks.vector(q, self.nq, "q [rad]"),
             _checks.vector(qd, self.nv, "qd [rad/s]"),
@@ -219,21 +221,29 @@ class ArmModel:
 
     # --- eq 1 -----------------------------------------------------------------------
 
-    def dynamics(self, q: ArrayLike, qd: ArrayLike) -> ArmDynamics:
-        """D, C, G, C q̇ + G, J, J̇ q̇ and the end-effector pose at ``(q, q̇)`` (eq 1)."""
-        q, qd = self._state(q, qd)
+    def _motion_terms(
+        self, q: FloatArray, qd: FloatArray
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        """C, J, J̇ (6×nv, world-aligned) and G at a checked state; also updates the
+        joint placements in the work area. Pinocchio's bindings return fresh arrays, so
+        nothing returned aliases it."""
         model, data, fid = self._model, self._data, self._frame_id
         coriolis = pin.computeCoriolisMatrix(model, data, q, qd)  # also J, J̇ and oMi
         jacobian = pin.getFrameJacobian(model, data, fid, _LWA)
         jdot = pin.getFrameJacobianTimeVariation(model, data, fid, _LWA)
         if self.nv == 1:  # Pinocchio returns a 6×1 matrix as a vector
             jacobian, jdot = jacobian.reshape(6, 1), jdot.reshape(6, 1)
-        pose = pin.updateFramePlacement(model, data, fid).homogeneous
+        return coriolis, jacobian, jdot, pin.computeGeneralizedGravity(model, data, q)
+
+    def dynamics(self, q: ArrayLike, qd: ArrayLike) -> ArmDynamics:
+        """D, C, G, C q̇ + G, J, J̇ q̇ and the end-effector pose at ``(q, q̇)`` (eq 1)."""
+        q, qd = self._state(q, qd)
+        coriolis, jacobian, jdot, gravity = self._motion_terms(q, qd)
+        model, data = self._model, self._data
+        pose = pin.updateFramePlacement(model, data, self._frame_id).homogeneous
         mass = pin.crba(model, data, q)  # symmetric copy
-        gravity = pin.computeGeneralizedGravity(model, data, q)
-        # Pinocchio's Python bindings return fresh arrays, so nothing here aliases `data`.
         if _bias_terms is not None:
-            bias, jdot_qd = _empty(self.nv), _empty(6)
+            bias, jdot_qd = np.empty(self.nv), np.empty(6)
             done = _bias_terms(coriolis, qd, gravity, jdot, bias, jdot_qd)
             if done:
                 return ArmDynamics(mass, coriolis, gravity, bias, jacobian, jdot_qd, pose)
@@ -241,7 +251,7 @@ class ArmModel:
                 raise _overflow("dynamics")
         with np.errstate(over="ignore", invalid="ignore"):  # overflow is reported below
             bias, jdot_qd = coriolis.dot(qd) + gravity, jdot.dot(qd)
-        if not _isfinite(bias.dot(self._ones_v) + jdot_qd.sum()):
+        if not math.isfinite(bias.dot(self._ones_v) + jdot_qd.sum()):
             raise _overflow("dynamics")
         return ArmDynamics(mass, coriolis, gravity, bias, jacobian, jdot_qd, pose)
 
@@ -312,15 +322,38 @@ class ArmModel:
             wrench = _checks.vector(ee_wrench, 6, "ee_wrench [N, N m]")
             tau = tau + self.jacobian(q).T.dot(wrench)
         qdd = pin.aba(self._model, self._data, q, qd, tau)
-        if not _isfinite(qdd.dot(self._ones_v)):
+        if not math.isfinite(qdd.dot(self._ones_v)):
             raise _overflow("forward_dynamics")
         return qdd
 
-    def opspace(self, q: ArrayLike, qd: ArrayLike, *, rows: Sequence[int] | None = None) -> Any:
-        """The operational-space model of eq 2 (see :mod:`tandem.robots.opspace`)."""
-        from tandem.robots.opspace import opspace
+    def opspace(
+        self,
+        q: ArrayLike,
+        qd: ArrayLike,
+        *,
+        rows: Sequence[int] | None = None,
+        singular_threshold: float = SINGULAR_THRESHOLD,
+        max_damping: float = MAX_DAMPING,
+    ) -> OpSpace:
+        """The operational-space model of eq 2 at ``(q, q̇)`` (see :mod:`tandem.robots.opspace`).
 
-        return opspace(self, q, qd, rows=rows)
+        Args:
+            q, qd: the state.
+            rows: the Jacobian rows that form the task (default: ``task_rows``).
+            singular_threshold: σ_min(J)/σ_max(J) in [0, 1) below which Λ is damped.
+            max_damping: λ² ≥ 0 at σ_min = 0, relative to the mean eigenvalue of J D⁻¹ Jᵀ.
+        """
+        q, qd = self._state(q, qd)
+        if singular_threshold != SINGULAR_THRESHOLD or max_damping != MAX_DAMPING:
+            _check_damping_law(singular_threshold, max_damping)
+        task = self.task_rows if rows is None else task_rows(rows, "rows")
+        coriolis, jac, jdot, gravity = self._motion_terms(q, qd)
+        mass_inv = pin.computeMinverse(self._model, self._data, q)
+        if task != _ALL_ROWS:
+            jac, jdot = jac[task, :], jdot[task, :]
+        return operational_space(
+            jac, jdot, mass_inv, coriolis, qd, gravity, singular_threshold, max_damping
+        )
 
     def inverse_kinematics(
         self,
@@ -335,7 +368,21 @@ class ArmModel:
         Position only, by damped least squares from ``q0`` (default: neutral), kept within
         the joint limits. Raises :class:`~tandem.errors.InputError` when the point is
         not reached (out of reach, or a local minimum).
+
+        Args:
+            tolerance: the residual [m] that counts as reached, in (0, 1e-3].
+            max_iterations: the most steps to take, 1 to 10 000.
         """
+        tolerance = _checks.scalar(tolerance, "tolerance [m]")
+        if not 0.0 < tolerance <= MAX_IK_TOLERANCE:
+            raise InputError(
+                f"tolerance must be in (0, {MAX_IK_TOLERANCE}] m (a looser one would call a "
+                f"pose that misses the target reached), got {tolerance}"
+            )
+        if not isinstance(max_iterations, int | np.integer) or not 1 <= max_iterations <= 10_000:
+            raise InputError(
+                f"max_iterations must be an integer in 1..10000, got {max_iterations!r}"
+            )
         target = _checks.vector(position_world, 3, "position_world [m]")
         q = self.neutral() if q0 is None else _checks.vector(q0, self.nq, "q0 [rad]").copy()
         rows = [r for r in self.task_rows if r < 3] or [0, 1, 2]
@@ -354,6 +401,29 @@ class ArmModel:
             f"{float(np.linalg.norm(err)):.3g} m after {max_iterations} iterations); "
             "the point may be out of reach: give another q0 or target"
         )
+
+
+opspace = ArmModel.opspace
+"""``opspace(arm, q, qd, ...)``: the operational-space model of eq 2, :meth:`ArmModel.opspace`."""
+
+
+def task_rows(rows: Sequence[int], name: str) -> tuple[int, ...]:
+    """Distinct rows in 0..5 (see :func:`tandem._checks.task_rows`), refusing numbers that
+    are not whole: ``0.7`` is not row 0."""
+    try:
+        given = tuple(rows)
+    except TypeError:
+        given = ()  # not a sequence: the shared check names it
+    if any(isinstance(r, float | np.floating) and not float(r).is_integer() for r in given):
+        raise InputError(f"{name} must be whole numbers in 0..5, got {given}")
+    return _checks.task_rows(rows if given == () else given, name)
+
+
+def _check_damping_law(singular_threshold: float, max_damping: float) -> None:
+    threshold = _checks.positive(singular_threshold, "singular_threshold", allow_zero=True)
+    if threshold >= 1.0:
+        raise InputError(f"singular_threshold must be in [0, 1), got {threshold}")
+    _checks.positive(max_damping, "max_damping", allow_zero=True)
 
 
 def _overflow(what: str) -> InputError:

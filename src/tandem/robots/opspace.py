@@ -26,28 +26,18 @@ result is never NaN or infinite for finite inputs.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from functools import lru_cache
-from typing import TYPE_CHECKING, NamedTuple
+from typing import NamedTuple
 
 import numpy as np
-import pinocchio as pin
 import scipy.linalg.lapack as lapack
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import NDArray
 
-from tandem import _checks
 from tandem._native import kernel
 from tandem.errors import InputError
 
-if TYPE_CHECKING:
-    from tandem.robots.model import ArmModel
-
 FloatArray = NDArray[np.float64]
-_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-_dsyevd = lapack.dsyevd
-_empty = np.empty
 _opspace_core = kernel("opspace_core")
-_dposv = lapack.dposv
 
 SINGULAR_THRESHOLD = 1e-5
 """σ_min(J)/σ_max(J) below which Λ is damped (J mixes metres and radians, so the
@@ -96,57 +86,56 @@ def _eye(n: int) -> FloatArray:
     return eye
 
 
-def opspace(
-    arm: ArmModel,
-    q: ArrayLike,
-    qd: ArrayLike,
-    *,
-    rows: Sequence[int] | None = None,
+def operational_space(
+    jacobian: FloatArray,
+    jacobian_dot: FloatArray,
+    mass_inverse: FloatArray,
+    coriolis: FloatArray,
+    qd: FloatArray,
+    gravity: FloatArray,
     singular_threshold: float = SINGULAR_THRESHOLD,
     max_damping: float = MAX_DAMPING,
 ) -> OpSpace:
-    """The operational-space model (eq 2) of ``arm`` at ``(q, q̇)``.
+    """Eq 2 from the joint-space terms at one state: J and J̇ (task rows, m×n), D⁻¹, C
+    (n×n), q̇ and G (n).
 
-    Args:
-        arm: the arm.
-        q, qd: its state.
-        rows: the Jacobian rows that form the task (default: ``arm.task_rows``).
-        singular_threshold: σ_min(J)/σ_max(J) below which Λ is damped.
-        max_damping: λ² at σ_min = 0, relative to the mean eigenvalue of J D⁻¹ Jᵀ.
+    The arrays are trusted: :meth:`tandem.robots.ArmModel.opspace` checks the state and
+    builds them, and is the way to call this.
     """
-    q, qd = arm._state(q, qd)
-    model, data, fid = arm._model, arm._data, arm._frame_id
-    coriolis = pin.computeCoriolisMatrix(model, data, q, qd)
-    jac = pin.getFrameJacobian(model, data, fid, _LWA)
-    jdot = pin.getFrameJacobianTimeVariation(model, data, fid, _LWA)
-    if arm.nv == 1:  # Pinocchio returns a 6×1 matrix as a vector
-        jac, jdot = jac.reshape(6, 1), jdot.reshape(6, 1)
-    gravity = pin.computeGeneralizedGravity(model, data, q)
-    mass_inv = pin.computeMinverse(model, data, q)
-    task = arm.task_rows if rows is None else _checks.task_rows(rows, "rows")
-    if task != (0, 1, 2, 3, 4, 5):
-        jac = jac[task, :]
-        jdot = jdot[task, :]
-    m = jac.shape[0]
-
+    m, n = jacobian.shape
     if _opspace_core is not None:  # the same algebra in C (None: take the NumPy path)
-        n = arm.nv
-        lam, h_x, mu, p = _empty((m, m)), _empty((m, m)), _empty(m), _empty(m)
-        jbar, nullspace = _empty((n, m)), _empty((n, n))
+        lam, h_x, mu, p = np.empty((m, m)), np.empty((m, m)), np.empty(m), np.empty(m)
+        jbar, nullspace = np.empty((n, m)), np.empty((n, n))
         core = _opspace_core(
-            jac, mass_inv, coriolis, jdot, qd, gravity, singular_threshold, max_damping,
-            lam, h_x, mu, p, jbar, nullspace,
+            jacobian, mass_inverse, coriolis, jacobian_dot, qd, gravity, singular_threshold,
+            max_damping, lam, h_x, mu, p, jbar, nullspace,
         )  # fmt: skip
         if core is not None:
-            return OpSpace(lam, h_x, mu, p, jac, jbar, nullspace, core[0], core[1])
+            return OpSpace(lam, h_x, mu, p, jacobian, jbar, nullspace, core[0], core[1])
+    return _operational_space_numpy(
+        jacobian, jacobian_dot, mass_inverse, coriolis, qd, gravity, singular_threshold, max_damping
+    )
 
+
+def _operational_space_numpy(
+    jac: FloatArray,
+    jdot: FloatArray,
+    mass_inv: FloatArray,
+    coriolis: FloatArray,
+    qd: FloatArray,
+    gravity: FloatArray,
+    singular_threshold: float,
+    max_damping: float,
+) -> OpSpace:
+    m, n = jac.shape
     with np.errstate(over="ignore", invalid="ignore"):  # overflow is reported below
         jm = jac.dot(mass_inv)  # J D⁻¹
         lam_inv = jm.dot(jac.T)  # Λ⁻¹ = J D⁻¹ Jᵀ
-        sv2 = _dsyevd(jac.dot(jac.T), 0)[0]  # σ(J)², ascending (positional args: f2py is faster)
-        sigma_min = math.sqrt(max(float(sv2[0]), 0.0)) if m <= arm.nv else 0.0
+        # σ(J)², ascending (positional arguments: f2py is faster)
+        sv2 = lapack.dsyevd(jac.dot(jac.T), 0)[0]
+        sigma_min = math.sqrt(max(float(sv2[0]), 0.0)) if m <= n else 0.0
         sigma_max = math.sqrt(max(float(sv2[-1]), 0.0))
-        if m <= arm.nv and sigma_min < 1e-3 * sigma_max:
+        if m <= n and sigma_min < 1e-3 * sigma_max:
             # eig(J Jᵀ) has lost the small singular values' digits: recompute them from J
             sv = np.linalg.svd(jac, compute_uv=False)
             sigma_min, sigma_max = float(sv[-1]), float(sv[0])
@@ -157,11 +146,11 @@ def opspace(
             scale = max(max_damping * float(np.trace(lam_inv)) / m, MIN_DAMPING)
             damping = scale * (1.0 - ratio * ratio)
             lam_inv = lam_inv + damping * _eye(m)
-        _, lam, info = _dposv(lam_inv, _eye(m))  # Cholesky solve: symmetric to rounding
+        _, lam, info = lapack.dposv(lam_inv, _eye(m))  # Cholesky solve: symmetric to rounding
         if info != 0:  # only reachable with damping disabled
             lam = np.linalg.pinv(lam_inv, hermitian=True)
         jbar = jm.T.dot(lam)  # J̄ = D⁻¹ Jᵀ Λ
-        nullspace = _eye(arm.nv) - jbar.dot(jac)
+        nullspace = _eye(n) - jbar.dot(jac)
         k = jbar.T.dot(coriolis) - lam.dot(jdot)  # J̄ᵀ C − Λ J̇, so H = k J̄ and μ = k q̇
         h_x = k.dot(jbar)
         mu = k.dot(qd)
