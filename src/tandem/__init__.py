@@ -14,6 +14,7 @@ distribution subpackage; the robot loader is ``tandem.robots.load``. The subpack
 from __future__ import annotations
 
 import importlib
+import os
 from typing import TYPE_CHECKING, Any
 
 from tandem import errors
@@ -37,9 +38,14 @@ if TYPE_CHECKING:
     from tandem.robots import ArmDynamics, ArmModel, OpSpace, from_urdf
     from tandem.scenario import Scenario, load_scenario
     from tandem.sim import run_scenario, simulate
-    from tandem.stability import Certificate, certify, lyapunov, prove
+    from tandem.stability import Certificate, certify, prove
+    from tandem.stability.lyapunov import lyapunov
 
 __version__ = "0.1.0"
+
+if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
+    # MuJoCo picks its GL platform when first imported: without a display, offscreen EGL
+    os.environ["MUJOCO_GL"] = "egl"
 
 _LAZY = {
     "ArmDynamics": "tandem.robots",

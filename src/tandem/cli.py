@@ -12,14 +12,11 @@ from __future__ import annotations
 
 import importlib.resources
 from pathlib import Path
-from typing import TYPE_CHECKING, Annotated
+from typing import Annotated, Any
 
 import typer
 
 from tandem.errors import ScenarioError, TandemError
-
-if TYPE_CHECKING:
-    from tandem.results import Results
 
 __all__ = ["app", "demo_scenario_text", "main"]
 
@@ -42,11 +39,11 @@ def _fail(message: str, code: int) -> typer.Exit:
     return typer.Exit(code)
 
 
-def _run(scenario_path: Path | None, text: str | None, out: Path) -> Results:
-    """Load, run and save a scenario (from a file or from text); returns the results."""
+def _run(scenario_path: Path | None, text: str | None, out: Path) -> dict[str, Any]:
+    """Load, run and save a scenario (from a file or from text); returns its summary."""
     from tandem.results import unwritable
     from tandem.scenario import load_scenario, parse_scenario
-    from tandem.sim.runner import run_scenario
+    from tandem.scenario_mujoco import MujocoScenario
 
     try:
         if scenario_path is not None:
@@ -60,6 +57,14 @@ def _run(scenario_path: Path | None, text: str | None, out: Path) -> Results:
     if problem is not None:  # say so before a long run, not after it
         raise _fail(f"--out {out}: {problem}", EXIT_BAD_FILE)
     try:
+        if isinstance(scenario, MujocoScenario):
+            from tandem.sim.mujoco.run import run_carry, save_carry
+
+            run = run_carry(scenario)
+            save_carry(run, out, video=scenario.video)
+            return run.summary
+        from tandem.sim.runner import run_scenario
+
         results = run_scenario(scenario)
     except ScenarioError as exc:
         raise _fail(str(exc), EXIT_BAD_FILE) from None
@@ -69,7 +74,7 @@ def _run(scenario_path: Path | None, text: str | None, out: Path) -> Results:
         results.save(out, figures=True)
     except TandemError as exc:
         raise _fail(str(exc), EXIT_FAILED) from None
-    return results
+    return results.summary
 
 
 @app.command()
@@ -80,14 +85,15 @@ def simulate(
     ),
 ) -> None:
     """Run a scenario file and write timeseries.csv, summary.json and figures into --out."""
-    summary = _run(file, None, out).summary
+    summary = _run(file, None, out)
     verdict = "passed" if summary.get("passed") else "failed"
     typer.echo(f"{file}: run completed, certificate {verdict}; results in {out}/")
 
 
 def demo_scenario_text() -> str:
-    """The text of the demo scenario (shipped in the package as ``tandem/_demo/demo.toml``)."""
-    resource = importlib.resources.files("tandem") / "_demo" / "demo.toml"
+    """The text of the demo scenario, the beam carry (shipped in the package as
+    ``tandem/_demo/beam_carry.toml``)."""
+    resource = importlib.resources.files("tandem") / "_demo" / "beam_carry.toml"
     return resource.read_text(encoding="utf-8")
 
 
@@ -97,33 +103,41 @@ def demo(
         "tandem-demo"
     ),
 ) -> None:
-    """Run the demo scenario and say what happened."""
+    """Run the demo (two Pandas carry a beam in MuJoCo) and say what happened."""
     try:
         text = demo_scenario_text()
     except OSError as exc:
         raise _fail(
             f"the demo scenario is missing from the installation: {exc}", EXIT_FAILED
         ) from None
-    summary = _run(None, text, out).summary
+    summary = _run(None, text, out)
     info = summary["scenario"]
     typer.echo(f"tandem demo: {info.get('description') or info.get('name') or 'the demo scenario'}")
     typer.echo(
-        f"  ran {info['duration']:g} s of the '{info['engine']}' engine with model "
-        f"{info['model']!r} ({info['dof']} task dimensions), "
-        f"control period {info['control_dt']:g} s"
+        f"  ran {summary['t_end']:g} s of the '{info['engine']}' engine in "
+        f"{summary['wall_time']:.3g} s (real-time factor {summary['realtime_factor']:.3g}), "
+        f"control period {summary['control_dt']:g} s, physics step {summary['physics_dt']:g} s"
+    )
+    typer.echo(
+        f"  load identified: {summary['mass_estimate']:.4g} kg (true "
+        f"{summary['true_object_mass']:g} kg); final object error "
+        f"{summary['final_object_error'] * 1e3:.3g} mm; force error after settling "
+        f"{summary['final_force_error']:.3g} N; energy, optimal θ vs even split: "
+        f"{summary['energy_ratio_optimal_vs_even']:.4g}"
     )
     if summary.get("passed"):
         typer.echo(
             f"  certificate PASSED: V fell from {summary['V0']:.4g} J to "
-            f"{summary['V_final']:.3g} J without rising (largest rise "
-            f"{summary['max_rise']:.2g} J); final errors "
-            f"|e1| = {summary['final_position_error']:.2g} m, "
-            f"|e_f| = {summary['final_force_error']:.2g} N"
+            f"{summary['V_final']:.3g} J during the final hold without rising"
         )
     else:
         typer.echo("  certificate FAILED: " + "; ".join(summary.get("failures") or ["(no reason)"]))
     names = ", ".join(p.name for p in sorted(out.glob("*.png")))
-    typer.echo(f"  results: {out}/summary.json, {out}/timeseries.csv; figures: {names}")
+    video = summary.get("video")
+    typer.echo(
+        f"  results: {out}/summary.json, {out}/timeseries.csv, {out}/scene.xml; "
+        f"figures: {names}" + (f"; video: {out}/{video}" if video else "")
+    )
 
 
 @app.callback()

@@ -45,6 +45,7 @@ world frame (x and z for ``planar2``; x, y and z otherwise).
 
 from __future__ import annotations
 
+import difflib
 import math
 import tomllib
 from collections.abc import Iterator
@@ -62,6 +63,7 @@ from tandem._checks import FloatArray
 from tandem.control import Follower, Leader, Sensor, Team
 from tandem.control._gains import damping_matrix, follower_gain, gain_matrix
 from tandem.errors import ScenarioError, TandemError
+from tandem.scenario_mujoco import MujocoScenario
 
 __all__ = [
     "ENGINES",
@@ -250,7 +252,7 @@ class Setup:
 # --- reading ---------------------------------------------------------------------------
 
 
-def load_scenario(path: str | Path) -> Scenario:
+def load_scenario(path: str | Path) -> Scenario | MujocoScenario:
     """Read, parse and check a scenario file. Raises :class:`ScenarioError`."""
     file = Path(path)
     try:
@@ -264,40 +266,57 @@ def load_scenario(path: str | Path) -> Scenario:
 
 def parse_scenario(
     text: str, *, source: str | Path | None = None, filename: str = "<scenario>"
-) -> Scenario:
+) -> Scenario | MujocoScenario:
     """Parse and check a scenario from TOML text. Raises :class:`ScenarioError`.
 
     Args:
         text: the TOML text.
         source: the folder a relative URDF path is resolved against (default: cwd).
         filename: the name used in messages about the file as a whole.
+
+    Returns:
+        a :class:`Scenario` for the ``paper`` engine, a
+        :class:`~tandem.scenario_mujoco.MujocoScenario` for ``mujoco``.
     """
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{filename}: not valid TOML: {exc}") from None
+    except RecursionError:
+        raise ScenarioError(f"{filename}: nested too deeply to be a scenario") from None
+    root: type[BaseModel] = MujocoScenario if data.get("engine") == "mujoco" else Scenario
     try:
-        scenario = Scenario.model_validate(data)
+        parsed = root.model_validate(data)
     except ValidationError as exc:
-        raise _from_pydantic(exc) from None
-    scenario._source = None if source is None else str(source)
-    scenario.build()  # the consistency checks; cheap next to a run
-    return scenario
+        raise _from_pydantic(exc, root) from None
+    parsed._source = None if source is None else str(source)  # type: ignore[union-attr]
+    if isinstance(parsed, MujocoScenario):
+        from tandem.sim.mujoco.setup import check_scenario
+
+        check_scenario(parsed)
+        return parsed
+    assert isinstance(parsed, Scenario)
+    parsed.build()  # the consistency checks; cheap next to a run
+    return parsed
 
 
-def _from_pydantic(exc: ValidationError) -> ScenarioError:
+def _from_pydantic(exc: ValidationError, root: type[BaseModel]) -> ScenarioError:
     """The first problem pydantic found, as a one-line ScenarioError naming its key."""
     errors = exc.errors()
     # An unknown key usually explains a "missing" one (a typo): report it first.
     error = next((e for e in errors if e["type"] == "extra_forbidden"), errors[0])
     loc = [str(part) for part in error["loc"]]
     if error["type"] == "extra_forbidden":
-        key = ".".join(loc)
-        parent = _model_at(loc[:-1])
+        key = _dotted(loc)
+        parent = _model_at(root, loc[:-1])
         valid = ", ".join(parent.model_fields)
-        where = f"[{'.'.join(loc[:-1])}]" if len(loc) > 1 else "the top level"
-        return ScenarioError(f"{key}: unknown key; the keys of {where} are: {valid}", key=key)
-    key, expected = _key_of(loc)
+        where = f"[{_dotted(loc[:-1])}]" if len(loc) > 1 else "the top level"
+        hint = difflib.get_close_matches(loc[-1], list(parent.model_fields), n=1)
+        mean = f" (did you mean {hint[0]!r}?)" if hint else ""
+        return ScenarioError(
+            f"{key}: unknown key{mean}; the keys of {where} are: {valid}", key=key
+        )
+    key, expected = _key_of(root, loc)
     if error["type"] == "missing":
         return ScenarioError(f"{key}: missing (a required key)", key=key)
     if error["type"] in ("literal_error",) or expected is None:
@@ -307,36 +326,59 @@ def _from_pydantic(exc: ValidationError) -> ScenarioError:
     return ScenarioError(f"{key}: must be {expected}, got {got!r:.60}", key=key)
 
 
-def _model_at(loc: list[str]) -> type[BaseModel]:
-    model: type[BaseModel] = Scenario
+def _dotted(loc: list[str]) -> str:
+    """``arms.0.base`` as ``arms[0].base``."""
+    out = ""
     for part in loc:
+        out += f"[{part}]" if part.isdigit() else (f".{part}" if out else part)
+    return out
+
+
+def _nested(info_annotation: object) -> type[BaseModel] | None:
+    """The model a field holds (directly, or as the items of a list)."""
+    if isinstance(info_annotation, type) and issubclass(info_annotation, BaseModel):
+        return info_annotation
+    args = getattr(info_annotation, "__args__", ())
+    if getattr(info_annotation, "__origin__", None) is list and args:
+        item = args[0]
+        if isinstance(item, type) and issubclass(item, BaseModel):
+            return item
+    return None
+
+
+def _model_at(root: type[BaseModel], loc: list[str]) -> type[BaseModel]:
+    model = root
+    for part in loc:
+        if part.isdigit():
+            continue
         info = model.model_fields.get(part)
-        if info is None or not (
-            isinstance(info.annotation, type) and issubclass(info.annotation, BaseModel)
-        ):
+        nested = None if info is None else _nested(info.annotation)
+        if nested is None:
             break
-        model = info.annotation
+        model = nested
     return model
 
 
-def _key_of(loc: list[str]) -> tuple[str, str | None]:
-    """The dotted key of a pydantic location (union tags and indices dropped) and the
-    form its value should have."""
-    model: type[BaseModel] = Scenario
+def _key_of(root: type[BaseModel], loc: list[str]) -> tuple[str, str | None]:
+    """The dotted key of a pydantic location (union tags dropped, list indices kept) and
+    the form its value should have."""
+    model = root
     parts: list[str] = []
     expected = None
     for part in loc:
+        if part.isdigit() and parts:
+            parts.append(part)
+            continue
         info = model.model_fields.get(part)
         if info is None:
             break
         parts.append(part)
         expected = info.description
-        annotation = info.annotation
-        if isinstance(annotation, type) and issubclass(annotation, BaseModel):
-            model = annotation
-        else:
+        nested = _nested(info.annotation)
+        if nested is None:
             break
-    return ".".join(parts) or ".".join(loc), expected
+        model = nested
+    return _dotted(parts) or _dotted(loc), expected
 
 
 # --- checking and building -----------------------------------------------------------------

@@ -50,6 +50,7 @@ class CarryLog:
     stop_reason: str | None
     wall_time: float
     controller_time: float
+    frames: list[FloatArray]  # full qpos every frame_every control steps (for the video)
 
 
 def _allocate(rows: int, sizes: list[int]) -> dict[str, object]:
@@ -71,6 +72,7 @@ def run_loop(
     substeps: int,
     weight_scale: float,
     wall_budget: float = math.inf,
+    frame_every: int = 0,
 ) -> CarryLog:
     """Run the loop for ``duration`` [s] and return the log.
 
@@ -82,6 +84,7 @@ def run_loop(
         substeps: physics steps per control period.
         weight_scale: the load's weight [N], for the divergence check on wrenches.
         wall_budget: stop (incomplete) after this many wall-clock seconds.
+        frame_every: keep the full ``qpos`` every this many steps for a video (0: none).
     """
     rows = int(round(duration / control_dt)) + 1
     arms = len(plant.scene.arms)
@@ -92,6 +95,7 @@ def run_loop(
     obj = np.full((rows, 3), np.nan)
     internal = np.full((rows, 3), np.nan)
     phases: list[str] = []
+    frames: list[FloatArray] = []
     limit = MAX_WRENCH_FACTOR * max(weight_scale, 10.0)
     start = time.perf_counter()
     control_time = 0.0
@@ -118,6 +122,8 @@ def run_loop(
         obj[step] = plant.true_object_pose()[:3, 3]
         internal[step] = _internal_force(command.wrenches, command.load_wrench, command.theta)
         phases.append(command.phase)
+        if frame_every and step % frame_every == 0:
+            frames.append(plant.data.qpos.copy())
         reason = _diverged(plant, states, command.wrenches, limit)
         if reason is not None:
             reason = f"diverged at t = {t:.4g} s: {reason}"
@@ -163,6 +169,7 @@ def run_loop(
         stop_reason=reason,
         wall_time=wall,
         controller_time=control_time,
+        frames=frames,
     )
 
 

@@ -1,0 +1,173 @@
+"""Scenario files for the ``mujoco`` engine: two real arms carry a real object.
+
+The schema only (validated data, no engine objects); :mod:`tandem.sim.mujoco.setup`
+builds the run from it. Every key, with its unit::
+
+    engine = "mujoco"
+    duration = 12.0             # [s]
+    control_dt = 0.001          # [s] the controller's period (and the log's)
+    physics_dt = 0.001          # [s] MuJoCo's step; control_dt must be a multiple of it
+    video = true                # render an MP4 (GIF without an encoder) of the run
+    wall_budget = 600.0         # [s] stop (results marked incomplete) after this long
+
+    [object]
+    shape = "box"               # "box" (a beam is a long box) or "cylinder" (axis x)
+    size = [0.6, 0.05, 0.05]    # box: full extents [m]; cylinder: [radius, length] [m]
+    mass = 2.0                  # [kg], grippers included
+    inertia = [...]             # optional: principal moments about the COM [kg m²]
+                                # (default: a uniform solid of the shape)
+    position = [0.6, 0.0, 0.45] # [m] the COM at the start, object axes world-aligned
+    mesh = "beam.stl"           # optional: a mesh file drawn instead of the shape
+
+    [[arms]]                    # two entries: the leader first, then the follower
+    model = "panda"             # "panda", "ur5" or a URDF path (then ee_frame = "...")
+    base = [0.0, 0.0, 0.0]      # [m] in the world
+    yaw = 0.0                   # [rad] about world z
+    grasp = [-0.3, 0.0, 0.0]    # [m] the grasp point in the object frame
+    grasp_rpy = [π, 0, 0]       # optional [rad]: the end-effector's orientation in the
+                                # object frame (default: its orientation at the model's
+                                # ready pose, turned by yaw)
+    armature = 0.1              # [kg m²] per joint, in the scene and in the model
+    damping = 0.5               # [N m s/rad] joint damping of the plant
+
+    [sensor]                    # every wrist's compliance (its force/torque sensor)
+    stiffness = 5000.0          # k_s [N/m]
+    torsional_stiffness = 100.0 # k_r [N m/rad]
+    damping = 20.0              # [N s/m]
+    torsional_damping = 0.5     # [N m s/rad]
+
+    [leader]                    # eq 3 (also the PD of both arms while positioning)
+    kp = 2000.0                 # [N/m]
+    kp_rot = 100.0              # [N m/rad]
+    kv = 200.0                  # [N s/m]
+    kv_rot = 10.0               # [N m s/rad]
+
+    [follower]
+    kf = 0.5                    # eq 4's force gain, > −1
+
+    [load]
+    internal_wrench = [0, 0, 0, 0, 0, 0]  # F_i [N, N m], arm 1's, at its grasp (eq 31)
+
+    [path]                      # the object's COM, after the grasp
+    displacements = [[0, 0, 0.2], [0, 0.3, 0.2]]  # cumulative from the start [m]
+    durations = [2.0, 4.0]      # [s], one per displacement (minimum jerk)
+    approach_time = 1.5         # [s] the arms move into the grasp
+    close_time = 2.0            # [s] the grippers close, the fixture lets go
+    identify_time = 1.0         # [s] both arms hold still: the load is identified
+    approach_height = 0.15      # [m] the arms start this far above their grasps
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, PrivateAttr
+
+__all__ = ["MujocoArm", "MujocoScenario"]
+
+Vector = list[float]
+
+
+def _field(expected: str, default: object = ...) -> object:
+    return Field(default, description=expected)
+
+
+class _Section(BaseModel):
+    model_config = ConfigDict(extra="forbid", strict=True, frozen=True)
+
+
+class ObjectSection(_Section):
+    """``[object]``: the carried body."""
+
+    shape: Annotated[Literal["box", "cylinder"], _field('"box" or "cylinder"')] = "box"
+    size: Annotated[Vector, _field("a list of numbers [m]")]
+    mass: Annotated[float, _field("a number [kg]")]
+    inertia: Annotated[Vector | None, _field("a list of 3 numbers [kg m²]")] = None
+    position: Annotated[Vector, _field("a list of 3 numbers [m]")]
+    mesh: Annotated[str | None, _field("a mesh file path")] = None
+
+
+class MujocoArm(_Section):
+    """One ``[[arms]]`` entry."""
+
+    model: Annotated[str, _field('"panda", "ur5" or a URDF path')] = "panda"
+    ee_frame: Annotated[str | None, _field("a frame name")] = None
+    base: Annotated[Vector, _field("a list of 3 numbers [m]")]
+    yaw: Annotated[float, _field("a number [rad]")] = 0.0
+    grasp: Annotated[Vector, _field("a list of 3 numbers [m]")]
+    grasp_rpy: Annotated[Vector | None, _field("a list of 3 numbers [rad]")] = None
+    armature: Annotated[float, _field("a number [kg m²]")] = 0.1
+    damping: Annotated[float, _field("a number [N m s/rad]")] = 0.5
+
+
+class SensorSection(_Section):
+    """``[sensor]``: each wrist's compliance."""
+
+    stiffness: Annotated[float, _field("a number [N/m]")] = 5000.0
+    torsional_stiffness: Annotated[float, _field("a number [N m/rad]")] = 100.0
+    damping: Annotated[float, _field("a number [N s/m]")] = 20.0
+    torsional_damping: Annotated[float, _field("a number [N m s/rad]")] = 0.5
+
+
+class LeaderSection(_Section):
+    """``[leader]``: eq 3's gains in 6-D."""
+
+    kp: Annotated[float, _field("a number [N/m]")] = 2000.0
+    kp_rot: Annotated[float, _field("a number [N m/rad]")] = 100.0
+    kv: Annotated[float, _field("a number [N s/m]")] = 200.0
+    kv_rot: Annotated[float, _field("a number [N m s/rad]")] = 10.0
+
+
+class FollowerSection(_Section):
+    """``[follower]``: eq 4's gain."""
+
+    kf: Annotated[float, _field("a number > -1")] = 0.5
+
+
+class LoadSection(_Section):
+    """``[load]``: the internal wrench of eq 31."""
+
+    internal_wrench: Annotated[Vector, _field("a list of 6 numbers [N, N m]")] = [0.0] * 6
+
+
+class PathSection(_Section):
+    """``[path]``: the task's timing and the object's path."""
+
+    displacements: Annotated[list[Vector], _field("a list of [x, y, z] displacements [m]")]
+    durations: Annotated[Vector, _field("a list of numbers [s]")]
+    approach_time: Annotated[float, _field("a number [s]")] = 1.5
+    close_time: Annotated[float, _field("a number [s]")] = 2.0
+    identify_time: Annotated[float, _field("a number [s]")] = 1.0
+    approach_height: Annotated[float, _field("a number [m]")] = 0.15
+
+
+class MujocoScenario(_Section):
+    """A parsed ``engine = "mujoco"`` scenario (see the module docstring for the keys)."""
+
+    engine: Annotated[Literal["mujoco"], _field('"mujoco"')]
+    name: Annotated[str | None, _field("a string")] = None
+    description: Annotated[str | None, _field("a string")] = None
+    duration: Annotated[float, _field("a number [s]")]
+    control_dt: Annotated[float, _field("a number [s]")] = 0.001
+    physics_dt: Annotated[float, _field("a number [s]")] = 0.001
+    video: Annotated[bool, _field("true or false")] = True
+    wall_budget: Annotated[float, _field("a number [s]")] = 600.0
+    object: ObjectSection
+    arms: Annotated[list[MujocoArm], _field("two [[arms]] tables")]
+    sensor: SensorSection = SensorSection()
+    leader: LeaderSection = LeaderSection()
+    follower: FollowerSection = FollowerSection()
+    load: LoadSection = LoadSection()
+    path: PathSection
+
+    _source: str | None = PrivateAttr(default=None)
+    _setup: object = PrivateAttr(default=None)
+
+    @property
+    def source(self) -> str | None:
+        """The folder relative paths (URDF, mesh) are resolved against (None: the cwd)."""
+        return self._source
+
+    @property
+    def is_point(self) -> bool:
+        return False

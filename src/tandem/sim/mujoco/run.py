@@ -1,0 +1,218 @@
+"""Run a ``mujoco`` scenario into results: columns, summary, ``scene.xml`` and frames.
+
+``timeseries.csv`` gets one row per control step: ``t``; per arm ``q{a}_i``, ``qd{a}_i``,
+``tau{a}_i`` (a = 1 the leader, 2 the follower; ``tau`` is the torque held during that
+control period); ``F{a}_j`` (the wrist wrench ``F_k`` as the controller read it) and
+``Fd{a}_j`` (its desired wrench); ``Fo_j`` (the estimated load ``F̂_o``); ``theta``,
+``energy`` and ``energy_even`` (``Σ_k |B_k − J_kᵀ F_k|²`` of eqs 32–33 at θ* and at ½);
+``V``; ``position_error``, ``force_error``; ``grasp_closed``; and the privileged
+``obj_x, obj_y, obj_z`` (the object's true centre of mass).
+
+Replaying: load ``scene.xml``, reset to its keyframe ``initial``, and for each row set
+``ctrl`` to the row's ``tau1_*, tau2_*`` (actuators in that order), close the grasps
+(``eq_active`` of ``arm{k}/grasp`` on, ``fixture`` off) on the first row whose
+``grasp_closed`` is 1 after it was 0, and take ``physics_substeps`` steps.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from tandem._checks import FloatArray
+from tandem.scenario_mujoco import MujocoScenario
+from tandem.sim.mujoco.loop import CarryLog, run_loop
+from tandem.sim.mujoco.plant import Plant
+from tandem.sim.mujoco.setup import CarrySetup, build_setup
+
+__all__ = ["CarryRun", "carry_columns", "run_carry", "save_carry"]
+
+SETTLE_FRACTION = 0.1  # the last 10 % of the hold after the path is "settled"
+
+
+class CarryRun:
+    """A finished run: its log, columns, summary, the scene as run, and video frames."""
+
+    def __init__(self, setup: CarrySetup, log: CarryLog, scene_xml: str, frames: list[FloatArray], frame_dt: float, summary: dict[str, Any]) -> None:
+        self.setup = setup
+        self.log = log
+        self.scene_xml = scene_xml
+        self.frames = frames
+        self.frame_dt = frame_dt
+        self.summary = summary
+        self.columns = carry_columns(log)
+
+
+def carry_columns(log: CarryLog) -> dict[str, FloatArray]:
+    """The flat columns of ``timeseries.csv`` (see the module docstring)."""
+    columns: dict[str, FloatArray] = {"t": log.t}
+    for a in range(2):
+        for name, arrays in (("q", log.q), ("qd", log.qd), ("tau", log.tau)):
+            for i in range(arrays[a].shape[1]):
+                columns[f"{name}{a + 1}_{i}"] = arrays[a][:, i]
+    for a in range(2):
+        for j in range(6):
+            columns[f"F{a + 1}_{j}"] = log.wrench[a][:, j]
+        for j in range(6):
+            columns[f"Fd{a + 1}_{j}"] = log.desired[a][:, j]
+    for j in range(6):
+        columns[f"Fo_{j}"] = log.load[:, j]
+    columns.update(
+        theta=log.theta,
+        energy=log.energy,
+        energy_even=log.energy_even,
+        V=log.lyapunov,
+        position_error=log.position_error,
+        force_error=log.force_error,
+        grasp_closed=log.grasp_closed,
+        obj_x=log.true_object_position[:, 0],
+        obj_y=log.true_object_position[:, 1],
+        obj_z=log.true_object_position[:, 2],
+    )
+    return columns
+
+
+def run_carry(scenario: MujocoScenario, *, fps: float = 30.0) -> CarryRun:
+    """Build and run a ``mujoco`` scenario (the monitors observe; they never steer)."""
+    setup = build_setup(scenario)
+    plant = Plant(setup.scene, list(setup.start_q))
+    controller = setup.controller()
+    weight = scenario.object.mass * 9.81
+    frame_every = max(1, int(round(1.0 / (fps * scenario.control_dt)))) if scenario.video else 0
+    log = run_loop(
+        plant,
+        controller,
+        duration=scenario.duration,
+        control_dt=scenario.control_dt,
+        substeps=setup.substeps,
+        weight_scale=weight,
+        wall_budget=scenario.wall_budget,
+        frame_every=frame_every,
+    )
+    scene_xml = _scene_xml(setup)
+    summary = _summary(setup, log, controller.mass_estimate)
+    return CarryRun(setup, log, scene_xml, log.frames, frame_every * scenario.control_dt, summary)
+
+
+def _scene_xml(setup: CarrySetup) -> str:
+    """``scene.xml``: the model exactly as run, with the initial state as keyframe ``initial``."""
+    import mujoco
+
+    spec = setup.scene.spec
+    qpos = np.array(setup.scene.model.qpos0, dtype=float)  # type: ignore[attr-defined]
+    for adr, q in zip(setup.scene.qpos_arm, setup.start_q, strict=True):
+        qpos[adr] = q
+    nv = int(setup.scene.model.nv)  # type: ignore[attr-defined]
+    key = spec.key("initial")  # type: ignore[attr-defined]
+    if key is None:
+        key = spec.add_key(name="initial")  # type: ignore[attr-defined]
+    key.time, key.qpos, key.qvel = 0.0, qpos, np.zeros(nv)
+    spec.compile()  # type: ignore[attr-defined]
+    del mujoco
+    return str(spec.to_xml())  # type: ignore[attr-defined]
+
+
+def _finite(value: float) -> float | None:
+    return float(value) if math.isfinite(value) else None
+
+
+def _summary(setup: CarrySetup, log: CarryLog, mass_estimate: float) -> dict[str, Any]:
+    s = setup.scenario
+    plan = setup.plan
+    carry = np.array([p == "carry" for p in log.phase])
+    hold = carry & (log.t >= plan.path.end_time)
+    settled = hold & (log.t >= log.t[-1] - SETTLE_FRACTION * max(log.t[-1] - plan.path.end_time, 0.0))
+    target = plan.path.waypoints[-1]
+    final_error = float(np.linalg.norm(log.true_object_position[-1] - target))
+    ratio = log.energy[carry] / log.energy_even[carry] if carry.any() else np.array([math.nan])
+    total_ratio = (
+        float(log.energy[carry].sum() / log.energy_even[carry].sum()) if carry.any() else math.nan
+    )
+    weight = -s.object.mass * 9.81
+    static = settled if settled.any() else hold
+    balance = (
+        float(np.mean(log.wrench[0][static, 2] + log.wrench[1][static, 2])) if static.any() else math.nan
+    )
+    force_error = float(np.max(log.force_error[settled])) if settled.any() else math.nan
+    internal = log.true_internal_force[carry] if carry.any() else np.full((1, 3), np.nan)
+    internal_error = float(np.max(np.linalg.norm(internal - plan.internal_wrench[:3], axis=1)))
+    v_hold = log.lyapunov[hold]
+    rises = np.diff(v_hold) if v_hold.size > 1 else np.zeros(1)
+    v0 = float(v_hold[0]) if v_hold.size else math.nan
+    v_ok = bool(v_hold.size > 1 and rises.max() <= 1e-6 * max(v0, 1e-12) + 1e-9)
+    failures: list[str] = []
+    if log.incomplete:
+        failures.append(log.stop_reason or "the run stopped early")
+    if not final_error < 5e-3:
+        failures.append(f"final object error {final_error:.3g} m ≥ 5 mm")
+    if not force_error < 1.0:
+        failures.append(f"force error after settling {force_error:.3g} N ≥ 1 N")
+    if not v_ok:
+        failures.append("V rose during the final hold" if v_hold.size > 1 else "no final hold to certify")
+    if not np.nanmax(ratio) <= 1.0 + 1e-9:
+        failures.append("the optimal split cost more than the even one at some step")
+    wall = log.wall_time
+    return {
+        "passed": not failures,
+        "incomplete": log.incomplete,
+        "stop_reason": log.stop_reason,
+        "failures": failures,
+        "scenario": {
+            "name": s.name,
+            "description": s.description,
+            "engine": s.engine,
+            "models": [a.model for a in s.arms],
+            "duration": s.duration,
+            "control_dt": s.control_dt,
+        },
+        "physics_dt": s.physics_dt,
+        "control_dt": s.control_dt,
+        "t_end": float(log.t[-1]),
+        "wall_time": wall,
+        "realtime_factor": float(log.t[-1] / wall) if wall > 0 else None,
+        "controller_step_mean_us": 1e6 * log.controller_time / max(log.steps, 1),
+        "true_object_mass": s.object.mass,
+        "mass_estimate": mass_estimate,
+        "mass_error_fraction": abs(mass_estimate - s.object.mass) / s.object.mass,
+        "com_estimate_object": None,
+        "final_object_error": final_error,
+        "final_force_error": _finite(force_error),
+        "max_internal_force_error": _finite(internal_error),
+        "static_sensor_sum_z": _finite(balance),
+        "weight_z": weight,
+        "sensor_balance_error_fraction": _finite(abs(balance - weight) / abs(weight)),
+        "energy_ratio_optimal_vs_even": _finite(total_ratio),
+        "max_energy_ratio_step": _finite(float(np.nanmax(ratio))),
+        "theta_final": _finite(float(log.theta[-1])),
+        "V0": _finite(v0),
+        "V_final": _finite(float(v_hold[-1])) if v_hold.size else None,
+        "V_nonincreasing_in_hold": v_ok,
+        "grasp_time": plan.close_time,
+        "carry_start": plan.carry_time,
+        "physics_substeps": setup.substeps,
+    }
+
+
+def save_carry(run: CarryRun, directory: str | Path, *, video: bool = True) -> Path:
+    """Write the run into ``directory`` atomically: ``scene.xml``, the figures, the video,
+    ``timeseries.csv`` and, last, ``summary.json``. Returns the folder."""
+    from tandem.plots_carry import save_carry_figures
+    from tandem.results import Results, write_atomically
+
+    results = Results(run.columns, run.summary)
+
+    def writer(folder: Path) -> None:
+        (folder / "scene.xml").write_text(run.scene_xml, encoding="utf-8")
+        save_carry_figures(run.columns, folder)
+        if video and run.frames:
+            from tandem.video import render_frames, write_video
+
+            images = render_frames(run.setup.scene.model, run.frames)
+            path = write_video(images, folder, 1.0 / run.frame_dt)
+            results.summary["video"] = path.name
+        results.write(folder)
+
+    return write_atomically(directory, writer)

@@ -1,0 +1,342 @@
+"""From a ``mujoco`` scenario to a run: arms, scene, plant and controller, all checked.
+
+:func:`check_scenario` raises a :class:`~tandem.errors.ScenarioError` naming the key of
+the first problem (it builds the setup, so that an unreachable grasp is found before a
+run); :func:`build_setup` returns the setup, built once per scenario.
+"""
+
+from __future__ import annotations
+
+import math
+from contextlib import contextmanager
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from tandem._checks import FloatArray
+from tandem.control.carry import CarryController, CarryGains, CarryPlan
+from tandem.control.path import MinJerkPath, rotation_exp, waypoints_from
+from tandem.errors import ScenarioError, TandemError
+from tandem.robots.model import ArmModel
+from tandem.scenario_mujoco import MujocoScenario
+from tandem.sim.mujoco.ik import pose_ik
+from tandem.sim.mujoco.scene import (
+    Compliance,
+    Grasp,
+    ObjectBody,
+    Scene,
+    build_scene,
+    default_inertia,
+    max_stable_timestep,
+)
+
+__all__ = ["READY", "CarrySetup", "build_setup", "check_scenario"]
+
+READY = {
+    "panda": (0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785),
+    "ur5": (0.0, -1.571, 1.571, -1.571, -1.571, 0.0),
+}
+"""[rad] each catalogue model's ready pose: the IK's seed and the default grasp orientation."""
+
+_MULTIPLE_TOL = 1e-9
+
+
+@dataclass(frozen=True)
+class CarrySetup:
+    """What a ``mujoco`` scenario becomes.
+
+    Attributes:
+        scenario: the scenario.
+        scene: the compiled scene (with its arm models).
+        start_q: per arm, its joint angles at t = 0 [rad].
+        grasp_q: per arm, its joint angles at the grasp [rad].
+        plan, gains: the controller's task and gains.
+        substeps: physics steps per control period.
+    """
+
+    scenario: MujocoScenario
+    scene: Scene
+    start_q: tuple[FloatArray, ...]
+    grasp_q: tuple[FloatArray, ...]
+    plan: CarryPlan
+    gains: CarryGains
+    substeps: int
+
+    def controller(self) -> CarryController:
+        """A fresh controller (it keeps the identification's state)."""
+        arms = self.scene.arms
+        starts = [arm.ee_pose(q) for arm, q in zip(arms, self.start_q, strict=True)]
+        return CarryController(arms, self.plan, self.gains, starts)
+
+
+def _bad(key: str, message: str) -> ScenarioError:
+    return ScenarioError(f"{key}: {message}", key=key)
+
+
+@contextmanager
+def _key(key: str) -> Iterator[None]:
+    try:
+        yield
+    except ScenarioError:
+        raise
+    except (TandemError, ValueError) as exc:
+        raise _bad(key, str(exc)) from None
+
+
+def _positive(value: float, key: str, *, allow_zero: bool = False) -> float:
+    if not math.isfinite(value) or value < 0.0 or (value == 0.0 and not allow_zero):
+        bound = "≥ 0" if allow_zero else "> 0"
+        raise _bad(key, f"must be a finite number {bound}, got {value}")
+    return float(value)
+
+
+def _vector(value: list[float], size: int, key: str) -> FloatArray:
+    arr = np.asarray(value, dtype=float)
+    if arr.shape != (size,):
+        raise _bad(key, f"must have {size} numbers, got {len(value)}")
+    if not np.isfinite(arr).all():
+        raise _bad(key, f"must be finite, got {value}")
+    return arr
+
+
+def _check_times(s: MujocoScenario) -> int:
+    duration = _positive(s.duration, "duration")
+    control_dt = _positive(s.control_dt, "control_dt")
+    physics_dt = _positive(s.physics_dt, "physics_dt")
+    _positive(s.wall_budget, "wall_budget")
+    if control_dt > duration:
+        raise _bad("control_dt", f"must not exceed duration ({duration} s), got {control_dt}")
+    ratio = control_dt / physics_dt
+    substeps = round(ratio)
+    if substeps < 1 or abs(ratio - substeps) > _MULTIPLE_TOL * max(ratio, 1.0):
+        raise _bad(
+            "control_dt",
+            f"must be an integer multiple of physics_dt ({physics_dt} s), got {control_dt} "
+            f"({ratio:.6g} physics steps)",
+        )
+    p = s.path
+    approach = _positive(p.approach_time, "path.approach_time")
+    close = _positive(p.close_time, "path.close_time")
+    if close < approach:
+        raise _bad("path.close_time", f"must be ≥ path.approach_time ({approach} s), got {close}")
+    identify = _positive(p.identify_time, "path.identify_time")
+    if close + identify >= duration:
+        raise _bad(
+            "path.identify_time",
+            f"the carry would start at {close + identify:g} s, after the run ends ({duration:g} s)",
+        )
+    _positive(p.approach_height, "path.approach_height", allow_zero=True)
+    if len(p.durations) != len(p.displacements) or not p.durations:
+        raise _bad(
+            "path.durations",
+            f"must give one duration per displacement ({len(p.displacements)}), got "
+            f"{len(p.durations)}",
+        )
+    for i, value in enumerate(p.durations):
+        _positive(value, f"path.durations[{i}]")
+    for i, value in enumerate(p.displacements):
+        _vector(value, 3, f"path.displacements[{i}]")
+    return substeps
+
+
+def _object(s: MujocoScenario) -> ObjectBody:
+    o = s.object
+    size = _vector(o.size, 3 if o.shape == "box" else 2, "object.size")
+    for i, value in enumerate(size):
+        _positive(float(value), f"object.size[{i}]")
+    mass = _positive(o.mass, "object.mass")
+    if o.inertia is None:
+        inertia = default_inertia(o.shape, size, mass)
+    else:
+        inertia = _vector(o.inertia, 3, "object.inertia")
+        for i, value in enumerate(inertia):
+            _positive(float(value), f"object.inertia[{i}]")
+        for i in range(3):
+            others = inertia[(i + 1) % 3] + inertia[(i + 2) % 3]
+            if inertia[i] > others * (1.0 + 1e-12):
+                raise _bad(
+                    "object.inertia",
+                    f"violates the triangle inequality: I{i} = {inertia[i]:g} > "
+                    f"{others:g}, the sum of the other two (no rigid body has it)",
+                )
+    if o.mesh is not None:
+        mesh = Path(o.mesh).expanduser()
+        if not mesh.is_absolute() and s.source is not None:
+            mesh = Path(s.source) / mesh
+        if not mesh.is_file():
+            raise _bad("object.mesh", f"no such mesh file: {mesh}")
+    position = _vector(o.position, 3, "object.position")
+    return ObjectBody(o.shape, size, mass, inertia, position, np.eye(3))
+
+
+def _inside(shape: str, size: FloatArray, point: FloatArray) -> bool:
+    tol = 1e-9
+    if shape == "box":
+        return bool(np.all(np.abs(point) <= 0.5 * size + tol))
+    radius, length = size
+    return bool(abs(point[0]) <= 0.5 * length + tol and math.hypot(point[1], point[2]) <= radius + tol)
+
+
+def _arm(s: MujocoScenario, k: int) -> ArmModel:
+    from tandem import robots
+
+    entry = s.arms[k]
+    base = np.eye(4)
+    base[:3, :3] = rotation_exp(np.array([0.0, 0.0, entry.yaw]))
+    base[:3, 3] = _vector(entry.base, 3, f"arms[{k}].base")
+    armature = _positive(entry.armature, f"arms[{k}].armature", allow_zero=True)
+    damping = _positive(entry.damping, f"arms[{k}].damping", allow_zero=True)
+    with _key(f"arms[{k}].model"):
+        if entry.model in READY:
+            if entry.ee_frame is not None:
+                raise _bad(f"arms[{k}].ee_frame", "only applies to a URDF path")
+            return robots.load(entry.model, base=base, armature=armature, damping=damping)
+        path = Path(entry.model).expanduser()
+        if not path.is_absolute() and s.source is not None:
+            path = Path(s.source) / path
+        if not path.is_file():
+            raise _bad(
+                f"arms[{k}].model",
+                f"unknown model {entry.model!r}: use one of {', '.join(READY)} or the path of "
+                "an existing .urdf file",
+            )
+        if entry.ee_frame is None:
+            raise _bad(f"arms[{k}].ee_frame", "missing: a URDF model needs its end-effector frame")
+    with _key(f"arms[{k}].ee_frame"):
+        return robots.from_urdf(path, entry.ee_frame, base=base, armature=armature, damping=damping)
+
+
+def _ready(s: MujocoScenario, k: int, arm: ArmModel) -> FloatArray:
+    model = s.arms[k].model
+    return np.array(READY[model]) if model in READY else arm.neutral()
+
+
+def _grasps(s: MujocoScenario, arms: list[ArmModel], body: ObjectBody) -> list[Grasp]:
+    sensor = s.sensor
+    compliance = Compliance(
+        _positive(sensor.stiffness, "sensor.stiffness"),
+        _positive(sensor.torsional_stiffness, "sensor.torsional_stiffness"),
+        _positive(sensor.damping, "sensor.damping", allow_zero=True),
+        _positive(sensor.torsional_damping, "sensor.torsional_damping", allow_zero=True),
+    )
+    limit = max_stable_timestep(compliance)
+    if s.physics_dt > limit:
+        key = (
+            "sensor.stiffness"
+            if compliance.stiffness / 0.1 >= compliance.torsional_stiffness / 1e-3
+            else "sensor.torsional_stiffness"
+        )
+        raise _bad(
+            key,
+            f"too stiff for physics_dt = {s.physics_dt} s: the wrist's fastest mode needs "
+            f"physics_dt ≤ {limit:.3g} s (lower the stiffness or the step)",
+        )
+    grasps = []
+    for k, arm in enumerate(arms):
+        entry = s.arms[k]
+        point = _vector(entry.grasp, 3, f"arms[{k}].grasp")
+        if not _inside(body.shape, body.size, point):
+            raise _bad(
+                f"arms[{k}].grasp",
+                f"{entry.grasp} m lies outside the {body.shape} of size {body.size.tolist()} m",
+            )
+        if entry.grasp_rpy is None:
+            rotation = body.rotation_world.T @ arm.ee_pose(_ready(s, k, arm))[:3, :3]
+        else:
+            rpy = _vector(entry.grasp_rpy, 3, f"arms[{k}].grasp_rpy")
+            rotation = (
+                rotation_exp(np.array([0.0, 0.0, rpy[2]]))
+                @ rotation_exp(np.array([0.0, rpy[1], 0.0]))
+                @ rotation_exp(np.array([rpy[0], 0.0, 0.0]))
+            )
+        grasps.append(Grasp(point, rotation, compliance))
+    return grasps
+
+
+def _check_arms(s: MujocoScenario) -> None:
+    if len(s.arms) != 2:
+        raise _bad("arms", f"the mujoco engine carries with two arms (a leader, a follower), got {len(s.arms)}")
+    bases = [np.asarray(a.base, dtype=float) for a in s.arms]
+    if np.allclose(bases[0], bases[1], atol=1e-6):
+        raise _bad("arms[1].base", f"must differ from arms[0].base, got {s.arms[1].base}")
+
+
+def _plan(s: MujocoScenario, grasps: list[Grasp], body: ObjectBody) -> CarryPlan:
+    p = s.path
+    start = np.eye(4)
+    start[:3, :3], start[:3, 3] = body.rotation_world, body.position_world
+    path = MinJerkPath.through(
+        waypoints_from(body.position_world, p.displacements),
+        p.durations,
+        start_time=p.close_time + p.identify_time,
+    )
+    return CarryPlan(
+        grasp_offsets=tuple(g.offset_object for g in grasps),
+        grasp_rotations=tuple(g.rotation_object for g in grasps),
+        object_start=start,
+        path=path,
+        approach_time=p.approach_time,
+        close_time=p.close_time,
+        identify_time=p.identify_time,
+        internal_wrench=_vector(s.load.internal_wrench, 6, "load.internal_wrench"),
+    )
+
+
+def _gains(s: MujocoScenario) -> CarryGains:
+    lead = s.leader
+    for name in ("kp", "kp_rot", "kv", "kv_rot"):
+        _positive(getattr(lead, name), f"leader.{name}")
+    kf = s.follower.kf
+    if not (math.isfinite(kf) and kf > -1.0):
+        raise _bad("follower.kf", f"must be > -1 (eq 14 weighs the follower by (1 + k_f)⁻¹), got {kf}")
+    return CarryGains(
+        lead.kp, lead.kp_rot, lead.kv, lead.kv_rot, kf, s.sensor.stiffness, s.sensor.torsional_stiffness
+    )
+
+
+def _configurations(
+    s: MujocoScenario, arms: list[ArmModel], plan: CarryPlan
+) -> tuple[list[FloatArray], list[FloatArray]]:
+    """Each arm's angles at the grasp and at the start, by IK; every waypoint reachable."""
+    start_q, grasp_q = [], []
+    for k, arm in enumerate(arms):
+        key = f"arms[{k}].base"
+        with _key(key):
+            q = pose_ik(arm, plan.grasp_pose(k, plan.object_start), _ready(s, k, arm))
+            grasp_q.append(q)
+            seed = q
+            for point in plan.path.waypoints[1:]:
+                pose = plan.object_start.copy()
+                pose[:3, 3] = point
+                seed = pose_ik(arm, plan.grasp_pose(k, pose), seed)
+            above = plan.grasp_pose(k, plan.object_start)
+            above[2, 3] += s.path.approach_height
+            start_q.append(pose_ik(arm, above, q))
+    return start_q, grasp_q
+
+
+def build_setup(s: MujocoScenario) -> CarrySetup:
+    """The checked setup of a scenario, built once and kept on it."""
+    cached = s._setup
+    if isinstance(cached, CarrySetup):
+        return cached
+    substeps = _check_times(s)
+    _check_arms(s)
+    body = _object(s)
+    gains = _gains(s)
+    arms = [_arm(s, k) for k in range(len(s.arms))]
+    grasps = _grasps(s, arms, body)
+    plan = _plan(s, grasps, body)
+    start_q, grasp_q = _configurations(s, arms, plan)
+    with _key("object"):
+        scene = build_scene(arms, grasps, body, physics_dt=s.physics_dt)
+    setup = CarrySetup(s, scene, tuple(start_q), tuple(grasp_q), plan, gains, substeps)
+    s._setup = setup
+    return setup
+
+
+def check_scenario(s: MujocoScenario) -> None:
+    """Every consistency check of a ``mujoco`` scenario (raises ScenarioError)."""
+    build_setup(s)
