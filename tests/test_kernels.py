@@ -16,7 +16,7 @@ from tandem.robots import load
 from test_load_reference import theta_energy
 
 # the packages re-export functions of the same names as these modules
-distribute_module = importlib.import_module("tandem.load.distribute")
+build_module = importlib.import_module("tandem.load.build")  # the QP assembly
 theta_module = importlib.import_module("tandem.load.theta")
 opspace_module = importlib.import_module("tandem.robots.opspace")
 needs_kernels = pytest.mark.skipif(not _native.AVAILABLE, reason="C kernels not built")
@@ -181,18 +181,18 @@ def test_theta_kernel_steps_aside_for_other_layouts_and_zero_loads() -> None:
 def test_distribute_kernel_matches_numpy(seed: int, limit: float) -> None:
     bs, js, f_o = _pair(np.random.default_rng(seed))
     limits = (np.full(7, limit), np.full(7, limit))
-    saved = distribute_module._distribute2
+    saved = build_module._distribute2
 
     def both():
         outcomes = []
         for kernel in (saved, None):
-            distribute_module._distribute2 = kernel
+            build_module._distribute2 = kernel
             try:
                 outcomes.append(distribute(bs, js, f_o, torque_limits=limits))
             except Exception as exc:  # the same error both ways
                 outcomes.append(type(exc))
             finally:
-                distribute_module._distribute2 = saved
+                build_module._distribute2 = saved
         return outcomes
 
     fast, slow = both()

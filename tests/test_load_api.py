@@ -10,6 +10,7 @@ EXPECTED = {
     "FrictionCone",
     "LoadEstimate",
     "OptimalSplit",
+    "build_distribution",
     "distribute",
     "even_split_residual",
     "grasp_matrix",
@@ -19,6 +20,7 @@ EXPECTED = {
     "optimal_shares",
     "optimal_split",
     "optimal_theta",
+    "solve_distribution",
     "split",
     "split_shares",
 }

@@ -429,3 +429,84 @@ def test_the_problem_keeps_its_own_copy_of_the_wrench():
     before = got.internal.copy()
     f_o[:] = 0.0
     np.testing.assert_array_equal(got.internal, before)
+
+
+# --- build, then solve ------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("case", ["kernel", "offsets", "weights", "closed", "quadprog"])
+def test_build_then_solve_equals_distribute(case):
+    from tandem.load import build_distribution, solve_distribution
+
+    rng = np.random.default_rng(90)
+    bs, js, f_o = _instance(rng, [7, 7])
+    kw = {"torque_limits": (np.full(7, 40.0), np.full(7, 40.0))}
+    solver = "quadprog" if case == "quadprog" else "daqp"
+    if case == "offsets":
+        kw["offsets"] = rng.normal(0.0, 0.4, (2, 3))
+    if case == "weights":
+        kw["weights"] = (random_spd(rng, 7), 2.0)
+    if case == "closed":
+        kw["torque_limits"] = None
+    problem = build_distribution(bs, js, f_o, **kw)
+    assert isinstance(problem, DistributionProblem)
+    two_step = solve_distribution(problem, solver=solver)
+    one_call = distribute(bs, js, f_o, solver=solver, **kw)
+    assert two_step.found and one_call.found
+    np.testing.assert_allclose(two_step.wrenches, one_call.wrenches, rtol=1e-12, atol=1e-12)
+    assert two_step.energy == pytest.approx(one_call.energy, rel=1e-12)
+    assert two_step.problem is problem
+    # the torques and the energy are those of the problem's own τ = c − G y
+    tau = np.concatenate(two_step.torques)
+    y = np.linalg.lstsq(problem.basis, (two_step.wrenches - problem.particular).ravel())[0]
+    np.testing.assert_allclose(tau, problem.torques_at_zero - problem.torque_map @ y, atol=1e-9)
+    assert problem.energy(y) == pytest.approx(two_step.energy, rel=1e-9, abs=1e-9)
+
+
+def test_the_kernel_fills_the_builders_arrays_once():
+    from tandem.load import build_distribution
+
+    rng = np.random.default_rng(91)
+    bs, js, f_o = _instance(rng, [7, 6])
+    problem = build_distribution(bs, js, f_o, torque_limits=(30.0 * np.ones(7), np.full(6, 30.0)))
+    # one G: the torque rows are the torque map itself, not a second assembly
+    assert problem.constraints is problem.torque_map
+    assert problem.even_share and problem.sizes == (7, 6)
+    np.testing.assert_allclose(problem.hessian, problem.torque_map.T @ problem.torque_map)
+
+
+def test_a_problem_is_built_by_keyword_only():
+    from tandem.load import build_distribution
+
+    rng = np.random.default_rng(92)
+    bs, js, f_o = _instance(rng, [7, 7])
+    problem = build_distribution(bs, js, f_o, torque_limits=None)
+    with pytest.raises(TypeError):
+        DistributionProblem(problem.hessian, problem.gradient)  # type: ignore[misc]
+
+
+def test_solve_refuses_an_unknown_solver():
+    from tandem.load import build_distribution, solve_distribution
+
+    rng = np.random.default_rng(93)
+    bs, js, f_o = _instance(rng, [7, 7])
+    problem = build_distribution(bs, js, f_o, torque_limits=(30.0, 30.0))
+    with pytest.raises(InputError, match="available"):
+        solve_distribution(problem, solver="nope")
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=SEEDS, limit=st.floats(0.0, 40.0), solver=st.sampled_from(["daqp", "quadprog"]))
+def test_one_failure_channel_a_result_is_always_a_finite_solution(seed, limit, solver):
+    rng = np.random.default_rng(seed)
+    bs, js, f_o = _instance(rng, [7, 7])
+    try:
+        got = distribute(bs, js, f_o, torque_limits=(limit, limit), solver=solver)
+    except InfeasibleDistribution as exc:
+        assert exc.violated is not None and exc.violated.startswith("torque_limits[")
+        assert "unknown" not in str(exc) and "nan" not in str(exc)
+        return
+    assert got.found
+    assert np.isfinite(got.wrenches).all() and math.isfinite(got.energy)
+    assert all(np.isfinite(t).all() for t in got.torques)
+    assert all(np.all(np.abs(t) <= limit + 1e-6 * (1 + limit)) for t in got.torques)

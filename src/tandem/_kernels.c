@@ -20,6 +20,7 @@
 
 #define MAX_TASK 6
 #define ZERO_RATIO 0x1p-100 /* tandem.load._zero.ZERO_RATIO: the load counts as zero */
+#define TERM_LIMIT 1e150 /* tandem.load.build.TERM_LIMIT: the largest QP term solved */
 #define MIN_DAMPING 1e-12 /* the damping's floor at a singularity (a task row J cannot move) */
 
 /* Whether a buffer holds native float64 numbers. */
@@ -543,7 +544,7 @@ static PyObject *distribute2(PyObject *self, PyObject *args) {
     }
     double half[6];
     for (int r = 0; r < 6; r++) half[r] = 0.5 * f[r];
-    double offset = 0, check = 0;
+    double offset = 0, check = 0, hmax = 0;
     int limits_ok = 1;
     for (Py_ssize_t i = 0; i < n; i++) {
         int first = i < n1;
@@ -573,15 +574,20 @@ static PyObject *distribute2(PyObject *self, PyObject *args) {
             hess[r * 6 + q] = t;
             hess[q * 6 + r] = t;
             check += t;
+            if (fabs(t) > hmax) hmax = fabs(t);
         }
     }
     release_all(&bufs);
-    if (!limits_ok || !isfinite(offset) || !isfinite(check)) Py_RETURN_NONE;
+    /* TERM_LIMIT: terms this large overflow inside the solvers; the NumPy path names the
+     * input that made them */
+    if (!limits_ok || !(offset < TERM_LIMIT) || !(hmax < TERM_LIMIT) || !isfinite(check))
+        Py_RETURN_NONE;
     return PyFloat_FromDouble(offset);
 }
 
 /* distribute2_finish(c (n,), g_rows (n,6), y (6,), wrench (6,), tau (n,), wrenches (2,6))
- *   -> τᵀτ, or None. τ = c − G y, F_1 = F_o/2 + y, F_2 = F_o/2 − y. */
+ *   -> τᵀτ (NaN or inf when τ or a wrench is not), or None (layout).
+ * τ = c − G y, F_1 = F_o/2 + y, F_2 = F_o/2 − y. */
 static PyObject *distribute2_finish(PyObject *self, PyObject *args) {
     PyObject *oc, *og, *oy, *of, *otau, *ow;
     if (!PyArg_UnpackTuple(args, "distribute2_finish", 6, 6, &oc, &og, &oy, &of, &otau, &ow))
@@ -606,12 +612,14 @@ static PyObject *distribute2_finish(PyObject *self, PyObject *args) {
         tau[i] = s;
         energy += s * s;
     }
+    double check = 0.0;
     for (int r = 0; r < 6; r++) {
         w[r] = 0.5 * f[r] + y[r];
         w[6 + r] = 0.5 * f[r] - y[r];
+        check += (w[r] + w[6 + r]) * 0.0;
     }
     release_all(&bufs);
-    return PyFloat_FromDouble(energy);
+    return PyFloat_FromDouble(energy + check); /* NaN when a wrench is not finite */
 }
 
 static PyMethodDef methods[] = {
@@ -628,11 +636,14 @@ static struct PyModuleDef module = {PyModuleDef_HEAD_INIT, "tandem._kernels",
 
 PyMODINIT_FUNC PyInit__kernels(void) {
     PyObject *mod = PyModule_Create(&module);
-    PyObject *ratio = mod ? PyFloat_FromDouble(ZERO_RATIO) : NULL;
-    if (!ratio || PyModule_AddObject(mod, "ZERO_RATIO", ratio) != 0) {
-        Py_XDECREF(ratio);
-        Py_XDECREF(mod);
-        return NULL;
+    const char *names[2] = {"ZERO_RATIO", "TERM_LIMIT"};
+    const double values[2] = {ZERO_RATIO, TERM_LIMIT};
+    for (int i = 0; mod && i < 2; i++) {
+        PyObject *value = PyFloat_FromDouble(values[i]);
+        if (!value || PyModule_AddObject(mod, names[i], value) != 0) {
+            Py_XDECREF(value);
+            Py_CLEAR(mod);
+        }
     }
     return mod;
 }

@@ -12,11 +12,13 @@ the wrench the object exerts on end-effector k, world-aligned at the grasp point
   batched), eq 38 and the true form of eq 39.
 * :func:`optimal_shares`: the exact optimum on the simplex for N arms.
 * :func:`distribute`: every wrench component free, with torque limits, internal-wrench
-  bounds and friction cones (a QP, DAQP by default).
+  bounds and friction cones (a QP, DAQP by default); :func:`build_distribution` then
+  :func:`solve_distribution` do the same in two steps. Failures raise.
 * :func:`identify_load`: mass and centre of mass from static wrist readings.
 """
 
-from tandem.load.distribute import Distribution, distribute
+from tandem.load.build import build_distribution
+from tandem.load.distribute import Distribution, distribute, solve_distribution
 from tandem.load.grasp import grasp_matrix, internal_basis
 from tandem.load.identify import LoadEstimate, identify_load
 from tandem.load.limits import FrictionCone
@@ -31,6 +33,7 @@ __all__ = [
     "FrictionCone",
     "LoadEstimate",
     "OptimalSplit",
+    "build_distribution",
     "distribute",
     "even_split_residual",
     "grasp_matrix",
@@ -40,6 +43,7 @@ __all__ = [
     "optimal_shares",
     "optimal_split",
     "optimal_theta",
+    "solve_distribution",
     "split",
     "split_shares",
 ]

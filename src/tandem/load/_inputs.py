@@ -8,10 +8,10 @@ public function names a bad argument the same way, e.g. ``jacobians[1]``.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, NamedTuple, Protocol
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from tandem._checks import (
     FloatArray,
@@ -22,12 +22,27 @@ from tandem._checks import (
     spd,
     spd_stack,
 )
-from tandem.errors import InputError, ShapeError
+from tandem.errors import InputError, NonFiniteError, ShapeError
 from tandem.load.grasp import Geometry
 
 _vecmat = getattr(np, "vecmat", None)
-_F64 = np.dtype(np.float64)
 _SEQUENCES = (list, tuple)
+
+
+class HasEffortLimit(Protocol):
+    """Anything with URDF torque limits, e.g. a :class:`~tandem.robots.ArmModel`."""
+
+    @property
+    def effort_limit(self) -> ArrayLike: ...
+
+
+PerArm = Sequence[ArrayLike] | NDArray[Any]
+"""One array per arm: a list or tuple, or an array whose first axis is the arm."""
+WeightsArg = Sequence[ArrayLike] | NDArray[Any] | None
+"""One SPD matrix or positive scalar ``Q_k`` per arm, or None for identities."""
+TorqueLimit = ArrayLike | HasEffortLimit | None
+TorqueLimitsArg = Sequence[TorqueLimit] | TorqueLimit
+"""Per arm (or one for every arm): an array ``(n_k,)``, a scalar, an ArmModel or None."""
 
 
 def vecmat(vector: FloatArray, mat: FloatArray) -> FloatArray:
@@ -42,9 +57,9 @@ def vecdot(a: FloatArray, b: FloatArray) -> FloatArray:
     return np.einsum("...i,...i->...", a, b)
 
 
-def per_arm(value: Any, name: str, arms: int | None = None) -> list[Any]:
+def per_arm(value: object, name: str, arms: int | None = None) -> list[Any]:
     """Split an arm-indexed argument (a sequence, or an array whose first axis is the arm)."""
-    if type(value) in _SEQUENCES:
+    if isinstance(value, _SEQUENCES):
         items = list(value)
     elif isinstance(value, np.ndarray):
         items = list(value) if value.ndim >= 1 else []
@@ -61,36 +76,45 @@ def per_arm(value: Any, name: str, arms: int | None = None) -> list[Any]:
     return items
 
 
-def unchecked_arm_arrays(
-    biases: Any, jacobians: Any
-) -> tuple[Sequence[FloatArray], Sequence[FloatArray]] | None:
-    """The biases and Jacobians as they are, if they already have the right types and shapes.
+class ArmArrays(NamedTuple):
+    """Validated per-arm arrays: ``B_k`` ``(..., n_k)`` and ``J_k`` ``(..., 6, n_k)``.
 
-    A fast path for callers that check finiteness on what they compute from the arrays
-    (and call :func:`arm_arrays` to name the culprit if that fails). None otherwise.
+    Built by :func:`arm_arrays` only, so a function that takes one knows that the shapes
+    match (and, unless built with ``finite=False``, that every entry is finite).
     """
-    if type(biases) not in _SEQUENCES or type(jacobians) not in _SEQUENCES:
-        return None
-    if len(biases) != len(jacobians) or len(biases) < 2:
-        return None
-    for b, j in zip(biases, jacobians, strict=True):
-        if not (
-            type(b) is np.ndarray and type(j) is np.ndarray and b.dtype is _F64 and j.dtype is _F64
-        ):
-            return None
-        if b.ndim != 1 or j.shape != (6, b.shape[0]):
-            return None
-    return biases, jacobians
+
+    biases: list[FloatArray]
+    jacobians: list[FloatArray]
+
+    @property
+    def sizes(self) -> tuple[int, ...]:
+        """The joint counts ``(n_1, …, n_N)``."""
+        return tuple([b.shape[-1] for b in self.biases])
+
+    def named(self) -> list[tuple[str, FloatArray]]:
+        """``[("biases[0]", B_0), ("jacobians[0]", J_0), …]``, for error messages."""
+        out = [(f"biases[{k}]", b) for k, b in enumerate(self.biases)]
+        return out + [(f"jacobians[{k}]", j) for k, j in enumerate(self.jacobians)]
+
+
+def too_large(what: str, named: Sequence[tuple[str, FloatArray]]) -> NonFiniteError:
+    """The error for finite inputs whose products overflow, naming the largest input."""
+    peaks = [(float(np.abs(a).max()) if a.size else 0.0, name) for name, a in named]
+    peak, name = max(peaks, key=lambda item: item[0])
+    return NonFiniteError(
+        f"the inputs are too large: {what} overflows; {name} reaches {peak:.3g} "
+        "(rescale the units or check that argument)"
+    )
 
 
 def arm_arrays(
-    biases: Any,
-    jacobians: Any,
+    biases: PerArm,
+    jacobians: PerArm,
     *,
     arms: int | None = None,
     batch: bool = True,
     finite: bool = True,
-) -> tuple[list[FloatArray], list[FloatArray]]:
+) -> ArmArrays:
     """Validated ``B_k`` ``(..., n_k)`` and ``J_k`` ``(..., 6, n_k)``, one per arm.
 
     With ``batch=False`` there may be no leading dimensions. With ``finite=False`` only
@@ -111,11 +135,11 @@ def arm_arrays(
             )
         bs.append(b)
         js.append(j)
-    return bs, js
+    return ArmArrays(bs, js)
 
 
 def arm_weights(
-    weights: Any, sizes: Sequence[int], *, batch: bool = True
+    weights: WeightsArg, sizes: Sequence[int], *, batch: bool = True
 ) -> list[FloatArray] | None:
     """One SPD weight per arm (a positive scalar means ``s·I``), or None.
 

@@ -74,6 +74,10 @@ class FrictionCone:
         return np.vstack([faces, n]), lower, upper
 
 
+FrictionArg = Sequence[FrictionCone | None] | None
+"""Per arm a :class:`FrictionCone` or None; None for no friction constraint at all."""
+
+
 def torque_limit(value: Any, n: int, k: int) -> FloatArray | None:
     """Arm k's symmetric torque limit ``(n,)`` [N m], from an array, a scalar or an ArmModel.
 

@@ -13,8 +13,8 @@ torque limit, N or N m for an internal bound, N for a friction row).
 
 from __future__ import annotations
 
-import math
-from typing import Any, NamedTuple
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -26,22 +26,33 @@ from tandem.load.limits import NO_BOUND
 __all__ = ["DistributionProblem", "infeasible", "violations"]
 
 
-class DistributionProblem(NamedTuple):
+@dataclass(kw_only=True, eq=False, slots=True)
+class DistributionProblem:
     """The QP :func:`~tandem.load.distribute` solves, in the internal coordinates ``y``.
 
+    Built by :func:`~tandem.load.build_distribution` (which validates every input),
+    solved by :func:`~tandem.load.solve_distribution`. Constructed by keyword only.
+
     Attributes:
-        hessian: ``H`` ``(m, m)``, ``m = 6(N−1)``.
-        gradient: ``g`` ``(m,)``.
+        hessian: ``H = GᵀQG`` ``(m, m)``, ``m = 6(N−1)``.
+        gradient: ``g = −GᵀQc`` ``(m,)``.
         constraints: ``A`` ``(rows, m)``.
         lower, upper: ``(rows,)``; magnitudes of 1e30 mean "no bound".
-        wrench: ``F_o`` ``(6,)`` [N, N m].
+        wrench: ``F_o`` ``(6,)`` [N, N m] (the problem's own copy).
         pseudo_inverse: ``W⁺`` ``(6N, 6)``; :attr:`particular` is ``W⁺ F_o``.
         basis: ``Z`` ``(6N, m)``, the star basis of null(W).
         energy_offset: ``Σ_k c_kᵀ Q_k c_k`` [N² m²], the energy at ``y = 0``.
+        torques_at_zero: ``c`` ``(Σ n_k,)`` [N m], the stacked torques at ``y = 0``
+            (eq 32, 33 with ``F = W⁺F_o``).
+        torque_map: ``G`` ``(Σ n_k, m)``, so that ``τ = c − G y``.
+        torque_weight: the block-diagonal ``Q`` ``(Σ n_k, Σ n_k)``, or None for ``Q = I``.
+        sizes: the joint counts ``(n_1, …, n_N)``.
         segments: the row blocks in order, ``(kind, arm, count)``, kind ``"torque"``,
             ``"internal"`` or ``"friction"``; :attr:`labels` names every row.
         internal_components: for the ``"internal"`` rows, the flat index ``6 k + i`` of
             the bounded component i of arm k.
+        even_share: True when ``W = [I6 I6]`` for two arms with ``Q = I`` (then
+            ``W⁺F_o = [F_o/2; F_o/2]`` and the two-arm kernel finishes the solution).
     """
 
     hessian: FloatArray
@@ -53,8 +64,13 @@ class DistributionProblem(NamedTuple):
     pseudo_inverse: FloatArray
     basis: FloatArray
     energy_offset: float
+    torques_at_zero: FloatArray
+    torque_map: FloatArray
+    torque_weight: FloatArray | None = None
+    sizes: tuple[int, ...]
     segments: tuple[tuple[str, int, int], ...]
     internal_components: tuple[int, ...] = ()
+    even_share: bool = False
 
     @property
     def particular(self) -> FloatArray:
@@ -101,12 +117,8 @@ class DistributionProblem(NamedTuple):
         return qpsolvers.Problem(self.hessian, self.gradient, g_mat, h)
 
 
-def violations(problem: DistributionProblem) -> list[tuple[str, float]]:
-    """The rows that cannot all hold, ``(label, violation)``, largest first.
-
-    The violations are those of the distribution that minimises their sum (an L1
-    elastic LP), each in its row's unit. Empty when the constraints are feasible.
-    """
+def _elastic(problem: DistributionProblem) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """``(y, slack, size)`` of the L1 elastic LP: every row may break by its slack."""
     from scipy.optimize import linprog
 
     a = problem.constraints
@@ -126,26 +138,65 @@ def violations(problem: DistributionProblem) -> list[tuple[str, float]]:
     bounds = [(None, None)] * m + [(0.0, None)] * (2 * rows)
     res = linprog(cost, A_ub=a_ub, b_ub=b_ub, bounds=bounds, method="highs")
     if res.status != 0:  # pragma: no cover (the elastic LP is always feasible and bounded)
-        return [("unknown", math.nan)]
+        raise InfeasibleDistribution(
+            f"the elastic LP that locates the violated limits failed ({res.message}); "
+            "the problem is too badly scaled to diagnose",
+            problem=problem,
+            violated=problem.labels[0] if problem.labels else None,
+        )
     slack = res.x[m : m + rows] + res.x[m + rows :]
     size = np.maximum(
         np.where(has_low, np.abs(problem.lower), 0.0),
         np.where(has_high, np.abs(problem.upper), 0.0),
     )
+    return res.x[:m], slack, size
+
+
+def violations(problem: DistributionProblem) -> list[tuple[str, float]]:
+    """The rows that cannot all hold, ``(label, violation)``, largest first.
+
+    The violations are those of the distribution that minimises their sum (an L1
+    elastic LP), each in its row's unit. Empty when the constraints are feasible.
+    """
+    if problem.constraints.shape[0] == 0:
+        return []
+    _, slack, size = _elastic(problem)
     bad = np.flatnonzero(slack > 1e-7 * (1.0 + size))
     labels = problem.labels
     order = bad[np.argsort(-slack[bad], kind="stable")]
     return [(labels[i], float(slack[i])) for i in order]
 
 
+def tightest(problem: DistributionProblem) -> tuple[str, float]:
+    """The row with the least margin at the elastic LP's point, ``(label, margin)``."""
+    y, _, size = _elastic(problem)
+    ay = problem.constraints @ y
+    with np.errstate(invalid="ignore"):  # ±1e30 bounds give huge, finite margins
+        margin = np.minimum(ay - problem.lower, problem.upper - ay) / (1.0 + size)
+    i = int(np.argmin(margin))
+    return problem.labels[i], float(min(ay[i] - problem.lower[i], problem.upper[i] - ay[i]))
+
+
 def infeasible(
     problem: DistributionProblem, found: list[tuple[str, float]] | None = None
 ) -> InfeasibleDistribution:
-    """The :class:`InfeasibleDistribution` for ``problem``, naming the violated limits."""
+    """The :class:`InfeasibleDistribution` for ``problem``, naming the violated limits.
+
+    When the elastic LP finds every limit met (to 1e-7 of its size) although a solver
+    declared the problem infeasible, the limits leave no room: the error then names the
+    row with the least margin.
+    """
     if found is None:
         found = violations(problem)
     if not found:
-        found = [("unknown", math.nan)]
+        label, margin = tightest(problem)
+        return InfeasibleDistribution(
+            "no solver found a distribution, and the constraints hold only at their "
+            f"boundary: {label} is met with a margin of {margin:.3g} (torque limits in N m, "
+            "internal bounds in N or N m, friction rows in N); relax it",
+            problem=problem,
+            violated=label,
+        )
     listed = "; ".join(f"{label} by {amount:.3g}" for label, amount in found[:4])
     more = f" (and {len(found) - 4} more)" if len(found) > 4 else ""
     return InfeasibleDistribution(
