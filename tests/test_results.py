@@ -2,12 +2,21 @@
 
 from __future__ import annotations
 
+import ast
+import importlib
 import json
+import os
+import subprocess
+import sys
+import tempfile
 from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
+from tandem import _mpl
 from tandem.errors import ResultsError
 from tandem.results import SUMMARY_FILE, TIMESERIES_FILE, Results, write_atomically
 from tandem.scenario import parse_scenario
@@ -122,3 +131,194 @@ def test_plot_functions_take_an_axes(results: Results) -> None:
         assert draw(results, ax) is ax
         assert draw(results) is not None  # a new figure without an axes
     plt.close("all")
+
+
+# --- labelled arrays ----------------------------------------------------------------------
+
+
+def test_vectors_are_arrays_with_labels(results: Results) -> None:
+    x1 = results.signals["x1"]
+    assert x1.shape == (results.t.shape[0], 1)
+    assert results.labels["x1"] == ("x1_0",)
+    assert results.labels["V"] == ("V",)
+    np.testing.assert_array_equal(results["x1"], x1)
+    np.testing.assert_array_equal(results["x1_0"], x1[:, 0])
+    assert results.vector("x1") is x1
+
+
+def test_from_signals_flattens_only_for_the_csv(tmp_path: Path) -> None:
+    t = np.linspace(0.0, 1.0, 5)
+    q = np.arange(15.0).reshape(5, 3)
+    res = Results.from_signals({"t": t, "V": t**2, "q1": q}, {"passed": True})
+    assert list(res.columns) == ["t", "V", "q1_0", "q1_1", "q1_2"]
+    res.save(tmp_path)
+    header = (tmp_path / TIMESERIES_FILE).read_text().splitlines()[0]
+    assert header == "t,V,q1_0,q1_1,q1_2"
+    back = Results.load(tmp_path)
+    assert list(back.signals) == ["t", "V", "q1"]
+    np.testing.assert_array_equal(back.vector("q1"), q)
+    assert back.passed
+
+
+def test_flat_columns_group_into_vectors() -> None:
+    t = np.zeros(3)
+    res = Results({"t": t, "a_0": t, "a_1": t + 1, "b_1": t, "c": t, "c_0": t, "obj_x": t})
+    assert res.signals["a"].shape == (3, 2)
+    assert {"b_1", "c", "c_0", "obj_x"} <= set(res.signals)  # no b_0, or c itself is taken
+    assert list(res.columns) == ["t", "a_0", "a_1", "b_1", "c", "c_0", "obj_x"]
+
+
+def test_a_signal_that_is_not_over_the_samples_is_refused() -> None:
+    with pytest.raises(ResultsError, match=r"'q1' has shape \(4, 2\)"):
+        Results.from_signals({"t": np.zeros(3), "q1": np.zeros((4, 2))})
+
+
+def test_a_signal_with_three_axes_is_refused() -> None:
+    with pytest.raises(ResultsError, match="q1"):
+        Results.from_signals({"t": np.zeros(3), "q1": np.zeros((3, 2, 2))})
+
+
+def test_signals_that_write_the_same_column_are_refused() -> None:
+    with pytest.raises(ResultsError, match="x_0"):
+        Results.from_signals({"t": np.zeros(2), "x": np.zeros((2, 1)), "x_0": np.zeros(2)})
+
+
+def test_a_signal_that_is_not_numbers_is_refused() -> None:
+    with pytest.raises(ResultsError, match="numbers"):
+        Results.from_signals({"t": np.zeros(2), "V": ["a", "b"]})
+
+
+@pytest.mark.parametrize("name", ["a,b", 'say "hi"', "two\nlines", "tab\there", " V", "V ", ""])
+def test_a_column_name_the_csv_cannot_hold_is_refused(name: str) -> None:
+    with pytest.raises(ResultsError):
+        Results({"t": np.zeros(2), name: np.zeros(2)})
+
+
+def test_a_column_name_that_is_not_a_string_is_refused() -> None:
+    with pytest.raises(ResultsError):
+        Results({"t": np.zeros(2), 3: np.zeros(2)})  # type: ignore[dict-item]
+
+
+_NAMES = st.text(
+    st.characters(blacklist_categories=("Cc", "Cs", "Zl", "Zp"), blacklist_characters=',"'),
+    min_size=1,
+    max_size=12,
+).filter(lambda name: name == name.strip() and name != "t")
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.lists(_NAMES, min_size=1, max_size=6, unique=True), st.integers(1, 4))
+def test_every_name_save_writes_load_reads_back(names: list[str], samples: int) -> None:
+    """Any column name that Results accepts is written and read back exactly."""
+    rng = np.random.default_rng(len(names) * samples)
+    columns = {"t": np.arange(samples, dtype=float)}
+    columns |= {name: rng.standard_normal(samples) for name in names}
+    columns[names[0]][0] = np.nan  # non-finite numbers survive too
+    res = Results(columns)
+    with tempfile.TemporaryDirectory() as folder:
+        back = Results.load(res.save(Path(folder) / "run"))
+    assert list(back.columns) == list(res.columns)
+    for name, column in res.columns.items():
+        np.testing.assert_array_equal(back[name], column)
+
+
+def test_a_run_with_no_samples_round_trips(tmp_path: Path) -> None:
+    back = Results.load(Results({"t": np.zeros(0), "V": np.zeros(0)}).save(tmp_path))
+    assert back.t.shape == (0,) and list(back.columns) == ["t", "V"]
+
+
+def test_a_summary_that_is_not_an_object_is_refused(tmp_path: Path) -> None:
+    Results({"t": np.zeros(2)}).save(tmp_path)
+    (tmp_path / SUMMARY_FILE).write_text("[1, 2]")
+    with pytest.raises(ResultsError, match="JSON object"):
+        Results.load(tmp_path)
+
+
+def test_a_csv_with_a_short_row_is_refused(tmp_path: Path) -> None:
+    Results({"t": np.zeros(2), "V": np.ones(2)}).save(tmp_path)
+    (tmp_path / TIMESERIES_FILE).write_text("t,V\n0,1\n1\n")
+    with pytest.raises(ResultsError):
+        Results.load(tmp_path)
+
+
+# --- results are data, plots take results ---------------------------------------------------
+
+
+def _imports(module: str) -> set[str]:
+    source = Path(importlib.import_module(module).__file__ or "").read_text()
+    found: set[str] = set()
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.ImportFrom) and node.module:
+            found |= {node.module} | {f"{node.module}.{alias.name}" for alias in node.names}
+        elif isinstance(node, ast.Import):
+            found |= {alias.name for alias in node.names}
+    return found
+
+
+def test_results_do_not_import_the_plots() -> None:
+    assert not {m for m in _imports("tandem.results") if "plots" in m}
+    assert "tandem.results" in _imports("tandem.plots")
+    code = (
+        "import sys, tandem.results; "
+        "print('tandem.plots' in sys.modules, 'matplotlib' in sys.modules)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["False", "False"]
+
+
+def test_plot_functions_return_their_axes_or_a_new_one(results: Results) -> None:
+    from matplotlib.axes import Axes
+
+    from tandem import plots
+
+    for draw in (plots.plot_lyapunov, plots.plot_vdot, plots.plot_forces, plots.plot_positions,
+                 plots.plot_position_errors, plots.plot_force_errors):  # fmt: skip
+        ax = draw(results)
+        assert isinstance(ax, Axes) and ax.get_xlabel() == "t [s]"
+    figures = results.plot()
+    assert isinstance(figures, dict) and sorted(figures) == sorted(plots.FIGURES)
+    _mpl.pyplot().close("all")
+
+
+# --- the one backend selection ----------------------------------------------------------------
+
+
+def _backend_in_a_fresh_process(env: dict[str, str], headless: str) -> str:
+    code = f"from tandem import _mpl; print(_mpl.pyplot(headless={headless}).get_backend())"
+    base = {
+        k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY", "MPLBACKEND")
+    }
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True, env=base | env
+    )
+    return out.stdout.strip().lower()
+
+
+def test_no_display_means_agg() -> None:
+    assert _backend_in_a_fresh_process({}, "None") == "agg"
+
+
+def test_headless_asked_means_agg_even_with_a_backend_set() -> None:
+    assert _backend_in_a_fresh_process({"MPLBACKEND": "svg"}, "True") == "agg"
+
+
+def test_a_backend_the_user_set_is_kept() -> None:
+    assert _backend_in_a_fresh_process({"MPLBACKEND": "svg"}, "None") == "svg"
+
+
+def test_an_imported_pyplot_keeps_its_backend() -> None:
+    code = (
+        "import matplotlib; matplotlib.use('svg'); import matplotlib.pyplot; "
+        "from tandem import _mpl; print(_mpl.pyplot(headless=True).get_backend())"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip().lower() == "svg"
+
+
+def test_has_display_reads_the_environment(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(sys, "platform", "linux")
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    assert not _mpl.has_display()
+    monkeypatch.setenv("WAYLAND_DISPLAY", "wayland-0")
+    assert _mpl.has_display()

@@ -1,20 +1,26 @@
 """Figures of a run: V with its predicted bound, the errors, the forces.
 
 Each ``plot_*`` function draws one quantity of a :class:`~tandem.results.Results` on a
-matplotlib axes (a new figure when ``ax`` is None) and returns the axes. matplotlib is
-imported only when a figure is drawn, with the non-interactive Agg backend unless one is
-already chosen. Plots compute no physics: they draw the results' columns.
+matplotlib ``Axes`` (a new figure when ``ax`` is None) and returns that axes. matplotlib
+is imported only when a figure is drawn, through :func:`tandem._mpl.pyplot` (the Agg
+backend where there is no display; always for files). Plots compute no physics: they
+draw the results' signals. The results never import this module at load time: this
+module imports them.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
+from tandem import _mpl
+from tandem.results import Results
+
 if TYPE_CHECKING:
-    from tandem.results import Results
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
 
 __all__ = [
     "FIGURES",
@@ -32,21 +38,12 @@ FIGURES = ("lyapunov", "errors", "forces", "positions")
 """The PNG files :func:`save_figures` writes (``<name>.png``)."""
 
 
-def _pyplot() -> Any:
-    import matplotlib
-
-    if "matplotlib.pyplot" not in __import__("sys").modules:
-        matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
-def _axes(ax: Any) -> Any:
+def _axes(ax: Axes | None) -> Axes:
     if ax is not None:
         return ax
-    _, new = _pyplot().subplots(figsize=(7.0, 3.5), layout="constrained")
-    return new
+    _, new = _mpl.pyplot().subplots(figsize=(7.0, 3.5), layout="constrained")
+    axes: Axes = new
+    return axes
 
 
 def _axis_names(results: Results, count: int) -> list[str]:
@@ -54,7 +51,7 @@ def _axis_names(results: Results, count: int) -> list[str]:
     return axes if len(axes) == count else [str(i) for i in range(count)]
 
 
-def plot_lyapunov(results: Results, ax: Any = None) -> Any:
+def plot_lyapunov(results: Results, ax: Axes | None = None) -> Axes:
     """V(t) of eq 14, the V that eq 20 predicts (``V0 + ∫ V̇_pred``), and the bound V ≤ V0."""
     ax = _axes(ax)
     t = results.t
@@ -78,7 +75,7 @@ def plot_lyapunov(results: Results, ax: Any = None) -> Any:
     return ax
 
 
-def plot_vdot(results: Results, ax: Any = None) -> Any:
+def plot_vdot(results: Results, ax: Axes | None = None) -> Axes:
     """The numeric dV/dt along the run and the V̇ eq 20 predicts."""
     ax = _axes(ax)
     t = results.t
@@ -92,7 +89,7 @@ def plot_vdot(results: Results, ax: Any = None) -> Any:
     return ax
 
 
-def plot_position_errors(results: Results, ax: Any = None) -> Any:
+def plot_position_errors(results: Results, ax: Axes | None = None) -> Axes:
     """|e1| and |e2| of eqs 9, 10 [m] on a log scale."""
     ax = _axes(ax)
     t = results.t
@@ -106,7 +103,7 @@ def plot_position_errors(results: Results, ax: Any = None) -> Any:
     return ax
 
 
-def plot_force_errors(results: Results, ax: Any = None) -> Any:
+def plot_force_errors(results: Results, ax: Axes | None = None) -> Axes:
     """|e_f| = |F_c − F_d| of eq 11 [N] on a log scale."""
     ax = _axes(ax)
     norm = np.linalg.norm(results.vector("ef"), axis=1)
@@ -118,7 +115,7 @@ def plot_force_errors(results: Results, ax: Any = None) -> Any:
     return ax
 
 
-def plot_forces(results: Results, ax: Any = None) -> Any:
+def plot_forces(results: Results, ax: Axes | None = None) -> Axes:
     """The sensor force F_c per task axis and the desired F_d (dashed) [N]."""
     ax = _axes(ax)
     fc = results.vector("Fc")
@@ -139,7 +136,7 @@ def plot_forces(results: Results, ax: Any = None) -> Any:
     return ax
 
 
-def plot_positions(results: Results, ax: Any = None) -> Any:
+def plot_positions(results: Results, ax: Axes | None = None) -> Axes:
     """The end-effector positions per task axis with their targets (dashed) [m]."""
     ax = _axes(ax)
     targets = [
@@ -160,10 +157,12 @@ def plot_positions(results: Results, ax: Any = None) -> Any:
     return ax
 
 
-def figures(results: Results) -> dict[str, Any]:
-    """The figures of :data:`FIGURES`, by name (matplotlib Figure objects)."""
-    plt = _pyplot()
-    out: dict[str, Any] = {}
+def figures(results: Results, *, headless: bool | None = None) -> dict[str, Figure]:
+    """The figures of :data:`FIGURES`, by name (matplotlib Figure objects).
+
+    ``headless`` picks the backend as :func:`tandem._mpl.pyplot` does."""
+    plt = _mpl.pyplot(headless=headless)
+    out: dict[str, Figure] = {}
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(7.5, 6.0), sharex=True, layout="constrained")
     plot_lyapunov(results, top)
     plot_vdot(results, bottom)
@@ -183,10 +182,10 @@ def figures(results: Results) -> dict[str, Any]:
 
 def save_figures(results: Results, directory: str | Path) -> list[Path]:
     """Write the figures as ``<name>.png`` into ``directory``; returns their paths."""
-    plt = _pyplot()
+    plt = _mpl.pyplot(headless=True)
     folder = Path(directory)
     paths = []
-    for name, fig in figures(results).items():
+    for name, fig in figures(results, headless=True).items():
         path = folder / f"{name}.png"
         fig.savefig(path, dpi=110)
         plt.close(fig)

@@ -1,11 +1,14 @@
 """A run's results: the sampled time series, a summary with the certificate, save/load.
 
-A :class:`Results` holds flat named columns (as in ``timeseries.csv``) and a JSON-able
-summary (as in ``summary.json``). It is built by the engine's runner
-(:func:`tandem.sim.run_scenario`) and read back with :meth:`Results.load`. Figures are
-drawn by :mod:`tandem.plots` (:meth:`Results.plot`).
+A :class:`Results` holds one labelled array per signal (``V`` over the samples, ``x1``
+as samples × task dimensions, ...) and a JSON-able summary (as in ``summary.json``).
+The arrays become the flat columns of ``timeseries.csv`` only when written. Results are
+built by the engine's runner (:func:`tandem.sim.run_scenario`) and read back with
+:meth:`Results.load`. They are data: figures are drawn by :mod:`tandem.plots`, which
+:meth:`Results.plot` calls.
 
-Columns (``i`` indexes the task dimensions from 0, ``j`` the joints):
+Signals and their CSV columns (``i`` indexes the task dimensions from 0, ``j`` the
+joints; a vector signal ``x1`` is written as the columns ``x1_0, x1_1, …``):
 
 ========================  ==========================================================
 ``t``                     sample time [s]
@@ -27,20 +30,26 @@ Columns (``i`` indexes the task dimensions from 0, ``j`` the joints):
 
 from __future__ import annotations
 
+import importlib
+import io
 import json
 import math
 import os
+import re
 import shutil
 import tempfile
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from tandem._checks import FloatArray
 from tandem.errors import ResultsError
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 __all__ = ["SUMMARY_FILE", "TIMESERIES_FILE", "Results", "unwritable", "write_atomically"]
 
@@ -120,31 +129,82 @@ def write_atomically(directory: str | Path, writer: Callable[[Path], None]) -> P
     return target
 
 
-@dataclass
 class Results:
-    """The results of one run.
+    """The results of one run: labelled arrays per signal, and a summary.
+
+    Each signal is one array over the samples: ``(T,)`` for a scalar such as ``V``, or
+    ``(T, n)`` for a vector such as ``x1``. Its labels are its CSV column names
+    (``x1_0, x1_1, …``, see the module docstring); the arrays are flattened to columns
+    only when written (:meth:`write`) and stacked back when read (:meth:`load`).
+
+    Build one from flat columns, ``Results(columns, summary)`` (columns ``p_0, p_1, …``
+    with consecutive indices from 0 become the vector ``p``), or from arrays,
+    :meth:`from_signals`.
 
     Attributes:
-        columns: the time series, one 1-D array per column name (see the module docstring).
+        signals: the arrays by signal name, ``"t"`` (the sample times [s]) first.
+        labels: the CSV column names of each signal.
         summary: the verdict and its numbers: at least ``passed``, ``V0``, ``V_final``,
             ``max_Vdot``, ``final_position_error`` [m] and ``final_force_error`` [N], plus
             the certificate's fields, the failures and the scenario's description.
     """
 
-    columns: dict[str, FloatArray]
-    summary: dict[str, Any] = field(default_factory=dict)
+    signals: dict[str, FloatArray]
+    labels: dict[str, tuple[str, ...]]
+    summary: dict[str, Any]
 
-    def __post_init__(self) -> None:
-        self.summary = _json_value(self.summary)
-        self.columns = {name: np.asarray(col, dtype=float) for name, col in self.columns.items()}
-        lengths = {name: np.asarray(col).shape for name, col in self.columns.items()}
-        if "t" not in self.columns:
-            raise ResultsError("results need a time column 't'")
-        bad = {name: shape for name, shape in lengths.items() if shape != lengths["t"]}
-        if bad or len(lengths["t"]) != 1:
-            raise ResultsError(
-                f"every column must be 1-D with the length of 't'; got {bad or lengths}"
-            )
+    def __init__(
+        self, columns: Mapping[str, ArrayLike], summary: Mapping[str, Any] | None = None
+    ) -> None:
+        signals: dict[str, ArrayLike] = {}
+        grouped: set[str] = set()
+        for name in columns:
+            _check_label(name)
+            if name in grouped:
+                continue
+            prefix, index = _split_label(name)
+            if prefix is None or index != 0 or prefix in columns or prefix == "t":
+                signals[name] = columns[name]
+                continue
+            labels: list[str] = []
+            while f"{prefix}_{len(labels)}" in columns:
+                labels.append(f"{prefix}_{len(labels)}")
+            parts = [_column(columns[label], label) for label in labels]
+            if len({part.shape for part in parts}) != 1:
+                raise ResultsError(f"the columns {labels} must have one length, the length of 't'")
+            signals[prefix] = np.stack(parts, axis=1)
+            grouped.update(labels)
+        self._set(signals, summary)
+
+    @classmethod
+    def from_signals(
+        cls, signals: Mapping[str, ArrayLike], summary: Mapping[str, Any] | None = None
+    ) -> Results:
+        """Results from arrays: ``"t"`` (T,) [s] and each signal ``(T,)`` or ``(T, n)``."""
+        results = cls.__new__(cls)
+        results._set(signals, summary)
+        return results
+
+    def _set(self, signals: Mapping[str, ArrayLike], summary: Mapping[str, Any] | None) -> None:
+        if "t" not in signals:
+            raise ResultsError("results need a time signal 't'")
+        arrays = {"t": _column(signals["t"], "t")}
+        for name, value in signals.items():
+            if name != "t":
+                arrays[name] = _signal(value, name, arrays["t"].shape[0])
+        labels = {name: _labels(name, array) for name, array in arrays.items()}
+        flat = [label for names in labels.values() for label in names]
+        repeated = sorted({label for label in flat if flat.count(label) > 1})
+        if repeated:
+            raise ResultsError(f"two signals would write the same CSV columns {repeated}")
+        for label in flat:
+            _check_label(label)
+        self.signals, self.labels = arrays, labels
+        self.summary = _json_value(dict(summary or {}))
+
+    def __repr__(self) -> str:
+        shapes = ", ".join(f"{name}{array.shape}" for name, array in self.signals.items())
+        return f"Results({shapes}; passed={self.passed})"
 
     # --- access --------------------------------------------------------------------------
 
@@ -156,27 +216,42 @@ class Results:
     @property
     def t(self) -> FloatArray:
         """Sample times [s]."""
-        return self.columns["t"]
+        return self.signals["t"]
+
+    @property
+    def columns(self) -> dict[str, FloatArray]:
+        """The flat columns of ``timeseries.csv``, in order (views into the signals)."""
+        out: dict[str, FloatArray] = {}
+        for name, array in self.signals.items():
+            if array.ndim == 1:
+                out[name] = array
+            else:
+                out.update(zip(self.labels[name], array.T, strict=True))
+        return out
 
     def __getitem__(self, name: str) -> FloatArray:
-        """One column, e.g. ``results["V"]``."""
-        try:
-            return self.columns[name]
-        except KeyError:
-            raise KeyError(f"no column {name!r}; the columns are {list(self.columns)}") from None
+        """A signal (``results["V"]``, ``results["x1"]`` (T, n)) or one CSV column
+        (``results["x1_0"]``)."""
+        if name in self.signals:
+            return self.signals[name]
+        prefix, index = _split_label(name)
+        vector = self.signals.get(prefix or "")
+        if vector is not None and vector.ndim == 2 and index < vector.shape[1]:
+            return vector[:, index]
+        raise KeyError(f"no signal or column {name!r}; the signals are {list(self.signals)}")
 
     def has(self, prefix: str) -> bool:
-        """Whether the vector ``prefix`` (e.g. ``"q1"``) has columns."""
-        return f"{prefix}_0" in self.columns
+        """Whether the vector signal ``prefix`` (e.g. ``"q1"``) is there."""
+        return prefix in self.signals and self.signals[prefix].ndim == 2
 
     def vector(self, prefix: str) -> FloatArray:
-        """The columns ``prefix_0, prefix_1, …`` stacked as a (samples, n) array."""
-        cols: list[FloatArray] = []
-        while f"{prefix}_{len(cols)}" in self.columns:
-            cols.append(self.columns[f"{prefix}_{len(cols)}"])
-        if not cols:
-            raise KeyError(f"no columns {prefix}_0, …; the columns are {list(self.columns)}")
-        return np.stack(cols, axis=1)
+        """The vector signal ``prefix`` as a (samples, n) array."""
+        if not self.has(prefix):
+            raise KeyError(
+                f"no vector signal {prefix!r}; the vector signals are "
+                f"{[name for name, array in self.signals.items() if array.ndim == 2]}"
+            )
+        return self.signals[prefix]
 
     # --- files ---------------------------------------------------------------------------
 
@@ -184,11 +259,11 @@ class Results:
         """Write ``timeseries.csv`` and ``summary.json`` into an existing folder (not atomic;
         see :meth:`save`)."""
         folder = Path(directory)
-        names = list(self.columns)
-        table = np.column_stack([self.columns[name] for name in names])
+        columns = self.columns
+        table = np.column_stack(list(columns.values())) if columns else np.zeros((0, 0))
         np.savetxt(
-            folder / TIMESERIES_FILE, table, delimiter=",", header=",".join(names),
-            comments="", fmt="%.17g",
+            folder / TIMESERIES_FILE, table, delimiter=",", header=",".join(columns),
+            comments="", fmt="%.17g", encoding="utf-8",
         )  # fmt: skip
         text = json.dumps(_json_value(self.summary), indent=2, allow_nan=False)
         (folder / SUMMARY_FILE).write_text(text + "\n", encoding="utf-8")
@@ -212,24 +287,85 @@ class Results:
         folder = Path(directory)
         try:
             summary = json.loads((folder / SUMMARY_FILE).read_text(encoding="utf-8"))
-            with (folder / TIMESERIES_FILE).open(encoding="utf-8") as handle:
-                names = handle.readline().strip().split(",")
-                table = np.loadtxt(handle, delimiter=",", ndmin=2)
+            with (folder / TIMESERIES_FILE).open(encoding="utf-8-sig") as handle:
+                names = handle.readline().rstrip("\r\n").split(",")
+                rows = handle.read()
+            table = (
+                np.loadtxt(io.StringIO(rows), delimiter=",", ndmin=2, comments=None)
+                if rows.strip()
+                else np.zeros((0, len(names)))
+            )
         except (OSError, ValueError) as exc:
             raise ResultsError(f"cannot read results from {folder}: {exc}") from exc
         if table.shape[1] != len(names):
             raise ResultsError(
                 f"{folder / TIMESERIES_FILE}: {len(names)} column names, {table.shape[1]} columns"
             )
+        if not isinstance(summary, dict):
+            raise ResultsError(f"{folder / SUMMARY_FILE} must hold a JSON object")
         return cls({name: table[:, k].copy() for k, name in enumerate(names)}, summary)
 
     # --- figures -------------------------------------------------------------------------
 
-    def plot(self, directory: str | Path | None = None) -> list[Path] | Any:
-        """The figures (:mod:`tandem.plots`): written as PNGs into ``directory`` (returns
-        their paths), or, without a folder, returned as matplotlib figures."""
-        from tandem import plots
-
+    def plot(self, directory: str | Path | None = None) -> list[Path] | dict[str, Figure]:
+        """The figures (drawn by :mod:`tandem.plots`, imported here): written as PNGs into
+        ``directory`` (returns their paths), or, without a folder, returned as matplotlib
+        figures by name."""
+        plots = importlib.import_module("tandem.plots")  # data never imports its drawing
         if directory is None:
-            return plots.figures(self)
-        return plots.save_figures(self, directory)
+            figures: dict[str, Figure] = plots.figures(self)
+            return figures
+        paths: list[Path] = plots.save_figures(self, directory)
+        return paths
+
+
+_LABEL = re.compile(r"^(.+)_(0|[1-9][0-9]*)$")
+_FORBIDDEN = re.compile(r'[,"\x00-\x1f\x7f]')
+
+
+def _split_label(name: str) -> tuple[str | None, int]:
+    """``"x1_3"`` → ``("x1", 3)``; a name without an index → ``(None, -1)``."""
+    match = _LABEL.match(name)
+    return (match.group(1), int(match.group(2))) if match else (None, -1)
+
+
+def _labels(name: str, array: FloatArray) -> tuple[str, ...]:
+    if array.ndim == 1:
+        return (name,)
+    return tuple(f"{name}_{k}" for k in range(array.shape[1]))
+
+
+def _check_label(label: str) -> None:
+    """A CSV column name that :meth:`Results.load` reads back as written."""
+    if not isinstance(label, str) or not label or label != label.strip():
+        raise ResultsError(
+            f"signal names must be non-empty strings without surrounding spaces, got {label!r}"
+        )
+    if _FORBIDDEN.search(label):
+        raise ResultsError(
+            f"the column name {label!r} holds a comma, a quote or a control character, "
+            "which timeseries.csv cannot hold"
+        )
+
+
+def _column(value: ArrayLike, name: str) -> FloatArray:
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ResultsError(f"signal {name!r} must be numbers, got {value!r:.80}") from exc
+    if arr.ndim != 1:
+        raise ResultsError(f"the column {name!r} must be 1-D, got shape {arr.shape}")
+    return arr
+
+
+def _signal(value: ArrayLike, name: str, samples: int) -> FloatArray:
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ResultsError(f"signal {name!r} must be numbers, got {value!r:.80}") from exc
+    if arr.ndim not in (1, 2) or arr.shape[0] != samples:
+        raise ResultsError(
+            f"every signal must be (T,) or (T, n) with T = {samples}, the length of 't'; "
+            f"{name!r} has shape {arr.shape}"
+        )
+    return arr
