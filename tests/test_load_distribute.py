@@ -510,3 +510,27 @@ def test_one_failure_channel_a_result_is_always_a_finite_solution(seed, limit, s
     assert np.isfinite(got.wrenches).all() and math.isfinite(got.energy)
     assert all(np.isfinite(t).all() for t in got.torques)
     assert all(np.all(np.abs(t) <= limit + 1e-6 * (1 + limit)) for t in got.torques)
+
+
+@pytest.mark.parametrize(
+    ("where", "scale"),
+    [("biases", 1e300), ("jacobians", 1e150), ("jacobians", 1e300), ("wrench", 1e150)],
+)
+@pytest.mark.parametrize("solver", ["daqp", "quadprog"])
+def test_inputs_at_the_edge_of_the_float_range_name_the_argument(where, scale, solver):
+    # never a NumPy warning, a qpsolvers error, or an InfeasibleDistribution naming
+    # "unknown": the QP's terms would overflow inside the solvers, and the largest input
+    # is named
+    import warnings
+
+    rng = np.random.default_rng(94)
+    bs, js, f_o = _instance(rng, [7, 7])
+    args = {"biases": bs, "jacobians": js, "wrench": [f_o]}
+    args[where] = [a * scale for a in args[where]]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(NonFiniteError, match=rf"{where}(\[\d\])? reaches"):
+            distribute(
+                args["biases"], args["jacobians"], args["wrench"][0],
+                torque_limits=(30.0, 30.0), solver=solver,
+            )  # fmt: skip

@@ -86,3 +86,16 @@ def test_numpy_integer_arm_counts_are_accepted_and_floats_refused():
     for bad in (2.0, 3.0, True):
         with pytest.raises(InputError, match="integer"):
             grasp_matrix(arms=bad)
+
+
+@pytest.mark.parametrize("size", [1e50, 1e150, 1e300])
+def test_offsets_too_large_for_eq29_name_the_argument_without_warnings(size):
+    import warnings
+
+    from tandem.errors import InputError
+    from tandem.load import grasp_matrix
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(InputError, match="offsets are too large"):
+            grasp_matrix(np.array([[size, 0.0, 0.0], [-size, 1.0, 0.0]]))

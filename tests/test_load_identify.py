@@ -98,3 +98,34 @@ def test_bad_inputs():
         identify_load(wrenches, skewed)
     with pytest.raises(UnidentifiableLoadError, match="gravity"):
         identify_load(wrenches, poses, gravity=(0.0, 0.0, 0.0))
+
+
+@pytest.mark.parametrize("scale", [1e300, 1e160, 1e-160, 1e-300])
+def test_readings_at_the_edge_of_the_float_range_scale_exactly(scale):
+    # the fit is linear: readings scaled by s give the mass scaled by s, the same centre
+    # of mass and residuals scaled by s; no square over- or underflows, no NumPy warning
+    import warnings
+
+    rng = np.random.default_rng(40)
+    wrenches, poses = _readings(rng, 2.0, np.array([0.1, -0.05, 0.2]), 5, noise=0.01)
+    unit = identify_load(wrenches, poses)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        est = identify_load(wrenches * scale, poses)
+    assert est.mass == pytest.approx(unit.mass * scale, rel=1e-12)
+    np.testing.assert_allclose(est.com, unit.com, rtol=1e-10, atol=1e-12)
+    for got, want in [
+        (est.residual, unit.residual),
+        (est.force_residual, unit.force_residual),
+        (est.torque_residual, unit.torque_residual),
+    ]:
+        assert np.isfinite(got) and got == pytest.approx(want * scale, rel=1e-8)
+
+
+def test_a_mass_beyond_the_float_range_is_an_input_error():
+    from tandem.errors import InputError
+
+    rng = np.random.default_rng(41)
+    wrenches, poses = _readings(rng, 2.0, np.array([0.1, 0.0, 0.0]), 4)
+    with pytest.raises(InputError, match="floating-point range"):
+        identify_load(wrenches * 1e300, poses, gravity=(0.0, 0.0, -1e-300))

@@ -174,3 +174,37 @@ def test_a_wrench_so_large_the_energy_overflows_is_an_input_error():
         optimal_shares(
             [np.ones(7)] * 3, [rng.normal(size=(6, 7)) for _ in range(3)], np.ones(6) * 1e160
         )
+
+
+@pytest.mark.parametrize("tiny", [(1e-160, 1.0, 1e-160), (1e-160, 1e-160, 1.0), (0.0, 1.0, 1e-160)])
+def test_tiny_inputs_keep_their_exact_shares(tiny):
+    # (biases, Jacobians, wrench) scales whose squares underflow: E is homogeneous in the
+    # torques, so the shares are those of the same instance at unit scale
+    import warnings
+
+    s_b, s_j, s_f = tiny
+    rng = np.random.default_rng(6)
+    bs = [rng.normal(0, 5, 7) for _ in range(3)]
+    js = [rng.normal(0, 0.4, (6, 7)) for _ in range(3)]
+    f_o = rng.normal(0, 20, 6)
+    if s_b == 0.0:
+        want = optimal_shares([0.0 * b for b in bs], js, f_o)
+    else:
+        want = optimal_shares(bs, [j * (s_j / s_f * s_f) for j in js], f_o * (s_f / s_b))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        got = optimal_shares([b * s_b for b in bs], [j * s_j for j in js], f_o * s_f)
+    assert got.sum() == pytest.approx(1.0, abs=1e-12) and (got >= 0).all()
+    np.testing.assert_allclose(got, want, atol=1e-9)
+
+
+def test_huge_inputs_name_the_largest_argument_without_warnings():
+    import warnings
+
+    rng = np.random.default_rng(7)
+    bs = [rng.normal(0, 5, 7) for _ in range(2)]
+    js = [rng.normal(0, 0.4, (6, 7)) for _ in range(2)]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(InputError, match=r"jacobians\[\d\] reaches"):
+            optimal_shares(bs, [j * 1e300 for j in js], rng.normal(0, 20, 6))

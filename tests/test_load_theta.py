@@ -426,3 +426,9 @@ def test_clamp_must_be_a_bool(clamp):
         optimal_theta(bs, js, f_o, np.ones(6), clamp=clamp)
     numpy_false = optimal_theta(bs, js, f_o, clamp=np.False_)
     assert numpy_false == pytest.approx(optimal_theta(bs, js, f_o, clamp=False), rel=1e-12)
+
+
+def test_optimal_split_clamp_must_be_a_bool_too():
+    bs, js, f_o, _ = _instance(35, sizes=(7, 7))
+    with pytest.raises(InputError, match="clamp must be True or False"):
+        optimal_split(bs, js, f_o, clamp="no")

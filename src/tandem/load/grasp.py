@@ -85,8 +85,19 @@ def _build(arms: int, offsets: FloatArray | None) -> Geometry:
     for j in range(arms - 1):
         basis[6 * j : 6 * j + 6, 6 * j : 6 * j + 6] = eye
         basis[last:, 6 * j : 6 * j + 6] = -(inverse[-1] @ blocks[j])
-    pinv = grasp.T @ np.linalg.inv(grasp @ grasp.T)
-    projector = np.eye(6 * arms) - pinv @ grasp
+    with np.errstate(all="ignore"):  # offsets so large that W Wᵀ overflows: refused below
+        try:
+            pinv = grasp.T @ np.linalg.inv(grasp @ grasp.T)
+        except np.linalg.LinAlgError:
+            pinv = np.full((6 * arms, 6), np.nan)
+        projector = np.eye(6 * arms) - pinv @ grasp
+        exact = float(np.abs(grasp @ pinv - eye).max()) < 1e-6  # W W⁺ = I (False for NaN)
+    if not (exact and np.isfinite(projector).all()):
+        peak = float(np.abs(offsets).max()) if offsets is not None else 0.0
+        raise InputError(
+            f"offsets are too large (up to {peak:.3g} m): the grasp matrix W Wᵀ of eq 29 "
+            "cannot be inverted accurately in floating point; give the grasp points in metres"
+        )
     arrays = [blocks, inverse, grasp, basis, pinv, projector]
     if offsets is not None:
         offsets = offsets.copy()

@@ -22,7 +22,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from tandem._checks import FloatArray, as_array, check_finite, pose, vector
-from tandem.errors import ShapeError, UnidentifiableLoadError
+from tandem.errors import InputError, ShapeError, UnidentifiableLoadError
 from tandem.load.grasp import cross_matrix
 
 __all__ = ["LoadEstimate", "identify_load"]
@@ -88,8 +88,8 @@ def identify_load(
             f"poses must have shape ({w.shape[0]}, 4, 4), one per reading, got {t.shape}"
         )
     g = vector(gravity, 3, "gravity")
-    g_norm2 = float(g @ g)
-    if g_norm2 == 0.0:
+    g_peak = float(np.abs(g).max())
+    if g_peak == 0.0:
         raise UnidentifiableLoadError("gravity must not be zero: a static load is then invisible")
     count = w.shape[0]
     if count < 2:
@@ -98,20 +98,29 @@ def identify_load(
             f"got {count}"
         )
     rotations = np.stack([pose(t[j], f"poses[{j}]")[:3, :3] for j in range(count)])
+    # Work in units where the largest reading and the largest gravity component are 1, so
+    # that no square over- or underflows for any finite input: with w = scale · ŵ and
+    # g = g_peak · ĝ, the fits give m = m̂ · scale / g_peak and m p = (m p)^ · scale / g_peak.
+    scale = float(np.abs(w).max()) or 1.0
+    w_unit = w / scale
+    g_unit = g / g_peak
+    g_norm2 = float(g_unit @ g_unit)
 
-    forces = w[:, :3]
-    mass = float((forces @ g).sum() / (count * g_norm2))
-    force_res = forces - mass * g
+    forces = w_unit[:, :3]
+    mass_unit = float((forces @ g_unit).sum() / (count * g_norm2))
+    force_res = forces - mass_unit * g_unit
     # Standard error of m: the force residual along g per reading, over √J readings.
     dof = max(3 * count - 1, 1)
-    sigma_f = math.sqrt(float(np.sum(force_res * force_res)) / dof)
-    if not mass > _SIGNIFICANCE * sigma_f / math.sqrt(count * g_norm2):
+    sigma_unit = math.sqrt(float(np.sum(force_res * force_res)) / dof)
+    to_kg = scale / g_peak
+    if not mass_unit > _SIGNIFICANCE * sigma_unit / math.sqrt(count * g_norm2):
         raise UnidentifiableLoadError(
-            f"the readings show no significant load: mass estimate {mass:.3g} kg with "
-            f"force residual {sigma_f:.3g} N (the forces must point along gravity)"
+            f"the readings show no significant load: mass estimate {mass_unit * to_kg:.3g} kg "
+            f"with force residual {sigma_unit * scale:.3g} N (the forces must point along "
+            "gravity)"
         )
 
-    rows = -cross_matrix(g) @ rotations  # (J, 3, 3): n_j = rows_j @ (m p)
+    rows = -cross_matrix(g_unit) @ rotations  # (J, 3, 3): n_j / g_peak = rows_j @ (m p)
     stacked = rows.reshape(3 * count, 3)
     sv = np.linalg.svd(stacked, compute_uv=False)
     if sv[-1] <= _RANK_TOL * sv[0]:
@@ -120,16 +129,29 @@ def identify_load(
             "direction in the end-effector frame, which leaves the COM component along it "
             "free; add readings at other orientations (tilt the end-effector)"
         )
-    torques = w[:, 3:].reshape(-1)
+    torques = w_unit[:, 3:].reshape(-1)
     moment, *_ = np.linalg.lstsq(stacked, torques, rcond=None)
     torque_res = stacked @ moment - torques
     f2 = float(np.sum(force_res * force_res))
     n2 = float(torque_res @ torque_res)
+    mass = mass_unit * to_kg
+    if not math.isfinite(mass) or mass == 0.0:
+        raise InputError(
+            f"wrenches (up to {scale:.3g}) and gravity (up to {g_peak:.3g} m/s²) give a mass "
+            "outside the floating-point range; rescale the units"
+        )
+    residuals = [math.sqrt(x) * scale for x in ((f2 + n2) / 6, f2 / 3, n2 / 3)]
+    residuals = [x / math.sqrt(count) for x in residuals]
+    if not all(math.isfinite(x) for x in residuals):  # readings within a factor 2 of overflow
+        raise InputError(
+            f"wrenches are too large (entries up to {scale:.3g}): the residuals overflow; "
+            "rescale the units"
+        )
     return LoadEstimate(
         mass=mass,
-        com=np.asarray(moment / mass, dtype=np.float64),
-        residual=math.sqrt((f2 + n2) / (6 * count)),
-        force_residual=math.sqrt(f2 / (3 * count)),
-        torque_residual=math.sqrt(n2 / (3 * count)),
+        com=np.asarray(moment / mass_unit, dtype=np.float64),
+        residual=residuals[0],
+        force_residual=residuals[1],
+        torque_residual=residuals[2],
         readings=count,
     )

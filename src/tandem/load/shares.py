@@ -26,8 +26,15 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from tandem._checks import FloatArray, vector
-from tandem.errors import InputError, SingularityError
-from tandem.load._inputs import arm_arrays, arm_weights, internal_wrenches, vecdot, weighted
+from tandem.errors import SingularityError
+from tandem.load._inputs import (
+    arm_arrays,
+    arm_weights,
+    internal_wrenches,
+    too_large,
+    vecdot,
+    weighted,
+)
 from tandem.load._zero import ZERO_RATIO, annihilated
 from tandem.load.grasp import geometry
 
@@ -108,20 +115,30 @@ def optimal_shares(
     extra = internal_wrenches(internal, geo)
     qs = arm_weights(weights, [b.shape[0] for b in bs], batch=False)
     shifted = geo.shift(f_o)
+    with np.errstate(over="ignore", invalid="ignore"):  # overflow is reported below
+        a_k = [shifted[k] @ js[k] for k in range(arms)]
+        c_k = [bs[k] if extra is None else bs[k] - extra[k] @ js[k] for k in range(arms)]
+    # E is homogeneous in (a, c): when they are small, scale both so that the largest
+    # entry is 1, and no square below underflows (tiny loads and biases keep their exact
+    # shares); terms that overflow are refused below
+    scale = max(float(np.abs(v).max()) if v.size else 0.0 for v in (*a_k, *c_k))
+    unit = 1.0 / scale if 0.0 < scale < 1.0 else 1.0
     alpha = np.empty(arms)
     beta = np.empty(arms)
     gamma = np.empty(arms)
     with np.errstate(over="ignore", invalid="ignore"):  # overflow is reported below
         for k in range(arms):
             q = None if qs is None else qs[k]
-            a = shifted[k] @ js[k]
-            c = bs[k] if extra is None else bs[k] - extra[k] @ js[k]
+            a, c = a_k[k] * unit, c_k[k] * unit
             qa = weighted(q, a)
             alpha[k] = vecdot(a, qa)
             beta[k] = vecdot(qa, c)
             gamma[k] = vecdot(c, weighted(q, c))
     if not (np.isfinite(alpha).all() and np.isfinite(beta).all() and np.isfinite(gamma).all()):
-        raise InputError("the inputs are too large: the energy's terms overflow")
+        named = [(f"biases[{k}]", b) for k, b in enumerate(bs)]
+        named += [(f"jacobians[{k}]", j) for k, j in enumerate(js)] + [("wrench", f_o)]
+        named += [(f"weights[{k}]", q) for k, q in enumerate(qs or [])]
+        raise too_large("the energy's terms", named)
     threshold = ZERO_RATIO * gamma.sum()
     if not alpha.sum() > threshold:
         if annihilated(shifted, js, qs):

@@ -302,6 +302,7 @@ def optimal_split(
 
     The arguments are those of :func:`optimal_theta`.
     """
+    clamp = _flag(clamp, "clamp")
     x = _validate(biases, jacobians, wrench, internal, weights, offsets)
     unclamped = _solve(x)
     theta = np.clip(unclamped, 0.0, 1.0) if clamp else unclamped
