@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import tandem.control as control
 from tandem.control import ArmFeedback, Follower, Leader, Sensor, Team, task_torque
@@ -16,6 +18,7 @@ def test_public_api_is_pinned() -> None:
         [
             "FOLLOWER_GAIN_RULE",
             "ArmFeedback",
+            "Controller",
             "Follower",
             "Leader",
             "Sensor",
@@ -45,7 +48,7 @@ def test_follower_law_is_eq4_with_feedforward() -> None:
     """T2 = J2ᵀ[kf(F_d − F_c) + F_d] + G2."""
     follower = Follower(0.5, [10.0])
     assert follower.force([4.0], [123.0]) == pytest.approx([0.5 * 6.0 + 10.0])
-    assert follower.feedforward == pytest.approx([10.0])
+    assert follower.feedforward() == pytest.approx([10.0])
     assert follower.damping is None  # off by default: it is not in the paper
 
 
@@ -97,7 +100,7 @@ def test_rest_offset_is_eq16_with_length() -> None:
 
 def test_team_follower_target_and_errors() -> None:
     team = Team(Leader(100.0, 20.0, [0.2]), Follower(0.5, [10.0]), Sensor(1000.0, 0.5))
-    assert team.follower_target() == pytest.approx([0.71])
+    assert team.follower_target == pytest.approx([0.71])
     e1, e2, ef = team.errors([0.25], [0.7])
     assert e1 == pytest.approx([0.05])
     assert e2 == pytest.approx([-0.01])
@@ -250,3 +253,143 @@ def test_one_dimensional_targets_and_forces_may_be_scalars() -> None:
     leader, follower = Leader(100.0, 20.0, 0.2), Follower(0.5, 10.0)
     assert leader.target.shape == (1,) and follower.desired_force.shape == (1,)
     assert Sensor(1000.0, 0.5).measure(0.0, 0.6) == pytest.approx([100.0])
+
+
+# --- one controller interface (tandem.control.Controller) --------------------------------
+
+
+def test_leader_and_follower_are_controllers_called_through_the_protocol() -> None:
+    leader, follower = Leader(100.0, 20.0, [0.2, 0.0]), Follower(0.5, [10.0, 1.0])
+    team = Team(leader, follower, Sensor(1000.0, [0.5, 0.0]))
+    assert team.controllers == (leader, follower)
+    fb1 = ArmFeedback.point([0.1, 0.0], [0.3, -0.1], np.eye(2))
+    fb2 = ArmFeedback.point([0.6, 0.01], [0.0, 0.2], np.eye(2))
+    fc = team.sensor.read(fb1, fb2)
+    assert fc == pytest.approx(team.sensor.measure(fb1.position, fb2.position))
+    fd = team.desired_force
+    by_protocol = []
+    for controller, fb in zip(team.controllers, (fb1, fb2), strict=True):
+        assert isinstance(controller, control.Controller)
+        assert controller.dof == 2
+        force = controller.task_force(fb, sensor_force=fc, desired_force=fd)
+        assert controller.torque(fb, sensor_force=fc, desired_force=fd) == pytest.approx(force)
+        by_protocol.append(force)
+    assert leader.feedforward(fd) == pytest.approx(-fd)  # eq 5: −F_d
+    assert follower.feedforward(fd) == pytest.approx(fd)  # eq 6: +F_d
+    torques = team.torques(fb1, fb2)
+    for got, want in zip(torques, by_protocol, strict=True):
+        assert got == pytest.approx(want)
+
+
+def test_a_step_may_give_the_follower_another_desired_force() -> None:
+    """N-arm teams recompute F_d,k at each step from the load distribution."""
+    follower = Follower(0.5, [10.0])
+    fb = ArmFeedback.point([0.0], [0.0], np.eye(1))
+    fc, fd = np.array([4.0]), np.array([6.0])
+    step = follower.task_force(fb, sensor_force=fc, desired_force=fd)
+    assert step == pytest.approx(0.5 * (6.0 - 4.0) + 6.0)
+    assert follower.task_force(fb, fc) == pytest.approx(follower.force([4.0], [0.0]))
+
+
+def test_any_class_with_the_four_members_is_a_controller() -> None:
+    class Hold:
+        dof = 1
+
+        def feedforward(self, desired_force: np.ndarray) -> np.ndarray:
+            return np.zeros(1)
+
+        def task_force(self, feedback: ArmFeedback, *, sensor_force, desired_force):  # type: ignore[no-untyped-def]
+            return -feedback.velocity
+
+        def torque(self, feedback: ArmFeedback, *, sensor_force, desired_force):  # type: ignore[no-untyped-def]
+            return task_torque(feedback, -feedback.velocity, 0.0)
+
+    assert isinstance(Hold(), control.Controller)
+    assert not isinstance(Sensor(1.0, 0.0), control.Controller)
+
+
+def test_controllers_are_immutable_and_keep_no_reference_to_the_inputs() -> None:
+    import dataclasses
+
+    kp = np.diag([100.0, 50.0])
+    leader = Leader(kp, 20.0, [0.2, 0.0])
+    kp[0, 0] = -1.0  # the caller's array stays the caller's
+    assert leader.kp[0, 0] == pytest.approx(100.0)
+    assert kp.flags.writeable
+    with pytest.raises(ValueError):
+        leader.kp[0, 0] = 1.0  # read-only
+    for value, field in ((leader, "kv"), (Follower(0.5, [1.0]), "kf"), (Sensor(1.0, 0.1), "dof")):
+        with pytest.raises(dataclasses.FrozenInstanceError):
+            setattr(value, field, 3)
+    team = Team(Leader(1.0, 1.0, [0.0]), Follower(0.5, [1.0]), Sensor(10.0, 0.1))
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        team.follower_target = np.zeros(1)  # type: ignore[misc]
+    assert not team.follower_target.flags.writeable
+
+
+def test_an_unsized_sensor_adapts_and_a_sized_one_refuses_other_dimensions() -> None:
+    sensor = Sensor(1000.0, 0.3)
+    assert sensor.dof is None
+    assert sensor.stiffness_matrix(2) == pytest.approx(1000.0 * np.eye(2))
+    sized = Sensor(1000.0, [0.3, 0.0])
+    assert sized.dof == 2
+    with pytest.raises(ShapeError, match="2 task dimensions"):
+        sized.stiffness_matrix(3)
+
+
+# --- the gain rules have one home (tandem.control.gains) -----------------------------------
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    c=st.floats(-0.99, 50.0),
+    n=st.integers(1, 4),
+    bump=st.floats(1e-6, 1.0),
+)
+def test_c_times_identity_is_a_scalar_everywhere(c: float, n: int, bump: float) -> None:
+    from tandem.control import gains
+    from tandem.stability import follower_metric
+
+    kf = c * np.eye(n)
+    assert gains.scalar_multiple(kf) == pytest.approx(c)
+    follower = Follower(kf, np.ones(n))
+    assert follower.kf_scalar == pytest.approx(c)
+    masses = np.array([np.eye(n), 2.0 * np.eye(n)])  # a varying D2 is fine for c·I
+    assert follower_metric(kf, masses) == pytest.approx(masses / (1.0 + c))
+    follower.check_mass(None)
+    if n > 1:
+        off = kf.copy()
+        off[0, -1] = bump * max(1.0, abs(c))
+        assert gains.scalar_multiple(off) is None
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 10_000))
+def test_controller_and_stability_agree_on_matrix_kf(seed: int) -> None:
+    """Follower.check_mass and stability.follower_metric are one rule."""
+    from tandem.stability import follower_metric
+
+    rng = np.random.default_rng(seed)
+    kf = np.diag(rng.uniform(-0.9, 3.0, 2)) + rng.uniform(-0.5, 0.5, (2, 2))
+    mass = np.diag(rng.uniform(0.5, 3.0, 2))
+    try:
+        follower = Follower(kf, [1.0, 0.0])
+    except GainError:
+        return  # no mass can make this kf valid (the construction rule)
+    try:
+        follower.check_mass(mass)
+        controller_ok = True
+    except GainError:
+        controller_ok = False
+    try:
+        follower_metric(kf, mass)
+        stability_ok = True
+    except GainError:
+        stability_ok = False
+    assert controller_ok == stability_ok
+
+
+def test_the_old_gain_module_name_still_imports() -> None:
+    from tandem.control import _gains, gains
+
+    assert _gains.follower_gain is gains.follower_gain

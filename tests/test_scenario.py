@@ -124,7 +124,7 @@ def test_the_shipped_scenarios_parse() -> None:
 def test_issue_example_builds_the_right_team() -> None:
     setup = parse_scenario(POINT).build()
     assert setup.team.leader.target == pytest.approx([0.2])
-    assert setup.team.follower_target() == pytest.approx([0.71])
+    assert setup.team.follower_target == pytest.approx([0.71])
     assert setup.leader_state == pytest.approx([0.0, 0.0])
     assert setup.follower_state == pytest.approx([0.5, 0.0])
 
@@ -207,11 +207,12 @@ def test_missing_and_bad_files() -> None:
     assert info.value.key is None
 
 
-def test_mujoco_engine_parses_but_does_not_run() -> None:
-    scenario = parse_scenario(edited(POINT, "", "engine", '"mujoco"'))
-    with pytest.raises(ScenarioError, match="not available yet") as info:
-        run_scenario(scenario)
-    assert info.value.key == "engine"
+def test_a_paper_file_is_not_a_mujoco_scenario() -> None:
+    """engine = "mujoco" reads the mujoco schema (issue 7): the paper's [arms] table and
+    point masses are refused, naming a key."""
+    with pytest.raises(ScenarioError) as info:
+        parse_scenario(edited(POINT, "", "engine", '"mujoco"'))
+    assert info.value.key is not None
 
 
 def test_planar2_initial_positions_are_reached() -> None:

@@ -176,3 +176,80 @@ def task_rows(rows: Sequence[int], name: str = "task_rows") -> tuple[int, ...]:
     if not out or len(set(out)) != len(out) or not all(0 <= r < 6 for r in out):
         raise InputError(f"{name} must be distinct indices in 0..5, got {out}")
     return out
+
+
+# --- trajectories: a state (n,) or a stack of samples (..., n) -------------------------
+# Shared by tandem.stability (V of eq 14, V̇ of eq 20, the certificate) and the
+# controllers (read-only gains).
+
+# Relative size below which a negative energy or power is taken as round-off.
+ROUNDOFF = 1e-12
+
+
+def read_only(arr: FloatArray) -> FloatArray:
+    """A read-only copy of ``arr`` (for values checked once and trusted afterwards)."""
+    out = np.array(arr, dtype=np.float64, copy=True)
+    out.flags.writeable = False
+    return out
+
+
+def task_vectors(value: ArrayLike, name: str) -> FloatArray:
+    """A finite state ``(n,)`` or trajectory ``(..., n)`` of task-space vectors."""
+    arr = as_array(value, name)
+    if arr.ndim == 0:
+        raise ShapeError(
+            f"{name} must be a vector (n,) or a trajectory (T, n); the trailing axis is "
+            f"the task dimension (a 1-D trajectory has shape (T, 1)), got a scalar"
+        )
+    return check_finite(arr, name)
+
+
+def per_sample(value: ArrayLike, batch: tuple[int, ...], name: str) -> FloatArray:
+    """A finite per-sample scalar with the batch shape ``batch``."""
+    arr = check_finite(as_array(value, name), name)
+    if arr.shape != batch:
+        raise ShapeError(f"{name} must have shape {batch} (one value per sample), got {arr.shape}")
+    return arr
+
+
+def same_shape(arr: FloatArray, reference: FloatArray, name: str, reference_name: str) -> None:
+    """Raise :class:`ShapeError` unless ``arr`` has the shape of ``reference``."""
+    if arr.shape != reference.shape:
+        raise ShapeError(
+            f"{name} must have the shape of {reference_name}, {reference.shape}, got {arr.shape}"
+        )
+
+
+def mass_matrices(value: ArrayLike, size: int, batch: tuple[int, ...], name: str) -> FloatArray:
+    """An SPD mass: a positive scalar, ``(n, n)``, or one matrix per sample ``(..., n, n)``."""
+    arr = as_array(value, name)
+    if arr.ndim <= 2:
+        return spd(arr, size, name)
+    if arr.shape != (*batch, size, size):
+        raise ShapeError(
+            f"{name} must be a positive scalar, a ({size}, {size}) matrix or one matrix per "
+            f"sample {(*batch, size, size)}, got shape {arr.shape}"
+        )
+    return spd_stack(arr, size, name)
+
+
+def nonnegative(arr: FloatArray, name: str) -> FloatArray:
+    """Reject entries that are negative beyond round-off (an energy or a dissipated power)."""
+    if arr.size:
+        floor = -ROUNDOFF * max(1.0, float(np.abs(arr).max()))
+        if float(arr.min()) < floor:
+            raise InputError(
+                f"{name} must be ≥ 0 (an energy or a dissipated power), but its smallest entry "
+                f"is {float(arr.min()):.6g}"
+            )
+    return arr
+
+
+def time_grid(value: ArrayLike, name: str = "time") -> FloatArray:
+    """Finite sample times ``(T,)``, strictly increasing, T ≥ 2 [s]."""
+    t = check_finite(as_array(value, name), name)
+    if t.ndim != 1 or t.size < 2:
+        raise ShapeError(f"{name} must have shape (T,) with T ≥ 2, got {t.shape}")
+    if not np.all(np.diff(t) > 0.0):
+        raise InputError(f"{name} must be strictly increasing")
+    return t

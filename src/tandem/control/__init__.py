@@ -1,5 +1,7 @@
 """Leader/follower position-force control (Kim, Jeon, Kim, eqs 3–8).
 
+* :class:`Controller` — the protocol a loop or a team calls on one arm's controller:
+  ``dof``, ``feedforward``, ``task_force`` (task space), ``torque`` (joint space).
 * :class:`Leader` — PD position control with gravity compensation (eq 3) and the
   desired-force feed-forward ``−F_d``.
 * :class:`Follower` — force control on the sensor reading (eq 4) with the feed-forward
@@ -9,11 +11,11 @@
   reduced model, to operational-space forces.
 * :class:`ArmFeedback` — what a controller reads from one arm; :func:`task_torque` is the
   Jacobian-transpose map with null-space damping for redundant arms.
+* :mod:`tandem.control.gains` — the gain rules (eq 14's conditions on k_f), in one place.
 """
 
 from __future__ import annotations
 
-from tandem.control._gains import FOLLOWER_GAIN_RULE
 from tandem.control.feedback import (
     ArmFeedback,
     null_damping_torque,
@@ -22,13 +24,16 @@ from tandem.control.feedback import (
     task_torque,
 )
 from tandem.control.follower import Follower
+from tandem.control.gains import FOLLOWER_GAIN_RULE
 from tandem.control.leader import Leader
+from tandem.control.protocol import Controller
 from tandem.control.sensor import Sensor
 from tandem.control.team import Team
 
 __all__ = [
     "FOLLOWER_GAIN_RULE",
     "ArmFeedback",
+    "Controller",
     "Follower",
     "Leader",
     "Sensor",

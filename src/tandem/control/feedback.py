@@ -16,17 +16,24 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from tandem._checks import FloatArray, matrix, vector
 
+if TYPE_CHECKING:
+    from tandem.robots import ArmDynamics
 
-@dataclass(frozen=True)
+
+@dataclass(frozen=True, slots=True)
 class ArmFeedback:
     """The state of one arm as its controller sees it, at one instant.
+
+    This is the checked type the controllers trust: build it with :meth:`point` or
+    :meth:`from_dynamics`, which check the inputs. An engine that builds it directly from
+    its integrator state (float vectors of consistent sizes) skips those checks.
 
     Attributes:
         position: end-effector position in the task dimensions, world frame [m].
@@ -56,7 +63,7 @@ class ArmFeedback:
 
     @classmethod
     def from_dynamics(
-        cls, dynamics: Any, joint_velocity: ArrayLike, rows: Sequence[int]
+        cls, dynamics: ArmDynamics, joint_velocity: ArrayLike, rows: Sequence[int]
     ) -> ArmFeedback:
         """The feedback of a real arm from its :class:`~tandem.robots.ArmDynamics` at
         ``(q, q̇)``: the task rows ``rows`` (a subset of 0, 1, 2 = x, y, z) of the
@@ -74,9 +81,22 @@ class ArmFeedback:
         )
 
     @classmethod
-    def point(cls, position: ArrayLike, velocity: ArrayLike, mass: ArrayLike) -> ArmFeedback:
-        """The reduced model's arm: a point with operational-space mass D(x) (eq 2), J = I."""
-        x = vector(position, np.size(position), "position")
+    def point(
+        cls,
+        position: ArrayLike,
+        velocity: ArrayLike,
+        mass: ArrayLike | None = None,
+        *,
+        dof: int | None = None,
+    ) -> ArmFeedback:
+        """The reduced model's arm: a point with operational-space mass D(x) (eq 2), J = I,
+        G = 0.
+
+        ``mass`` [kg] is ``(m, m)``; ``None`` gives the unit mass, for evaluating a law
+        (eqs 3, 4 never read the mass). ``dof`` is the expected task dimension m
+        (inferred from ``position`` when ``None``).
+        """
+        x = vector(position, np.size(position) if dof is None else dof, "position")
         m = x.shape[0]
         v = vector(velocity, m, "velocity")
         return cls(
@@ -84,7 +104,7 @@ class ArmFeedback:
             velocity=v,
             jacobian=np.eye(m),
             gravity=np.zeros(m),
-            mass=matrix(mass, m, m, "mass"),
+            mass=np.eye(m) if mass is None else matrix(mass, m, m, "mass"),
             joint_velocity=v,
         )
 

@@ -2,43 +2,55 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from tandem._checks import FloatArray
+from tandem._checks import FloatArray, read_only, vector
 from tandem.control.feedback import ArmFeedback
 from tandem.control.follower import Follower
 from tandem.control.leader import Leader
+from tandem.control.protocol import Controller
 from tandem.control.sensor import Sensor
 from tandem.errors import ShapeError
 
 
 @dataclass(frozen=True)
-class Team:
-    """The two-arm controller of the paper: the leader (eq 3), the follower (eq 4), and
-    the sensor that measures ``F_c`` between them.
-
-    The desired internal force ``F_d`` is the follower's; the leader applies it as the
-    feed-forward ``−F_d``.
-    """
+class _TeamRecord:
+    """The team's parts and its follower target (built only by :class:`Team`)."""
 
     leader: Leader
     follower: Follower
     sensor: Sensor
-    _follower_target: FloatArray = field(init=False, repr=False, compare=False)
+    follower_target: FloatArray
 
-    def __post_init__(self) -> None:
-        if self.leader.dof != self.follower.dof:
+
+class Team(_TeamRecord):
+    """The two-arm controller of the paper: the leader (eq 3), the follower (eq 4), and
+    the sensor that measures ``F_c`` between them.
+
+    The desired internal force ``F_d`` is the follower's; the leader applies it as the
+    feed-forward ``−F_d``. The team calls its two controllers only through the
+    :class:`~tandem.control.Controller` protocol (:attr:`controllers`). It is checked
+    when built and immutable; ``follower_target`` is ``x2d = x1d + L + k_s⁻¹ F_d`` [m],
+    where the follower rests (eq 16 with L).
+    """
+
+    def __init__(self, leader: Leader, follower: Follower, sensor: Sensor) -> None:
+        if leader.dof != follower.dof:
             raise ShapeError(
-                f"the leader has {self.leader.dof} task dimensions (target), the follower "
-                f"{self.follower.dof} (desired_force)"
+                f"the leader has {leader.dof} task dimensions (target), the follower "
+                f"{follower.dof} (desired_force)"
             )
-        self.sensor.length_vector(self.dof)  # raises if the sensor's dimension disagrees
-        target = self.leader.target + self.sensor.rest_offset(self.desired_force)
-        target.flags.writeable = False
-        object.__setattr__(self, "_follower_target", target)
+        sensor.length_vector(leader.dof)  # raises if the sensor's dimension disagrees
+        target = leader.target + sensor.rest_offset(follower.desired_force)
+        super().__init__(leader, follower, sensor, read_only(target))
+
+    @property
+    def controllers(self) -> tuple[Controller[ArmFeedback], ...]:
+        """The arms' controllers in arm order (leader first), as the protocol sees them."""
+        return (self.leader, self.follower)
 
     @property
     def dof(self) -> int:
@@ -55,19 +67,13 @@ class Team:
         """``k_s`` [N/m] as a matrix."""
         return self.sensor.stiffness_matrix(self.dof)
 
-    def follower_target(self) -> FloatArray:
-        """``x2d = x1d + L + k_s⁻¹ F_d`` [m]: where the follower rests (eq 16 with L)."""
-        return self._follower_target
-
     def errors(
         self, leader_position: ArrayLike, follower_position: ArrayLike
     ) -> tuple[FloatArray, FloatArray, FloatArray]:
         """``(e1, e2, e_f)`` of eqs 9–11 [m, m, N]."""
-        x1 = np.asarray(leader_position, dtype=float)
-        x2 = np.asarray(follower_position, dtype=float)
-        e1 = x1 - self.leader.target
-        e2 = x2 - self.follower_target()
-        ef = self.sensor.measure(x1, x2) - self.desired_force
+        ef = self.sensor.measure(leader_position, follower_position) - self.desired_force
+        e1 = np.asarray(leader_position, dtype=float) - self.leader.target
+        e2 = np.asarray(follower_position, dtype=float) - self.follower_target
         return e1, e2, ef
 
     def torques(
@@ -79,13 +85,15 @@ class Team:
         reading at the current positions (a delayed reading can be passed instead).
         """
         fc = (
-            self.sensor.measure(leader.position, follower.position)
+            self.sensor.read(leader, follower)
             if sensor_force is None
-            else sensor_force
+            else vector(sensor_force, self.dof, "sensor_force")
         )
+        fd = self.desired_force
+        # the calls of the Controller protocol: each law reads what it needs
         return (
-            self.leader.torque(leader, self.desired_force),
-            self.follower.torque(follower, fc),
+            self.leader.torque(leader, sensor_force=fc, desired_force=fd),
+            self.follower.torque(follower, sensor_force=fc, desired_force=fd),
         )
 
     def forces(
@@ -97,12 +105,6 @@ class Team:
         sensor_force: ArrayLike | None = None,
     ) -> tuple[FloatArray, FloatArray]:
         """Operational-space forces ``(f1, f2)`` [N] of the reduced model (eqs 3, 4, G = 0)."""
-        fc = (
-            self.sensor.measure(leader_position, follower_position)
-            if sensor_force is None
-            else sensor_force
-        )
-        return (
-            self.leader.force(leader_position, leader_velocity, self.desired_force),
-            self.follower.force(fc, follower_velocity),
-        )
+        leader = ArmFeedback.point(leader_position, leader_velocity, dof=self.dof)
+        follower = ArmFeedback.point(follower_position, follower_velocity, dof=self.dof)
+        return self.torques(leader, follower, sensor_force)

@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from tandem._checks import FloatArray
-from tandem.control import Team
+from tandem.control import Team, gains
 from tandem.errors import InputError
 from tandem.stability import (
     damping_power,
@@ -22,12 +22,9 @@ from tandem.stability import (
 
 
 def proven(team: Team) -> bool:
-    """Whether eq 14 is a Lyapunov function for this team (``k_f > −1``)."""
-    c = team.follower.kf_scalar
-    if c is not None:
-        return c > -1.0
-    weight = np.eye(team.dof) + team.follower.kf
-    return bool(np.all(np.linalg.eigvals(weight).real > 0.0))
+    """Whether eq 14 can be a Lyapunov function for this team's ``k_f``
+    (:func:`tandem.control.gains.kf_in_proof`; the mass is checked with V)."""
+    return gains.kf_in_proof(team.follower.kf)
 
 
 def lyapunov_values(team: Team, log: dict[str, FloatArray]) -> FloatArray:

@@ -115,7 +115,7 @@ class _Loop:
 
     def sensor_force(self, leader: ArmFeedback, follower: ArmFeedback) -> FloatArray:
         # the states come from the integrator: no need to re-check them at every step
-        return self.team.sensor.force(leader.position, follower.position)
+        return self.team.sensor.read(leader, follower)
 
     def derivative(
         self, state: FloatArray, commands: tuple[FloatArray, FloatArray] | None

@@ -70,7 +70,7 @@ def run_setup(setup: Setup) -> Results:
 def _errors(team: Team, trajectory: Trajectory) -> tuple[FloatArray, FloatArray, FloatArray]:
     """e1, e2 (from the eq 16 target), e_f along the run (eqs 9–11)."""
     e1 = trajectory.x1 - team.leader.target
-    e2 = trajectory.x2 - team.follower_target()
+    e2 = trajectory.x2 - team.follower_target
     ef = trajectory.fc - team.desired_force
     return e1, e2, ef
 
@@ -135,7 +135,7 @@ def _summary(
         },
         "axes": list(setup.axes),
         "leader_target": team.leader.target,
-        "follower_target": team.follower_target(),
+        "follower_target": team.follower_target,
         "desired_force": team.desired_force,
         "diverged": trajectory.diverged,
         "t_end": float(trajectory.t[-1]),

@@ -23,17 +23,19 @@ from tandem.stability.certificate import Certificate, certify
 from tandem.stability.limits import LinearLoop, margins, plot_limits
 from tandem.stability.lyapunov import (
     LyapunovTerms,
-    damping_power,
-    follower_damping_power,
     follower_metric,
     follower_target,
     force_error,
     kinetic_energy,
     lyapunov,
     lyapunov_terms,
+    point_lyapunov,
+)
+from tandem.stability.vdot import (
+    damping_power,
+    follower_damping_power,
     null_space_damping_power,
     numeric_vdot,
-    point_lyapunov,
     predicted_vdot,
 )
 

@@ -15,9 +15,9 @@ from dataclasses import asdict, dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from tandem._checks import FloatArray, as_array, check_finite, positive
+from tandem._checks import FloatArray, as_array, check_finite, per_sample, positive, time_grid
 from tandem.errors import InputError, ShapeError
-from tandem.stability.lyapunov import _time, numeric_vdot
+from tandem.stability.vdot import numeric_vdot
 
 __all__ = ["Certificate", "certify"]
 
@@ -170,15 +170,6 @@ def _errors(value: ArrayLike, samples: int, name: str) -> FloatArray:
     return arr
 
 
-def _samples(value: ArrayLike, samples: int, name: str) -> FloatArray:
-    arr = check_finite(as_array(value, name), name)
-    if arr.shape != (samples,):
-        raise ShapeError(
-            f"{name} must have shape ({samples},) (one value per sample), got {arr.shape}"
-        )
-    return arr
-
-
 def certify(
     time: ArrayLike,
     lyapunov_values: ArrayLike,
@@ -218,10 +209,10 @@ def certify(
     Raises:
         ShapeError, NonFiniteError, InputError: bad shapes, values or tolerances.
     """
-    t = _time(time)
+    t = time_grid(time)
     count = t.shape[0]
-    values = _samples(lyapunov_values, count, "lyapunov_values")
-    predicted = _samples(vdot_predicted, count, "vdot_predicted")
+    values = per_sample(lyapunov_values, (count,), "lyapunov_values")
+    predicted = per_sample(vdot_predicted, (count,), "vdot_predicted")
     err1 = _errors(e1, count, "e1")
     err2 = _errors(e2, count, "e2")
     errf = _errors(ef, count, "ef")
