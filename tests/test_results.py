@@ -322,3 +322,53 @@ def test_has_display_reads_the_environment(monkeypatch: pytest.MonkeyPatch) -> N
     assert not _mpl.has_display()
     monkeypatch.setenv("WAYLAND_DISPLAY", "wayland-0")
     assert _mpl.has_display()
+
+
+# --- figures that tell the story ------------------------------------------------------------
+
+
+def _figure_results(v: np.ndarray, summary: dict[str, object] | None = None) -> Results:
+    t = np.linspace(0.0, 1.0, v.size)
+    one = np.zeros((v.size, 1))
+    return Results.from_signals(
+        {"t": t, "V": v, "V_pred": v - 0.5 * t, "Vdot": np.gradient(v, t), "Vdot_pred": -t,
+         "x1": one, "x2": one + 0.1, "Fc": one, "e1": one, "e2": one, "ef": one},
+        summary or {},
+    )  # fmt: skip
+
+
+def test_v_spanning_decades_is_drawn_on_a_log_scale() -> None:
+    from tandem import plots
+
+    t = np.linspace(0.0, 1.0, 50)
+    log_ax = plots.plot_lyapunov(_figure_results(2.0 * np.exp(-12.0 * t)))
+    assert log_ax.get_yscale() == "log"
+    assert any("where > 0" in text.get_text() for text in log_ax.get_legend().get_texts())
+    assert plots.plot_lyapunov(_figure_results(2.0 - t)).get_yscale() == "linear"
+    _mpl.pyplot().close("all")
+
+
+def test_a_failed_rise_check_marks_the_rise() -> None:
+    from tandem import plots
+
+    t = np.linspace(0.0, 1.0, 50)
+    v = 2.0 - t + 0.3 * np.exp(-((t - 0.6) ** 2) / 0.005)
+    ax = plots.plot_lyapunov(_figure_results(v, {"V_nonincreasing": False}))
+    labels = [text.get_text() for text in ax.get_legend().get_texts()]
+    assert any(label.startswith("V rose") for label in labels)
+    clean = plots.plot_lyapunov(_figure_results(2.0 - t, {"V_nonincreasing": True}))
+    assert not any("rose" in text.get_text() for text in clean.get_legend().get_texts())
+    _mpl.pyplot().close("all")
+
+
+def test_one_dimensional_legends_have_no_index() -> None:
+    from tandem import plots
+
+    res = _figure_results(np.linspace(2.0, 1.0, 20), {"axes": ["0"]})
+    labels = [text.get_text() for text in plots.plot_positions(res).get_legend().get_texts()]
+    assert labels == ["x1", "x2"]
+    styles = {line.get_label(): line.get_linestyle() for line in plots.plot_positions(res).lines}
+    assert styles["x1"] != styles["x2"]  # coinciding curves stay visible
+    forces = [text.get_text() for text in plots.plot_forces(res).get_legend().get_texts()]
+    assert forces == ["F_c", "F_d"]
+    _mpl.pyplot().close("all")

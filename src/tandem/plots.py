@@ -51,27 +51,61 @@ def _axis_names(results: Results, count: int) -> list[str]:
     return axes if len(axes) == count else [str(i) for i in range(count)]
 
 
+def _label(prefix: str, axis: str, count: int) -> str:
+    """``"x1 z"``; a 1-D task's index adds nothing, so ``"x1"`` rather than ``"x1 0"``."""
+    return prefix if count == 1 and axis.isdigit() else f"{prefix} {axis}"
+
+
+def _spans_decades(values: np.ndarray, decades: float = 2.0) -> bool:
+    """Whether the positive finite values span more than ``decades`` powers of ten."""
+    positive = values[np.isfinite(values) & (values > 0.0)]
+    return positive.size > 1 and bool(positive.max() > 10.0**decades * positive.min())
+
+
+def _mark_rise(ax: Axes, t: np.ndarray, v: np.ndarray) -> None:
+    """Shade the largest rise of V above its running minimum (what fails eq 20's V̇ ≤ 0)."""
+    rise = v - np.fmin.accumulate(v)
+    end = int(np.nanargmax(rise))
+    start = int(np.nanargmin(v[: end + 1]))
+    ax.axvspan(t[start], t[end], color="C3", alpha=0.15, lw=0)
+    ax.plot(t[end], v[end], "v", color="C3", ms=8, label=f"V rose {rise[end]:.3g} J")
+
+
 def plot_lyapunov(results: Results, ax: Axes | None = None) -> Axes:
-    """V(t) of eq 14, the V that eq 20 predicts (``V0 + ∫ V̇_pred``), and the bound V ≤ V0."""
+    """V(t) of eq 14, the V that eq 20 predicts (``V0 + ∫ V̇_pred``), and the bound V ≤ V0.
+
+    V is drawn on a log scale when it spans more than two decades (the prediction then
+    only where it is positive), and a failed "V never rises" check shades the largest
+    rise of V."""
     ax = _axes(ax)
-    t = results.t
-    ax.plot(t, results["V"], label="V (eq 14)", lw=1.8)
-    ax.plot(t, results["V_pred"], "--", label="V0 + ∫ V̇ of eq 20", lw=1.2)
-    v0 = results["V"][0]
+    t, v, v_pred = results.t, results["V"], results["V_pred"]
+    log = _spans_decades(v)
+    ax.plot(t, v, label="V (eq 14)", lw=2.0)
+    if log and (v_pred <= 0.0).any():
+        ax.plot(t, np.where(v_pred > 0.0, v_pred, np.nan), "--", lw=1.2,
+                label="V0 + ∫ V̇ of eq 20 (where > 0)")  # fmt: skip
+    else:
+        ax.plot(t, v_pred, "--", label="V0 + ∫ V̇ of eq 20", lw=1.2)
+    v0 = v[0] if v.size else np.nan
     if np.isfinite(v0):
         ax.axhline(v0, color="0.5", ls=":", lw=1.0, label="bound V ≤ V0")
+        if results.summary.get("V_nonincreasing") is False and np.isfinite(v).all():
+            _mark_rise(ax, t, v)
     else:
-        ax.set_xlim(t[0], t[-1])
+        if t.size:
+            ax.set_xlim(t[0], t[-1])
         ax.text(
             0.5, 0.5, "no Lyapunov function:\nk_f is outside the proof (eq 14)",
             transform=ax.transAxes, ha="center", va="center",
         )  # fmt: skip
+    if log:
+        ax.set_yscale("log")
     ax.set_xlabel("t [s]")
-    ax.set_ylabel("V [J]")
+    ax.set_ylabel("V [J]" + (" (log scale)" if log else ""))
     verdict = results.summary.get("passed")
     ax.set_title(f"Lyapunov function: certificate {'passed' if verdict else 'failed'}")
     ax.legend(loc="upper right")
-    ax.grid(True, alpha=0.3)
+    ax.grid(True, which="both" if log else "major", alpha=0.3)
     return ax
 
 
@@ -93,9 +127,12 @@ def plot_position_errors(results: Results, ax: Axes | None = None) -> Axes:
     """|e1| and |e2| of eqs 9, 10 [m] on a log scale."""
     ax = _axes(ax)
     t = results.t
-    for prefix, label in (("e1", "|e1| leader"), ("e2", "|e2| follower (x2d of eq 16)")):
+    for prefix, label, style, width in (
+        ("e1", "|e1| leader", "-", 2.0),
+        ("e2", "|e2| follower (x2d of eq 16)", "--", 1.3),
+    ):  # distinct styles: the two errors often coincide
         norm = np.linalg.norm(results.vector(prefix), axis=1)
-        ax.semilogy(t, np.maximum(norm, 1e-16), label=label)
+        ax.semilogy(t, np.maximum(norm, 1e-16), style, lw=width, label=label)
     ax.set_xlabel("t [s]")
     ax.set_ylabel("position error [m]")
     ax.legend(loc="upper right")
@@ -121,13 +158,17 @@ def plot_forces(results: Results, ax: Axes | None = None) -> Axes:
     fc = results.vector("Fc")
     desired = results.summary.get("desired_force")
     desired = np.full(fc.shape[1], np.nan) if desired is None else np.asarray(desired, dtype=float)
-    for i, name in enumerate(_axis_names(results, fc.shape[1])):
-        (line,) = ax.plot(results.t, fc[:, i], label=f"F_c {name}")
-        ax.axhline(desired[i], color=line.get_color(), ls="--", lw=1.0, label=f"F_d {name}")
+    count = fc.shape[1]
+    names = _axis_names(results, count)
+    for i, name in enumerate(names):
+        (line,) = ax.plot(results.t, fc[:, i], lw=1.8, label=_label("F_c", name, count))
+        ax.axhline(
+            desired[i], color=line.get_color(), ls="--", lw=1.0, label=_label("F_d", name, count)
+        )
     if results.has("Fc_read"):
         read = results.vector("Fc_read")
         for i in range(read.shape[1]):
-            ax.plot(results.t, read[:, i], ":", lw=1.0, label=f"reading {i}")
+            ax.plot(results.t, read[:, i], ":", lw=1.2, label=_label("reading", names[i], count))
     ax.set_xlabel("t [s]")
     ax.set_ylabel("sensor force [N]")
     ax.set_title("Internal force (tension positive)")
@@ -143,15 +184,19 @@ def plot_positions(results: Results, ax: Axes | None = None) -> Axes:
         np.asarray(results.summary.get(key, []), dtype=float)
         for key in ("leader_target", "follower_target")
     ]
-    for arm, prefix in enumerate(("x1", "x2")):
+    for arm, (prefix, style, width) in enumerate((("x1", "-", 2.2), ("x2", "--", 1.4))):
         x = results.vector(prefix)
-        for i, name in enumerate(_axis_names(results, x.shape[1])):
-            (line,) = ax.plot(results.t, x[:, i], label=f"{prefix} {name}")
-            if targets[arm].shape == (x.shape[1],):
-                ax.axhline(targets[arm][i], color=line.get_color(), ls="--", lw=1.0)
+        count = x.shape[1]
+        for i, name in enumerate(_axis_names(results, count)):
+            # one colour per axis, one line style per arm: coinciding curves stay visible
+            color = f"C{i}"
+            label = _label(prefix, name, count)
+            ax.plot(results.t, x[:, i], style, color=color, lw=width, label=label)
+            if targets[arm].shape == (count,):
+                ax.axhline(targets[arm][i], color=color, ls=":", lw=1.0)
     ax.set_xlabel("t [s]")
     ax.set_ylabel("position [m]")
-    ax.set_title("End-effectors (targets dashed)")
+    ax.set_title("End-effectors: leader solid, follower dashed, targets dotted")
     ax.legend(loc="best", fontsize="small")
     ax.grid(True, alpha=0.3)
     return ax
