@@ -821,3 +821,17 @@ def test_finite_inputs_that_overflow_are_an_input_error() -> None:
         arm.opspace(q, np.full(7, 1e155))
     with pytest.raises(InputError, match="overflow"):
         arm.forward_dynamics(q, np.zeros(7), np.full(7, 1e308))
+
+
+def test_the_opspace_algebra_does_not_import_the_model() -> None:
+    import ast
+
+    import tandem.robots.model as model_module
+
+    source = Path(model_module.__file__).with_name("opspace.py").read_text()
+    imported = {
+        node.module
+        for node in ast.walk(ast.parse(source))
+        if isinstance(node, ast.ImportFrom) and node.module
+    }
+    assert not {name for name in imported if name.startswith("tandem.robots")}
