@@ -500,11 +500,57 @@ def test_bad_certificate_inputs_rejected():
 def test_public_api_is_pinned():
     assert stab.__all__ == sorted(stab.__all__)
     assert set(stab.__all__) == {
-        "Certificate", "LinearLoop", "LyapunovTerms", "Premises", "ProofReport", "ProofStep",
-        "certify", "damping_power", "derive", "follower_damping_power", "follower_metric",
+        "CERTIFICATE_BOUNDS", "Certificate", "LinearLoop", "LyapunovTerms", "Premises",
+        "ProofReport", "ProofStep", "certificate_tolerance", "certify", "damping_power", "derive", "follower_damping_power", "follower_metric",
         "follower_target", "force_error", "kinetic_energy", "limits", "lyapunov",
         "lyapunov_terms", "margins", "null_space_damping_power", "numeric_vdot",
         "plot_limits", "point_lyapunov", "predicted_vdot", "prove",
     }  # fmt: skip
     for name in stab.__all__:
         assert getattr(stab, name) is not None
+
+
+# --- certificates that can fail: bounded tolerances (issue 11 item 5) ----------------------
+
+
+def _rising_run():
+    """V rises from 1 J to 2 J: no certificate may pass it."""
+    t = np.linspace(0.0, 1.0, 11)
+    values = 1.0 + t
+    zeros = np.zeros((t.size, 1))
+    return t, values, np.zeros_like(t), zeros, zeros, zeros
+
+
+def test_a_run_whose_v_rose_fails_at_the_loosest_accepted_tolerances():
+    bounds = stab.CERTIFICATE_BOUNDS
+    cert = stab.certify(
+        *_rising_run(),
+        rtol=bounds["rtol"],
+        atol=bounds["atol"],
+        position_tol=bounds["position_tol"],
+        force_tol=bounds["force_tol"],
+        energy_rtol=bounds["energy_rtol"],
+        settle_fraction=bounds["settle_fraction"],
+    )
+    assert not cert.passed and not cert.V_nonincreasing
+
+
+@pytest.mark.parametrize("name", ["rtol", "atol", "position_tol", "force_tol", "energy_rtol"])
+def test_each_certificate_tolerance_is_bounded(name):
+    with pytest.raises(InputError, match=f"{name} must be ≤"):
+        stab.certify(*_rising_run(), **{name: 1e30})
+    bound = stab.CERTIFICATE_BOUNDS[name]
+    assert stab.certificate_tolerance(name, bound) == bound
+    with pytest.raises(InputError, match=f"certificate.{name} must be ≤"):
+        stab.certificate_tolerance(name, 2.0 * bound, prefix="certificate.")
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -1.0, "x"])
+def test_certificate_tolerances_must_be_finite_numbers(bad):
+    with pytest.raises(InputError, match="rtol"):
+        stab.certificate_tolerance("rtol", bad)
+
+
+def test_unknown_certificate_tolerance_lists_the_valid_ones():
+    with pytest.raises(InputError, match="valid: rtol, atol"):
+        stab.certificate_tolerance("tolerance", 1e-6)

@@ -4,7 +4,8 @@
   joint-space kinetic-energy form, for one state or a trajectory.
 - :func:`predicted_vdot` (eq 20 plus extra dissipation) and :func:`numeric_vdot`.
 - :func:`certify` → :class:`Certificate`: V non-increasing, the largest V̇, and
-  convergence of e1, e2, e_f (the LaSalle step the paper leaves out).
+  convergence of e1, e2, e_f (the LaSalle step the paper leaves out); its tolerances are
+  bounded by :data:`CERTIFICATE_BOUNDS` (:func:`certificate_tolerance` checks one).
 - :func:`prove` / :func:`derive` → :class:`ProofReport`: eq 14 → 15 → 20 with sympy,
   for general n and explicit n = 1, 2, 3, under stated :class:`Premises`.
 - :mod:`tandem.stability.limits`: where "always stable" stops holding (kf ≤ −1, a
@@ -19,7 +20,12 @@ from __future__ import annotations
 from typing import TYPE_CHECKING, Any
 
 from tandem.stability import limits
-from tandem.stability.certificate import Certificate, certify
+from tandem.stability.certificate import (
+    CERTIFICATE_BOUNDS,
+    Certificate,
+    certificate_tolerance,
+    certify,
+)
 from tandem.stability.limits import LinearLoop, margins, plot_limits
 from tandem.stability.lyapunov import (
     LyapunovTerms,
@@ -56,12 +62,14 @@ def __getattr__(name: str) -> Any:
 
 
 __all__ = [
+    "CERTIFICATE_BOUNDS",
     "Certificate",
     "LinearLoop",
     "LyapunovTerms",
     "Premises",
     "ProofReport",
     "ProofStep",
+    "certificate_tolerance",
     "certify",
     "damping_power",
     "derive",

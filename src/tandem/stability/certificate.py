@@ -10,7 +10,9 @@ only V̇ ≤ 0); the argument that does, LaSalle's invariance principle, is in t
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass
+from types import MappingProxyType
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -19,7 +21,48 @@ from tandem._checks import FloatArray, as_array, check_finite, per_sample, posit
 from tandem.errors import InputError, ShapeError
 from tandem.stability.vdot import numeric_vdot
 
-__all__ = ["Certificate", "certify"]
+__all__ = ["CERTIFICATE_BOUNDS", "Certificate", "certificate_tolerance", "certify"]
+
+#: The loosest tolerance :func:`certify` (and a scenario's ``[certificate]`` table)
+#: accepts, by name. Looser ones would let a run whose V rose, or whose errors did not
+#: converge, pass: ``rtol`` [-] and ``atol`` [J, and W for the predicted V̇] bound the
+#: rise of V, ``energy_rtol`` [-] the energy left at the end, ``position_tol`` [m] and
+#: ``force_tol`` [N] the final errors. ``settle_fraction`` [-] is a fraction (≤ 1).
+CERTIFICATE_BOUNDS: Mapping[str, float] = MappingProxyType(
+    {
+        "rtol": 1e-2,
+        "atol": 1e-3,
+        "energy_rtol": 0.5,
+        "position_tol": 1.0,
+        "force_tol": 1e3,
+        "settle_fraction": 1.0,
+    }
+)
+_ZERO_ALLOWED = frozenset({"rtol", "atol"})
+
+
+def certificate_tolerance(name: str, value: float, *, prefix: str = "") -> float:
+    """``value`` checked as the certificate tolerance ``name`` (a key of
+    :data:`CERTIFICATE_BOUNDS`): finite, > 0 (≥ 0 for ``rtol``, ``atol``) and at most its
+    bound. ``prefix`` goes before the name in the message (``"certificate."`` for a
+    scenario key).
+
+    Raises:
+        InputError: out of range (ShapeError, NonFiniteError for a non-number).
+    """
+    if name not in CERTIFICATE_BOUNDS:
+        raise InputError(
+            f"unknown certificate tolerance {name!r}; valid: {', '.join(CERTIFICATE_BOUNDS)}"
+        )
+    label = prefix + name
+    checked = positive(value, label, allow_zero=name in _ZERO_ALLOWED)
+    bound = CERTIFICATE_BOUNDS[name]
+    if checked > bound:
+        raise InputError(
+            f"{label} must be ≤ {bound:g}, got {checked:g}: a looser tolerance lets a run "
+            f"whose V rose or whose errors did not converge pass"
+        )
+    return checked
 
 
 @dataclass(frozen=True)
@@ -206,6 +249,9 @@ def certify(
             must stay within their tolerances (at least the last sample), so that an
             oscillation that happens to cross zero at the end does not pass.
 
+        Each tolerance is bounded by :data:`CERTIFICATE_BOUNDS`, so that no choice of
+        tolerances makes a certificate that cannot fail.
+
     Raises:
         ShapeError, NonFiniteError, InputError: bad shapes, values or tolerances.
     """
@@ -216,14 +262,12 @@ def certify(
     err1 = _errors(e1, count, "e1")
     err2 = _errors(e2, count, "e2")
     errf = _errors(ef, count, "ef")
-    rel = positive(rtol, "rtol", allow_zero=True)
-    abs_tol = positive(atol, "atol", allow_zero=True)
-    pos_tol = positive(position_tol, "position_tol")
-    frc_tol = positive(force_tol, "force_tol")
-    energy_rel = positive(energy_rtol, "energy_rtol")
-    fraction = positive(settle_fraction, "settle_fraction")
-    if fraction > 1.0:
-        raise InputError(f"settle_fraction must be in (0, 1], got {fraction}")
+    rel = certificate_tolerance("rtol", rtol)
+    abs_tol = certificate_tolerance("atol", atol)
+    pos_tol = certificate_tolerance("position_tol", position_tol)
+    frc_tol = certificate_tolerance("force_tol", force_tol)
+    energy_rel = certificate_tolerance("energy_rtol", energy_rtol)
+    fraction = certificate_tolerance("settle_fraction", settle_fraction)
 
     rise = values - np.minimum.accumulate(values)
     max_rise = float(rise.max())
