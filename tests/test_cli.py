@@ -87,8 +87,8 @@ def test_mujoco_engine_exits_2_clearly(tmp_path: Path) -> None:
     )
     assert result.exit_code == 2
     lines = result.output.strip().splitlines()
-    assert len(lines) == 1
-    assert "mujoco" in lines[0] and "not available yet" in lines[0]
+    assert len(lines) == 1  # the mujoco schema refuses the paper file's keys, naming one
+    assert lines[0].startswith("error: ")
 
 
 def test_missing_file_and_bad_toml_exit_2(tmp_path: Path) -> None:

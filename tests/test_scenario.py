@@ -118,7 +118,7 @@ def bad_text(name: str) -> tuple[str, str]:
 def test_the_shipped_scenarios_parse() -> None:
     for path in sorted((ROOT / "scenarios").glob("*.toml")):
         scenario = load_scenario(path)
-        assert scenario.engine == "paper"
+        assert scenario.engine in ("paper", "mujoco")
 
 
 def test_issue_example_builds_the_right_team() -> None:

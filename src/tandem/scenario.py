@@ -289,7 +289,7 @@ def parse_scenario(
         parsed = root.model_validate(data)
     except ValidationError as exc:
         raise _from_pydantic(exc, root) from None
-    parsed._source = None if source is None else str(source)  # type: ignore[union-attr]
+    parsed._source = None if source is None else str(source)  # type: ignore[attr-defined]
     if isinstance(parsed, MujocoScenario):
         from tandem.sim.mujoco.setup import check_scenario
 
@@ -313,9 +313,7 @@ def _from_pydantic(exc: ValidationError, root: type[BaseModel]) -> ScenarioError
         where = f"[{_dotted(loc[:-1])}]" if len(loc) > 1 else "the top level"
         hint = difflib.get_close_matches(loc[-1], list(parent.model_fields), n=1)
         mean = f" (did you mean {hint[0]!r}?)" if hint else ""
-        return ScenarioError(
-            f"{key}: unknown key{mean}; the keys of {where} are: {valid}", key=key
-        )
+        return ScenarioError(f"{key}: unknown key{mean}; the keys of {where} are: {valid}", key=key)
     key, expected = _key_of(root, loc)
     if error["type"] == "missing":
         return ScenarioError(f"{key}: missing (a required key)", key=key)

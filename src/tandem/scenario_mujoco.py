@@ -59,7 +59,7 @@ builds the run from it. Every key, with its unit::
 
 from __future__ import annotations
 
-from typing import Annotated, Literal
+from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, PrivateAttr
 
@@ -68,7 +68,7 @@ __all__ = ["MujocoArm", "MujocoScenario"]
 Vector = list[float]
 
 
-def _field(expected: str, default: object = ...) -> object:
+def _field(expected: str, default: Any = ...) -> Any:
     return Field(default, description=expected)
 
 
@@ -161,7 +161,7 @@ class MujocoScenario(_Section):
     path: PathSection
 
     _source: str | None = PrivateAttr(default=None)
-    _setup: object = PrivateAttr(default=None)
+    _setup: Any = PrivateAttr(default=None)
 
     @property
     def source(self) -> str | None:

@@ -23,7 +23,9 @@ __all__ = ["render_frames", "write_video"]
 WIDTH, HEIGHT = 640, 360  # [px]
 
 
-def render_frames(model: object, frames: Sequence[FloatArray], *, camera: str = "overview") -> list[np.ndarray]:
+def render_frames(
+    model: object, frames: Sequence[FloatArray], *, camera: str = "overview"
+) -> list[np.ndarray]:
     """RGB images (H × W × 3, uint8) of the scene at each logged ``qpos``."""
     os.environ.setdefault("MUJOCO_GL", "egl")
     import mujoco
@@ -70,12 +72,16 @@ def write_video(images: Sequence[np.ndarray], folder: Path, fps: float) -> Path:
             "-s", f"{width}x{height}", "-r", f"{fps:g}", "-i", "-",
             "-c:v", "libx264", "-pix_fmt", "yuv420p", "-movflags", "+faststart", str(path),
         ]  # fmt: skip
-        done = subprocess.run(command, input=b"".join(i.tobytes() for i in images), check=False, capture_output=True)
+        done = subprocess.run(
+            command, input=b"".join(i.tobytes() for i in images), check=False, capture_output=True
+        )
         if done.returncode == 0:
             return path
     from PIL import Image
 
     path = folder / "video.gif"
     pictures = [Image.fromarray(i) for i in images]
-    pictures[0].save(path, save_all=True, append_images=pictures[1:], duration=int(1000 / fps), loop=0)
+    pictures[0].save(
+        path, save_all=True, append_images=pictures[1:], duration=int(1000 / fps), loop=0
+    )
     return path

@@ -9,7 +9,8 @@ world-aligned at its origin; the sensor reports what the flange applies to the g
 in the sensor frame, so ``F_k = −blockdiag(R_k, R_k) · reading``. The laws, with the
 desired wrenches ``F_d,k`` of the split as named feed-forwards::
 
-    leader   (eq 3):  τ1 = J1ᵀ [K_p e1 − K_v (ẋ1 − ẋ1d) − F_d,1] + G1,  e1 = [x1d − x1; log(R1d R1ᵀ)]
+    leader   (eq 3):  τ1 = J1ᵀ [K_p e1 − K_v (ẋ1 − ẋ1d) − F_d,1] + G1,
+                      e1 = [x1d − x1; log(R1d R1ᵀ)]
     follower (eq 4):  τ2 = J2ᵀ [k_f (F_2 − F_d,2) − F_d,2] + G2
 
 (the paper's ``k_f (F_d − F_c) + F_d`` with its tension ``F_c = −F_2`` and ``F_d = −F_d,2``).
@@ -139,6 +140,7 @@ class CarryCommand:
     position_error: float  # |x1d − x1| [m]
     force_error: float  # |F_2 − F_d,2| force part [N]
     wrenches: FloatArray  # (2, 6) F_k as the controller read them
+    offsets: FloatArray  # (2, 3) grasp points relative to the estimated COM, world [m]
 
 
 def sensor_wrench(reading: FloatArray, rotation_world: FloatArray) -> FloatArray:
@@ -238,7 +240,9 @@ class CarryController:
         # the COM along gravity at the object origin's height
         origin_leader = self._object_in_leader[:3, 3]
         com_leader += float(origin_leader @ up_leader) * up_leader
-        ident.com_object = self._leader_in_object[:3, :3] @ com_leader + self._leader_in_object[:3, 3]
+        ident.com_object = (
+            self._leader_in_object[:3, :3] @ com_leader + self._leader_in_object[:3, 3]
+        )
         ident.done = True
 
     # --- the laws ------------------------------------------------------------------------
@@ -312,9 +316,10 @@ class CarryController:
                 energy,
                 energy,
                 math.nan,
-                float(np.linalg.norm(errors[0][:3])),
+                _norm3(errors[0][:3]),
                 math.nan,
                 wrenches,
+                np.zeros((2, 3)),
             )
         return self._carry(t, dyns, qds, wrenches)
 
@@ -339,7 +344,9 @@ class CarryController:
         # the deflection its sensor will have under F_d,1 (eq 16's k_s⁻¹ F_d, in 6-D)
         target1 = plan.grasp_pose(0, self._object_target(position))
         target1[:3, 3] -= desired[0, :3] / gains.stiffness
-        target1[:3, :3] = rotation_exp(-desired[0, 3:] / gains.torsional_stiffness) @ target1[:3, :3]
+        target1[:3, :3] = (
+            rotation_exp(-desired[0, 3:] / gains.torsional_stiffness) @ target1[:3, :3]
+        )
         twist1 = np.zeros(6)
         twist1[:3] = velocity  # the path does not rotate the object
         u1, e1 = self._pd(dyns[0], qds[0], target1, twist1)
@@ -360,6 +367,7 @@ class CarryController:
             position_error=_norm3(e1[:3]),
             force_error=_norm3(wrenches[1, :3] - desired[1, :3]),
             wrenches=wrenches,
+            offsets=offsets,
         )
 
     def _object_target(self, position_world: FloatArray) -> FloatArray:

@@ -35,6 +35,7 @@ class CarryLog:
     wrench: list[FloatArray]  # per arm (T, 6): F_k as the controller read it
     desired: list[FloatArray]  # per arm (T, 6): F_d,k
     load: FloatArray  # (T, 6) F̂_o
+    offsets: list[FloatArray]  # per arm (T, 3): r_k, its grasp point from the estimated COM
     theta: FloatArray
     energy: FloatArray
     energy_even: FloatArray
@@ -60,6 +61,7 @@ def _allocate(rows: int, sizes: list[int]) -> dict[str, object]:
         "tau": [np.full((rows, n), np.nan) for n in sizes],
         "wrench": [np.full((rows, 6), np.nan) for _ in sizes],
         "desired": [np.full((rows, 6), np.nan) for _ in sizes],
+        "offsets": [np.full((rows, 3), np.nan) for _ in sizes],
     }
 
 
@@ -86,11 +88,23 @@ def run_loop(
         wall_budget: stop (incomplete) after this many wall-clock seconds.
         frame_every: keep the full ``qpos`` every this many steps for a video (0: none).
     """
-    rows = int(round(duration / control_dt)) + 1
+    rows = round(duration / control_dt) + 1
     arms = len(plant.scene.arms)
     sizes = [int(a.nv) for a in plant.scene.arms]
     buf = _allocate(rows, sizes)
-    scalars = {name: np.full(rows, np.nan) for name in ("t", "theta", "energy", "energy_even", "lyapunov", "position_error", "force_error", "grasp_closed")}
+    scalars = {
+        name: np.full(rows, np.nan)
+        for name in (
+            "t",
+            "theta",
+            "energy",
+            "energy_even",
+            "lyapunov",
+            "position_error",
+            "force_error",
+            "grasp_closed",
+        )
+    }
     load = np.full((rows, 6), np.nan)
     obj = np.full((rows, 3), np.nan)
     internal = np.full((rows, 3), np.nan)
@@ -115,9 +129,12 @@ def run_loop(
             buf["tau"][k][step] = command.torques[k]  # type: ignore[index]
             buf["wrench"][k][step] = command.wrenches[k]  # type: ignore[index]
             buf["desired"][k][step] = command.desired_wrenches[k]  # type: ignore[index]
+            buf["offsets"][k][step] = command.offsets[k]  # type: ignore[index]
         for name in ("theta", "energy", "energy_even", "lyapunov", "position_error", "force_error"):
             scalars[name][step] = getattr(command, name)
-        scalars["grasp_closed"][step] = float(plant.grasp_closed)
+        if command.close_grasp:
+            plant.close_grasp()
+        scalars["grasp_closed"][step] = float(plant.grasp_closed)  # in force for this period
         load[step] = command.load_wrench
         obj[step] = plant.true_object_pose()[:3, 3]
         internal[step] = _internal_force(command.wrenches, command.load_wrench, command.theta)
@@ -133,11 +150,12 @@ def run_loop(
             break
         if step == rows - 1:
             break
-        if command.close_grasp:
-            plant.close_grasp()
         plant.step(command.torques, substeps)
         if plant.unstable():
-            reason = f"diverged at t = {t + control_dt:.4g} s: MuJoCo met a non-finite or huge acceleration (physics step too large for the stiffness?)"
+            reason = (
+                f"diverged at t = {t + control_dt:.4g} s: MuJoCo met a non-finite or huge "
+                "acceleration (a physics step too large for the stiffness?)"
+            )
             step += 1
             break
     used = step + 1
@@ -154,6 +172,7 @@ def run_loop(
         wrench=[cut(a) for a in buf["wrench"]],  # type: ignore[attr-defined]
         desired=[cut(a) for a in buf["desired"]],  # type: ignore[attr-defined]
         load=cut(load),
+        offsets=[cut(a) for a in buf["offsets"]],  # type: ignore[attr-defined]
         theta=cut(scalars["theta"]),
         energy=cut(scalars["energy"]),
         energy_even=cut(scalars["energy_even"]),
@@ -178,7 +197,9 @@ def _internal_force(wrenches: FloatArray, load: FloatArray, theta: float) -> Flo
     return wrenches[0, :3] - theta * load[:3]
 
 
-def _diverged(plant: Plant, states: list[tuple[FloatArray, FloatArray]], wrenches: FloatArray, limit: float) -> str | None:
+def _diverged(
+    plant: Plant, states: list[tuple[FloatArray, FloatArray]], wrenches: FloatArray, limit: float
+) -> str | None:
     for k, (q, qd) in enumerate(states):
         if not (np.isfinite(q).all() and np.isfinite(qd).all()):
             return f"arm {k}'s joint state is not finite"

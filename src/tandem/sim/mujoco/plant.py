@@ -23,19 +23,17 @@ class Plant:
     """One run's physics state over a compiled scene.
 
     Args:
-        scene: the compiled scene.
-        joint_positions: per arm, its initial joint angles [rad].
+        scene: the compiled scene; the run starts from its keyframe ``initial``.
     """
 
-    def __init__(self, scene: Scene, joint_positions: list[FloatArray]) -> None:
+    def __init__(self, scene: Scene) -> None:
         import mujoco
 
         self._mj = mujoco
         self.scene = scene
         self.model = scene.model
         self.data = mujoco.MjData(self.model)
-        for adr, q in zip(scene.qpos_arm, joint_positions, strict=True):
-            self.data.qpos[adr] = q
+        mujoco.mj_resetDataKeyframe(self.model, self.data, self.model.key("initial").id)
         mujoco.mj_forward(self.model, self.data)
         self._ctrl = self.data.ctrl
         self._sensordata = self.data.sensordata

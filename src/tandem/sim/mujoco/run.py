@@ -3,15 +3,18 @@
 ``timeseries.csv`` gets one row per control step: ``t``; per arm ``q{a}_i``, ``qd{a}_i``,
 ``tau{a}_i`` (a = 1 the leader, 2 the follower; ``tau`` is the torque held during that
 control period); ``F{a}_j`` (the wrist wrench ``F_k`` as the controller read it) and
-``Fd{a}_j`` (its desired wrench); ``Fo_j`` (the estimated load ``F̂_o``); ``theta``,
+``Fd{a}_j`` (its desired wrench); ``r{a}_j`` (its grasp point relative to the
+estimated centre of mass, world [m]: eq 29's offsets); ``Fo_j`` (the estimated load
+``F̂_o``); ``theta``,
 ``energy`` and ``energy_even`` (``Σ_k |B_k − J_kᵀ F_k|²`` of eqs 32–33 at θ* and at ½);
 ``V``; ``position_error``, ``force_error``; ``grasp_closed``; and the privileged
 ``obj_x, obj_y, obj_z`` (the object's true centre of mass).
 
 Replaying: load ``scene.xml``, reset to its keyframe ``initial``, and for each row set
-``ctrl`` to the row's ``tau1_*, tau2_*`` (actuators in that order), close the grasps
-(``eq_active`` of ``arm{k}/grasp`` on, ``fixture`` off) on the first row whose
-``grasp_closed`` is 1 after it was 0, and take ``physics_substeps`` steps.
+``ctrl`` to the row's ``tau1_*, tau2_*`` (actuators in that order), set the grasps to
+the row's ``grasp_closed`` (``eq_active`` of ``arm{k}/grasp`` on and of ``fixture`` off
+when it is 1: the state in force during that control period), and take
+``physics_substeps`` steps; the next row's ``q*``, ``qd*`` are the state reached.
 """
 
 from __future__ import annotations
@@ -36,7 +39,15 @@ SETTLE_FRACTION = 0.1  # the last 10 % of the hold after the path is "settled"
 class CarryRun:
     """A finished run: its log, columns, summary, the scene as run, and video frames."""
 
-    def __init__(self, setup: CarrySetup, log: CarryLog, scene_xml: str, frames: list[FloatArray], frame_dt: float, summary: dict[str, Any]) -> None:
+    def __init__(
+        self,
+        setup: CarrySetup,
+        log: CarryLog,
+        scene_xml: str,
+        frames: list[FloatArray],
+        frame_dt: float,
+        summary: dict[str, Any],
+    ) -> None:
         self.setup = setup
         self.log = log
         self.scene_xml = scene_xml
@@ -58,6 +69,8 @@ def carry_columns(log: CarryLog) -> dict[str, FloatArray]:
             columns[f"F{a + 1}_{j}"] = log.wrench[a][:, j]
         for j in range(6):
             columns[f"Fd{a + 1}_{j}"] = log.desired[a][:, j]
+        for j in range(3):
+            columns[f"r{a + 1}_{j}"] = log.offsets[a][:, j]
     for j in range(6):
         columns[f"Fo_{j}"] = log.load[:, j]
     columns.update(
@@ -78,10 +91,10 @@ def carry_columns(log: CarryLog) -> dict[str, FloatArray]:
 def run_carry(scenario: MujocoScenario, *, fps: float = 30.0) -> CarryRun:
     """Build and run a ``mujoco`` scenario (the monitors observe; they never steer)."""
     setup = build_setup(scenario)
-    plant = Plant(setup.scene, list(setup.start_q))
+    plant = Plant(setup.scene)
     controller = setup.controller()
     weight = scenario.object.mass * 9.81
-    frame_every = max(1, int(round(1.0 / (fps * scenario.control_dt)))) if scenario.video else 0
+    frame_every = max(1, round(1.0 / (fps * scenario.control_dt))) if scenario.video else 0
     log = run_loop(
         plant,
         controller,
@@ -92,27 +105,9 @@ def run_carry(scenario: MujocoScenario, *, fps: float = 30.0) -> CarryRun:
         wall_budget=scenario.wall_budget,
         frame_every=frame_every,
     )
-    scene_xml = _scene_xml(setup)
+    scene_xml = setup.scene.xml
     summary = _summary(setup, log, controller.mass_estimate)
     return CarryRun(setup, log, scene_xml, log.frames, frame_every * scenario.control_dt, summary)
-
-
-def _scene_xml(setup: CarrySetup) -> str:
-    """``scene.xml``: the model exactly as run, with the initial state as keyframe ``initial``."""
-    import mujoco
-
-    spec = setup.scene.spec
-    qpos = np.array(setup.scene.model.qpos0, dtype=float)  # type: ignore[attr-defined]
-    for adr, q in zip(setup.scene.qpos_arm, setup.start_q, strict=True):
-        qpos[adr] = q
-    nv = int(setup.scene.model.nv)  # type: ignore[attr-defined]
-    key = spec.key("initial")  # type: ignore[attr-defined]
-    if key is None:
-        key = spec.add_key(name="initial")  # type: ignore[attr-defined]
-    key.time, key.qpos, key.qvel = 0.0, qpos, np.zeros(nv)
-    spec.compile()  # type: ignore[attr-defined]
-    del mujoco
-    return str(spec.to_xml())  # type: ignore[attr-defined]
 
 
 def _finite(value: float) -> float | None:
@@ -124,7 +119,9 @@ def _summary(setup: CarrySetup, log: CarryLog, mass_estimate: float) -> dict[str
     plan = setup.plan
     carry = np.array([p == "carry" for p in log.phase])
     hold = carry & (log.t >= plan.path.end_time)
-    settled = hold & (log.t >= log.t[-1] - SETTLE_FRACTION * max(log.t[-1] - plan.path.end_time, 0.0))
+    settled = hold & (
+        log.t >= log.t[-1] - SETTLE_FRACTION * max(log.t[-1] - plan.path.end_time, 0.0)
+    )
     target = plan.path.waypoints[-1]
     final_error = float(np.linalg.norm(log.true_object_position[-1] - target))
     ratio = log.energy[carry] / log.energy_even[carry] if carry.any() else np.array([math.nan])
@@ -134,7 +131,9 @@ def _summary(setup: CarrySetup, log: CarryLog, mass_estimate: float) -> dict[str
     weight = -s.object.mass * 9.81
     static = settled if settled.any() else hold
     balance = (
-        float(np.mean(log.wrench[0][static, 2] + log.wrench[1][static, 2])) if static.any() else math.nan
+        float(np.mean(log.wrench[0][static, 2] + log.wrench[1][static, 2]))
+        if static.any()
+        else math.nan
     )
     force_error = float(np.max(log.force_error[settled])) if settled.any() else math.nan
     internal = log.true_internal_force[carry] if carry.any() else np.full((1, 3), np.nan)
@@ -151,7 +150,9 @@ def _summary(setup: CarrySetup, log: CarryLog, mass_estimate: float) -> dict[str
     if not force_error < 1.0:
         failures.append(f"force error after settling {force_error:.3g} N ≥ 1 N")
     if not v_ok:
-        failures.append("V rose during the final hold" if v_hold.size > 1 else "no final hold to certify")
+        failures.append(
+            "V rose during the final hold" if v_hold.size > 1 else "no final hold to certify"
+        )
     if not np.nanmax(ratio) <= 1.0 + 1e-9:
         failures.append("the optimal split cost more than the even one at some step")
     wall = log.wall_time

@@ -29,7 +29,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 
@@ -118,7 +118,7 @@ class Scene:
 
     Attributes:
         model: the compiled ``mujoco.MjModel``.
-        spec: the ``mujoco.MjSpec`` it was compiled from (``spec.to_xml()``).
+        xml: the MJCF text the model was compiled from (saved as ``scene.xml``).
         arms: the controllers' arm models, in scene order.
         grasps: one :class:`Grasp` per arm.
         body: the object.
@@ -131,8 +131,8 @@ class Scene:
         physics_dt: the physics time step [s].
     """
 
-    model: object
-    spec: object
+    model: Any  # mujoco.MjModel
+    xml: str
     arms: tuple[ArmModel, ...]
     grasps: tuple[Grasp, ...]
     body: ObjectBody
@@ -211,11 +211,11 @@ def _object_core(body: ObjectBody, grasps: Sequence[Grasp]) -> tuple[float, Floa
     return mass, com, inertia
 
 
-def _add_object(spec: object, body: ObjectBody, grasps: Sequence[Grasp]) -> None:
+def _add_object(spec: Any, body: ObjectBody, grasps: Sequence[Grasp]) -> None:
     import mujoco
 
     mass, com, inertia = _object_core(body, grasps)
-    obj = spec.worldbody.add_body(  # type: ignore[attr-defined]
+    obj = spec.worldbody.add_body(
         name="object", pos=body.position_world, quat=_quat(body.rotation_world)
     )
     obj.add_freejoint(name="object")
@@ -240,10 +240,10 @@ def _add_object(spec: object, body: ObjectBody, grasps: Sequence[Grasp]) -> None
     geom.contype, geom.conaffinity = 0, 0
 
 
-def _add_handle(spec: object, k: int, grasp: Grasp) -> None:
+def _add_handle(spec: Any, k: int, grasp: Grasp) -> None:
     import mujoco
 
-    site = spec.site(f"arm{k}/{EE_SITE}")  # type: ignore[attr-defined]
+    site = spec.site(f"arm{k}/{EE_SITE}")
     c = grasp.compliance
     handle = site.parent.add_body(
         name=f"arm{k}/tandem_handle",
@@ -252,6 +252,10 @@ def _add_handle(spec: object, k: int, grasp: Grasp) -> None:
         mass=HANDLE_MASS,
         inertia=[HANDLE_INERTIA] * 3,
     )
+    # explicit, with its frame set, so that scene.xml writes it (else MuJoCo's XML writer
+    # leaves the inertial out and a reader infers it from the massless geom)
+    handle.explicitinertial = True
+    handle.ipos, handle.iquat = np.zeros(3), np.array([1.0, 0.0, 0.0, 0.0])
     for axis, name in zip(np.eye(3), "xyz", strict=True):
         handle.add_joint(
             name=f"arm{k}/tandem_sensor_{name}",
@@ -274,8 +278,11 @@ def _add_handle(spec: object, k: int, grasp: Grasp) -> None:
     )
     geom.contype, geom.conaffinity = 0, 0
     handle.add_site(name=f"arm{k}/tandem_ft")
-    for kind, sensor_type in (("force", mujoco.mjtSensor.mjSENS_FORCE), ("torque", mujoco.mjtSensor.mjSENS_TORQUE)):
-        spec.add_sensor(  # type: ignore[attr-defined]
+    for kind, sensor_type in (
+        ("force", mujoco.mjtSensor.mjSENS_FORCE),
+        ("torque", mujoco.mjtSensor.mjSENS_TORQUE),
+    ):
+        spec.add_sensor(
             name=f"arm{k}/{kind}",
             type=sensor_type,
             objtype=mujoco.mjtObj.mjOBJ_SITE,
@@ -283,11 +290,20 @@ def _add_handle(spec: object, k: int, grasp: Grasp) -> None:
         )
 
 
-def _weld(spec: object, name: str, body1: str, body2: str, pose12: FloatArray, timeconst: float, active: bool) -> None:
-    """A weld keeping ``body2`` at ``pose12`` (4×4) in ``body1``'s frame (stiff, critically damped)."""
+def _weld(
+    spec: Any,
+    name: str,
+    body1: str,
+    body2: str,
+    pose12: FloatArray,
+    timeconst: float,
+    active: bool,
+) -> None:
+    """A weld keeping ``body2`` at ``pose12`` (4×4) in ``body1``'s frame (stiff, critically
+    damped)."""
     import mujoco
 
-    eq = spec.add_equality(  # type: ignore[attr-defined]
+    eq = spec.add_equality(
         name=name,
         type=mujoco.mjtEq.mjEQ_WELD,
         objtype=mujoco.mjtObj.mjOBJ_BODY,
@@ -301,13 +317,16 @@ def _weld(spec: object, name: str, body1: str, body2: str, pose12: FloatArray, t
     eq.active = active
 
 
-def _decorate(spec: object, body: ObjectBody, arms: Sequence[ArmModel]) -> None:
+def _decorate(spec: Any, body: ObjectBody, arms: Sequence[ArmModel]) -> None:
     """Floor, light and cameras (rendering only)."""
     import mujoco
 
-    world = spec.worldbody  # type: ignore[attr-defined]
+    world = spec.worldbody
     floor = world.add_geom(
-        name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[3.0, 3.0, 0.1], rgba=[0.8, 0.82, 0.85, 1]
+        name="floor",
+        type=mujoco.mjtGeom.mjGEOM_PLANE,
+        size=[3.0, 3.0, 0.1],
+        rgba=[0.8, 0.82, 0.85, 1],
     )
     floor.contype, floor.conaffinity = 0, 0
     bases = np.array([arm.base_world[:3, 3] for arm in arms])
@@ -332,9 +351,14 @@ def build_scene(
     body: ObjectBody,
     *,
     physics_dt: float,
+    initial_q: Sequence[FloatArray] | None = None,
     geometry: bool = True,
 ) -> Scene:
     """Compile the scene (see the module docstring).
+
+    The model is compiled from the scene's own XML text (``Scene.xml``, with the
+    keyframe ``initial`` holding ``initial_q``), so that the saved ``scene.xml`` is
+    exactly the model that runs.
 
     Args:
         arms: the controllers' arm models with their bases placed.
@@ -356,7 +380,9 @@ def build_scene(
     spec.visual.global_.offwidth = 1280
     spec.visual.global_.offheight = 720
     for k, arm in enumerate(arms):
-        spec.attach(mujoco_spec(arm, geometry=geometry), prefix=f"arm{k}/", frame=spec.worldbody.add_frame())
+        spec.attach(
+            mujoco_spec(arm, geometry=geometry), prefix=f"arm{k}/", frame=spec.worldbody.add_frame()
+        )
         for joint in arm.joint_names:
             spec.add_actuator(
                 name=f"arm{k}/{joint}",
@@ -378,13 +404,21 @@ def build_scene(
     world_pose[:3, :3], world_pose[:3, 3] = body.rotation_world, body.position_world
     _weld(spec, "fixture", "world", "object", world_pose, timeconst, True)
     _decorate(spec, body, arms)
-    model = spec.compile()
-    return _index(model, spec, arms, grasps, body, physics_dt)
+    compiled = spec.compile()
+    qpos = np.array(compiled.qpos0, dtype=float)
+    if initial_q is not None:
+        for k, (arm, q) in enumerate(zip(arms, initial_q, strict=True)):
+            for name, value in zip(arm.joint_names, q, strict=True):
+                qpos[compiled.joint(f"arm{k}/{name}").qposadr[0]] = value
+    spec.add_key(name="initial", time=0.0, qpos=qpos, qvel=np.zeros(compiled.nv))
+    xml = str(spec.to_xml())
+    model = mujoco.MjModel.from_xml_string(xml)
+    return _index(model, xml, arms, grasps, body, physics_dt)
 
 
 def _index(
-    model: object,
-    spec: object,
+    model: Any,
+    xml: str,
     arms: Sequence[ArmModel],
     grasps: Sequence[Grasp],
     body: ObjectBody,
@@ -393,21 +427,19 @@ def _index(
     m = model
     qpos, dof, act, sensors, handles, welds = [], [], [], [], [], []
     for k, arm in enumerate(arms):
-        joints = [m.joint(f"arm{k}/{j}") for j in arm.joint_names]  # type: ignore[attr-defined]
+        joints = [m.joint(f"arm{k}/{j}") for j in arm.joint_names]
         qpos.append(np.array([int(j.qposadr[0]) for j in joints]))
         dof.append(np.array([int(j.dofadr[0]) for j in joints]))
-        act.append(np.array([m.actuator(f"arm{k}/{j}").id for j in arm.joint_names]))  # type: ignore[attr-defined]
-        force = m.sensor(f"arm{k}/force")  # type: ignore[attr-defined]
-        torque = m.sensor(f"arm{k}/torque")  # type: ignore[attr-defined]
-        sensors.append(
-            np.r_[np.arange(3) + int(force.adr[0]), np.arange(3) + int(torque.adr[0])]
-        )
-        handles.append(int(m.body(f"arm{k}/tandem_handle").id))  # type: ignore[attr-defined]
-        welds.append(int(m.equality(f"arm{k}/grasp").id))  # type: ignore[attr-defined]
-    free = m.joint("object")  # type: ignore[attr-defined]
+        act.append(np.array([m.actuator(f"arm{k}/{j}").id for j in arm.joint_names]))
+        force = m.sensor(f"arm{k}/force")
+        torque = m.sensor(f"arm{k}/torque")
+        sensors.append(np.r_[np.arange(3) + int(force.adr[0]), np.arange(3) + int(torque.adr[0])])
+        handles.append(int(m.body(f"arm{k}/tandem_handle").id))
+        welds.append(int(m.equality(f"arm{k}/grasp").id))
+    free = m.joint("object")
     return Scene(
         model=model,
-        spec=spec,
+        xml=xml,
         arms=tuple(arms),
         grasps=tuple(grasps),
         body=body,
@@ -416,8 +448,8 @@ def _index(
         actuator_arm=tuple(act),
         sensor_arm=tuple(sensors),
         grasp_eq=tuple(welds),
-        fixture_eq=int(m.equality("fixture").id),  # type: ignore[attr-defined]
-        object_body=int(m.body("object").id),  # type: ignore[attr-defined]
+        fixture_eq=int(m.equality("fixture").id),
+        object_body=int(m.body("object").id),
         qpos_object=int(free.qposadr[0]),
         dof_object=int(free.dofadr[0]),
         handle_body=tuple(handles),

@@ -8,8 +8,8 @@ run); :func:`build_setup` returns the setup, built once per scenario.
 from __future__ import annotations
 
 import math
-from contextlib import contextmanager
 from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -136,8 +136,8 @@ def _check_times(s: MujocoScenario) -> int:
         )
     for i, value in enumerate(p.durations):
         _positive(value, f"path.durations[{i}]")
-    for i, value in enumerate(p.displacements):
-        _vector(value, 3, f"path.displacements[{i}]")
+    for i, displacement in enumerate(p.displacements):
+        _vector(displacement, 3, f"path.displacements[{i}]")
     return substeps
 
 
@@ -148,7 +148,7 @@ def _object(s: MujocoScenario) -> ObjectBody:
         _positive(float(value), f"object.size[{i}]")
     mass = _positive(o.mass, "object.mass")
     if o.inertia is None:
-        inertia = default_inertia(o.shape, size, mass)
+        inertia = default_inertia(o.shape, size.tolist(), mass)
     else:
         inertia = _vector(o.inertia, 3, "object.inertia")
         for i, value in enumerate(inertia):
@@ -176,7 +176,9 @@ def _inside(shape: str, size: FloatArray, point: FloatArray) -> bool:
     if shape == "box":
         return bool(np.all(np.abs(point) <= 0.5 * size + tol))
     radius, length = size
-    return bool(abs(point[0]) <= 0.5 * length + tol and math.hypot(point[1], point[2]) <= radius + tol)
+    return bool(
+        abs(point[0]) <= 0.5 * length + tol and math.hypot(point[1], point[2]) <= radius + tol
+    )
 
 
 def _arm(s: MujocoScenario, k: int) -> ArmModel:
@@ -257,7 +259,10 @@ def _grasps(s: MujocoScenario, arms: list[ArmModel], body: ObjectBody) -> list[G
 
 def _check_arms(s: MujocoScenario) -> None:
     if len(s.arms) != 2:
-        raise _bad("arms", f"the mujoco engine carries with two arms (a leader, a follower), got {len(s.arms)}")
+        raise _bad(
+            "arms",
+            f"the mujoco engine carries with two arms (a leader, a follower), got {len(s.arms)}",
+        )
     bases = [np.asarray(a.base, dtype=float) for a in s.arms]
     if np.allclose(bases[0], bases[1], atol=1e-6):
         raise _bad("arms[1].base", f"must differ from arms[0].base, got {s.arms[1].base}")
@@ -268,7 +273,7 @@ def _plan(s: MujocoScenario, grasps: list[Grasp], body: ObjectBody) -> CarryPlan
     start = np.eye(4)
     start[:3, :3], start[:3, 3] = body.rotation_world, body.position_world
     path = MinJerkPath.through(
-        waypoints_from(body.position_world, p.displacements),
+        waypoints_from(body.position_world.tolist(), p.displacements),
         p.durations,
         start_time=p.close_time + p.identify_time,
     )
@@ -290,9 +295,17 @@ def _gains(s: MujocoScenario) -> CarryGains:
         _positive(getattr(lead, name), f"leader.{name}")
     kf = s.follower.kf
     if not (math.isfinite(kf) and kf > -1.0):
-        raise _bad("follower.kf", f"must be > -1 (eq 14 weighs the follower by (1 + k_f)⁻¹), got {kf}")
+        raise _bad(
+            "follower.kf", f"must be > -1 (eq 14 weighs the follower by (1 + k_f)⁻¹), got {kf}"
+        )
     return CarryGains(
-        lead.kp, lead.kp_rot, lead.kv, lead.kv_rot, kf, s.sensor.stiffness, s.sensor.torsional_stiffness
+        lead.kp,
+        lead.kp_rot,
+        lead.kv,
+        lead.kv_rot,
+        kf,
+        s.sensor.stiffness,
+        s.sensor.torsional_stiffness,
     )
 
 
@@ -331,7 +344,7 @@ def build_setup(s: MujocoScenario) -> CarrySetup:
     plan = _plan(s, grasps, body)
     start_q, grasp_q = _configurations(s, arms, plan)
     with _key("object"):
-        scene = build_scene(arms, grasps, body, physics_dt=s.physics_dt)
+        scene = build_scene(arms, grasps, body, physics_dt=s.physics_dt, initial_q=start_q)
     setup = CarrySetup(s, scene, tuple(start_q), tuple(grasp_q), plan, gains, substeps)
     s._setup = setup
     return setup

@@ -1,0 +1,190 @@
+"""The mujoco engine: two Pandas carry a beam on a physics engine tandem did not write.
+
+One short carry (the beam_carry scenario with a shorter path and hold) runs once for the
+module; the tests check its goals against independent recomputations: a plain-MuJoCo
+replay of the logged torques through the saved scene.xml, the sensor balance against the
+object's weight, θ* and the energies recomputed with Pinocchio and a dense θ scan.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from tandem.cli import app
+from tandem.control.carry import split_pair
+from tandem.errors import ScenarioError
+from tandem.load import split
+from tandem.results import Results
+from tandem.scenario import parse_scenario
+from tandem.sim.mujoco.run import run_carry, save_carry
+
+ROOT = Path(__file__).resolve().parents[1]
+BEAM = (ROOT / "scenarios" / "beam_carry.toml").read_text()
+SHORT = (
+    BEAM.replace("duration = 12.0", "duration = 7.0")
+    .replace("durations = [2.0, 4.0]", "durations = [1.0, 1.5]")
+    .replace("video = true", "video = false")
+)
+runner = CliRunner()
+
+
+@pytest.fixture(scope="module")
+def carried(tmp_path_factory: pytest.TempPathFactory) -> tuple[object, Path]:
+    scenario = parse_scenario(SHORT)
+    run = run_carry(scenario)
+    out = tmp_path_factory.mktemp("carry") / "run"
+    save_carry(run, out, video=False)
+    return run, out
+
+
+def test_short_carry_meets_the_goals(carried: tuple[object, Path]) -> None:
+    run, _ = carried
+    summary = run.summary  # type: ignore[attr-defined]
+    assert summary["passed"], summary["failures"]
+    assert not summary["incomplete"]
+    assert summary["final_object_error"] < 5e-3
+    assert summary["final_force_error"] < 1.0
+    assert summary["mass_error_fraction"] < 0.02
+    assert summary["sensor_balance_error_fraction"] < 0.01
+    assert summary["max_energy_ratio_step"] <= 1.0 + 1e-9
+    assert summary["V_nonincreasing_in_hold"]
+
+
+def test_results_reload_with_the_issue_columns(carried: tuple[object, Path]) -> None:
+    _, out = carried
+    results = Results.load(out)
+    names = set(results.columns)
+    for a in (1, 2):
+        for i in range(7):
+            assert {f"q{a}_{i}", f"qd{a}_{i}", f"tau{a}_{i}"} <= names
+        for j in range(6):
+            assert f"F{a}_{j}" in names
+    assert {"theta", "energy", "energy_even", "obj_x", "obj_y", "obj_z"} <= names
+    summary = json.loads((out / "summary.json").read_text())
+    for key in ("realtime_factor", "mass_estimate", "max_internal_force_error",
+                "final_object_error", "energy_ratio_optimal_vs_even", "physics_dt",
+                "control_dt", "incomplete"):  # fmt: skip
+        assert key in summary
+    assert (out / "scene.xml").is_file()
+
+
+def test_replay_through_scene_xml_reproduces_the_log(carried: tuple[object, Path]) -> None:
+    """Plain MuJoCo, the saved scene and the logged torques give the logged trajectory."""
+    _, out = carried
+    model = mujoco.MjModel.from_xml_path(str(out / "scene.xml"))
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, model.key("initial").id)
+    results = Results.load(out)
+    cols = results.columns
+    summary = json.loads((out / "summary.json").read_text())
+    substeps = summary["physics_substeps"]
+    qadr = [
+        np.array([model.joint(f"arm{k}/panda_joint{i + 1}").qposadr[0] for i in range(7)])
+        for k in range(2)
+    ]
+    grasps = [model.equality(f"arm{k}/grasp").id for k in range(2)]
+    fixture = model.equality("fixture").id
+    rows = len(cols["t"])
+    worst = 0.0
+    for row in range(rows):
+        for k in range(2):
+            logged = np.array([cols[f"q{k + 1}_{i}"][row] for i in range(7)])
+            worst = max(worst, float(np.abs(data.qpos[qadr[k]] - logged).max()))
+        if row == rows - 1:
+            break
+        data.ctrl[:] = [cols[f"tau{k + 1}_{i}"][row] for k in range(2) for i in range(7)]
+        closed = cols["grasp_closed"][row] > 0.5
+        for index in grasps:
+            data.eq_active[index] = closed
+        data.eq_active[fixture] = not closed
+        mujoco.mj_step(model, data, nstep=substeps)
+    assert worst < 1e-6  # the CSV keeps 17 digits: the replay is the run
+
+
+def test_static_sensors_carry_the_weight(carried: tuple[object, Path]) -> None:
+    run, _ = carried
+    log = run.log  # type: ignore[attr-defined]
+    end = log.t >= log.t[-1] - 0.3
+    total = log.wrench[0][end, 2] + log.wrench[1][end, 2]
+    weight = -2.0 * 9.81
+    assert np.all(np.abs(total - weight) < 0.01 * abs(weight))
+
+
+def test_theta_and_energies_agree_with_a_dense_scan(carried: tuple[object, Path]) -> None:
+    """θ* from the log minimises Σ|B − Jᵀ F(θ)|² over a dense θ grid, recomputed with the
+    controller's own Pinocchio models at logged states."""
+    run, _ = carried
+    log, setup = run.log, run.setup  # type: ignore[attr-defined]
+    arms = setup.scene.arms
+    rows = np.flatnonzero(np.array([p == "carry" for p in log.phase]))[::500]
+    grid = np.linspace(0.0, 1.0, 2001)
+    for row in rows:
+        dyns = [arms[k].dynamics(log.q[k][row], log.qd[k][row]) for k in range(2)]
+        load = log.load[row]
+        desired = np.stack([log.desired[0][row], log.desired[1][row]])
+        rel = np.stack([log.offsets[0][row], log.offsets[1][row]])
+        offsets = np.stack([d.ee_pose[:3, 3] for d in dyns])
+        assert np.allclose(offsets[0] - rel[0], offsets[1] - rel[1], atol=1e-12)  # one COM
+        energies = []
+        for theta in grid:
+            wrenches = split(load, theta, np.zeros(6), rel)
+            energies.append(
+                sum(
+                    float(np.sum((d.bias - d.jacobian.T @ w) ** 2))
+                    for d, w in zip(dyns, wrenches, strict=True)
+                )
+            )
+        best = grid[int(np.argmin(energies))]
+        assert abs(best - log.theta[row]) < 2e-3
+        assert np.allclose(split_pair(load, log.theta[row], np.zeros(6), rel), desired, atol=1e-9)
+        recomputed = sum(
+            float(np.sum((d.bias - d.jacobian.T @ w) ** 2))
+            for d, w in zip(dyns, desired, strict=True)
+        )
+        assert recomputed == pytest.approx(log.energy[row], rel=1e-9)
+
+
+BAD = [
+    ("physics_dt = 0.001", "physics_dt = 0.0007", "control_dt"),
+    ("grasp = [-0.3, 0.0, 0.0]", "grasp = [-0.5, 0.0, 0.0]", "arms[0].grasp"),
+    ("base = [1.2, 0.0, 0.0]", "base = [3.0, 0.0, 0.0]", "arms[1].base"),
+    ("mass = 2.0                # [kg]", "mass = -2.0", "object.mass"),
+    ("mass = 2.0                # [kg]", "mass = 0.0", "object.mass"),
+    (
+        "mass = 2.0                # [kg]",
+        "mass = 2.0\ninertia = [0.1, 0.01, 0.01]",
+        "object.inertia",
+    ),
+    (
+        "mass = 2.0                # [kg]",
+        "mass = 2.0\ninertia = [0.1, -0.01, 0.1]",
+        "object.inertia[1]",
+    ),
+    ("mass = 2.0                # [kg]", 'mass = 2.0\nmesh = "no/such/beam.stl"', "object.mesh"),
+    ('model = "panda"\nbase = [1.2', 'model = "no/such/arm.urdf"\nbase = [1.2', "arms[1].model"),
+    ("stiffness = 5000.0           # [N/m]", "stiffness = 5.0e6", "sensor.stiffness"),
+    ("base = [1.2, 0.0, 0.0]", "base = [0.0, 0.0, 0.0]", "arms[1].base"),
+    ("kf = 0.5", "kf = -1.0", "follower.kf"),
+]
+
+
+@pytest.mark.parametrize(("old", "new", "key"), BAD, ids=[b[2] + ":" + b[1][:20] for b in BAD])
+def test_bad_scenario_names_its_key(old: str, new: str, key: str, tmp_path: Path) -> None:
+    assert old in BEAM
+    text = BEAM.replace(old, new, 1)
+    with pytest.raises(ScenarioError) as info:
+        parse_scenario(text)
+    assert info.value.key == key, str(info.value)
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    result = runner.invoke(app, ["simulate", str(path), "--out", str(tmp_path / "o")])
+    assert result.exit_code == 2
+    assert key in result.output
+    assert len(result.output.strip().splitlines()) == 1
+    assert not (tmp_path / "o").exists()
