@@ -23,11 +23,11 @@ from tandem.stability.limits import (
     kf_sweep,
     margins,
     payload_offset,
-    plot_limits,
     spectral_abscissa,
     spectral_radius,
     wrong_payload_forces,
 )
+from tandem.stability.limits_figure import plot_limits
 
 DEMO = LinearLoop(mass_leader=2.0, mass_follower=3.0, kp=100.0, kv=20.0, kf=0.5, ks=1000.0)
 

@@ -10,7 +10,8 @@
   for general n and explicit n = 1, 2, 3, under stated :class:`Premises`.
 - :mod:`tandem.stability.limits`: where "always stable" stops holding (kf ≤ −1, a
   delayed force measurement, a sampled controller, a wrong payload) for the 1-D point
-  model: :func:`margins`, :func:`plot_limits`.
+  model: :func:`margins` (the model itself is :mod:`tandem.stability.loop`), and
+  :func:`plot_limits` (:mod:`tandem.stability.limits_figure`, also the CLI).
 
 The functions are pure and work on arrays, so any engine can call them.
 """
@@ -26,7 +27,8 @@ from tandem.stability.certificate import (
     certificate_tolerance,
     certify,
 )
-from tandem.stability.limits import LinearLoop, margins, plot_limits
+from tandem.stability.limits import LinearLoop, margins
+from tandem.stability.limits_figure import plot_limits
 from tandem.stability.lyapunov import (
     LyapunovTerms,
     follower_metric,

@@ -1,5 +1,5 @@
 """``python -m tandem.stability``: print the margins of the 1-D point model (limits.py)."""
 
-from tandem.stability.limits import _main
+from tandem.stability.limits_figure import main
 
-raise SystemExit(_main())
+raise SystemExit(main())

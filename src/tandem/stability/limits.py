@@ -21,30 +21,31 @@ eq 16, e_f = ks (e2 − e1))::
     m1 ë1 + kv ė1 + kp e1 − e_f = w1                     (eq 7 / 12)
     m2 ë2 + c ė2 + (kf + 1) e_f = w2                     (eq 8 / 13, c: optional damping)
 
-w1 = w2 = 0 except in (d). :func:`margins` gathers (a)–(d) in a JSON-serialisable dict
-and :func:`plot_limits` draws them. Reproduce the numbers in ``docs/stability.md`` with
-``python -m tandem.stability``.
+w1 = w2 = 0 except in (d). The model and its matrices are :mod:`tandem.stability.loop`
+(re-exported here); :func:`margins` gathers (a)–(d) in a JSON-serialisable dict, and
+:func:`tandem.stability.limits_figure.plot_limits` draws them. Reproduce the numbers in
+``docs/stability.md`` with ``python -m tandem.stability``.
 """
 
 from __future__ import annotations
 
-import argparse
-import json
 import math
-from collections.abc import Sequence
 from dataclasses import asdict, dataclass
-from pathlib import Path
-from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.linalg import expm
 
 from tandem._checks import FloatArray, as_array, check_finite, positive, spd
 from tandem.errors import InputError
-
-if TYPE_CHECKING:
-    from matplotlib.figure import Figure
+from tandem.stability.loop import (
+    LinearLoop,
+    closed_loop_matrix,
+    critical_kf,
+    discrete_closed_loop,
+    kf_sweep,
+    spectral_abscissa,
+    spectral_radius,
+)
 
 __all__ = [
     "DelayMargin",
@@ -60,130 +61,10 @@ __all__ = [
     "kf_sweep",
     "margins",
     "payload_offset",
-    "plot_limits",
     "spectral_abscissa",
     "spectral_radius",
     "wrong_payload_forces",
 ]
-
-
-@dataclass(frozen=True)
-class LinearLoop:
-    """The 1-D point model of eqs 7–8 (its parameters; it does not simulate itself).
-
-    Attributes:
-        mass_leader: D1 = m1 [kg] > 0.
-        mass_follower: D2 = m2 [kg] > 0.
-        kp: leader position gain [N/m] > 0.
-        kv: leader velocity gain [N s/m] > 0.
-        kf: follower force gain [-]; any finite value (the study crosses −1 on purpose).
-        ks: sensor stiffness [N/m] > 0.
-        follower_damping: c [N s/m] ≥ 0, the optional follower damping (0: the paper).
-    """
-
-    mass_leader: float
-    mass_follower: float
-    kp: float
-    kv: float
-    kf: float
-    ks: float
-    follower_damping: float = 0.0
-
-    def __post_init__(self) -> None:
-        for name in ("mass_leader", "mass_follower", "kp", "kv", "ks"):
-            object.__setattr__(self, name, positive(getattr(self, name), name))
-        object.__setattr__(
-            self,
-            "follower_damping",
-            positive(self.follower_damping, "follower_damping", allow_zero=True),
-        )
-        kf = float(self.kf)
-        if not math.isfinite(kf):
-            raise InputError(f"kf must be finite, got {kf}")
-        object.__setattr__(self, "kf", kf)
-
-    def replace(
-        self,
-        *,
-        kf: float | None = None,
-        ks: float | None = None,
-        follower_damping: float | None = None,
-    ) -> LinearLoop:
-        """A copy with some parameters changed."""
-        return LinearLoop(
-            self.mass_leader,
-            self.mass_follower,
-            self.kp,
-            self.kv,
-            self.kf if kf is None else kf,
-            self.ks if ks is None else ks,
-            self.follower_damping if follower_damping is None else follower_damping,
-        )
-
-    @property
-    def reduced_mass(self) -> float:
-        """μ = m1 m2 / (m1 + m2) [kg]: the sensor-spring mode has ω² = ks/μ (kf = 0)."""
-        return self.mass_leader * self.mass_follower / (self.mass_leader + self.mass_follower)
-
-
-# --- (a) kf ---------------------------------------------------------------------------
-
-
-def closed_loop_matrix(loop: LinearLoop) -> FloatArray:
-    """A of ż = A z for z = [e1, ė1, e2, ė2] (eqs 12–13, 1-D, H = 0)."""
-    m1, m2, ks = loop.mass_leader, loop.mass_follower, loop.ks
-    gain = loop.kf + 1.0
-    return np.array(
-        [
-            [0.0, 1.0, 0.0, 0.0],
-            [-(loop.kp + ks) / m1, -loop.kv / m1, ks / m1, 0.0],
-            [0.0, 0.0, 0.0, 1.0],
-            [gain * ks / m2, 0.0, -gain * ks / m2, -loop.follower_damping / m2],
-        ]
-    )
-
-
-def spectral_abscissa(loop: LinearLoop) -> float:
-    """max Re λ(A) [1/s]: < 0 exactly when the continuous loop is asymptotically stable."""
-    return float(np.linalg.eigvals(closed_loop_matrix(loop)).real.max())
-
-
-def kf_sweep(loop: LinearLoop, kf_values: ArrayLike) -> np.ndarray:
-    """The eigenvalues of A for each kf, shape ``(len(kf_values), 4)``, sorted by real part."""
-    values = check_finite(as_array(kf_values, "kf_values"), "kf_values").reshape(-1)
-    out = np.empty((values.size, 4), dtype=complex)
-    for index, kf in enumerate(values):
-        eig = np.linalg.eigvals(closed_loop_matrix(loop.replace(kf=float(kf))))
-        out[index] = eig[np.argsort(-eig.real)]
-    return out
-
-
-def critical_kf(loop: LinearLoop, *, lowest: float = -10.0, tolerance: float = 1e-10) -> float:
-    """The kf below which the loop is unstable, found by bisection on the eigenvalues.
-
-    LaSalle (``docs/stability.md``) proves stability for every kf > −1, and for kf < −1
-    the follower's force loop is positive feedback ((kf+1) ks < 0 is a negative spring);
-    this function finds the boundary numerically, without using that argument. At kf = −1
-    the follower has no restoring force at all: A has a double eigenvalue 0.
-
-    Args:
-        loop: the parameters (its kf must be stable: it is the upper end of the search).
-        lowest: an unstable kf below the boundary.
-        tolerance: the width of the final bracket.
-    """
-    upper = loop.kf
-    if spectral_abscissa(loop) >= 0.0:
-        raise InputError(f"the loop is not stable at kf = {upper}; give a stable kf to start from")
-    lower = float(lowest)
-    if spectral_abscissa(loop.replace(kf=lower)) < 0.0:
-        raise InputError(f"the loop is still stable at kf = {lower}; give a lower 'lowest'")
-    while upper - lower > tolerance:
-        middle = 0.5 * (lower + upper)
-        if spectral_abscissa(loop.replace(kf=middle)) < 0.0:
-            upper = middle
-        else:
-            lower = middle
-    return 0.5 * (lower + upper)
 
 
 # --- (b) delay ------------------------------------------------------------------------
@@ -311,43 +192,6 @@ class StiffnessMargin:
     dimensionless: float
     stiffness_time: float
     control_dt: float
-
-
-def discrete_closed_loop(loop: LinearLoop, control_dt: float) -> FloatArray:
-    """Φ_cl = Φ + Γ K: the loop sampled every ``control_dt`` with a zero-order hold.
-
-    The plant is continuous (the sensor spring acts between samples); the controller
-    reads x1, ẋ1, F_c (and ẋ2 for the damping) at the samples and holds its forces:
-    leader −kp e1 − kv ė1, follower −kf e_f − c ė2 (the constant feed-forwards cancel at
-    the equilibrium). Φ, Γ come from the matrix exponential of [[A_p, B_p], [0, 0]]·dt.
-    """
-    dt = positive(control_dt, "control_dt")
-    m1, m2, ks = loop.mass_leader, loop.mass_follower, loop.ks
-    plant = np.array(
-        [
-            [0.0, 1.0, 0.0, 0.0],
-            [-ks / m1, 0.0, ks / m1, 0.0],
-            [0.0, 0.0, 0.0, 1.0],
-            [ks / m2, 0.0, -ks / m2, 0.0],
-        ]
-    )
-    inputs = np.array([[0.0, 0.0], [1.0 / m1, 0.0], [0.0, 0.0], [0.0, 1.0 / m2]])
-    feedback = np.array(
-        [
-            [-loop.kp, -loop.kv, 0.0, 0.0],
-            [loop.kf * ks, 0.0, -loop.kf * ks, -loop.follower_damping],
-        ]
-    )
-    block = np.zeros((6, 6))
-    block[:4, :4] = plant
-    block[:4, 4:] = inputs
-    sampled = expm(block * dt)
-    return sampled[:4, :4] + sampled[:4, 4:] @ feedback
-
-
-def spectral_radius(loop: LinearLoop, control_dt: float) -> float:
-    """max |λ(Φ_cl)|: < 1 exactly when the sampled loop is asymptotically stable."""
-    return float(np.abs(np.linalg.eigvals(discrete_closed_loop(loop, control_dt))).max())
 
 
 def discrete_stiffness_margin(
@@ -550,135 +394,3 @@ def margins(
         "payload_ef_offset": float(offset.ef[0]),
         "payload_e2_offset": float(offset.e2[0]),
     }
-
-
-def plot_limits(
-    loop: LinearLoop,
-    path: str | Path | None = None,
-    *,
-    control_dt: float,
-    kf_values: Sequence[float] | None = None,
-    payload_mass_errors: Sequence[float] | None = None,
-    leader_share: float = 0.5,
-    gravity: float = -9.81,
-    ax: Any = None,
-) -> Figure:
-    """A 2×2 figure of (a)–(d); writes a PNG to ``path`` when given.
-
-    Panels: (a) the spectral abscissa against kf, with the boundary; (b) the delay margin
-    against kf (infinite where the loop tolerates any delay); (c) the spectral radius of
-    the sampled loop against ks·dt²/μ; (d) the steady errors against the payload mass
-    error. matplotlib is imported here (Agg backend), not at module import.
-
-    Args:
-        ax: an array of four matplotlib Axes to draw into (``None``: a new figure).
-
-    Returns:
-        The matplotlib Figure.
-    """
-    import matplotlib
-
-    if ax is None:
-        matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    if ax is None:
-        fig, axes_grid = plt.subplots(2, 2, figsize=(11, 8))
-        axes = list(np.asarray(axes_grid).reshape(-1))
-    else:
-        axes = list(np.asarray(ax).reshape(-1))
-        if len(axes) != 4:
-            raise InputError(f"ax must hold four Axes, got {len(axes)}")
-        fig = axes[0].figure
-    kfs = np.asarray(kf_values if kf_values is not None else np.linspace(-2.0, 3.0, 501), float)
-
-    abscissa = [spectral_abscissa(loop.replace(kf=float(k))) for k in kfs]
-    axes[0].plot(kfs, abscissa, color="C0")
-    axes[0].axhline(0.0, color="k", lw=0.8)
-    axes[0].axvline(-1.0, color="C3", ls="--", label="kf = −1")
-    axes[0].set(xlabel="kf [-]", ylabel="max Re λ [1/s]", title="(a) eigenvalues vs kf")
-    axes[0].legend()
-
-    margin_kfs = kfs[kfs > -1.0 + 1e-6]
-    margin = [delay_margin(loop.replace(kf=float(k))).delay for k in margin_kfs]
-    axes[1].semilogy(margin_kfs, margin, color="C1")
-    axes[1].axvline(loop.kf, color="C2", ls=":", label=f"kf = {loop.kf:g}")
-    independent = delay_margin(loop).kf_delay_independent
-    axes[1].axvspan(-independent, independent, color="C2", alpha=0.1, label="any delay is stable")
-    axes[1].set(xlabel="kf [-]", ylabel="delay margin τ* [s]", title="(b) force-measurement delay")
-    axes[1].legend()
-
-    kappas = np.geomspace(1e-5, 1e1, 300)
-    scale = loop.reduced_mass / control_dt**2
-    rate = [
-        math.log(spectral_radius(loop.replace(ks=float(k) * scale), control_dt)) / control_dt
-        for k in kappas
-    ]
-    stiff = discrete_stiffness_margin(loop, control_dt)
-    axes[2].semilogx(kappas, rate, color="C4")
-    axes[2].axhline(0.0, color="k", lw=0.8)
-    axes[2].axvline(loop.ks / scale, color="C2", ls=":", label=f"ks = {loop.ks:g} N/m")
-    if math.isfinite(stiff.dimensionless) and stiff.dimensionless > 0.0:
-        axes[2].axvline(stiff.dimensionless, color="C3", ls="--", label=f"ks* = {stiff.ks:.3g} N/m")
-    axes[2].set(
-        xlabel="ks·dt²/μ [-]",
-        ylabel="ln(spectral radius)/dt [1/s]",
-        title=f"(c) sampled controller, dt = {control_dt:g} s",
-    )
-    axes[2].legend()
-
-    errors = np.asarray(
-        payload_mass_errors if payload_mass_errors is not None else np.linspace(-1, 1, 21), float
-    )
-    e1s, efs = [], []
-    for error in errors:
-        w1, w2 = wrong_payload_forces(max(error, 0.0), max(-error, 0.0), leader_share, (gravity,))
-        offset = payload_offset(loop.kp, loop.kf, loop.ks, w1, w2)
-        e1s.append(float(offset.e1[0]))
-        efs.append(float(offset.ef[0]))
-    axes[3].plot(errors, np.asarray(e1s) * 1e3, color="C0", label="e1 [mm]")
-    axes[3].plot(errors, efs, color="C3", label="e_f [N]")
-    axes[3].set(
-        xlabel="payload mass error m − m̂ [kg]", ylabel="steady error", title="(d) wrong payload"
-    )
-    axes[3].legend()
-    fig.tight_layout()
-    if path is not None:
-        fig.savefig(Path(path), dpi=120)
-    return fig
-
-
-def _main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(
-        prog="python -m tandem.stability",
-        description="Print the margins of the 1-D point model as JSON (and draw them).",
-    )
-    parser.add_argument("--mass-leader", type=float, default=2.0)
-    parser.add_argument("--mass-follower", type=float, default=3.0)
-    parser.add_argument("--kp", type=float, default=100.0)
-    parser.add_argument("--kv", type=float, default=20.0)
-    parser.add_argument("--kf", type=float, default=0.5)
-    parser.add_argument("--ks", type=float, default=1000.0)
-    parser.add_argument("--follower-damping", type=float, default=0.0)
-    parser.add_argument("--control-dt", type=float, default=0.001)
-    parser.add_argument("--payload-mass-error", type=float, default=0.5)
-    parser.add_argument("--plot", type=Path, default=None, help="write the figure to this PNG")
-    args = parser.parse_args(argv)
-    loop = LinearLoop(
-        args.mass_leader,
-        args.mass_follower,
-        args.kp,
-        args.kv,
-        args.kf,
-        args.ks,
-        args.follower_damping,
-    )
-    print(
-        json.dumps(
-            margins(loop, control_dt=args.control_dt, payload_mass_error=args.payload_mass_error),
-            indent=2,
-        )
-    )
-    if args.plot is not None:
-        plot_limits(loop, args.plot, control_dt=args.control_dt)
-    return 0
