@@ -106,7 +106,7 @@ def build_distribution(
         and internal_bounds is None
         and friction is None
     ):
-        fast = _two_arms(biases, jacobians, wrench, torque_limits)
+        fast = two_arm_problem(biases, jacobians, wrench, torque_limits)
         if fast is not None:
             return fast
     arms_in = arm_arrays(biases, jacobians, batch=False)
@@ -156,10 +156,11 @@ def build_distribution(
     )
 
 
-def _two_arms(
+def two_arm_problem(
     biases: PerArm, jacobians: PerArm, wrench: ArrayLike, torque_limits: TorqueLimitsArg
 ) -> DistributionProblem | None:
-    """The common case's problem, filled in C; None for any other case.
+    """The common case's problem, filled in C; None for any other case (and without
+    the C kernels).
 
     Two arms, ``W = [I6 I6]``, no weights, torque limits on both arms (arrays or
     ArmModels) and nothing else: ``F_1 = F_o/2 + y``, ``F_2 = F_o/2 − y`` (the same QP
@@ -168,21 +169,21 @@ def _two_arms(
     finiteness of what it computes, and returns None otherwise: then the general path
     validates the inputs and names the bad one.
     """
-    assert _distribute2 is not None
-    if not (
+    if _distribute2 is None or not (
         isinstance(biases, _PAIRS)
         and isinstance(jacobians, _PAIRS)
         and isinstance(torque_limits, _PAIRS)
         and len(biases) == len(jacobians) == len(torque_limits) == 2
-        and isinstance(wrench, np.ndarray)
     ):
         return None
     b1, b2 = biases
     if not (isinstance(b1, np.ndarray) and isinstance(b2, np.ndarray)):
         return None
-    if b1.ndim != 1 or b2.ndim != 1:
+    if b1.ndim != 1 or b2.ndim != 1 or not isinstance(wrench, np.ndarray):
         return None
-    l1, l2 = (getattr(lim, "effort_limit", lim) for lim in torque_limits)
+    l1, l2 = torque_limits
+    l1 = getattr(l1, "effort_limit", l1)
+    l2 = getattr(l2, "effort_limit", l2)
     j1, j2 = jacobians
     sizes = (b1.shape[0], b2.shape[0])
     n = sizes[0] + sizes[1]

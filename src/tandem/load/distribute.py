@@ -33,7 +33,7 @@ from tandem._checks import FloatArray
 from tandem._native import kernel
 from tandem.errors import InputError, SingularityError
 from tandem.load._inputs import PerArm, TorqueLimitsArg, WeightsArg
-from tandem.load.build import build_distribution
+from tandem.load.build import build_distribution, two_arm_problem
 from tandem.load.limits import FrictionArg
 from tandem.load.problem import DistributionProblem, infeasible, violations
 
@@ -138,6 +138,11 @@ def distribute(
     """
     if solver != "daqp":
         _check_solver(solver)  # before the work of building
+    elif internal_bounds is None and friction is None and weights is None and offsets is None:
+        # the 1 kHz case, without the keyword hops of build_distribution (same problem)
+        fast = two_arm_problem(biases, jacobians, wrench, torque_limits)
+        if fast is not None:
+            return _solve(fast, "daqp")
     problem = build_distribution(
         biases,
         jacobians,
@@ -148,7 +153,7 @@ def distribute(
         weights=weights,
         offsets=offsets,
     )
-    return solve_distribution(problem, solver=solver)
+    return _solve(problem, solver)
 
 
 def solve_distribution(problem: DistributionProblem, *, solver: str = "daqp") -> Distribution:
@@ -172,6 +177,11 @@ def solve_distribution(problem: DistributionProblem, *, solver: str = "daqp") ->
     """
     if solver != "daqp":
         _check_solver(solver)
+    return _solve(problem, solver)
+
+
+def _solve(problem: DistributionProblem, solver: str) -> Distribution:
+    """:func:`solve_distribution` for a solver name already checked."""
     multipliers = None
     if problem.constraints.shape[0] == 0:
         name = "closed form"

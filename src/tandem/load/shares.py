@@ -20,14 +20,14 @@ then ν ≥ 0. A zero load gives equal shares.
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 from numpy.typing import ArrayLike
 
 from tandem._checks import FloatArray, vector
 from tandem.errors import SingularityError
 from tandem.load._inputs import (
+    PerArm,
+    WeightsArg,
     arm_arrays,
     arm_weights,
     internal_wrenches,
@@ -80,12 +80,12 @@ def simplex_shares(curvatures: ArrayLike, slopes: ArrayLike) -> FloatArray:
 
 
 def optimal_shares(
-    biases: Any,
-    jacobians: Any,
+    biases: PerArm,
+    jacobians: PerArm,
     wrench: ArrayLike,
     internal: ArrayLike | None = None,
     *,
-    weights: Any = None,
+    weights: WeightsArg = None,
     offsets: ArrayLike | None = None,
 ) -> FloatArray:
     """Shares ``θ`` (N,) on the simplex that minimise ``Σ_k τ_kᵀ Q_k τ_k`` exactly.

@@ -16,14 +16,13 @@ eq 24). ``split_shares`` is the same for N arms with shares ``θ_k`` summing to 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from tandem._checks import FloatArray, as_array, batched, check_finite
 from tandem.errors import InputError, ShapeError
-from tandem.load._inputs import arm_arrays, internal_wrenches, vecmat
+from tandem.load._inputs import PerArm, arm_arrays, internal_wrenches, vecmat
 from tandem.load.grasp import geometry
 
 __all__ = ["joint_torques", "split", "split_shares"]
@@ -102,7 +101,7 @@ def split_shares(
     return out if extra is None else out + extra
 
 
-def _stack_wrenches(wrenches: Any, arms: int) -> FloatArray:
+def _stack_wrenches(wrenches: ArrayLike | Sequence[ArrayLike], arms: int) -> FloatArray:
     """``(..., N, 6)`` from an array, or from a sequence of N arrays ``(..., 6)``."""
     if isinstance(wrenches, Sequence) and not isinstance(wrenches, str):
         if len(wrenches) != arms:
@@ -115,7 +114,9 @@ def _stack_wrenches(wrenches: Any, arms: int) -> FloatArray:
     return arr
 
 
-def joint_torques(biases: Any, jacobians: Any, wrenches: Any) -> list[FloatArray]:
+def joint_torques(
+    biases: PerArm, jacobians: PerArm, wrenches: ArrayLike | Sequence[ArrayLike]
+) -> list[FloatArray]:
     """Eq 32 and 33: ``τ_k = B_k − J_kᵀ F_k`` for every arm.
 
     Args:

@@ -31,7 +31,6 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -39,7 +38,15 @@ from numpy.typing import ArrayLike, NDArray
 from tandem._checks import FloatArray, batched, batched_shape
 from tandem._native import kernel
 from tandem.errors import InputError, SingularityError
-from tandem.load._inputs import arm_arrays, arm_weights, vecdot, vecmat, weighted
+from tandem.load._inputs import (
+    PerArm,
+    WeightsArg,
+    arm_arrays,
+    arm_weights,
+    vecdot,
+    vecmat,
+    weighted,
+)
 from tandem.load._zero import ZERO_RATIO, annihilated
 from tandem.load.grasp import Geometry, geometry
 from tandem.load.split import joint_torques, split
@@ -71,11 +78,11 @@ class _Arrays:
 
 
 def _validate(
-    biases: Any,
-    jacobians: Any,
+    biases: PerArm,
+    jacobians: PerArm,
     wrench: ArrayLike,
     internal: ArrayLike | None,
-    weights: Any,
+    weights: WeightsArg,
     offsets: ArrayLike | None,
     *,
     finite: bool = True,
@@ -225,13 +232,13 @@ def _result(theta: FloatArray, clamp: bool) -> float | FloatArray:
 
 
 def optimal_theta(
-    biases: Any,
-    jacobians: Any,
+    biases: PerArm,
+    jacobians: PerArm,
     wrench: ArrayLike,
     internal: ArrayLike | None = None,
     *,
     clamp: bool = True,
-    weights: Any = None,
+    weights: WeightsArg = None,
     offsets: ArrayLike | None = None,
 ) -> float | FloatArray:
     """Eq 37: the share θ of ``F_o`` carried by arm 1 that minimises ``Σ_k |τ_k|²``.
@@ -289,13 +296,13 @@ class OptimalSplit:
 
 
 def optimal_split(
-    biases: Any,
-    jacobians: Any,
+    biases: PerArm,
+    jacobians: PerArm,
     wrench: ArrayLike,
     internal: ArrayLike | None = None,
     *,
     clamp: bool = True,
-    weights: Any = None,
+    weights: WeightsArg = None,
     offsets: ArrayLike | None = None,
 ) -> OptimalSplit:
     """:func:`optimal_theta` with everything it implies: θ, wrenches, torques, energy.
@@ -319,12 +326,12 @@ def optimal_split(
 
 
 def even_split_residual(
-    biases: Any,
-    jacobians: Any,
+    biases: PerArm,
+    jacobians: PerArm,
     wrench: ArrayLike,
     internal: ArrayLike | None = None,
     *,
-    weights: Any = None,
+    weights: WeightsArg = None,
     offsets: ArrayLike | None = None,
 ) -> float | FloatArray:
     """The true eq 39: ``a_1ᵀQ_1 τ_1(½) − a_2ᵀQ_2 τ_2(½)``, zero exactly when θ* = ½.
