@@ -36,7 +36,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from tandem._checks import FloatArray
-from tandem.control._gains import follower_gain
+from tandem._native import kernel
+from tandem.control.gains import follower_gain
 from tandem.control.path import (
     MinJerkPath,
     cross3,
@@ -52,11 +53,14 @@ __all__ = [
     "CarryController",
     "CarryGains",
     "CarryPlan",
+    "pair_basis",
     "sensor_wrench",
     "split_pair",
 ]
 
 GRAVITY_WORLD = np.array([0.0, 0.0, -9.81])  # [m/s²]
+_prepare = kernel("carry_prepare")
+_law = kernel("carry_law")
 
 
 @dataclass(frozen=True)
@@ -198,6 +202,21 @@ class CarryController:
         self._leader_in_object[:3, 3] = plan.grasp_offsets[0]
         self._object_in_leader = np.linalg.inv(self._leader_in_object)
         self._zero6 = np.zeros(6)
+        self._kr_inv = 1.0 / gains.torsional_stiffness
+        # the path does not rotate the object: the leader's grasp, in world axes
+        start_rotation = plan.object_start[:3, :3]
+        self._grasp_offset_world = start_rotation @ plan.grasp_offsets[0]
+        self._grasp_rotation_world = start_rotation @ plan.grasp_rotations[0]
+        self._com_leader = self._object_in_leader[:3, 3].copy()  # ĉ in the leader's frame
+        self.use_kernels = _law is not None
+        """Take the C kernels for the carry phase (False: the NumPy path, same results)."""
+        self._prepare_params = np.zeros(4)  # [m̂, a_ref]
+        self._law_params = np.concatenate(
+            (self._kp, self._kv, self._ks_inv, [gains.kf, 1.0 / gains.stiffness, self._kr_inv, 0.0])
+        )
+        self._reference = np.zeros(15)
+        self._reference[6:] = self._grasp_rotation_world.reshape(-1)
+        self._sizes = tuple(int(arm.nv) for arm in arms)  # type: ignore[attr-defined]
 
     # --- estimates ---------------------------------------------------------------------
 
@@ -243,6 +262,9 @@ class CarryController:
         ident.com_object = (
             self._leader_in_object[:3, :3] @ com_leader + self._leader_in_object[:3, 3]
         )
+        self._com_leader = com_leader
+        self._prepare_params[0] = ident.mass
+        self._law_params[21] = ident.mass
         ident.done = True
 
     # --- the laws ------------------------------------------------------------------------
@@ -266,8 +288,15 @@ class CarryController:
     ) -> CarryCommand:
         """The torques for the next control period, from encoders and wrist sensors."""
         plan = self.plan
-        dyns = [arm.dynamics(q, qd) for arm, (q, qd) in zip(self.arms, joint_states, strict=True)]  # type: ignore[attr-defined]
+        dyns = [
+            arm.control_terms(q, qd)  # type: ignore[attr-defined]
+            for arm, (q, qd) in zip(self.arms, joint_states, strict=True)
+        ]
         qds = [qd for _, qd in joint_states]
+        if t >= plan.carry_time and self._id.done and self.use_kernels:
+            command = self._carry_kernel(t, dyns, qds, readings)
+            if command is not None:
+                return command
         wrenches = np.array(
             [sensor_wrench(r, d.ee_pose[:3, :3]) for r, d in zip(readings, dyns, strict=True)]
         )
@@ -323,49 +352,101 @@ class CarryController:
             )
         return self._carry(t, dyns, qds, wrenches)
 
+    def _carry_kernel(
+        self, t: float, dyns: list, qds: list, readings: Sequence[FloatArray]
+    ) -> CarryCommand | None:
+        """:meth:`_carry` through the C kernels (None: an input they do not take)."""
+        from tandem.load import optimal_theta
+
+        assert _prepare is not None and _law is not None
+        position, velocity, acceleration = self.plan.path.at(t)
+        lead, follow = dyns[0], dyns[1]
+        wrenches, load, offsets = np.empty((2, 6)), np.empty(6), np.empty((2, 3))
+        params = self._prepare_params
+        params[1:] = acceleration
+        done = _prepare(
+            lead.ee_pose, follow.ee_pose, readings[0], readings[1], self._com_leader, params,
+            wrenches, load, offsets,
+        )  # fmt: skip
+        if done is None:
+            return None
+        internal = self.plan.internal_wrench
+        theta = float(
+            optimal_theta(
+                (lead.bias, follow.bias), (lead.jacobian, follow.jacobian), load, internal,
+                offsets=offsets,
+            )
+        )  # fmt: skip
+        reference = self._reference
+        reference[:3] = position + self._grasp_offset_world
+        reference[3:6] = velocity
+        n1, n2 = self._sizes
+        tau1, tau2, desired, out = np.empty(n1), np.empty(n2), np.empty((2, 6)), np.empty(5)
+        done = _law(
+            theta, lead.jacobian, follow.jacobian, lead.bias, follow.bias, lead.gravity,
+            follow.gravity, lead.mass, follow.mass, qds[0], qds[1], lead.ee_pose, wrenches,
+            load, offsets, internal, self._law_params, reference, tau1, tau2, desired, out,
+        )  # fmt: skip
+        if done is None:
+            return None
+        energy, energy_even, lyapunov, position_error, force_error = out.tolist()
+        return CarryCommand(
+            [tau1, tau2], False, "carry", theta, desired, load, energy, energy_even, lyapunov,
+            position_error, force_error, wrenches, offsets,
+        )  # fmt: skip
+
     def _carry(self, t: float, dyns: list, qds: list, wrenches: FloatArray) -> CarryCommand:
         from tandem.load import optimal_theta
 
         plan, gains = self.plan, self.gains
         position, velocity, acceleration = plan.path.at(t)
-        # F̂_o at the estimated centre of mass, and the grasp points relative to it
-        object_pose = self._object_pose(dyns[0].ee_pose)
-        com_world = object_pose[:3, :3] @ self._id.com_object + object_pose[:3, 3]
+        lead, follow = dyns[0], dyns[1]
+        p1, p2 = lead.ee_pose[:3, 3], follow.ee_pose[:3, 3]
+        # F̂_o at the estimated centre of mass, and the grasp points relative to it (eq 29)
+        com_world = lead.ee_pose[:3, :3] @ self._com_leader + p1
         load = np.zeros(6)
         load[:3] = self._id.mass * (GRAVITY_WORLD - acceleration)
-        offsets = np.stack((dyns[0].ee_pose[:3, 3] - com_world, dyns[1].ee_pose[:3, 3] - com_world))
-        biases = (dyns[0].bias, dyns[1].bias)
-        jacobians = (dyns[0].jacobian, dyns[1].jacobian)
+        offsets = np.stack((p1 - com_world, p2 - com_world))
         internal = plan.internal_wrench
-        theta = float(optimal_theta(biases, jacobians, load, internal, offsets=offsets))
-        desired = split_pair(load, theta, internal, offsets)
-        even = split_pair(load, 0.5, internal, offsets)
+        theta = float(
+            optimal_theta(
+                (lead.bias, follow.bias), (lead.jacobian, follow.jacobian), load, internal,
+                offsets=offsets,
+            )
+        )  # fmt: skip
+        moved, internal2 = pair_basis(load, internal, offsets)
+        desired = np.empty((2, 6))
+        desired[0] = theta * moved[0] + internal
+        desired[1] = (1.0 - theta) * moved[1] + internal2
+        # eqs 32–33 at θ* and at ½: τ_k(θ) = c_k − θ_k a_k, a_k = J_kᵀ W_k⁻¹ F_o
+        jt1 = lead.jacobian.T @ np.stack((moved[0], internal), axis=1)
+        jt2 = follow.jacobian.T @ np.stack((moved[1], internal2), axis=1)
+        c1, c2 = lead.bias - jt1[:, 1], follow.bias - jt2[:, 1]
+        energy = _pair_energy(c1, jt1[:, 0], c2, jt2[:, 0], theta)
+        energy_even = _pair_energy(c1, jt1[:, 0], c2, jt2[:, 0], 0.5)
         # the leader places the object: its end-effector target is the grasp target less
         # the deflection its sensor will have under F_d,1 (eq 16's k_s⁻¹ F_d, in 6-D)
-        target1 = plan.grasp_pose(0, self._object_target(position))
-        target1[:3, 3] -= desired[0, :3] / gains.stiffness
-        target1[:3, :3] = (
-            rotation_exp(-desired[0, 3:] / gains.torsional_stiffness) @ target1[:3, :3]
-        )
-        twist1 = np.zeros(6)
-        twist1[:3] = velocity  # the path does not rotate the object
-        u1, e1 = self._pd(dyns[0], qds[0], target1, twist1)
+        target = np.empty((4, 4))
+        target[:3, 3] = position + self._grasp_offset_world - desired[0, :3] / gains.stiffness
+        target[:3, :3] = rotation_exp(desired[0, 3:] * -self._kr_inv) @ self._grasp_rotation_world
+        twist_target = np.zeros(6)
+        twist_target[:3] = velocity  # the path does not rotate the object
+        u1, e1 = self._pd(lead, qds[0], target, twist_target)
         u1 -= desired[0]  # the leader's feed-forward −F_d,1
         u2 = gains.kf * (wrenches[1] - desired[1]) - desired[1]  # eq 4, feed-forward −F_d,2
-        tau1 = dyns[0].jacobian.T @ u1 + dyns[0].gravity
-        tau2 = dyns[1].jacobian.T @ u2 + dyns[1].gravity
+        ef = wrenches - desired
         return CarryCommand(
-            torques=[tau1, tau2],
+            torques=[lead.jacobian.T @ u1 + lead.gravity, follow.jacobian.T @ u2 + follow.gravity],
             close_grasp=False,
             phase="carry",
             theta=theta,
             desired_wrenches=desired,
             load_wrench=load,
-            energy=_energy(dyns, desired),
-            energy_even=_energy(dyns, even),
-            lyapunov=self._lyapunov(dyns, qds, e1, wrenches, desired),
+            energy=energy,
+            energy_even=energy_even,
+            lyapunov=self._lyapunov(dyns, qds, e1, ef),
             position_error=_norm3(e1[:3]),
-            force_error=_norm3(wrenches[1, :3] - desired[1, :3]),
+            force_error=_norm3(ef[1, :3]),
             wrenches=wrenches,
             offsets=offsets,
         )
@@ -375,28 +456,41 @@ class CarryController:
         pose[:3, 3] = position_world
         return pose
 
-    def _lyapunov(
-        self, dyns: list, qds: list, e1: FloatArray, wrenches: FloatArray, desired: FloatArray
-    ) -> float:
+    def _lyapunov(self, dyns: list, qds: list, e1: FloatArray, ef: FloatArray) -> float:
         """V of eq 14 with the object (DESIGN: a star of sensors) [J].
 
         ``½ q̇1ᵀD1q̇1 + ½ e1ᵀK_p e1 + (1 + k_f)⁻¹ ½ q̇2ᵀD2q̇2 + Σ_k ½ e_f,kᵀ K_s⁻¹ e_f,k
         + ½ m̂ |v̂_o|²``, with ``e_f,k = F_k − F_d,k`` from the readings and the object's
         velocity estimated by the leader's end-effector velocity.
         """
-        kinetic1 = 0.5 * float(qds[0] @ dyns[0].mass @ qds[0])
-        kinetic2 = 0.5 * float(qds[1] @ dyns[1].mass @ qds[1])
-        ef = wrenches - desired
-        springs = 0.5 * float(np.sum(ef * ef * self._ks_inv))
-        velocity = dyns[0].jacobian[:3] @ qds[0]
-        obj = 0.5 * self._id.mass * float(velocity @ velocity)
-        return (
-            kinetic1
-            + 0.5 * float(e1 @ (self._kp * e1))
-            + kinetic2 / (1.0 + self.gains.kf)
-            + springs
-            + obj
+        qd1, qd2 = qds
+        velocity = dyns[0].jacobian[:3] @ qd1
+        return 0.5 * (
+            float(qd1 @ (dyns[0].mass @ qd1))
+            + float(e1 @ (self._kp * e1))
+            + float(qd2 @ (dyns[1].mass @ qd2)) / (1.0 + self.gains.kf)
+            + float(np.sum(ef * ef * self._ks_inv))
+            + self._id.mass * float(velocity @ velocity)
         )
+
+
+def pair_basis(
+    load: FloatArray, internal: FloatArray, offsets: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """``(W_k⁻¹ F_o for k = 1, 2; −W_2⁻¹ W_1 F_i)``: the pieces of eq 31 with eq 29.
+
+    ``W_k⁻¹ [f; n] = [f; n − r_k × f]`` moves the load to grasp point k, and
+    ``−W_2⁻¹ W_1 F_i = −[f_i; n_i + (r_1 − r_2) × f_i]`` is arm 2's internal wrench.
+    """
+    force = load[:3]
+    moved = np.empty((2, 6))
+    moved[:, :3] = force
+    moved[0, 3:] = load[3:] - cross3(offsets[0], force)
+    moved[1, 3:] = load[3:] - cross3(offsets[1], force)
+    internal2 = np.empty(6)
+    internal2[:3] = -internal[:3]
+    internal2[3:] = -(internal[3:] + cross3(offsets[0] - offsets[1], internal[:3]))
+    return moved, internal2
 
 
 def split_pair(
@@ -404,20 +498,19 @@ def split_pair(
 ) -> FloatArray:
     """Eq 31 with eq 29 for one pair, the 1 kHz form of :func:`tandem.load.split`::
 
-        F_1 = θ W_1⁻¹ F_o + F_i,   F_2 = (1 − θ) W_2⁻¹ F_o − W_2⁻¹ W_1 F_i
-
-    with ``W_k⁻¹ [f; n] = [f; n − r_k × f]`` (the wrench moved to grasp point k).
+    F_1 = θ W_1⁻¹ F_o + F_i,   F_2 = (1 − θ) W_2⁻¹ F_o − W_2⁻¹ W_1 F_i
     """
-    out = np.empty((2, 6))
-    force, moment = load[:3], load[3:]
-    r1, r2 = offsets[0], offsets[1]
-    fi, ni = internal[:3], internal[3:]
-    out[0, :3] = theta * force + fi
-    out[0, 3:] = theta * (moment - cross3(r1, force)) + ni
-    out[1, :3] = (1.0 - theta) * force - fi
-    # −W_2⁻¹ W_1 F_i: the moment of F_i about the reference point, moved to grasp 2
-    out[1, 3:] = (1.0 - theta) * (moment - cross3(r2, force)) - (ni + cross3(r1 - r2, fi))
-    return out
+    moved, internal2 = pair_basis(load, internal, offsets)
+    return np.stack((theta * moved[0] + internal, (1.0 - theta) * moved[1] + internal2))
+
+
+def _pair_energy(
+    c1: FloatArray, a1: FloatArray, c2: FloatArray, a2: FloatArray, theta: float
+) -> float:
+    """``|c_1 − θ a_1|² + |c_2 − (1 − θ) a_2|²``: Σ|τ_k|² of eqs 32–33 (eq 36's E(θ))."""
+    t1 = c1 - theta * a1
+    t2 = c2 - (1.0 - theta) * a2
+    return float(t1 @ t1) + float(t2 @ t2)
 
 
 def _shift(wrench: FloatArray, offset_world: FloatArray) -> FloatArray:
@@ -429,12 +522,3 @@ def _shift(wrench: FloatArray, offset_world: FloatArray) -> FloatArray:
 
 def _norm3(v: FloatArray) -> float:
     return math.sqrt(float(v @ v))
-
-
-def _energy(dyns: list, wrenches: FloatArray) -> float:
-    """``Σ_k |B_k − J_kᵀ F_k|²`` (eqs 32–33) with ``B_k = C q̇ + G``."""
-    total = 0.0
-    for d, w in zip(dyns, wrenches, strict=True):
-        tau = d.bias - d.jacobian.T @ w
-        total += float(tau @ tau)
-    return total

@@ -106,7 +106,8 @@ def rotation_log(rotation: FloatArray) -> FloatArray:
     angle = math.acos(max(cos_angle, -1.0))
     sym = 0.5 * (r + r.T) - cos_angle * np.eye(3)
     column = int(np.argmax(np.diag(sym)))
-    n = sym[:, column] / math.sqrt(max(sym[column, column], 1e-300))
+    # sym = (1 − cos θ) n nᵀ: a column over √(its diagonal · (1 − cos θ)) is ±n
+    n = sym[:, column] / math.sqrt(max(sym[column, column] * (1.0 - cos_angle), 1e-300))
     if n @ axis2 < 0.0:
         n = -n
     return angle * n

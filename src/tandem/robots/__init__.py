@@ -8,7 +8,16 @@
 """
 
 from tandem.robots.catalog import ROBOTS, from_urdf, load
-from tandem.robots.model import ArmDynamics, ArmModel, opspace
+from tandem.robots.model import ArmDynamics, ArmModel, ControlTerms, opspace
 from tandem.robots.opspace import OpSpace
 
-__all__ = ["ROBOTS", "ArmDynamics", "ArmModel", "OpSpace", "from_urdf", "load", "opspace"]
+__all__ = [
+    "ROBOTS",
+    "ArmDynamics",
+    "ArmModel",
+    "ControlTerms",
+    "OpSpace",
+    "from_urdf",
+    "load",
+    "opspace",
+]

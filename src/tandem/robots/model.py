@@ -58,6 +58,21 @@ class ArmDynamics(NamedTuple):
     """The end-effector pose in the world, a 4×4 homogeneous matrix."""
 
 
+class ControlTerms(NamedTuple):
+    """The terms of eq 1 a task-space controller reads at one state (fresh arrays)."""
+
+    mass: FloatArray
+    """D(q) (nv×nv), armature included."""
+    bias: FloatArray
+    """C(q, q̇) q̇ + G(q) [N m]: B of eq 32 at q̈ = 0."""
+    gravity: FloatArray
+    """G(q) [N m]."""
+    jacobian: FloatArray
+    """J(q), 6×nv, world-aligned at the end-effector origin."""
+    ee_pose: FloatArray
+    """The end-effector pose in the world (4×4)."""
+
+
 class ArmModel:
     """A robot arm: a kinematic chain from a URDF, with one end-effector frame.
 
@@ -131,6 +146,7 @@ class ArmModel:
         # the fast path of _state needs q and q̇ of one length (else it never applies)
         self._fast_shape = (self.nv,) if self.nq == self.nv else None
         self._ones_v = np.ones(self.nv)
+        self._zeros_v = np.zeros(self.nv)
 
     # --- construction helpers -----------------------------------------------------
 
@@ -254,6 +270,24 @@ class ArmModel:
         if not math.isfinite(bias.dot(self._ones_v) + jdot_qd.sum()):
             raise _overflow("dynamics")
         return ArmDynamics(mass, coriolis, gravity, bias, jacobian, jdot_qd, pose)
+
+    def control_terms(self, q: ArrayLike, qd: ArrayLike) -> ControlTerms:
+        """D, C q̇ + G, G, J and the end-effector pose at ``(q, q̇)``: what a 1 kHz
+        task-space controller needs, without C itself or J̇ (cheaper than :meth:`dynamics`).
+        """
+        q, qd = self._state(q, qd)
+        model, data, fid = self._model, self._data, self._frame_id
+        pin.computeJointJacobians(model, data, q)  # also the joint placements
+        jacobian = pin.getFrameJacobian(model, data, fid, _LWA)
+        if self.nv == 1:
+            jacobian = jacobian.reshape(6, 1)
+        pose = pin.updateFramePlacement(model, data, fid).homogeneous
+        bias = pin.rnea(model, data, q, qd, self._zeros_v)  # C q̇ + G (q̈ = 0)
+        gravity = pin.computeGeneralizedGravity(model, data, q)
+        mass = pin.crba(model, data, q)
+        if not math.isfinite(float(bias.sum())):
+            raise _overflow("control_terms")
+        return ControlTerms(mass, bias, gravity, jacobian, pose)
 
     def mass_matrix(self, q: ArrayLike) -> FloatArray:
         """D(q) alone (armature included)."""

@@ -51,6 +51,7 @@ class CarryLog:
     stop_reason: str | None
     wall_time: float
     controller_time: float
+    controller_us: FloatArray  # (T,) each control step's controller time [µs]
     frames: list[FloatArray]  # full qpos every frame_every control steps (for the video)
 
 
@@ -113,6 +114,7 @@ def run_loop(
     limit = MAX_WRENCH_FACTOR * max(weight_scale, 10.0)
     start = time.perf_counter()
     control_time = 0.0
+    step_us = np.full(rows, np.nan)
     reason: str | None = None
     step = 0
     for step in range(rows):
@@ -121,7 +123,9 @@ def run_loop(
         readings = [plant.sensor_reading(k) for k in range(arms)]
         tick = time.perf_counter()
         command = controller.step(t, states, readings)
-        control_time += time.perf_counter() - tick
+        spent = time.perf_counter() - tick
+        control_time += spent
+        step_us[step] = 1e6 * spent
         scalars["t"][step] = t
         for k in range(arms):
             buf["q"][k][step] = states[k][0]  # type: ignore[index]
@@ -188,6 +192,7 @@ def run_loop(
         stop_reason=reason,
         wall_time=wall,
         controller_time=control_time,
+        controller_us=cut(step_us),
         frames=frames,
     )
 

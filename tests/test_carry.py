@@ -1,0 +1,124 @@
+"""The carry controller's pieces: min-jerk paths, rotations, the pair split, the kernels.
+
+References are independent: finite differences for the path's derivatives, Rodrigues'
+inverse for the rotation log, tandem.load.split for the pair split, and the NumPy path
+of the controller for its C kernels.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from tandem._native import AVAILABLE
+from tandem.control.carry import pair_basis, sensor_wrench, split_pair
+from tandem.control.path import (
+    MinJerkPath,
+    cross3,
+    min_jerk,
+    rotation_exp,
+    rotation_log,
+    waypoints_from,
+)
+from tandem.errors import InputError
+from tandem.load import split
+
+finite = st.floats(-10.0, 10.0, allow_nan=False)
+vec3 = st.lists(finite, min_size=3, max_size=3).map(np.array)
+vec6 = st.lists(finite, min_size=6, max_size=6).map(np.array)
+
+
+@given(st.floats(0.01, 0.99))
+def test_min_jerk_derivatives_match_finite_differences(tau: float) -> None:
+    h = 1e-6
+    s, ds, dds = min_jerk(tau)
+    assert ds == pytest.approx((min_jerk(tau + h)[0] - min_jerk(tau - h)[0]) / (2 * h), abs=1e-6)
+    assert dds == pytest.approx((min_jerk(tau + h)[1] - min_jerk(tau - h)[1]) / (2 * h), abs=1e-5)
+    assert 0.0 <= s <= 1.0
+
+
+def test_min_jerk_path_starts_and_ends_at_rest() -> None:
+    path = MinJerkPath.through(waypoints_from([0, 0, 0], [[0, 0, 0.2], [0, 0.3, 0.2]]), [2, 4], 1.0)
+    for t in (0.0, 1.0, 3.0, 7.0, 9.0):
+        _, v, a = path.at(t)
+        assert np.allclose(v, 0.0, atol=1e-12) and np.allclose(a, 0.0, atol=1e-12)
+    assert path.at(3.0)[0] == pytest.approx([0, 0, 0.2])
+    assert path.at(100.0)[0] == pytest.approx([0, 0.3, 0.2])
+    assert path.end_time == pytest.approx(7.0)
+
+
+@pytest.mark.parametrize(
+    ("points", "durations"),
+    [([[0, 0, 0], [1, 0, 0]], [0.0]), ([[0, 0, 0], [1, 0, 0]], [1.0, 2.0]), ([[0, 0]], [])],
+)
+def test_bad_paths_are_refused(points: list, durations: list) -> None:
+    with pytest.raises(InputError):
+        MinJerkPath.through(points, durations)
+
+
+@given(vec3.filter(lambda v: 1e-6 < np.linalg.norm(v) < np.pi - 1e-3))
+def test_rotation_log_inverts_exp(vector: np.ndarray) -> None:
+    assert rotation_log(rotation_exp(vector)) == pytest.approx(vector, abs=1e-9)
+
+
+@given(vec3, vec3)
+def test_cross3_is_the_cross_product(a: np.ndarray, b: np.ndarray) -> None:
+    assert cross3(a, b) == pytest.approx(np.cross(a, b), abs=1e-12)
+
+
+@given(vec6, st.floats(-1.0, 2.0), vec6, vec3, vec3)
+def test_split_pair_is_eq_31_with_eq_29(
+    load: np.ndarray, theta: float, internal: np.ndarray, r1: np.ndarray, r2: np.ndarray
+) -> None:
+    offsets = np.stack((r1, r2))
+    assert split_pair(load, theta, internal, offsets) == pytest.approx(
+        split(load, theta, internal, offsets), abs=1e-9
+    )
+    moved, _ = pair_basis(load, internal, offsets)
+    assert moved[:, :3] == pytest.approx(np.stack((load[:3], load[:3])))
+
+
+def test_sensor_wrench_is_minus_the_rotated_reading() -> None:
+    rotation = rotation_exp(np.array([0.3, -0.2, 0.5]))
+    reading = np.arange(6.0)
+    wrench = sensor_wrench(reading, rotation)
+    assert wrench[:3] == pytest.approx(-rotation @ reading[:3])
+    assert wrench[3:] == pytest.approx(-rotation @ reading[3:])
+
+
+@pytest.fixture(scope="module")
+def setup() -> object:
+    from tandem.scenario import load_scenario
+    from tandem.sim.mujoco.setup import build_setup
+
+    root = __import__("pathlib").Path(__file__).resolve().parents[1]
+    return build_setup(load_scenario(root / "scenarios" / "beam_carry.toml"))
+
+
+@pytest.mark.skipif(not AVAILABLE, reason="the C kernels are not built")
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 2**32 - 1))
+def test_carry_kernels_equal_the_numpy_path(setup: object, seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    mass = 0.5 + 3.0 * rng.random()
+    com = np.array([0.3, 0.0, 0.0]) + 0.02 * rng.normal(size=3)
+    controllers = [setup.controller(), setup.controller()]  # type: ignore[attr-defined]
+    for controller in controllers:
+        controller._id.done, controller._id.mass, controller._closed = True, mass, True
+        controller._com_leader = com.copy()
+        controller._prepare_params[0] = controller._law_params[21] = mass
+    controllers[1].use_kernels = False
+    grasp_q = setup.grasp_q  # type: ignore[attr-defined]
+    states = [(grasp_q[k] + 0.05 * rng.normal(size=7), 0.3 * rng.normal(size=7)) for k in range(2)]
+    readings = [5.0 * rng.normal(size=6) for _ in range(2)]
+    t = 3.0 + 6.0 * rng.random()
+    fast, slow = (c.step(t, states, readings) for c in controllers)
+    for name in ("theta", "energy", "energy_even", "lyapunov", "position_error", "force_error"):
+        assert getattr(fast, name) == pytest.approx(getattr(slow, name), rel=1e-10, abs=1e-12)
+    for name in ("desired_wrenches", "load_wrench", "wrenches", "offsets"):
+        assert getattr(fast, name) == pytest.approx(getattr(slow, name), rel=1e-10, abs=1e-10)
+    for k in range(2):
+        assert fast.torques[k] == pytest.approx(slow.torques[k], rel=1e-10, abs=1e-9)
+    assert fast.energy <= fast.energy_even * (1.0 + 1e-12)  # θ* minimises eq 36
