@@ -55,15 +55,7 @@ class CarryLog:
     frames: list[FloatArray]  # full qpos every frame_every control steps (for the video)
 
 
-def _allocate(rows: int, sizes: list[int]) -> dict[str, object]:
-    return {
-        "q": [np.full((rows, n), np.nan) for n in sizes],
-        "qd": [np.full((rows, n), np.nan) for n in sizes],
-        "tau": [np.full((rows, n), np.nan) for n in sizes],
-        "wrench": [np.full((rows, 6), np.nan) for _ in sizes],
-        "desired": [np.full((rows, 6), np.nan) for _ in sizes],
-        "offsets": [np.full((rows, 3), np.nan) for _ in sizes],
-    }
+_SCALARS = ("theta", "energy", "energy_even", "lyapunov", "position_error", "force_error")
 
 
 def run_loop(
@@ -90,66 +82,57 @@ def run_loop(
         frame_every: keep the full ``qpos`` every this many steps for a video (0: none).
     """
     rows = round(duration / control_dt) + 1
-    arms = len(plant.scene.arms)
+    arms = range(len(plant.scene.arms))
     sizes = [int(a.nv) for a in plant.scene.arms]
-    buf = _allocate(rows, sizes)
-    scalars = {
-        name: np.full(rows, np.nan)
-        for name in (
-            "t",
-            "theta",
-            "energy",
-            "energy_even",
-            "lyapunov",
-            "position_error",
-            "force_error",
-            "grasp_closed",
-        )
-    }
-    load = np.full((rows, 6), np.nan)
-    obj = np.full((rows, 3), np.nan)
-    internal = np.full((rows, 3), np.nan)
+    q_log = [np.full((rows, n), np.nan) for n in sizes]
+    qd_log = [np.full((rows, n), np.nan) for n in sizes]
+    tau_log = [np.full((rows, n), np.nan) for n in sizes]
+    wrench_log = np.full((rows, len(sizes), 6), np.nan)
+    desired_log = np.full((rows, len(sizes), 6), np.nan)
+    offsets_log = np.full((rows, len(sizes), 3), np.nan)
+    scalar_log = np.full((rows, len(_SCALARS)), np.nan)
+    load_log = np.full((rows, 6), np.nan)
+    object_log = np.full((rows, 3), np.nan)
+    closed_log = np.zeros(rows)
+    step_us = np.full(rows, np.nan)
     phases: list[str] = []
     frames: list[FloatArray] = []
     limit = MAX_WRENCH_FACTOR * max(weight_scale, 10.0)
-    start = time.perf_counter()
-    control_time = 0.0
-    step_us = np.full(rows, np.nan)
+    clock = time.perf_counter
+    start = clock()
     reason: str | None = None
     step = 0
     for step in range(rows):
         t = step * control_dt
-        states = [plant.joint_state(k) for k in range(arms)]
-        readings = [plant.sensor_reading(k) for k in range(arms)]
-        tick = time.perf_counter()
+        states = [plant.joint_state(k) for k in arms]
+        readings = [plant.sensor_reading(k) for k in arms]
+        tick = clock()
         command = controller.step(t, states, readings)
-        spent = time.perf_counter() - tick
-        control_time += spent
-        step_us[step] = 1e6 * spent
-        scalars["t"][step] = t
-        for k in range(arms):
-            buf["q"][k][step] = states[k][0]  # type: ignore[index]
-            buf["qd"][k][step] = states[k][1]  # type: ignore[index]
-            buf["tau"][k][step] = command.torques[k]  # type: ignore[index]
-            buf["wrench"][k][step] = command.wrenches[k]  # type: ignore[index]
-            buf["desired"][k][step] = command.desired_wrenches[k]  # type: ignore[index]
-            buf["offsets"][k][step] = command.offsets[k]  # type: ignore[index]
-        for name in ("theta", "energy", "energy_even", "lyapunov", "position_error", "force_error"):
-            scalars[name][step] = getattr(command, name)
+        step_us[step] = 1e6 * (clock() - tick)
+        for k in arms:
+            q_log[k][step] = states[k][0]
+            qd_log[k][step] = states[k][1]
+            tau_log[k][step] = command.torques[k]
+        wrench_log[step] = command.wrenches
+        desired_log[step] = command.desired_wrenches
+        offsets_log[step] = command.offsets
+        scalar_log[step] = (
+            command.theta, command.energy, command.energy_even, command.lyapunov,
+            command.position_error, command.force_error,
+        )  # fmt: skip
+        load_log[step] = command.load_wrench
         if command.close_grasp:
             plant.close_grasp()
-        scalars["grasp_closed"][step] = float(plant.grasp_closed)  # in force for this period
-        load[step] = command.load_wrench
-        obj[step] = plant.true_object_pose()[:3, 3]
-        internal[step] = _internal_force(command.wrenches, command.load_wrench, command.theta)
+        closed_log[step] = plant.grasp_closed  # in force for this period
+        object_log[step] = plant.true_object_position()
         phases.append(command.phase)
         if frame_every and step % frame_every == 0:
             frames.append(plant.data.qpos.copy())
-        reason = _diverged(plant, states, command.wrenches, limit)
+        reason = _diverged(states, command.wrenches, limit)
         if reason is not None:
             reason = f"diverged at t = {t:.4g} s: {reason}"
             break
-        if time.perf_counter() - start > wall_budget:
+        if clock() - start > wall_budget:
             reason = f"stopped at t = {t:.4g} s: the wall-clock budget of {wall_budget:g} s ran out"
             break
         if step == rows - 1:
@@ -163,55 +146,48 @@ def run_loop(
             step += 1
             break
     used = step + 1
-    wall = time.perf_counter() - start
-
-    def cut(a: FloatArray) -> FloatArray:
-        return a[:used]
-
+    wall = clock() - start
+    scalars = scalar_log[:used]
+    wrenches = wrench_log[:used]
     return CarryLog(
-        t=cut(scalars["t"]),
-        q=[cut(a) for a in buf["q"]],  # type: ignore[attr-defined]
-        qd=[cut(a) for a in buf["qd"]],  # type: ignore[attr-defined]
-        tau=[cut(a) for a in buf["tau"]],  # type: ignore[attr-defined]
-        wrench=[cut(a) for a in buf["wrench"]],  # type: ignore[attr-defined]
-        desired=[cut(a) for a in buf["desired"]],  # type: ignore[attr-defined]
-        load=cut(load),
-        offsets=[cut(a) for a in buf["offsets"]],  # type: ignore[attr-defined]
-        theta=cut(scalars["theta"]),
-        energy=cut(scalars["energy"]),
-        energy_even=cut(scalars["energy_even"]),
-        lyapunov=cut(scalars["lyapunov"]),
-        position_error=cut(scalars["position_error"]),
-        force_error=cut(scalars["force_error"]),
+        t=control_dt * np.arange(used),
+        q=[a[:used] for a in q_log],
+        qd=[a[:used] for a in qd_log],
+        tau=[a[:used] for a in tau_log],
+        wrench=[wrenches[:, k] for k in arms],
+        desired=[desired_log[:used, k] for k in arms],
+        load=load_log[:used],
+        offsets=[offsets_log[:used, k] for k in arms],
+        theta=scalars[:, 0],
+        energy=scalars[:, 1],
+        energy_even=scalars[:, 2],
+        lyapunov=scalars[:, 3],
+        position_error=scalars[:, 4],
+        force_error=scalars[:, 5],
         phase=phases[:used],
-        grasp_closed=cut(scalars["grasp_closed"]),
-        true_object_position=cut(obj),
-        true_internal_force=cut(internal),
+        grasp_closed=closed_log[:used],
+        true_object_position=object_log[:used],
+        true_internal_force=wrenches[:, 0, :3] - scalars[:, :1] * load_log[:used, :3],
         steps=used,
         incomplete=reason is not None,
         stop_reason=reason,
         wall_time=wall,
-        controller_time=control_time,
-        controller_us=cut(step_us),
+        controller_time=float(np.nansum(step_us)) * 1e-6,
+        controller_us=step_us[:used],
         frames=frames,
     )
 
 
-def _internal_force(wrenches: FloatArray, load: FloatArray, theta: float) -> FloatArray:
-    """The force part of ``F_1 − θ F̂_o``: what arm 1 squeezes beyond its share."""
-    return wrenches[0, :3] - theta * load[:3]
-
-
 def _diverged(
-    plant: Plant, states: list[tuple[FloatArray, FloatArray]], wrenches: FloatArray, limit: float
+    states: list[tuple[FloatArray, FloatArray]], wrenches: FloatArray, limit: float
 ) -> str | None:
-    for k, (q, qd) in enumerate(states):
-        if not (np.isfinite(q).all() and np.isfinite(qd).all()):
-            return f"arm {k}'s joint state is not finite"
+    """What blew up, or None. A NaN fails every comparison, so ``not x <= limit`` is
+    true for it too."""
+    for k, (_, qd) in enumerate(states):
         speed = float(np.abs(qd).max())
-        if speed > MAX_JOINT_SPEED:
+        if not speed <= MAX_JOINT_SPEED:
             return f"arm {k}'s joint speed reached {speed:.3g} rad/s (limit {MAX_JOINT_SPEED:g})"
     magnitude = float(np.abs(wrenches[:, :3]).max())
-    if not math.isfinite(magnitude) or magnitude > limit:
+    if not magnitude <= limit:
         return f"a wrist force reached {magnitude:.3g} N (limit {limit:.3g} N)"
     return None

@@ -19,6 +19,14 @@ from tandem.sim.mujoco.scene import Scene
 __all__ = ["Plant"]
 
 
+def _as_slice(index: np.ndarray) -> slice | np.ndarray:
+    """A slice for consecutive addresses (a cheaper copy), else the index array."""
+    start = int(index[0])
+    if np.array_equal(index, np.arange(start, start + index.size)):
+        return slice(start, start + index.size)
+    return index
+
+
 class Plant:
     """One run's physics state over a compiled scene.
 
@@ -36,6 +44,10 @@ class Plant:
         mujoco.mj_resetDataKeyframe(self.model, self.data, self.model.key("initial").id)
         mujoco.mj_forward(self.model, self.data)
         self._ctrl = self.data.ctrl
+        self._bad_acceleration = self.data.warning[mujoco.mjtWarning.mjWARN_BADQACC]
+        self._qpos_arm = [_as_slice(a) for a in scene.qpos_arm]
+        self._dof_arm = [_as_slice(a) for a in scene.dof_arm]
+        self._sensor_arm = [_as_slice(a) for a in scene.sensor_arm]
         self._sensordata = self.data.sensordata
         self._qpos, self._qvel = self.data.qpos, self.data.qvel
 
@@ -46,7 +58,7 @@ class Plant:
 
     def joint_state(self, k: int) -> tuple[FloatArray, FloatArray]:
         """Arm k's ``(q, q̇)`` [rad, rad/s]: what its encoders read."""
-        return self._qpos[self.scene.qpos_arm[k]], self._qvel[self.scene.dof_arm[k]]
+        return self._qpos[self._qpos_arm[k]].copy(), self._qvel[self._dof_arm[k]].copy()
 
     def sensor_reading(self, k: int) -> FloatArray:
         """Arm k's wrist sensor, ``[force, torque]`` in the sensor frame [N, N m].
@@ -54,7 +66,7 @@ class Plant:
         MuJoCo's force/torque sensor reports what the flange applies to the handle (the
         gripper side); the wrench the object exerts on the end-effector is its negative.
         """
-        return self._sensordata[self.scene.sensor_arm[k]]
+        return self._sensordata[self._sensor_arm[k]].copy()
 
     def close_grasp(self) -> None:
         """The grippers close (the grasp welds turn on) and the fixture lets go."""
@@ -75,10 +87,13 @@ class Plant:
 
     def unstable(self) -> bool:
         """MuJoCo's own verdict: a non-finite or huge acceleration was met."""
-        warning = self.data.warning[self._mj.mjtWarning.mjWARN_BADQACC]
-        return bool(warning.number > 0)
+        return bool(self._bad_acceleration.number > 0)
 
     # --- privileged (monitors and results only) --------------------------------------
+
+    def true_object_position(self) -> FloatArray:
+        """The object's true centre-of-mass position in the world [m]: privileged."""
+        return self.data.xpos[self.scene.object_body]
 
     def true_object_pose(self) -> FloatArray:
         """The object's true pose in the world (4×4): privileged."""
