@@ -41,6 +41,9 @@ def render_frames(
             data.qpos[:] = qpos
             mujoco.mj_forward(model, data)
             renderer.update_scene(data, camera=camera)
+            flags = renderer.scene.flags  # software GL: shadows and reflections cost 4x
+            flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
+            flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
             images.append(renderer.render().copy())
     finally:
         renderer.close()

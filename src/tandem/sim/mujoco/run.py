@@ -213,7 +213,7 @@ def save_carry(run: CarryRun, directory: str | Path, *, video: bool = True) -> P
 
             images = render_frames(run.setup.scene.model, run.frames)
             path = write_video(images, folder, 1.0 / run.frame_dt)
-            results.summary["video"] = path.name
+            results.summary["video"] = run.summary["video"] = path.name
         results.write(folder)
 
     return write_atomically(directory, writer)

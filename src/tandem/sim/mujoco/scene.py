@@ -334,7 +334,7 @@ def _decorate(spec: Any, body: ObjectBody, arms: Sequence[ArmModel]) -> None:
     centre[2] = max(float(body.position_world[2]), 0.3)
     world.add_light(pos=[centre[0], centre[1], 3.0], dir=[0.0, 0.0, -1.0], diffuse=[0.8, 0.8, 0.8])
     span = float(np.ptp(bases[:, :2], axis=0).max()) + 1.0
-    eye = centre + np.array([0.0, -1.05 * span, 0.45 * span])
+    eye = centre + np.array([0.55 * span, -0.95 * span, 0.5 * span])  # a three-quarter view
     forward = centre - eye
     forward /= np.linalg.norm(forward)
     right = np.cross(forward, [0.0, 0.0, 1.0])
