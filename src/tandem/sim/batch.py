@@ -1,0 +1,309 @@
+"""Batched runs of the reduced model (``model = "point"``), vectorised over the batch.
+
+A sweep runs the same point-model loop thousands of times with different numbers; paying
+scipy's per-run overhead (a Python right-hand side called at every step of every run)
+each time is what makes that slow. With a constant operational-space mass (the only
+mass a ``point`` scenario has) the closed loop of eqs 7, 8 is *affine* in the state
+
+    ẏ = A y + c,    y = [x1, ẋ1, x2, ẋ2],
+
+in the continuous loop, and with the commands u held over a period (the discrete loop,
+zero-order hold) ``ẏ = A_p y + B_u u + c_p``. Its exact one-period map is the matrix
+exponential (the exponential integrator, a fixed-step method with no truncation error
+for an affine ODE)::
+
+    exp(dt · [[A, c], [0, 0]]) = [[Φ, γ], [0, 1]],    y_{k+1} = Φ y_k + γ.
+
+So the whole batch is propagated with batched matrix products, a block of 64 periods at a
+time (``y_{k+j} = Φ^j y_k + γ_j``). A, c, B_u, the sensor's F_c and the controllers'
+commands are not written out here: they are read off the engine's own right-hand side
+(``tandem.sim.paper``: the controllers of ``tandem.control``, the bodies of
+``tandem.sim.point``) by evaluating it at the unit states, and a check at a random state
+confirms that it is affine. The trajectory then goes through the same V, predicted V̇
+(``tandem.sim._energy``) and certificate (:func:`tandem.stability.certify`, through the
+runner's summary) as ``tandem simulate``; the summaries agree to the reference
+integrator's tolerance (``tests/test_sweep_batch.py`` checks both against scipy's
+``solve_ivp``).
+
+A delayed force reading (``sensor_delay`` = lag·dt) is stepped one period at a time:
+the reading at sample k is F_c at sample k − lag (F_c(0) before the start), as in the
+paper engine's discrete loop.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from scipy.linalg import expm
+
+from tandem._checks import FloatArray
+from tandem.control import self_motion
+from tandem.errors import InputError
+from tandem.scenario import Setup
+from tandem.sim import _energy
+from tandem.sim.log import Trajectory
+from tandem.sim.paper import Disturbance, Solver, _Loop, sample_times
+from tandem.sim.point import ConstantMass, PointArm
+from tandem.sim.runner import _summary
+
+__all__ = ["BatchRun", "batchable", "run_batch"]
+
+_BLOCK = 64  # periods per batched block product
+_AFFINE_RTOL = 1e-9  # a right-hand side that misses its affine fit by more is not affine
+
+
+@dataclass(frozen=True)
+class BatchRun:
+    """One run of a batch: the trajectory and the summary ``tandem simulate`` writes."""
+
+    trajectory: Trajectory
+    summary: dict[str, Any]
+
+
+def batchable(setup: Setup) -> str | None:
+    """Why ``setup`` cannot run in a batch (``None`` when it can): the paper engine, the
+    ``point`` model with constant masses, and a uniform sample grid."""
+    scenario = setup.scenario
+    if scenario.engine != "paper" or not scenario.is_point:
+        return "only the paper engine's point model runs batched"
+    bodies = (setup.leader, setup.follower)
+    if not all(isinstance(b, PointArm) and isinstance(b.task_mass, ConstantMass) for b in bodies):
+        return "only constant point masses run batched"
+    steps = scenario.duration / scenario.control_dt
+    if abs(steps - round(steps)) > 1e-9 * steps:
+        return "duration is not a whole number of control periods"
+    return None
+
+
+@dataclass(frozen=True)
+class _Affine:
+    """One run's loop as affine maps of the state y (and the held commands u)."""
+
+    closed: tuple[FloatArray, FloatArray]  # ẏ = A y + c with the control of this state
+    plant: tuple[FloatArray, FloatArray, FloatArray]  # ẏ = A_p y + B_u u + c_p
+    force: tuple[FloatArray, FloatArray]  # F_c = S y + s0
+    command: tuple[FloatArray, FloatArray, FloatArray]  # u = K y + R reading + k0
+
+
+def _fit(fn: Any, size: int, probe: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """``(M, b)`` with ``fn(z) = M z + b``, read off ``fn`` at 0 and the unit vectors, and
+    checked at ``probe``. Raises InputError when ``fn`` is not affine."""
+    base = np.asarray(fn(np.zeros(size)), dtype=float)
+    eye = np.eye(size)
+    matrix = np.stack([np.asarray(fn(eye[i]), dtype=float) - base for i in range(size)], axis=-1)
+    expected = matrix @ probe + base
+    got = np.asarray(fn(probe), dtype=float)
+    scale = np.abs(matrix).sum(axis=-1) * np.abs(probe).max() + np.abs(base) + 1e-300
+    if not np.all(np.abs(got - expected) <= _AFFINE_RTOL * scale):
+        raise InputError("the loop is not affine in its state: it cannot run batched")
+    return matrix, base
+
+
+def _affine(loop: _Loop, size: int, dof: int, rng: np.random.Generator) -> _Affine:
+    def force(y: FloatArray) -> FloatArray:
+        return loop.sensor_force(*loop.feedback(y))
+
+    def command(z: FloatArray) -> FloatArray:
+        y, reading = z[:size], z[size:]
+        tau1, tau2 = loop.team.torques(*loop.feedback(y), reading)
+        return np.concatenate([tau1, tau2])
+
+    def plant(z: FloatArray) -> FloatArray:
+        y, u = z[:size], z[size:]
+        return loop.derivative(y, (u[:dof], u[dof:]))
+
+    probe_y = rng.normal(size=size)
+    probe_u = rng.normal(size=2 * dof)
+    a, c = _fit(lambda y: loop.derivative(y, None), size, probe_y)
+    s, s0 = _fit(force, size, probe_y)
+    k_all, k0 = _fit(command, size + dof, np.concatenate([probe_y, probe_u[:dof]]))
+    p_all, p0 = _fit(plant, size + 2 * dof, np.concatenate([probe_y, probe_u]))
+    return _Affine(
+        closed=(a, c),
+        plant=(p_all[:, :size], p_all[:, size:], p0),
+        force=(s, s0),
+        command=(k_all[:, :size], k_all[:, size:], k0),
+    )
+
+
+def _exponential(blocks: FloatArray, dt: float) -> FloatArray:
+    """``expm(dt · [[X, …], [0, 0]])`` for a batch of ``(B, s, s + r)`` right blocks."""
+    b, s, width = blocks.shape
+    full = np.zeros((b, width, width))
+    full[:, :s, :] = blocks
+    return np.asarray(expm(full * dt))[:, :s, :]
+
+
+def _propagate_affine(m: FloatArray, g: FloatArray, y0: FloatArray, steps: int) -> FloatArray:
+    """``y_{k+1} = m y_k + g`` for ``steps`` periods over the batch: ``(B, steps + 1, s)``.
+
+    Blocks of :data:`_BLOCK` periods are one batched product each, with the powers
+    ``m^j`` and offsets ``γ_j = Σ_{i<j} m^i g`` computed once.
+    """
+    count, size = y0.shape
+    width = max(1, min(_BLOCK, steps))
+    powers = np.empty((count, width, size, size))
+    offsets = np.empty((count, width, size))
+    powers[:, 0], offsets[:, 0] = m, g
+    for j in range(1, width):
+        powers[:, j] = m @ powers[:, j - 1]
+        offsets[:, j] = np.einsum("bst,bt->bs", m, offsets[:, j - 1]) + g
+    out = np.empty((count, steps + 1, size))
+    out[:, 0] = y0
+    k = 0
+    while k < steps:
+        n = min(width, steps - k)
+        out[:, k + 1 : k + 1 + n] = (powers[:, :n] @ out[:, k, None, :, None])[..., 0] + offsets[
+            :, :n
+        ]
+        k += n
+    return out
+
+
+def _propagate_delayed(
+    maps: list[_Affine], phi: FloatArray, y0: FloatArray, steps: int, lag: int
+) -> tuple[FloatArray, FloatArray]:
+    """The discrete loop with a reading ``lag`` periods old: states and readings."""
+    count, size = y0.shape
+    gamma_u, gamma_c = phi[:, :, size:-1], phi[:, :, -1]
+    gain_y = np.stack([a.command[0] for a in maps])
+    gain_r = np.stack([a.command[1] for a in maps])
+    k0 = np.stack([a.command[2] for a in maps])
+    sense, s0 = np.stack([a.force[0] for a in maps]), np.stack([a.force[1] for a in maps])
+    step_y = phi[:, :, :size] + gamma_u @ gain_y
+    step_r = gamma_u @ gain_r
+    step_c = np.einsum("bsu,bu->bs", gamma_u, k0) + gamma_c
+    out = np.empty((count, steps + 1, size))
+    forces = np.empty((count, steps + 1, s0.shape[1]))
+    out[:, 0] = y0
+    for k in range(steps + 1):
+        forces[:, k] = np.einsum("bfs,bs->bf", sense, out[:, k]) + s0
+        if k == steps:
+            break
+        reading = forces[:, max(k - lag, 0)]
+        out[:, k + 1] = (
+            np.einsum("bst,bt->bs", step_y, out[:, k])
+            + np.einsum("bsf,bf->bs", step_r, reading)
+            + step_c
+        )
+    readings = forces[:, np.maximum(np.arange(steps + 1) - lag, 0)]
+    return out, readings
+
+
+def _trajectory(
+    setup: Setup, maps: _Affine, states: FloatArray, readings: FloatArray | None, times: FloatArray
+) -> Trajectory:
+    """One run's :class:`Trajectory` from its sampled states, as the recorder logs it."""
+    limit = Solver().divergence_limit
+    with np.errstate(invalid="ignore"):
+        beyond = ~(np.abs(states).max(axis=1) <= limit)
+    diverged = bool(beyond.any())
+    end = int(np.argmax(beyond)) if diverged else states.shape[0]
+    y, t = states[:end], times[:end]
+    dof = setup.team.dof
+    x1, v1, x2, v2 = (y[:, i * dof : (i + 1) * dof] for i in range(4))
+    s, s0 = maps.force
+    fc = y @ s.T + s0
+    reading = fc if readings is None else readings[:end]
+    gain_y, gain_r, k0 = maps.command
+    tau = y @ gain_y.T + reading @ gain_r.T + k0
+    mass1 = setup.leader.task_mass.constant
+    mass2 = setup.follower.task_mass.constant
+    zeros = np.zeros_like(x1)
+    log = {
+        "t": t, "x1": x1, "x2": x2, "v1": v1, "v2": v2, "q1": x1, "q2": x2, "qd1": v1,
+        "qd2": v2, "tau1": tau[:, :dof], "tau2": tau[:, dof:], "fc": fc, "fc_measured": reading,
+        "kinetic1": 0.5 * np.einsum("ti,ij,tj->t", v1, mass1, v1),
+        "kinetic2": 0.5 * np.einsum("ti,ij,tj->t", v2, mass2, v2),
+        "self1": zeros, "self2": zeros,
+        "mass1": np.broadcast_to(mass1, (t.shape[0], dof, dof)),
+        "mass2": np.broadcast_to(mass2, (t.shape[0], dof, dof)),
+    }  # fmt: skip
+    fields = {k: v for k, v in log.items() if k not in ("self1", "self2", "mass1", "mass2")}
+    return Trajectory(
+        **fields,
+        lyapunov=_energy.lyapunov_values(setup.team, log),
+        vdot_predicted=_energy.predicted_vdots(setup.team, log),
+        diverged=diverged,
+    )
+
+
+def _group_key(setup: Setup) -> tuple[Any, ...]:
+    scenario = setup.scenario
+    lag = round(scenario.sensor_delay / scenario.control_dt) if scenario.discrete else -1
+    steps = round(scenario.duration / scenario.control_dt)
+    return (scenario.discrete, lag, steps, scenario.control_dt, 4 * setup.team.dof)
+
+
+def run_batch(setups: Sequence[Setup], *, seed: int = 0) -> list[BatchRun]:
+    """Run point-model setups together (see the module docstring); in input order.
+
+    Runs with the same loop (continuous or discrete, lag, periods, dt, dimension) are
+    propagated together. Each summary is what :func:`tandem.sim.runner.run_setup` gives
+    for the same setup, with ``wall_time`` the batch's wall time shared among its runs.
+
+    Raises:
+        InputError: a setup that cannot run batched (:func:`batchable` says why).
+    """
+    for setup in setups:
+        reason = batchable(setup)
+        if reason is not None:
+            raise InputError(f"cannot run batched: {reason}")
+    rng = np.random.default_rng(seed)
+    out: list[BatchRun | None] = [None] * len(setups)
+    groups: dict[tuple[Any, ...], list[int]] = {}
+    for i, setup in enumerate(setups):
+        groups.setdefault(_group_key(setup), []).append(i)
+    for (discrete, lag, steps, dt, size), members in groups.items():
+        start = time.perf_counter()
+        chosen = [setups[i] for i in members]
+        maps = []
+        y0 = np.empty((len(chosen), size))
+        for j, setup in enumerate(chosen):
+            disturbance = Disturbance(setup.disturbance_leader, setup.disturbance_follower)
+            loop = _Loop(setup.team, setup.leader, setup.follower, disturbance)
+            y0[j] = np.concatenate([setup.leader_state, setup.follower_state])
+            if np.any(self_motion(loop.feedback(y0[j])[0])):
+                raise InputError("cannot run batched: the point arm has a self-motion")
+            maps.append(_affine(loop, size, setup.team.dof, rng))
+        times = sample_times(chosen[0].scenario.duration, dt)
+        readings: FloatArray | None = None
+        with np.errstate(over="ignore", invalid="ignore"):
+            if not discrete:
+                blocks = np.stack([np.column_stack([a.closed[0], a.closed[1]]) for a in maps])
+                phi = _exponential(blocks, dt)
+                states = _propagate_affine(phi[:, :, :-1], phi[:, :, -1], y0, steps)
+            else:
+                blocks = np.stack(
+                    [np.column_stack([a.plant[0], a.plant[1], a.plant[2]]) for a in maps]
+                )
+                phi = _exponential(blocks, dt)
+                if lag == 0:
+                    m, g = _closed_step(maps, phi, size)
+                    states = _propagate_affine(m, g, y0, steps)
+                else:
+                    states, readings = _propagate_delayed(maps, phi, y0, steps, lag)
+        share = (time.perf_counter() - start) / len(members)
+        for j, index in enumerate(members):
+            run_start = time.perf_counter()
+            trajectory = _trajectory(
+                chosen[j], maps[j], states[j], None if readings is None else readings[j], times
+            )
+            summary = _summary(chosen[j], trajectory, {})
+            summary["wall_time"] = share + time.perf_counter() - run_start
+            out[index] = BatchRun(trajectory, summary)
+    return [run for run in out if run is not None]
+
+
+def _closed_step(maps: list[_Affine], phi: FloatArray, size: int) -> tuple[FloatArray, FloatArray]:
+    """The one-period map of the discrete loop without delay (reading = F_c now)."""
+    gamma_u, gamma_c = phi[:, :, size:-1], phi[:, :, -1]
+    gain_y = np.stack([a.command[0] + a.command[1] @ a.force[0] for a in maps])
+    k0 = np.stack([a.command[2] + a.command[1] @ a.force[1] for a in maps])
+    m = phi[:, :, :size] + gamma_u @ gain_y
+    g = np.einsum("bsu,bu->bs", gamma_u, k0) + gamma_c
+    return m, g
