@@ -684,9 +684,11 @@ static void rotation_exp3(const double *v, double *out) {
 }
 
 /* carry_prepare(pose1 (4,4), pose2 (4,4), reading1 (6), reading2 (6), com_leader (3),
- *               params (4): [mass, ax, ay, az],
+ *               params (6): [mass, ax, ay, az, 1/k_s, 1/k_r],
  *               out wrenches (2,6), out load (6), out offsets (2,3)) -> True or None.
- * F_k = −blockdiag(R_k, R_k) reading_k; F̂_o = [m̂ (g − a); 0]; r_k = p_k − (R1 ĉ + p1). */
+ * As control.carry.sensor_grasp: the gripper's frame R_k = R_ee,k exp(−n_read,k / k_r),
+ * F_k = −blockdiag(R_k, R_k) reading_k at the gripper p_k = p_ee,k + f_k / k_s; then
+ * F̂_o = [m̂ (g − a); 0] and r_k = p_k − (R_1 ĉ + p_1). */
 static PyObject *carry_prepare(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
     if (nargs != 9) {
         PyErr_SetString(PyExc_TypeError, "carry_prepare takes 9 arguments");
@@ -699,7 +701,7 @@ static PyObject *carry_prepare(PyObject *self, PyObject *const *args, Py_ssize_t
     reading[0] = take(&b, args[2], 0, 1, 6, -1);
     reading[1] = take(&b, args[3], 0, 1, 6, -1);
     double *com = take(&b, args[4], 0, 1, 3, -1);
-    double *prm = take(&b, args[5], 0, 1, 4, -1);
+    double *prm = take(&b, args[5], 0, 1, 6, -1);
     double *wrenches = take(&b, args[6], 1, 2, 2, 6);
     double *load = take(&b, args[7], 1, 1, 6, -1);
     double *offsets = take(&b, args[8], 1, 2, 2, 3);
@@ -708,29 +710,37 @@ static PyObject *carry_prepare(PyObject *self, PyObject *const *args, Py_ssize_t
         release_all(&b);
         Py_RETURN_NONE;
     }
+    double grip_r[2][9], grip_p[2][3];
     for (int k = 0; k < 2; k++) {
         const double *t = pose[k], *rd = reading[k];
+        double rvec[3] = {-rd[3] * prm[5], -rd[4] * prm[5], -rd[5] * prm[5]}, rdef[9];
+        rotation_exp3(rvec, rdef);
+        double *r = grip_r[k];
+        for (int i = 0; i < 3; i++)
+            for (int j = 0; j < 3; j++)
+                r[3 * i + j] = t[4 * i] * rdef[j] + t[4 * i + 1] * rdef[3 + j] +
+                               t[4 * i + 2] * rdef[6 + j];
         for (int i = 0; i < 3; i++) {
             double f = 0.0, n = 0.0;
             for (int j = 0; j < 3; j++) {
-                f -= t[4 * i + j] * rd[j];
-                n -= t[4 * i + j] * rd[3 + j];
+                f -= r[3 * i + j] * rd[j];
+                n -= r[3 * i + j] * rd[3 + j];
             }
             wrenches[6 * k + i] = f;
             wrenches[6 * k + 3 + i] = n;
+            grip_p[k][i] = t[4 * i + 3] + f * prm[4];
         }
     }
-    const double *t1 = pose[0];
     double com_world[3];
     for (int i = 0; i < 3; i++)
-        com_world[i] = t1[4 * i] * com[0] + t1[4 * i + 1] * com[1] + t1[4 * i + 2] * com[2] +
-                       t1[4 * i + 3];
+        com_world[i] = grip_r[0][3 * i] * com[0] + grip_r[0][3 * i + 1] * com[1] +
+                       grip_r[0][3 * i + 2] * com[2] + grip_p[0][i];
     const double gravity[3] = {0.0, 0.0, -9.81};
     for (int i = 0; i < 3; i++) {
         load[i] = prm[0] * (gravity[i] - prm[1 + i]);
         load[3 + i] = 0.0;
-        offsets[i] = pose[0][4 * i + 3] - com_world[i];
-        offsets[3 + i] = pose[1][4 * i + 3] - com_world[i];
+        offsets[i] = grip_p[0][i] - com_world[i];
+        offsets[3 + i] = grip_p[1][i] - com_world[i];
     }
     release_all(&b);
     Py_RETURN_TRUE;

@@ -54,6 +54,7 @@ __all__ = [
     "CarryGains",
     "CarryPlan",
     "pair_basis",
+    "sensor_grasp",
     "sensor_wrench",
     "split_pair",
 ]
@@ -149,11 +150,30 @@ class CarryCommand:
 
 def sensor_wrench(reading: FloatArray, rotation_world: FloatArray) -> FloatArray:
     """``F_k``, the wrench the object exerts on the end-effector, world-aligned [N, N m],
-    from the sensor's reading of what the flange applies to the gripper (sensor frame)."""
+    from the sensor's reading of what the flange applies to the gripper, in a sensor frame
+    of orientation ``rotation_world``."""
     out = np.empty(6)
     out[:3] = rotation_world @ -reading[:3]
     out[3:] = rotation_world @ -reading[3:6]
     return out
+
+
+def sensor_grasp(
+    reading: FloatArray, ee_pose: FloatArray, stiffness_inv: float, torsional_inv: float
+) -> tuple[FloatArray, FloatArray]:
+    """``(F_k, the grasp pose)``: the wrench at the gripper and the gripper's pose (4×4).
+
+    The sensor's compliance deflects: its spring holds the gripper at ``r = −k_r⁻¹ n_read``
+    (rotation, sensor frame) and ``F_k/k_s`` (translation, world) from the flange, so the
+    gripper's frame is ``R_ee exp(r)``, the reading's frame, and the wrench is the reading
+    turned by it, at the gripper's origin (the grasp point).
+    """
+    grasp = np.empty((4, 4))
+    grasp[3] = (0.0, 0.0, 0.0, 1.0)
+    grasp[:3, :3] = ee_pose[:3, :3] @ rotation_exp(reading[3:6] * -torsional_inv)
+    wrench = sensor_wrench(reading, grasp[:3, :3])
+    grasp[:3, 3] = ee_pose[:3, 3] + wrench[:3] * stiffness_inv
+    return wrench, grasp
 
 
 @dataclass
@@ -203,6 +223,7 @@ class CarryController:
         self._object_in_leader = np.linalg.inv(self._leader_in_object)
         self._zero6 = np.zeros(6)
         self._kr_inv = 1.0 / gains.torsional_stiffness
+        self._ks_lin_inv = 1.0 / gains.stiffness
         # the path does not rotate the object: the leader's grasp, in world axes
         start_rotation = plan.object_start[:3, :3]
         self._grasp_offset_world = start_rotation @ plan.grasp_offsets[0]
@@ -210,7 +231,8 @@ class CarryController:
         self._com_leader = self._object_in_leader[:3, 3].copy()  # ĉ in the leader's frame
         self.use_kernels = _law is not None
         """Take the C kernels for the carry phase (False: the NumPy path, same results)."""
-        self._prepare_params = np.zeros(4)  # [m̂, a_ref]
+        self._prepare_params = np.zeros(6)  # [m̂, a_ref (3), 1/k_s, 1/k_r]
+        self._prepare_params[4:] = (self._ks_lin_inv, self._kr_inv)
         self._law_params = np.concatenate(
             (self._kp, self._kv, self._ks_inv, [gains.kf, 1.0 / gains.stiffness, self._kr_inv, 0.0])
         )
@@ -297,9 +319,12 @@ class CarryController:
             command = self._carry_kernel(t, dyns, qds, readings)
             if command is not None:
                 return command
-        wrenches = np.array(
-            [sensor_wrench(r, d.ee_pose[:3, :3]) for r, d in zip(readings, dyns, strict=True)]
-        )
+        sensed = [
+            sensor_grasp(r, d.ee_pose, self._ks_lin_inv, self._kr_inv)
+            for r, d in zip(readings, dyns, strict=True)
+        ]
+        wrenches = np.stack((sensed[0][0], sensed[1][0]))
+        grasps = (sensed[0][1], sensed[1][1])
         close = False
         if t < plan.close_time:
             phase = "approach"
@@ -317,10 +342,9 @@ class CarryController:
             targets = [(self.grasp_start[k], self._zero6) for k in range(2)]
             if t >= plan.close_time + 0.5 * plan.identify_time:
                 self._id.readings.append(
-                    wrenches[0]
-                    + _shift(wrenches[1], dyns[1].ee_pose[:3, 3] - dyns[0].ee_pose[:3, 3])
+                    wrenches[0] + _shift(wrenches[1], grasps[1][:3, 3] - grasps[0][:3, 3])
                 )
-                self._id.poses.append(dyns[0].ee_pose)
+                self._id.poses.append(grasps[0])
         else:
             phase = "carry"
             if not self._id.done:
@@ -350,7 +374,7 @@ class CarryController:
                 wrenches,
                 np.zeros((2, 3)),
             )
-        return self._carry(t, dyns, qds, wrenches)
+        return self._carry(t, dyns, qds, wrenches, grasps)
 
     def _carry_kernel(
         self, t: float, dyns: list, qds: list, readings: Sequence[FloatArray]
@@ -363,7 +387,7 @@ class CarryController:
         lead, follow = dyns[0], dyns[1]
         wrenches, load, offsets = np.empty((2, 6)), np.empty(6), np.empty((2, 3))
         params = self._prepare_params
-        params[1:] = acceleration
+        params[1:4] = acceleration
         done = _prepare(
             lead.ee_pose, follow.ee_pose, readings[0], readings[1], self._com_leader, params,
             wrenches, load, offsets,
@@ -395,15 +419,17 @@ class CarryController:
             position_error, force_error, wrenches, offsets,
         )  # fmt: skip
 
-    def _carry(self, t: float, dyns: list, qds: list, wrenches: FloatArray) -> CarryCommand:
+    def _carry(
+        self, t: float, dyns: list, qds: list, wrenches: FloatArray, grasps: tuple
+    ) -> CarryCommand:
         from tandem.load import optimal_theta
 
         plan, gains = self.plan, self.gains
         position, velocity, acceleration = plan.path.at(t)
         lead, follow = dyns[0], dyns[1]
-        p1, p2 = lead.ee_pose[:3, 3], follow.ee_pose[:3, 3]
+        p1, p2 = grasps[0][:3, 3], grasps[1][:3, 3]
         # F̂_o at the estimated centre of mass, and the grasp points relative to it (eq 29)
-        com_world = lead.ee_pose[:3, :3] @ self._com_leader + p1
+        com_world = grasps[0][:3, :3] @ self._com_leader + p1
         load = np.zeros(6)
         load[:3] = self._id.mass * (GRAVITY_WORLD - acceleration)
         offsets = np.stack((p1 - com_world, p2 - com_world))
