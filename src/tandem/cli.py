@@ -140,6 +140,36 @@ def demo(
     )
 
 
+@app.command()
+def sweep(
+    file: Annotated[Path, typer.Argument(help="a scenario file with a [sweep] table")],
+    out: Annotated[Path, typer.Option("--out", "-o", help="the sweep's folder")] = Path(
+        "tandem-sweep"
+    ),
+    scheduler: Annotated[
+        str | None, typer.Option(help="a dask scheduler address (default: a local cluster)")
+    ] = None,
+    workers: Annotated[
+        int | None, typer.Option(min=1, help="local worker processes (default: the CPUs)")
+    ] = None,
+    yes: Annotated[bool, typer.Option("--yes", help="run a sweep of any size")] = False,
+) -> None:
+    """Run a parameter sweep on dask: runs.csv, the maps and summary.json into --out
+    (exit 2 on a bad file, --out or scheduler; see docs/sweep.md)."""
+    from tandem.sweep import SweepError, load_sweep, run_sweep
+
+    try:
+        summary = run_sweep(load_sweep(file), out, scheduler=scheduler, workers=workers, yes=yes)
+    except (ScenarioError, SweepError) as exc:
+        code = EXIT_FAILED if type(exc) is SweepError else EXIT_BAD_FILE
+        raise _fail(str(exc), code) from None
+    typer.echo(
+        f"{file}: {summary['runs']} runs ({summary['computed']} now, {summary['resumed']} "
+        f"before; {summary['passed']} passed, {summary['invalid']} invalid, "
+        f"{summary['failed']} failed) in {summary['wall_time']:.3g} s; results in {out}/"
+    )
+
+
 @app.callback()
 def _root() -> None:
     """tandem: leader/follower control of two arms holding one object."""

@@ -1,0 +1,112 @@
+"""The maps of a sweep (matplotlib imported lazily through :mod:`tandem._mpl`).
+
+The numbers come from :mod:`tandem.sweep.report`; these functions only draw them and
+write a PNG.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from tandem import _mpl
+from tandem._checks import FloatArray
+
+if TYPE_CHECKING:
+    from tandem.sweep.placement import PlacementMap
+
+__all__ = ["plot_convergence_map", "plot_placement_map", "plot_stability_map"]
+
+
+def _axis_scale(ax: Any, values: FloatArray, axis: str) -> None:
+    """A log axis for positive values spanning more than a decade."""
+    if values.size > 2 and values.min() > 0 and values.max() / values.min() > 10:
+        (ax.set_xscale if axis == "x" else ax.set_yscale)("log")
+
+
+def _save(fig: Any, path: Path) -> None:
+    plt = _mpl.pyplot(headless=True)
+    try:
+        fig.savefig(path, dpi=110)
+    finally:
+        plt.close(fig)
+
+
+def plot_convergence_map(kp: FloatArray, kf: FloatArray, times: FloatArray, path: Path) -> None:
+    """Convergence time [s] over k_p [N/m] × k_f [-] (grey: not converged in the run)."""
+    plt = _mpl.pyplot(headless=True)
+    fig, ax = plt.subplots(figsize=(6.4, 4.8), layout="constrained")
+    ax.set_facecolor("0.8")
+    mesh = ax.pcolormesh(kp, kf, np.ma.masked_invalid(times), shading="nearest", cmap="viridis")
+    fig.colorbar(mesh, ax=ax, label="convergence time [s]")
+    _axis_scale(ax, kp, "x")
+    _axis_scale(ax, kf, "y")
+    ax.set_xlabel("leader.kp  k_p [N/m]")
+    ax.set_ylabel("follower.kf  k_f [-]")
+    ax.set_title("time until |e1|, |e2|, |e_f| stay within tolerance (grey: never)")
+    _save(fig, path)
+
+
+def plot_stability_map(
+    stiffness: FloatArray,
+    delay: FloatArray,
+    classes: FloatArray,
+    path: Path,
+    *,
+    margin: tuple[FloatArray, FloatArray] | None = None,
+) -> None:
+    """Converged / bounded / grew over k_s [N/m] × delay [s], with the analytic margin
+    τ*(k_s) drawn where it is finite."""
+    from matplotlib.colors import ListedColormap
+    from matplotlib.patches import Patch
+
+    plt = _mpl.pyplot(headless=True)
+    fig, ax = plt.subplots(figsize=(6.4, 4.8), layout="constrained")
+    colours = ["#4caf50", "#ffc107", "#e53935"]
+    ax.pcolormesh(
+        stiffness,
+        delay * 1e3,
+        classes,
+        shading="nearest",
+        cmap=ListedColormap(colours),
+        vmin=-0.5,
+        vmax=2.5,
+    )
+    handles = [
+        Patch(color=c, label=n)
+        for c, n in zip(colours, ("converged", "bounded", "grew"), strict=True)
+    ]
+    if margin is not None:
+        ks, tau = margin
+        finite = np.isfinite(tau)
+        (line,) = ax.plot(ks[finite], tau[finite] * 1e3, "k-", lw=2, label="delay margin τ*(k_s)")
+        handles.append(line)
+    _axis_scale(ax, stiffness, "x")
+    ax.set_ylim(delay.min() * 1e3, delay.max() * 1e3) if delay.size > 1 else None
+    ax.set_xlabel("sensor.stiffness  k_s [N/m]")
+    ax.set_ylabel("sensor_delay  τ [ms]")
+    ax.set_title("stable and unstable runs, and the analytic delay margin")
+    ax.legend(handles=handles, loc="best", fontsize=8)
+    _save(fig, path)
+
+
+def plot_placement_map(found: PlacementMap, path: Path) -> None:
+    """θ* and the energy saving over the follower's base position [m]."""
+    plt = _mpl.pyplot(headless=True)
+    fig, axes = plt.subplots(1, 2, figsize=(10.0, 4.2), layout="constrained")
+    for ax, values, label in (
+        (axes[0], found.theta, "θ* (leader's share, eq 37)"),
+        (axes[1], 100 * found.saving, "energy saving vs θ = ½ [%]"),
+    ):
+        ax.set_facecolor("0.8")
+        mesh = ax.pcolormesh(found.x, found.y, np.ma.masked_invalid(values), shading="nearest")
+        fig.colorbar(mesh, ax=ax, label=label)
+        ax.set_xlabel("follower base x [m]")
+        ax.set_ylabel("follower base y [m]")
+        ax.set_aspect("equal")
+    fig.suptitle(
+        "two arms' placement" + (" (with F_i)" if found.internal else "") + "; grey: out of reach"
+    )
+    _save(fig, path)

@@ -1,0 +1,143 @@
+"""θ* and the energy saving over two arms' placements, from batched ``optimal_theta``.
+
+The ``[sweep.placement]`` table of a sweep file::
+
+    [sweep.placement]
+    model = "panda"                      # a catalogue arm (tandem.robots.load)
+    object_mass = 5.0                    # [kg], held still: F_o = m g (eq 21–23)
+    grasps = [[0.5, -0.15, 0.4], [0.5, 0.15, 0.4]]   # world grasp points [m], leader first
+    leader_base = [0.0, 0.0, 0.0]        # [m]
+    follower_x = { start = 0.8, stop = 1.2, num = 9 }   # follower base positions [m]
+    follower_y = { start = -0.3, stop = 0.3, num = 9 }  # (it faces the leader)
+    internal = [0.0, 20.0, 0.0, 0.0, 0.0, 0.0]          # optional F_i [N, N m] (eq 31)
+
+For each follower base the arms hold the object still at their grasps (inverse
+kinematics; B_k = G_k(q_k)), and eq 37 gives θ* for the whole grid in one batched
+:func:`tandem.load.optimal_theta` call; the saving is ``1 − E(θ*)/E(½)`` with
+``E = Σ_k |τ_k|²`` (eq 34) and τ_k of eqs 32, 33.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from tandem._checks import FloatArray
+from tandem.errors import InputError, ScenarioError
+from tandem.load import optimal_theta
+from tandem.load.split import joint_torques, split
+
+__all__ = ["PlacementMap", "placement_map"]
+
+GRAVITY = np.array([0.0, 0.0, -9.81])  # [m/s²]
+_FACING = np.diag([-1.0, -1.0, 1.0])  # the follower turned π about z (tandem.sim.joint)
+
+
+@dataclass(frozen=True)
+class PlacementMap:
+    """θ* and the saving over the follower's base positions (NaN: a grasp out of reach).
+
+    Attributes:
+        x, y: the follower base positions [m], ``(nx,)`` and ``(ny,)``.
+        theta: θ* (eq 37, clamped) ``(ny, nx)``.
+        saving: ``1 − E(θ*)/E(½)`` ``(ny, nx)`` [-].
+        internal: whether an internal wrench F_i was given.
+    """
+
+    x: FloatArray
+    y: FloatArray
+    theta: FloatArray
+    saving: FloatArray
+    internal: bool
+
+
+def _axis(table: dict[str, Any], name: str) -> FloatArray:
+    spec = table.get(name)
+    key = f"sweep.placement.{name}"
+    if not isinstance(spec, dict) or not {"start", "stop", "num"} <= set(spec):
+        raise ScenarioError(f"{key}: must be {{ start, stop, num }} [m]", key=key)
+    num = spec["num"]
+    if isinstance(num, bool) or not isinstance(num, int) or num < 1:
+        raise ScenarioError(f"{key}.num: is an empty grid: give num ≥ 1", key=key + ".num")
+    return np.linspace(float(spec["start"]), float(spec["stop"]), num)
+
+
+def _vector(table: dict[str, Any], name: str, shape: tuple[int, ...], default: Any) -> FloatArray:
+    key = f"sweep.placement.{name}"
+    try:
+        value = np.asarray(table.get(name, default), dtype=float)
+    except (TypeError, ValueError):
+        value = np.empty(0)
+    if value.shape != shape or not np.isfinite(value).all():
+        raise ScenarioError(f"{key}: must be finite numbers of shape {shape}", key=key)
+    return value
+
+
+def placement_map(table: dict[str, Any]) -> PlacementMap:
+    """The map of a ``[sweep.placement]`` table (see the module docstring).
+
+    Raises:
+        ScenarioError: a bad key of the table (its ``key`` names it).
+    """
+    from tandem.robots import load
+
+    allowed = {
+        "model",
+        "object_mass",
+        "grasps",
+        "leader_base",
+        "follower_x",
+        "follower_y",
+        "internal",
+    }
+    for name in table:
+        if name not in allowed:
+            key = f"sweep.placement.{name}"
+            raise ScenarioError(f"{key}: unknown key; valid: {', '.join(sorted(allowed))}", key=key)
+    model = str(table.get("model", "panda"))
+    mass = table.get("object_mass", 5.0)
+    if isinstance(mass, bool) or not isinstance(mass, int | float) or not mass > 0:
+        raise ScenarioError(
+            "sweep.placement.object_mass: must be > 0 [kg]", key="sweep.placement.object_mass"
+        )
+    grasps = _vector(table, "grasps", (2, 3), [[0.5, -0.15, 0.4], [0.5, 0.15, 0.4]])
+    leader_base = _vector(table, "leader_base", (3,), [0.0, 0.0, 0.0])
+    internal = None if "internal" not in table else _vector(table, "internal", (6,), None)
+    xs, ys = _axis(table, "follower_x"), _axis(table, "follower_y")
+    try:
+        arm = load(model)
+    except Exception as exc:  # the catalogue's own error says which names exist
+        raise ScenarioError(f"sweep.placement.model: {exc}", key="sweep.placement.model") from None
+    q1 = arm.inverse_kinematics(grasps[0] - leader_base)
+    b1, j1 = arm.gravity(q1), arm.jacobian(q1)
+    count = xs.size * ys.size
+    b2 = np.full((count, arm.nv), np.nan)
+    j2 = np.full((count, 6, arm.nv), np.nan)
+    rotation = np.kron(np.eye(2), _FACING)  # world-aligned Jacobian of the turned base
+    seed = None
+    for i, (y, x) in enumerate((y, x) for y in ys for x in xs):
+        local = _FACING.T @ (grasps[1] - np.array([x, y, leader_base[2]]))
+        try:
+            q = arm.inverse_kinematics(local, seed)
+        except InputError:
+            continue
+        seed = q
+        b2[i], j2[i] = arm.gravity(q), rotation @ arm.jacobian(q)
+    reached = np.isfinite(b2[:, 0])
+    theta = np.full(count, np.nan)
+    saving = np.full(count, np.nan)
+    wrench = np.concatenate([float(mass) * GRAVITY, np.zeros(3)])
+    if reached.any():
+        bs = (np.broadcast_to(b1, b2[reached].shape), b2[reached])
+        js = (np.broadcast_to(j1, j2[reached].shape), j2[reached])
+        best = np.asarray(optimal_theta(bs, js, wrench, internal))
+        energies = []
+        for share in (best, np.full(best.shape, 0.5)):
+            taus = joint_torques(bs, js, split(wrench, share, internal))
+            energies.append(sum((t**2).sum(axis=-1) for t in taus))
+        theta[reached] = best
+        saving[reached] = 1.0 - energies[0] / energies[1]
+    shape = (ys.size, xs.size)
+    return PlacementMap(xs, ys, theta.reshape(shape), saving.reshape(shape), internal is not None)

@@ -1,0 +1,420 @@
+"""The ``[sweep]`` table of a scenario file: which keys vary, over which values.
+
+A sweep file is a scenario plus a ``[sweep]`` table; every run is the scenario with
+some keys replaced. Keys are the scenario's own dotted names (``leader.kp``,
+``sensor.stiffness``, ``sensor_delay``, ``arms.follower_mass``), with ``[i]`` for one
+entry of a list (``arms.follower_base[0]``, ``disturbance.leader[0]``: the force of a
+payload the gravity compensation leaves out)::
+
+    [sweep]
+    seed = 0                 # optional: the random samples' seed
+    batch = 64               # optional: runs per task
+    [sweep.grid]             # the Cartesian product of these axes
+    "leader.kp" = [50.0, 100.0, 200.0]                        # listed values
+    "follower.kf" = { start = 0.0, stop = 2.0, num = 21 }       # evenly spaced
+    "sensor.stiffness" = { start = 1e2, stop = 1e5, num = 31, log = true }
+    [sweep.random]           # `samples` seeded draws, each combined with every grid point
+    samples = 100
+    "leader.kv" = { low = 5.0, high = 50.0 }                  # uniform (log = true: log-uniform)
+
+Each run is keyed by :func:`run_key`, a hash of its complete scenario, so that a sweep can
+stop and continue without running anything twice.
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import itertools
+import json
+import math
+import re
+import tomllib
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from pydantic import BaseModel
+
+from tandem.errors import ScenarioError, TandemError
+from tandem.scenario import Scenario, parse_scenario
+from tandem.scenario_mujoco import MujocoScenario
+
+__all__ = [
+    "Axis",
+    "OutputConflictError",
+    "SchedulerError",
+    "SweepError",
+    "SweepSpec",
+    "TooManyRunsError",
+    "load_sweep",
+    "parse_sweep",
+    "run_key",
+    "scenario_text",
+]
+
+MAX_SAMPLES = 10_000_000
+_KEY = re.compile(r"^[a-z_][a-z0-9_]*(\[\d+\])?(\.[a-z_][a-z0-9_]*(\[\d+\])?)*$")
+_PART = re.compile(r"^([a-z_][a-z0-9_]*)(?:\[(\d+)\])?$")
+
+
+class SweepError(TandemError):
+    """A sweep could not be started or completed."""
+
+
+class OutputConflictError(SweepError, ValueError):
+    """``--out`` holds something that is not this sweep's results."""
+
+
+class SchedulerError(SweepError, ConnectionError):
+    """The dask scheduler could not be reached."""
+
+
+class TooManyRunsError(SweepError, ValueError):
+    """A sweep larger than the confirmation limit, without ``--yes``.
+
+    Attributes:
+        runs: the number of runs; seconds: the estimated wall time [s].
+    """
+
+    def __init__(self, message: str, *, runs: int, seconds: float) -> None:
+        super().__init__(message)
+        self.runs = runs
+        self.seconds = seconds
+
+
+@dataclass(frozen=True)
+class Axis:
+    """One swept key: listed grid values, or a random distribution (``low``..``high``)."""
+
+    key: str
+    values: tuple[Any, ...] = ()
+    low: float = math.nan
+    high: float = math.nan
+    log: bool = False
+
+    @property
+    def random(self) -> bool:
+        return not self.values
+
+
+def _bad(key: str, message: str) -> ScenarioError:
+    return ScenarioError(f"{key}: {message}", key=key)
+
+
+def _parts(key: str) -> list[tuple[str, int | None]]:
+    out = []
+    for part in key.split("."):
+        match = _PART.match(part)
+        assert match is not None
+        out.append((match.group(1), None if match.group(2) is None else int(match.group(2))))
+    return out
+
+
+def _model_of(annotation: object) -> type[BaseModel] | None:
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        return annotation
+    for arg in getattr(annotation, "__args__", ()):
+        found = _model_of(arg)
+        if found is not None:
+            return found
+    return None
+
+
+def _check_key(key: str, where: str, root: type[BaseModel], base: dict[str, Any]) -> None:
+    """``key`` names a field of the scenario (and an existing list entry for ``[i]``)."""
+    label = f"{where}.{key}"
+    if not _KEY.match(key):
+        raise _bad(label, 'is not a dotted scenario key such as "leader.kp" or "arms.dof"')
+    model: type[BaseModel] | None = root
+    node: Any = base
+    parts = _parts(key)
+    for depth, (name, index) in enumerate(parts):
+        if model is None or name not in model.model_fields:
+            valid = ", ".join(model.model_fields) if model is not None else "(none)"
+            prefix = ".".join(p for p, _ in parts[:depth])
+            scope = f"[{prefix}]" if prefix else "the top level"
+            raise _bad(label, f"unknown scenario key; the keys of {scope} are: {valid}")
+        info = model.model_fields[name]
+        node = node.get(name) if isinstance(node, dict) else None
+        if index is not None:
+            if not isinstance(node, list) or index >= len(node):
+                held = ".".join(p for p, _ in parts[: depth + 1])
+                raise _bad(
+                    label,
+                    f"the scenario has no entry {index} of {held}: give the whole list in "
+                    "the scenario first",
+                )
+            node = node[index]
+        model = _model_of(info.annotation)
+        if depth + 1 < len(parts) and model is None:
+            raise _bad(label, f"unknown scenario key: {name} holds a value, not a table")
+
+
+def _set(data: dict[str, Any], key: str, value: Any) -> None:
+    node: Any = data
+    parts = _parts(key)
+    for depth, (name, index) in enumerate(parts):
+        last = depth + 1 == len(parts)
+        if last and index is None:
+            node[name] = value
+            return
+        if index is None:
+            node = node.setdefault(name, {})
+            continue
+        if last:
+            node[name][index] = value
+            return
+        node = node[name][index]
+
+
+def _number(value: Any, label: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        raise _bad(label, f"must be a finite number, got {value!r:.60}")
+    return float(value)
+
+
+def _grid_axis(key: str, spec: Any, label: str) -> Axis:
+    if isinstance(spec, list):
+        values = tuple(spec)
+    elif isinstance(spec, dict):
+        unknown = set(spec) - {"start", "stop", "num", "log"}
+        if unknown or not {"start", "stop", "num"} <= set(spec):
+            raise _bad(label, "must be a list of values or { start, stop, num[, log] }")
+        start, stop = (
+            _number(spec["start"], label + ".start"),
+            _number(spec["stop"], label + ".stop"),
+        )
+        num = spec["num"]
+        if isinstance(num, bool) or not isinstance(num, int) or num < 0:
+            raise _bad(label + ".num", f"must be a whole number ≥ 1, got {num!r:.60}")
+        log = spec.get("log", False)
+        if not isinstance(log, bool):
+            raise _bad(label + ".log", "must be true or false")
+        if log and (start <= 0 or stop <= 0):
+            raise _bad(label, "a log-spaced axis needs start > 0 and stop > 0")
+        points = np.geomspace(start, stop, num) if log else np.linspace(start, stop, num)
+        values = tuple(float(v) for v in points)
+    else:
+        raise _bad(label, f"must be a list of values or {{ start, stop, num }}, got {spec!r:.60}")
+    if not values:
+        raise _bad(label, "is an empty grid: give at least one value")
+    return Axis(key, values)
+
+
+def _random_axis(key: str, spec: Any, label: str) -> Axis:
+    if (
+        not isinstance(spec, dict)
+        or set(spec) - {"low", "high", "log"}
+        or not {
+            "low",
+            "high",
+        }
+        <= set(spec)
+    ):
+        raise _bad(label, "must be { low, high[, log] }")
+    low, high = _number(spec["low"], label + ".low"), _number(spec["high"], label + ".high")
+    log = spec.get("log", False)
+    if not isinstance(log, bool):
+        raise _bad(label + ".log", "must be true or false")
+    if not low < high:
+        raise _bad(label, f"needs low < high, got {low} and {high}")
+    if log and low <= 0:
+        raise _bad(label, "a log-uniform axis needs low > 0")
+    return Axis(key, (), low, high, log)
+
+
+def _canonical(value: Any) -> str:
+    return json.dumps(value, sort_keys=True, separators=(",", ":"), allow_nan=True)
+
+
+def run_key(data: dict[str, Any]) -> str:
+    """The hash of one run's complete scenario (16 hex digits of its SHA-256)."""
+    return hashlib.sha256(_canonical(data).encode()).hexdigest()[:16]
+
+
+def _toml_value(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int | float):
+        if isinstance(value, float) and not math.isfinite(value):
+            return "nan" if math.isnan(value) else ("inf" if value > 0 else "-inf")
+        return repr(value)
+    if isinstance(value, str):
+        return json.dumps(value, ensure_ascii=False)
+    if isinstance(value, list):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    if isinstance(value, dict):
+        return (
+            "{ " + ", ".join(f"{json.dumps(k)} = {_toml_value(v)}" for k, v in value.items()) + " }"
+        )
+    raise TypeError(f"no TOML form for {value!r}")
+
+
+def scenario_text(data: dict[str, Any]) -> str:
+    """A scenario dict as TOML text (what ``tandem simulate`` reads back to ``data``)."""
+    scalars = [f"{k} = {_toml_value(v)}" for k, v in data.items() if not isinstance(v, dict)]
+    tables = [
+        f"\n[{k}]\n" + "\n".join(f"{json.dumps(n)} = {_toml_value(x)}" for n, x in v.items())
+        for k, v in data.items()
+        if isinstance(v, dict)
+    ]
+    return "\n".join(scalars) + "\n" + "\n".join(tables) + "\n"
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    """A parsed sweep: the base scenario data and the axes (see the module docstring).
+
+    Attributes:
+        base: the scenario's TOML data without ``[sweep]``.
+        grid: the grid axes (their product is the grid).
+        random: the random axes, drawn ``samples`` times with ``seed``.
+        batch: runs per task.
+        source: the folder relative paths in the scenario are resolved against.
+        placement: the ``[sweep.placement]`` table (θ* over two arms' placements), or None.
+    """
+
+    base: dict[str, Any]
+    grid: tuple[Axis, ...]
+    random: tuple[Axis, ...]
+    samples: int
+    seed: int
+    batch: int
+    source: str | None
+    placement: dict[str, Any] | None
+
+    @property
+    def keys(self) -> tuple[str, ...]:
+        """The swept keys, grid first, in file order."""
+        return tuple(a.key for a in self.grid + self.random)
+
+    @property
+    def count(self) -> int:
+        """The number of runs (the grid's size times the random samples)."""
+        size = math.prod(len(a.values) for a in self.grid)
+        return size * (self.samples if self.random else 1)
+
+    @property
+    def sweep_id(self) -> str:
+        """A hash of everything that defines the runs (not how they are run)."""
+        axes = [[a.key, list(a.values), a.low, a.high, a.log] for a in self.grid + self.random]
+        text = _canonical([self.base, axes, self.samples, self.seed, self.placement])
+        return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+    def _draws(self) -> np.ndarray:
+        rng = np.random.default_rng(self.seed)
+        out = np.empty((self.samples, len(self.random)))
+        for j, axis in enumerate(self.random):
+            if axis.log:
+                out[:, j] = np.exp(
+                    rng.uniform(math.log(axis.low), math.log(axis.high), self.samples)
+                )
+            else:
+                out[:, j] = rng.uniform(axis.low, axis.high, self.samples)
+        return out
+
+    def points(self) -> Iterator[dict[str, Any]]:
+        """Each run's swept values ``{key: value}``, lazily, in a fixed order."""
+        draws = self._draws() if self.random else np.empty((1, 0))
+        for values in itertools.product(*(a.values for a in self.grid)):
+            point = dict(zip((a.key for a in self.grid), values, strict=True))
+            for row in draws:
+                yield {**point, **{a.key: float(v) for a, v in zip(self.random, row, strict=True)}}
+
+    def scenario_data(self, point: dict[str, Any]) -> dict[str, Any]:
+        """The base scenario with ``point``'s values set."""
+        data = copy.deepcopy(self.base)
+        for key, value in point.items():
+            _set(data, key, value)
+        return data
+
+    def parse(self, data: dict[str, Any]) -> Scenario | MujocoScenario:
+        """One run's scenario, parsed and checked (a ScenarioError names the bad key)."""
+        return parse_scenario(scenario_text(data), source=self.source, filename="<sweep run>")
+
+
+def _int(table: dict[str, Any], name: str, default: int, low: int, high: int) -> int:
+    value = table.pop(name, default)
+    if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
+        raise _bad(f"sweep.{name}", f"must be a whole number in {low}..{high}, got {value!r:.60}")
+    return value
+
+
+def parse_sweep(
+    text: str, *, source: str | Path | None = None, filename: str = "<sweep>"
+) -> SweepSpec:
+    """Parse a sweep file: its ``[sweep]`` table, and the rest as a scenario.
+
+    Raises:
+        ScenarioError: a bad scenario or ``[sweep]`` key (its ``key`` is the dotted name,
+            ``sweep.grid.leader.kpp`` for a swept key that is no scenario key).
+    """
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{filename}: not valid TOML: {exc}") from None
+    table = data.pop("sweep", None)
+    if not isinstance(table, dict):
+        raise _bad(
+            "sweep",
+            "missing: a sweep file needs a [sweep] table with [sweep.grid] or [sweep.random]",
+        )
+    table = dict(table)
+    src = None if source is None else str(source)
+    parse_scenario(scenario_text(data), source=src, filename=filename)  # the base must be valid
+    root: type[BaseModel] = MujocoScenario if data.get("engine") == "mujoco" else Scenario
+    seed = _int(table, "seed", 0, 0, 2**63 - 1)
+    batch = _int(table, "batch", 64, 1, 100_000)
+    grid_table = table.pop("grid", {})
+    random_table = dict(table.pop("random", {}))
+    placement = table.pop("placement", None)
+    if table:
+        raise _bad(
+            f"sweep.{next(iter(table))}",
+            "unknown key; the keys of [sweep] are: seed, batch, grid, random, placement",
+        )
+    if not isinstance(grid_table, dict) or not isinstance(random_table, dict):
+        raise _bad("sweep.grid", "must be tables of dotted keys")
+    samples = _int(random_table, "samples", 0, 0, MAX_SAMPLES) if random_table else 0
+    grid = []
+    for key, spec in grid_table.items():
+        _check_key(key, "sweep.grid", root, data)
+        grid.append(_grid_axis(key, spec, f"sweep.grid.{key}"))
+    random = []
+    for key, spec in random_table.items():
+        _check_key(key, "sweep.random", root, data)
+        random.append(_random_axis(key, spec, f"sweep.random.{key}"))
+    if random and samples < 1:
+        raise _bad("sweep.random.samples", "missing or 0: how many random draws to make")
+    keys = [a.key for a in grid + random]
+    if len(set(keys)) != len(keys):
+        raise _bad("sweep", "a key is swept twice (in [sweep.grid] and [sweep.random])")
+    if not keys and placement is None:
+        raise _bad("sweep.grid", "is an empty grid: sweep at least one key")
+    if placement is not None and not isinstance(placement, dict):
+        raise _bad("sweep.placement", "must be a table")
+    return SweepSpec(
+        base=data,
+        grid=tuple(grid),
+        random=tuple(random),
+        samples=samples,
+        seed=seed,
+        batch=batch,
+        source=src,
+        placement=placement,
+    )
+
+
+def load_sweep(path: str | Path) -> SweepSpec:
+    """Read and parse a sweep file (:func:`parse_sweep`). Raises ScenarioError."""
+    file = Path(path)
+    try:
+        text = file.read_text(encoding="utf-8-sig")
+    except FileNotFoundError:
+        raise ScenarioError(f"{file}: no such sweep file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ScenarioError(f"{file}: cannot read the sweep file: {exc}") from None
+    return parse_sweep(text, source=file.parent, filename=str(file))
