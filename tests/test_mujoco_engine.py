@@ -151,6 +151,20 @@ def test_theta_and_energies_agree_with_a_dense_scan(carried: tuple[object, Path]
         assert recomputed == pytest.approx(log.energy[row], rel=1e-9)
 
 
+@pytest.mark.slow
+def test_asymmetric_carry_saves_energy() -> None:
+    """A Panda and a UR5, the COM near the UR5: θ* far from ½ and a large saving."""
+    text = (ROOT / "scenarios" / "asymmetric_carry.toml").read_text()
+    text = text.replace("durations = [2.0, 4.0]", "durations = [1.0, 2.0]").replace(
+        "duration = 12.0", "duration = 8.0"
+    )
+    summary = run_carry(parse_scenario(text.replace("video = true", "video = false"))).summary
+    assert summary["passed"], summary["failures"]
+    assert summary["theta_final"] < 0.2
+    assert summary["energy_ratio_optimal_vs_even"] <= 0.8
+    assert summary["max_energy_ratio_step"] <= 1.0
+
+
 BAD = [
     ("physics_dt = 0.001", "physics_dt = 0.0007", "control_dt"),
     ("grasp = [-0.3, 0.0, 0.0]", "grasp = [-0.5, 0.0, 0.0]", "arms[0].grasp"),

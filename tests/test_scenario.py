@@ -115,8 +115,13 @@ def bad_text(name: str) -> tuple[str, str]:
     return edited(base, section, key, value), expected
 
 
+def _sweep(path: Path) -> bool:
+    """A sweep file: a scenario plus a [sweep] table (tandem sweep reads it, see test_sweep)."""
+    return "\n[sweep" in "\n" + path.read_text()
+
+
 def test_the_shipped_scenarios_parse() -> None:
-    for path in sorted((ROOT / "scenarios").glob("*.toml")):
+    for path in sorted(p for p in (ROOT / "scenarios").glob("*.toml") if not _sweep(p)):
         scenario = load_scenario(path)
         assert scenario.engine in ("paper", "mujoco")
 
@@ -247,10 +252,18 @@ def test_relative_urdf_path_is_resolved_against_the_file(tmp_path: Path) -> None
     assert setup.leader.ee_position(setup.leader_state[:2]) == pytest.approx([0.4, 0.3], abs=1e-9)
 
 
+PAPER_SCENARIOS = sorted(
+    p
+    for p in (ROOT / "scenarios").glob("*.toml")
+    if 'engine = "paper"' in p.read_text() and not _sweep(p)
+)
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("path", sorted((ROOT / "scenarios").glob("*.toml")), ids=lambda p: p.stem)
+@pytest.mark.parametrize("path", PAPER_SCENARIOS, ids=lambda p: p.stem)
 def test_shipped_scenarios_run_in_short_form(path: Path) -> None:
-    """Every shipped scenario runs (cut to 0.2 s here; `tandem simulate` runs it in full)."""
+    """Every shipped paper scenario runs (cut to 0.2 s here; `tandem simulate` runs it in
+    full; the mujoco scenarios have their short forms in test_mujoco_engine.py)."""
     text = edited(path.read_text(), "", "duration", "0.2")
     results = run_scenario(parse_scenario(text, source=path.parent))
     assert results.t[-1] == pytest.approx(0.2)
