@@ -17,17 +17,28 @@ SEEDS = st.integers(0, 2**32 - 1)
 
 
 def _cvxpy_shares(bs, js, f_o, internal_per_arm=None, offsets=None, weights=None):
-    """The simplex QP written out in cvxpy over the reference torques (an independent solver)."""
+    """The simplex QP in cvxpy over the reference torques (an independent solver).
+
+    With τ_k = c_k − θ_k a_k the energy is Σ_k (α_k θ_k² − 2 β_k θ_k) + const, with
+    α_k = a_kᵀQ_k a_k and β_k = a_kᵀQ_k c_k: written so, it is well scaled for clarabel
+    (the affine quad_form of the torques left it "inaccurate", 0.5 % off, on badly scaled
+    five-arm cases).
+    """
     arms = len(bs)
-    theta = cp.Variable(arms)
-    terms = []
+    alpha, beta = np.empty(arms), np.empty(arms)
     for k in range(arms):
         shifted = np.linalg.solve(block(None if offsets is None else offsets[k]), f_o)
         extra = np.zeros(6) if internal_per_arm is None else internal_per_arm[k]
-        tau = bs[k] - js[k].T @ extra - (js[k].T @ shifted) * theta[k]
+        c = bs[k] - js[k].T @ extra
+        a = js[k].T @ shifted
         q = np.eye(len(bs[k])) if weights is None else weights[k]
-        terms.append(cp.quad_form(tau, q))
-    problem = cp.Problem(cp.Minimize(sum(terms)), [theta >= 0, cp.sum(theta) == 1])
+        alpha[k], beta[k] = a @ q @ a, a @ q @ c
+    scale = max(float(np.abs(alpha).max()), float(np.abs(beta).max()), 1e-300)
+    theta = cp.Variable(arms)
+    objective = cp.sum(
+        cp.multiply(alpha / scale, cp.square(theta)) - 2 * cp.multiply(beta / scale, theta)
+    )
+    problem = cp.Problem(cp.Minimize(objective), [theta >= 0, cp.sum(theta) == 1])
     problem.solve(solver=cp.CLARABEL)
     return np.asarray(theta.value)
 

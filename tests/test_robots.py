@@ -201,7 +201,9 @@ def test_opspace_identities(case: tuple[str, int]) -> None:
     tol = max(1e-9, 1e-14 * np.linalg.cond(lam_inv))
     np.testing.assert_allclose(ops.mass @ lam_inv, np.eye(len(rows)), atol=tol)
     np.testing.assert_allclose(jac @ ops.jacobian_inverse, np.eye(len(rows)), atol=tol)
-    np.testing.assert_allclose(ops.nullspace @ ops.jacobian_inverse, 0.0, atol=tol)
+    # N J̄ has the units and size of J̄ (large near a singularity): its zero is relative to it
+    jbar_scale = max(1.0, float(np.abs(ops.jacobian_inverse).max()))
+    np.testing.assert_allclose(ops.nullspace @ ops.jacobian_inverse, 0.0, atol=tol * jbar_scale)
     np.testing.assert_allclose(ops.nullspace @ ops.nullspace, ops.nullspace, atol=tol)
     scale = 1.0 + np.abs(ops.gravity).max()
     np.testing.assert_allclose(ops.gravity, ops.jacobian_inverse.T @ dyn.gravity, atol=tol * scale)
