@@ -160,3 +160,16 @@ def test_not_batchable() -> None:
         run_batch([off_grid])
     arms = load_scenario(SCENARIOS / "panda.toml").build()
     assert "point model" in str(batchable(arms))
+
+
+@settings(max_examples=20, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.floats(1e-3, 300.0))
+def test_expm_matches_scipy(seed: int, scale: float) -> None:
+    from scipy.linalg import expm
+
+    from tandem.sim.batch import _expm
+
+    matrices = np.random.default_rng(seed).normal(size=(6, 5, 5)) * scale / 5
+    reference = np.stack([expm(m) for m in matrices])
+    error = np.abs(_expm(matrices) - reference).max(axis=(1, 2))
+    assert np.all(error <= 1e-11 * np.abs(reference).max(axis=(1, 2)) + 1e-300)

@@ -38,7 +38,6 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from scipy.linalg import expm
 
 from tandem._checks import FloatArray
 from tandem.control import self_motion
@@ -46,9 +45,10 @@ from tandem.errors import InputError
 from tandem.scenario import Setup
 from tandem.sim import _energy
 from tandem.sim.log import Trajectory
-from tandem.sim.paper import Disturbance, Solver, _Loop, sample_times
+from tandem.sim.paper import Disturbance, Solver, _Loop
 from tandem.sim.point import ConstantMass, PointArm
 from tandem.sim.runner import _summary
+from tandem.sim.timing import sample_times
 
 __all__ = ["BatchRun", "batchable", "run_batch"]
 
@@ -83,8 +83,7 @@ def batchable(setup: Setup) -> str | None:
 class _Affine:
     """One run's loop as affine maps of the state y (and the held commands u)."""
 
-    closed: tuple[FloatArray, FloatArray]  # ẏ = A y + c with the control of this state
-    plant: tuple[FloatArray, FloatArray, FloatArray]  # ẏ = A_p y + B_u u + c_p
+    dynamics: tuple[FloatArray, FloatArray]  # ẏ = A y + c (continuous) or A_p [y; u] + c_p
     force: tuple[FloatArray, FloatArray]  # F_c = S y + s0
     command: tuple[FloatArray, FloatArray, FloatArray]  # u = K y + R reading + k0
 
@@ -103,7 +102,11 @@ def _fit(fn: Any, size: int, probe: FloatArray) -> tuple[FloatArray, FloatArray]
     return matrix, base
 
 
-def _affine(loop: _Loop, size: int, dof: int, rng: np.random.Generator) -> _Affine:
+def _affine(
+    loop: _Loop, size: int, dof: int, rng: np.random.Generator, *, discrete: bool
+) -> _Affine:
+    """The maps of one run: the continuous closed loop, or the plant with held commands."""
+
     def force(y: FloatArray) -> FloatArray:
         return loop.sensor_force(*loop.feedback(y))
 
@@ -116,18 +119,34 @@ def _affine(loop: _Loop, size: int, dof: int, rng: np.random.Generator) -> _Affi
         y, u = z[:size], z[size:]
         return loop.derivative(y, (u[:dof], u[dof:]))
 
-    probe_y = rng.normal(size=size)
-    probe_u = rng.normal(size=2 * dof)
-    a, c = _fit(lambda y: loop.derivative(y, None), size, probe_y)
-    s, s0 = _fit(force, size, probe_y)
-    k_all, k0 = _fit(command, size + dof, np.concatenate([probe_y, probe_u[:dof]]))
-    p_all, p0 = _fit(plant, size + 2 * dof, np.concatenate([probe_y, probe_u]))
-    return _Affine(
-        closed=(a, c),
-        plant=(p_all[:, :size], p_all[:, size:], p0),
-        force=(s, s0),
-        command=(k_all[:, :size], k_all[:, size:], k0),
-    )
+    probe = rng.normal(size=size + 2 * dof)
+    if discrete:
+        dynamics = _fit(plant, size + 2 * dof, probe)
+    else:
+        dynamics = _fit(lambda y: loop.derivative(y, None), size, probe[:size])
+    s, s0 = _fit(force, size, probe[:size])
+    k_all, k0 = _fit(command, size + dof, probe[: size + dof])
+    return _Affine(dynamics=dynamics, force=(s, s0), command=(k_all[:, :size], k_all[:, size:], k0))
+
+
+def _expm(matrices: FloatArray) -> FloatArray:
+    """``exp(X)`` for a batch ``(B, n, n)``: scaling and squaring of an 18-term Taylor
+    series, ``exp(X) = (T(X / 2^s))^(2^s)`` with ``‖X / 2^s‖₁ ≤ ½`` per matrix (the
+    truncation error is below ½¹⁹/19! ≈ 2e-23 relative). scipy's ``expm`` costs some ms
+    per small matrix in a batch; this is the same result (checked in the tests)."""
+    norms = np.abs(matrices).sum(axis=-2).max(axis=-1)
+    squarings = np.maximum(0, np.ceil(np.log2(np.maximum(norms, 1e-300) / 0.5))).astype(int)
+    scaled = matrices / (2.0**squarings)[:, None, None]
+    eye = np.broadcast_to(np.eye(matrices.shape[-1]), matrices.shape)
+    result = eye + scaled
+    term = scaled
+    for k in range(2, 19):
+        term = term @ scaled / k
+        result = result + term
+    for level in range(int(squarings.max(initial=0))):
+        more = squarings > level
+        result[more] = result[more] @ result[more]
+    return result
 
 
 def _exponential(blocks: FloatArray, dt: float) -> FloatArray:
@@ -135,7 +154,7 @@ def _exponential(blocks: FloatArray, dt: float) -> FloatArray:
     b, s, width = blocks.shape
     full = np.zeros((b, width, width))
     full[:, :s, :] = blocks
-    return np.asarray(expm(full * dt))[:, :s, :]
+    return _expm(full * dt)[:, :s, :]
 
 
 def _propagate_affine(m: FloatArray, g: FloatArray, y0: FloatArray, steps: int) -> FloatArray:
@@ -157,9 +176,9 @@ def _propagate_affine(m: FloatArray, g: FloatArray, y0: FloatArray, steps: int) 
     k = 0
     while k < steps:
         n = min(width, steps - k)
-        out[:, k + 1 : k + 1 + n] = (powers[:, :n] @ out[:, k, None, :, None])[..., 0] + offsets[
-            :, :n
-        ]
+        stacked = powers[:, :n].reshape(count, n * size, size)  # one matmul per block
+        out[:, k + 1 : k + 1 + n] = (stacked @ out[:, k, :, None]).reshape(count, n, size)
+        out[:, k + 1 : k + 1 + n] += offsets[:, :n]
         k += n
     return out
 
@@ -269,19 +288,15 @@ def run_batch(setups: Sequence[Setup], *, seed: int = 0) -> list[BatchRun]:
             y0[j] = np.concatenate([setup.leader_state, setup.follower_state])
             if np.any(self_motion(loop.feedback(y0[j])[0])):
                 raise InputError("cannot run batched: the point arm has a self-motion")
-            maps.append(_affine(loop, size, setup.team.dof, rng))
+            maps.append(_affine(loop, size, setup.team.dof, rng, discrete=discrete))
         times = sample_times(chosen[0].scenario.duration, dt)
         readings: FloatArray | None = None
         with np.errstate(over="ignore", invalid="ignore"):
+            blocks = np.stack([np.column_stack(a.dynamics) for a in maps])
+            phi = _exponential(blocks, dt)
             if not discrete:
-                blocks = np.stack([np.column_stack([a.closed[0], a.closed[1]]) for a in maps])
-                phi = _exponential(blocks, dt)
                 states = _propagate_affine(phi[:, :, :-1], phi[:, :, -1], y0, steps)
             else:
-                blocks = np.stack(
-                    [np.column_stack([a.plant[0], a.plant[1], a.plant[2]]) for a in maps]
-                )
-                phi = _exponential(blocks, dt)
                 if lag == 0:
                     m, g = _closed_step(maps, phi, size)
                     states = _propagate_affine(m, g, y0, steps)

@@ -36,11 +36,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from pydantic import BaseModel
+from pydantic import BaseModel, ValidationError
 
 from tandem.errors import ScenarioError, TandemError
 from tandem.scenario import Scenario, parse_scenario
-from tandem.scenario_mujoco import MujocoScenario
+from tandem.scenario.mujoco import MujocoScenario
 
 __all__ = [
     "Axis",
@@ -332,7 +332,26 @@ class SweepSpec:
         return data
 
     def parse(self, data: dict[str, Any]) -> Scenario | MujocoScenario:
-        """One run's scenario, parsed and checked (a ScenarioError names the bad key)."""
+        """One run's scenario, parsed and checked (a ScenarioError names the bad key).
+
+        A ``point`` model (which reads no file, so its source folder does not matter) is
+        validated from ``data`` directly, a third of a millisecond less per run than the
+        TOML text; anything else, and any run that fails validation (for the message),
+        goes through :func:`tandem.scenario.parse_scenario` with the text.
+        """
+        arms = data.get("arms")
+        if (
+            data.get("engine") == "paper"
+            and isinstance(arms, dict)
+            and arms.get("model") == "point"
+        ):
+            try:
+                scenario = Scenario.model_validate(data)
+            except ValidationError:
+                pass
+            else:
+                scenario.build()  # the same consistency checks as parse_scenario
+                return scenario
         return parse_scenario(scenario_text(data), source=self.source, filename="<sweep run>")
 
 
