@@ -288,3 +288,61 @@ def test_cli_local_cluster(tmp_path: Path) -> None:
     assert done.exit_code == 0, done.output
     summary = json.loads((out / "summary.json").read_text())
     assert summary["runs"] == summary["recorded"] == 3 and summary["missing"] == 0
+
+
+# --- θ* over placements ----------------------------------------------------------------
+
+PLACEMENT = {
+    "model": "panda",
+    "object_mass": 5.0,
+    "follower_x": {"start": 0.9, "stop": 1.1, "num": 2},
+    "follower_y": {"start": -0.1, "stop": 0.1, "num": 2},
+}
+
+
+@pytest.mark.parametrize("internal", [None, [0.0, 20.0, 0.0, 0.0, 0.0, 0.0]])
+def test_placement_theta_is_the_minimum(internal: list[float] | None) -> None:
+    """θ* of the batched eq 37 is in [0, 1] and beats the even split: saving ≥ 0."""
+    import numpy as np
+
+    from tandem.sweep import placement_map
+
+    table = dict(PLACEMENT, **({} if internal is None else {"internal": internal}))
+    found = placement_map(table)
+    assert found.theta.shape == found.saving.shape == (2, 2)
+    reached = np.isfinite(found.theta)
+    assert reached.any() and found.internal == (internal is not None)
+    assert np.all((found.theta[reached] >= 0) & (found.theta[reached] <= 1))
+    assert np.all(found.saving[reached] >= -1e-12)
+
+
+@pytest.mark.parametrize(
+    ("table", "key"),
+    [
+        ({**PLACEMENT, "mass": 1.0}, "sweep.placement.mass"),
+        (
+            {**PLACEMENT, "follower_x": {"start": 0.9, "stop": 1.0, "num": 0}},
+            "sweep.placement.follower_x.num",
+        ),
+        ({**PLACEMENT, "object_mass": -1.0}, "sweep.placement.object_mass"),
+        ({**PLACEMENT, "grasps": [[0.5, 0.0]]}, "sweep.placement.grasps"),
+    ],
+)
+def test_placement_bad_keys(table: dict[str, Any], key: str) -> None:
+    from tandem.sweep import placement_map
+
+    with pytest.raises(ScenarioError) as info:
+        placement_map(table)
+    assert info.value.key == key
+
+
+def test_placement_figure(tmp_path: Path, client: Any) -> None:
+    extra = (
+        '[sweep.placement]\nmodel = "panda"\nobject_mass = 5.0\n'
+        "follower_x = { start = 0.9, stop = 1.1, num = 2 }\n"
+        "follower_y = { start = -0.1, stop = 0.1, num = 2 }\n"
+    )
+    summary = run_sweep(
+        parse_sweep(sweep_text('"leader.kp" = [50.0]\n', extra)), tmp_path / "o", client=client
+    )
+    assert "map_placement_theta.png" in summary["figures"]

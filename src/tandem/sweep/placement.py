@@ -75,6 +75,16 @@ def _vector(table: dict[str, Any], name: str, shape: tuple[int, ...], default: A
     return value
 
 
+def _reach(arm: Any, target: FloatArray, seeds: list[FloatArray | None]) -> FloatArray | None:
+    """A configuration reaching ``target`` (base frame) [rad], trying each seed in turn."""
+    for seed in seeds:
+        try:
+            return np.asarray(arm.inverse_kinematics(target, seed, max_iterations=500))
+        except InputError:
+            continue
+    return None
+
+
 def placement_map(table: dict[str, Any]) -> PlacementMap:
     """The map of a ``[sweep.placement]`` table (see the module docstring).
 
@@ -110,18 +120,22 @@ def placement_map(table: dict[str, Any]) -> PlacementMap:
         arm = load(model)
     except Exception as exc:  # the catalogue's own error says which names exist
         raise ScenarioError(f"sweep.placement.model: {exc}", key="sweep.placement.model") from None
-    q1 = arm.inverse_kinematics(grasps[0] - leader_base)
+    rng = np.random.default_rng(0)
+    starts: list[FloatArray | None] = [None, *(arm.random_configuration(rng) for _ in range(6))]
+    q1 = _reach(arm, grasps[0] - leader_base, starts)
+    if q1 is None:
+        key = "sweep.placement.grasps"
+        raise ScenarioError(f"{key}: the leader cannot reach {grasps[0].tolist()}", key=key)
     b1, j1 = arm.gravity(q1), arm.jacobian(q1)
     count = xs.size * ys.size
     b2 = np.full((count, arm.nv), np.nan)
     j2 = np.full((count, 6, arm.nv), np.nan)
     rotation = np.kron(np.eye(2), _FACING)  # world-aligned Jacobian of the turned base
-    seed = None
+    seed: FloatArray | None = None
     for i, (y, x) in enumerate((y, x) for y in ys for x in xs):
         local = _FACING.T @ (grasps[1] - np.array([x, y, leader_base[2]]))
-        try:
-            q = arm.inverse_kinematics(local, seed)
-        except InputError:
+        q = _reach(arm, local, [seed, *starts])
+        if q is None:
             continue
         seed = q
         b2[i], j2[i] = arm.gravity(q), rotation @ arm.jacobian(q)
