@@ -387,9 +387,3 @@ def test_controller_and_stability_agree_on_matrix_kf(seed: int) -> None:
     except GainError:
         stability_ok = False
     assert controller_ok == stability_ok
-
-
-def test_the_old_gain_module_name_still_imports() -> None:
-    from tandem.control import _gains, gains
-
-    assert _gains.follower_gain is gains.follower_gain

@@ -10,9 +10,10 @@ from __future__ import annotations
 
 from tandem.sim.joint import JointArm, facing_base
 from tandem.sim.log import Recorder, Trajectory
-from tandem.sim.paper import Body, Disturbance, Solver, sample_times, simulate
+from tandem.sim.paper import Body, Disturbance, Solver, simulate
 from tandem.sim.point import ConstantMass, OperationalMass, PointArm, TaskMass, VaryingMass
 from tandem.sim.runner import run_scenario, run_setup, trajectory_columns
+from tandem.sim.timing import sample_times
 
 __all__ = [
     "Body",

@@ -20,7 +20,6 @@ Two loops:
 
 from __future__ import annotations
 
-import math
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -34,6 +33,7 @@ from tandem._checks import FloatArray, positive, vector
 from tandem.control import ArmFeedback, Team
 from tandem.errors import InputError, SimulationError
 from tandem.sim.log import Recorder, Trajectory
+from tandem.sim.timing import sample_times, whole_multiple
 
 
 class Body(Protocol):
@@ -72,19 +72,6 @@ class Disturbance:
 
     leader: FloatArray | None = None
     follower: FloatArray | None = None
-
-
-def sample_times(duration: float, control_dt: float) -> FloatArray:
-    """``0, dt, 2 dt, …`` up to ``duration`` [s] (``duration`` itself appended if off-grid)."""
-    duration = positive(duration, "duration")
-    control_dt = positive(control_dt, "control_dt")
-    if control_dt > duration:
-        raise InputError(f"control_dt ({control_dt} s) must not exceed duration ({duration} s)")
-    n = math.floor(duration / control_dt + 1e-9)
-    grid = control_dt * np.arange(n + 1)
-    if duration - grid[-1] > 1e-9 * duration:
-        grid = np.append(grid, duration)
-    return np.minimum(grid, duration)
 
 
 class _Loop:
@@ -248,8 +235,8 @@ def _run_discrete(
     delay: float,
     solver: Solver,
 ) -> bool:
-    lag = round(delay / control_dt)
-    if abs(lag * control_dt - delay) > 1e-9 * max(delay, control_dt):
+    lag = whole_multiple(delay, control_dt)
+    if lag is None:
         raise InputError(
             f"sensor_delay ({delay} s) must be a multiple of control_dt ({control_dt} s)"
         )

@@ -16,10 +16,11 @@ from tandem._checks import FloatArray
 from tandem.control import Team
 from tandem.errors import ScenarioError
 from tandem.results import Results
-from tandem.scenario import Scenario, Setup
+from tandem.scenario import Scenario
 from tandem.sim import _energy
 from tandem.sim.log import Trajectory
 from tandem.sim.paper import Disturbance, Solver, simulate
+from tandem.sim.paper_setup import Setup
 from tandem.stability import certify, numeric_vdot
 
 __all__ = ["run_scenario", "run_setup", "trajectory_columns"]

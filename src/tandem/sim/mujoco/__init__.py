@@ -6,7 +6,7 @@
   monitor may (``true_...``);
 * :mod:`~tandem.sim.mujoco.loop` steps the controller at the control rate and the
   physics at its own;
-* :mod:`~tandem.sim.mujoco.setup` turns a :class:`~tandem.scenario_mujoco.MujocoScenario`
+* :mod:`~tandem.sim.mujoco.setup` turns a :class:`~tandem.scenario.mujoco.MujocoScenario`
   into all of these, and :mod:`~tandem.sim.mujoco.run` runs it into results.
 """
 

@@ -150,7 +150,7 @@ def run_loop(
     scalars = scalar_log[:used]
     wrenches = wrench_log[:used]
     return CarryLog(
-        t=control_dt * np.arange(used),
+        t=control_dt * np.arange(used, dtype=np.float64),
         q=[a[:used] for a in q_log],
         qd=[a[:used] for a in qd_log],
         tau=[a[:used] for a in tau_log],

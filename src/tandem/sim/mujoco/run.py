@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from tandem._checks import FloatArray
-from tandem.scenario_mujoco import MujocoScenario
+from tandem.scenario.mujoco import MujocoScenario
 from tandem.sim.mujoco.loop import CarryLog, run_loop
 from tandem.sim.mujoco.plant import Plant
 from tandem.sim.mujoco.setup import CarrySetup, build_setup

@@ -8,19 +8,18 @@ run); :func:`build_setup` returns the setup, built once per scenario.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator
-from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from tandem import _checks
 from tandem._checks import FloatArray
 from tandem.control.carry import CarryController, CarryGains, CarryPlan
 from tandem.control.path import MinJerkPath, rotation_exp, waypoints_from
-from tandem.errors import ScenarioError, TandemError
 from tandem.robots.model import ArmModel
-from tandem.scenario_mujoco import MujocoScenario
+from tandem.scenario.base import bad_key, keyed
+from tandem.scenario.mujoco import MujocoScenario
 from tandem.sim.mujoco.ik import pose_ik
 from tandem.sim.mujoco.scene import (
     Compliance,
@@ -31,6 +30,7 @@ from tandem.sim.mujoco.scene import (
     default_inertia,
     max_stable_timestep,
 )
+from tandem.sim.timing import check_grid, whole_multiple
 
 __all__ = ["READY", "CarrySetup", "build_setup", "check_scenario"]
 
@@ -39,8 +39,6 @@ READY = {
     "ur5": (0.0, -1.571, 1.571, -1.571, -1.571, 0.0),
 }
 """[rad] each catalogue model's ready pose: the IK's seed and the default grasp orientation."""
-
-_MULTIPLE_TOL = 1e-9
 
 
 @dataclass(frozen=True)
@@ -71,65 +69,49 @@ class CarrySetup:
         return CarryController(arms, self.plan, self.gains, starts)
 
 
-def _bad(key: str, message: str) -> ScenarioError:
-    return ScenarioError(f"{key}: {message}", key=key)
-
-
-@contextmanager
-def _key(key: str) -> Iterator[None]:
-    try:
-        yield
-    except ScenarioError:
-        raise
-    except (TandemError, ValueError) as exc:
-        raise _bad(key, str(exc)) from None
-
-
 def _positive(value: float, key: str, *, allow_zero: bool = False) -> float:
-    if not math.isfinite(value) or value < 0.0 or (value == 0.0 and not allow_zero):
-        bound = "≥ 0" if allow_zero else "> 0"
-        raise _bad(key, f"must be a finite number {bound}, got {value}")
-    return float(value)
+    with keyed(key):
+        return _checks.positive(value, key, allow_zero=allow_zero)
 
 
 def _vector(value: list[float], size: int, key: str) -> FloatArray:
     arr = np.asarray(value, dtype=float)
     if arr.shape != (size,):
-        raise _bad(key, f"must have {size} numbers, got {len(value)}")
+        raise bad_key(key, f"must have {size} numbers, got {len(value)}")
     if not np.isfinite(arr).all():
-        raise _bad(key, f"must be finite, got {value}")
+        raise bad_key(key, f"must be finite, got {value}")
     return arr
 
 
 def _check_times(s: MujocoScenario) -> int:
     duration = _positive(s.duration, "duration")
-    control_dt = _positive(s.control_dt, "control_dt")
+    with keyed("control_dt"):
+        _, control_dt = check_grid(duration, s.control_dt)
     physics_dt = _positive(s.physics_dt, "physics_dt")
     _positive(s.wall_budget, "wall_budget")
-    if control_dt > duration:
-        raise _bad("control_dt", f"must not exceed duration ({duration} s), got {control_dt}")
-    ratio = control_dt / physics_dt
-    substeps = round(ratio)
-    if substeps < 1 or abs(ratio - substeps) > _MULTIPLE_TOL * max(ratio, 1.0):
-        raise _bad(
+    substeps = whole_multiple(control_dt, physics_dt)
+    if not substeps:
+        raise bad_key(
             "control_dt",
             f"must be an integer multiple of physics_dt ({physics_dt} s), got {control_dt} "
-            f"({ratio:.6g} physics steps)",
+            f"({control_dt / physics_dt:.6g} physics steps)",
         )
     p = s.path
     approach = _positive(p.approach_time, "path.approach_time")
     close = _positive(p.close_time, "path.close_time")
     if close < approach:
-        raise _bad("path.close_time", f"must be ≥ path.approach_time ({approach} s), got {close}")
+        raise bad_key(
+            "path.close_time", f"must be ≥ path.approach_time ({approach} s), got {close}"
+        )
     identify = _positive(p.identify_time, "path.identify_time")
     if close + identify >= duration:
-        raise _bad(
+        raise bad_key(
             "path.identify_time",
             f"the carry would start at {close + identify:g} s, after the run ends ({duration:g} s)",
         )
     _positive(p.approach_height, "path.approach_height", allow_zero=True)
     if len(p.durations) != len(p.displacements) or not p.durations:
-        raise _bad(
+        raise bad_key(
             "path.durations",
             f"must give one duration per displacement ({len(p.displacements)}), got "
             f"{len(p.durations)}",
@@ -156,7 +138,7 @@ def _object(s: MujocoScenario) -> ObjectBody:
         for i in range(3):
             others = inertia[(i + 1) % 3] + inertia[(i + 2) % 3]
             if inertia[i] > others * (1.0 + 1e-12):
-                raise _bad(
+                raise bad_key(
                     "object.inertia",
                     f"violates the triangle inequality: I{i} = {inertia[i]:g} > "
                     f"{others:g}, the sum of the other two (no rigid body has it)",
@@ -166,7 +148,7 @@ def _object(s: MujocoScenario) -> ObjectBody:
         if not mesh.is_absolute() and s.source is not None:
             mesh = Path(s.source) / mesh
         if not mesh.is_file():
-            raise _bad("object.mesh", f"no such mesh file: {mesh}")
+            raise bad_key("object.mesh", f"no such mesh file: {mesh}")
     position = _vector(o.position, 3, "object.position")
     return ObjectBody(o.shape, size, mass, inertia, position, np.eye(3))
 
@@ -190,23 +172,25 @@ def _arm(s: MujocoScenario, k: int) -> ArmModel:
     base[:3, 3] = _vector(entry.base, 3, f"arms[{k}].base")
     armature = _positive(entry.armature, f"arms[{k}].armature", allow_zero=True)
     damping = _positive(entry.damping, f"arms[{k}].damping", allow_zero=True)
-    with _key(f"arms[{k}].model"):
+    with keyed(f"arms[{k}].model"):
         if entry.model in READY:
             if entry.ee_frame is not None:
-                raise _bad(f"arms[{k}].ee_frame", "only applies to a URDF path")
+                raise bad_key(f"arms[{k}].ee_frame", "only applies to a URDF path")
             return robots.load(entry.model, base=base, armature=armature, damping=damping)
         path = Path(entry.model).expanduser()
         if not path.is_absolute() and s.source is not None:
             path = Path(s.source) / path
         if not path.is_file():
-            raise _bad(
+            raise bad_key(
                 f"arms[{k}].model",
                 f"unknown model {entry.model!r}: use one of {', '.join(READY)} or the path of "
                 "an existing .urdf file",
             )
         if entry.ee_frame is None:
-            raise _bad(f"arms[{k}].ee_frame", "missing: a URDF model needs its end-effector frame")
-    with _key(f"arms[{k}].ee_frame"):
+            raise bad_key(
+                f"arms[{k}].ee_frame", "missing: a URDF model needs its end-effector frame"
+            )
+    with keyed(f"arms[{k}].ee_frame"):
         return robots.from_urdf(path, entry.ee_frame, base=base, armature=armature, damping=damping)
 
 
@@ -230,7 +214,7 @@ def _grasps(s: MujocoScenario, arms: list[ArmModel], body: ObjectBody) -> list[G
             if compliance.stiffness / 0.1 >= compliance.torsional_stiffness / 1e-3
             else "sensor.torsional_stiffness"
         )
-        raise _bad(
+        raise bad_key(
             key,
             f"too stiff for physics_dt = {s.physics_dt} s: the wrist's fastest mode needs "
             f"physics_dt ≤ {limit:.3g} s (lower the stiffness or the step)",
@@ -240,7 +224,7 @@ def _grasps(s: MujocoScenario, arms: list[ArmModel], body: ObjectBody) -> list[G
         entry = s.arms[k]
         point = _vector(entry.grasp, 3, f"arms[{k}].grasp")
         if not _inside(body.shape, body.size, point):
-            raise _bad(
+            raise bad_key(
                 f"arms[{k}].grasp",
                 f"{entry.grasp} m lies outside the {body.shape} of size {body.size.tolist()} m",
             )
@@ -259,13 +243,13 @@ def _grasps(s: MujocoScenario, arms: list[ArmModel], body: ObjectBody) -> list[G
 
 def _check_arms(s: MujocoScenario) -> None:
     if len(s.arms) != 2:
-        raise _bad(
+        raise bad_key(
             "arms",
             f"the mujoco engine carries with two arms (a leader, a follower), got {len(s.arms)}",
         )
     bases = [np.asarray(a.base, dtype=float) for a in s.arms]
     if np.allclose(bases[0], bases[1], atol=1e-6):
-        raise _bad("arms[1].base", f"must differ from arms[0].base, got {s.arms[1].base}")
+        raise bad_key("arms[1].base", f"must differ from arms[0].base, got {s.arms[1].base}")
 
 
 def _plan(s: MujocoScenario, grasps: list[Grasp], body: ObjectBody) -> CarryPlan:
@@ -295,7 +279,7 @@ def _gains(s: MujocoScenario) -> CarryGains:
         _positive(getattr(lead, name), f"leader.{name}")
     kf = s.follower.kf
     if not (math.isfinite(kf) and kf > -1.0):
-        raise _bad(
+        raise bad_key(
             "follower.kf", f"must be > -1 (eq 14 weighs the follower by (1 + k_f)⁻¹), got {kf}"
         )
     return CarryGains(
@@ -316,7 +300,7 @@ def _configurations(
     start_q, grasp_q = [], []
     for k, arm in enumerate(arms):
         key = f"arms[{k}].base"
-        with _key(key):
+        with keyed(key):
             q = pose_ik(arm, plan.grasp_pose(k, plan.object_start), _ready(s, k, arm))
             grasp_q.append(q)
             seed = q
@@ -343,7 +327,7 @@ def build_setup(s: MujocoScenario) -> CarrySetup:
     grasps = _grasps(s, arms, body)
     plan = _plan(s, grasps, body)
     start_q, grasp_q = _configurations(s, arms, plan)
-    with _key("object"):
+    with keyed("object"):
         scene = build_scene(arms, grasps, body, physics_dt=s.physics_dt, initial_q=start_q)
     setup = CarrySetup(s, scene, tuple(start_q), tuple(grasp_q), plan, gains, substeps)
     s._setup = setup

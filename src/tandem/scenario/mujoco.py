@@ -59,114 +59,98 @@ builds the run from it. Every key, with its unit::
 
 from __future__ import annotations
 
-from typing import Annotated, Any, Literal
+from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, PrivateAttr
+from tandem.scenario.base import ScenarioFile, Section, field
 
 __all__ = ["MujocoArm", "MujocoScenario"]
 
 Vector = list[float]
 
 
-def _field(expected: str, default: Any = ...) -> Any:
-    return Field(default, description=expected)
-
-
-class _Section(BaseModel):
-    model_config = ConfigDict(extra="forbid", strict=True, frozen=True)
-
-
-class ObjectSection(_Section):
+class ObjectSection(Section):
     """``[object]``: the carried body."""
 
-    shape: Annotated[Literal["box", "cylinder"], _field('"box" or "cylinder"')] = "box"
-    size: Annotated[Vector, _field("a list of numbers [m]")]
-    mass: Annotated[float, _field("a number [kg]")]
-    inertia: Annotated[Vector | None, _field("a list of 3 numbers [kg m²]")] = None
-    position: Annotated[Vector, _field("a list of 3 numbers [m]")]
-    mesh: Annotated[str | None, _field("a mesh file path")] = None
+    shape: Annotated[Literal["box", "cylinder"], field('"box" or "cylinder"')] = "box"
+    size: Annotated[Vector, field("a list of numbers [m]")]
+    mass: Annotated[float, field("a number [kg]")]
+    inertia: Annotated[Vector | None, field("a list of 3 numbers [kg m²]")] = None
+    position: Annotated[Vector, field("a list of 3 numbers [m]")]
+    mesh: Annotated[str | None, field("a mesh file path")] = None
 
 
-class MujocoArm(_Section):
+class MujocoArm(Section):
     """One ``[[arms]]`` entry."""
 
-    model: Annotated[str, _field('"panda", "ur5" or a URDF path')] = "panda"
-    ee_frame: Annotated[str | None, _field("a frame name")] = None
-    base: Annotated[Vector, _field("a list of 3 numbers [m]")]
-    yaw: Annotated[float, _field("a number [rad]")] = 0.0
-    grasp: Annotated[Vector, _field("a list of 3 numbers [m]")]
-    grasp_rpy: Annotated[Vector | None, _field("a list of 3 numbers [rad]")] = None
-    armature: Annotated[float, _field("a number [kg m²]")] = 0.1
-    damping: Annotated[float, _field("a number [N m s/rad]")] = 0.5
+    model: Annotated[str, field('"panda", "ur5" or a URDF path')] = "panda"
+    ee_frame: Annotated[str | None, field("a frame name")] = None
+    base: Annotated[Vector, field("a list of 3 numbers [m]")]
+    yaw: Annotated[float, field("a number [rad]")] = 0.0
+    grasp: Annotated[Vector, field("a list of 3 numbers [m]")]
+    grasp_rpy: Annotated[Vector | None, field("a list of 3 numbers [rad]")] = None
+    armature: Annotated[float, field("a number [kg m²]")] = 0.1
+    damping: Annotated[float, field("a number [N m s/rad]")] = 0.5
 
 
-class SensorSection(_Section):
+class SensorSection(Section):
     """``[sensor]``: each wrist's compliance."""
 
-    stiffness: Annotated[float, _field("a number [N/m]")] = 5000.0
-    torsional_stiffness: Annotated[float, _field("a number [N m/rad]")] = 100.0
-    damping: Annotated[float, _field("a number [N s/m]")] = 20.0
-    torsional_damping: Annotated[float, _field("a number [N m s/rad]")] = 0.5
+    stiffness: Annotated[float, field("a number [N/m]")] = 5000.0
+    torsional_stiffness: Annotated[float, field("a number [N m/rad]")] = 100.0
+    damping: Annotated[float, field("a number [N s/m]")] = 20.0
+    torsional_damping: Annotated[float, field("a number [N m s/rad]")] = 0.5
 
 
-class LeaderSection(_Section):
+class LeaderSection(Section):
     """``[leader]``: eq 3's gains in 6-D."""
 
-    kp: Annotated[float, _field("a number [N/m]")] = 2000.0
-    kp_rot: Annotated[float, _field("a number [N m/rad]")] = 100.0
-    kv: Annotated[float, _field("a number [N s/m]")] = 200.0
-    kv_rot: Annotated[float, _field("a number [N m s/rad]")] = 10.0
+    kp: Annotated[float, field("a number [N/m]")] = 2000.0
+    kp_rot: Annotated[float, field("a number [N m/rad]")] = 100.0
+    kv: Annotated[float, field("a number [N s/m]")] = 200.0
+    kv_rot: Annotated[float, field("a number [N m s/rad]")] = 10.0
 
 
-class FollowerSection(_Section):
+class FollowerSection(Section):
     """``[follower]``: eq 4's gain."""
 
-    kf: Annotated[float, _field("a number > -1")] = 0.5
+    kf: Annotated[float, field("a number > -1")] = 0.5
 
 
-class LoadSection(_Section):
+class LoadSection(Section):
     """``[load]``: the internal wrench of eq 31."""
 
-    internal_wrench: Annotated[Vector, _field("a list of 6 numbers [N, N m]")] = [0.0] * 6
+    internal_wrench: Annotated[Vector, field("a list of 6 numbers [N, N m]")] = [0.0] * 6
 
 
-class PathSection(_Section):
+class PathSection(Section):
     """``[path]``: the task's timing and the object's path."""
 
-    displacements: Annotated[list[Vector], _field("a list of [x, y, z] displacements [m]")]
-    durations: Annotated[Vector, _field("a list of numbers [s]")]
-    approach_time: Annotated[float, _field("a number [s]")] = 1.5
-    close_time: Annotated[float, _field("a number [s]")] = 2.0
-    identify_time: Annotated[float, _field("a number [s]")] = 1.0
-    approach_height: Annotated[float, _field("a number [m]")] = 0.15
+    displacements: Annotated[list[Vector], field("a list of [x, y, z] displacements [m]")]
+    durations: Annotated[Vector, field("a list of numbers [s]")]
+    approach_time: Annotated[float, field("a number [s]")] = 1.5
+    close_time: Annotated[float, field("a number [s]")] = 2.0
+    identify_time: Annotated[float, field("a number [s]")] = 1.0
+    approach_height: Annotated[float, field("a number [m]")] = 0.15
 
 
-class MujocoScenario(_Section):
+class MujocoScenario(ScenarioFile):
     """A parsed ``engine = "mujoco"`` scenario (see the module docstring for the keys)."""
 
-    engine: Annotated[Literal["mujoco"], _field('"mujoco"')]
-    name: Annotated[str | None, _field("a string")] = None
-    description: Annotated[str | None, _field("a string")] = None
-    duration: Annotated[float, _field("a number [s]")]
-    control_dt: Annotated[float, _field("a number [s]")] = 0.001
-    physics_dt: Annotated[float, _field("a number [s]")] = 0.001
-    video: Annotated[bool, _field("true or false")] = True
-    wall_budget: Annotated[float, _field("a number [s]")] = 600.0
+    engine: Annotated[Literal["mujoco"], field('"mujoco"')]
+    name: Annotated[str | None, field("a string")] = None
+    description: Annotated[str | None, field("a string")] = None
+    duration: Annotated[float, field("a number [s]")]
+    control_dt: Annotated[float, field("a number [s]")] = 0.001
+    physics_dt: Annotated[float, field("a number [s]")] = 0.001
+    video: Annotated[bool, field("true or false")] = True
+    wall_budget: Annotated[float, field("a number [s]")] = 600.0
     object: ObjectSection
-    arms: Annotated[list[MujocoArm], _field("two [[arms]] tables")]
+    arms: Annotated[list[MujocoArm], field("two [[arms]] tables")]
     sensor: SensorSection = SensorSection()
     leader: LeaderSection = LeaderSection()
     follower: FollowerSection = FollowerSection()
     load: LoadSection = LoadSection()
     path: PathSection
-
-    _source: str | None = PrivateAttr(default=None)
-    _setup: Any = PrivateAttr(default=None)
-
-    @property
-    def source(self) -> str | None:
-        """The folder relative paths (URDF, mesh) are resolved against (None: the cwd)."""
-        return self._source
 
     @property
     def is_point(self) -> bool:

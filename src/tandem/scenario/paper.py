@@ -1,0 +1,188 @@
+"""The ``paper`` engine's scenario schema: one run of the leader/follower loop, in TOML.
+
+The validated data only: :mod:`tandem.scenario` reads the file, and
+:mod:`tandem.sim.paper_setup` checks it for consistency (dimensions, definiteness, the
+follower gain's rules) while building the run. Every problem is a
+:class:`~tandem.errors.ScenarioError` whose ``key`` is the dotted name of the bad key,
+e.g. ``leader.kp``. The format::
+
+    engine = "paper"          # "paper" (or "mujoco": not available yet)
+    duration = 10.0           # [s]
+    control_dt = 0.001        # [s] control period, and the log's sample period
+    discrete = false          # optional: zero-order-hold control at control_dt
+    sensor_delay = 0.0        # optional [s]: delay of the force reading (discrete only)
+    [arms]
+    model = "point"           # "point", "planar2", "panda", "ur5" or a URDF path
+    dof = 1                   # task dimensions ("point": 1..6; arms: their task rows)
+    leader_mass = 2.0         # "point" only: D1 [kg], a scalar or a dof×dof SPD matrix
+    follower_mass = 3.0       # "point" only: D2 [kg]
+    # arms only: leader_base, follower_base ([m], the follower faces the leader),
+    # axes (the task's world axes, e.g. ["x", "z"]; default: the model's translational
+    # task rows), ee_frame and locked_joints (URDF), null_damping [N·m·s/rad]
+    [leader]
+    kp = 100.0                # [N/m], scalar or SPD matrix
+    kv = 20.0                 # [N·s/m]
+    target = [0.2]            # x1d [m]
+    [follower]
+    kf = 0.5                  # scalar > -1 (a matrix only with a constant point mass)
+    desired_force = [10.0]    # F_d [N], tension positive
+    # damping = 0.0           # optional [N·s/m], not in the paper
+    # unproven = false        # accept gains outside the proof (k_f <= -1)
+    [sensor]
+    stiffness = 1000.0        # k_s [N/m]
+    length = 0.5              # L [m]: x2 - x1 at zero force (a scalar lies on axis 0)
+    [initial]
+    leader = [0.0]            # x1(0) [m]; velocities start at 0 unless given
+    follower = [0.5]          # x2(0) [m]
+    # arms only: q_leader, q_follower [rad] instead of (or with) the positions
+    # leader_velocity, follower_velocity [m/s]
+    # optional tables: [disturbance] leader, follower [N] (forces the controllers do
+    # not know: a wrong payload model); [solver] method, rtol, atol;
+    # [certificate] rtol, atol, position_tol, force_tol, settle_fraction
+
+For joint-space arms the positions are end-effector positions in the task rows of the
+world frame (x and z for ``planar2``; x, y and z otherwise).
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Annotated, Literal
+
+from tandem.scenario.base import ScenarioFile, Section, field
+
+if TYPE_CHECKING:
+    from tandem.sim.paper_setup import Setup
+
+__all__ = ["MODELS", "Scenario"]
+
+MODELS = ("point", "planar2", "panda", "ur5")
+"""The built-in arm models (or give a path to a URDF file)."""
+
+_NUMBER = "a number"
+_VECTOR = "a list of numbers"
+_GAIN = "a number or a matrix (a list of rows of numbers)"
+_LENGTH = "a number or a list of numbers"
+
+Number = float
+Vector = list[float]
+Matrix = list[list[float]]
+
+
+class ArmsSection(Section):
+    """``[arms]``: which arms, and their masses or bases."""
+
+    model: Annotated[str, field('"point", "planar2", "panda", "ur5" or a URDF path')] = "point"
+    dof: Annotated[int | None, field("an integer")] = None
+    leader_mass: Annotated[Number | Matrix | None, field(_GAIN)] = None
+    follower_mass: Annotated[Number | Matrix | None, field(_GAIN)] = None
+    leader_base: Annotated[Vector | None, field("a list of 3 numbers [m]")] = None
+    follower_base: Annotated[Vector | None, field("a list of 3 numbers [m]")] = None
+    axes: Annotated[
+        list[Literal["x", "y", "z"]] | None, field('a list of world axes, e.g. ["x", "z"]')
+    ] = None
+    ee_frame: Annotated[str | None, field("a frame name")] = None
+    locked_joints: Annotated[list[str] | None, field("a list of joint names")] = None
+    null_damping: Annotated[Number, field(_NUMBER)] = 1.0
+
+
+class LeaderSection(Section):
+    """``[leader]``: eq 3's gains and set point."""
+
+    kp: Annotated[Number | Matrix, field(_GAIN)]
+    kv: Annotated[Number | Matrix, field(_GAIN)]
+    target: Annotated[Vector, field(_VECTOR)]
+
+
+class FollowerSection(Section):
+    """``[follower]``: eq 4's gain and the desired internal force."""
+
+    kf: Annotated[Number | Matrix, field(_GAIN)]
+    desired_force: Annotated[Vector, field(_VECTOR)]
+    damping: Annotated[Number | Matrix | None, field(_GAIN)] = None
+    unproven: Annotated[bool, field("true or false")] = False
+
+
+class SensorSection(Section):
+    """``[sensor]``: the spring between the end-effectors."""
+
+    stiffness: Annotated[Number | Matrix, field(_GAIN)]
+    length: Annotated[Number | Vector, field(_LENGTH)]
+
+
+class InitialSection(Section):
+    """``[initial]``: where the arms start (at rest unless velocities are given)."""
+
+    leader: Annotated[Vector | None, field(_VECTOR)] = None
+    follower: Annotated[Vector | None, field(_VECTOR)] = None
+    q_leader: Annotated[Vector | None, field(_VECTOR)] = None
+    q_follower: Annotated[Vector | None, field(_VECTOR)] = None
+    leader_velocity: Annotated[Vector | None, field(_VECTOR)] = None
+    follower_velocity: Annotated[Vector | None, field(_VECTOR)] = None
+
+
+class DisturbanceSection(Section):
+    """``[disturbance]``: constant end-effector forces the controllers do not know [N]."""
+
+    leader: Annotated[Vector | None, field(_VECTOR)] = None
+    follower: Annotated[Vector | None, field(_VECTOR)] = None
+
+
+class SolverSection(Section):
+    """``[solver]``: scipy ``solve_ivp`` settings."""
+
+    method: Annotated[
+        Literal["DOP853", "RK45", "RK23", "Radau", "BDF", "LSODA"],
+        field('one of "DOP853", "RK45", "RK23", "Radau", "BDF", "LSODA"'),
+    ] = "DOP853"
+    rtol: Annotated[Number, field(_NUMBER)] = 1e-9
+    atol: Annotated[Number, field(_NUMBER)] = 1e-11
+
+
+class CertificateSection(Section):
+    """``[certificate]``: the tolerances of :func:`tandem.stability.certify`."""
+
+    rtol: Annotated[Number, field(_NUMBER)] = 1e-6
+    atol: Annotated[Number, field(_NUMBER)] = 1e-9
+    position_tol: Annotated[Number, field(_NUMBER)] = 1e-3
+    force_tol: Annotated[Number, field(_NUMBER)] = 1e-2
+    settle_fraction: Annotated[Number, field(_NUMBER)] = 0.05
+
+
+class Scenario(ScenarioFile):
+    """A parsed scenario file (see the module docstring for the format).
+
+    Build it with :func:`load_scenario` or :func:`parse_scenario`, which also check it;
+    :meth:`build` turns it into controllers, arms and initial states.
+    """
+
+    engine: Annotated[Literal["paper", "mujoco"], field('"paper" or "mujoco"')]
+    duration: Annotated[Number, field("a number [s]")]
+    control_dt: Annotated[Number, field("a number [s]")]
+    discrete: Annotated[bool, field("true or false")] = False
+    sensor_delay: Annotated[Number, field("a number [s]")] = 0.0
+    name: Annotated[str | None, field("a string")] = None
+    description: Annotated[str | None, field("a string")] = None
+    arms: ArmsSection
+    leader: LeaderSection
+    follower: FollowerSection
+    sensor: SensorSection
+    initial: InitialSection
+    disturbance: DisturbanceSection = DisturbanceSection()
+    solver: SolverSection = SolverSection()
+    certificate: CertificateSection = CertificateSection()
+
+    @property
+    def is_point(self) -> bool:
+        """The reduced model of the paper (operational-space point masses)."""
+        return self.arms.model == "point"
+
+    def build(self) -> Setup:
+        """Controllers, arms and initial states, checked; every problem is a
+        :class:`ScenarioError` naming its key. Built once, then reused.
+
+        The building is the paper engine's (:func:`tandem.sim.paper_setup.build_setup`);
+        this is a shortcut to it.
+        """
+        from tandem.sim.paper_setup import build_setup
+
+        return build_setup(self)

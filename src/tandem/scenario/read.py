@@ -1,0 +1,133 @@
+"""Reading scenario files: TOML text to validated data, each problem one line naming its key.
+
+The engine is the file's ``engine`` key: ``"paper"`` reads as
+:class:`~tandem.scenario.paper.Scenario`, ``"mujoco"`` as
+:class:`~tandem.scenario.mujoco.MujocoScenario`. Pydantic's first problem becomes a
+:class:`~tandem.errors.ScenarioError` whose ``key`` is the dotted key (``arms[0].base``),
+with a "did you mean" for an unknown key.
+"""
+
+from __future__ import annotations
+
+import difflib
+import tomllib
+from pathlib import Path
+
+from pydantic import BaseModel, ValidationError
+
+from tandem.errors import ScenarioError
+from tandem.scenario.mujoco import MujocoScenario
+from tandem.scenario.paper import Scenario
+
+__all__ = ["read_scenario", "read_scenario_file"]
+
+
+def read_scenario_file(path: str | Path) -> tuple[str, Path]:
+    """The text of a scenario file and its folder. Raises :class:`ScenarioError`."""
+    file = Path(path)
+    try:
+        text = file.read_text(encoding="utf-8-sig")  # a byte-order mark is no error
+    except FileNotFoundError:
+        raise ScenarioError(f"{file}: no such scenario file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ScenarioError(f"{file}: cannot read the scenario file: {exc}") from None
+    return text, file.parent
+
+
+def read_scenario(
+    text: str, *, source: str | Path | None = None, filename: str = "<scenario>"
+) -> Scenario | MujocoScenario:
+    """TOML text as validated scenario data (schema checks only; the engines check the rest)."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{filename}: not valid TOML: {exc}") from None
+    except RecursionError:
+        raise ScenarioError(f"{filename}: nested too deeply to be a scenario") from None
+    root: type[BaseModel] = MujocoScenario if data.get("engine") == "mujoco" else Scenario
+    try:
+        parsed = root.model_validate(data)
+    except ValidationError as exc:
+        raise _from_pydantic(exc, root) from None
+    parsed._source = None if source is None else str(source)  # type: ignore[attr-defined]
+    assert isinstance(parsed, (Scenario, MujocoScenario))
+    return parsed
+
+
+def _from_pydantic(exc: ValidationError, root: type[BaseModel]) -> ScenarioError:
+    """The first problem pydantic found, as a one-line ScenarioError naming its key."""
+    errors = exc.errors()
+    # An unknown key usually explains a "missing" one (a typo): report it first.
+    error = next((e for e in errors if e["type"] == "extra_forbidden"), errors[0])
+    loc = [str(part) for part in error["loc"]]
+    if error["type"] == "extra_forbidden":
+        key = _dotted(loc)
+        parent = _model_at(root, loc[:-1])
+        valid = ", ".join(parent.model_fields)
+        where = f"[{_dotted(loc[:-1])}]" if len(loc) > 1 else "the top level"
+        hint = difflib.get_close_matches(loc[-1], list(parent.model_fields), n=1)
+        mean = f" (did you mean {hint[0]!r}?)" if hint else ""
+        return ScenarioError(f"{key}: unknown key{mean}; the keys of {where} are: {valid}", key=key)
+    key, expected = _key_of(root, loc)
+    if error["type"] == "missing":
+        return ScenarioError(f"{key}: missing (a required key)", key=key)
+    if error["type"] in ("literal_error",) or expected is None:
+        msg = str(error["msg"])
+        return ScenarioError(f"{key}: {msg[:1].lower()}{msg[1:]}", key=key)
+    got = error.get("input")
+    return ScenarioError(f"{key}: must be {expected}, got {got!r:.60}", key=key)
+
+
+def _dotted(loc: list[str]) -> str:
+    """``arms.0.base`` as ``arms[0].base``."""
+    out = ""
+    for part in loc:
+        out += f"[{part}]" if part.isdigit() else (f".{part}" if out else part)
+    return out
+
+
+def _nested(info_annotation: object) -> type[BaseModel] | None:
+    """The model a field holds (directly, or as the items of a list)."""
+    if isinstance(info_annotation, type) and issubclass(info_annotation, BaseModel):
+        return info_annotation
+    args = getattr(info_annotation, "__args__", ())
+    if getattr(info_annotation, "__origin__", None) is list and args:
+        item = args[0]
+        if isinstance(item, type) and issubclass(item, BaseModel):
+            return item
+    return None
+
+
+def _model_at(root: type[BaseModel], loc: list[str]) -> type[BaseModel]:
+    model = root
+    for part in loc:
+        if part.isdigit():
+            continue
+        info = model.model_fields.get(part)
+        nested = None if info is None else _nested(info.annotation)
+        if nested is None:
+            break
+        model = nested
+    return model
+
+
+def _key_of(root: type[BaseModel], loc: list[str]) -> tuple[str, str | None]:
+    """The dotted key of a pydantic location (union tags dropped, list indices kept) and
+    the form its value should have."""
+    model = root
+    parts: list[str] = []
+    expected = None
+    for part in loc:
+        if part.isdigit() and parts:
+            parts.append(part)
+            continue
+        info = model.model_fields.get(part)
+        if info is None:
+            break
+        parts.append(part)
+        expected = info.description
+        nested = _nested(info.annotation)
+        if nested is None:
+            break
+        model = nested
+    return _dotted(parts) or _dotted(loc), expected
