@@ -64,7 +64,9 @@ def client() -> Iterator[Any]:
     """An in-process dask client (threads): fast to start, real scheduling."""
     from distributed import Client
 
-    with Client(processes=False, n_workers=1, threads_per_worker=1, dashboard_address=None) as c:
+    with Client(
+        processes=False, n_workers=1, threads_per_worker=1, dashboard_address="127.0.0.1:0"
+    ) as c:
         yield c
 
 

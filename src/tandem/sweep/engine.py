@@ -67,7 +67,7 @@ def _connect(scheduler: str | None, workers: int) -> tuple[Any, Any]:
             threads_per_worker=1,
             processes=True,
             host="127.0.0.1",
-            dashboard_address=None,
+            dashboard_address="127.0.0.1:0",
             silence_logs=40,
         )
         return Client(cluster), cluster
