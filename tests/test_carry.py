@@ -13,17 +13,18 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from tandem._native import AVAILABLE
-from tandem.control.carry import pair_basis, sensor_wrench, split_pair
 from tandem.control.path import (
     MinJerkPath,
-    cross3,
     min_jerk,
     rotation_exp,
     rotation_log,
     waypoints_from,
 )
+from tandem.control.wrist import sensor_wrench
 from tandem.errors import InputError
 from tandem.load import split
+from tandem.load.grasp import cross3
+from tandem.load.pair import pair_basis, split_pair
 
 finite = st.floats(-10.0, 10.0, allow_nan=False)
 vec3 = st.lists(finite, min_size=3, max_size=3).map(np.array)
@@ -106,9 +107,8 @@ def test_carry_kernels_equal_the_numpy_path(setup: object, seed: int) -> None:
     com = np.array([0.3, 0.0, 0.0]) + 0.02 * rng.normal(size=3)
     controllers = [setup.controller(), setup.controller()]  # type: ignore[attr-defined]
     for controller in controllers:
-        controller._id.done, controller._id.mass, controller._closed = True, mass, True
-        controller._com_leader = com.copy()
-        controller._prepare_params[0] = controller._law_params[21] = mass
+        controller.assume_load(mass, com)
+        controller._closed = True
     controllers[1].use_kernels = False
     grasp_q = setup.grasp_q  # type: ignore[attr-defined]
     states = [(grasp_q[k] + 0.05 * rng.normal(size=7), 0.3 * rng.normal(size=7)) for k in range(2)]

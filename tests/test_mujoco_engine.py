@@ -17,9 +17,9 @@ import pytest
 from typer.testing import CliRunner
 
 from tandem.cli import app
-from tandem.control.carry import split_pair
 from tandem.errors import ScenarioError
 from tandem.load import split
+from tandem.load.pair import split_pair
 from tandem.results import Results
 from tandem.scenario import parse_scenario
 from tandem.sim.mujoco.run import run_carry, save_carry

@@ -31,35 +31,27 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
 from tandem._checks import FloatArray
 from tandem._native import kernel
 from tandem.control.gains import follower_gain
+from tandem.control.identification import GRAVITY_WORLD, LoadHold
 from tandem.control.path import (
     MinJerkPath,
-    cross3,
     interpolate_pose,
     min_jerk,
     rotation_exp,
     rotation_log,
 )
-from tandem.errors import GainError, UnidentifiableLoadError
+from tandem.control.wrist import sensor_grasp, shift_wrench
+from tandem.errors import GainError
+from tandem.load.pair import pair_basis, pair_energy
 
-__all__ = [
-    "CarryCommand",
-    "CarryController",
-    "CarryGains",
-    "CarryPlan",
-    "pair_basis",
-    "sensor_grasp",
-    "sensor_wrench",
-    "split_pair",
-]
+__all__ = ["CarryCommand", "CarryController", "CarryGains", "CarryPlan"]
 
-GRAVITY_WORLD = np.array([0.0, 0.0, -9.81])  # [m/s²]
 _prepare = kernel("carry_prepare")
 _law = kernel("carry_law")
 
@@ -148,43 +140,6 @@ class CarryCommand:
     offsets: FloatArray  # (2, 3) grasp points relative to the estimated COM, world [m]
 
 
-def sensor_wrench(reading: FloatArray, rotation_world: FloatArray) -> FloatArray:
-    """``F_k``, the wrench the object exerts on the end-effector, world-aligned [N, N m],
-    from the sensor's reading of what the flange applies to the gripper, in a sensor frame
-    of orientation ``rotation_world``."""
-    out = np.empty(6)
-    out[:3] = rotation_world @ -reading[:3]
-    out[3:] = rotation_world @ -reading[3:6]
-    return out
-
-
-def sensor_grasp(
-    reading: FloatArray, ee_pose: FloatArray, stiffness_inv: float, torsional_inv: float
-) -> tuple[FloatArray, FloatArray]:
-    """``(F_k, the grasp pose)``: the wrench at the gripper and the gripper's pose (4×4).
-
-    The sensor's compliance deflects: its spring holds the gripper at ``r = −k_r⁻¹ n_read``
-    (rotation, sensor frame) and ``F_k/k_s`` (translation, world) from the flange, so the
-    gripper's frame is ``R_ee exp(r)``, the reading's frame, and the wrench is the reading
-    turned by it, at the gripper's origin (the grasp point).
-    """
-    grasp = np.empty((4, 4))
-    grasp[3] = (0.0, 0.0, 0.0, 1.0)
-    grasp[:3, :3] = ee_pose[:3, :3] @ rotation_exp(reading[3:6] * -torsional_inv)
-    wrench = sensor_wrench(reading, grasp[:3, :3])
-    grasp[:3, 3] = ee_pose[:3, 3] + wrench[:3] * stiffness_inv
-    return wrench, grasp
-
-
-@dataclass
-class _Identification:
-    readings: list[FloatArray] = field(default_factory=list)
-    poses: list[FloatArray] = field(default_factory=list)
-    mass: float = 0.0
-    com_object: FloatArray = field(default_factory=lambda: np.zeros(3))
-    done: bool = False
-
-
 class CarryController:
     """The two-arm carry controller (see the module docstring).
 
@@ -215,12 +170,10 @@ class CarryController:
             np.full(3, 1.0 / gains.stiffness), np.full(3, 1.0 / gains.torsional_stiffness)
         ]
         self._closed = False
-        self._id = _Identification()
-        # the leader's grasp: the object's reference point from the leader's pose
-        self._leader_in_object = np.eye(4)
-        self._leader_in_object[:3, :3] = plan.grasp_rotations[0]
-        self._leader_in_object[:3, 3] = plan.grasp_offsets[0]
-        self._object_in_leader = np.linalg.inv(self._leader_in_object)
+        leader_in_object = np.eye(4)  # the leader's grasp frame in the object frame
+        leader_in_object[:3, :3] = plan.grasp_rotations[0]
+        leader_in_object[:3, 3] = plan.grasp_offsets[0]
+        self._id = LoadHold(leader_in_object)
         self._zero6 = np.zeros(6)
         self._kr_inv = 1.0 / gains.torsional_stiffness
         self._ks_lin_inv = 1.0 / gains.stiffness
@@ -228,7 +181,6 @@ class CarryController:
         start_rotation = plan.object_start[:3, :3]
         self._grasp_offset_world = start_rotation @ plan.grasp_offsets[0]
         self._grasp_rotation_world = start_rotation @ plan.grasp_rotations[0]
-        self._com_leader = self._object_in_leader[:3, 3].copy()  # ĉ in the leader's frame
         self.use_kernels = _law is not None
         """Take the C kernels for the carry phase (False: the NumPy path, same results)."""
         self._prepare_params = np.zeros(6)  # [m̂, a_ref (3), 1/k_s, 1/k_r]
@@ -252,42 +204,13 @@ class CarryController:
         """ĉ, the centre of mass in the object frame [m] (0 where not identifiable)."""
         return self._id.com_object
 
-    def _object_pose(self, leader_pose: FloatArray) -> FloatArray:
-        return leader_pose @ self._object_in_leader
+    def assume_load(self, mass: float, com_leader: FloatArray) -> None:
+        """Skip the identification: take m̂ [kg] and ĉ (leader grasp frame [m]) as known."""
+        self._id.assume(mass, com_leader)
+        self._use_estimate()
 
-    def _finish_identification(self) -> None:
-        """m̂ and ĉ from the readings of the hold (:func:`tandem.load.identify_load`).
-
-        Both wrists are read as one virtual sensor at the leader's end-effector. The hold
-        has one orientation, so the centre of mass along gravity is not observable: it is
-        taken at the object's origin (its nominal), and only the horizontal components
-        are estimated; when even those are not, ĉ is the origin and m̂ the force balance.
-        """
-        from tandem.load import identify_load
-
-        ident = self._id
-        wrenches, poses = np.array(ident.readings), np.array(ident.poses)
-        up_leader = poses[-1][:3, :3].T @ -GRAVITY_WORLD / 9.81  # gravity's axis, leader frame
-        try:
-            estimate = identify_load(wrenches, poses)
-            ident.mass = estimate.mass
-            com_leader = estimate.com - float(estimate.com @ up_leader) * up_leader
-        except UnidentifiableLoadError as exc:
-            if "centre of mass" not in str(exc):
-                raise
-            g = GRAVITY_WORLD
-            ident.mass = float((wrenches[:, :3] @ g).sum() / (len(wrenches) * float(g @ g)))
-            com_leader = self._object_in_leader[:3, 3].copy()
-        # the COM along gravity at the object origin's height
-        origin_leader = self._object_in_leader[:3, 3]
-        com_leader += float(origin_leader @ up_leader) * up_leader
-        ident.com_object = (
-            self._leader_in_object[:3, :3] @ com_leader + self._leader_in_object[:3, 3]
-        )
-        self._com_leader = com_leader
-        self._prepare_params[0] = ident.mass
-        self._law_params[21] = ident.mass
-        ident.done = True
+    def _use_estimate(self) -> None:
+        self._prepare_params[0] = self._law_params[21] = self._id.mass
 
     # --- the laws ------------------------------------------------------------------------
 
@@ -341,14 +264,15 @@ class CarryController:
                 self._closed, close = True, True
             targets = [(self.grasp_start[k], self._zero6) for k in range(2)]
             if t >= plan.close_time + 0.5 * plan.identify_time:
-                self._id.readings.append(
-                    wrenches[0] + _shift(wrenches[1], grasps[1][:3, 3] - grasps[0][:3, 3])
+                self._id.add(
+                    wrenches[0] + shift_wrench(wrenches[1], grasps[1][:3, 3] - grasps[0][:3, 3]),
+                    grasps[0],
                 )
-                self._id.poses.append(grasps[0])
         else:
             phase = "carry"
             if not self._id.done:
-                self._finish_identification()
+                self._id.finish()
+                self._use_estimate()
             targets = []
         if phase != "carry":
             torques = []
@@ -389,7 +313,7 @@ class CarryController:
         params = self._prepare_params
         params[1:4] = acceleration
         done = _prepare(
-            lead.ee_pose, follow.ee_pose, readings[0], readings[1], self._com_leader, params,
+            lead.ee_pose, follow.ee_pose, readings[0], readings[1], self._id.com_leader, params,
             wrenches, load, offsets,
         )  # fmt: skip
         if done is None:
@@ -429,7 +353,7 @@ class CarryController:
         lead, follow = dyns[0], dyns[1]
         p1, p2 = grasps[0][:3, 3], grasps[1][:3, 3]
         # F̂_o at the estimated centre of mass, and the grasp points relative to it (eq 29)
-        com_world = grasps[0][:3, :3] @ self._com_leader + p1
+        com_world = grasps[0][:3, :3] @ self._id.com_leader + p1
         load = np.zeros(6)
         load[:3] = self._id.mass * (GRAVITY_WORLD - acceleration)
         offsets = np.stack((p1 - com_world, p2 - com_world))
@@ -448,8 +372,8 @@ class CarryController:
         jt1 = lead.jacobian.T @ np.stack((moved[0], internal), axis=1)
         jt2 = follow.jacobian.T @ np.stack((moved[1], internal2), axis=1)
         c1, c2 = lead.bias - jt1[:, 1], follow.bias - jt2[:, 1]
-        energy = _pair_energy(c1, jt1[:, 0], c2, jt2[:, 0], theta)
-        energy_even = _pair_energy(c1, jt1[:, 0], c2, jt2[:, 0], 0.5)
+        energy = pair_energy(c1, jt1[:, 0], c2, jt2[:, 0], theta)
+        energy_even = pair_energy(c1, jt1[:, 0], c2, jt2[:, 0], 0.5)
         # the leader places the object: its end-effector target is the grasp target less
         # the deflection its sensor will have under F_d,1 (eq 16's k_s⁻¹ F_d, in 6-D)
         target = np.empty((4, 4))
@@ -477,11 +401,6 @@ class CarryController:
             offsets=offsets,
         )
 
-    def _object_target(self, position_world: FloatArray) -> FloatArray:
-        pose = self.plan.object_start.copy()
-        pose[:3, 3] = position_world
-        return pose
-
     def _lyapunov(self, dyns: list, qds: list, e1: FloatArray, ef: FloatArray) -> float:
         """V of eq 14 with the object (DESIGN: a star of sensors) [J].
 
@@ -498,52 +417,6 @@ class CarryController:
             + float(np.sum(ef * ef * self._ks_inv))
             + self._id.mass * float(velocity @ velocity)
         )
-
-
-def pair_basis(
-    load: FloatArray, internal: FloatArray, offsets: FloatArray
-) -> tuple[FloatArray, FloatArray]:
-    """``(W_k⁻¹ F_o for k = 1, 2; −W_2⁻¹ W_1 F_i)``: the pieces of eq 31 with eq 29.
-
-    ``W_k⁻¹ [f; n] = [f; n − r_k × f]`` moves the load to grasp point k, and
-    ``−W_2⁻¹ W_1 F_i = −[f_i; n_i + (r_1 − r_2) × f_i]`` is arm 2's internal wrench.
-    """
-    force = load[:3]
-    moved = np.empty((2, 6))
-    moved[:, :3] = force
-    moved[0, 3:] = load[3:] - cross3(offsets[0], force)
-    moved[1, 3:] = load[3:] - cross3(offsets[1], force)
-    internal2 = np.empty(6)
-    internal2[:3] = -internal[:3]
-    internal2[3:] = -(internal[3:] + cross3(offsets[0] - offsets[1], internal[:3]))
-    return moved, internal2
-
-
-def split_pair(
-    load: FloatArray, theta: float, internal: FloatArray, offsets: FloatArray
-) -> FloatArray:
-    """Eq 31 with eq 29 for one pair, the 1 kHz form of :func:`tandem.load.split`::
-
-    F_1 = θ W_1⁻¹ F_o + F_i,   F_2 = (1 − θ) W_2⁻¹ F_o − W_2⁻¹ W_1 F_i
-    """
-    moved, internal2 = pair_basis(load, internal, offsets)
-    return np.stack((theta * moved[0] + internal, (1.0 - theta) * moved[1] + internal2))
-
-
-def _pair_energy(
-    c1: FloatArray, a1: FloatArray, c2: FloatArray, a2: FloatArray, theta: float
-) -> float:
-    """``|c_1 − θ a_1|² + |c_2 − (1 − θ) a_2|²``: Σ|τ_k|² of eqs 32–33 (eq 36's E(θ))."""
-    t1 = c1 - theta * a1
-    t2 = c2 - (1.0 - theta) * a2
-    return float(t1 @ t1) + float(t2 @ t2)
-
-
-def _shift(wrench: FloatArray, offset_world: FloatArray) -> FloatArray:
-    """A wrench moved to a point ``−offset`` away: the torque gains ``offset × force``."""
-    out = wrench.copy()
-    out[3:] += cross3(offset_world, wrench[:3])
-    return out
 
 
 def _norm3(v: FloatArray) -> float:

@@ -17,6 +17,7 @@ from numpy.typing import ArrayLike
 
 from tandem._checks import FloatArray, positive
 from tandem.errors import InputError
+from tandem.load.grasp import cross3
 
 __all__ = [
     "MinJerkPath",
@@ -129,13 +130,6 @@ def rotation_exp(rotation_vector: FloatArray) -> FloatArray:
             (z * x * v - y * s, z * y * v + x * s, c + z * z * v),
         )
     )
-
-
-def cross3(a: FloatArray, b: FloatArray) -> FloatArray:
-    """``a × b`` for two float (3,) arrays (``np.cross`` costs ten times more)."""
-    a0, a1, a2 = a.tolist()
-    b0, b1, b2 = b.tolist()
-    return np.array((a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0))
 
 
 def interpolate_pose(
