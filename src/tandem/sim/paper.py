@@ -159,6 +159,7 @@ def simulate(
     sensor_delay: float = 0.0,
     disturbance: Disturbance | None = None,
     solver: Solver | None = None,
+    progress: Callable[[float], None] | None = None,
 ) -> Trajectory:
     """Run the closed loop of eqs 3–8 from the given initial states.
 
@@ -174,6 +175,7 @@ def simulate(
             (discrete loop only).
         disturbance: forces the controllers do not compensate.
         solver: integrator settings.
+        progress: called with the simulated time [s] as the run goes (an observer).
 
     Returns:
         The :class:`Trajectory`, sampled at :func:`sample_times`. It stops early, with
@@ -200,17 +202,27 @@ def simulate(
         raise InputError("sensor_delay needs the discrete loop (discrete=True)")
     recorder = Recorder(team)
     if discrete:
-        diverged = _run_discrete(loop, recorder, y0, times, control_dt, delay, solver)
+        diverged = _run_discrete(loop, recorder, y0, times, control_dt, delay, solver, progress)
     else:
-        diverged = _run_continuous(loop, recorder, y0, times, solver)
+        diverged = _run_continuous(loop, recorder, y0, times, solver, progress)
     return recorder.trajectory(diverged=diverged)
 
 
 def _run_continuous(
-    loop: _Loop, recorder: Recorder, y0: FloatArray, times: FloatArray, solver: Solver
+    loop: _Loop,
+    recorder: Recorder,
+    y0: FloatArray,
+    times: FloatArray,
+    solver: Solver,
+    progress: Callable[[float], None] | None = None,
 ) -> bool:
+    def rhs(t: float, y: FloatArray) -> FloatArray:
+        if progress is not None:
+            progress(t)
+        return loop.derivative(y, None)
+
     sol = solve_ivp(
-        lambda t, y: loop.derivative(y, None),
+        rhs,
         (float(times[0]), float(times[-1])),
         y0,
         method=solver.method,
@@ -234,6 +246,7 @@ def _run_discrete(
     control_dt: float,
     delay: float,
     solver: Solver,
+    progress: Callable[[float], None] | None = None,
 ) -> bool:
     lag = whole_multiple(delay, control_dt)
     if lag is None:
@@ -253,6 +266,8 @@ def _run_discrete(
         reading = readings[0]
         commands = loop.team.torques(fb1, fb2, reading)
         loop.record(recorder, float(t), state, reading, commands)
+        if progress is not None:
+            progress(float(t))
         if k + 1 == times.shape[0]:
             break
         sol = solve_ivp(

@@ -7,6 +7,7 @@ inputs (V, the predicted V̇ and the errors of eqs 9–11) from the trajectory.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -26,8 +27,8 @@ from tandem.stability import certify, numeric_vdot
 __all__ = ["run_scenario", "run_setup", "trajectory_columns"]
 
 
-def run_scenario(scenario: Scenario) -> Results:
-    """Run a checked scenario and certify the run.
+def run_scenario(scenario: Scenario, *, progress: Callable[[float], None] | None = None) -> Results:
+    """Run a checked scenario and certify the run (``progress`` as in :func:`simulate`).
 
     Raises:
         ScenarioError: the scenario asks for an engine that is not available.
@@ -38,10 +39,10 @@ def run_scenario(scenario: Scenario) -> Results:
             f'engine: the {scenario.engine!r} engine is not available yet; use engine = "paper"',
             key="engine",
         )
-    return run_setup(scenario.build())
+    return run_setup(scenario.build(), progress=progress)
 
 
-def run_setup(setup: Setup) -> Results:
+def run_setup(setup: Setup, *, progress: Callable[[float], None] | None = None) -> Results:
     """Run a built scenario (:meth:`Scenario.build`) with the paper engine."""
     scenario = setup.scenario
     solver = Solver(
@@ -60,6 +61,7 @@ def run_setup(setup: Setup) -> Results:
         sensor_delay=scenario.sensor_delay,
         disturbance=Disturbance(setup.disturbance_leader, setup.disturbance_follower),
         solver=solver,
+        progress=progress,
     )
     wall_time = time.perf_counter() - start
     columns = trajectory_columns(setup.team, trajectory, joint_space=not scenario.is_point)
@@ -156,7 +158,7 @@ def _summary(
         failures.append(reason)
         verdict: dict[str, Any] = {
             "passed": False,
-            "certified": False,
+            "certificate_checked": False,
             "V0": None,
             "V_final": None,
             "max_Vdot": None,
@@ -183,7 +185,7 @@ def _summary(
     return {
         **numbers,
         "passed": bool(certificate.passed and not trajectory.diverged),
-        "certified": True,
+        "certificate_checked": True,
         "failures": failures,
         **described,
     }

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -68,6 +69,7 @@ def run_loop(
     weight_scale: float,
     wall_budget: float = math.inf,
     frame_every: int = 0,
+    progress: Callable[[float], None] | None = None,
 ) -> CarryLog:
     """Run the loop for ``duration`` [s] and return the log.
 
@@ -80,6 +82,7 @@ def run_loop(
         weight_scale: the load's weight [N], for the divergence check on wrenches.
         wall_budget: stop (incomplete) after this many wall-clock seconds.
         frame_every: keep the full ``qpos`` every this many steps for a video (0: none).
+        progress: called with the simulated time [s] every 100 steps (an observer).
     """
     rows = round(duration / control_dt) + 1
     arms = range(len(plant.scene.arms))
@@ -126,6 +129,8 @@ def run_loop(
         closed_log[step] = plant.grasp_closed  # in force for this period
         object_log[step] = plant.true_object_position()
         phases.append(command.phase)
+        if progress is not None and step % 100 == 0:
+            progress(t)
         if frame_every and step % frame_every == 0:
             frames.append(plant.data.qpos.copy())
         reason = _diverged(states, command.wrenches, limit)

@@ -20,6 +20,7 @@ when it is 1: the state in force during that control period), and take
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -94,8 +95,14 @@ def carry_columns(log: CarryLog) -> dict[str, FloatArray]:
     return columns
 
 
-def run_carry(scenario: MujocoScenario, *, fps: float = 30.0) -> CarryRun:
-    """Build and run a ``mujoco`` scenario (the monitors observe; they never steer)."""
+def run_carry(
+    scenario: MujocoScenario,
+    *,
+    fps: float = 30.0,
+    progress: Callable[[float], None] | None = None,
+) -> CarryRun:
+    """Build and run a ``mujoco`` scenario (the monitors observe; they never steer;
+    ``progress`` is called with the simulated time [s] every 100 control steps)."""
     setup = build_setup(scenario)
     plant = Plant(setup.scene)
     controller = setup.controller()
@@ -110,6 +117,7 @@ def run_carry(scenario: MujocoScenario, *, fps: float = 30.0) -> CarryRun:
         weight_scale=weight,
         wall_budget=scenario.wall_budget,
         frame_every=frame_every,
+        progress=progress,
     )
     scene_xml = setup.scene.xml
     summary = _summary(setup, log, controller.mass_estimate)
