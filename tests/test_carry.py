@@ -23,7 +23,7 @@ from tandem.control.path import (
 from tandem.control.wrist import sensor_wrench
 from tandem.errors import InputError
 from tandem.load import split
-from tandem.load.grasp import cross3
+from tandem._so3 import cross3
 from tandem.load.pair import pair_basis, split_pair
 
 finite = st.floats(-10.0, 10.0, allow_nan=False)

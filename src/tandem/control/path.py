@@ -8,7 +8,6 @@ waypoints and holds the last one.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -16,12 +15,11 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from tandem._checks import FloatArray, positive
+from tandem._so3 import rotation_exp, rotation_log
 from tandem.errors import InputError
-from tandem.load.grasp import cross3
 
 __all__ = [
     "MinJerkPath",
-    "cross3",
     "interpolate_pose",
     "min_jerk",
     "rotation_exp",
@@ -91,45 +89,6 @@ class MinJerkPath:
             local -= duration
         zero = np.zeros(3)
         return self.waypoints[-1].copy(), zero, zero.copy()
-
-
-def rotation_log(rotation: FloatArray) -> FloatArray:
-    """The rotation vector ``r`` (axis · angle, |r| ≤ π) of a rotation matrix."""
-    r = rotation
-    cos_angle = 0.5 * (r[0, 0] + r[1, 1] + r[2, 2] - 1.0)
-    axis2 = np.array([r[2, 1] - r[1, 2], r[0, 2] - r[2, 0], r[1, 0] - r[0, 1]])  # 2 sin θ n
-    if cos_angle > 1.0 - 1e-12:
-        return 0.5 * axis2
-    if cos_angle > -0.99:
-        angle = math.acos(cos_angle)
-        return (angle / (2.0 * math.sin(angle))) * axis2
-    # near π: the axis from the symmetric part
-    angle = math.acos(max(cos_angle, -1.0))
-    sym = 0.5 * (r + r.T) - cos_angle * np.eye(3)
-    column = int(np.argmax(np.diag(sym)))
-    # sym = (1 − cos θ) n nᵀ: a column over √(its diagonal · (1 − cos θ)) is ±n
-    n = sym[:, column] / math.sqrt(max(sym[column, column] * (1.0 - cos_angle), 1e-300))
-    if n @ axis2 < 0.0:
-        n = -n
-    return angle * n
-
-
-def rotation_exp(rotation_vector: FloatArray) -> FloatArray:
-    """The rotation matrix of a rotation vector (a float (3,) array; Rodrigues' formula)."""
-    x, y, z = rotation_vector.tolist()
-    angle = math.sqrt(x * x + y * y + z * z)
-    if angle < 1e-12:
-        return np.eye(3)
-    x, y, z = x / angle, y / angle, z / angle
-    s, c = math.sin(angle), math.cos(angle)
-    v = 1.0 - c
-    return np.array(
-        (
-            (c + x * x * v, x * y * v - z * s, x * z * v + y * s),
-            (y * x * v + z * s, c + y * y * v, y * z * v - x * s),
-            (z * x * v - y * s, z * y * v + x * s, c + z * z * v),
-        )
-    )
 
 
 def interpolate_pose(

@@ -11,8 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from tandem._checks import FloatArray
-from tandem.control.path import rotation_exp
-from tandem.load.grasp import cross3
+from tandem._so3 import cross3, rotation_exp
 
 __all__ = ["sensor_grasp", "sensor_wrench", "shift_wrench"]
 

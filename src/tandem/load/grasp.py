@@ -32,14 +32,7 @@ from numpy.typing import ArrayLike
 from tandem._checks import FloatArray, matrix
 from tandem.errors import InputError
 
-__all__ = ["cross3", "cross_matrix", "grasp_matrix", "internal_basis"]
-
-
-def cross3(a: FloatArray, b: FloatArray) -> FloatArray:
-    """``a × b`` for two float (3,) arrays (``np.cross`` costs ten times more)."""
-    a0, a1, a2 = a.tolist()
-    b0, b1, b2 = b.tolist()
-    return np.array((a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0))
+__all__ = ["cross_matrix", "grasp_matrix", "internal_basis"]
 
 
 def cross_matrix(vector_world: FloatArray) -> FloatArray:

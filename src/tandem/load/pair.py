@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from tandem._checks import FloatArray
-from tandem.load.grasp import cross3
+from tandem._so3 import cross3
 
 __all__ = ["pair_basis", "pair_energy", "split_pair"]
 

@@ -24,8 +24,14 @@ from numpy.typing import ArrayLike, NDArray
 
 from tandem import _checks
 from tandem._native import kernel
-from tandem.errors import InputError, ModelError, ShapeError, UnknownFrameError
+from tandem.errors import InputError, ModelError, UnknownFrameError
 from tandem.robots import _urdf
+from tandem.robots._model_checks import (
+    check_damping_law,
+    check_inertias,
+    joint_parameter,
+    task_rows,
+)
 from tandem.robots._urdf import PreparedUrdf
 from tandem.robots.opspace import MAX_DAMPING, SINGULAR_THRESHOLD, OpSpace, operational_space
 
@@ -33,7 +39,6 @@ FloatArray = NDArray[np.float64]
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 _F64 = np.dtype(np.float64)
 _ALL_ROWS = (0, 1, 2, 3, 4, 5)
-MAX_IK_TOLERANCE = 1e-3
 """The loosest residual [m] that inverse_kinematics may call reached."""
 _bias_terms = kernel("bias_terms")
 
@@ -110,13 +115,13 @@ class ArmModel:
             raise UnknownFrameError(
                 f"the model {name!r} has no frame {ee_frame!r}; its frames are {frames}"
             )
-        self.armature = _joint_parameter(armature, model.nv, "armature [kg m² or kg]")
+        self.armature = joint_parameter(armature, model.nv, "armature [kg m² or kg]")
         """Rotor inertia added to each joint's diagonal of D(q) (nv) [kg m² or kg]."""
         urdf_damping = np.array(model.damping, dtype=float)  # <dynamics damping=...>
         self.damping = (
             urdf_damping
             if damping is None
-            else _joint_parameter(damping, model.nv, "damping [N m s/rad or N s/m]")
+            else joint_parameter(damping, model.nv, "damping [N m s/rad or N s/m]")
         )
         """Viscous joint damping of the plant (nv) [N m s/rad or N s/m]: τ_damping = −d q̇.
         Not in the terms of eq 1; a plant or a controller applies it."""
@@ -142,7 +147,7 @@ class ArmModel:
         for joint in prepared.unbounded_joints:  # continuous joints: no position limits
             index = model.idx_qs[model.getJointId(joint)]
             self.lower[index], self.upper[index] = -np.inf, np.inf
-        _check_inertias(model, name)
+        check_inertias(model, name)
         # the fast path of _state needs q and q̇ of one length (else it never applies)
         self._fast_shape = (self.nv,) if self.nq == self.nv else None
         self._ones_v = np.ones(self.nv)
@@ -379,7 +384,7 @@ class ArmModel:
         """
         q, qd = self._state(q, qd)
         if singular_threshold != SINGULAR_THRESHOLD or max_damping != MAX_DAMPING:
-            _check_damping_law(singular_threshold, max_damping)
+            check_damping_law(singular_threshold, max_damping)
         task = self.task_rows if rows is None else task_rows(rows, "rows")
         coriolis, jac, jdot, gravity = self._motion_terms(q, qd)
         mass_inv = pin.computeMinverse(self._model, self._data, q)
@@ -400,40 +405,18 @@ class ArmModel:
         """A configuration whose end-effector origin is at ``position_world`` [m].
 
         Position only, by damped least squares from ``q0`` (default: neutral), kept within
-        the joint limits. Raises :class:`~tandem.errors.InputError` when the point is
-        not reached (out of reach, or a local minimum).
+        the joint limits (:func:`tandem.robots.kinematics.inverse_kinematics`). Raises
+        :class:`~tandem.errors.InputError` when the point is not reached (out of reach,
+        or a local minimum).
 
         Args:
             tolerance: the residual [m] that counts as reached, in (0, 1e-3].
             max_iterations: the most steps to take, 1 to 10 000.
         """
-        tolerance = _checks.scalar(tolerance, "tolerance [m]")
-        if not 0.0 < tolerance <= MAX_IK_TOLERANCE:
-            raise InputError(
-                f"tolerance must be in (0, {MAX_IK_TOLERANCE}] m (a looser one would call a "
-                f"pose that misses the target reached), got {tolerance}"
-            )
-        if not isinstance(max_iterations, int | np.integer) or not 1 <= max_iterations <= 10_000:
-            raise InputError(
-                f"max_iterations must be an integer in 1..10000, got {max_iterations!r}"
-            )
-        target = _checks.vector(position_world, 3, "position_world [m]")
-        q = self.neutral() if q0 is None else _checks.vector(q0, self.nq, "q0 [rad]").copy()
-        rows = [r for r in self.task_rows if r < 3] or [0, 1, 2]
-        err = np.zeros(len(rows))
-        for _ in range(max_iterations):
-            pose = self.ee_pose(q)
-            err = (target - pose[:3, 3])[rows]
-            if float(err @ err) < tolerance**2:
-                return q
-            jac = self.jacobian(q)[rows]
-            damping = 1e-6 + 1e-2 * float(err @ err)
-            step = jac.T @ np.linalg.solve(jac @ jac.T + damping * np.eye(len(rows)), err)
-            q = np.clip(q + step, self.lower, self.upper)
-        raise InputError(
-            f"inverse kinematics did not reach {target.tolist()} (residual "
-            f"{float(np.linalg.norm(err)):.3g} m after {max_iterations} iterations); "
-            "the point may be out of reach: give another q0 or target"
+        from tandem.robots.kinematics import inverse_kinematics
+
+        return inverse_kinematics(
+            self, position_world, q0, tolerance=tolerance, max_iterations=max_iterations
         )
 
 
@@ -441,59 +424,8 @@ opspace = ArmModel.opspace
 """``opspace(arm, q, qd, ...)``: the operational-space model of eq 2, :meth:`ArmModel.opspace`."""
 
 
-def task_rows(rows: Sequence[int], name: str) -> tuple[int, ...]:
-    """Distinct rows in 0..5 (see :func:`tandem._checks.task_rows`), refusing numbers that
-    are not whole: ``0.7`` is not row 0."""
-    try:
-        given = tuple(rows)
-    except TypeError:
-        given = ()  # not a sequence: the shared check names it
-    if any(isinstance(r, float | np.floating) and not float(r).is_integer() for r in given):
-        raise InputError(f"{name} must be whole numbers in 0..5, got {given}")
-    return _checks.task_rows(rows if given == () else given, name)
-
-
-def _check_damping_law(singular_threshold: float, max_damping: float) -> None:
-    threshold = _checks.positive(singular_threshold, "singular_threshold", allow_zero=True)
-    if threshold >= 1.0:
-        raise InputError(f"singular_threshold must be in [0, 1), got {threshold}")
-    _checks.positive(max_damping, "max_damping", allow_zero=True)
-
-
 def _overflow(what: str) -> InputError:
     return InputError(
         f"{what}: the inputs are finite but so large that the result overflows; "
         "check their units and magnitudes"
     )
-
-
-def _joint_parameter(value: ArrayLike | None, nv: int, name: str) -> FloatArray:
-    """A per-joint parameter ≥ 0: None (zeros), a scalar for every joint, or an nv-vector."""
-    if value is None:
-        return np.zeros(nv)
-    arr = _checks.as_array(value, name)
-    if arr.ndim == 0:
-        arr = np.full(nv, float(arr))
-    elif arr.shape != (nv,):
-        raise ShapeError(f"{name} must be a scalar or have shape ({nv},), got {arr.shape}")
-    _checks.check_finite(arr, name)
-    if (arr < 0.0).any():
-        index = int(np.flatnonzero(arr < 0.0)[0])
-        raise InputError(f"{name} must be ≥ 0 for every joint, got {arr[index]} at joint {index}")
-    return arr.copy()
-
-
-def _check_inertias(model: pin.Model, name: str) -> None:
-    """Refuse a model whose links have negative masses or an indefinite mass matrix."""
-    for joint, inertia in zip(model.names[1:], list(model.inertias)[1:], strict=True):
-        if not inertia.mass >= 0.0:
-            raise ModelError(
-                f"the body moved by joint {joint!r} of {name!r} has mass {inertia.mass}; "
-                "masses must be ≥ 0"
-            )
-    mass = pin.crba(model, model.createData(), pin.neutral(model))
-    if not np.isfinite(mass).all() or np.linalg.eigvalsh(mass).min() <= 0.0:
-        raise ModelError(
-            f"the joint-space inertia of {name!r} is not positive definite at the neutral "
-            "configuration; check the URDF's <inertial> elements"
-        )

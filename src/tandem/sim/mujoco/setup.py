@@ -17,10 +17,10 @@ from tandem import _checks
 from tandem._checks import FloatArray
 from tandem.control.carry import CarryController, CarryGains, CarryPlan
 from tandem.control.path import MinJerkPath, rotation_exp, waypoints_from
+from tandem.robots.kinematics import pose_inverse_kinematics
 from tandem.robots.model import ArmModel
 from tandem.scenario.base import bad_key, keyed
 from tandem.scenario.mujoco import MujocoScenario
-from tandem.sim.mujoco.ik import pose_ik
 from tandem.sim.mujoco.scene import (
     Compliance,
     Grasp,
@@ -301,16 +301,18 @@ def _configurations(
     for k, arm in enumerate(arms):
         key = f"arms[{k}].base"
         with keyed(key):
-            q = pose_ik(arm, plan.grasp_pose(k, plan.object_start), _ready(s, k, arm))
+            q = pose_inverse_kinematics(
+                arm, plan.grasp_pose(k, plan.object_start), _ready(s, k, arm)
+            )
             grasp_q.append(q)
             seed = q
             for point in plan.path.waypoints[1:]:
                 pose = plan.object_start.copy()
                 pose[:3, 3] = point
-                seed = pose_ik(arm, plan.grasp_pose(k, pose), seed)
+                seed = pose_inverse_kinematics(arm, plan.grasp_pose(k, pose), seed)
             above = plan.grasp_pose(k, plan.object_start)
             above[2, 3] += s.path.approach_height
-            start_q.append(pose_ik(arm, above, q))
+            start_q.append(pose_inverse_kinematics(arm, above, q))
     return start_q, grasp_q
 
 

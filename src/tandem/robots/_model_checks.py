@@ -1,0 +1,70 @@
+"""The checks an :class:`~tandem.robots.ArmModel` makes when it is built (private).
+
+Task rows, the singularity damping law's arguments, per-joint parameters (armature,
+damping) and the model's inertias are checked once, here, and trusted afterwards.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import ArrayLike
+
+from tandem import _checks
+from tandem._checks import FloatArray
+from tandem.errors import InputError, ModelError, ShapeError
+
+__all__ = ["check_damping_law", "check_inertias", "joint_parameter", "task_rows"]
+
+
+def task_rows(rows: Sequence[int], name: str) -> tuple[int, ...]:
+    """Distinct rows in 0..5 (see :func:`tandem._checks.task_rows`), refusing numbers that
+    are not whole: ``0.7`` is not row 0."""
+    try:
+        given = tuple(rows)
+    except TypeError:
+        given = ()  # not a sequence: the shared check names it
+    if any(isinstance(r, float | np.floating) and not float(r).is_integer() for r in given):
+        raise InputError(f"{name} must be whole numbers in 0..5, got {given}")
+    return _checks.task_rows(rows if given == () else given, name)
+
+
+def check_damping_law(singular_threshold: float, max_damping: float) -> None:
+    threshold = _checks.positive(singular_threshold, "singular_threshold", allow_zero=True)
+    if threshold >= 1.0:
+        raise InputError(f"singular_threshold must be in [0, 1), got {threshold}")
+    _checks.positive(max_damping, "max_damping", allow_zero=True)
+
+
+def joint_parameter(value: ArrayLike | None, nv: int, name: str) -> FloatArray:
+    """A per-joint parameter ≥ 0: None (zeros), a scalar for every joint, or an nv-vector."""
+    if value is None:
+        return np.zeros(nv)
+    arr = _checks.as_array(value, name)
+    if arr.ndim == 0:
+        arr = np.full(nv, float(arr))
+    elif arr.shape != (nv,):
+        raise ShapeError(f"{name} must be a scalar or have shape ({nv},), got {arr.shape}")
+    _checks.check_finite(arr, name)
+    if (arr < 0.0).any():
+        index = int(np.flatnonzero(arr < 0.0)[0])
+        raise InputError(f"{name} must be ≥ 0 for every joint, got {arr[index]} at joint {index}")
+    return arr.copy()
+
+
+def check_inertias(model: pin.Model, name: str) -> None:
+    """Refuse a model whose links have negative masses or an indefinite mass matrix."""
+    for joint, inertia in zip(model.names[1:], list(model.inertias)[1:], strict=True):
+        if not inertia.mass >= 0.0:
+            raise ModelError(
+                f"the body moved by joint {joint!r} of {name!r} has mass {inertia.mass}; "
+                "masses must be ≥ 0"
+            )
+    mass = pin.crba(model, model.createData(), pin.neutral(model))
+    if not np.isfinite(mass).all() or np.linalg.eigvalsh(mass).min() <= 0.0:
+        raise ModelError(
+            f"the joint-space inertia of {name!r} is not positive definite at the neutral "
+            "configuration; check the URDF's <inertial> elements"
+        )
