@@ -29,7 +29,8 @@ _COMPILER = (
 )
 
 
-def _mat_to_quat(rot: np.ndarray) -> np.ndarray:
+def mat_to_quat(rot: np.ndarray) -> np.ndarray:
+    """MuJoCo's quaternion (w, x, y, z) of a rotation matrix."""
     import mujoco
 
     quat = np.zeros(4)
@@ -79,7 +80,7 @@ def mujoco_spec(arm: ArmModel, *, geometry: bool = True) -> mujoco.MjSpec:
     body.add_site(
         name=EE_SITE,
         pos=np.array(placement.translation),
-        quat=_mat_to_quat(np.array(placement.rotation)),
+        quat=mat_to_quat(np.array(placement.rotation)),
     )
     return spec
 

@@ -35,8 +35,9 @@ import numpy as np
 
 from tandem._checks import FloatArray
 from tandem.errors import InputError
-from tandem.robots.mjcf import EE_SITE, mujoco_spec
+from tandem.robots.mjcf import EE_SITE, mat_to_quat, mujoco_spec
 from tandem.robots.model import ArmModel
+from tandem.sim.mujoco.cameras import decorate
 
 __all__ = [
     "HANDLE_INERTIA",
@@ -163,14 +164,6 @@ def max_stable_timestep(compliance: Compliance) -> float:
     return float(STABILITY_MARGIN / omega)
 
 
-def _quat(rotation: FloatArray) -> FloatArray:
-    import mujoco
-
-    quat = np.zeros(4)
-    mujoco.mju_mat2Quat(quat, np.ascontiguousarray(rotation, dtype=float).reshape(-1))
-    return quat
-
-
 def _shape_inertia(shape: Shape, size: FloatArray, mass: float) -> FloatArray:
     """Principal moments of a uniform box or cylinder (axis along x) [kg m²]."""
     if shape == "box":
@@ -216,7 +209,7 @@ def _add_object(spec: Any, body: ObjectBody, grasps: Sequence[Grasp]) -> None:
 
     mass, com, inertia = _object_core(body, grasps)
     obj = spec.worldbody.add_body(
-        name="object", pos=body.position_world, quat=_quat(body.rotation_world)
+        name="object", pos=body.position_world, quat=mat_to_quat(body.rotation_world)
     )
     obj.add_freejoint(name="object")
     values, axes = np.linalg.eigh(inertia)
@@ -225,7 +218,7 @@ def _add_object(spec: Any, body: ObjectBody, grasps: Sequence[Grasp]) -> None:
     obj.explicitinertial = True
     obj.mass = mass
     obj.inertia = values
-    obj.iquat = _quat(axes)
+    obj.iquat = mat_to_quat(axes)
     obj.ipos = com
     if body.shape == "box":
         geom_type, size = mujoco.mjtGeom.mjGEOM_BOX, 0.5 * body.size
@@ -311,38 +304,10 @@ def _weld(
         name2=body2,
     )
     # data: anchor (3), pose of body2 in body1 (3 + quaternion 4), torque scale, unused
-    eq.data = np.array([0.0, 0.0, 0.0, *pose12[:3, 3], *_quat(pose12[:3, :3]), 1.0, 0.0])
+    eq.data = np.array([0.0, 0.0, 0.0, *pose12[:3, 3], *mat_to_quat(pose12[:3, :3]), 1.0, 0.0])
     eq.solref = [timeconst, 1.0]
     eq.solimp = [0.9999, 0.9999, 0.001, 0.5, 2.0]
     eq.active = active
-
-
-def _decorate(spec: Any, body: ObjectBody, arms: Sequence[ArmModel]) -> None:
-    """Floor, light and cameras (rendering only)."""
-    import mujoco
-
-    world = spec.worldbody
-    floor = world.add_geom(
-        name="floor",
-        type=mujoco.mjtGeom.mjGEOM_PLANE,
-        size=[3.0, 3.0, 0.1],
-        rgba=[0.8, 0.82, 0.85, 1],
-    )
-    floor.contype, floor.conaffinity = 0, 0
-    bases = np.array([arm.base_world[:3, 3] for arm in arms])
-    centre = 0.5 * (bases.min(axis=0) + bases.max(axis=0))
-    centre[2] = max(float(body.position_world[2]), 0.3)
-    world.add_light(pos=[centre[0], centre[1], 3.0], dir=[0.0, 0.0, -1.0], diffuse=[0.8, 0.8, 0.8])
-    span = float(np.ptp(bases[:, :2], axis=0).max()) + 1.0
-    eye = centre + np.array([0.55 * span, -0.95 * span, 0.5 * span])  # a three-quarter view
-    forward = centre - eye
-    forward /= np.linalg.norm(forward)
-    right = np.cross(forward, [0.0, 0.0, 1.0])
-    right /= np.linalg.norm(right)
-    up = np.cross(right, forward)
-    world.add_camera(name="overview", pos=eye, quat=_quat(np.column_stack([right, up, -forward])))
-    top = centre + np.array([0.0, 0.0, 1.5 * span])
-    world.add_camera(name="top", pos=top, quat=[1.0, 0.0, 0.0, 0.0])
 
 
 def build_scene(
@@ -403,7 +368,7 @@ def build_scene(
     world_pose = np.eye(4)
     world_pose[:3, :3], world_pose[:3, 3] = body.rotation_world, body.position_world
     _weld(spec, "fixture", "world", "object", world_pose, timeconst, True)
-    _decorate(spec, body, arms)
+    decorate(spec, body.position_world, [arm.base_world[:3, 3] for arm in arms])
     compiled = spec.compile()
     qpos = np.array(compiled.qpos0, dtype=float)
     if initial_q is not None:
