@@ -1,0 +1,306 @@
+/*
+ * tandem._kernels, part: eq 37 for one pair and the two-arm distribution QP (tandem.load).
+ * Not compiled on its own: _kernels.c includes it (one translation unit, so the buffer
+ * helpers stay static). See _kernels.c for the conventions.
+ */
+/* --- eq 37 ------------------------------------------------------------------------- */
+
+/* Any float64 buffer of ndim dims and the given extents (-1: any), strided or not.
+ * Returns 1 on success, 0 when it does not fit (no exception left set). */
+static int get_strided(PyObject *obj, Py_buffer *view, int ndim, const Py_ssize_t *dims) {
+    if (PyObject_GetBuffer(obj, view, PyBUF_STRIDES | PyBUF_FORMAT) != 0) {
+        PyErr_Clear();
+        return 0;
+    }
+    int ok = is_float64(view) && view->ndim == ndim;
+    for (int i = 0; ok && i < ndim; i++) ok = dims[i] < 0 || view->shape[i] == dims[i];
+    if (!ok) PyBuffer_Release(view);
+    return ok;
+}
+
+/* One arm of eq 37 read through strides: J (6, n) at j, B (n,) at b. */
+typedef struct {
+    const char *b, *j;
+    Py_ssize_t n, sb, sj0, sj1;
+} Arm;
+
+/* The eq 37 inputs of one instance: s_k = W_k⁻¹ F_o and arm k's internal wrench e_k. */
+typedef struct {
+    double s[2][6], e[2][6];
+    int internal;
+} Loads;
+
+/* s_k and e_k from F_o, F_i (or NULL) and the offsets r_k (or NULL), eqs 29 and 31':
+ * s_k = [f; n − r_k × f], e_1 = F_i, e_2 = −W_2⁻¹ W_1 F_i = −[f_i; n_i + (r_1 − r_2) × f_i].
+ * Returns 0 if one of these inputs is not finite. */
+static int loads(const double *f, const double *fi, const double *r1, const double *r2,
+                 Loads *out) {
+    double check = 0.0;
+    for (int k = 0; k < 2; k++) {
+        const double *r = k == 0 ? r1 : r2;
+        for (int i = 0; i < 6; i++) out->s[k][i] = f[i];
+        if (r) {
+            out->s[k][3] -= r[1] * f[2] - r[2] * f[1];
+            out->s[k][4] -= r[2] * f[0] - r[0] * f[2];
+            out->s[k][5] -= r[0] * f[1] - r[1] * f[0];
+        }
+        for (int i = 0; i < 6; i++) check += out->s[k][i] * 0.0;
+    }
+    out->internal = fi != NULL;
+    if (fi) {
+        for (int i = 0; i < 6; i++) {
+            out->e[0][i] = fi[i];
+            out->e[1][i] = -fi[i];
+        }
+        if (r1) {
+            double d[3] = {r1[0] - r2[0], r1[1] - r2[1], r1[2] - r2[2]};
+            out->e[1][3] -= d[1] * fi[2] - d[2] * fi[1];
+            out->e[1][4] -= d[2] * fi[0] - d[0] * fi[2];
+            out->e[1][5] -= d[0] * fi[1] - d[1] * fi[0];
+        }
+        for (int i = 0; i < 6; i++) check += (out->e[0][i] + out->e[1][i]) * 0.0;
+    }
+    return check == 0.0; /* NaN for an inf or NaN */
+}
+
+/* a·c, a·a and c·c of one arm, a = Jᵀ s, c = B − Jᵀ e. A NaN or inf of B or J reaches
+ * a·a or c·c (it is multiplied by finite numbers), so those tell whether B and J are. */
+static void arm_terms(const Arm *arm, const double *s, const double *e, double *ac, double *aa,
+                      double *cc) {
+    double sa = 0, sq = 0, sc = 0;
+    for (Py_ssize_t i = 0; i < arm->n; i++) {
+        const char *col = arm->j + i * arm->sj1;
+        double a = 0, t = 0;
+        for (int r = 0; r < 6; r++) {
+            double v = *(const double *)(col + r * arm->sj0);
+            a += s[r] * v;
+            if (e) t += e[r] * v;
+        }
+        double c = *(const double *)(arm->b + i * arm->sb) - t;
+        sa += a * c;
+        sq += a * a;
+        sc += c * c;
+    }
+    *ac = sa;
+    *aa = sq;
+    *cc = sc;
+}
+
+/* The terms of eq 37 (Q = I): num = a1·c1 − a2·c2 + a2·a2, den = a1·a1 + a2·a2,
+ * cc = c1·c1 + c2·c2. Returns 1 when den and cc are finite. */
+static int theta_instance(const Arm *arm1, const Arm *arm2, const Loads *ld, double *num,
+                          double *den, double *cc) {
+    double ac1, aa1, cc1, ac2, aa2, cc2;
+    arm_terms(arm1, ld->s[0], ld->internal ? ld->e[0] : NULL, &ac1, &aa1, &cc1);
+    arm_terms(arm2, ld->s[1], ld->internal ? ld->e[1] : NULL, &ac2, &aa2, &cc2);
+    *num = ac1 - ac2 + aa2;
+    *den = aa1 + aa2;
+    *cc = cc1 + cc2;
+    return isfinite(*den) && isfinite(*cc);
+}
+
+/* The two items of a list or tuple of length 2 (borrowed), or 0. */
+static int pair_items(PyObject *seq, PyObject **first, PyObject **second) {
+    if (PyTuple_CheckExact(seq) && PyTuple_GET_SIZE(seq) == 2) {
+        *first = PyTuple_GET_ITEM(seq, 0);
+        *second = PyTuple_GET_ITEM(seq, 1);
+        return 1;
+    }
+    if (PyList_CheckExact(seq) && PyList_GET_SIZE(seq) == 2) {
+        *first = PyList_GET_ITEM(seq, 0);
+        *second = PyList_GET_ITEM(seq, 1);
+        return 1;
+    }
+    return 0;
+}
+
+/* Acquire B_k and J_k of both arms, each with `batch` leading dimensions of extent m
+ * (batch = 0 or 1). Returns the number of views taken (4), or 0 (all released). */
+static int take_arms(Py_buffer *views, PyObject *biases, PyObject *jacobians, int batch,
+                     Py_ssize_t m, Arm *arms) {
+    PyObject *b[2], *j[2];
+    if (!pair_items(biases, &b[0], &b[1]) || !pair_items(jacobians, &j[0], &j[1])) return 0;
+    int taken = 0;
+    for (int k = 0; k < 2; k++) {
+        Py_ssize_t bdims[2] = {m, -1};
+        if (!get_strided(b[k], &views[taken], batch + 1, batch ? bdims : bdims + 1)) break;
+        Py_buffer *vb = &views[taken++];
+        Py_ssize_t n = vb->shape[batch];
+        Py_ssize_t jdims[3] = {m, 6, n};
+        if (!get_strided(j[k], &views[taken], batch + 2, batch ? jdims : jdims + 1)) break;
+        Py_buffer *vj = &views[taken++];
+        arms[k] = (Arm){vb->buf, vj->buf, n, vb->strides[batch], vj->strides[batch],
+                        vj->strides[batch + 1]};
+    }
+    if (taken == 4) return 4;
+    for (int i = 0; i < taken; i++) PyBuffer_Release(&views[i]);
+    return 0;
+}
+
+/* A (d0,) or (d0, d1) float64 vector/matrix copied out of any layout into out; 0 if unfit. */
+static int small_copy(PyObject *obj, int ndim, const Py_ssize_t *dims, double *out) {
+    Py_buffer v;
+    if (!get_strided(obj, &v, ndim, dims)) return 0;
+    Py_ssize_t rows = ndim == 1 ? 1 : v.shape[0], cols = v.shape[ndim - 1];
+    for (Py_ssize_t r = 0; r < rows; r++)
+        for (Py_ssize_t c = 0; c < cols; c++)
+            out[r * cols + c] =
+                *(const double *)((const char *)v.buf + (ndim == 1 ? 0 : r * v.strides[0]) +
+                                  c * v.strides[ndim - 1]);
+    PyBuffer_Release(&v);
+    return 1;
+}
+
+/* theta_pair(biases, jacobians, wrench, internal, offsets, clamp) -> θ or None
+ *   biases (B_1 (n1,), B_2 (n2,)), jacobians (J_1 (6, n1), J_2 (6, n2)) as a list or
+ *   tuple; wrench F_o (6,); internal F_i (6,) or None; offsets (2, 3) or None (eq 28);
+ *   clamp True or False.
+ * Any float64 layout. θ* of eq 37 with Q = I (clamped to [0, 1] with clamp=True), or
+ * None when an input does not fit, is not finite, or the load counts as zero
+ * (den ≤ ZERO_RATIO · cc): the validating Python path then names the problem or
+ * returns 0.5. Called once per control step, hence METH_FASTCALL. */
+static PyObject *theta_pair(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
+    if (nargs != 6) {
+        PyErr_SetString(PyExc_TypeError, "theta_pair takes 6 arguments");
+        return NULL;
+    }
+    PyObject *ointernal = args[3], *ooffsets = args[4], *oclamp = args[5];
+    if (oclamp != Py_True && oclamp != Py_False) Py_RETURN_NONE;
+    static const Py_ssize_t six[1] = {6}, two_by_three[2] = {2, 3};
+    double f[6], fi[6], off[6];
+    if (!small_copy(args[2], 1, six, f)) Py_RETURN_NONE;
+    int has_internal = ointernal != Py_None, has_offsets = ooffsets != Py_None;
+    if (has_internal && !small_copy(ointernal, 1, six, fi)) Py_RETURN_NONE;
+    if (has_offsets && !small_copy(ooffsets, 2, two_by_three, off)) Py_RETURN_NONE;
+    Loads ld;
+    if (!loads(f, has_internal ? fi : NULL, has_offsets ? off : NULL,
+               has_offsets ? off + 3 : NULL, &ld))
+        Py_RETURN_NONE;
+    Py_buffer views[4];
+    Arm arms[2];
+    if (!take_arms(views, args[0], args[1], 0, -1, arms)) Py_RETURN_NONE;
+    double num, den, cc;
+    int finite = theta_instance(&arms[0], &arms[1], &ld, &num, &den, &cc);
+    for (int i = 0; i < 4; i++) PyBuffer_Release(&views[i]);
+    if (!finite || !(den > ZERO_RATIO * cc)) Py_RETURN_NONE;
+    double theta = num / den;
+    if (!isfinite(theta)) Py_RETURN_NONE;
+    if (oclamp == Py_True) theta = theta < 0.0 ? 0.0 : (theta > 1.0 ? 1.0 : theta);
+    return PyFloat_FromDouble(theta);
+}
+
+/* --- the two-arm distribution QP (W = [I6 I6]) ----------------------------------------- */
+
+/* distribute2(b1 (n1,), b2 (n2,), j1 (6,n1), j2 (6,n2), wrench (6,), lim1 (n1,), lim2 (n2,),
+ *             c (n,), g_rows (n,6), hessian (6,6), gradient (6,), lower (n,), upper (n,))
+ *   -> c·c, or None (a layout that does not fit, a limit that is negative or NaN, or a
+ *      non-finite result: the caller's NumPy path then names the problem).
+ * F_1 = F_o/2 + y, F_2 = F_o/2 − y; τ = c − G y with c_k = B_k − J_kᵀ F_o/2,
+ * G = [J_1ᵀ; −J_2ᵀ]; H = GᵀG, g = −Gᵀc; c − τ_max ≤ G y ≤ c + τ_max. */
+static PyObject *distribute2(PyObject *self, PyObject *args) {
+    PyObject *ob1, *ob2, *oj1, *oj2, *of, *ol1, *ol2, *oc, *og, *oh, *ograd, *olo, *oup;
+    if (!PyArg_UnpackTuple(args, "distribute2", 13, 13, &ob1, &ob2, &oj1, &oj2, &of, &ol1, &ol2,
+                           &oc, &og, &oh, &ograd, &olo, &oup))
+        return NULL;
+    Buffers bufs = {.count = 0};
+    double *b1 = take(&bufs, ob1, 0, 1, -1, -1);
+    double *b2 = b1 ? take(&bufs, ob2, 0, 1, -1, -1) : NULL;
+    if (!b2) {
+        release_all(&bufs);
+        Py_RETURN_NONE;
+    }
+    Py_ssize_t n1 = extent(&bufs, 0, 0), n2 = extent(&bufs, 1, 0), n = n1 + n2;
+    double *j1 = take(&bufs, oj1, 0, 2, 6, n1);
+    double *j2 = j1 ? take(&bufs, oj2, 0, 2, 6, n2) : NULL;
+    double *f = j2 ? take(&bufs, of, 0, 1, 6, -1) : NULL;
+    double *lim1 = f ? take(&bufs, ol1, 0, 1, n1, -1) : NULL;
+    double *lim2 = lim1 ? take(&bufs, ol2, 0, 1, n2, -1) : NULL;
+    double *c = lim2 ? take(&bufs, oc, 1, 1, n, -1) : NULL;
+    double *g = c ? take(&bufs, og, 1, 2, n, 6) : NULL;
+    double *hess = g ? take(&bufs, oh, 1, 2, 6, 6) : NULL;
+    double *grad = hess ? take(&bufs, ograd, 1, 1, 6, -1) : NULL;
+    double *lo = grad ? take(&bufs, olo, 1, 1, n, -1) : NULL;
+    double *up = lo ? take(&bufs, oup, 1, 1, n, -1) : NULL;
+    if (!up) {
+        release_all(&bufs);
+        Py_RETURN_NONE;
+    }
+    double half[6];
+    for (int r = 0; r < 6; r++) half[r] = 0.5 * f[r];
+    double offset = 0, check = 0, hmax = 0;
+    int limits_ok = 1;
+    for (Py_ssize_t i = 0; i < n; i++) {
+        int first = i < n1;
+        Py_ssize_t col = first ? i : i - n1, cols = first ? n1 : n2;
+        const double *jk = first ? j1 : j2;
+        double lim = first ? lim1[col] : lim2[col];
+        if (!(lim >= 0.0)) limits_ok = 0; /* negative or NaN */
+        double s = first ? b1[col] : b2[col];
+        for (int r = 0; r < 6; r++) {
+            double v = jk[r * cols + col];
+            s -= v * half[r];
+            g[i * 6 + r] = first ? v : -v;
+        }
+        c[i] = s;
+        lo[i] = s - lim;
+        up[i] = s + lim;
+        offset += s * s;
+    }
+    for (int r = 0; r < 6; r++) {
+        double s = 0;
+        for (Py_ssize_t i = 0; i < n; i++) s -= g[i * 6 + r] * c[i];
+        grad[r] = s;
+        check += s;
+        for (int q = r; q < 6; q++) {
+            double t = 0;
+            for (Py_ssize_t i = 0; i < n; i++) t += g[i * 6 + r] * g[i * 6 + q];
+            hess[r * 6 + q] = t;
+            hess[q * 6 + r] = t;
+            check += t;
+            if (fabs(t) > hmax) hmax = fabs(t);
+        }
+    }
+    release_all(&bufs);
+    /* TERM_LIMIT: terms this large overflow inside the solvers; the NumPy path names the
+     * input that made them */
+    if (!limits_ok || !(offset < TERM_LIMIT) || !(hmax < TERM_LIMIT) || !isfinite(check))
+        Py_RETURN_NONE;
+    return PyFloat_FromDouble(offset);
+}
+
+/* distribute2_finish(c (n,), g_rows (n,6), y (6,), wrench (6,), tau (n,), wrenches (2,6))
+ *   -> τᵀτ (NaN or inf when τ or a wrench is not), or None (layout).
+ * τ = c − G y, F_1 = F_o/2 + y, F_2 = F_o/2 − y. */
+static PyObject *distribute2_finish(PyObject *self, PyObject *args) {
+    PyObject *oc, *og, *oy, *of, *otau, *ow;
+    if (!PyArg_UnpackTuple(args, "distribute2_finish", 6, 6, &oc, &og, &oy, &of, &otau, &ow))
+        return NULL;
+    Buffers bufs = {.count = 0};
+    double *c = take(&bufs, oc, 0, 1, -1, -1);
+    if (!c) Py_RETURN_NONE;
+    Py_ssize_t n = extent(&bufs, 0, 0);
+    double *g = take(&bufs, og, 0, 2, n, 6);
+    double *y = g ? take(&bufs, oy, 0, 1, 6, -1) : NULL;
+    double *f = y ? take(&bufs, of, 0, 1, 6, -1) : NULL;
+    double *tau = f ? take(&bufs, otau, 1, 1, n, -1) : NULL;
+    double *w = tau ? take(&bufs, ow, 1, 2, 2, 6) : NULL;
+    if (!w) {
+        release_all(&bufs);
+        Py_RETURN_NONE;
+    }
+    double energy = 0;
+    for (Py_ssize_t i = 0; i < n; i++) {
+        double s = c[i];
+        for (int r = 0; r < 6; r++) s -= g[i * 6 + r] * y[r];
+        tau[i] = s;
+        energy += s * s;
+    }
+    double check = 0.0;
+    for (int r = 0; r < 6; r++) {
+        w[r] = 0.5 * f[r] + y[r];
+        w[6 + r] = 0.5 * f[r] - y[r];
+        check += (w[r] + w[6 + r]) * 0.0;
+    }
+    release_all(&bufs);
+    return PyFloat_FromDouble(energy + check); /* NaN when a wrench is not finite */
+}
