@@ -6,8 +6,10 @@ scaling measurement, default 4000), ``TANDEM_BENCH_SWEEP_FULL`` (0 skips the end
 
 - ``point_runs_per_s_1_worker`` / ``_2_workers``: reduced-model runs of 10 s
   (``scenarios/sweep_gains.toml``'s model) per second through dask, with a LocalCluster
-  of 1 and of 2 worker processes already started (its start-up is timed apart), and the
-  scaling efficiency ``rate_2 / (2 rate_1)``.
+  of 1 and of 2 worker processes already started and warmed up (start-up and imports
+  are timed apart), over the sweep's compute time (first task submitted to last record
+  written), and the scaling efficiency ``rate_2 / (2 rate_1)``. On a 2-core machine the
+  client and scheduler share the cores with the 2 workers.
 - ``sweep_gains_10000_runs_s``: ``tandem sweep scenarios/sweep_gains.toml`` end to end
   (10,000 runs, the cluster's start included), as the README runs it.
 - batched ``optimal_theta`` on 7-DOF pairs, without and with ``F_i``, against this
@@ -33,6 +35,7 @@ import numpy as np
 
 from tandem.load import optimal_theta
 from tandem.sweep import load_sweep, parse_sweep, run_sweep
+from tandem.sweep.tasks import run_chunk
 
 ROOT = Path(__file__).resolve().parents[1]
 GAINS = ROOT / "scenarios" / "sweep_gains.toml"
@@ -60,14 +63,15 @@ def _rate(workers: int, runs: int) -> dict[str, float]:
         Client(cluster) as client,
     ):
         started = time.perf_counter() - start
-        client.run(lambda: __import__("tandem.sweep.tasks"))  # imports, not timed below
         spec = _spec(runs)
+        warm = [p for _, p in zip(range(4), spec.points(), strict=False)]
+        client.run(run_chunk, spec, warm)  # each worker's imports and first calls, untimed
         with tempfile.TemporaryDirectory() as folder:
             summary = run_sweep(spec, Path(folder) / "out", client=client)
     return {
         "runs": summary["computed"],
-        "seconds": summary["wall_time"],
-        "runs_per_s": summary["computed"] / summary["wall_time"],
+        "seconds": summary["compute_time"],
+        "runs_per_s": summary["runs_per_second"],
         "cluster_start_s": started,
     }
 

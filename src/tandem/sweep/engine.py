@@ -138,16 +138,25 @@ def run_sweep(
     start = time.perf_counter()
     own_client, cluster = (client, None) if client is not None else _connect(scheduler, count)
     try:
+        compute_start = time.perf_counter()
         computed = _compute(spec, store, own_client, pending, done, on_records)
+        compute_time = time.perf_counter() - compute_start
     finally:
         if client is None:
             own_client.close()
             if cluster is not None:
                 cluster.close()
-    wall = time.perf_counter() - start
     from tandem.sweep.report import finish
 
-    return finish(spec, store, done, order, computed=computed, resumed=resumed, wall_time=wall)
+    return finish(
+        spec,
+        store,
+        done,
+        order,
+        computed=computed,
+        resumed=resumed,
+        times=(start, compute_time),
+    )
 
 
 def _compute(

@@ -16,6 +16,7 @@ The maps' numbers are computed here (plots never compute physics); the figures a
 from __future__ import annotations
 
 import math
+import time
 from typing import Any
 
 import numpy as np
@@ -145,9 +146,15 @@ def finish(
     *,
     computed: int,
     resumed: int,
-    wall_time: float,
+    times: tuple[float, float],
 ) -> dict[str, Any]:
     """Write ``runs.csv``, the maps and ``summary.json``; return the summary.
+
+    ``times`` is ``(start, compute_time)``: the sweep's start (``time.perf_counter``)
+    and the seconds from the first task submitted to the last record written; the
+    summary's ``wall_time`` runs from the start to the end of this function (the
+    cluster's start-up, the computation, the table and the maps), its
+    ``runs_per_second`` is the runs computed over ``compute_time``.
 
     Raises:
         SweepError: a run of the sweep has no record (after writing what there is).
@@ -174,10 +181,12 @@ def finish(
         "not_passed": status.count("ok") - passed,
         "computed": computed,
         "resumed": resumed,
-        "wall_time": wall_time,
-        "runs_per_second": computed / wall_time if wall_time > 0 else None,
+        "wall_time": 0.0,
+        "compute_time": times[1],
+        "runs_per_second": computed / times[1] if computed and times[1] > 0 else None,
         "figures": figures,
     }
+    summary["wall_time"] = time.perf_counter() - times[0]
     store.write_summary(summary)
     if missing:
         raise SweepError(f"{missing} runs of the sweep have no record; run the sweep again")
