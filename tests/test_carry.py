@@ -122,3 +122,21 @@ def test_carry_kernels_equal_the_numpy_path(setup: object, seed: int) -> None:
     for k in range(2):
         assert fast.torques[k] == pytest.approx(slow.torques[k], rel=1e-10, abs=1e-9)
     assert fast.energy <= fast.energy_even * (1.0 + 1e-12)  # θ* minimises eq 36
+
+
+@pytest.mark.skipif(not AVAILABLE, reason="the C kernels are not built")
+@settings(max_examples=30, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.floats(0.0, 2.99))
+def test_positioning_kernel_equals_the_numpy_path(setup: object, seed: int, t: float) -> None:
+    """Before the carry (approach, identification hold) both arms run the positioning PD."""
+    rng = np.random.default_rng(seed)
+    controllers = [setup.controller(), setup.controller()]  # type: ignore[attr-defined]
+    controllers[1].use_kernels = False
+    grasp_q = setup.grasp_q  # type: ignore[attr-defined]
+    states = [(grasp_q[k] + 0.1 * rng.normal(size=7), 0.5 * rng.normal(size=7)) for k in range(2)]
+    readings = [5.0 * rng.normal(size=6) for _ in range(2)]
+    fast, slow = (c.step(t, states, readings) for c in controllers)
+    assert fast.phase == slow.phase != "carry"
+    for k in range(2):
+        assert fast.torques[k] == pytest.approx(slow.torques[k], rel=1e-10, abs=1e-9)
+    assert fast.position_error == pytest.approx(slow.position_error, rel=1e-10, abs=1e-13)

@@ -87,6 +87,7 @@ static PyMethodDef methods[] = {
     {"distribute2_finish", distribute2_finish, METH_VARARGS, "Torques and wrenches of y."},
     {"carry_prepare", (PyCFunction)(void (*)(void))carry_prepare, METH_FASTCALL, "Wrenches, load and offsets of the carry."},
     {"carry_law", (PyCFunction)(void (*)(void))carry_law, METH_FASTCALL, "The carry's laws, split, energies and V."},
+    {"pose_pd", (PyCFunction)(void (*)(void))pose_pd, METH_FASTCALL, "The positioning PD law of one arm."},
     {NULL, NULL, 0, NULL},
 };
 

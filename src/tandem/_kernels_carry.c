@@ -263,3 +263,42 @@ static PyObject *carry_law(PyObject *self, PyObject *const *args, Py_ssize_t nar
     release_all(&b);
     Py_RETURN_TRUE;
 }
+
+/* pose_pd(J (6,n), gravity (n), pose (4,4), qd (n), target (4,4), target_twist (6),
+ *         gains (12): [kp (6), kv (6)], out tau (n), out error (6)) -> True or None.
+ * The positioning law of both arms before the carry (eq 3 without a feed-forward):
+ * e = [p_d − p; log(R_d Rᵀ)], τ = Jᵀ [K_p e − K_v (J q̇ − ẋ_d)] + G. */
+static PyObject *pose_pd(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
+    if (nargs != 9) {
+        PyErr_SetString(PyExc_TypeError, "pose_pd takes 9 arguments");
+        return NULL;
+    }
+    Buffers b = {.count = 0};
+    double *jac = take(&b, args[0], 0, 2, 6, -1);
+    if (!jac) Py_RETURN_NONE;
+    Py_ssize_t n = extent(&b, 0, 1);
+    double *grav = take(&b, args[1], 0, 1, n, -1), *pose = take(&b, args[2], 0, 2, 4, 4);
+    double *qd = take(&b, args[3], 0, 1, n, -1), *target = take(&b, args[4], 0, 2, 4, 4);
+    double *tw = take(&b, args[5], 0, 1, 6, -1), *gains = take(&b, args[6], 0, 1, 12, -1);
+    double *tau = take(&b, args[7], 1, 1, n, -1), *err = take(&b, args[8], 1, 1, 6, -1);
+    if (!grav || !pose || !qd || !target || !tw || !gains || !tau || !err) {
+        release_all(&b);
+        Py_RETURN_NONE;
+    }
+    double rel[9], u[6];
+    for (int i = 0; i < 3; i++) /* R_d Rᵀ */
+        for (int j = 0; j < 3; j++)
+            rel[3 * i + j] = target[4 * i] * pose[4 * j] + target[4 * i + 1] * pose[4 * j + 1] +
+                             target[4 * i + 2] * pose[4 * j + 2];
+    for (int i = 0; i < 3; i++) err[i] = target[4 * i + 3] - pose[4 * i + 3];
+    rotation_log3(rel, err + 3);
+    for (int r = 0; r < 6; r++) {
+        double twist = 0.0;
+        for (Py_ssize_t i = 0; i < n; i++) twist += jac[r * n + i] * qd[i];
+        u[r] = gains[r] * err[r] - gains[6 + r] * (twist - tw[r]);
+    }
+    jt_times(jac, (int)n, u, tau);
+    for (Py_ssize_t i = 0; i < n; i++) tau[i] += grav[i];
+    release_all(&b);
+    Py_RETURN_TRUE;
+}

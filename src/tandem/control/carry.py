@@ -54,6 +54,7 @@ __all__ = ["CarryCommand", "CarryController", "CarryGains", "CarryPlan"]
 
 _prepare = kernel("carry_prepare")
 _law = kernel("carry_law")
+_pose_pd = kernel("pose_pd")
 
 
 @dataclass(frozen=True)
@@ -188,6 +189,11 @@ class CarryController:
         self._law_params = np.concatenate(
             (self._kp, self._kv, self._ks_inv, [gains.kf, 1.0 / gains.stiffness, self._kr_inv, 0.0])
         )
+        self._pd_gains = np.concatenate((self._kp, self._kv))
+        self._approach_rotations = [
+            rotation_log(self.grasp_start[k][:3, :3] @ self.start_poses[k][:3, :3].T)
+            for k in range(2)
+        ]
         self._reference = np.zeros(15)
         self._reference[6:] = self._grasp_rotation_world.reshape(-1)
         self._sizes = tuple(int(arm.nv) for arm in arms)  # type: ignore[attr-defined]
@@ -242,28 +248,28 @@ class CarryController:
             command = self._carry_kernel(t, dyns, qds, readings)
             if command is not None:
                 return command
-        sensed = [
-            sensor_grasp(r, d.ee_pose, self._ks_lin_inv, self._kr_inv)
-            for r, d in zip(readings, dyns, strict=True)
-        ]
-        wrenches = np.stack((sensed[0][0], sensed[1][0]))
-        grasps = (sensed[0][1], sensed[1][1])
+        reading_window = plan.close_time + 0.5 * plan.identify_time <= t < plan.carry_time
+        wrenches, grasps = self._sense(
+            dyns, readings, grasps=reading_window or t >= plan.carry_time
+        )
         close = False
         if t < plan.close_time:
             phase = "approach"
             s, ds, _ = min_jerk(t / plan.approach_time)
             targets = [
                 interpolate_pose(
-                    self.start_poses[k], self.grasp_start[k], s, ds / plan.approach_time
+                    self.start_poses[k], self.grasp_start[k], s, ds / plan.approach_time,
+                    rotation=self._approach_rotations[k],
                 )
                 for k in range(2)
-            ]
+            ]  # fmt: skip
         elif t < plan.carry_time:
             phase = "identify"
             if not self._closed:
                 self._closed, close = True, True
             targets = [(self.grasp_start[k], self._zero6) for k in range(2)]
-            if t >= plan.close_time + 0.5 * plan.identify_time:
+            if reading_window:
+                assert grasps is not None
                 self._id.add(
                     wrenches[0] + shift_wrench(wrenches[1], grasps[1][:3, 3] - grasps[0][:3, 3]),
                     grasps[0],
@@ -275,11 +281,10 @@ class CarryController:
                 self._use_estimate()
             targets = []
         if phase != "carry":
-            torques = []
-            errors = []
+            torques, errors = [], []
             for k in range(2):
-                u, e = self._pd(dyns[k], qds[k], *targets[k])
-                torques.append(dyns[k].jacobian.T @ u + dyns[k].gravity)
+                tau, e = self._position(dyns[k], qds[k], *targets[k])
+                torques.append(tau)
                 errors.append(e)
             zero = np.zeros((2, 6))
             energy = float(sum(float(d.bias @ d.bias) for d in dyns))
@@ -298,7 +303,43 @@ class CarryController:
                 wrenches,
                 np.zeros((2, 3)),
             )
+        assert grasps is not None
         return self._carry(t, dyns, qds, wrenches, grasps)
+
+    def _sense(
+        self, dyns: list, readings: Sequence[FloatArray], *, grasps: bool
+    ) -> tuple[FloatArray, tuple[FloatArray, FloatArray] | None]:
+        """The wrenches ``F_k`` (2, 6) and, when asked, the grasp poses (4×4) from the
+        readings (:func:`~tandem.control.wrist.sensor_grasp`)."""
+        if not grasps and self.use_kernels and _prepare is not None:
+            wrenches, load, offsets = np.empty((2, 6)), np.empty(6), np.empty((2, 3))
+            done = _prepare(
+                dyns[0].ee_pose, dyns[1].ee_pose, readings[0], readings[1],
+                self._id.com_leader, self._prepare_params, wrenches, load, offsets,
+            )  # fmt: skip
+            if done is not None:
+                return wrenches, None
+        sensed = [
+            sensor_grasp(r, d.ee_pose, self._ks_lin_inv, self._kr_inv)
+            for r, d in zip(readings, dyns, strict=True)
+        ]
+        return np.stack((sensed[0][0], sensed[1][0])), (sensed[0][1], sensed[1][1])
+
+    def _position(
+        self, dyn: object, qd: FloatArray, target: FloatArray, target_twist: FloatArray
+    ) -> tuple[FloatArray, FloatArray]:
+        """``(τ, e)`` of the positioning law ``τ = Jᵀ [K_p e − K_v (ẋ − ẋ_d)] + G``."""
+        jacobian, gravity = dyn.jacobian, dyn.gravity  # type: ignore[attr-defined]
+        if self.use_kernels and _pose_pd is not None:
+            tau, error = np.empty(gravity.shape[0]), np.empty(6)
+            done = _pose_pd(
+                jacobian, gravity, dyn.ee_pose, qd, target, target_twist, self._pd_gains,  # type: ignore[attr-defined]
+                tau, error,
+            )  # fmt: skip
+            if done is not None:
+                return tau, error
+        u, error = self._pd(dyn, qd, target, target_twist)
+        return jacobian.T @ u + gravity, error
 
     def _carry_kernel(
         self, t: float, dyns: list, qds: list, readings: Sequence[FloatArray]

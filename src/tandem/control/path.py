@@ -92,11 +92,20 @@ class MinJerkPath:
 
 
 def interpolate_pose(
-    start: FloatArray, end: FloatArray, s: float, ds: float
+    start: FloatArray,
+    end: FloatArray,
+    s: float,
+    ds: float,
+    *,
+    rotation: FloatArray | None = None,
 ) -> tuple[FloatArray, FloatArray]:
     """The pose (4×4) and twist ``[v, ω]`` at phase ``s`` ∈ [0, 1] with rate ``ds`` [1/s]
-    of the straight line and the geodesic rotation from ``start`` to ``end``."""
-    rotation = rotation_log(end[:3, :3] @ start[:3, :3].T)  # world frame
+    of the straight line and the geodesic rotation from ``start`` to ``end``.
+
+    ``rotation`` is ``log(R_end R_startᵀ)`` (world frame) when the caller has it already.
+    """
+    if rotation is None:
+        rotation = rotation_log(end[:3, :3] @ start[:3, :3].T)
     delta = end[:3, 3] - start[:3, 3]
     pose = np.eye(4)
     pose[:3, :3] = rotation_exp(s * rotation) @ start[:3, :3]
