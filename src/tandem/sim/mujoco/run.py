@@ -121,6 +121,7 @@ def run_carry(
     )
     scene_xml = setup.scene.xml
     summary = _summary(setup, log, controller.mass_estimate)
+    summary["com_estimate_object"] = [float(c) for c in controller.com_estimate]
     return CarryRun(setup, log, scene_xml, log.frames, frame_every * scenario.control_dt, summary)
 
 
