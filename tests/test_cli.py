@@ -17,6 +17,13 @@ from test_scenario import BAD_CASES, POINT, bad_text, edited
 ROOT = Path(__file__).resolve().parents[1]
 runner = CliRunner()
 SHORT = POINT.replace("duration = 10.0", "duration = 1.0")
+SHORT_FAILS = 1  # 1 s is too short for the errors to converge: the run completes and fails
+
+
+def _completed(result: object) -> bool:
+    """The run completed (its verdict is failed, as for every SHORT run), no traceback."""
+    output = result.output  # type: ignore[attr-defined]
+    return result.exit_code == SHORT_FAILS and output.startswith("FAILED: ")  # type: ignore[attr-defined]
 
 
 def _write(tmp_path: Path, text: str, name: str = "s.toml") -> Path:
@@ -28,15 +35,14 @@ def _write(tmp_path: Path, text: str, name: str = "s.toml") -> Path:
 def test_simulate_writes_the_results(tmp_path: Path) -> None:
     out = tmp_path / "out"
     result = runner.invoke(app, ["simulate", str(_write(tmp_path, SHORT)), "--out", str(out)])
-    assert result.exit_code == 0, result.output
+    assert _completed(result), result.output
     names = sorted(p.name for p in out.iterdir())
-    assert names == [
+    assert names == ["figures", "report.html", "scenario.toml", "summary.json", "timeseries.csv"]
+    assert sorted(p.name for p in (out / "figures").iterdir()) == [
         "errors.png",
         "forces.png",
         "lyapunov.png",
         "positions.png",
-        "summary.json",
-        "timeseries.csv",
     ]
     header = (out / "timeseries.csv").read_text().splitlines()[0].split(",")
     for column in ("t", "V", "Vdot", "x1_0", "x2_0", "Fc_0"):
@@ -48,12 +54,15 @@ def test_simulate_writes_the_results(tmp_path: Path) -> None:
     assert table.shape == (1001, len(header))
 
 
-def test_simulate_exits_0_when_the_certificate_fails(tmp_path: Path) -> None:
-    """A completed run exits 0; summary.json carries the verdict (here: not converged)."""
+def test_simulate_exits_1_when_the_certificate_fails(tmp_path: Path) -> None:
+    """A completed run that fails its criteria exits 1 (issue 10; it used to exit 0), and
+    the printed line says so; summary.json carries the verdict (here: not converged)."""
     text = SHORT.replace("duration = 1.0", "duration = 0.2")
     out = tmp_path / "out"
     result = runner.invoke(app, ["simulate", str(_write(tmp_path, text)), "--out", str(out)])
-    assert result.exit_code == 0, result.output
+    assert result.exit_code == 1, result.output
+    assert result.output.startswith("FAILED: ")
+    assert "completed but failed its criteria" in result.output.splitlines()[0]
     summary = json.loads((out / "summary.json").read_text())
     assert summary["passed"] is False
     assert summary["failures"]
@@ -63,7 +72,8 @@ def test_simulate_an_unproven_gain_completes_and_fails(tmp_path: Path) -> None:
     text = edited(edited(SHORT, "follower", "kf", "-2.0"), "follower", "unproven", "true")
     out = tmp_path / "out"
     result = runner.invoke(app, ["simulate", str(_write(tmp_path, text)), "--out", str(out)])
-    assert result.exit_code == 0, result.output
+    assert result.exit_code == 1, result.output
+    assert result.output.startswith("FAILED: ")  # kf = −2 diverges only after 2.4 s
     summary = json.loads((out / "summary.json").read_text())
     assert summary["passed"] is False and summary["V0"] is None
 
@@ -110,7 +120,8 @@ def test_demo_runs_and_reports(tmp_path: Path) -> None:
     assert result.exit_code == 0, result.output
     assert "certificate PASSED" in result.output
     assert str(out) in result.output
-    assert (out / "lyapunov.png").is_file()
+    assert (out / "figures" / "lyapunov.png").is_file()
+    assert (out / "report.html").is_file() and (out / ".gitignore").read_text() == "*\n"
     assert json.loads((out / "summary.json").read_text())["passed"] is True
 
 
@@ -141,9 +152,8 @@ def test_an_out_path_that_is_a_file_exits_2_before_running(tmp_path: Path) -> No
 
 def test_results_are_readable_by_others(tmp_path: Path) -> None:
     out = tmp_path / "out"
-    assert (
-        runner.invoke(app, ["simulate", str(_write(tmp_path, SHORT)), "--out", str(out)]).exit_code
-        == 0
+    assert _completed(
+        runner.invoke(app, ["simulate", str(_write(tmp_path, SHORT)), "--out", str(out)])
     )
     assert out.stat().st_mode & 0o055  # mkdtemp's 0700 is not kept
 
@@ -152,7 +162,7 @@ def test_a_file_with_a_byte_order_mark_is_read(tmp_path: Path) -> None:
     path = tmp_path / "bom.toml"
     path.write_bytes(b"\xef\xbb\xbf" + SHORT.encode())
     result = runner.invoke(app, ["simulate", str(path), "--out", str(tmp_path / "out")])
-    assert result.exit_code == 0, result.output
+    assert _completed(result), result.output
 
 
 def test_an_unproven_matrix_kf_runs_and_certifies_nothing(tmp_path: Path) -> None:
@@ -182,6 +192,6 @@ follower = [0.5, 0.0]
 """
     out = tmp_path / "out"
     result = runner.invoke(app, ["simulate", str(_write(tmp_path, text)), "--out", str(out)])
-    assert result.exit_code == 0, result.output
+    assert result.exit_code == 1, result.output
     summary = json.loads((out / "summary.json").read_text())
     assert summary["passed"] is False and "nothing to certify" in summary["failures"][0]

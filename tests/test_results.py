@@ -63,10 +63,28 @@ def test_save_and_load_round_trip(results: Results, tmp_path: Path) -> None:
     assert (folder / TIMESERIES_FILE).is_file() and (folder / SUMMARY_FILE).is_file()
     back = Results.load(folder)
     assert list(back.columns) == list(results.columns)
-    for name, column in results.columns.items():
-        np.testing.assert_array_equal(back[name], column)  # %.17g is exact
+    for name, column in results.columns.items():  # CSV_DIGITS = 10 significant digits
+        np.testing.assert_allclose(back[name], column, rtol=5e-10, atol=0.0)
     assert back.summary == results.summary
     assert [p.name for p in tmp_path.iterdir()] == ["run"]  # no temporary left behind
+    exact = Results.load(results.save(tmp_path / "exact", digits=17))
+    for name, column in results.columns.items():
+        np.testing.assert_array_equal(exact[name], column)  # %.17g is exact
+
+
+def test_csv_numbers_have_at_most_10_digits_and_torques_are_exact(tmp_path: Path) -> None:
+    t = np.linspace(0.0, 1.0, 7)
+    res = Results.from_signals(
+        {"t": t, "V": np.pi * (1.0 + t), "tau1": np.full((7, 2), np.e)}, {"passed": True}
+    )
+    res.save(tmp_path)
+    rows = (tmp_path / TIMESERIES_FILE).read_text().splitlines()
+    assert rows[0] == "t,V,tau1_0,tau1_1"
+    for row in rows[1:]:
+        cells = row.split(",")
+        for cell in cells[:2]:
+            assert len(cell.replace("-", "").replace(".", "").split("e")[0].lstrip("0")) <= 10
+        assert float(cells[2]) == np.e  # a replay through scene.xml needs the torques exact
 
 
 def test_summary_is_strict_json_with_null_for_non_finite(tmp_path: Path) -> None:
@@ -216,10 +234,10 @@ def test_every_name_save_writes_load_reads_back(names: list[str], samples: int) 
     columns[names[0]][0] = np.nan  # non-finite numbers survive too
     res = Results(columns)
     with tempfile.TemporaryDirectory() as folder:
-        back = Results.load(res.save(Path(folder) / "run"))
+        back = Results.load(res.save(Path(folder) / "run", digits=17))
     assert list(back.columns) == list(res.columns)
     for name, column in res.columns.items():
-        np.testing.assert_array_equal(back[name], column)
+        np.testing.assert_array_equal(back[name], column)  # 17 digits are exact
 
 
 def test_a_run_with_no_samples_round_trips(tmp_path: Path) -> None:

@@ -1,93 +1,238 @@
-"""The ``tandem`` command line: a thin layer over scenarios, the engine and results.
+"""The ``tandem`` command line: a thin layer over scenarios, the engines, results and load.
 
-* ``tandem simulate FILE --out DIR`` runs a scenario file and writes
-  ``DIR/timeseries.csv``, ``DIR/summary.json`` and the figures (PNG). Exit status 0 when
-  the run completed (``summary.json``'s ``passed`` carries the certificate's verdict), 2
-  on a bad scenario file (one line naming the bad key), 1 when the simulation failed.
-* ``tandem demo [--out DIR]`` runs the demo scenario into ``./tandem-demo/`` and prints
-  a short summary.
+Commands (docs/cli.md has them all, with examples):
+
+* ``tandem demo`` runs the beam carry into ``./tandem-demo/``;
+* ``tandem simulate FILE --out DIR [--set key=value ...]`` runs a scenario file;
+* ``tandem sweep FILE --out DIR`` runs a parameter sweep (docs/sweep.md);
+* ``tandem distribute FILE|-`` solves one load-distribution instance (eq 31, 37);
+* ``tandem verify [FILE]`` runs the symbolic proof (eq 14 → 20) and a scenario's certificate;
+* ``tandem bench`` times the 1 kHz controller step; ``tandem robots`` lists the models;
+* ``tandem --version``.
+
+Exit status: 0 the run completed and passed its own criteria; 1 it completed, or diverged
+and stopped, but failed them; 2 bad input (one line ``error: …`` naming the key, the value
+and what is allowed); 130 interrupted (Ctrl-C; the results folder is marked incomplete).
+``--json`` prints the results as one JSON object on stdout instead of text.
 """
 
 from __future__ import annotations
 
 import importlib.resources
+import math
+import tomllib
 from pathlib import Path
 from typing import Annotated, Any
 
 import typer
 
-from tandem.errors import ScenarioError, TandemError
+from tandem._cli_common import (
+    EXIT_BAD_INPUT,
+    EXIT_FAILED,
+    EXIT_INTERRUPTED,
+    EXIT_OK,
+    Command,
+    Json,
+    Quiet,
+    emit,
+    fail,
+)
+from tandem._cli_tools import bench, distribute, robots, verify
+from tandem.errors import InputError, ModelError, ResultsError, ScenarioError, TandemError
 
 __all__ = ["app", "demo_scenario_text", "main"]
 
-EXIT_OK = 0
-EXIT_FAILED = 1  # the run could not be completed
-EXIT_BAD_FILE = 2  # the scenario file is bad (as for a usage error)
+EXIT_BAD_FILE = EXIT_BAD_INPUT  # the older name
 
 app = typer.Typer(
     add_completion=False,
     no_args_is_help=True,
     pretty_exceptions_enable=False,
+    rich_markup_mode=None,
     help="Two robot arms holding one object: leader/follower position-force control "
-    "(Kim, Jeon, Kim) with a Lyapunov certificate.",
+    "(Kim, Jeon, Kim) with a Lyapunov certificate and energy-optimal load sharing.",
 )
+_fail, _emit = fail, emit
 
 
-def _fail(message: str, code: int) -> typer.Exit:
-    """Print one line ``error: …`` on stderr and return the exit to raise."""
-    typer.echo("error: " + " ".join(message.split()), err=True)
-    return typer.Exit(code)
+# --- scenarios into results folders ----------------------------------------------------------
 
 
-def _run(scenario_path: Path | None, text: str | None, out: Path) -> dict[str, Any]:
-    """Load, run and save a scenario (from a file or from text); returns its summary."""
-    from tandem.results import unwritable
-    from tandem.scenario import load_scenario, parse_scenario
-    from tandem.scenario_mujoco import MujocoScenario
+def _scenario(file: Path | None, text: str | None, sets: list[str]) -> tuple[Any, str, str]:
+    """The checked scenario, its text as run (after ``--set``) and its name for messages."""
+    from tandem.overrides import apply_overrides, parse_override, toml_text
+    from tandem.scenario import parse_scenario
+    from tandem.scenario.read import read_scenario_file
 
+    folder: Path | None = None
+    name = "the demo" if file is None else str(file)
     try:
-        if scenario_path is not None:
-            scenario = load_scenario(scenario_path)
-        else:
-            assert text is not None
-            scenario = parse_scenario(text, filename="demo.toml")
+        if file is not None:
+            text, folder = read_scenario_file(file)
+        assert text is not None
+        if not sets:
+            return parse_scenario(text, source=folder, filename=name), text, name
+        try:
+            data = tomllib.loads(text)
+        except tomllib.TOMLDecodeError:
+            parse_scenario(text, source=folder, filename=name)  # raises its one line
+            raise
+        keys = {parse_override(item).key: item for item in sets}
+        note = f"{name} as run, with --set " + " --set ".join(sets)
+        text = toml_text(apply_overrides(data, sets), comment=note)
+        try:
+            return parse_scenario(text, source=folder, filename=name), text, name
+        except ScenarioError as exc:
+            where = next((v for k, v in keys.items() if exc.key and exc.key.startswith(k)), None)
+            if where is None:
+                raise
+            raise ScenarioError(f"--set {where}: {exc}", key=exc.key) from None
     except ScenarioError as exc:
-        raise _fail(str(exc), EXIT_BAD_FILE) from None
+        raise _fail(str(exc), EXIT_BAD_INPUT) from None
+
+
+def _stride(log_dt: float | None, control_dt: float) -> int:
+    if log_dt is None:
+        return 1
+    stride = round(log_dt / control_dt)
+    if not (math.isfinite(log_dt) and stride >= 1 and abs(stride * control_dt - log_dt) <= 1e-9):
+        raise _fail(
+            f"--log-dt {log_dt}: must be a whole multiple of the scenario's control_dt "
+            f"({control_dt:g} s), such as {10 * control_dt:g}",
+            EXIT_BAD_INPUT,
+        )
+    return int(stride)
+
+
+def _execute(
+    scenario: Any, text: str, out: Path, *, quiet: bool, video: bool | None, stride: int,
+    ignored_by_git: bool = False,
+) -> Any:  # fmt: skip
+    """Run into ``out`` with a progress bar; Ctrl-C marks the folder incomplete."""
+    from tandem._console import ProgressBar
+    from tandem.results import mark_incomplete, unwritable
+    from tandem.runs import run_into
+
     problem = unwritable(out)
     if problem is not None:  # say so before a long run, not after it
-        raise _fail(f"--out {out}: {problem}", EXIT_BAD_FILE)
+        raise _fail(f"--out {out}: {problem}; give a folder you can write", EXIT_BAD_INPUT)
+    label = str(scenario.name or scenario.engine)
     try:
-        if isinstance(scenario, MujocoScenario):
-            from tandem.sim.mujoco.run import run_carry, save_carry
-
-            run = run_carry(scenario)
-            save_carry(run, out, video=scenario.video)
-            return run.summary
-        from tandem.sim.runner import run_scenario
-
-        results = run_scenario(scenario)
-    except ScenarioError as exc:
-        raise _fail(str(exc), EXIT_BAD_FILE) from None
-    except TandemError as exc:
-        raise _fail(f"the run failed: {exc}", EXIT_FAILED) from None
-    try:
-        results.save(out, figures=True)
-    except TandemError as exc:
+        with ProgressBar(scenario.duration, label, enabled=not quiet) as bar:
+            return run_into(
+                scenario, text, out, progress=bar, video=video, stride=stride,
+                ignored_by_git=ignored_by_git,
+            )  # fmt: skip
+    except KeyboardInterrupt:
+        mark_incomplete(out, "interrupted by Ctrl-C before the run finished")
+        typer.echo(
+            f"INTERRUPTED: Ctrl-C stopped the run; {out}/ is marked incomplete "
+            "(it has an INCOMPLETE file and no summary.json)",
+            err=True,
+        )
+        raise typer.Exit(EXIT_INTERRUPTED) from None
+    except (ScenarioError, InputError, ModelError) as exc:
+        raise _fail(str(exc), EXIT_BAD_INPUT) from None
+    except ResultsError as exc:
         raise _fail(str(exc), EXIT_FAILED) from None
-    return results.summary
+    except TandemError as exc:
+        mark_incomplete(out, f"the run failed: {exc}")
+        raise _fail(f"the run failed: {exc}; {out}/ is marked incomplete", EXIT_FAILED) from None
 
 
-@app.command()
-def simulate(
-    file: Annotated[Path, typer.Argument(help="the scenario file (TOML)", show_default=False)],
-    out: Annotated[Path, typer.Option("--out", "-o", help="the folder for the results")] = Path(
-        "tandem-out"
+_WORDS = {
+    "passed": "the run completed and met its criteria",
+    "failed": "the run completed but failed its criteria",
+    "diverged": "the run diverged and stopped, so it failed",
+    "stopped": "the run stopped early, so it failed",
+}
+_SHOWN = (
+    ("t_end", "s"), ("wall_time", "s"), ("realtime_factor", ""), ("V0", "J"), ("V_final", "J"),
+    ("max_Vdot", "W"), ("final_position_error", "m"), ("final_force_error", "N"),
+    ("mass_estimate", "kg"), ("final_object_error", "m"), ("energy_ratio_optimal_vs_even", ""),
+    ("theta_final", ""),
+)  # fmt: skip
+
+
+def _verdict_line(outcome: Any, source: str) -> str:
+    summary = outcome.summary
+    reasons = "; ".join(str(f) for f in summary.get("failures") or [])
+    line = f"{outcome.verdict.upper()}: {source}: {_WORDS[outcome.verdict]}"
+    if reasons and outcome.verdict != "passed":
+        line += f" ({reasons})"
+    partial = "partial results" if outcome.verdict in ("diverged", "stopped") else "results"
+    return f"{line}; {partial} in {outcome.folder}/"
+
+
+def _finish_run(outcome: Any, source: str, *, as_json: bool, quiet: bool) -> int:
+    from tandem._console import print_table
+
+    code = EXIT_OK if outcome.verdict == "passed" else EXIT_FAILED
+    if as_json:
+        _emit(
+            {
+                "verdict": outcome.verdict, "exit_code": code, "folder": str(outcome.folder),
+                "report": str(outcome.report), "figures": [str(p) for p in outcome.figures],
+                "video": None if outcome.video is None else str(outcome.video),
+                "summary": outcome.summary,
+            }
+        )  # fmt: skip
+        return code
+    typer.echo(_verdict_line(outcome, source))
+    if not quiet:
+        rows = [
+            (key, f"{outcome.summary[key]:.4g} {unit}".strip())
+            for key, unit in _SHOWN
+            if isinstance(outcome.summary.get(key), int | float)
+        ]
+        print_table("summary (every key: docs/summary.md)", ("key", "value"), rows)
+        typer.echo(f"  report: {outcome.report}")
+        typer.echo("  figures: " + ", ".join(str(p) for p in outcome.figures))
+        if outcome.video is not None:
+            typer.echo(f"  video: {outcome.video}")
+    return code
+
+
+Sets = Annotated[
+    list[str] | None,
+    typer.Option(
+        "--set", metavar="KEY=VALUE",
+        help="Override a scenario key by its dotted name (leader.kp=200, arms[1].model=ur5); "
+        "repeatable.",
     ),
+]  # fmt: skip
+LogDt = Annotated[
+    float | None,
+    typer.Option(
+        "--log-dt", metavar="SECONDS",
+        help="Write timeseries.csv every SECONDS (a multiple of control_dt) instead of every "
+        "control period; the summary and figures still use every sample.",
+    ),
+]  # fmt: skip
+Video = Annotated[
+    bool | None,
+    typer.Option("--video/--no-video", help="Render the video (mujoco; default: the scenario's)."),
+]
+
+
+@app.command(cls=Command)
+def simulate(
+    file: Annotated[Path, typer.Argument(metavar="FILE", help="The scenario file (TOML).")],
+    out: Annotated[
+        Path, typer.Option("--out", "-o", metavar="DIR", help="The results folder.")
+    ] = Path("tandem-out"),
+    sets: Sets = None,
+    log_dt: LogDt = None,
+    video: Video = None,
+    as_json: Json = False,
+    quiet: Quiet = False,
 ) -> None:
-    """Run a scenario file and write timeseries.csv, summary.json and figures into --out."""
-    summary = _run(file, None, out)
-    verdict = "passed" if summary.get("passed") else "failed"
-    typer.echo(f"{file}: run completed, certificate {verdict}; results in {out}/")
+    """Run a scenario file into a results folder: summary.json, timeseries.csv,
+    scenario.toml, figures/, report.html. Exit 0 passed, 1 failed or diverged, 2 bad input."""
+    scenario, text, source = _scenario(file, None, sets or [])
+    stride = _stride(log_dt, scenario.control_dt)
+    outcome = _execute(scenario, text, out, quiet=quiet or as_json, video=video, stride=stride)
+    raise typer.Exit(_finish_run(outcome, source, as_json=as_json, quiet=quiet))
 
 
 def demo_scenario_text() -> str:
@@ -97,62 +242,61 @@ def demo_scenario_text() -> str:
     return resource.read_text(encoding="utf-8")
 
 
-@app.command()
+@app.command(cls=Command)
 def demo(
-    out: Annotated[Path, typer.Option("--out", "-o", help="the folder for the results")] = Path(
-        "tandem-demo"
-    ),
+    out: Annotated[
+        Path, typer.Option("--out", "-o", metavar="DIR", help="The results folder.")
+    ] = Path("tandem-demo"),
+    video: Video = None,
+    as_json: Json = False,
+    quiet: Quiet = False,
 ) -> None:
-    """Run the demo (two Pandas carry a beam in MuJoCo) and say what happened."""
+    """Run the demo: two Pandas carry a beam in MuJoCo (about 15 s). It writes the results,
+    figures, video and report.html into --out, a folder git ignores."""
     try:
         text = demo_scenario_text()
     except OSError as exc:
         raise _fail(
             f"the demo scenario is missing from the installation: {exc}", EXIT_FAILED
         ) from None
-    summary = _run(None, text, out)
-    info = summary["scenario"]
-    typer.echo(f"tandem demo: {info.get('description') or info.get('name') or 'the demo scenario'}")
-    typer.echo(
-        f"  ran {summary['t_end']:g} s of the '{info['engine']}' engine in "
-        f"{summary['wall_time']:.3g} s (real-time factor {summary['realtime_factor']:.3g}), "
-        f"control period {summary['control_dt']:g} s, physics step {summary['physics_dt']:g} s"
+    scenario, text, _ = _scenario(None, text, [])
+    outcome = _execute(
+        scenario, text, out, quiet=quiet or as_json, video=video, stride=1, ignored_by_git=True
     )
-    typer.echo(
-        f"  load identified: {summary['mass_estimate']:.4g} kg (true "
-        f"{summary['true_object_mass']:g} kg); final object error "
-        f"{summary['final_object_error'] * 1e3:.3g} mm; force error after settling "
-        f"{summary['final_force_error']:.3g} N; energy, optimal θ vs even split: "
-        f"{summary['energy_ratio_optimal_vs_even']:.4g}"
-    )
-    if summary.get("passed"):
+    if as_json or quiet:
+        raise typer.Exit(_finish_run(outcome, "tandem demo", as_json=as_json, quiet=True))
+    s = outcome.summary
+    typer.echo(f"tandem demo: {s['scenario'].get('description') or 'the beam carry'}")
+    code = _finish_run(outcome, "tandem demo", as_json=False, quiet=False)
+    if outcome.verdict == "passed":
         typer.echo(
-            f"  certificate PASSED: V fell from {summary['V0']:.4g} J to "
-            f"{summary['V_final']:.3g} J during the final hold without rising"
+            f"  certificate PASSED: the load was identified as {s['mass_estimate']:.4g} kg "
+            f"(true {s['true_object_mass']:g} kg); V fell from {s['V0']:.4g} J to "
+            f"{s['V_final']:.3g} J during the final hold; the optimal split needed "
+            f"{s['energy_ratio_optimal_vs_even']:.3g} of the even split's energy"
         )
     else:
-        typer.echo("  certificate FAILED: " + "; ".join(summary.get("failures") or ["(no reason)"]))
-    names = ", ".join(p.name for p in sorted(out.glob("*.png")))
-    video = summary.get("video")
-    typer.echo(
-        f"  results: {out}/summary.json, {out}/timeseries.csv, {out}/scene.xml; "
-        f"figures: {names}" + (f"; video: {out}/{video}" if video else "")
-    )
+        typer.echo("  certificate FAILED: " + "; ".join(s.get("failures") or ["(no reason)"]))
+    typer.echo(f"  open {outcome.report} in a browser to see it all")
+    raise typer.Exit(code)
 
 
-@app.command()
+@app.command(cls=Command)
 def sweep(
-    file: Annotated[Path, typer.Argument(help="a scenario file with a [sweep] table")],
-    out: Annotated[Path, typer.Option("--out", "-o", help="the sweep's folder")] = Path(
-        "tandem-sweep"
-    ),
+    file: Annotated[Path, typer.Argument(metavar="FILE", help="A scenario file with [sweep].")],
+    out: Annotated[
+        Path, typer.Option("--out", "-o", metavar="DIR", help="The sweep's folder.")
+    ] = Path("tandem-sweep"),
     scheduler: Annotated[
-        str | None, typer.Option(help="a dask scheduler address (default: a local cluster)")
+        str | None,
+        typer.Option(metavar="ADDRESS", help="A dask scheduler address (default: a local one)."),
     ] = None,
     workers: Annotated[
-        int | None, typer.Option(min=1, help="local worker processes (default: the CPUs)")
+        int | None,
+        typer.Option(min=1, metavar="N", help="Local worker processes (default: the CPUs)."),
     ] = None,
-    yes: Annotated[bool, typer.Option("--yes", help="run a sweep of any size")] = False,
+    yes: Annotated[bool, typer.Option("--yes", help="Run a sweep of any size.")] = False,
+    as_json: Json = False,
 ) -> None:
     """Run a parameter sweep on dask: runs.csv, the maps and summary.json into --out
     (exit 2 on a bad file, --out or scheduler; see docs/sweep.md)."""
@@ -163,6 +307,9 @@ def sweep(
     except (ScenarioError, SweepError) as exc:
         code = EXIT_FAILED if type(exc) is SweepError else EXIT_BAD_FILE
         raise _fail(str(exc), code) from None
+    if as_json:
+        _emit(summary)
+        return
     typer.echo(
         f"{file}: {summary['runs']} runs ({summary['computed']} now, {summary['resumed']} "
         f"before; {summary['passed']} passed, {summary['invalid']} invalid, "
@@ -170,8 +317,27 @@ def sweep(
     )
 
 
+for _command in (distribute, verify, bench, robots):
+    app.command(cls=Command)(_command)
+
+
+def _version(value: bool) -> None:
+    if value:
+        from tandem import __version__
+
+        typer.echo(f"tandem {__version__}")
+        raise typer.Exit()
+
+
 @app.callback()
-def _root() -> None:
+def _root(
+    version: Annotated[
+        bool,
+        typer.Option(
+            "--version", callback=_version, is_eager=True, help="Print the version and exit."
+        ),
+    ] = False,
+) -> None:
     """tandem: leader/follower control of two arms holding one object."""
 
 

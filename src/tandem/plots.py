@@ -24,6 +24,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "FIGURES",
+    "axes_or_new",
     "figures",
     "plot_force_errors",
     "plot_forces",
@@ -38,7 +39,8 @@ FIGURES = ("lyapunov", "errors", "forces", "positions")
 """The PNG files :func:`save_figures` writes (``<name>.png``)."""
 
 
-def _axes(ax: Axes | None) -> Axes:
+def axes_or_new(ax: Axes | None) -> Axes:
+    """``ax``, or the axes of a new figure when it is None (the ``ax=None`` convention)."""
     if ax is not None:
         return ax
     _, new = _mpl.pyplot().subplots(figsize=(7.0, 3.5), layout="constrained")
@@ -77,7 +79,7 @@ def plot_lyapunov(results: Results, ax: Axes | None = None) -> Axes:
     V is drawn on a log scale when it spans more than two decades (the prediction then
     only where it is positive), and a failed "V never rises" check shades the largest
     rise of V."""
-    ax = _axes(ax)
+    ax = axes_or_new(ax)
     t, v, v_pred = results.t, results["V"], results["V_pred"]
     log = _spans_decades(v)
     ax.plot(t, v, label="V (eq 14)", lw=2.0)
@@ -111,7 +113,7 @@ def plot_lyapunov(results: Results, ax: Axes | None = None) -> Axes:
 
 def plot_vdot(results: Results, ax: Axes | None = None) -> Axes:
     """The numeric dV/dt along the run and the V̇ eq 20 predicts."""
-    ax = _axes(ax)
+    ax = axes_or_new(ax)
     t = results.t
     ax.plot(t, results["Vdot"], label="numeric dV/dt", lw=1.6)
     ax.plot(t, results["Vdot_pred"], "--", label="eq 20 (+ extra dissipation)", lw=1.2)
@@ -125,7 +127,7 @@ def plot_vdot(results: Results, ax: Axes | None = None) -> Axes:
 
 def plot_position_errors(results: Results, ax: Axes | None = None) -> Axes:
     """|e1| and |e2| of eqs 9, 10 [m] on a log scale."""
-    ax = _axes(ax)
+    ax = axes_or_new(ax)
     t = results.t
     for prefix, label, style, width in (
         ("e1", "|e1| leader", "-", 2.0),
@@ -142,7 +144,7 @@ def plot_position_errors(results: Results, ax: Axes | None = None) -> Axes:
 
 def plot_force_errors(results: Results, ax: Axes | None = None) -> Axes:
     """|e_f| = |F_c − F_d| of eq 11 [N] on a log scale."""
-    ax = _axes(ax)
+    ax = axes_or_new(ax)
     norm = np.linalg.norm(results.vector("ef"), axis=1)
     ax.semilogy(results.t, np.maximum(norm, 1e-16), color="C3", label="|e_f| = |F_c − F_d|")
     ax.set_xlabel("t [s]")
@@ -154,7 +156,7 @@ def plot_force_errors(results: Results, ax: Axes | None = None) -> Axes:
 
 def plot_forces(results: Results, ax: Axes | None = None) -> Axes:
     """The sensor force F_c per task axis and the desired F_d (dashed) [N]."""
-    ax = _axes(ax)
+    ax = axes_or_new(ax)
     fc = results.vector("Fc")
     desired = results.summary.get("desired_force")
     desired = np.full(fc.shape[1], np.nan) if desired is None else np.asarray(desired, dtype=float)
@@ -179,7 +181,7 @@ def plot_forces(results: Results, ax: Axes | None = None) -> Axes:
 
 def plot_positions(results: Results, ax: Axes | None = None) -> Axes:
     """The end-effector positions per task axis with their targets (dashed) [m]."""
-    ax = _axes(ax)
+    ax = axes_or_new(ax)
     targets = [
         np.asarray(results.summary.get(key, []), dtype=float)
         for key in ("leader_target", "follower_target")

@@ -1,82 +1,153 @@
-"""Figures of a ``mujoco`` carry run (matplotlib, imported lazily; Agg backend).
+"""Figures of a ``mujoco`` carry run (matplotlib through :func:`tandem._mpl.pyplot`).
 
 They take the run's columns (as :func:`tandem.sim.mujoco.run.carry_columns` writes them)
-and compute no physics.
+and compute no physics. Each ``plot_carry_*`` function draws on an ``Axes`` (a new
+figure when ``ax`` is None) and returns it; :func:`save_carry_figures` writes them all.
+The grasp closing (``grasp_closed``) is marked on every time axis.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
+from tandem import _mpl
 from tandem._checks import FloatArray
+from tandem.plots import axes_or_new
 
-__all__ = ["save_carry_figures"]
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+
+__all__ = [
+    "CARRY_FIGURES",
+    "plot_carry_energy",
+    "plot_carry_errors",
+    "plot_carry_forces",
+    "plot_carry_lyapunov",
+    "plot_carry_object",
+    "plot_carry_theta",
+    "save_carry_figures",
+]
+
+Columns = Mapping[str, FloatArray]
+CARRY_FIGURES = ("object", "forces", "energy", "lyapunov", "errors")
+"""The PNG files :func:`save_carry_figures` writes into ``figures/``."""
 
 
-def _pyplot() -> Any:
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
-    return plt
+def _mark_grasp(ax: Axes, columns: Columns) -> None:
+    """A vertical line where the grasp closes (the load is held from there on)."""
+    closed = np.flatnonzero(np.asarray(columns.get("grasp_closed", [])) > 0.5)
+    if closed.size:
+        ax.axvline(columns["t"][closed[0]], color="0.4", ls="-.", lw=0.9, label="grasp closes")
 
 
-def save_carry_figures(columns: Mapping[str, FloatArray], folder: Path) -> list[Path]:
-    """Write ``object.png``, ``forces.png``, ``energy.png`` and ``lyapunov.png``."""
-    plt = _pyplot()
-    t = columns["t"]
-    paths = []
+def _finish(ax: Axes, ylabel: str, title: str, *, log: bool = False) -> Axes:
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.legend(loc="best", fontsize="small")
+    ax.grid(True, which="both" if log else "major", alpha=0.3)
+    return ax
 
-    fig, ax = plt.subplots(figsize=(7, 3.5))
+
+def plot_carry_object(columns: Columns, ax: Axes | None = None) -> Axes:
+    """The object's true centre of mass, x, y, z [m] (privileged: the controller never
+    sees it)."""
+    ax = axes_or_new(ax)
     for axis, style in zip("xyz", ("-", "--", ":"), strict=True):
-        ax.plot(t, columns[f"obj_{axis}"], style, label=f"object {axis} (true)")
-    ax.set_xlabel("t [s]")
-    ax.set_ylabel("position [m]")
-    ax.set_title("the object's centre of mass")
-    ax.legend()
-    paths.append(_save(fig, folder / "object.png", plt))
+        ax.plot(columns["t"], columns[f"obj_{axis}"], style, lw=1.8, label=f"object {axis}")
+    _mark_grasp(ax, columns)
+    return _finish(ax, "position [m]", "the object's centre of mass (true, world frame)")
 
-    fig, ax = plt.subplots(figsize=(7, 3.5))
-    ax.plot(t, columns["F1_2"], "-", label="F1 z (leader, read)")
-    ax.plot(t, columns["F2_2"], "-", label="F2 z (follower, read)")
-    ax.plot(t, columns["Fd2_2"], "--", label="F_d,2 z (follower's desired)")
-    ax.plot(t, columns["F1_2"] + columns["F2_2"], ":", label="sum")
-    ax.set_xlabel("t [s]")
-    ax.set_ylabel("force [N]")
-    ax.set_title("wrist forces (object on end-effector, world z)")
-    ax.legend(fontsize=8)
-    paths.append(_save(fig, folder / "forces.png", plt))
 
-    fig, (top, bottom) = plt.subplots(2, 1, figsize=(7, 5), sharex=True)
-    top.plot(t, columns["energy"], "-", label="θ* (eq 37)")
-    top.plot(t, columns["energy_even"], "--", label="θ = ½")
-    top.set_ylabel("Σ|τ|² [N² m²]")
-    top.legend()
-    top.set_title("joint-torque energy of the split (eqs 32–33)")
-    bottom.plot(t, columns["theta"], "-")
-    bottom.set_ylabel("θ* (leader's share)")
-    bottom.set_xlabel("t [s]")
-    paths.append(_save(fig, folder / "energy.png", plt))
+def plot_carry_forces(columns: Columns, ax: Axes | None = None) -> Axes:
+    """The wrist sensors' vertical forces F1 z, F2 z as read, the follower's desired force
+    (eq 31 with eq 37's θ*) and their sum against the weight [N]."""
+    ax = axes_or_new(ax)
+    t = columns["t"]
+    ax.plot(t, columns["F1_2"], "-", lw=2.0, label="F1 z, leader (read)")
+    ax.plot(t, columns["F2_2"], "--", lw=1.6, label="F2 z, follower (read)")
+    ax.plot(t, columns["Fd2_2"], ":", lw=1.6, label="F_d,2 z, follower's desired (eq 31)")
+    ax.plot(t, columns["F1_2"] + columns["F2_2"], "-.", lw=1.2, label="F1 z + F2 z")
+    _mark_grasp(ax, columns)
+    return _finish(ax, "force [N]", "wrist forces: the object on each end-effector, world z")
 
-    fig, ax = plt.subplots(figsize=(7, 3.5))
-    values = np.asarray(columns["V"])
-    finite = np.isfinite(values) & (values > 0)
-    if finite.any():
-        ax.semilogy(t[finite], values[finite])
-    ax.set_xlabel("t [s]")
-    ax.set_ylabel("V [J]")
-    ax.set_title("V of eq 14 with the object (during the carry)")
-    paths.append(_save(fig, folder / "lyapunov.png", plt))
+
+def plot_carry_energy(columns: Columns, ax: Axes | None = None) -> Axes:
+    """Σ_k |τ_k|² of eqs 32–33 at θ* (eq 37) and at the even split θ = ½ [N² m²]."""
+    ax = axes_or_new(ax)
+    t = columns["t"]
+    ax.plot(t, columns["energy"], "-", lw=2.0, label="θ* of eq 37")
+    ax.plot(t, columns["energy_even"], "--", lw=1.4, label="even split, θ = ½")
+    _mark_grasp(ax, columns)
+    return _finish(ax, "Σ|τ|² [N² m²]", "joint-torque energy of the load split (eqs 32–33)")
+
+
+def plot_carry_theta(columns: Columns, ax: Axes | None = None) -> Axes:
+    """θ*, the leader's share of the load (eq 37), against the even split ½ [1]."""
+    ax = axes_or_new(ax)
+    ax.plot(columns["t"], columns["theta"], "-", lw=1.8, label="θ* (eq 37)")
+    ax.axhline(0.5, color="0.5", ls=":", lw=1.0, label="even split ½")
+    ax.set_ylim(-0.05, 1.05)
+    return _finish(ax, "θ [1]", "the leader's share of the load")
+
+
+def plot_carry_lyapunov(columns: Columns, ax: Axes | None = None) -> Axes:
+    """V of eq 14 with the object [J], on a log scale, with the bound V ≤ V(grasp)."""
+    ax = axes_or_new(ax)
+    t, values = columns["t"], np.asarray(columns["V"], dtype=float)
+    positive = np.isfinite(values) & (values > 0.0)
+    if positive.any():
+        ax.semilogy(t[positive], values[positive], lw=1.8, label="V (eq 14)")
+        closed = np.flatnonzero(np.asarray(columns.get("grasp_closed", [])) > 0.5)
+        start = int(closed[0]) if closed.size else int(np.flatnonzero(positive)[0])
+        bound = values[start]
+        if np.isfinite(bound) and bound > 0.0:
+            ax.axhline(bound, color="0.5", ls=":", lw=1.0, label="V at the grasp")
+    else:
+        ax.text(0.5, 0.5, "V is not positive anywhere", transform=ax.transAxes, ha="center")
+    _mark_grasp(ax, columns)
+    return _finish(ax, "V [J] (log scale)", "V of eq 14 with the object", log=True)
+
+
+def plot_carry_errors(columns: Columns, ax: Axes | None = None) -> Axes:
+    """The leader's position error [m] and the follower's force error [N], log scales."""
+    ax = axes_or_new(ax)
+    t = columns["t"]
+    ax.semilogy(t, np.maximum(columns["position_error"], 1e-12), "-", lw=1.8,
+                label="leader position error [m]")  # fmt: skip
+    ax.semilogy(t, np.maximum(columns["force_error"], 1e-12), "--", lw=1.4,
+                label="follower force error [N]")  # fmt: skip
+    _mark_grasp(ax, columns)
+    return _finish(ax, "error [m] / [N] (log scale)", "tracking errors", log=True)
+
+
+def save_carry_figures(columns: Columns, folder: Path) -> list[Path]:
+    """Write the figures of :data:`CARRY_FIGURES` as ``folder/figures/<name>.png``
+    (a results folder's figures live in its ``figures/`` subfolder)."""
+    plt = _mpl.pyplot(headless=True)
+    target = Path(folder) / "figures"
+    target.mkdir(parents=True, exist_ok=True)
+    drawings = {
+        "object": (plot_carry_object,),
+        "forces": (plot_carry_forces,),
+        "energy": (plot_carry_energy, plot_carry_theta),
+        "lyapunov": (plot_carry_lyapunov,),
+        "errors": (plot_carry_errors,),
+    }
+    paths = []
+    for name, draws in drawings.items():
+        fig, axes = plt.subplots(
+            len(draws), 1, figsize=(7.5, 3.6 * len(draws)), sharex=True, layout="constrained",
+            squeeze=False,
+        )  # fmt: skip
+        for draw, ax in zip(draws, axes[:, 0], strict=True):
+            draw(columns, ax)
+        path = target / f"{name}.png"
+        fig.savefig(path, dpi=100)
+        plt.close(fig)
+        paths.append(path)
     return paths
-
-
-def _save(fig: object, path: Path, plt: object) -> Path:
-    fig.tight_layout()  # type: ignore[attr-defined]
-    fig.savefig(path, dpi=100)  # type: ignore[attr-defined]
-    plt.close(fig)  # type: ignore[attr-defined]
-    return path

@@ -51,20 +51,41 @@ from tandem.errors import ResultsError
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-__all__ = ["SUMMARY_FILE", "TIMESERIES_FILE", "Results", "unwritable", "write_atomically"]
+__all__ = [
+    "CSV_DIGITS",
+    "FIGURES_DIR",
+    "INCOMPLETE_FILE",
+    "SUMMARY_FILE",
+    "TIMESERIES_FILE",
+    "Results",
+    "is_complete",
+    "json_value",
+    "mark_incomplete",
+    "unwritable",
+    "write_atomically",
+]
 
 TIMESERIES_FILE = "timeseries.csv"
 SUMMARY_FILE = "summary.json"
+FIGURES_DIR = "figures"
+INCOMPLETE_FILE = "INCOMPLETE"
+"""A marker file: the folder is being written, or its run was interrupted (Ctrl-C)."""
+CSV_DIGITS = 10
+"""Significant digits of the numbers in ``timeseries.csv``."""
+EXACT_PREFIXES = ("tau",)
+"""Signals written with 17 digits (exactly): the joint torques, the input a replay of
+the run through ``scene.xml`` needs bit for bit."""
 
 
-def _json_value(value: Any) -> Any:
-    """``value`` with numpy types turned into Python ones and non-finite floats into None."""
+def json_value(value: Any) -> Any:
+    """``value`` with numpy types turned into Python ones and non-finite floats into None
+    (what ``summary.json`` holds)."""
     if isinstance(value, Mapping):
-        return {str(k): _json_value(v) for k, v in value.items()}
+        return {str(k): json_value(v) for k, v in value.items()}
     if isinstance(value, list | tuple):
-        return [_json_value(v) for v in value]
+        return [json_value(v) for v in value]
     if isinstance(value, np.ndarray):
-        return _json_value(value.tolist())
+        return json_value(value.tolist())
     if isinstance(value, np.bool_ | bool):
         return bool(value)
     if isinstance(value, np.integer):
@@ -93,14 +114,51 @@ def unwritable(directory: str | Path) -> str | None:
         return f"{parent} is not a folder"
     if not os.access(parent, os.W_OK | os.X_OK):
         return f"{parent} is not writable"
+    try:  # permissions do not tell everything (root, read-only mounts, /proc)
+        tempfile.TemporaryDirectory(prefix=".tandem-probe.", dir=parent).cleanup()
+    except OSError as exc:
+        return f"{parent} is not writable ({exc.strerror or exc})"
     return None
+
+
+def is_complete(directory: str | Path) -> bool:
+    """Whether ``directory`` holds complete results: ``summary.json`` and no
+    ``INCOMPLETE`` marker."""
+    folder = Path(directory)
+    return (folder / SUMMARY_FILE).is_file() and not (folder / INCOMPLETE_FILE).exists()
+
+
+def mark_incomplete(directory: str | Path, reason: str) -> Path:
+    """Mark ``directory`` incomplete: write ``INCOMPLETE`` (holding ``reason``) and remove
+    a ``summary.json`` that would make it look complete. Returns the marker's path.
+
+    Raises:
+        ResultsError: the folder cannot be written.
+    """
+    folder = Path(directory)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        marker = folder / INCOMPLETE_FILE
+        marker.write_text(
+            f"{reason.strip()}\nThese results are incomplete: a results folder is complete only "
+            f"when it holds {SUMMARY_FILE} and no {INCOMPLETE_FILE} file.\n",
+            encoding="utf-8",
+        )
+        (folder / SUMMARY_FILE).unlink(missing_ok=True)
+    except OSError as exc:
+        raise ResultsError(f"cannot mark {folder} incomplete: {exc}") from exc
+    return marker
 
 
 def write_atomically(directory: str | Path, writer: Callable[[Path], None]) -> Path:
     """Call ``writer(tmp)`` on a fresh temporary folder, then move its files to ``directory``.
 
-    A writer that fails leaves ``directory`` as it was. A new ``directory`` appears in one
-    rename; into an existing one each file is moved with an atomic replace.
+    A writer that fails (or is interrupted) leaves ``directory`` as it was. A new
+    ``directory`` appears in one rename. Into an existing one, the folder is first marked
+    incomplete (:func:`mark_incomplete`: its old ``summary.json`` goes), each file is
+    moved with an atomic replace, ``summary.json`` last, and then the marker is removed:
+    at every moment, a ``summary.json`` without ``INCOMPLETE`` beside it belongs to the
+    files around it.
 
     Raises:
         ResultsError: the folder cannot be created or written.
@@ -116,11 +174,18 @@ def write_atomically(directory: str | Path, writer: Callable[[Path], None]) -> P
         raise ResultsError(f"cannot write results to {target}: {exc}") from exc
     try:
         writer(tmp)
+        (tmp / INCOMPLETE_FILE).unlink(missing_ok=True)
         if not target.exists():
             tmp.rename(target)
             return target
-        for item in tmp.iterdir():
-            os.replace(item, target / item.name)
+        mark_incomplete(target, "tandem is writing new results into this folder")
+        items = sorted(tmp.iterdir(), key=lambda item: item.name == SUMMARY_FILE)
+        for item in items:  # summary.json last
+            destination = target / item.name
+            if item.is_dir() and destination.is_dir():
+                shutil.rmtree(destination)  # figures/ of an older run
+            os.replace(item, destination)
+        (target / INCOMPLETE_FILE).unlink(missing_ok=True)
     except OSError as exc:
         raise ResultsError(f"cannot write results to {target}: {exc}") from exc
     finally:
@@ -200,7 +265,7 @@ class Results:
         for label in flat:
             _check_label(label)
         self.signals, self.labels = arrays, labels
-        self.summary = _json_value(dict(summary or {}))
+        self.summary = json_value(dict(summary or {}))
 
     def __repr__(self) -> str:
         shapes = ", ".join(f"{name}{array.shape}" for name, array in self.signals.items())
@@ -255,31 +320,56 @@ class Results:
 
     # --- files ---------------------------------------------------------------------------
 
-    def write(self, directory: str | Path) -> None:
-        """Write ``timeseries.csv`` and ``summary.json`` into an existing folder (not atomic;
-        see :meth:`save`)."""
+    def write(self, directory: str | Path, *, digits: int = CSV_DIGITS) -> None:
+        """Write ``timeseries.csv``, then ``summary.json``, into an existing folder (not
+        atomic; see :meth:`save`).
+
+        Numbers get ``digits`` significant digits (at most 17, which is exact), except the
+        signals of :data:`EXACT_PREFIXES` (the joint torques), which are always exact.
+        """
+        if not 1 <= digits <= 17:
+            raise ResultsError(f"digits must be 1 to 17, got {digits}")
         folder = Path(directory)
         columns = self.columns
         table = np.column_stack(list(columns.values())) if columns else np.zeros((0, 0))
+        formats = [
+            "%.17g" if name.startswith(EXACT_PREFIXES) else f"%.{digits}g" for name in columns
+        ]
         np.savetxt(
             folder / TIMESERIES_FILE, table, delimiter=",", header=",".join(columns),
-            comments="", fmt="%.17g", encoding="utf-8",
+            comments="", fmt=formats or "%.17g", encoding="utf-8",
         )  # fmt: skip
-        text = json.dumps(_json_value(self.summary), indent=2, allow_nan=False)
+        text = json.dumps(json_value(self.summary), indent=2, allow_nan=False)
         (folder / SUMMARY_FILE).write_text(text + "\n", encoding="utf-8")
 
-    def save(self, directory: str | Path, *, figures: bool = False) -> Path:
-        """Write the results (and the figures, if asked) into ``directory`` atomically.
+    def save(
+        self, directory: str | Path, *, figures: bool = False, digits: int = CSV_DIGITS
+    ) -> Path:
+        """Write the results (and the figures into ``figures/``, if asked) into
+        ``directory`` atomically, ``summary.json`` last (:func:`write_atomically`).
 
         Returns the folder. Raises :class:`ResultsError` when it cannot be written.
         """
 
         def writer(folder: Path) -> None:
-            self.write(folder)
             if figures:
-                self.plot(folder)
+                (folder / FIGURES_DIR).mkdir()
+                self.plot(folder / FIGURES_DIR)
+            self.write(folder, digits=digits)
 
         return write_atomically(directory, writer)
+
+    def every(self, stride: int) -> Results:
+        """These results with every ``stride``-th sample (the last one always kept), for a
+        smaller ``timeseries.csv``; the summary is the full run's."""
+        if isinstance(stride, bool) or not isinstance(stride, int) or stride < 1:
+            raise ResultsError(f"stride must be a whole number ≥ 1, got {stride!r}")
+        rows = np.arange(0, self.t.shape[0], stride)
+        if self.t.shape[0] and rows[-1] != self.t.shape[0] - 1:
+            rows = np.append(rows, self.t.shape[0] - 1)
+        return Results.from_signals(
+            {name: array[rows] for name, array in self.signals.items()}, self.summary
+        )
 
     @classmethod
     def load(cls, directory: str | Path) -> Results:
