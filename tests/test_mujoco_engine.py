@@ -165,6 +165,32 @@ def test_asymmetric_carry_saves_energy() -> None:
     assert summary["max_energy_ratio_step"] <= 1.0
 
 
+@pytest.mark.slow
+def test_three_pandas_carry_a_triangular_plate() -> None:
+    """Issue 8 in MuJoCo: one leader, two followers on the simplex shares, the certificate on."""
+    text = (ROOT / "scenarios" / "three_arm_plate.toml").read_text()
+    text = text.replace("durations = [2.0, 3.0]", "durations = [1.0, 1.5]").replace(
+        "duration = 10.0", "duration = 7.0"
+    )
+    run = run_carry(parse_scenario(text.replace("video = true", "video = false")))
+    summary = run.summary
+    assert summary["passed"], summary["failures"]
+    assert len(summary["shares_final"]) == 3
+    assert sum(summary["shares_final"]) == pytest.approx(1.0, abs=1e-9)
+    assert min(summary["shares_final"]) >= 0.0
+    assert summary["max_energy_ratio_step"] <= 1.0 + 1e-9
+    assert summary["sensor_balance_error_fraction"] < 0.01
+    assert summary["mass_error_fraction"] < 0.02
+
+
+def test_one_arm_is_not_a_carry(tmp_path: Path) -> None:
+    lines = BEAM.split("[[arms]]")
+    text = lines[0] + "[[arms]]" + lines[1] + "[sensor]" + BEAM.split("[sensor]", 1)[1]
+    with pytest.raises(ScenarioError) as info:
+        parse_scenario(text)
+    assert info.value.key == "arms"
+
+
 BAD = [
     ("physics_dt = 0.001", "physics_dt = 0.0007", "control_dt"),
     ("grasp = [-0.3, 0.0, 0.0]", "grasp = [-0.5, 0.0, 0.0]", "arms[0].grasp"),
@@ -186,6 +212,7 @@ BAD = [
     ("stiffness = 5000.0           # [N/m]", "stiffness = 5.0e6", "sensor.stiffness"),
     ("base = [1.2, 0.0, 0.0]", "base = [0.0, 0.0, 0.0]", "arms[1].base"),
     ("kf = 0.5", "kf = -1.0", "follower.kf"),
+    ('shape = "box"', 'shape = "triangle"', "object.size"),
 ]
 
 
@@ -203,3 +230,19 @@ def test_bad_scenario_names_its_key(old: str, new: str, key: str, tmp_path: Path
     assert key in result.output
     assert len(result.output.strip().splitlines()) == 1
     assert not (tmp_path / "o").exists()
+
+
+PLATE = (ROOT / "scenarios" / "three_arm_plate.toml").read_text()
+PLATE_BAD = [
+    ("grasp = [0.3, 0.0, 0.0]", "grasp = [0.4, 0.0, 0.0]", "arms[0].grasp"),
+    ("grasp = [0.3, 0.0, 0.0]", "grasp = [0.3, 0.0, 0.02]", "arms[0].grasp"),
+    ("base = [-0.3, -0.519615, 0.0]", "base = [-0.3, 0.519615, 0.0]", "arms[2].base"),
+]
+
+
+@pytest.mark.parametrize(("old", "new", "key"), PLATE_BAD, ids=[b[1] for b in PLATE_BAD])
+def test_bad_plate_names_its_key(old: str, new: str, key: str) -> None:
+    assert old in PLATE
+    with pytest.raises(ScenarioError) as info:
+        parse_scenario(PLATE.replace(old, new, 1))
+    assert info.value.key == key, str(info.value)

@@ -136,9 +136,10 @@ class CarryCommand:
     energy_even: float  # the same at θ = ½
     lyapunov: float  # V [J]
     position_error: float  # |x1d − x1| [m]
-    force_error: float  # |F_2 − F_d,2| force part [N]
+    force_error: float  # |F_k − F_d,k| force part, the worst follower's [N]
     wrenches: FloatArray  # (2, 6) F_k as the controller read them
-    offsets: FloatArray  # (2, 3) grasp points relative to the estimated COM, world [m]
+    offsets: FloatArray  # (N, 3) grasp points relative to the estimated COM, world [m]
+    shares: FloatArray  # (N,) θ_k, each arm's share of F̂_o (θ*, 1 − θ* for two arms)
 
 
 class CarryController:
@@ -158,13 +159,16 @@ class CarryController:
         gains: CarryGains,
         start_poses: Sequence[FloatArray],
     ) -> None:
-        if len(arms) != 2:
-            raise GainError(f"the carry controller drives two arms, got {len(arms)}")
+        if len(arms) < 2:
+            raise GainError(
+                f"a carry needs a leader and at least one follower, got {len(arms)} arms"
+            )
         self.arms = tuple(arms)
         self.plan = plan
         self.gains = gains
         self.start_poses = tuple(np.array(p, dtype=float) for p in start_poses)
-        self.grasp_start = tuple(plan.grasp_pose(k, plan.object_start) for k in range(2))
+        self.count = len(arms)
+        self.grasp_start = tuple(plan.grasp_pose(k, plan.object_start) for k in range(self.count))
         self._kp = np.r_[np.full(3, gains.kp), np.full(3, gains.kp_rot)]
         self._kv = np.r_[np.full(3, gains.kv), np.full(3, gains.kv_rot)]
         self._ks_inv = np.r_[
@@ -182,7 +186,7 @@ class CarryController:
         start_rotation = plan.object_start[:3, :3]
         self._grasp_offset_world = start_rotation @ plan.grasp_offsets[0]
         self._grasp_rotation_world = start_rotation @ plan.grasp_rotations[0]
-        self.use_kernels = _law is not None
+        self.use_kernels = _law is not None and self.count == 2
         """Take the C kernels for the carry phase (False: the NumPy path, same results)."""
         self._prepare_params = np.zeros(6)  # [m̂, a_ref (3), 1/k_s, 1/k_r]
         self._prepare_params[4:] = (self._ks_lin_inv, self._kr_inv)
@@ -192,7 +196,7 @@ class CarryController:
         self._pd_gains = np.concatenate((self._kp, self._kv))
         self._approach_rotations = [
             rotation_log(self.grasp_start[k][:3, :3] @ self.start_poses[k][:3, :3].T)
-            for k in range(2)
+            for k in range(self.count)
         ]
         self._reference = np.zeros(15)
         self._reference[6:] = self._grasp_rotation_world.reshape(-1)
@@ -261,19 +265,19 @@ class CarryController:
                     self.start_poses[k], self.grasp_start[k], s, ds / plan.approach_time,
                     rotation=self._approach_rotations[k],
                 )
-                for k in range(2)
+                for k in range(self.count)
             ]  # fmt: skip
         elif t < plan.carry_time:
             phase = "identify"
             if not self._closed:
                 self._closed, close = True, True
-            targets = [(self.grasp_start[k], self._zero6) for k in range(2)]
+            targets = [(self.grasp_start[k], self._zero6) for k in range(self.count)]
             if reading_window:
                 assert grasps is not None
-                self._id.add(
-                    wrenches[0] + shift_wrench(wrenches[1], grasps[1][:3, 3] - grasps[0][:3, 3]),
-                    grasps[0],
-                )
+                total = wrenches[0].copy()
+                for k in range(1, self.count):
+                    total += shift_wrench(wrenches[k], grasps[k][:3, 3] - grasps[0][:3, 3])
+                self._id.add(total, grasps[0])
         else:
             phase = "carry"
             if not self._id.done:
@@ -282,36 +286,28 @@ class CarryController:
             targets = []
         if phase != "carry":
             torques, errors = [], []
-            for k in range(2):
+            for k in range(self.count):
                 tau, e = self._position(dyns[k], qds[k], *targets[k])
                 torques.append(tau)
                 errors.append(e)
-            zero = np.zeros((2, 6))
             energy = float(sum(float(d.bias @ d.bias) for d in dyns))
+            even = np.full(self.count, 1.0 / self.count)
             return CarryCommand(
-                torques,
-                close,
-                phase,
-                0.5,
-                zero,
-                np.zeros(6),
-                energy,
-                energy,
-                math.nan,
-                _norm3(errors[0][:3]),
-                math.nan,
-                wrenches,
-                np.zeros((2, 3)),
-            )
+                torques, close, phase, 1.0 / self.count, np.zeros((self.count, 6)),
+                np.zeros(6), energy, energy, math.nan, _norm3(errors[0][:3]), math.nan,
+                wrenches, np.zeros((self.count, 3)), even,
+            )  # fmt: skip
         assert grasps is not None
-        return self._carry(t, dyns, qds, wrenches, grasps)
+        if self.count == 2:
+            return self._carry(t, dyns, qds, wrenches, grasps)
+        return self._carry_team(t, dyns, qds, wrenches, grasps)
 
     def _sense(
         self, dyns: list, readings: Sequence[FloatArray], *, grasps: bool
-    ) -> tuple[FloatArray, tuple[FloatArray, FloatArray] | None]:
-        """The wrenches ``F_k`` (2, 6) and, when asked, the grasp poses (4×4) from the
+    ) -> tuple[FloatArray, tuple[FloatArray, ...] | None]:
+        """The wrenches ``F_k`` (N, 6) and, when asked, the grasp poses (4×4) from the
         readings (:func:`~tandem.control.wrist.sensor_grasp`)."""
-        if not grasps and self.use_kernels and _prepare is not None:
+        if not grasps and self.use_kernels and _prepare is not None and self.count == 2:
             wrenches, load, offsets = np.empty((2, 6)), np.empty(6), np.empty((2, 3))
             done = _prepare(
                 dyns[0].ee_pose, dyns[1].ee_pose, readings[0], readings[1],
@@ -323,7 +319,7 @@ class CarryController:
             sensor_grasp(r, d.ee_pose, self._ks_lin_inv, self._kr_inv)
             for r, d in zip(readings, dyns, strict=True)
         ]
-        return np.stack((sensed[0][0], sensed[1][0])), (sensed[0][1], sensed[1][1])
+        return np.stack([w for w, _ in sensed]), tuple(g for _, g in sensed)
 
     def _position(
         self, dyn: object, qd: FloatArray, target: FloatArray, target_twist: FloatArray
@@ -381,7 +377,7 @@ class CarryController:
         energy, energy_even, lyapunov, position_error, force_error = out.tolist()
         return CarryCommand(
             [tau1, tau2], False, "carry", theta, desired, load, energy, energy_even, lyapunov,
-            position_error, force_error, wrenches, offsets,
+            position_error, force_error, wrenches, offsets, np.array((theta, 1.0 - theta)),
         )  # fmt: skip
 
     def _carry(
@@ -440,6 +436,69 @@ class CarryController:
             force_error=_norm3(ef[1, :3]),
             wrenches=wrenches,
             offsets=offsets,
+            shares=np.array((theta, 1.0 - theta)),
+        )
+
+    def _carry_team(
+        self, t: float, dyns: list, qds: list, wrenches: FloatArray, grasps: tuple
+    ) -> CarryCommand:
+        """The carry of one leader and N − 1 ≥ 2 followers: the shares θ_k of F̂_o that
+        minimise Σ|τ_k|² on the simplex (:func:`tandem.load.optimal_shares`), each arm's
+        desired wrench ``F_d,k = θ_k W_k⁻¹ F̂_o``; the leader runs eq 3, each follower eq 4.
+        (``load.internal_wrench`` is a two-arm key: N-arm carries use none.)"""
+        from tandem.load import optimal_shares
+
+        plan, gains, count = self.plan, self.gains, self.count
+        position, velocity, acceleration = plan.path.at(t)
+        points = np.stack([g[:3, 3] for g in grasps])
+        com_world = grasps[0][:3, :3] @ self._id.com_leader + points[0]
+        load = np.zeros(6)
+        load[:3] = self._id.mass * (GRAVITY_WORLD - acceleration)
+        offsets = points - com_world
+        shares = np.asarray(
+            optimal_shares(
+                [d.bias for d in dyns], [d.jacobian for d in dyns], load, offsets=offsets
+            ),
+            dtype=float,
+        )
+        moved = np.empty((count, 6))  # W_k⁻¹ F̂_o: the load at grasp k
+        moved[:, :3] = load[:3]
+        moved[:, 3:] = load[3:] - np.cross(offsets, load[:3])
+        desired = shares[:, None] * moved
+        loads = [d.jacobian.T @ m for d, m in zip(dyns, moved, strict=True)]
+        energy = sum(
+            float(np.sum((d.bias - s * a) ** 2))
+            for d, s, a in zip(dyns, shares, loads, strict=True)
+        )
+        energy_even = sum(
+            float(np.sum((d.bias - a / count) ** 2)) for d, a in zip(dyns, loads, strict=True)
+        )
+        target = np.empty((4, 4))
+        target[:3, 3] = position + self._grasp_offset_world - desired[0, :3] / gains.stiffness
+        target[:3, :3] = rotation_exp(desired[0, 3:] * -self._kr_inv) @ self._grasp_rotation_world
+        twist_target = np.zeros(6)
+        twist_target[:3] = velocity
+        u1, e1 = self._pd(dyns[0], qds[0], target, twist_target)
+        torques = [dyns[0].jacobian.T @ (u1 - desired[0]) + dyns[0].gravity]
+        for k in range(1, count):
+            u = gains.kf * (wrenches[k] - desired[k]) - desired[k]  # eq 4
+            torques.append(dyns[k].jacobian.T @ u + dyns[k].gravity)
+        ef = wrenches - desired
+        return CarryCommand(
+            torques=torques,
+            close_grasp=False,
+            phase="carry",
+            theta=float(shares[0]),
+            desired_wrenches=desired,
+            load_wrench=load,
+            energy=energy,
+            energy_even=energy_even,
+            lyapunov=self._lyapunov(dyns, qds, e1, ef),
+            position_error=_norm3(e1[:3]),
+            force_error=max(_norm3(ef[k, :3]) for k in range(1, count)),
+            wrenches=wrenches,
+            offsets=offsets,
+            shares=shares,
         )
 
     def _lyapunov(self, dyns: list, qds: list, e1: FloatArray, ef: FloatArray) -> float:
@@ -449,12 +508,13 @@ class CarryController:
         + ½ m̂ |v̂_o|²``, with ``e_f,k = F_k − F_d,k`` from the readings and the object's
         velocity estimated by the leader's end-effector velocity.
         """
-        qd1, qd2 = qds
+        qd1 = qds[0]
         velocity = dyns[0].jacobian[:3] @ qd1
+        followers = sum(float(qd @ (d.mass @ qd)) for d, qd in zip(dyns[1:], qds[1:], strict=True))
         return 0.5 * (
             float(qd1 @ (dyns[0].mass @ qd1))
             + float(e1 @ (self._kp * e1))
-            + float(qd2 @ (dyns[1].mass @ qd2)) / (1.0 + self.gains.kf)
+            + followers / (1.0 + self.gains.kf)
             + float(np.sum(ef * ef * self._ks_inv))
             + self._id.mass * float(velocity @ velocity)
         )

@@ -11,8 +11,10 @@ builds the run from it. Every key, with its unit::
     wall_budget = 600.0         # [s] stop (results marked incomplete) after this long
 
     [object]
-    shape = "box"               # "box" (a beam is a long box) or "cylinder" (axis x)
-    size = [0.6, 0.05, 0.05]    # box: full extents [m]; cylinder: [radius, length] [m]
+    shape = "box"               # "box" (a beam is a long box), "cylinder" (axis x) or
+                                # "triangle" (an equilateral plate, x–y plane, a vertex on +x)
+    size = [0.6, 0.05, 0.05]    # box: full extents [m]; cylinder: [radius, length] [m];
+                                # triangle: [side, thickness] [m]
     mass = 2.0                  # [kg], grippers included
     inertia = [...]             # optional: principal moments about the COM [kg m²]
                                 # (default: a uniform solid of the shape)
@@ -71,7 +73,9 @@ Vector = list[float]
 class ObjectSection(Section):
     """``[object]``: the carried body."""
 
-    shape: Annotated[Literal["box", "cylinder"], field('"box" or "cylinder"')] = "box"
+    shape: Annotated[
+        Literal["box", "cylinder", "triangle"], field('"box", "cylinder" or "triangle"')
+    ] = "box"
     size: Annotated[Vector, field("a list of numbers [m]")]
     mass: Annotated[float, field("a number [kg]")]
     inertia: Annotated[Vector | None, field("a list of 3 numbers [kg m²]")] = None

@@ -37,6 +37,7 @@ class CarryLog:
     desired: list[FloatArray]  # per arm (T, 6): F_d,k
     load: FloatArray  # (T, 6) F̂_o
     offsets: list[FloatArray]  # per arm (T, 3): r_k, its grasp point from the estimated COM
+    shares: FloatArray  # (T, N): θ_k, each arm's share of F̂_o
     theta: FloatArray
     energy: FloatArray
     energy_even: FloatArray
@@ -93,6 +94,7 @@ def run_loop(
     wrench_log = np.full((rows, len(sizes), 6), np.nan)
     desired_log = np.full((rows, len(sizes), 6), np.nan)
     offsets_log = np.full((rows, len(sizes), 3), np.nan)
+    shares_log = np.full((rows, len(sizes)), np.nan)
     scalar_log = np.full((rows, len(_SCALARS)), np.nan)
     load_log = np.full((rows, 6), np.nan)
     object_log = np.full((rows, 3), np.nan)
@@ -119,6 +121,7 @@ def run_loop(
         wrench_log[step] = command.wrenches
         desired_log[step] = command.desired_wrenches
         offsets_log[step] = command.offsets
+        shares_log[step] = command.shares
         scalar_log[step] = (
             command.theta, command.energy, command.energy_even, command.lyapunov,
             command.position_error, command.force_error,
@@ -163,6 +166,7 @@ def run_loop(
         desired=[desired_log[:used, k] for k in arms],
         load=load_log[:used],
         offsets=[offsets_log[:used, k] for k in arms],
+        shares=shares_log[:used],
         theta=scalars[:, 0],
         energy=scalars[:, 1],
         energy_even=scalars[:, 2],

@@ -67,11 +67,12 @@ class CarryRun:
 def carry_columns(log: CarryLog) -> dict[str, FloatArray]:
     """The flat columns of ``timeseries.csv`` (see the module docstring)."""
     columns: dict[str, FloatArray] = {"t": log.t}
-    for a in range(2):
+    arms = range(len(log.q))
+    for a in arms:
         for name, arrays in (("q", log.q), ("qd", log.qd), ("tau", log.tau)):
             for i in range(arrays[a].shape[1]):
                 columns[f"{name}{a + 1}_{i}"] = arrays[a][:, i]
-    for a in range(2):
+    for a in arms:
         for j in range(6):
             columns[f"F{a + 1}_{j}"] = log.wrench[a][:, j]
         for j in range(6):
@@ -80,6 +81,8 @@ def carry_columns(log: CarryLog) -> dict[str, FloatArray]:
             columns[f"r{a + 1}_{j}"] = log.offsets[a][:, j]
     for j in range(6):
         columns[f"Fo_{j}"] = log.load[:, j]
+    for a in arms:
+        columns[f"shares_{a}"] = log.shares[:, a]
     columns.update(
         theta=log.theta,
         energy=log.energy,
@@ -145,11 +148,7 @@ def _summary(setup: CarrySetup, log: CarryLog, mass_estimate: float) -> dict[str
     )
     weight = -s.object.mass * 9.81
     static = settled if settled.any() else hold
-    balance = (
-        float(np.mean(log.wrench[0][static, 2] + log.wrench[1][static, 2]))
-        if static.any()
-        else math.nan
-    )
+    balance = float(np.mean(sum(w[static, 2] for w in log.wrench))) if static.any() else math.nan
     force_error = float(np.max(log.force_error[settled])) if settled.any() else math.nan
     internal = log.true_internal_force[carry] if carry.any() else np.full((1, 3), np.nan)
     internal_error = float(np.max(np.linalg.norm(internal - plan.internal_wrench[:3], axis=1)))
@@ -205,6 +204,7 @@ def _summary(setup: CarrySetup, log: CarryLog, mass_estimate: float) -> dict[str
         "energy_ratio_optimal_vs_even": _finite(total_ratio),
         "max_energy_ratio_step": _finite(float(np.nanmax(ratio))),
         "theta_final": _finite(float(log.theta[-1])),
+        "shares_final": [float(x) for x in log.shares[-1]],
         "V0": _finite(v0),
         "V_final": _finite(float(v_hold[-1])) if v_hold.size else None,
         "V_nonincreasing_in_hold": v_ok,

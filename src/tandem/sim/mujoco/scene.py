@@ -57,7 +57,7 @@ HANDLE_INERTIA = 1e-3
 STABILITY_MARGIN = 0.5
 """The largest ω·dt the semi-implicit integrator is allowed for a compliance mode."""
 
-Shape = Literal["box", "cylinder"]
+Shape = Literal["box", "cylinder", "triangle"]
 
 
 @dataclass(frozen=True)
@@ -97,8 +97,10 @@ class ObjectBody:
     """The carried object, a rigid body.
 
     Attributes:
-        shape: ``"box"`` (a beam is a long box) or ``"cylinder"`` (axis along object x).
-        size: box: full extents (x, y, z) [m]; cylinder: (radius, length) [m].
+        shape: ``"box"`` (a beam is a long box), ``"cylinder"`` (axis along object x) or
+            ``"triangle"`` (an equilateral plate in the object's x–y plane, a vertex on +x).
+        size: box: full extents (x, y, z) [m]; cylinder: (radius, length) [m];
+            triangle: (side, thickness) [m].
         mass: the total mass [kg] (handles included once the grasp closes).
         inertia: principal moments about the centre of mass, object axes [kg m²].
         position_world: the initial position of its centre of mass [m].
@@ -111,6 +113,7 @@ class ObjectBody:
     inertia: FloatArray
     position_world: FloatArray
     rotation_world: FloatArray
+    mesh: str | None = None  # a mesh file drawn instead of the shape (no physics)
 
 
 @dataclass(frozen=True)
@@ -169,10 +172,25 @@ def _shape_inertia(shape: Shape, size: FloatArray, mass: float) -> FloatArray:
     if shape == "box":
         x, y, z = size
         return mass / 12.0 * np.array([y * y + z * z, x * x + z * z, x * x + y * y])
+    if shape == "triangle":  # equilateral plate of side a, thickness h
+        side, thickness = size
+        in_plane = mass * side * side / 24.0 + mass * thickness * thickness / 12.0
+        return np.array([in_plane, in_plane, mass * side * side / 12.0])
     radius, length = size
     axial = 0.5 * mass * radius * radius
     transverse = mass * (3.0 * radius * radius + length * length) / 12.0
     return np.array([axial, transverse, transverse])
+
+
+def triangle_vertices(side: float, thickness: float) -> FloatArray:
+    """The six corners (6, 3) of an equilateral plate centred at the origin, in the x–y
+    plane, one vertex on +x [m]."""
+    radius = side / np.sqrt(3.0)
+    angles = 2.0 * np.pi * np.arange(3) / 3.0
+    ring = np.column_stack((radius * np.cos(angles), radius * np.sin(angles)))
+    return np.vstack(
+        [np.column_stack((ring, np.full(3, z))) for z in (-0.5 * thickness, 0.5 * thickness)]
+    )
 
 
 def default_inertia(shape: Shape, size: Sequence[float], mass: float) -> FloatArray:
@@ -220,7 +238,13 @@ def _add_object(spec: Any, body: ObjectBody, grasps: Sequence[Grasp]) -> None:
     obj.inertia = values
     obj.iquat = mat_to_quat(axes)
     obj.ipos = com
-    if body.shape == "box":
+    if body.mesh is not None:
+        spec.add_mesh(name="object_shape", file=body.mesh)
+        geom_type, size = mujoco.mjtGeom.mjGEOM_MESH, np.zeros(3)
+    elif body.shape == "triangle":
+        spec.add_mesh(name="object_shape", uservert=triangle_vertices(*body.size).reshape(-1))
+        geom_type, size = mujoco.mjtGeom.mjGEOM_MESH, np.zeros(3)
+    elif body.shape == "box":
         geom_type, size = mujoco.mjtGeom.mjGEOM_BOX, 0.5 * body.size
     else:
         geom_type = mujoco.mjtGeom.mjGEOM_CYLINDER
@@ -228,7 +252,9 @@ def _add_object(spec: Any, body: ObjectBody, grasps: Sequence[Grasp]) -> None:
     geom = obj.add_geom(
         name="object", type=geom_type, size=size, rgba=[0.85, 0.55, 0.2, 1.0], mass=0.0
     )
-    if body.shape == "cylinder":  # MuJoCo's cylinder axis is z; the object's is x
+    if geom_type == mujoco.mjtGeom.mjGEOM_MESH:
+        geom.meshname = "object_shape"
+    if body.shape == "cylinder" and body.mesh is None:  # MuJoCo's cylinder axis is z
         geom.quat = np.array([np.sqrt(0.5), 0.0, np.sqrt(0.5), 0.0])
     geom.contype, geom.conaffinity = 0, 0
 

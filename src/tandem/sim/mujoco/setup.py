@@ -125,7 +125,7 @@ def _check_times(s: MujocoScenario) -> int:
 
 def _object(s: MujocoScenario) -> ObjectBody:
     o = s.object
-    size = _vector(o.size, 3 if o.shape == "box" else 2, "object.size")
+    size = _vector(o.size, 3 if o.shape == "box" else 2, "object.size")  # see the schema
     for i, value in enumerate(size):
         _positive(float(value), f"object.size[{i}]")
     mass = _positive(o.mass, "object.mass")
@@ -143,6 +143,7 @@ def _object(s: MujocoScenario) -> ObjectBody:
                     f"violates the triangle inequality: I{i} = {inertia[i]:g} > "
                     f"{others:g}, the sum of the other two (no rigid body has it)",
                 )
+    mesh = None
     if o.mesh is not None:
         mesh = Path(o.mesh).expanduser()
         if not mesh.is_absolute() and s.source is not None:
@@ -150,13 +151,24 @@ def _object(s: MujocoScenario) -> ObjectBody:
         if not mesh.is_file():
             raise bad_key("object.mesh", f"no such mesh file: {mesh}")
     position = _vector(o.position, 3, "object.position")
-    return ObjectBody(o.shape, size, mass, inertia, position, np.eye(3))
+    return ObjectBody(
+        o.shape, size, mass, inertia, position, np.eye(3), None if mesh is None else str(mesh)
+    )
 
 
 def _inside(shape: str, size: FloatArray, point: FloatArray) -> bool:
     tol = 1e-9
     if shape == "box":
         return bool(np.all(np.abs(point) <= 0.5 * size + tol))
+    if shape == "triangle":  # inside all three edges (each edge's outward normal)
+        side, thickness = size
+        inradius = side / (2.0 * np.sqrt(3.0))
+        normals = -np.column_stack(
+            (np.cos(2.0 * np.pi * np.arange(3) / 3.0), np.sin(2.0 * np.pi * np.arange(3) / 3.0))
+        )
+        return bool(
+            np.all(normals @ point[:2] <= inradius + tol) and abs(point[2]) <= 0.5 * thickness + tol
+        )
     radius, length = size
     return bool(
         abs(point[0]) <= 0.5 * length + tol and math.hypot(point[1], point[2]) <= radius + tol
@@ -242,14 +254,19 @@ def _grasps(s: MujocoScenario, arms: list[ArmModel], body: ObjectBody) -> list[G
 
 
 def _check_arms(s: MujocoScenario) -> None:
-    if len(s.arms) != 2:
+    if len(s.arms) < 2:
         raise bad_key(
             "arms",
-            f"the mujoco engine carries with two arms (a leader, a follower), got {len(s.arms)}",
+            "a carry needs a leader (the first [[arms]] entry) and at least one follower, "
+            f"got {len(s.arms)} arm{'s' if len(s.arms) != 1 else ''}",
         )
     bases = [np.asarray(a.base, dtype=float) for a in s.arms]
-    if np.allclose(bases[0], bases[1], atol=1e-6):
-        raise bad_key("arms[1].base", f"must differ from arms[0].base, got {s.arms[1].base}")
+    for k in range(1, len(bases)):
+        for j in range(k):
+            if np.allclose(bases[j], bases[k], atol=1e-6):
+                raise bad_key(
+                    f"arms[{k}].base", f"must differ from arms[{j}].base, got {s.arms[k].base}"
+                )
 
 
 def _plan(s: MujocoScenario, grasps: list[Grasp], body: ObjectBody) -> CarryPlan:
