@@ -270,3 +270,29 @@ def test_shipped_scenarios_run_in_short_form(path: Path) -> None:
     values = results["V"]
     if "unproven" not in text:
         assert np.diff(values).max() <= 1e-6 * values[0]
+
+
+def test_an_endless_file_is_refused_after_a_bounded_read() -> None:
+    from tandem.scenario.read import MAX_SCENARIO_BYTES
+
+    with pytest.raises(ScenarioError, match="larger than"):
+        load_scenario("/dev/zero")
+    assert MAX_SCENARIO_BYTES == 1 << 20
+
+
+def test_a_huge_file_is_refused(tmp_path: Path) -> None:
+    path = tmp_path / "big.toml"
+    path.write_text("# " + "x" * (2 << 20))
+    with pytest.raises(ScenarioError, match="larger than"):
+        load_scenario(path)
+
+
+def test_a_folder_is_not_a_scenario(tmp_path: Path) -> None:
+    with pytest.raises(ScenarioError, match="folder"):
+        load_scenario(tmp_path)
+
+
+def test_deep_nesting_is_one_line() -> None:
+    text = "engine = " + "[" * 5000 + "]" * 5000
+    with pytest.raises(ScenarioError, match="nested too deeply|not valid TOML"):
+        parse_scenario(text)

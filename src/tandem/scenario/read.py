@@ -19,16 +19,29 @@ from tandem.errors import ScenarioError
 from tandem.scenario.mujoco import MujocoScenario
 from tandem.scenario.paper import Scenario
 
-__all__ = ["read_scenario", "read_scenario_file"]
+__all__ = ["MAX_SCENARIO_BYTES", "read_scenario", "read_scenario_file"]
+
+MAX_SCENARIO_BYTES = 1 << 20
+"""The largest scenario file read (1 MiB): a scenario is a page of keys; anything larger
+(or endless, like ``/dev/zero``) is refused after reading at most this much."""
 
 
 def read_scenario_file(path: str | Path) -> tuple[str, Path]:
     """The text of a scenario file and its folder. Raises :class:`ScenarioError`."""
     file = Path(path)
     try:
-        text = file.read_text(encoding="utf-8-sig")  # a byte-order mark is no error
+        with file.open("rb") as handle:
+            data = handle.read(MAX_SCENARIO_BYTES + 1)
+        if len(data) > MAX_SCENARIO_BYTES:
+            raise ScenarioError(
+                f"{file}: larger than {MAX_SCENARIO_BYTES // 1024} KiB; a scenario file is a "
+                "page of keys (is this the right file?)"
+            )
+        text = data.decode("utf-8-sig")  # a byte-order mark is no error
     except FileNotFoundError:
         raise ScenarioError(f"{file}: no such scenario file") from None
+    except IsADirectoryError:
+        raise ScenarioError(f"{file}: is a folder, not a scenario file") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise ScenarioError(f"{file}: cannot read the scenario file: {exc}") from None
     return text, file.parent
@@ -49,6 +62,8 @@ def read_scenario(
         parsed = root.model_validate(data)
     except ValidationError as exc:
         raise _from_pydantic(exc, root) from None
+    except RecursionError:
+        raise ScenarioError(f"{filename}: nested too deeply to be a scenario") from None
     parsed._source = None if source is None else str(source)  # type: ignore[attr-defined]
     assert isinstance(parsed, (Scenario, MujocoScenario))
     return parsed
