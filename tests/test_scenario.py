@@ -294,5 +294,5 @@ def test_a_folder_is_not_a_scenario(tmp_path: Path) -> None:
 
 def test_deep_nesting_is_one_line() -> None:
     text = "engine = " + "[" * 5000 + "]" * 5000
-    with pytest.raises(ScenarioError, match="nested too deeply|not valid TOML"):
+    with pytest.raises(ScenarioError, match=r"nested too deeply|not valid TOML"):
         parse_scenario(text)
