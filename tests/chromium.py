@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import base64
 import contextlib
+import fcntl
 import json
 import os
 import select
@@ -26,6 +27,13 @@ def find_browser() -> str | None:
     return next((path for name in BROWSERS if (path := shutil.which(name))), None)
 
 
+def _above_4(fd: int) -> int:
+    """``fd`` moved to a descriptor number of 10 or more (the original is closed)."""
+    moved = fcntl.fcntl(fd, fcntl.F_DUPFD, 10)
+    os.close(fd)
+    return moved
+
+
 class Browser:
     """One headless Chromium with one page (a context manager)."""
 
@@ -33,6 +41,8 @@ class Browser:
         self._profile = tempfile.mkdtemp(prefix="tandem-chromium-")
         to_browser_r, self._to_browser = os.pipe()
         self._from_browser, from_browser_w = os.pipe()
+        # the child's ends above 4, so that "3<&r 4>&w" cannot overwrite one with the other
+        to_browser_r, from_browser_w = (_above_4(to_browser_r), _above_4(from_browser_w))
         args = [
             executable, "--headless", "--remote-debugging-pipe", "--no-sandbox",
             "--disable-gpu", "--no-first-run", "--no-default-browser-check",
@@ -42,7 +52,7 @@ class Browser:
         ]  # fmt: skip
         command = f'exec "$@" 3<&{to_browser_r} 4>&{from_browser_w}'
         self._process = subprocess.Popen(
-            ["sh", "-c", command, "sh", *args],
+            ["bash", "-c", command, "bash", *args],
             pass_fds=(to_browser_r, from_browser_w),
             stdout=subprocess.DEVNULL,
             stderr=subprocess.DEVNULL,

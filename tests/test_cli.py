@@ -195,3 +195,315 @@ follower = [0.5, 0.0]
     assert result.exit_code == 1, result.output
     summary = json.loads((out / "summary.json").read_text())
     assert summary["passed"] is False and "nothing to certify" in summary["failures"][0]
+
+
+# --- issue 10: each bad input of the list gets one line and exit 2 ------------------------------
+
+PAPER = ROOT / "scenarios" / "point1d.toml"
+PLANAR = ROOT / "scenarios" / "demo.toml"
+
+
+def _one_line_exit_2(args: list[str], *expected: str) -> str:
+    result = runner.invoke(app, args)
+    assert result.exit_code == 2, result.output
+    lines = result.output.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: "), result.output
+    assert "Traceback" not in result.output
+    for part in expected:
+        assert part in lines[0], lines[0]
+    return lines[0]
+
+
+def test_bad_input_unknown_key_suggests(tmp_path: Path) -> None:
+    text = SHORT.replace("kp = 100.0", "kpp = 100.0")
+    assert text != SHORT
+    _one_line_exit_2(
+        ["simulate", str(_write(tmp_path, text)), "-o", str(tmp_path / "o")],
+        "leader.kpp", "did you mean 'kp'",
+    )  # fmt: skip
+
+
+def test_bad_input_wrong_type(tmp_path: Path) -> None:
+    text, _ = bad_text("kp-string")
+    _one_line_exit_2(
+        ["simulate", str(_write(tmp_path, text)), "-o", str(tmp_path / "o")], "leader.kp", "stiff"
+    )
+
+
+@pytest.mark.parametrize(
+    ("key", "value"),
+    [("leader.kp", "-1.0"), ("sensor.stiffness", "0.0"), ("arms.leader_mass", "-2.0"),
+     ("control_dt", "0.0"), ("leader.kv", "0")],
+)  # fmt: skip
+def test_bad_input_negative_or_zero(key: str, value: str, tmp_path: Path) -> None:
+    _one_line_exit_2(
+        ["simulate", str(PAPER), "-o", str(tmp_path / "o"), "--set", f"{key}={value}"], key
+    )
+
+
+@pytest.mark.parametrize("value", ["nan", "inf", "-inf"])
+def test_bad_input_not_finite(value: str, tmp_path: Path) -> None:
+    _one_line_exit_2(
+        ["simulate", str(PAPER), "-o", str(tmp_path / "o"), "--set", f"leader.kp={value}"],
+        "leader.kp", "finite",
+    )  # fmt: skip
+
+
+def test_bad_input_unknown_robot_lists_the_known(tmp_path: Path) -> None:
+    _one_line_exit_2(
+        ["simulate", str(PLANAR), "-o", str(tmp_path / "o"), "--set", "arms.model=robotx"],
+        "arms.model", "robotx", "panda", "ur5",
+    )  # fmt: skip
+
+
+def test_bad_input_urdf_without_the_frame(tmp_path: Path) -> None:
+    from tandem.robots import planar2
+
+    urdf = planar2.urdf_path()
+    _one_line_exit_2(
+        ["simulate", str(PLANAR), "-o", str(tmp_path / "o"), "--set", f'arms.model="{urdf}"',
+         "--set", "arms.ee_frame=nope"],
+        "arms.ee_frame", "no frame 'nope'", "'ee'",
+    )  # fmt: skip
+
+
+def test_bad_input_unreachable_target(tmp_path: Path) -> None:
+    """The mujoco engine's grasp poses are checked by inverse kinematics before a run."""
+    _one_line_exit_2(
+        ["simulate", str(ROOT / "scenarios" / "beam_carry.toml"), "-o", str(tmp_path / "o"),
+         "--set", "object.position=[3.0, 0.0, 0.45]"],
+        "not reachable",
+    )  # fmt: skip
+    assert not (tmp_path / "o").exists()
+
+
+def test_bad_input_duration_below_control_dt(tmp_path: Path) -> None:
+    _one_line_exit_2(
+        ["simulate", str(PAPER), "-o", str(tmp_path / "o"), "--set", "duration=0.0005"],
+        "control_dt", "duration",
+    )  # fmt: skip
+
+
+def test_bad_input_set_unknown_key(tmp_path: Path) -> None:
+    line = _one_line_exit_2(
+        ["simulate", str(PAPER), "-o", str(tmp_path / "o"), "--set", "leader.kpp=3"],
+        "--set leader.kpp=3", "did you mean 'kp'",
+    )  # fmt: skip
+    assert "kp, kv, target" in line
+
+
+def test_bad_input_set_bad_value(tmp_path: Path) -> None:
+    _one_line_exit_2(
+        ["simulate", str(PAPER), "-o", str(tmp_path / "o"), "--set", "leader.kp=abc"],
+        "--set leader.kp=abc", "leader.kp", "a number",
+    )  # fmt: skip
+
+
+def test_bad_input_set_without_equals(tmp_path: Path) -> None:
+    _one_line_exit_2(
+        ["simulate", str(PAPER), "-o", str(tmp_path / "o"), "--set", "leader.kp"],
+        "--set leader.kp", "key=value",
+    )  # fmt: skip
+
+
+def test_bad_input_out_not_writable(tmp_path: Path) -> None:
+    _one_line_exit_2(["simulate", str(PAPER), "-o", "/proc/tandem-out"], "--out", "not writable")
+
+
+def test_bad_input_log_dt_not_a_multiple(tmp_path: Path) -> None:
+    _one_line_exit_2(
+        ["simulate", str(PAPER), "-o", str(tmp_path / "o"), "--log-dt", "0.0015"], "--log-dt"
+    )
+
+
+# --- --set, --log-dt, --json, --quiet, exit codes ---------------------------------------------
+
+
+def test_set_overrides_and_scenario_toml_is_what_ran(tmp_path: Path) -> None:
+    import tomllib
+
+    out = tmp_path / "o"
+    result = runner.invoke(
+        app, ["simulate", str(_write(tmp_path, SHORT)), "-o", str(out), "--set", "leader.kp=150",
+              "--set", "duration=0.5", "--json"],
+    )  # fmt: skip
+    assert result.exit_code == 1, result.output
+    reply = json.loads(result.output)
+    assert reply["verdict"] == "failed" and reply["exit_code"] == 1
+    ran = tomllib.loads((out / "scenario.toml").read_text())
+    assert ran["leader"]["kp"] == 150 and ran["duration"] == 0.5
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["t_end"] == pytest.approx(0.5) and summary == reply["summary"]
+    from tandem import __version__
+
+    assert summary["tandem_version"] == __version__
+
+
+def test_log_dt_thins_the_csv_only(tmp_path: Path) -> None:
+    out = tmp_path / "o"
+    result = runner.invoke(
+        app, ["simulate", str(_write(tmp_path, SHORT)), "-o", str(out), "--log-dt", "0.01", "-q"]
+    )
+    assert result.exit_code == 1 and len(result.output.strip().splitlines()) == 1
+    table = np.loadtxt(out / "timeseries.csv", delimiter=",", skiprows=1)
+    assert table.shape[0] == 101 and table[-1, 0] == pytest.approx(1.0)
+    assert json.loads((out / "summary.json").read_text())["timeseries_stride"] == 10
+
+
+def test_a_passing_run_exits_0_and_says_passed(tmp_path: Path) -> None:
+    text = POINT.replace("duration = 10.0", "duration = 4.0")
+    result = runner.invoke(
+        app, ["simulate", str(_write(tmp_path, text)), "-o", str(tmp_path / "o")]
+    )
+    assert result.exit_code == 0, result.output
+    assert result.output.startswith("PASSED: ") and "met its criteria" in result.output
+
+
+def test_a_diverging_run_exits_1_and_says_diverged(tmp_path: Path) -> None:
+    result = runner.invoke(
+        app, ["simulate", str(ROOT / "scenarios" / "unproven_kf.toml"), "-o", str(tmp_path / "o")]
+    )
+    assert result.exit_code == 1, result.output
+    assert result.output.startswith("DIVERGED: ") and "partial results" in result.output
+    assert (tmp_path / "o" / "summary.json").is_file()
+
+
+def test_version() -> None:
+    from tandem import __version__
+
+    result = runner.invoke(app, ["--version"])
+    assert result.exit_code == 0 and result.output.strip() == f"tandem {__version__}"
+
+
+def test_help_has_no_placeholders() -> None:
+    for command in ("simulate", "demo", "distribute", "verify", "bench", "robots", "sweep"):
+        text = runner.invoke(app, [command, "--help"]).output
+        assert "{" not in text and "<bool>" not in text and "<path>" not in text, text
+
+
+def test_progress_is_silent_when_not_a_terminal(tmp_path: Path) -> None:
+    """No bar in a pipe (CliRunner's output is no terminal): the output is the verdict."""
+    result = runner.invoke(
+        app, ["simulate", str(_write(tmp_path, SHORT)), "-o", str(tmp_path / "o"), "-q"]
+    )
+    assert result.output.count("\n") == 1 and "simulated" not in result.output
+
+
+def test_progress_bar_reports_simulated_time(monkeypatch: pytest.MonkeyPatch) -> None:
+    from tandem import _console
+
+    monkeypatch.setattr(_console, "SHOW_AFTER", 0.0)
+    monkeypatch.setattr(sys.stderr, "isatty", lambda: True)
+    with _console.ProgressBar(2.0, "run") as bar:
+        bar(1.0)
+        assert bar.shown
+    with _console.ProgressBar(2.0, "run", enabled=False) as quiet:
+        quiet(1.0)
+        assert not quiet.shown
+
+
+def test_ctrl_c_leaves_the_folder_marked_incomplete(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from tandem import runs
+
+    def interrupted(*args: object, **kwargs: object) -> None:
+        raise KeyboardInterrupt
+
+    out = tmp_path / "o"
+    out.mkdir()
+    (out / "summary.json").write_text("{}")  # an older run's: no longer the folder's
+    monkeypatch.setattr(runs, "run_into", interrupted)
+    result = runner.invoke(app, ["simulate", str(_write(tmp_path, SHORT)), "-o", str(out)])
+    assert result.exit_code == 130
+    assert (out / "INCOMPLETE").is_file() and not (out / "summary.json").exists()
+    assert "marked incomplete" in result.output
+
+
+# --- distribute, verify, bench, robots ---------------------------------------------------------
+
+_PANDA_Q = [0.0, -0.4, 0.0, -2.0, 0.0, 1.6, 0.8]
+_INSTANCE = {"robots": ["panda", "panda"], "q": [_PANDA_Q, _PANDA_Q],
+             "wrench": [0.0, 0.0, -98.1, 0.0, 0.0, 0.0]}  # fmt: skip
+
+
+def test_distribute_robots_from_json_on_stdin() -> None:
+    from tandem import optimal_theta
+    from tandem.robots import load
+
+    result = runner.invoke(app, ["distribute", "-", "--json"], input=json.dumps(_INSTANCE))
+    assert result.exit_code == 0, result.output
+    reply = json.loads(result.output)
+    arm = load("panda")
+    terms = arm.control_terms(np.array(_PANDA_Q), np.zeros(7))
+    theta = optimal_theta((terms.bias,) * 2, (terms.jacobian,) * 2, np.array(_INSTANCE["wrench"]))
+    assert reply["theta"] == pytest.approx(float(theta))
+    assert np.sum(reply["wrenches"], axis=0) == pytest.approx(_INSTANCE["wrench"])
+    assert reply["energy"] <= reply["energy_even"] + 1e-9
+
+
+def test_distribute_matrices_from_toml(tmp_path: Path) -> None:
+    jac = np.eye(6).tolist()
+    text = (
+        "wrench = [0.0, 0.0, -10.0, 0.0, 0.0, 0.0]\n"
+        f"biases = [{[0.0] * 6}, {[0.0] * 6}]\njacobians = [{jac}, {jac}]\n"
+    )
+    result = runner.invoke(app, ["distribute", str(_write(tmp_path, text, "d.toml"))])
+    assert result.exit_code == 0, result.output
+    assert "θ = 0.5" in result.output and "arm 2" in result.output
+
+
+def _distribute_fails(tmp_path: Path, data: dict[str, object], *expected: str) -> None:
+    path = _write(tmp_path, json.dumps(data), "d.json")
+    _one_line_exit_2(["distribute", str(path)], *expected)
+
+
+def test_distribute_theta_outside_0_1(tmp_path: Path) -> None:
+    _distribute_fails(tmp_path, {**_INSTANCE, "theta": 1.5}, "theta", "[0, 1]", "1.5")
+
+
+def test_distribute_singular_jacobian(tmp_path: Path) -> None:
+    zero = np.zeros((6, 7)).tolist()
+    data = {"wrench": _INSTANCE["wrench"], "biases": [[0.0] * 7] * 2, "jacobians": [zero, zero]}
+    _distribute_fails(tmp_path, data, "jacobians", "singular")
+
+
+def test_distribute_shapes_disagree(tmp_path: Path) -> None:
+    data = {"wrench": _INSTANCE["wrench"], "biases": [[0.0] * 7] * 2,
+            "jacobians": [np.zeros((6, 7)).tolist(), np.zeros((6, 6)).tolist()]}  # fmt: skip
+    _distribute_fails(tmp_path, data, "jacobians[1]", "6 × 7")
+
+
+def test_distribute_missing_file_and_bad_text(tmp_path: Path) -> None:
+    _one_line_exit_2(["distribute", str(tmp_path / "nope.json")], "no such file")
+    _one_line_exit_2(["distribute", str(_write(tmp_path, "wrench = ", "d.toml"))], "not valid")
+    _distribute_fails(tmp_path, {**_INSTANCE, "wrenh": [0.0]}, "wrenh", "did you mean 'wrench'")
+
+
+def test_robots_lists_the_models() -> None:
+    rows = json.loads(runner.invoke(app, ["robots", "--json"]).output)
+    by_name = {row["name"]: row for row in rows}
+    assert by_name["panda"]["dof"] == 7 and by_name["panda"]["ee_frame"] == "panda_hand"
+    assert by_name["ur5"]["torque_limits"][0] == pytest.approx(150.0)
+    text = runner.invoke(app, ["robots"]).output
+    assert "planar2" in text and "panda_hand" in text
+
+
+@pytest.mark.slow
+def test_verify_prints_each_step_and_certifies_a_scenario(tmp_path: Path) -> None:
+    text = POINT.replace("duration = 10.0", "duration = 4.0")
+    result = runner.invoke(app, ["verify", str(_write(tmp_path, text)), "--json"])
+    assert result.exit_code == 0, result.output
+    reply = json.loads(result.output)
+    assert reply["proof"]["holds"] and len(reply["proof"]["steps"]) >= 5
+    assert reply["certificate"]["verdict"] == "passed"
+    assert all(step["holds"] for step in reply["certificate"]["steps"])
+
+
+def test_bench_reports_percentiles_against_the_budget() -> None:
+    result = runner.invoke(app, ["bench", "--duration", "3.5", "--json"])
+    assert result.exit_code in (0, 1), result.output
+    reply = json.loads(result.output)
+    step = reply["controller_step"]
+    assert 0 < step["p50_us"] <= step["p99_us"] <= step["p99_9_us"] <= step["max_us"]
+    assert reply["budget_us"] == 1000.0 and reply["exit_code"] == result.exit_code

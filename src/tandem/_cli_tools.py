@@ -147,13 +147,19 @@ def _certify(file: Path, *, quiet: bool) -> dict[str, Any]:
 
 def bench(
     duration: Annotated[
-        float, typer.Option(min=0.5, max=60.0, metavar="SECONDS", help="Simulated seconds.")
-    ] = 3.0,
+        float,
+        typer.Option(
+            min=3.5,
+            max=60.0,
+            metavar="SECONDS",
+            help="Simulated seconds of the beam carry (its carry starts at 3 s).",
+        ),
+    ] = 5.0,
     as_json: Json = False,
     quiet: Quiet = False,
 ) -> None:
-    """Time the carry controller's step (two 7-DOF Pandas, eq 37 and both laws) in a beam
-    carry on this machine: P50, P99, P99.9 and the maximum against the 1 kHz budget.
+    """Time the carry controller's step (two 7-DOF Pandas, eq 37 and both laws) during a
+    beam carry on this machine: P50, P99, P99.9 and the maximum against the 1 kHz budget.
     Exit 0 when P99.9 fits the budget, 1 otherwise."""
     from tandem._console import ProgressBar
     from tandem.cli import demo_scenario_text
@@ -165,7 +171,8 @@ def bench(
     scenario = parsed.model_copy(update={"video": False, "duration": float(duration)})
     with ProgressBar(duration, "bench", enabled=not (quiet or as_json)) as bar:
         run = run_carry(scenario, progress=bar)
-    steps = np.asarray(run.log.controller_us, dtype=float)
+    carry = np.array([phase == "carry" for phase in run.log.phase])
+    steps = np.asarray(run.log.controller_us, dtype=float)[carry]  # the full 1 kHz law
     steps = steps[np.isfinite(steps)]
     p50, p99, p999 = (float(np.percentile(steps, p)) for p in (50, 99, 99.9))
     figures = {"p50_us": p50, "p99_us": p99, "p99_9_us": p999, "max_us": float(steps.max())}
