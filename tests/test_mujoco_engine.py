@@ -54,6 +54,9 @@ def test_short_carry_meets_the_goals(carried: tuple[object, Path]) -> None:
     assert summary["sensor_balance_error_fraction"] < 0.01
     assert summary["max_energy_ratio_step"] <= 1.0 + 1e-9
     assert summary["V_nonincreasing_in_hold"]
+    for k, arm in enumerate(run.setup.scene.arms):  # type: ignore[attr-defined]
+        logged = np.abs(run.log.tau[k])  # type: ignore[attr-defined]
+        assert np.all(logged <= arm.effort_limit + 1e-12)  # the torque applied, not asked
 
 
 def test_results_reload_with_the_issue_columns(carried: tuple[object, Path]) -> None:
@@ -246,3 +249,40 @@ def test_bad_plate_names_its_key(old: str, new: str, key: str) -> None:
     with pytest.raises(ScenarioError) as info:
         parse_scenario(PLATE.replace(old, new, 1))
     assert info.value.key == key, str(info.value)
+
+
+class _Kicked:
+    """The real controller, until it commands NaN torques at ``at`` [s] (a broken one)."""
+
+    def __init__(self, controller: object, at: float) -> None:
+        self.controller, self.at = controller, at
+
+    def step(self, t: float, states: list, readings: list) -> object:
+        command = self.controller.step(t, states, readings)  # type: ignore[attr-defined]
+        if t >= self.at:
+            command.torques = [np.full_like(tau, np.nan) for tau in command.torques]
+        return command
+
+
+def test_a_blow_up_stops_with_one_line_and_keeps_the_log() -> None:
+    from tandem.sim.mujoco.loop import run_loop
+    from tandem.sim.mujoco.plant import Plant
+    from tandem.sim.mujoco.setup import build_setup
+
+    setup = build_setup(parse_scenario(SHORT))
+    log = run_loop(
+        Plant(setup.scene), _Kicked(setup.controller(), 0.5), duration=2.0,  # type: ignore[arg-type]
+        control_dt=0.001, substeps=1, weight_scale=19.62,
+    )  # fmt: skip
+    assert log.incomplete
+    assert log.stop_reason is not None and log.stop_reason.startswith("diverged at t = 0.5")
+    assert "\n" not in log.stop_reason
+    assert 500 <= log.steps < 2001  # the partial log is kept, up to the blow-up
+    assert np.isfinite(log.q[0][: log.steps - 1]).all()
+
+
+def test_the_wall_clock_budget_stops_a_run() -> None:
+    text = SHORT.replace("video = false", "video = false\nwall_budget = 0.2")
+    summary = run_carry(parse_scenario(text)).summary
+    assert summary["incomplete"] and not summary["passed"]
+    assert "wall-clock budget" in summary["stop_reason"]

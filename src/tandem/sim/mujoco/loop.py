@@ -113,6 +113,7 @@ def run_loop(
         readings = [plant.sensor_reading(k) for k in arms]
         tick = clock()
         command = controller.step(t, states, readings)
+        command.torques = [plant.applied(k, command.torques[k]) for k in arms]
         step_us[step] = 1e6 * (clock() - tick)
         for k in arms:
             q_log[k][step] = states[k][0]
@@ -136,7 +137,7 @@ def run_loop(
             progress(t)
         if frame_every and step % frame_every == 0:
             frames.append(plant.data.qpos.copy())
-        reason = _diverged(states, command.wrenches, limit)
+        reason = _diverged(states, command.wrenches, command.torques, limit)
         if reason is not None:
             reason = f"diverged at t = {t:.4g} s: {reason}"
             break
@@ -188,10 +189,16 @@ def run_loop(
 
 
 def _diverged(
-    states: list[tuple[FloatArray, FloatArray]], wrenches: FloatArray, limit: float
+    states: list[tuple[FloatArray, FloatArray]],
+    wrenches: FloatArray,
+    torques: list[FloatArray],
+    limit: float,
 ) -> str | None:
     """What blew up, or None. A NaN fails every comparison, so ``not x <= limit`` is
     true for it too."""
+    for k, tau in enumerate(torques):
+        if not np.isfinite(tau).all():
+            return f"the controller commanded a non-finite torque to arm {k}"
     for k, (_, qd) in enumerate(states):
         speed = float(np.abs(qd).max())
         if not speed <= MAX_JOINT_SPEED:

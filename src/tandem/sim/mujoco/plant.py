@@ -44,10 +44,17 @@ class Plant:
         mujoco.mj_resetDataKeyframe(self.model, self.data, self.model.key("initial").id)
         mujoco.mj_forward(self.model, self.data)
         self._ctrl = self.data.ctrl
-        self._bad_acceleration = self.data.warning[mujoco.mjtWarning.mjWARN_BADQACC]
+        self._bad_acceleration = int(mujoco.mjtWarning.mjWARN_BADQACC)
         self._qpos_arm = [_as_slice(a) for a in scene.qpos_arm]
         self._dof_arm = [_as_slice(a) for a in scene.dof_arm]
         self._sensor_arm = [_as_slice(a) for a in scene.sensor_arm]
+        limits = np.where(
+            self.model.jnt_actfrclimited[:, None] > 0,
+            self.model.jnt_actfrcrange,
+            np.array([-np.inf, np.inf]),
+        )
+        joint_ids = [self.model.dof_jntid[dofs] for dofs in scene.dof_arm]
+        self._effort = [(limits[ids, 0].copy(), limits[ids, 1].copy()) for ids in joint_ids]
         self._sensordata = self.data.sensordata
         self._qpos, self._qvel = self.data.qpos, self.data.qvel
 
@@ -79,15 +86,23 @@ class Plant:
     def grasp_closed(self) -> bool:
         return bool(self.data.eq_active[self.scene.grasp_eq[0]])
 
+    def applied(self, k: int, torque: FloatArray) -> FloatArray:
+        """The torque [N m] arm k's motors apply for a command: clipped to the joints'
+        effort limits (the URDF's, which MuJoCo enforces as actuator force ranges)."""
+        low, high = self._effort[k]
+        return np.minimum(np.maximum(torque, low), high)
+
     def step(self, torques: list[FloatArray], substeps: int) -> None:
-        """Hold the joint torques [N m] for ``substeps`` physics steps."""
+        """Hold the joint torques [N m] (within the effort limits, see :meth:`applied`)
+        for ``substeps`` physics steps."""
         for act, tau in zip(self.scene.actuator_arm, torques, strict=True):
             self._ctrl[act] = tau
         self._mj.mj_step(self.model, self.data, nstep=substeps)
 
     def unstable(self) -> bool:
         """MuJoCo's own verdict: a non-finite or huge acceleration was met."""
-        return bool(self._bad_acceleration.number > 0)
+        # (read each time: indexing data.warning returns a copy of the counter's struct)
+        return bool(self.data.warning[self._bad_acceleration].number > 0)
 
     # --- privileged (monitors and results only) --------------------------------------
 

@@ -143,6 +143,7 @@ def _summary(setup: CarrySetup, log: CarryLog, mass_estimate: float) -> dict[str
     target = plan.path.waypoints[-1]
     final_error = float(np.linalg.norm(log.true_object_position[-1] - target))
     ratio = log.energy[carry] / log.energy_even[carry] if carry.any() else np.array([math.nan])
+    max_ratio = float(np.max(ratio)) if carry.any() else math.nan
     total_ratio = (
         float(log.energy[carry].sum() / log.energy_even[carry].sum()) if carry.any() else math.nan
     )
@@ -169,7 +170,7 @@ def _summary(setup: CarrySetup, log: CarryLog, mass_estimate: float) -> dict[str
             if v_hold.size > 1
             else "no final hold to certify"
         )
-    if not np.nanmax(ratio) <= 1.0 + 1e-9:
+    if carry.any() and not max_ratio <= 1.0 + 1e-9:
         failures.append("the optimal split cost more than the even one at some step")
     wall = log.wall_time
     return {
@@ -202,7 +203,7 @@ def _summary(setup: CarrySetup, log: CarryLog, mass_estimate: float) -> dict[str
         "weight_z": weight,
         "sensor_balance_error_fraction": _finite(abs(balance - weight) / abs(weight)),
         "energy_ratio_optimal_vs_even": _finite(total_ratio),
-        "max_energy_ratio_step": _finite(float(np.nanmax(ratio))),
+        "max_energy_ratio_step": _finite(max_ratio),
         "theta_final": _finite(float(log.theta[-1])),
         "shares_final": [float(x) for x in log.shares[-1]],
         "V0": _finite(v0),
