@@ -9,6 +9,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from typer.testing import CliRunner
 
 from tandem.cli import app, demo_scenario_text
@@ -507,3 +509,37 @@ def test_bench_reports_percentiles_against_the_budget() -> None:
     step = reply["controller_step"]
     assert 0 < step["p50_us"] <= step["p99_us"] <= step["p99_9_us"] <= step["max_us"]
     assert reply["budget_us"] == 1000.0 and reply["exit_code"] == result.exit_code
+
+
+# --- tandem.overrides ----------------------------------------------------------------------------
+
+_SCALARS = st.one_of(
+    st.booleans(), st.integers(-(10**6), 10**6), st.floats(allow_nan=False, width=64),
+    st.text(st.characters(blacklist_categories=("Cs",)), max_size=8),
+)  # fmt: skip
+_KEYS = st.from_regex(r"[a-z][a-z0-9_]{0,6}", fullmatch=True)
+_TABLE = st.dictionaries(_KEYS, st.one_of(_SCALARS, st.lists(_SCALARS, max_size=3)), max_size=4)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    st.dictionaries(
+        _KEYS, st.one_of(_SCALARS, _TABLE, st.lists(_TABLE, min_size=1, max_size=2)), max_size=5
+    )
+)
+def test_toml_text_reads_back_to_its_data(data: dict[str, object]) -> None:
+    import tomllib
+
+    from tandem.overrides import toml_text
+
+    assert tomllib.loads(toml_text(data, comment="two\nlines")) == data
+
+
+def test_overrides_set_nested_and_indexed_keys() -> None:
+    from tandem.overrides import apply_overrides
+
+    data = {"leader": {"kp": 1.0}, "arms": [{"model": "panda"}, {"model": "panda"}]}
+    out = apply_overrides(data, ["leader.kp=2", "arms[1].model=ur5", "solver.rtol=1e-8"])
+    assert out == {"leader": {"kp": 2}, "arms": [{"model": "panda"}, {"model": "ur5"}],
+                   "solver": {"rtol": 1e-8}}  # fmt: skip
+    assert data["leader"] == {"kp": 1.0}  # the input is not changed

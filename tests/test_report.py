@@ -131,3 +131,22 @@ def test_the_report_renders_in_chromium(carry_folder: Path, tmp_path: Path) -> N
     with Image.open(shot) as picture:
         assert picture.width >= 800 and picture.height > 2000
         assert len(picture.convert("L").getcolors(1 << 16) or []) > 50  # not a blank page
+
+
+def _documented_keys() -> set[str]:
+    """The keys in the first column of docs/summary.md's table."""
+    keys: set[str] = set()
+    for line in (ROOT / "docs" / "summary.md").read_text().splitlines():
+        if line.startswith("| `"):
+            keys |= set(re.findall(r"`([^`]+)`", line.split("|")[1]))
+    return keys
+
+
+@pytest.mark.parametrize("which", ["paper_folder", "carry_folder"])
+def test_every_summary_key_is_documented(which: str, request: pytest.FixtureRequest) -> None:
+    folder: Path = request.getfixturevalue(which)
+    summary = json.loads((folder / "summary.json").read_text())
+    documented = _documented_keys()
+    missing = [key for key, _ in dotted_items(summary) if key not in documented]
+    assert not missing, f"docs/summary.md does not explain {missing}"
+    assert "certified" not in summary  # renamed: it read as a second verdict

@@ -390,3 +390,35 @@ def test_one_dimensional_legends_have_no_index() -> None:
     forces = [text.get_text() for text in plots.plot_forces(res).get_legend().get_texts()]
     assert forces == ["F_c", "F_d"]
     _mpl.pyplot().close("all")
+
+
+def test_summary_is_moved_last_and_the_marker_goes(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Into an existing folder: the old summary goes first, the new one comes last."""
+    from tandem.results import INCOMPLETE_FILE, is_complete
+
+    target = tmp_path / "run"
+    Results({"t": np.zeros(2)}).save(target)
+    assert is_complete(target)
+    moves: list[tuple[str, bool]] = []
+    real_replace = os.replace
+
+    def replace(src: object, dst: object) -> None:
+        moves.append((Path(str(dst)).name, (target / SUMMARY_FILE).exists()))
+        real_replace(src, dst)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(os, "replace", replace)
+    Results({"t": np.ones(3), "V": np.ones(3)}, {"passed": True}).save(target, figures=False)
+    assert moves[-1][0] == SUMMARY_FILE
+    assert not any(present for _, present in moves)  # no old summary beside new files
+    assert is_complete(target) and not (target / INCOMPLETE_FILE).exists()
+
+
+def test_mark_incomplete_removes_the_summary(tmp_path: Path) -> None:
+    from tandem.results import INCOMPLETE_FILE, is_complete, mark_incomplete
+
+    Results({"t": np.zeros(2)}).save(tmp_path)
+    mark_incomplete(tmp_path, "interrupted")
+    assert not is_complete(tmp_path) and not (tmp_path / SUMMARY_FILE).exists()
+    assert "interrupted" in (tmp_path / INCOMPLETE_FILE).read_text()
