@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from tandem.errors import InputError, ProofError, TandemError
-from tandem.stability import Premises, derive, prove
+from tandem.stability import Premises, StarPremises, derive, prove
 
 STEP_KEYS = ("V", "Vdot", "closed_loop", "eq15", "eq19", "eq20")
 
@@ -104,3 +104,65 @@ def test_bad_premises_and_dimensions():
         derive(dimensions=(0,))
     with pytest.raises(InputError, match="nothing"):
         derive(dimensions=(), general=False)
+
+
+# --- the N-arm object (a star of wrist springs, issue 8) ---------------------------
+
+STAR_KEYS = ("V", "V_definite", "closed_loop", "eq15", "work", "eq20")
+
+
+def test_prove_covers_the_n_arm_object_for_n_2_3_4(capsys):
+    report = prove(dimensions=(), general=True)
+    assert report.holds and report.star is not None and report.star.holds
+    assert report.star.derivations == (
+        "general n, N = 2", "n = 1, N = 2", "general n, N = 3", "n = 1, N = 3",
+        "general n, N = 4", "n = 1, N = 4",
+    )  # fmt: skip
+    assert tuple(step.key for step in report.star.steps) == STAR_KEYS
+    by_key = {step.key: step for step in report.star.steps}
+    assert by_key["eq20"].expression == "-ė1ᵀ·kv·ė1"
+    # V holds one follower term and one spring term per arm, and the object's energy
+    assert "ẏᵀ·Do·ẏ/2" in by_key["V"].expression
+    assert by_key["V"].expression.count("ks") == 2  # N = 2 is the one shown
+    printed = capsys.readouterr().out
+    assert "N-arm object" in printed and "eq 14 → eq 20 holds" in printed
+
+
+def test_star_without_load_balance_leaves_the_work_term():
+    report = derive(dimensions=(), star=StarPremises(load_balance=False))
+    assert not report.holds and report.star is not None
+    failures = {step.key: step for step in report.star.failures}
+    assert set(failures) == {"eq20"}
+    assert failures["eq20"].residual == "δᵀ·ẏ"  # ẏᵀ(w − Σ G_k F_d,k)
+    assert set(failures["eq20"].failed_in) == {
+        f"{kind}, N = {n}" for kind in ("general n", "n = 1") for n in (2, 3, 4)
+    }
+    with pytest.raises(ProofError, match="eq 20, star"):
+        prove(verbose=False, dimensions=(), star=StarPremises(load_balance=False))
+
+
+@pytest.mark.parametrize("kf", [-1.0, -1.5, -3.0])
+def test_star_with_one_follower_at_kf_le_minus_one_fails(kf):
+    star = StarPremises(arms=(3,), follower_kf=(None, kf))
+    report = derive(dimensions=(), star=star)
+    assert not report.holds and report.star is not None
+    failed = {step.key for step in report.star.failures}
+    assert "V_definite" in failed
+    definite = {step.key: step for step in report.star.steps}["V_definite"]
+    assert "follower 3" in definite.residual
+    with pytest.raises(ProofError, match="does not hold"):
+        prove(verbose=False, dimensions=(), star=star)
+
+
+@pytest.mark.parametrize(
+    "premises", [Premises(skew_symmetry=False), Premises(force_relation=False)]
+)
+def test_star_needs_the_shared_premises_too(premises):
+    report = derive(premises, dimensions=(), star=StarPremises(arms=(2, 3)))
+    assert report.star is not None and not report.star.holds
+    assert "eq20" in {step.key for step in report.star.failures}
+
+
+def test_star_premises_refuse_bad_arm_counts():
+    with pytest.raises(InputError, match=r"2\.\.8"):
+        StarPremises(arms=(1,))

@@ -7,7 +7,9 @@
   convergence of e1, e2, e_f (the LaSalle step the paper leaves out); its tolerances are
   bounded by :data:`CERTIFICATE_BOUNDS` (:func:`certificate_tolerance` checks one).
 - :func:`prove` / :func:`derive` → :class:`ProofReport`: eq 14 → 15 → 20 with sympy,
-  for general n and explicit n = 1, 2, 3, under stated :class:`Premises`.
+  for general n and explicit n = 1, 2, 3, under stated :class:`Premises`; and the N-arm
+  object case (a star of wrist springs, N = 2, 3, 4; :class:`StarPremises`,
+  :class:`StarReport`).
 - :mod:`tandem.stability.limits`: where "always stable" stops holding (kf ≤ −1, a
   delayed force measurement, a sampled controller, a wrong payload) for the 1-D point
   model: :func:`margins` (the model itself is :mod:`tandem.stability.loop`), and
@@ -48,9 +50,19 @@ from tandem.stability.vdot import (
 )
 
 if TYPE_CHECKING:
-    from tandem.stability.proof import Premises, ProofReport, ProofStep, derive, prove
+    from tandem.stability.proof import (
+        Premises,
+        ProofReport,
+        ProofStep,
+        StarPremises,
+        StarReport,
+        derive,
+        prove,
+    )
 
-_PROOF_NAMES = frozenset({"Premises", "ProofReport", "ProofStep", "derive", "prove"})
+_PROOF_NAMES = frozenset(
+    {"Premises", "ProofReport", "ProofStep", "StarPremises", "StarReport", "derive", "prove"}
+)
 
 
 def __getattr__(name: str) -> Any:
@@ -71,6 +83,8 @@ __all__ = [
     "Premises",
     "ProofReport",
     "ProofStep",
+    "StarPremises",
+    "StarReport",
     "certificate_tolerance",
     "certify",
     "damping_power",

@@ -27,9 +27,10 @@ import sympy as sp
 from tandem.errors import InputError, ProofError
 from tandem.stability._explicit import explicit_derivation
 from tandem.stability._general import general_derivation, pretty
+from tandem.stability._star import STAR_STEPS, StarPremises, star_explicit, star_general
 from tandem.stability.premises import Premises
 
-__all__ = ["Premises", "ProofReport", "ProofStep", "derive", "prove"]
+__all__ = ["Premises", "ProofReport", "ProofStep", "StarPremises", "StarReport", "derive", "prove"]
 
 _STEPS = (
     ("V", "eq 14", "V = ½ ė1ᵀ D1 ė1 + ½ e1ᵀ kp e1 + ½ ė2ᵀ (kf+1)⁻¹ D2 ė2 + ½ e_fᵀ ks⁻¹ e_f"),
@@ -65,6 +66,84 @@ class ProofStep:
     failed_in: tuple[str, ...] = ()
 
 
+def _step_lines(steps: tuple[ProofStep, ...]) -> list[str]:
+    """Each step as printable lines: its claim, whether it holds, its expression and residual."""
+    out = []
+    for index, step in enumerate(steps, start=1):
+        mark = "holds" if step.holds else "FAILS in " + ", ".join(step.failed_in)
+        out.append(f"{index}. [{step.equation}] {step.claim} — {mark}")
+        if step.expression:
+            out.append(f"     {step.expression}")
+        if step.residual != "0":
+            out.append(f"     residual: {step.residual}")
+    return out
+
+
+@dataclass(frozen=True)
+class StarReport:
+    """The N-arm object derivation (:mod:`tandem.stability._star`): one leader, N − 1
+    followers, an object with inertia and one wrist spring per arm.
+
+    Attributes:
+        holds: every step reduced to zero in every derivation, and V is positive definite.
+        premises: the star's own premises (the shared ones are the report's).
+        steps: the steps (V, V_definite, closed_loop, eq15, work, eq20).
+        derivations: ``"general n, N = 3"``, ``"n = 1, N = 3"``, ...
+    """
+
+    holds: bool
+    premises: StarPremises
+    steps: tuple[ProofStep, ...]
+    derivations: tuple[str, ...]
+
+    @property
+    def failures(self) -> tuple[ProofStep, ...]:
+        """The steps that did not hold."""
+        return tuple(step for step in self.steps if not step.holds)
+
+    def lines(self) -> list[str]:
+        """The report as printable lines."""
+        out = ["N-arm object (a star of wrist springs):"]
+        out += [f"  - {p}" for p in self.premises.describe()]
+        out.append(f"Derivations: {', '.join(self.derivations)}")
+        return out + _step_lines(self.steps)
+
+
+def _star_report(premises: Premises, star: StarPremises, general: bool) -> StarReport:
+    names: list[str] = []
+    results: dict[str, dict[str, tuple[str, str, bool]]] = {}
+    explicit: dict[str, dict[str, bool]] = {}
+    for arms in star.arms:
+        if general:
+            results[f"general n, N = {arms}"] = star_general(premises, star, arms)
+            names.append(f"general n, N = {arms}")
+        explicit[f"n = 1, N = {arms}"] = star_explicit(premises, star, arms)
+        names.append(f"n = 1, N = {arms}")
+    steps = []
+    for key, equation, claim in STAR_STEPS:
+        failed = [name for name, result in results.items() if not result[key][2]]
+        failed += [name for name, result in explicit.items() if not result[key]]
+        shown = next(iter(results.values()), {}).get(key, ("", "0" if not failed else "non-zero"))
+        residual = next((results[name][key][1] for name in failed if name in results), shown[1])
+        steps.append(
+            ProofStep(
+                key=key,
+                equation=equation,
+                claim=claim,
+                expression=shown[0],
+                residual=residual if failed else "0",
+                holds=not failed,
+                failed_in=tuple(failed),
+            )
+        )
+    return StarReport(
+        holds=all(step.holds for step in steps),
+        premises=star,
+        steps=tuple(steps),
+        derivations=tuple(names),
+    )
+
+
 @dataclass(frozen=True)
 class ProofReport:
     """The outcome of :func:`derive` / :func:`prove`.
@@ -75,6 +154,8 @@ class ProofReport:
         steps: the steps, in order.
         derivations: which derivations were run (``"general n"``, ``"n = 1"``, ...).
         seconds: the wall time of the run.
+        star: the N-arm object derivation (:class:`StarReport`), or None when not run;
+            ``holds`` covers it too.
     """
 
     holds: bool
@@ -82,23 +163,21 @@ class ProofReport:
     steps: tuple[ProofStep, ...]
     derivations: tuple[str, ...]
     seconds: float = field(compare=False)
+    star: StarReport | None = None
 
     @property
     def failures(self) -> tuple[ProofStep, ...]:
-        """The steps that did not reduce to zero."""
+        """The steps of the two-arm derivation that did not reduce to zero (the N-arm
+        object's are ``star.failures``)."""
         return tuple(step for step in self.steps if not step.holds)
 
     def text(self) -> str:
         """The report as printable text."""
         lines = ["Premises:", *(f"  - {p}" for p in self.premises.describe())]
         lines.append(f"Derivations: {', '.join(self.derivations)}")
-        for index, step in enumerate(self.steps, start=1):
-            mark = "holds" if step.holds else "FAILS in " + ", ".join(step.failed_in)
-            lines.append(f"{index}. [{step.equation}] {step.claim} — {mark}")
-            if step.expression:
-                lines.append(f"     {step.expression}")
-            if step.residual != "0":
-                lines.append(f"     residual: {step.residual}")
+        lines += _step_lines(self.steps)
+        if self.star is not None:
+            lines += self.star.lines()
         lines.append(
             f"Result: {'eq 14 → eq 20 holds' if self.holds else 'the derivation does NOT hold'} "
             f"({self.seconds:.2f} s)"
@@ -116,6 +195,7 @@ def derive(
     general: bool = True,
     verbose: bool = False,
     echo: Callable[[str], None] = print,
+    star: StarPremises | bool = True,
 ) -> ProofReport:
     """Derive eq 15 and eq 20 from eq 14 under ``premises``; report, do not raise.
 
@@ -124,6 +204,8 @@ def derive(
         dimensions: the explicit dimensions n to check (each in 1..6; 3 takes about a
             second).
         general: also run the dimension-free (non-commutative) derivation.
+        star: also derive the N-arm object case (:class:`StarPremises`; ``True`` for its
+            defaults, N = 2, 3, 4; ``False`` to skip it), under the shared ``premises``.
         verbose: print the report through ``echo``.
         echo: where ``verbose`` output goes.
     """
@@ -161,12 +243,17 @@ def derive(
                 failed_in=tuple(failed),
             )
         )
+    star_report = None
+    if star is not False:
+        star_premises = StarPremises() if star is True else star
+        star_report = _star_report(chosen, star_premises, general)
     report = ProofReport(
-        holds=all(step.holds for step in steps),
+        holds=all(step.holds for step in steps) and (star_report is None or star_report.holds),
         premises=chosen,
         steps=tuple(steps),
         derivations=tuple(names),
         seconds=_time.perf_counter() - start,
+        star=star_report,
     )
     if verbose:
         echo(report.text())
@@ -179,21 +266,24 @@ def prove(
     premises: Premises | None = None,
     dimensions: Iterable[int] = (1, 2, 3),
     general: bool = True,
+    star: StarPremises | bool = True,
 ) -> ProofReport:
     """Prove eq 14 → eq 15 → eq 20 with sympy, printing each step; raise if it fails.
 
     Runs :func:`derive` (a dimension-free derivation and explicit ones for
-    ``dimensions``) and returns its report when every step reduces to zero.
+    ``dimensions``, and the N-arm object case of ``star``: N = 2, 3, 4 by default) and
+    returns its report when every step reduces to zero and V is positive definite.
 
     Raises:
         ProofError: some step did not reduce to zero; ``error.report`` holds the
             :class:`ProofReport` with the residuals.
     """
-    report = derive(premises, dimensions=dimensions, general=general, verbose=verbose)
+    report = derive(premises, dimensions=dimensions, general=general, verbose=verbose, star=star)
     if not report.holds:
+        failing = list(report.failures) + list(report.star.failures if report.star else ())
         failed = "; ".join(
             f"{step.equation} ({', '.join(step.failed_in)}): residual {step.residual}"
-            for step in report.failures
+            for step in failing
         )
         raise ProofError(f"the Lyapunov derivation does not hold: {failed}", report=report)
     return report
