@@ -7,17 +7,20 @@ from above. None of them takes part in the physics (the floor has no contacts).
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from tandem._checks import FloatArray
 from tandem.robots.mjcf import mat_to_quat
 
+if TYPE_CHECKING:
+    from mujoco import MjSpec
+
 __all__ = ["decorate"]
 
 
-def decorate(spec: Any, object_world: FloatArray, bases_world: Sequence[FloatArray]) -> None:
+def decorate(spec: MjSpec, object_world: FloatArray, bases_world: Sequence[FloatArray]) -> None:
     """Floor, light and cameras (rendering only)."""
     import mujoco
 

@@ -29,7 +29,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 
@@ -38,6 +38,9 @@ from tandem.errors import InputError
 from tandem.robots.mjcf import EE_SITE, mat_to_quat, mujoco_spec
 from tandem.robots.model import ArmModel
 from tandem.sim.mujoco.cameras import decorate
+
+if TYPE_CHECKING:
+    from mujoco import MjModel, MjSpec
 
 __all__ = [
     "HANDLE_INERTIA",
@@ -135,7 +138,7 @@ class Scene:
         physics_dt: the physics time step [s].
     """
 
-    model: Any  # mujoco.MjModel
+    model: MjModel
     xml: str
     arms: tuple[ArmModel, ...]
     grasps: tuple[Grasp, ...]
@@ -222,7 +225,7 @@ def _object_core(body: ObjectBody, grasps: Sequence[Grasp]) -> tuple[float, Floa
     return mass, com, inertia
 
 
-def _add_object(spec: Any, body: ObjectBody, grasps: Sequence[Grasp]) -> None:
+def _add_object(spec: MjSpec, body: ObjectBody, grasps: Sequence[Grasp]) -> None:
     import mujoco
 
     mass, com, inertia = _object_core(body, grasps)
@@ -259,7 +262,7 @@ def _add_object(spec: Any, body: ObjectBody, grasps: Sequence[Grasp]) -> None:
     geom.contype, geom.conaffinity = 0, 0
 
 
-def _add_handle(spec: Any, k: int, grasp: Grasp) -> None:
+def _add_handle(spec: MjSpec, k: int, grasp: Grasp) -> None:
     import mujoco
 
     site = spec.site(f"arm{k}/{EE_SITE}")
@@ -310,7 +313,7 @@ def _add_handle(spec: Any, k: int, grasp: Grasp) -> None:
 
 
 def _weld(
-    spec: Any,
+    spec: MjSpec,
     name: str,
     body1: str,
     body2: str,
@@ -408,7 +411,7 @@ def build_scene(
 
 
 def _index(
-    model: Any,
+    model: MjModel,
     xml: str,
     arms: Sequence[ArmModel],
     grasps: Sequence[Grasp],
