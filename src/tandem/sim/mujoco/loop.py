@@ -8,6 +8,7 @@ with one line naming the time and the cause, and keeps what it logged.
 
 from __future__ import annotations
 
+import gc
 import math
 import time
 from collections.abc import Callable
@@ -107,53 +108,61 @@ def run_loop(
     start = clock()
     reason: str | None = None
     step = 0
-    for step in range(rows):
-        t = step * control_dt
-        states = [plant.joint_state(k) for k in arms]
-        readings = [plant.sensor_reading(k) for k in arms]
-        tick = clock()
-        command = controller.step(t, states, readings)
-        command.torques = [plant.applied(k, command.torques[k]) for k in arms]
-        step_us[step] = 1e6 * (clock() - tick)
-        for k in arms:
-            q_log[k][step] = states[k][0]
-            qd_log[k][step] = states[k][1]
-            tau_log[k][step] = command.torques[k]
-        wrench_log[step] = command.wrenches
-        desired_log[step] = command.desired_wrenches
-        offsets_log[step] = command.offsets
-        shares_log[step] = command.shares
-        scalar_log[step] = (
-            command.theta, command.energy, command.energy_even, command.lyapunov,
-            command.position_error, command.force_error,
-        )  # fmt: skip
-        load_log[step] = command.load_wrench
-        if command.close_grasp:
-            plant.close_grasp()
-        closed_log[step] = plant.grasp_closed  # in force for this period
-        object_log[step] = plant.true_object_position()
-        phases.append(command.phase)
-        if progress is not None and step % 100 == 0:
-            progress(t)
-        if frame_every and step % frame_every == 0:
-            frames.append(plant.data.qpos.copy())
-        reason = _diverged(states, command.wrenches, command.torques, limit)
-        if reason is not None:
-            reason = f"diverged at t = {t:.4g} s: {reason}"
-            break
-        if clock() - start > wall_budget:
-            reason = f"stopped at t = {t:.4g} s: the wall-clock budget of {wall_budget:g} s ran out"
-            break
-        if step == rows - 1:
-            break
-        plant.step(command.torques, substeps)
-        if plant.unstable():
-            reason = (
-                f"diverged at t = {t + control_dt:.4g} s: MuJoCo met a non-finite or huge "
-                "acceleration (a physics step too large for the stiffness?)"
-            )
-            step += 1
-            break
+    # the objects made so far are left out of the collector's scans while the loop runs,
+    # so that a full collection does not stall a control step for milliseconds
+    gc.freeze()
+    try:
+        for step in range(rows):
+            t = step * control_dt
+            states = [plant.joint_state(k) for k in arms]
+            readings = [plant.sensor_reading(k) for k in arms]
+            tick = clock()
+            command = controller.step(t, states, readings)
+            command.torques = [plant.applied(k, command.torques[k]) for k in arms]
+            step_us[step] = 1e6 * (clock() - tick)
+            for k in arms:
+                q_log[k][step] = states[k][0]
+                qd_log[k][step] = states[k][1]
+                tau_log[k][step] = command.torques[k]
+            wrench_log[step] = command.wrenches
+            desired_log[step] = command.desired_wrenches
+            offsets_log[step] = command.offsets
+            shares_log[step] = command.shares
+            scalar_log[step] = (
+                command.theta, command.energy, command.energy_even, command.lyapunov,
+                command.position_error, command.force_error,
+            )  # fmt: skip
+            load_log[step] = command.load_wrench
+            if command.close_grasp:
+                plant.close_grasp()
+            closed_log[step] = plant.grasp_closed  # in force for this period
+            object_log[step] = plant.true_object_position()
+            phases.append(command.phase)
+            if progress is not None and step % 100 == 0:
+                progress(t)
+            if frame_every and step % frame_every == 0:
+                frames.append(plant.data.qpos.copy())
+            reason = _diverged(states, command.wrenches, command.torques, limit)
+            if reason is not None:
+                reason = f"diverged at t = {t:.4g} s: {reason}"
+                break
+            if clock() - start > wall_budget:
+                reason = (
+                    f"stopped at t = {t:.4g} s: the wall-clock budget of {wall_budget:g} s ran out"
+                )
+                break
+            if step == rows - 1:
+                break
+            plant.step(command.torques, substeps)
+            if plant.unstable():
+                reason = (
+                    f"diverged at t = {t + control_dt:.4g} s: MuJoCo met a non-finite or huge "
+                    "acceleration (a physics step too large for the stiffness?)"
+                )
+                step += 1
+                break
+    finally:
+        gc.unfreeze()
     used = step + 1
     wall = clock() - start
     scalars = scalar_log[:used]
