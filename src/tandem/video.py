@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import os
 import subprocess
-from collections.abc import Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -18,20 +18,22 @@ import numpy as np
 from tandem._checks import FloatArray
 from tandem.errors import TandemError
 
-__all__ = ["render_frames", "write_video"]
+__all__ = ["MAX_GIF_FRAMES", "render_frames", "write_video"]
 
 WIDTH, HEIGHT = 640, 360  # [px]
+MAX_GIF_FRAMES = 300
+"""A GIF (no encoder) keeps at most this many frames, evenly spaced: it is held in memory."""
 
 
 def render_frames(
     model: object, frames: Sequence[FloatArray], *, camera: str = "overview"
-) -> list[np.ndarray]:
-    """RGB images (H × W × 3, uint8) of the scene at each logged ``qpos``."""
+) -> Iterator[np.ndarray]:
+    """RGB images (H × W × 3, uint8) of the scene at each logged ``qpos``, one at a time
+    (a 12 s video is 250 MB of images: they are streamed to the encoder, never all held)."""
     os.environ.setdefault("MUJOCO_GL", "egl")
     import mujoco
 
     data = mujoco.MjData(model)
-    images = []
     try:
         renderer = mujoco.Renderer(model, height=HEIGHT, width=WIDTH)
     except Exception as exc:  # no GL context of any kind on this machine
@@ -44,10 +46,9 @@ def render_frames(
             flags = renderer.scene.flags  # software GL: shadows and reflections cost 4x
             flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
             flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
-            images.append(renderer.render().copy())
+            yield renderer.render()
     finally:
         renderer.close()
-    return images
 
 
 def _ffmpeg() -> str | None:
@@ -61,30 +62,45 @@ def _ffmpeg() -> str | None:
         return None
 
 
-def write_video(images: Sequence[np.ndarray], folder: Path, fps: float) -> Path:
-    """Encode ``images`` as ``video.mp4`` (H.264) in ``folder``, or ``video.gif`` without
-    an encoder. Returns the path written."""
-    if not images:
+def write_video(model: object, frames: Sequence[FloatArray], folder: Path, fps: float) -> Path:
+    """Render ``frames`` (logged ``qpos``) and encode them as ``video.mp4`` (H.264) in
+    ``folder``, streaming each image into the encoder; ``video.gif`` without an encoder
+    (at most :data:`MAX_GIF_FRAMES` frames). Returns the path written."""
+    if not frames:
         raise TandemError("no frames to encode")
-    height, width = images[0].shape[:2]
     exe = _ffmpeg()
     if exe is not None:
         path = folder / "video.mp4"
         command = [
             exe, "-loglevel", "error", "-y", "-f", "rawvideo", "-pix_fmt", "rgb24",
-            "-s", f"{width}x{height}", "-r", f"{fps:g}", "-i", "-",
+            "-s", f"{WIDTH}x{HEIGHT}", "-r", f"{fps:g}", "-i", "-",
             "-c:v", "libx264", "-pix_fmt", "yuv420p", "-movflags", "+faststart", str(path),
         ]  # fmt: skip
-        done = subprocess.run(
-            command, input=b"".join(i.tobytes() for i in images), check=False, capture_output=True
-        )
-        if done.returncode == 0:
+        if _encode(command, render_frames(model, frames)):
             return path
+        path.unlink(missing_ok=True)
     from PIL import Image
 
+    step = max(1, -(-len(frames) // MAX_GIF_FRAMES))
+    pictures = [Image.fromarray(i) for i in render_frames(model, frames[::step])]
     path = folder / "video.gif"
-    pictures = [Image.fromarray(i) for i in images]
     pictures[0].save(
-        path, save_all=True, append_images=pictures[1:], duration=int(1000 / fps), loop=0
+        path, save_all=True, append_images=pictures[1:], duration=int(1000 * step / fps), loop=0
     )
     return path
+
+
+def _encode(command: list[str], images: Iterable[np.ndarray]) -> bool:
+    """Pipe the images into ffmpeg; whether it wrote the file."""
+    with subprocess.Popen(
+        command, stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE
+    ) as process:
+        assert process.stdin is not None
+        try:
+            for image in images:
+                process.stdin.write(image.tobytes())
+            process.stdin.close()
+        except BrokenPipeError:
+            pass
+        process.wait()
+        return process.returncode == 0

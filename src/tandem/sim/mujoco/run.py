@@ -228,10 +228,9 @@ def save_carry(run: CarryRun, directory: str | Path, *, video: bool = True) -> P
         (folder / "scene.xml").write_text(run.scene_xml, encoding="utf-8")
         save_carry_figures(run.columns, folder)
         if video and run.frames:
-            from tandem.video import render_frames, write_video
+            from tandem.video import write_video
 
-            images = render_frames(run.setup.scene.model, run.frames)
-            path = write_video(images, folder, 1.0 / run.frame_dt)
+            path = write_video(run.setup.scene.model, run.frames, folder, 1.0 / run.frame_dt)
             results.summary["video"] = run.summary["video"] = path.name
         results.write(folder)
 
