@@ -216,6 +216,8 @@ BAD = [
     ("base = [1.2, 0.0, 0.0]", "base = [0.0, 0.0, 0.0]", "arms[1].base"),
     ("kf = 0.5", "kf = -1.0", "follower.kf"),
     ('shape = "box"', 'shape = "triangle"', "object.size"),
+    ("duration = 12.0", "duration = 1.0e6", "duration"),  # logs that would not fit
+    ("duration = 12.0", "duration = 5000.0\nwall_budget = 10.0", "wall_budget"),
 ]
 
 
@@ -282,7 +284,7 @@ def test_a_blow_up_stops_with_one_line_and_keeps_the_log() -> None:
 
 
 def test_the_wall_clock_budget_stops_a_run() -> None:
-    text = SHORT.replace("video = false", "video = false\nwall_budget = 0.2")
+    text = SHORT.replace("video = false", "video = false\nwall_budget = 0.25")
     summary = run_carry(parse_scenario(text)).summary
     assert summary["incomplete"] and not summary["passed"]
     assert "wall-clock budget" in summary["stop_reason"]

@@ -212,6 +212,7 @@ def _summary(setup: CarrySetup, log: CarryLog, mass_estimate: float) -> dict[str
         "max_V_rise_in_hold": _finite(climb),
         "grasp_time": plan.close_time,
         "carry_start": plan.carry_time,
+        "hold_start": plan.path.end_time,
         "physics_substeps": setup.substeps,
     }
 

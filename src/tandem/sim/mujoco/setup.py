@@ -15,6 +15,7 @@ import numpy as np
 
 from tandem import _checks
 from tandem._checks import FloatArray
+from tandem._resources import fits_in_memory
 from tandem.control.carry import CarryController, CarryGains, CarryPlan
 from tandem.control.path import MinJerkPath, rotation_exp, waypoints_from
 from tandem.robots.kinematics import pose_inverse_kinematics
@@ -333,6 +334,32 @@ def _configurations(
     return start_q, grasp_q
 
 
+STEP_SECONDS_ESTIMATE = 60e-6
+"""[s] a conservative wall time per control step (physics, control, logging) for the
+up-front estimate; the beam carry takes about 80-100 µs per 1 ms step on two cores."""
+
+
+def _check_size(s: MujocoScenario, arms: list[ArmModel], substeps: int) -> None:
+    """Refuse a run whose logs would not fit in memory or that would far outrun its
+    wall-clock budget, before anything is built."""
+    rows = s.duration / s.control_dt + 1
+    dofs = sum(int(a.nv) for a in arms)
+    count = len(arms)
+    per_row = 8 * (3 * dofs + 16 * count + 20) + 8  # the log's arrays, and the phase
+    if s.video:
+        per_row += 8 * (dofs + 7 * count + 7) / max(1.0, 1.0 / (30.0 * s.control_dt))
+    problem = fits_in_memory(rows * per_row * 2.5)  # the CSV's text and copies on the way
+    if problem is not None:
+        raise bad_key("duration", f"{problem}; shorten the run or lengthen control_dt")
+    seconds = rows * STEP_SECONDS_ESTIMATE * max(1, substeps / 2)
+    if seconds > 2.0 * s.wall_budget:
+        raise bad_key(
+            "wall_budget",
+            f"the run would take about {seconds:.3g} s, more than twice its wall-clock budget "
+            f"of {s.wall_budget:g} s: raise wall_budget or shorten the run",
+        )
+
+
 def build_setup(s: MujocoScenario) -> CarrySetup:
     """The checked setup of a scenario, built once and kept on it."""
     cached = s._setup
@@ -343,6 +370,7 @@ def build_setup(s: MujocoScenario) -> CarrySetup:
     body = _object(s)
     gains = _gains(s)
     arms = [_arm(s, k) for k in range(len(s.arms))]
+    _check_size(s, arms, substeps)
     grasps = _grasps(s, arms, body)
     plan = _plan(s, grasps, body)
     start_q, grasp_q = _configurations(s, arms, plan)
