@@ -345,7 +345,7 @@ def _check_size(s: MujocoScenario, arms: list[ArmModel], substeps: int) -> None:
     rows = s.duration / s.control_dt + 1
     dofs = sum(int(a.nv) for a in arms)
     count = len(arms)
-    per_row = 8 * (3 * dofs + 16 * count + 20) + 8  # the log's arrays, and the phase
+    per_row = 8.0 * (3 * dofs + 16 * count + 20) + 8.0  # the log's arrays, and the phase
     if s.video:
         per_row += 8 * (dofs + 7 * count + 7) / max(1.0, 1.0 / (30.0 * s.control_dt))
     problem = fits_in_memory(rows * per_row * 2.5)  # the CSV's text and copies on the way
