@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from tandem.scenario.mujoco import MujocoScenario
-from tandem.scenario.paper import MODELS, Scenario
+from tandem.scenario.paper import MODELS, Scenario, TeamScenario
 from tandem.scenario.read import read_scenario, read_scenario_file
 
 __all__ = [
@@ -28,6 +28,7 @@ __all__ = [
     "MujocoScenario",
     "Scenario",
     "Setup",
+    "TeamScenario",
     "load_scenario",
     "parse_scenario",
 ]
@@ -41,7 +42,7 @@ _CHECKS = {
 }
 
 
-def load_scenario(path: str | Path) -> Scenario | MujocoScenario:
+def load_scenario(path: str | Path) -> Scenario | TeamScenario | MujocoScenario:
     """Read, parse and check a scenario file. Raises :class:`~tandem.errors.ScenarioError`."""
     text, folder = read_scenario_file(path)
     return parse_scenario(text, source=folder, filename=str(path))
@@ -49,7 +50,7 @@ def load_scenario(path: str | Path) -> Scenario | MujocoScenario:
 
 def parse_scenario(
     text: str, *, source: str | Path | None = None, filename: str = "<scenario>"
-) -> Scenario | MujocoScenario:
+) -> Scenario | TeamScenario | MujocoScenario:
     """Parse and check a scenario from TOML text. Raises :class:`~tandem.errors.ScenarioError`.
 
     Args:

@@ -42,18 +42,21 @@ e.g. ``leader.kp``. The format::
 
 For joint-space arms the positions are end-effector positions in the task rows of the
 world frame (x and z for ``planar2``; x, y and z otherwise).
+
+A file whose ``arms`` is a list of tables (``[[arms]]``) is an N-arm run with an object:
+:class:`TeamScenario`, whose docstring lists its keys.
 """
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Annotated, Literal
+from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 from tandem.scenario.base import ScenarioFile, Section, field
 
 if TYPE_CHECKING:
     from tandem.sim.paper_setup import Setup
 
-__all__ = ["MODELS", "Scenario"]
+__all__ = ["MODELS", "Scenario", "TeamScenario", "paper_schema"]
 
 MODELS = ("point", "planar2", "panda", "ur5")
 """The built-in arm models (or give a path to a URDF file)."""
@@ -183,6 +186,134 @@ class Scenario(ScenarioFile):
         The building is the paper engine's (:func:`tandem.sim.paper_setup.build_setup`);
         this is a shortcut to it.
         """
-        from tandem.sim.paper_setup import build_setup
+        from tandem.sim.paper_setup import Setup, build_setup
 
-        return build_setup(self)
+        setup = build_setup(self)
+        assert isinstance(setup, Setup)
+        return setup
+
+
+# --- N arms and an object (issue 8) ------------------------------------------------
+
+
+class ObjectSection(Section):
+    """``[object]``: the carried body of an N-arm run (a box)."""
+
+    mass: Annotated[Number, field("a number [kg]")]
+    inertia: Annotated[Vector | Matrix | None, field("3 numbers or a 3×3 matrix [kg m²]")] = None
+    size: Annotated[Vector, field("a list of 3 numbers [m]")]
+    position: Annotated[Vector | None, field(_VECTOR)] = None
+    velocity: Annotated[Vector | None, field(_VECTOR)] = None
+    gravity: Annotated[Vector, field("a list of 3 numbers [m/s²]")] = (0.0, 0.0, -9.81)  # type: ignore[assignment]
+
+
+class LoadModelSection(Section):
+    """``[load]``: what the team believes it carries, and how it shares it."""
+
+    mass: Annotated[Number | None, field("a number [kg]")] = None
+    desired_wrenches: Annotated[Matrix | None, field("one list of numbers per arm [N]")] = None
+
+
+class TeamArmSection(Section):
+    """One ``[[arms]]`` entry of an N-arm run."""
+
+    role: Annotated[Literal["leader", "follower"], field('"leader" or "follower"')]
+    model: Annotated[str, field('"point", "planar2", "panda", "ur5" or a URDF path')] = "point"
+    mass: Annotated[Number | Matrix | None, field(_GAIN)] = None
+    base: Annotated[Vector | None, field("a list of 3 numbers [m]")] = None
+    yaw: Annotated[Number, field("a number [rad]")] = 0.0
+    grasp: Annotated[Vector, field("a list of 3 numbers [m]")]
+    stiffness: Annotated[Number | Matrix, field(_GAIN)]
+    kp: Annotated[Number | Matrix | None, field(_GAIN)] = None
+    kv: Annotated[Number | Matrix | None, field(_GAIN)] = None
+    target: Annotated[Vector | None, field(_VECTOR)] = None
+    kf: Annotated[Number | None, field("a number > -1")] = None
+    damping: Annotated[Number | Matrix | None, field(_GAIN)] = None
+    initial: Annotated[Vector | None, field(_VECTOR)] = None
+    q: Annotated[Vector | None, field(_VECTOR)] = None
+    ee_frame: Annotated[str | None, field("a frame name")] = None
+    locked_joints: Annotated[list[str] | None, field("a list of joint names")] = None
+    null_damping: Annotated[Number, field(_NUMBER)] = 1.0
+
+
+class TeamScenario(ScenarioFile):
+    """An N-arm ``paper`` scenario: ``[[arms]]`` is a list, with an ``[object]``.
+
+    Every key, with its unit::
+
+        engine = "paper"
+        duration = 4.0            # [s]
+        control_dt = 0.001        # [s] the log's sample period (the loop is continuous)
+        dof = 3                   # point models: task dimensions 1..6
+        axes = ["x", "y", "z"]    # optional: the task axes, in the order x y z rx ry rz
+                                  # (default: the first dof of them; arms: x y z, or
+                                  # x z for planar2)
+        unproven = false          # accept a follower kf ≤ −1 (a study of the claim's limits)
+        [object]
+        mass = 2.0                # m [kg]
+        inertia = [0.01, 0.02, 0.02]  # principal moments [kg m²] (or a 3×3 matrix),
+                                  # used on rotational axes; default a uniform box
+        size = [0.6, 0.1, 0.1]    # the box's full extents [m]: every grasp lies in it
+        position = [0.5, 0, 0]    # y(0) [m (, rad)], task axes; default 0
+        velocity = [0, 0, 0]      # ẏ(0) [m/s (, rad/s)]; default 0
+        gravity = [0, 0, -9.81]   # [m/s²], world; the load w = m g on the task axes
+        [load]
+        mass = 2.0                # m̂ [kg], the load the team believes it carries
+                                  # (default: object.mass; another value is the
+                                  # wrong-payload study)
+        desired_wrenches = [[...], ...]  # optional [N (, N m)], one per arm: F_d,k by
+                                  # hand, constant (instead of θ* / the shares)
+        [[arms]]                  # N ≥ 2 entries, exactly one with role = "leader"
+        role = "leader"           # "leader" (eq 3) or "follower" (eq 4)
+        model = "point"           # "point", "planar2", "panda", "ur5" or a URDF path
+        mass = 2.0                # point only: D_k [kg], scalar or SPD matrix
+        base = [0, 0, 0]          # arms only: the base position [m]
+        yaw = 0.0                 # arms only: the base's turn about world z [rad]
+        grasp = [-0.3, 0, 0]      # the grasp point from the object's reference point
+                                  # (its centre of mass) [m], object frame
+        stiffness = 1000.0        # K_s,k [N/m (, N m/rad)], scalar or SPD matrix
+        kp = 100.0                # leader: [N/m]
+        kv = 20.0                 # leader: [N s/m]
+        target = [0.2, 0, 0]      # leader: x1d [m]
+        kf = 0.5                  # follower: eq 4's gain, > −1
+        damping = 0.0             # follower, optional: k_d [N s/m]
+        initial = [...]           # optional: x_k(0) [m]; default: at its grasp point
+        q = [...]                 # arms, optional: q_k(0) [rad]
+        ee_frame = "..."          # URDF only; locked_joints likewise
+        null_damping = 1.0        # [N m s/rad] for a redundant arm's self-motion
+        # [solver] and [certificate] as for two arms
+    """
+
+    engine: Annotated[Literal["paper"], field('"paper"')]
+    duration: Annotated[Number, field("a number [s]")]
+    control_dt: Annotated[Number, field("a number [s]")]
+    name: Annotated[str | None, field("a string")] = None
+    description: Annotated[str | None, field("a string")] = None
+    dof: Annotated[int | None, field("an integer")] = None
+    axes: Annotated[
+        list[Literal["x", "y", "z", "rx", "ry", "rz"]] | None,
+        field('a list of axes, e.g. ["x", "z"]'),
+    ] = None
+    unproven: Annotated[bool, field("true or false")] = False
+    object: ObjectSection
+    load: LoadModelSection = LoadModelSection()
+    arms: Annotated[list[TeamArmSection], field("a list of [[arms]] tables")]
+    solver: SolverSection = SolverSection()
+    certificate: CertificateSection = CertificateSection()
+
+    @property
+    def is_point(self) -> bool:
+        """Every arm is a point of eq 2."""
+        return all(arm.model == "point" for arm in self.arms)
+
+    def build(self) -> Any:
+        """The star setup (:func:`tandem.sim.star_setup.build_star`), built once."""
+        from tandem.sim.star_setup import build_star
+
+        return build_star(self)
+
+
+def paper_schema(data: dict[str, Any]) -> type[Scenario] | type[TeamScenario]:
+    """The schema of a ``paper`` file: :class:`TeamScenario` when ``arms`` is a list of
+    tables (``[[arms]]``), else the two-arm :class:`Scenario` of today."""
+    return TeamScenario if isinstance(data.get("arms"), list) else Scenario

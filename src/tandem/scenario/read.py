@@ -17,7 +17,7 @@ from pydantic import BaseModel, ValidationError
 
 from tandem.errors import ScenarioError
 from tandem.scenario.mujoco import MujocoScenario
-from tandem.scenario.paper import Scenario
+from tandem.scenario.paper import Scenario, TeamScenario, paper_schema
 
 __all__ = ["MAX_SCENARIO_BYTES", "read_scenario", "read_scenario_file"]
 
@@ -49,7 +49,7 @@ def read_scenario_file(path: str | Path) -> tuple[str, Path]:
 
 def read_scenario(
     text: str, *, source: str | Path | None = None, filename: str = "<scenario>"
-) -> Scenario | MujocoScenario:
+) -> Scenario | TeamScenario | MujocoScenario:
     """TOML text as validated scenario data (schema checks only; the engines check the rest)."""
     try:
         data = tomllib.loads(text)
@@ -57,7 +57,7 @@ def read_scenario(
         raise ScenarioError(f"{filename}: not valid TOML: {exc}") from None
     except RecursionError:
         raise ScenarioError(f"{filename}: nested too deeply to be a scenario") from None
-    root: type[BaseModel] = MujocoScenario if data.get("engine") == "mujoco" else Scenario
+    root: type[BaseModel] = MujocoScenario if data.get("engine") == "mujoco" else paper_schema(data)
     try:
         parsed = root.model_validate(data)
     except ValidationError as exc:
@@ -65,7 +65,7 @@ def read_scenario(
     except RecursionError:
         raise ScenarioError(f"{filename}: nested too deeply to be a scenario") from None
     parsed._source = None if source is None else str(source)  # type: ignore[attr-defined]
-    assert isinstance(parsed, (Scenario, MujocoScenario))
+    assert isinstance(parsed, (Scenario, TeamScenario, MujocoScenario))
     return parsed
 
 

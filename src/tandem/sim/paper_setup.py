@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -22,18 +22,27 @@ from tandem.control import Follower, Leader, Sensor, Team
 from tandem.control.gains import damping_matrix, follower_gain, gain_matrix
 from tandem.errors import ScenarioError
 from tandem.scenario.base import bad_key, keyed
-from tandem.scenario.paper import MODELS, Scenario
+from tandem.scenario.paper import MODELS, Scenario, TeamScenario
 from tandem.sim.timing import check_grid, whole_multiple
 from tandem.stability.certificate import certificate_tolerance
+
+if TYPE_CHECKING:
+    from tandem.sim.star_setup import StarSetup
 
 __all__ = ["MAX_SAMPLES", "Setup", "build_setup"]
 
 MAX_SAMPLES = 10_000_000
 
 
-def build_setup(scenario: Scenario) -> Setup:
+def build_setup(scenario: Scenario | TeamScenario) -> Setup | StarSetup:
     """Controllers, arms and initial states, checked; every problem is a
-    :class:`ScenarioError` naming its key. Built once per scenario, then reused."""
+    :class:`ScenarioError` naming its key. Built once per scenario, then reused. An N-arm
+    file (``[[arms]]``, :class:`TeamScenario`) is built by
+    :func:`tandem.sim.star_setup.build_star`."""
+    if isinstance(scenario, TeamScenario):
+        from tandem.sim.star_setup import build_star
+
+        return build_star(scenario)
     cached = scenario._setup
     if isinstance(cached, Setup):
         return cached

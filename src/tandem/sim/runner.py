@@ -18,6 +18,7 @@ from tandem.control import Team
 from tandem.errors import ScenarioError
 from tandem.results import Results
 from tandem.scenario import Scenario
+from tandem.scenario.paper import TeamScenario
 from tandem.sim import _energy
 from tandem.sim.log import Trajectory
 from tandem.sim.paper import Disturbance, Solver, simulate
@@ -27,8 +28,11 @@ from tandem.stability import certify, numeric_vdot
 __all__ = ["run_scenario", "run_setup", "trajectory_columns"]
 
 
-def run_scenario(scenario: Scenario, *, progress: Callable[[float], None] | None = None) -> Results:
+def run_scenario(
+    scenario: Scenario | TeamScenario, *, progress: Callable[[float], None] | None = None
+) -> Results:
     """Run a checked scenario and certify the run (``progress`` as in :func:`simulate`).
+    An N-arm file (:class:`TeamScenario`) runs through :func:`tandem.sim.star_runner.run_star`.
 
     Raises:
         ScenarioError: the scenario asks for an engine that is not available.
@@ -39,6 +43,11 @@ def run_scenario(scenario: Scenario, *, progress: Callable[[float], None] | None
             f'engine: the {scenario.engine!r} engine is not available yet; use engine = "paper"',
             key="engine",
         )
+    if isinstance(scenario, TeamScenario):
+        from tandem.sim.star_runner import run_star
+        from tandem.sim.star_setup import build_star
+
+        return run_star(build_star(scenario), progress=progress)
     return run_setup(scenario.build(), progress=progress)
 
 

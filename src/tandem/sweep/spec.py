@@ -39,7 +39,7 @@ import numpy as np
 from pydantic import BaseModel, ValidationError
 
 from tandem.errors import ScenarioError, TandemError
-from tandem.scenario import Scenario, parse_scenario
+from tandem.scenario import Scenario, TeamScenario, parse_scenario
 from tandem.scenario.mujoco import MujocoScenario
 
 __all__ = [
@@ -331,7 +331,7 @@ class SweepSpec:
             _set(data, key, value)
         return data
 
-    def parse(self, data: dict[str, Any]) -> Scenario | MujocoScenario:
+    def parse(self, data: dict[str, Any]) -> Scenario | TeamScenario | MujocoScenario:
         """One run's scenario, parsed and checked (a ScenarioError names the bad key).
 
         A ``point`` model (which reads no file, so its source folder does not matter) is

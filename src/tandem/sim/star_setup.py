@@ -1,0 +1,256 @@
+"""The N-arm ``paper`` setup: a :class:`~tandem.scenario.paper.TeamScenario` checked and built.
+
+Every consistency check of an N-arm file lives here, each problem a
+:class:`~tandem.errors.ScenarioError` naming its key (``arms[2].kf``, ``arms[1].grasp``,
+...); :func:`build_star` returns the team, the bodies, the object and their initial
+states, built once per scenario and kept on it. Desired wrenches given by hand that do not
+balance the load are allowed (the wrong-payload study) with an :class:`ImbalanceWarning`.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from tandem import _checks
+from tandem._checks import FloatArray
+from tandem.control import Follower, Leader
+from tandem.control.gains import damping_matrix, follower_gain, gain_matrix
+from tandem.control.object_team import AXES, ObjectTeam
+from tandem.scenario.base import bad_key, keyed
+from tandem.scenario.paper import MODELS, TeamScenario
+from tandem.sim.object import ObjectBody
+from tandem.sim.timing import check_grid
+from tandem.stability.certificate import certificate_tolerance
+
+__all__ = ["ImbalanceWarning", "StarSetup", "build_star"]
+
+
+class ImbalanceWarning(UserWarning):
+    """Hand-given desired wrenches that do not sum to the load (allowed: a limits study)."""
+
+
+@dataclass(frozen=True)
+class StarSetup:
+    """What an N-arm scenario becomes.
+
+    Attributes:
+        scenario: the scenario it came from. team: the controller.
+        bodies: one body per arm, leader first. states: their initial ``[q, q̇]``.
+        object: the object's model. object_state: ``[y(0), ẏ(0)]``.
+        axes: the task axes. imbalance: ``w − Σ_k G_k F_d,k`` at the start [N (, N m)].
+    """
+
+    scenario: TeamScenario
+    team: ObjectTeam
+    bodies: tuple[Any, ...]
+    states: tuple[FloatArray, ...]
+    object: ObjectBody
+    object_state: FloatArray
+    axes: tuple[str, ...]
+    imbalance: FloatArray
+
+
+def build_star(scenario: TeamScenario) -> StarSetup:
+    """The checked setup of an N-arm scenario (built once, then kept on the scenario)."""
+    if isinstance(scenario._setup, StarSetup):
+        return scenario._setup
+    setup = _build(scenario)
+    scenario._setup = setup
+    return setup
+
+
+def _vector(value: Any, size: int, key: str) -> FloatArray:
+    with keyed(key):
+        return _checks.vector(value, size, key)
+
+
+def _check_times(scenario: TeamScenario) -> None:
+    with keyed("duration"):
+        _checks.positive(scenario.duration, "duration")
+    with keyed("control_dt"):
+        check_grid(scenario.duration, scenario.control_dt)
+    for name in ("rtol", "atol"):
+        with keyed(f"solver.{name}"):
+            value = _checks.positive(getattr(scenario.solver, name), f"solver.{name}")
+        if value > 1e-3:
+            raise bad_key(f"solver.{name}", f"must be ≤ 1e-3, got {value}")
+    for name in ("rtol", "atol", "position_tol", "force_tol", "settle_fraction"):
+        with keyed(f"certificate.{name}"):
+            certificate_tolerance(name, getattr(scenario.certificate, name), prefix="certificate.")
+
+
+def _roles(scenario: TeamScenario) -> int:
+    """The leader's index; the checks of the team's shape."""
+    arms = scenario.arms
+    if len(arms) < 2:
+        raise bad_key(
+            "arms", f"needs one leader and at least one follower: got {len(arms)} [[arms]] entries"
+        )
+    leaders = [k for k, arm in enumerate(arms) if arm.role == "leader"]
+    if not leaders:
+        raise bad_key("arms[0].role", 'no arm has role = "leader": exactly one must lead')
+    if len(leaders) > 1:
+        raise bad_key(
+            f"arms[{leaders[1]}].role",
+            f"two leaders (arms[{leaders[0]}] and arms[{leaders[1]}]): exactly one must lead",
+        )
+    kinds = {arm.model == "point" for arm in arms}
+    if len(kinds) > 1:
+        first = arms[0].model == "point"
+        mixed = next(k for k, arm in enumerate(arms) if (arm.model == "point") != first)
+        raise bad_key(f"arms[{mixed}].model", "point models and joint-space arms do not mix")
+    for k, arm in enumerate(arms):
+        if arm.model not in MODELS and not arm.model.lower().endswith(".urdf"):
+            raise bad_key(
+                f"arms[{k}].model",
+                f"unknown model {arm.model!r}: use one of {', '.join(MODELS)} or a .urdf path",
+            )
+        unused = ("kf", "damping") if arm.role == "leader" else ("kp", "kv", "target")
+        for name in unused:
+            if getattr(arm, name) is not None:
+                raise bad_key(f"arms[{k}].{name}", f"does not apply to a {arm.role}")
+    return leaders[0]
+
+
+def _axes(scenario: TeamScenario) -> tuple[str, ...]:
+    point = scenario.is_point
+    if scenario.axes is not None:
+        axes = tuple(scenario.axes)
+        if not axes or len(set(axes)) != len(axes) or list(axes) != sorted(axes, key=AXES.index):
+            raise bad_key("axes", f"must name distinct axes in the order {' '.join(AXES)}")
+        if not point and any(a.startswith("r") for a in axes):
+            raise bad_key("axes", "joint-space arms take translational axes only (x, y, z)")
+        if scenario.dof is not None and scenario.dof != len(axes):
+            raise bad_key("dof", f"disagrees with axes ({len(axes)} axes)")
+        return axes
+    if point:
+        if scenario.dof is None:
+            raise bad_key("dof", "missing: point models need the task dimension, 1..6")
+        if not 1 <= scenario.dof <= 6:
+            raise bad_key("dof", f"must be between 1 and 6, got {scenario.dof}")
+        return AXES[: scenario.dof]
+    if all(arm.model == "planar2" for arm in scenario.arms):
+        return ("x", "z")
+    return ("x", "y", "z")
+
+
+def _object(
+    scenario: TeamScenario, axes: tuple[str, ...], order: list[int]
+) -> tuple[ObjectBody, FloatArray, FloatArray, FloatArray]:
+    """The object's model, its initial state, the grasp offsets (N, 3) and m̂ g (n,)."""
+    obj, n = scenario.object, len(axes)
+    with keyed("object.mass"):
+        mass = _checks.positive(obj.mass, "object.mass")
+    size = _vector(obj.size, 3, "object.size")
+    if (size <= 0).any():
+        raise bad_key("object.size", f"must be positive extents [m], got {obj.size}")
+    if obj.inertia is None:
+        a, b, c = size
+        inertia = np.diag([b * b + c * c, a * a + c * c, a * a + b * b]) * mass / 12.0
+    else:
+        with keyed("object.inertia"):
+            raw = np.asarray(obj.inertia, dtype=float)
+            inertia = _checks.spd(np.diag(raw) if raw.ndim == 1 else raw, 3, "object.inertia")
+    full = np.zeros((6, 6))
+    full[:3, :3] = mass * np.eye(3)
+    full[3:, 3:] = inertia
+    rows = [AXES.index(a) for a in axes]
+    gravity = _vector(obj.gravity, 3, "object.gravity")
+    arms = [scenario.arms[k] for k in order]
+    offsets = np.array([_vector(scenario.arms[k].grasp, 3, f"arms[{k}].grasp") for k in order])
+    for k, offset in zip(order, offsets, strict=True):
+        if (np.abs(offset) > 0.5 * size * (1.0 + 1e-9)).any():
+            raise bad_key(
+                f"arms[{k}].grasp",
+                f"{offset.tolist()} m lies outside the object (a box of {size.tolist()} m "
+                "about its centre of mass)",
+            )
+    believed = mass if scenario.load.mass is None else scenario.load.mass
+    with keyed("load.mass"):
+        _checks.positive(believed, "load.mass")
+    weight = np.concatenate([gravity, np.zeros(3)])[rows]
+    rest = np.zeros((len(arms), n))
+    for i, axis in enumerate(axes):
+        if not axis.startswith("r"):
+            rest[:, i] = offsets[:, AXES.index(axis)]
+    stiffness = []
+    for k, arm in zip(order, arms, strict=True):
+        with keyed(f"arms[{k}].stiffness"):
+            stiffness.append(gain_matrix(arm.stiffness, n, f"arms[{k}].stiffness"))
+    body = ObjectBody(full[np.ix_(rows, rows)], mass * weight, rest, np.array(stiffness))
+    y0 = np.zeros(n) if obj.position is None else _vector(obj.position, n, "object.position")
+    v0 = np.zeros(n) if obj.velocity is None else _vector(obj.velocity, n, "object.velocity")
+    return body, np.concatenate([y0, v0]), offsets, believed * weight
+
+
+def _controllers(scenario: TeamScenario, order: list[int], n: int) -> tuple[Leader, list[Follower]]:
+    index = order[0]
+    leader_entry = scenario.arms[index]
+    for name in ("kp", "kv", "target"):
+        if getattr(leader_entry, name) is None:
+            raise bad_key(f"arms[{index}].{name}", "missing: the leader needs kp, kv and target")
+    for name in ("kp", "kv"):
+        with keyed(f"arms[{index}].{name}"):
+            gain_matrix(getattr(leader_entry, name), n, f"arms[{index}].{name}")
+    target = _vector(leader_entry.target, n, f"arms[{index}].target")
+    assert leader_entry.kp is not None and leader_entry.kv is not None
+    leader = Leader(
+        leader_entry.kp, leader_entry.kv, target, null_damping=leader_entry.null_damping
+    )
+    followers = []
+    for k in order[1:]:
+        arm = scenario.arms[k]
+        if arm.kf is None:
+            raise bad_key(f"arms[{k}].kf", "missing: a follower needs its force gain kf (> −1)")
+        with keyed(f"arms[{k}].kf"):
+            follower_gain(arm.kf, n, f"arms[{k}].kf", unproven=scenario.unproven)
+        if arm.damping is not None:
+            with keyed(f"arms[{k}].damping"):
+                damping_matrix(arm.damping, n, f"arms[{k}].damping")
+        with keyed(f"arms[{k}].kf"):
+            followers.append(
+                Follower(arm.kf, np.zeros(n), arm.damping, null_damping=arm.null_damping,
+                         unproven=scenario.unproven)
+            )  # fmt: skip
+    return leader, followers
+
+
+def _build(scenario: TeamScenario) -> StarSetup:
+    _check_times(scenario)
+    lead = _roles(scenario)
+    axes = _axes(scenario)
+    n = len(axes)
+    # the leader first, then the followers in file order
+    order = [lead] + [k for k in range(len(scenario.arms)) if k != lead]
+    body, object_state, offsets, believed = _object(scenario, axes, order)
+    leader, followers = _controllers(scenario, order, n)
+    desired = scenario.load.desired_wrenches
+    if desired is not None:
+        rows = np.asarray(desired, dtype=float)
+        if rows.shape != (len(order), n):
+            raise bad_key(
+                "load.desired_wrenches",
+                f"must be {len(order)} lists of {n} numbers (one per arm, leader first)",
+            )
+    team = ObjectTeam(leader, followers, axes, offsets, believed, None if desired is None else rows)
+    from tandem.sim.star_bodies import arm_bodies
+
+    bodies, states = arm_bodies(scenario, order, axes, team, body, object_state)
+    imbalance = np.zeros(n)
+    if team.fixed is not None:
+        imbalance = team.imbalance(team.fixed, body.load)
+        size = float(np.abs(imbalance).max())
+        if size > 1e-9 * max(1.0, float(np.abs(body.load).max())):
+            warnings.warn(
+                f"load.desired_wrenches: they do not balance the load: w − Σ G_k F_d,k = "
+                f"{np.round(imbalance, 6).tolist()} (the load-balance work term will not vanish)",
+                ImbalanceWarning,
+                stacklevel=2,
+            )
+    return StarSetup(
+        scenario, team, tuple(bodies), tuple(states), body, object_state, axes, imbalance
+    )
