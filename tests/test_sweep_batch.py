@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
@@ -164,12 +164,18 @@ def test_not_batchable() -> None:
 
 @settings(max_examples=20, deadline=None)
 @given(st.integers(0, 2**32 - 1), st.floats(1e-3, 300.0))
-def test_expm_matches_scipy(seed: int, scale: float) -> None:
-    from scipy.linalg import expm
+@example(664, 220.0)
+def test_expm_matches_a_40_digit_reference(seed: int, scale: float) -> None:
+    """Against the exponential at 40 digits (mpmath). Not scipy's Padé ``expm``: at these
+    norms it is itself off by up to 1e-11 relative (seed 664, scale 220: 9.9e-12, where
+    this one is at 1.9e-13), and the test failed on scipy's error."""
+    import mpmath
 
     from tandem.sim.batch import _expm
 
     matrices = np.random.default_rng(seed).normal(size=(6, 5, 5)) * scale / 5
-    reference = np.stack([expm(m) for m in matrices])
+    with mpmath.workdps(40):
+        exact = [mpmath.expm(mpmath.matrix(m.tolist())).tolist() for m in matrices]
+    reference = np.array(exact, dtype=float)
     error = np.abs(_expm(matrices) - reference).max(axis=(1, 2))
     assert np.all(error <= 1e-11 * np.abs(reference).max(axis=(1, 2)) + 1e-300)
