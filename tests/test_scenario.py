@@ -296,3 +296,12 @@ def test_deep_nesting_is_one_line() -> None:
     text = "engine = " + "[" * 5000 + "]" * 5000
     with pytest.raises(ScenarioError, match=r"nested too deeply|not valid TOML"):
         parse_scenario(text)
+
+
+@pytest.mark.parametrize("target", ["[5.0, 5.0]", "[0.0, -3.0]"])
+def test_an_unreachable_target_is_refused(target: str) -> None:
+    text = DEMO.replace("target = [0.5, 0.35]", f"target = {target}")
+    assert text != DEMO
+    with pytest.raises(ScenarioError, match="out of the arm's reach") as info:
+        parse_scenario(text)
+    assert info.value.key == "leader.target"

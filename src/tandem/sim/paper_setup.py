@@ -20,7 +20,7 @@ from tandem import _checks
 from tandem._checks import FloatArray
 from tandem.control import Follower, Leader, Sensor, Team
 from tandem.control.gains import damping_matrix, follower_gain, gain_matrix
-from tandem.errors import ScenarioError
+from tandem.errors import ScenarioError, TandemError
 from tandem.scenario.base import bad_key, keyed
 from tandem.scenario.paper import MODELS, Scenario, TeamScenario
 from tandem.sim.timing import check_grid, whole_multiple
@@ -296,6 +296,18 @@ def _load_arm(scenario: Scenario, base: FloatArray) -> Any:
         )
 
 
+def _check_reachable(
+    body: Any, position: FloatArray, state: FloatArray, key: str, what: str
+) -> None:
+    """Refuse a set point the arm cannot reach (it would run, fail, and exit 1)."""
+    try:
+        body.initial_state(None, position=position, seeds=[state[: body.nv], *body.default_seeds()])
+    except (TandemError, ValueError):
+        raise bad_key(
+            key, f"{what}, {np.round(position, 4).tolist()} m, is out of the arm's reach"
+        ) from None
+
+
 def _build_arms(scenario: Scenario, dof: int) -> Setup:
     from tandem.sim.joint import JointArm, facing_base
 
@@ -334,5 +346,10 @@ def _build_arms(scenario: Scenario, dof: int) -> Setup:
             )
         states.append(state)
         seeds = [state[: body.nv]]  # the follower mirrors the leader: start from its angles
+    _check_reachable(leader, team.leader.target, states[0], "leader.target", "the leader's target")
+    _check_reachable(
+        follower, team.follower_target, states[1], "leader.target",
+        "the follower's rest point x1d + L + k_s⁻¹ F_d (eq 16)",
+    )  # fmt: skip
     axes = tuple("xyz"[r] for r in leader.rows)
     return _setup(scenario, team, leader, follower, states[0], states[1], dof, axes)
