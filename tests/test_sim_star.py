@@ -209,30 +209,60 @@ def test_unproven_kf_runs_as_a_limits_study():
 
 
 def test_two_arms_at_the_same_base_pose_are_refused():
-    text = """engine = "paper"
-duration = 0.05
+    text = ARMS.replace("base = [1.0, 0.0, 0.0]\nyaw = 3.141592653589793", "base = [0.0, 0.0, 0.0]")
+    with pytest.raises(ScenarioError, match="same base pose") as info:
+        parse_scenario(text)
+    assert info.value.key == "arms[1].base"
+
+
+ARMS = """engine = "paper"
+duration = 0.3
 control_dt = 0.01
 [object]
 mass = 1.0
 size = [0.6, 0.1, 0.1]
-position = [0.4, 0.0, 0.3]
+position = [0.5, 0.0, 0.4]
 [[arms]]
 role = "leader"
 model = "panda"
 base = [0.0, 0.0, 0.0]
 grasp = [-0.1, 0.0, 0.0]
 stiffness = 2000.0
-kp = 200.0
-kv = 40.0
-target = [0.3, 0.0, 0.3]
+kp = 300.0
+kv = 60.0
+target = [0.42, 0.0, 0.42]
 [[arms]]
 role = "follower"
 model = "ur5"
-base = [0.0, 0.0, 0.0]
+base = [1.0, 0.0, 0.0]
+yaw = 3.141592653589793
 grasp = [0.1, 0.0, 0.0]
 stiffness = 2000.0
 kf = 0.5
 """
-    with pytest.raises(ScenarioError, match="same base pose") as info:
-        parse_scenario(text)
-    assert info.value.key == "arms[1].base"
+
+
+def test_a_panda_and_a_ur5_carry_the_object_with_theta_star():
+    results = run(ARMS)
+    s = results.summary
+    assert s["load_balanced"] and s["V_nonincreasing"]
+    assert sum(s["theta_final"]) == pytest.approx(1.0)
+    # V against V0 + ∫ V̇ predicted (the share-rate term included)
+    assert np.abs(results["V"] - results["V_pred"]).max() <= 2e-3 * s["V0"]
+    joints = [results.vector(f"q{k}").shape[1] for k in (1, 2)]
+    assert joints[0] != joints[1]  # two different arms in one team
+
+
+def test_team_figures_draw_the_v_terms_and_the_shares(tmp_path):
+    from tandem.plots_team import team_figures
+
+    results = run(star_text(3, 3, duration=0.1))
+    figures = team_figures(results, headless=True)
+    assert set(figures) == {"v_terms", "shares"}
+    labels = [line.get_label() for line in figures["v_terms"].axes[0].get_lines()]
+    assert sum("follower" in label for label in labels) == 2
+    assert sum("sensor" in label for label in labels) == 3
+    assert any("object" in label for label in labels)
+    for name, fig in figures.items():
+        fig.savefig(tmp_path / f"{name}.png")
+    assert (tmp_path / "shares.png").stat().st_size > 0

@@ -9,6 +9,8 @@
 * :class:`Sensor` — ``F_c = k_s (x2 − x1 − L)``, tension positive.
 * :class:`Team` — the three together; maps two arm states to joint torques or, for the
   reduced model, to operational-space forces.
+* :class:`ObjectTeam` — N arms around one object, each on its own wrist sensor, the desired
+  wrenches from θ* or the N-arm shares at every step (``Team`` stays the paper's two arms).
 * :class:`ArmFeedback` — what a controller reads from one arm; :func:`task_torque` is the
   Jacobian-transpose map with null-space damping for redundant arms.
 * :mod:`tandem.control.gains` — the gain rules (eq 14's conditions on k_f), in one place.
@@ -26,6 +28,7 @@ from tandem.control.feedback import (
 from tandem.control.follower import Follower
 from tandem.control.gains import FOLLOWER_GAIN_RULE
 from tandem.control.leader import Leader
+from tandem.control.object_team import ObjectTeam
 from tandem.control.protocol import Controller
 from tandem.control.sensor import Sensor
 from tandem.control.team import Team
@@ -36,6 +39,7 @@ __all__ = [
     "Controller",
     "Follower",
     "Leader",
+    "ObjectTeam",
     "Sensor",
     "Team",
     "null_damping_torque",
