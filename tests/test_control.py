@@ -21,6 +21,7 @@ def test_public_api_is_pinned() -> None:
             "Controller",
             "Follower",
             "Leader",
+            "ObjectTeam",
             "Sensor",
             "Team",
             "null_damping_torque",
