@@ -16,6 +16,8 @@ of them restates a rule.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -82,9 +84,17 @@ def scalar_multiple(mat: FloatArray) -> float | None:
 
     This is the one test of "k_f is a scalar in disguise" in tandem.
     """
-    c = float(np.trace(mat)) / mat.shape[0]
-    scale = max(1.0, float(np.abs(mat).max()))
-    return c if np.allclose(mat, c * np.eye(mat.shape[0]), rtol=0.0, atol=1e-12 * scale) else None
+    size = mat.shape[0]
+    c = float(np.trace(mat)) / size
+    entries = [(value, i == j) for i, row in enumerate(mat.tolist()) for j, value in enumerate(row)]
+    if not all(math.isfinite(value) for value, _ in entries):  # NumPy's rules for inf, NaN
+        scale = max(1.0, float(np.abs(mat).max()))
+        return c if np.allclose(mat, c * np.eye(size), rtol=0.0, atol=1e-12 * scale) else None
+    # np.allclose(mat, c·I, rtol=0, atol=1e-12·max(1, |mat|)) on plain floats: a tenth of
+    # its cost for the small gains it sees (it runs several times per scenario built)
+    scale = max(1.0, max(abs(value) for value, _ in entries))
+    worst = max(abs(value - c) if diagonal else abs(value) for value, diagonal in entries)
+    return c if worst <= 1e-12 * scale else None
 
 
 def scalar_kf(value: float, name: str, *, unproven: bool | None) -> float:
