@@ -67,21 +67,32 @@ def lyapunov_values(team: Team, log: dict[str, FloatArray]) -> FloatArray:
     return np.asarray(terms.total)
 
 
-def predicted_vdots(team: Team, log: dict[str, FloatArray]) -> FloatArray:
+def predicted_vdots(
+    team: Team, log: dict[str, FloatArray], lyapunov: FloatArray | None = None
+) -> FloatArray:
     """V̇ of eq 20 plus the extra dissipation [W] per sample::
 
     V̇ = −ė1ᵀ k_v ė1 − k_null|N1 q̇1|² − ė2ᵀ(I + k_f)⁻¹ k_d ė2 − k_null|N2 q̇2|²/(1 + k_f)
 
-    (``self1``, ``self2`` in ``log`` are the self-motions ``N q̇``). NaN outside the proof.
+    ``self1``, ``self2`` in ``log`` are the self-motions ``N q̇``; a log without them (a
+    point arm, which has none) has no null-space terms. NaN outside the proof, that is
+    where V (:func:`lyapunov_values`) is NaN: the gains (and D2 for a matrix ``k_f``)
+    decide it, so the first sample of ``lyapunov`` (V along the same log, when the caller
+    has it) or of V evaluated there alone tells.
     """
-    if not proven(team) or not np.isfinite(lyapunov_values(team, log)[:1]).all():
+    first = (
+        lyapunov_values(team, {key: values[:1] for key, values in log.items()})
+        if lyapunov is None
+        else lyapunov[:1]
+    )
+    if not proven(team) or not np.isfinite(first).all():
         return np.full(log["t"].shape, np.nan)
     follower = team.follower
-    dissipation = [
-        damping_power(log["self1"], team.leader.null_damping),
-    ]
+    dissipation = []
+    if "self1" in log:
+        dissipation.append(damping_power(log["self1"], team.leader.null_damping))
     c = follower.kf_scalar
-    if c is not None:
+    if c is not None and "self2" in log:
         dissipation.append(
             damping_power(log["self2"], follower.null_damping, scale=1.0 / (1.0 + c))
         )

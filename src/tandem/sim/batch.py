@@ -213,15 +213,23 @@ def _propagate_delayed(
     return out, readings
 
 
+def _samples_kept(states: FloatArray) -> tuple[int, bool]:
+    """How many samples the recorder keeps, and whether the run diverged: it stops before
+    the first sample with an entry beyond the divergence limit (or not finite)."""
+    limit = Solver().divergence_limit
+    with np.errstate(invalid="ignore"):
+        if np.abs(states).max(initial=0.0) <= limit:  # one reduction for a bounded run
+            return states.shape[0], False
+        beyond = ~(np.abs(states).max(axis=1) <= limit)
+    return int(np.argmax(beyond)), True
+
+
 def _trajectory(
     setup: Setup, maps: _Affine, states: FloatArray, readings: FloatArray | None, times: FloatArray
 ) -> Trajectory:
-    """One run's :class:`Trajectory` from its sampled states, as the recorder logs it."""
-    limit = Solver().divergence_limit
-    with np.errstate(invalid="ignore"):
-        beyond = ~(np.abs(states).max(axis=1) <= limit)
-    diverged = bool(beyond.any())
-    end = int(np.argmax(beyond)) if diverged else states.shape[0]
+    """One run's :class:`Trajectory` from its sampled states, as the recorder logs it
+    (one run at a time: its arrays stay in the cache)."""
+    end, diverged = _samples_kept(states)
     y, t = states[:end], times[:end]
     dof = setup.team.dof
     x1, v1, x2, v2 = (y[:, i * dof : (i + 1) * dof] for i in range(4))
@@ -232,21 +240,21 @@ def _trajectory(
     tau = y @ gain_y.T + reading @ gain_r.T + k0
     mass1 = setup.leader.task_mass.constant
     mass2 = setup.follower.task_mass.constant
-    zeros = np.zeros_like(x1)
+    # no self-motions N q̇ in the log: a point arm has none (run_batch checks it)
     log = {
         "t": t, "x1": x1, "x2": x2, "v1": v1, "v2": v2, "q1": x1, "q2": x2, "qd1": v1,
         "qd2": v2, "tau1": tau[:, :dof], "tau2": tau[:, dof:], "fc": fc, "fc_measured": reading,
         "kinetic1": 0.5 * np.einsum("ti,ij,tj->t", v1, mass1, v1),
         "kinetic2": 0.5 * np.einsum("ti,ij,tj->t", v2, mass2, v2),
-        "self1": zeros, "self2": zeros,
         "mass1": np.broadcast_to(mass1, (t.shape[0], dof, dof)),
         "mass2": np.broadcast_to(mass2, (t.shape[0], dof, dof)),
     }  # fmt: skip
-    fields = {k: v for k, v in log.items() if k not in ("self1", "self2", "mass1", "mass2")}
+    fields = {k: v for k, v in log.items() if k not in ("mass1", "mass2")}
+    lyapunov = _energy.lyapunov_values(setup.team, log)
     return Trajectory(
         **fields,
-        lyapunov=_energy.lyapunov_values(setup.team, log),
-        vdot_predicted=_energy.predicted_vdots(setup.team, log),
+        lyapunov=lyapunov,
+        vdot_predicted=_energy.predicted_vdots(setup.team, log, lyapunov),
         diverged=diverged,
     )
 
