@@ -13,6 +13,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from tandem._native import AVAILABLE
+from tandem._so3 import cross3
 from tandem.control.path import (
     MinJerkPath,
     min_jerk,
@@ -23,7 +24,6 @@ from tandem.control.path import (
 from tandem.control.wrist import sensor_wrench
 from tandem.errors import InputError
 from tandem.load import split
-from tandem._so3 import cross3
 from tandem.load.pair import pair_basis, split_pair
 
 finite = st.floats(-10.0, 10.0, allow_nan=False)
@@ -140,3 +140,37 @@ def test_positioning_kernel_equals_the_numpy_path(setup: object, seed: int, t: f
     for k in range(2):
         assert fast.torques[k] == pytest.approx(slow.torques[k], rel=1e-10, abs=1e-9)
     assert fast.position_error == pytest.approx(slow.position_error, rel=1e-10, abs=1e-13)
+
+
+@pytest.fixture(scope="module")
+def plate() -> object:
+    from tandem.scenario import load_scenario
+    from tandem.sim.mujoco.setup import build_setup
+
+    root = __import__("pathlib").Path(__file__).resolve().parents[1]
+    return build_setup(load_scenario(root / "scenarios" / "three_arm_plate.toml"))
+
+
+@pytest.mark.skipif(not AVAILABLE, reason="the C kernels are not built")
+@settings(max_examples=30, deadline=None)
+@given(st.integers(0, 2**32 - 1))
+def test_team_kernels_equal_the_numpy_path(plate: object, seed: int) -> None:
+    """Three arms: the N-arm kernels (shares, laws, V) against the NumPy path."""
+    rng = np.random.default_rng(seed)
+    mass, com = 0.5 + 4.0 * rng.random(), 0.02 * rng.normal(size=3)
+    controllers = [plate.controller(), plate.controller()]  # type: ignore[attr-defined]
+    for controller in controllers:
+        controller.assume_load(mass, com)
+        controller._closed = True
+    controllers[1].use_kernels = False
+    grasp_q = plate.grasp_q  # type: ignore[attr-defined]
+    states = [(q + 0.05 * rng.normal(size=7), 0.3 * rng.normal(size=7)) for q in grasp_q]
+    readings = [5.0 * rng.normal(size=6) for _ in grasp_q]
+    t = 3.0 + 5.0 * rng.random()
+    fast, slow = (c.step(t, states, readings) for c in controllers)
+    for name in ("theta", "energy", "energy_even", "lyapunov", "position_error", "force_error"):
+        assert getattr(fast, name) == pytest.approx(getattr(slow, name), rel=1e-10, abs=1e-12)
+    for name in ("desired_wrenches", "load_wrench", "wrenches", "offsets", "shares"):
+        assert getattr(fast, name) == pytest.approx(getattr(slow, name), rel=1e-10, abs=1e-10)
+    for k in range(3):
+        assert fast.torques[k] == pytest.approx(slow.torques[k], rel=1e-10, abs=1e-9)

@@ -219,3 +219,22 @@ def test_huge_inputs_name_the_largest_argument_without_warnings():
         warnings.simplefilter("error")
         with pytest.raises(InputError, match=r"jacobians\[\d\] reaches"):
             optimal_shares(bs, [j * 1e300 for j in js], rng.normal(0, 20, 6))
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    st.lists(
+        st.tuples(st.one_of(st.just(0.0), st.floats(1e-6, 1e3)), st.floats(-1e3, 1e3)),
+        min_size=1,
+        max_size=12,
+    )
+)
+def test_the_few_arm_simplex_path_equals_the_numpy_one(pairs) -> None:
+    from tandem.load.shares import _simplex_numpy, _simplex_small
+
+    alpha = np.array([a for a, _ in pairs])
+    beta = np.array([0.0 if a == 0.0 else b for a, b in pairs])  # α = 0 arms have β = 0
+    small = np.array(_simplex_small(alpha.tolist(), beta.tolist()))
+    reference = _simplex_numpy(alpha, beta)
+    assert small == pytest.approx(reference, rel=1e-12, abs=1e-14)
+    assert small.sum() == pytest.approx(1.0, abs=1e-12)

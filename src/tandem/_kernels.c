@@ -51,7 +51,7 @@ static int get_buffer(PyObject *obj, Py_buffer *view, int writable, int ndim, Py
     return 1;
 }
 
-#define MAX_BUFFERS 24
+#define MAX_BUFFERS 64
 typedef struct {
     Py_buffer views[MAX_BUFFERS];
     int count;
@@ -88,6 +88,9 @@ static PyMethodDef methods[] = {
     {"carry_prepare", (PyCFunction)(void (*)(void))carry_prepare, METH_FASTCALL, "Wrenches, load and offsets of the carry."},
     {"carry_law", (PyCFunction)(void (*)(void))carry_law, METH_FASTCALL, "The carry's laws, split, energies and V."},
     {"pose_pd", (PyCFunction)(void (*)(void))pose_pd, METH_FASTCALL, "The positioning PD law of one arm."},
+    {"team_prepare", (PyCFunction)(void (*)(void))team_prepare, METH_FASTCALL, "Wrenches, load and offsets of an N-arm carry."},
+    {"team_terms", (PyCFunction)(void (*)(void))team_terms, METH_FASTCALL, "The share QP's curvatures and slopes."},
+    {"team_law", (PyCFunction)(void (*)(void))team_law, METH_FASTCALL, "The N-arm carry's laws, energies and V."},
     {NULL, NULL, 0, NULL},
 };
 

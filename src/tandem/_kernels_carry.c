@@ -302,3 +302,246 @@ static PyObject *pose_pd(PyObject *self, PyObject *const *args, Py_ssize_t nargs
     release_all(&b);
     Py_RETURN_TRUE;
 }
+
+/* --- N arms: one leader, N − 1 followers on the simplex shares ------------------------ */
+
+#define MAX_ARMS 8
+
+/* Take one buffer per item of a tuple of N arrays; returns 0 on a layout mismatch. */
+static int take_each(Buffers *b, PyObject *tuple, Py_ssize_t count, int writable, int ndim,
+                     Py_ssize_t d0, const Py_ssize_t *d1, double **out) {
+    if (!PyTuple_Check(tuple) || PyTuple_GET_SIZE(tuple) != count) return 0;
+    for (Py_ssize_t k = 0; k < count; k++) {
+        out[k] = take(b, PyTuple_GET_ITEM(tuple, k), writable, ndim, d0 < 0 ? d1[k] : d0,
+                      d1 == NULL ? -1 : d1[k]);
+        if (!out[k]) return 0;
+    }
+    return 1;
+}
+
+/* team_prepare(poses (N × (4,4)), readings (N × (6,)), com_leader (3), params (6),
+ *              out wrenches (N,6), out load (6), out offsets (N,3)) -> True or None.
+ * carry_prepare for N arms (the same sensor model, control.wrist.sensor_grasp). */
+static PyObject *team_prepare(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
+    if (nargs != 7) {
+        PyErr_SetString(PyExc_TypeError, "team_prepare takes 7 arguments");
+        return NULL;
+    }
+    Py_ssize_t count = PyTuple_Check(args[0]) ? PyTuple_GET_SIZE(args[0]) : 0;
+    if (count < 2 || count > MAX_ARMS) Py_RETURN_NONE;
+    Buffers b = {.count = 0};
+    double *pose[MAX_ARMS], *reading[MAX_ARMS];
+    static const Py_ssize_t fours[MAX_ARMS] = {4, 4, 4, 4, 4, 4, 4, 4};
+    int ok = take_each(&b, args[0], count, 0, 2, 4, fours, pose) &&
+             take_each(&b, args[1], count, 0, 1, 6, NULL, reading);
+    double *com = ok ? take(&b, args[2], 0, 1, 3, -1) : NULL;
+    double *prm = ok ? take(&b, args[3], 0, 1, 6, -1) : NULL;
+    double *wrenches = ok ? take(&b, args[4], 1, 2, count, 6) : NULL;
+    double *load = ok ? take(&b, args[5], 1, 1, 6, -1) : NULL;
+    double *offsets = ok ? take(&b, args[6], 1, 2, count, 3) : NULL;
+    if (!ok || !com || !prm || !wrenches || !load || !offsets) {
+        release_all(&b);
+        Py_RETURN_NONE;
+    }
+    double grip_r[9], first_r[9], grip_p[MAX_ARMS][3];
+    for (Py_ssize_t k = 0; k < count; k++) {
+        const double *t = pose[k], *rd = reading[k];
+        double rvec[3] = {-rd[3] * prm[5], -rd[4] * prm[5], -rd[5] * prm[5]}, rdef[9];
+        rotation_exp3(rvec, rdef);
+        for (int i = 0; i < 3; i++)
+            for (int j = 0; j < 3; j++)
+                grip_r[3 * i + j] = t[4 * i] * rdef[j] + t[4 * i + 1] * rdef[3 + j] +
+                                    t[4 * i + 2] * rdef[6 + j];
+        if (k == 0) memcpy(first_r, grip_r, sizeof grip_r);
+        for (int i = 0; i < 3; i++) {
+            double f = 0.0, n = 0.0;
+            for (int j = 0; j < 3; j++) {
+                f -= grip_r[3 * i + j] * rd[j];
+                n -= grip_r[3 * i + j] * rd[3 + j];
+            }
+            wrenches[6 * k + i] = f;
+            wrenches[6 * k + 3 + i] = n;
+            grip_p[k][i] = t[4 * i + 3] + f * prm[4];
+        }
+    }
+    double com_world[3];
+    for (int i = 0; i < 3; i++)
+        com_world[i] = first_r[3 * i] * com[0] + first_r[3 * i + 1] * com[1] +
+                       first_r[3 * i + 2] * com[2] + grip_p[0][i];
+    const double gravity[3] = {0.0, 0.0, -9.81};
+    for (int i = 0; i < 3; i++) {
+        load[i] = prm[0] * (gravity[i] - prm[1 + i]);
+        load[3 + i] = 0.0;
+    }
+    for (Py_ssize_t k = 0; k < count; k++)
+        for (int i = 0; i < 3; i++) offsets[3 * k + i] = grip_p[k][i] - com_world[i];
+    release_all(&b);
+    Py_RETURN_TRUE;
+}
+
+/* team_terms(jacobians (N × (6,n_k)), biases (N × (n_k,)), load (6), offsets (N,3),
+ *            out moved (N,6), out alpha (N), out beta (N)) -> True or None.
+ * moved_k = W_k⁻¹ F_o = [f; n − r_k × f], a_k = J_kᵀ moved_k, α_k = a_kᵀa_k, β_k = a_kᵀB_k:
+ * the curvatures and slopes of E(θ) = Σ_k |B_k − θ_k a_k|² (load.shares.simplex_shares). */
+static PyObject *team_terms(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
+    if (nargs != 7) {
+        PyErr_SetString(PyExc_TypeError, "team_terms takes 7 arguments");
+        return NULL;
+    }
+    Py_ssize_t count = PyTuple_Check(args[0]) ? PyTuple_GET_SIZE(args[0]) : 0;
+    if (count < 2 || count > MAX_ARMS) Py_RETURN_NONE;
+    Buffers b = {.count = 0};
+    double *jac[MAX_ARMS], *bias[MAX_ARMS];
+    Py_ssize_t sizes[MAX_ARMS];
+    int ok = take_each(&b, args[0], count, 0, 2, 6, NULL, jac);
+    if (ok)
+        for (Py_ssize_t k = 0; k < count; k++) {
+            sizes[k] = extent(&b, (int)k, 1);
+            if (sizes[k] > 64) ok = 0;
+        }
+    ok = ok && take_each(&b, args[1], count, 0, 1, -1, sizes, bias);
+    double *load = ok ? take(&b, args[2], 0, 1, 6, -1) : NULL;
+    double *off = ok ? take(&b, args[3], 0, 2, count, 3) : NULL;
+    double *moved = ok ? take(&b, args[4], 1, 2, count, 6) : NULL;
+    double *alpha = ok ? take(&b, args[5], 1, 1, count, -1) : NULL;
+    double *beta = ok ? take(&b, args[6], 1, 1, count, -1) : NULL;
+    if (!ok || !load || !off || !moved || !alpha || !beta) {
+        release_all(&b);
+        Py_RETURN_NONE;
+    }
+    for (Py_ssize_t k = 0; k < count; k++) {
+        double tmp[3], a[64], *m = moved + 6 * k;
+        cross3c(off + 3 * k, load, tmp);
+        for (int i = 0; i < 3; i++) m[i] = load[i], m[3 + i] = load[3 + i] - tmp[i];
+        jt_times(jac[k], (int)sizes[k], m, a);
+        double aa = 0.0, ab = 0.0;
+        for (Py_ssize_t i = 0; i < sizes[k]; i++) aa += a[i] * a[i], ab += a[i] * bias[k][i];
+        alpha[k] = aa;
+        beta[k] = ab;
+    }
+    release_all(&b);
+    Py_RETURN_TRUE;
+}
+
+/* team_law(shares (N), jacobians, biases, gravities, masses, qds (N-tuples), pose1 (4,4),
+ *          wrenches (N,6), moved (N,6), params (22), ref (15),
+ *          out torques (N-tuple), out desired (N,6), out scalars (5)) -> True or None.
+ * carry_law for N arms without an internal wrench: F_d,k = θ_k W_k⁻¹ F_o, the leader's
+ * eq 3 with its feed-forward, each follower's eq 4, E(θ) and E(1/N), V, and the largest
+ * follower force error; as control.carry.CarryController._carry_team. */
+static PyObject *team_law(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
+    if (nargs != 14) {
+        PyErr_SetString(PyExc_TypeError, "team_law takes 14 arguments");
+        return NULL;
+    }
+    Py_ssize_t count = PyTuple_Check(args[1]) ? PyTuple_GET_SIZE(args[1]) : 0;
+    if (count < 2 || count > MAX_ARMS) Py_RETURN_NONE;
+    Buffers b = {.count = 0};
+    double *jac[MAX_ARMS], *bias[MAX_ARMS], *grav[MAX_ARMS], *mass[MAX_ARMS], *qd[MAX_ARMS],
+        *tau[MAX_ARMS];
+    Py_ssize_t n[MAX_ARMS];
+    double *shares = take(&b, args[0], 0, 1, count, -1);
+    int ok = shares != NULL && take_each(&b, args[1], count, 0, 2, 6, NULL, jac);
+    if (ok)
+        for (Py_ssize_t k = 0; k < count; k++) {
+            n[k] = extent(&b, (int)(1 + k), 1);
+            if (n[k] > 64) ok = 0;
+        }
+    ok = ok && take_each(&b, args[2], count, 0, 1, -1, n, bias) &&
+         take_each(&b, args[3], count, 0, 1, -1, n, grav) &&
+         take_each(&b, args[4], count, 0, 2, -1, n, mass) &&
+         take_each(&b, args[5], count, 0, 1, -1, n, qd);
+    double *pose1 = ok ? take(&b, args[6], 0, 2, 4, 4) : NULL;
+    double *wr = ok ? take(&b, args[7], 0, 2, count, 6) : NULL;
+    double *moved = ok ? take(&b, args[8], 0, 2, count, 6) : NULL;
+    double *prm = ok ? take(&b, args[9], 0, 1, 22, -1) : NULL;
+    double *ref = ok ? take(&b, args[10], 0, 1, 15, -1) : NULL;
+    ok = ok && pose1 && wr && moved && prm && ref &&
+         take_each(&b, args[11], count, 1, 1, -1, n, tau);
+    double *desired = ok ? take(&b, args[12], 1, 2, count, 6) : NULL;
+    double *out = ok ? take(&b, args[13], 1, 1, 5, -1) : NULL;
+    if (!ok || !desired || !out) {
+        release_all(&b);
+        Py_RETURN_NONE;
+    }
+    const double *kp = prm, *kv = prm + 6, *ks_inv = prm + 12;
+    double kf = prm[18], ks_lin_inv = prm[19], kr_inv = prm[20], obj_mass = prm[21];
+    double energy = 0.0, energy_even = 0.0, even = 1.0 / (double)count;
+    for (Py_ssize_t k = 0; k < count; k++) {
+        double a[64];
+        for (int i = 0; i < 6; i++) desired[6 * k + i] = shares[k] * moved[6 * k + i];
+        jt_times(jac[k], (int)n[k], moved + 6 * k, a);
+        for (Py_ssize_t i = 0; i < n[k]; i++) {
+            double t = bias[k][i] - shares[k] * a[i], e = bias[k][i] - even * a[i];
+            energy += t * t, energy_even += e * e;
+        }
+    }
+    /* the leader: eq 3 on its grasp target less its sensor's deflection under F_d,1 */
+    double target[3], rvec[3], rdef[9], rt[9], rel[9], e1[6], twist[6], u[6];
+    for (int i = 0; i < 3; i++) {
+        target[i] = ref[i] - desired[i] * ks_lin_inv;
+        rvec[i] = -desired[3 + i] * kr_inv;
+    }
+    rotation_exp3(rvec, rdef);
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++)
+            rt[3 * i + j] = rdef[3 * i] * ref[6 + j] + rdef[3 * i + 1] * ref[9 + j] +
+                            rdef[3 * i + 2] * ref[12 + j];
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++)
+            rel[3 * i + j] = rt[3 * i] * pose1[4 * j] + rt[3 * i + 1] * pose1[4 * j + 1] +
+                             rt[3 * i + 2] * pose1[4 * j + 2];
+    for (int i = 0; i < 3; i++) e1[i] = target[i] - pose1[4 * i + 3];
+    rotation_log3(rel, e1 + 3);
+    for (int r = 0; r < 6; r++) {
+        double s = 0.0;
+        for (Py_ssize_t i = 0; i < n[0]; i++) s += jac[0][r * n[0] + i] * qd[0][i];
+        twist[r] = s;
+    }
+    for (int i = 0; i < 6; i++)
+        u[i] = kp[i] * e1[i] - kv[i] * (twist[i] - (i < 3 ? ref[3 + i] : 0.0)) - desired[i];
+    jt_times(jac[0], (int)n[0], u, tau[0]);
+    for (Py_ssize_t i = 0; i < n[0]; i++) tau[0][i] += grav[0][i];
+    /* the followers: eq 4 on their own sensors */
+    double worst = 0.0, springs = 0.0, kinetic_followers = 0.0;
+    for (Py_ssize_t k = 1; k < count; k++) {
+        double ferr = 0.0;
+        for (int i = 0; i < 6; i++) {
+            double e = wr[6 * k + i] - desired[6 * k + i];
+            u[i] = kf * e - desired[6 * k + i];
+            if (i < 3) ferr += e * e;
+        }
+        if (sqrt(ferr) > worst) worst = sqrt(ferr);
+        jt_times(jac[k], (int)n[k], u, tau[k]);
+        for (Py_ssize_t i = 0; i < n[k]; i++) tau[k][i] += grav[k][i];
+        for (Py_ssize_t i = 0; i < n[k]; i++) {
+            double s = 0.0;
+            for (Py_ssize_t j = 0; j < n[k]; j++) s += mass[k][i * n[k] + j] * qd[k][j];
+            kinetic_followers += qd[k][i] * s;
+        }
+    }
+    /* V of eq 14 with the object */
+    double k1 = 0.0, pot = 0.0, perr = 0.0;
+    for (Py_ssize_t i = 0; i < n[0]; i++) {
+        double s = 0.0;
+        for (Py_ssize_t j = 0; j < n[0]; j++) s += mass[0][i * n[0] + j] * qd[0][j];
+        k1 += qd[0][i] * s;
+    }
+    for (int i = 0; i < 6; i++) {
+        pot += kp[i] * e1[i] * e1[i];
+        if (i < 3) perr += e1[i] * e1[i];
+    }
+    for (Py_ssize_t k = 0; k < count; k++)
+        for (int i = 0; i < 6; i++) {
+            double e = wr[6 * k + i] - desired[6 * k + i];
+            springs += e * e * ks_inv[i];
+        }
+    double v2 = twist[0] * twist[0] + twist[1] * twist[1] + twist[2] * twist[2];
+    out[0] = energy;
+    out[1] = energy_even;
+    out[2] = 0.5 * (k1 + pot + kinetic_followers / (1.0 + kf) + springs + obj_mass * v2);
+    out[3] = sqrt(perr);
+    out[4] = worst;
+    release_all(&b);
+    Py_RETURN_TRUE;
+}

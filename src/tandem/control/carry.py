@@ -55,6 +55,9 @@ __all__ = ["CarryCommand", "CarryController", "CarryGains", "CarryPlan"]
 _prepare = kernel("carry_prepare")
 _law = kernel("carry_law")
 _pose_pd = kernel("pose_pd")
+_team_prepare = kernel("team_prepare")
+_team_terms = kernel("team_terms")
+_team_law = kernel("team_law")
 
 
 @dataclass(frozen=True)
@@ -186,7 +189,7 @@ class CarryController:
         start_rotation = plan.object_start[:3, :3]
         self._grasp_offset_world = start_rotation @ plan.grasp_offsets[0]
         self._grasp_rotation_world = start_rotation @ plan.grasp_rotations[0]
-        self.use_kernels = _law is not None and self.count == 2
+        self.use_kernels = _law is not None
         """Take the C kernels for the carry phase (False: the NumPy path, same results)."""
         self._prepare_params = np.zeros(6)  # [m̂, a_ref (3), 1/k_s, 1/k_r]
         self._prepare_params[4:] = (self._ks_lin_inv, self._kr_inv)
@@ -249,7 +252,10 @@ class CarryController:
         ]
         qds = [qd for _, qd in joint_states]
         if t >= plan.carry_time and self._id.done and self.use_kernels:
-            command = self._carry_kernel(t, dyns, qds, readings)
+            if self.count == 2:
+                command = self._carry_kernel(t, dyns, qds, readings)
+            else:
+                command = self._carry_team_kernel(t, dyns, qds, readings)
             if command is not None:
                 return command
         reading_window = plan.close_time + 0.5 * plan.identify_time <= t < plan.carry_time
@@ -307,11 +313,12 @@ class CarryController:
     ) -> tuple[FloatArray, tuple[FloatArray, ...] | None]:
         """The wrenches ``F_k`` (N, 6) and, when asked, the grasp poses (4×4) from the
         readings (:func:`~tandem.control.wrist.sensor_grasp`)."""
-        if not grasps and self.use_kernels and _prepare is not None and self.count == 2:
-            wrenches, load, offsets = np.empty((2, 6)), np.empty(6), np.empty((2, 3))
-            done = _prepare(
-                dyns[0].ee_pose, dyns[1].ee_pose, readings[0], readings[1],
-                self._id.com_leader, self._prepare_params, wrenches, load, offsets,
+        if not grasps and self.use_kernels and _team_prepare is not None:
+            count = self.count
+            wrenches, load, offsets = np.empty((count, 6)), np.empty(6), np.empty((count, 3))
+            done = _team_prepare(
+                tuple(d.ee_pose for d in dyns), tuple(readings), self._id.com_leader,
+                self._prepare_params, wrenches, load, offsets,
             )  # fmt: skip
             if done is not None:
                 return wrenches, None
@@ -378,6 +385,49 @@ class CarryController:
         return CarryCommand(
             [tau1, tau2], False, "carry", theta, desired, load, energy, energy_even, lyapunov,
             position_error, force_error, wrenches, offsets, np.array((theta, 1.0 - theta)),
+        )  # fmt: skip
+
+    def _carry_team_kernel(
+        self, t: float, dyns: list, qds: list, readings: Sequence[FloatArray]
+    ) -> CarryCommand | None:
+        """:meth:`_carry_team` through the C kernels (None: an input they do not take)."""
+        from tandem.load.shares import simplex_shares
+
+        assert _team_prepare is not None and _team_terms is not None and _team_law is not None
+        count = self.count
+        position, velocity, acceleration = self.plan.path.at(t)
+        wrenches, load, offsets = np.empty((count, 6)), np.empty(6), np.empty((count, 3))
+        params = self._prepare_params
+        params[1:4] = acceleration
+        poses = tuple(d.ee_pose for d in dyns)
+        if (
+            _team_prepare(
+                poses, tuple(readings), self._id.com_leader, params, wrenches, load, offsets
+            )
+            is None
+        ):
+            return None
+        jacobians, biases = tuple(d.jacobian for d in dyns), tuple(d.bias for d in dyns)
+        moved, alpha, beta = np.empty((count, 6)), np.empty(count), np.empty(count)
+        if _team_terms(jacobians, biases, load, offsets, moved, alpha, beta) is None:
+            return None
+        shares = simplex_shares(alpha, beta)  # the exact optimum on the simplex
+        reference = self._reference
+        reference[:3] = position + self._grasp_offset_world
+        reference[3:6] = velocity
+        torques = tuple(np.empty(n) for n in self._sizes)
+        desired, out = np.empty((count, 6)), np.empty(5)
+        done = _team_law(
+            shares, jacobians, biases, tuple(d.gravity for d in dyns),
+            tuple(d.mass for d in dyns), tuple(qds), poses[0], wrenches, moved,
+            self._law_params, reference, torques, desired, out,
+        )  # fmt: skip
+        if done is None:
+            return None
+        energy, energy_even, lyapunov, position_error, force_error = out.tolist()
+        return CarryCommand(
+            list(torques), False, "carry", float(shares[0]), desired, load, energy,
+            energy_even, lyapunov, position_error, force_error, wrenches, offsets, shares,
         )  # fmt: skip
 
     def _carry(

@@ -51,6 +51,12 @@ def simplex_shares(curvatures: ArrayLike, slopes: ArrayLike) -> FloatArray:
     """
     alpha = np.asarray(curvatures, dtype=np.float64)
     beta = np.asarray(slopes, dtype=np.float64)
+    if alpha.ndim == 1 and alpha.shape == beta.shape and alpha.size <= _SMALL:
+        return np.array(_simplex_small(alpha.tolist(), beta.tolist()))
+    return _simplex_numpy(alpha, beta)
+
+
+def _simplex_numpy(alpha: FloatArray, beta: FloatArray) -> FloatArray:
     pos = alpha > 0.0
     free = ~pos
     theta = np.zeros(alpha.shape)
@@ -76,6 +82,41 @@ def simplex_shares(curvatures: ArrayLike, slopes: ArrayLike) -> FloatArray:
     stiff = active[np.argmin(alpha[active])]
     theta[stiff] = 0.0
     theta[stiff] = max(0.0, 1.0 - theta.sum())
+    return theta
+
+
+_SMALL = 16  # arms: below this the loop in plain floats beats NumPy's per-call cost
+
+
+def _simplex_small(alpha: list[float], beta: list[float]) -> list[float]:
+    """:func:`simplex_shares` for a few arms in plain floats (the same steps, for the
+    1 kHz loop of an N-arm carry; the tests hold the two equal)."""
+    count = len(alpha)
+    pos = [k for k in range(count) if alpha[k] > 0.0]
+    free = [k for k in range(count) if not alpha[k] > 0.0]
+    theta = [0.0] * count
+    if free and sum(max(beta[k], 0.0) / alpha[k] for k in pos) <= 1.0:
+        for k in pos:
+            theta[k] = max(beta[k], 0.0) / alpha[k]
+        rest = (1.0 - sum(theta[k] for k in pos)) / len(free)
+        for k in free:
+            theta[k] = rest
+        return theta
+    order = sorted(pos, key=lambda k: -beta[k])  # stable, as argsort(kind="stable")
+    cum_inv = cum_t = 0.0
+    chosen, nu = 0, 0.0
+    for m, k in enumerate(order):
+        inv = 1.0 / alpha[k]
+        cum_inv += inv
+        cum_t += beta[k] * inv
+        if cum_t - beta[k] * cum_inv <= 1.0:  # g at this breakpoint (non-decreasing)
+            chosen, nu = m + 1, (cum_t - 1.0) / cum_inv
+    active = order[:chosen]
+    for k in active:
+        theta[k] = max((beta[k] - nu) / alpha[k], 0.0)
+    stiff = min(active, key=lambda k: alpha[k])
+    theta[stiff] = 0.0
+    theta[stiff] = max(0.0, 1.0 - sum(theta))
     return theta
 
 
