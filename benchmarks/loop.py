@@ -6,7 +6,9 @@
 * ``realtime_factor``: the beam carry (physics, control, monitoring and logging; no
   video), simulated seconds per wall-clock second (median of ``repeats`` runs);
 * ``optimal_theta_internal_us``: eq 37 with an internal wrench F_i and eq 29 offsets for
-  one 7-DOF pair, median µs per call.
+  one 7-DOF pair, median µs per call;
+* ``three_arm_step_us``: the same step for three Pandas carrying the triangular plate
+  (issue 8: the simplex shares instead of θ*), P50, P99, P99.9, max [µs].
 
 Run: ``python benchmarks/loop.py`` (``TANDEM_BENCH_REPEATS`` runs of the carry, default 3).
 """
@@ -28,6 +30,7 @@ from tandem.sim.mujoco.run import run_carry
 
 ROOT = Path(__file__).resolve().parents[1]
 GOALS = {
+    "three_arm_step_p50_us": 45.0,
     "controller_step_p50_us": 30.0,
     "controller_step_p999_us": 80.0,
     "optimal_theta_internal_us": 1.0,
@@ -55,6 +58,18 @@ def _theta_us(calls: int = 20000) -> float:
             optimal_theta(biases, jacobians, wrench, internal, offsets=offsets)
         medians.append((time.perf_counter_ns() - start) / (calls // 7) / 1e3)
     return statistics.median(medians)
+
+
+def _carry_steps(name: str) -> tuple[np.ndarray, dict[str, object]]:
+    scenario = load_scenario(ROOT / "scenarios" / f"{name}.toml")
+    run = run_carry(scenario.model_copy(update={"video": False}))
+    carry = np.array([p == "carry" for p in run.log.phase])
+    return run.log.controller_us[carry], run.summary
+
+
+def _percentiles(us: np.ndarray) -> dict[str, float]:
+    p50, p99, p999 = (float(np.percentile(us, p)) for p in (50, 99, 99.9))
+    return {"p50": p50, "p99": p99, "p999": p999, "max": float(us.max()), "steps": int(us.size)}
 
 
 def main() -> None:
@@ -87,6 +102,8 @@ def main() -> None:
         "realtime_factor": statistics.median(factors),
         "realtime_factor_runs": factors,
         "optimal_theta_internal_us": _theta_us(),
+        "three_arm_step_us": _percentiles(_carry_steps("three_arm_plate")[0]),
+        "load_average": os.getloadavg(),
         "goals": GOALS,
     }
     print(json.dumps(out, indent=2))
