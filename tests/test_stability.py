@@ -501,7 +501,8 @@ def test_public_api_is_pinned():
     assert stab.__all__ == sorted(stab.__all__)
     assert set(stab.__all__) == {
         "CERTIFICATE_BOUNDS", "Certificate", "LinearLoop", "LyapunovTerms", "Premises",
-        "ProofReport", "ProofStep", "certificate_tolerance", "certify", "damping_power",
+        "ProofReport", "ProofStep", "StarPremises", "StarReport", "certificate_tolerance",
+        "certify", "damping_power",
         "derive", "follower_damping_power", "follower_metric",
         "follower_target", "force_error", "kinetic_energy", "limits", "lyapunov",
         "lyapunov_terms", "margins", "null_space_damping_power", "numeric_vdot",
