@@ -59,8 +59,12 @@ def test_bad_paths_are_refused(points: list, durations: list) -> None:
         MinJerkPath.through(points, durations)
 
 
-@given(vec3.filter(lambda v: 1e-6 < np.linalg.norm(v) < np.pi - 1e-3))
-def test_rotation_log_inverts_exp(vector: np.ndarray) -> None:
+unit3 = vec3.filter(lambda v: np.linalg.norm(v) > 1e-3).map(lambda v: v / np.linalg.norm(v))
+
+
+@given(unit3, st.floats(1e-6, np.pi - 1e-3))
+def test_rotation_log_inverts_exp(axis: np.ndarray, angle: float) -> None:
+    vector = angle * axis
     assert rotation_log(rotation_exp(vector)) == pytest.approx(vector, abs=1e-9)
 
 

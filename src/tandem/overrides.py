@@ -139,7 +139,7 @@ def _scalar(value: Any) -> str:
             return "nan"
         return repr(value) if math.isfinite(value) else ("inf" if value > 0 else "-inf")
     if isinstance(value, str):
-        return json.dumps(value, ensure_ascii=False)  # a TOML basic string
+        return _basic_string(value)
     if isinstance(value, list):
         return "[" + ", ".join(_scalar(item) for item in value) + "]"
     if isinstance(value, dict):
@@ -147,8 +147,16 @@ def _scalar(value: Any) -> str:
     raise ScenarioError(f"no TOML form for {value!r:.60}")
 
 
+def _basic_string(text: str) -> str:
+    """A TOML basic string: quotes and backslashes escaped, and every control character
+    (U+0000–U+001F and U+007F, which TOML forbids raw) as ``\\uXXXX``."""
+    body = text.replace("\\", "\\\\").replace('"', '\\"')
+    body = re.sub(r"[\x00-\x1f\x7f]", lambda m: f"\\u{ord(m.group()):04x}", body)
+    return f'"{body}"'
+
+
 def _name(key: str) -> str:
-    return key if re.fullmatch(r"[A-Za-z0-9_-]+", key) else json.dumps(key)
+    return key if re.fullmatch(r"[A-Za-z0-9_-]+", key) else _basic_string(key)
 
 
 def _is_tables(value: Any) -> bool:
