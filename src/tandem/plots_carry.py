@@ -76,23 +76,45 @@ def plot_carry_forces(columns: Columns, ax: Axes | None = None) -> Axes:
     return _finish(ax, "force [N]", "wrist forces: the object on each end-effector, world z")
 
 
+def _arm_count(columns: Columns) -> int:
+    count = 0
+    while f"shares_{count}" in columns:
+        count += 1
+    return max(count, 2)
+
+
 def plot_carry_energy(columns: Columns, ax: Axes | None = None) -> Axes:
-    """Σ_k |τ_k|² of eqs 32–33 at θ* (eq 37) and at the even split θ = ½ [N² m²]."""
+    """Σ_k |τ_k|² of eqs 32–33 at the optimal shares (θ* of eq 37 for two arms, the
+    simplex optimum for N) and at the even split θ_k = 1/N [N² m²]."""
     ax = axes_or_new(ax)
     t = columns["t"]
-    ax.plot(t, columns["energy"], "-", lw=2.0, label="θ* of eq 37")
-    ax.plot(t, columns["energy_even"], "--", lw=1.4, label="even split, θ = ½")
+    count = _arm_count(columns)
+    optimal = "θ* of eq 37" if count == 2 else "the optimal shares θ_k (on the simplex)"
+    even = "even split, θ = ½" if count == 2 else f"even split, θ_k = 1/{count}"
+    ax.plot(t, columns["energy"], "-", lw=2.0, label=optimal)
+    ax.plot(t, columns["energy_even"], "--", lw=1.4, label=even)
     _mark_grasp(ax, columns)
     return _finish(ax, "Σ|τ|² [N² m²]", "joint-torque energy of the load split (eqs 32–33)")
 
 
 def plot_carry_theta(columns: Columns, ax: Axes | None = None) -> Axes:
-    """θ*, the leader's share of the load (eq 37), against the even split ½ [1]."""
+    """θ*, the leader's share of the load (eq 37), against the even split ½ [1]; for N
+    arms every share θ_k against 1/N."""
     ax = axes_or_new(ax)
-    ax.plot(columns["t"], columns["theta"], "-", lw=1.8, label="θ* (eq 37)")
-    ax.axhline(0.5, color="0.5", ls=":", lw=1.0, label="even split ½")
+    count = _arm_count(columns)
+    if count == 2:
+        ax.plot(columns["t"], columns["theta"], "-", lw=1.8, label="θ* (eq 37)")
+        title = "the leader's share of the load"
+    else:
+        styles = ("-", "--", ":", "-.")
+        for k in range(count):
+            role = "leader" if k == 0 else f"follower {k + 1}"
+            ax.plot(columns["t"], columns[f"shares_{k}"], styles[k % 4], lw=1.8,
+                    label=f"θ_{k + 1} ({role})")  # fmt: skip
+        title = "each arm's share of the load (the simplex optimum)"
+    ax.axhline(1.0 / count, color="0.5", ls=":", lw=1.0, label=f"even split 1/{count}")
     ax.set_ylim(-0.05, 1.05)
-    return _finish(ax, "θ [1]", "the leader's share of the load")
+    return _finish(ax, "θ [1]", title)
 
 
 def plot_carry_lyapunov(columns: Columns, ax: Axes | None = None) -> Axes:
