@@ -64,13 +64,13 @@ def _pair(rng: np.random.Generator, n1: int = 7, n2: int = 7):
 
 
 def _numpy_theta(*args, **kwargs):
-    """optimal_theta with the kernel switched off (the validating NumPy path)."""
-    saved = theta_module._theta_pair
-    theta_module._theta_pair = None
+    """optimal_theta with the kernels switched off (the validating NumPy path)."""
+    saved = theta_module._theta_pair, theta_module._theta_batch
+    theta_module._theta_pair = theta_module._theta_batch = None
     try:
         return optimal_theta(*args, **kwargs)
     finally:
-        theta_module._theta_pair = saved
+        theta_module._theta_pair, theta_module._theta_batch = saved
 
 
 def _reference_vertex(bs, js, f_o, f_i, offsets):
@@ -173,6 +173,124 @@ def test_theta_kernel_steps_aside_for_other_layouts_and_zero_loads() -> None:
     assert pair(bs, js, f_o, None, None, True) == optimal_theta(bs, js, f_o)
     # batched inputs are not one pair
     assert pair([np.stack([bs[0]] * 2), bs[1]], js, f_o, None, None, True) is None
+
+
+def _batch(rng: np.random.Generator, count: int, n1: int, n2: int, layout: str, internal: bool):
+    """A batch of pairs in one of the layouts the batched kernel reads: ``C`` (each input
+    ``(count, ...)``), ``F`` (Fortran order), ``strided`` (every other joint of wider
+    arrays), ``shared`` (arm 2's B, J and F_o without a batch dimension), ``grid``
+    (batch dims ``(2, count)``)."""
+    lead = (2, count) if layout == "grid" else (count,)
+    bs = [rng.normal(0, 5, (*lead, n)) for n in (n1, n2)]
+    js = [rng.normal(0, 0.5, (*lead, 6, n)) for n in (n1, n2)]
+    f_o = rng.normal(0, 20, (*lead, 6))
+    f_i = rng.normal(0, 4, (*lead, 6)) if internal else None
+    if layout == "F":
+        js = [np.asfortranarray(j) for j in js]
+    elif layout == "strided":
+        js = [np.repeat(j, 2, axis=-1)[..., ::2] for j in js]
+        bs = [np.repeat(b, 3, axis=-1)[..., ::3] for b in bs]
+    elif layout == "shared":
+        bs[1], js[1], f_o = bs[1][0], js[1][0], f_o[0]
+    return bs, js, f_o, f_i
+
+
+def _instance(bs, js, f_o, f_i, index):
+    """Instance ``index`` of a batch made by :func:`_batch` (shared inputs as they are)."""
+
+    def at(arr, tail):
+        return arr if arr.ndim == tail else arr.reshape(-1, *arr.shape[arr.ndim - tail :])[index]
+
+    return (
+        [at(b, 1) for b in bs],
+        [at(j, 2) for j in js],
+        at(f_o, 1),
+        None if f_i is None else at(f_i, 1),
+    )
+
+
+@needs_kernels
+@settings(max_examples=60, deadline=None)
+@given(
+    st.integers(0, 2**31 - 1),
+    st.integers(1, 6),
+    st.integers(1, 9),
+    st.integers(1, 9),
+    st.booleans(),
+    st.booleans(),
+    st.booleans(),
+    st.sampled_from(["C", "F", "strided", "shared", "grid"]),
+)
+def test_theta_batch_kernel_matches_numpy_and_a_reference(
+    seed: int,
+    count: int,
+    n1: int,
+    n2: int,
+    internal: bool,
+    offsets: bool,
+    clamp: bool,
+    layout: str,
+) -> None:
+    rng = np.random.default_rng(seed)
+    bs, js, f_o, f_i = _batch(rng, count, n1, n2, layout, internal)
+    off = rng.normal(0, 0.4, (2, 3)) if offsets else None
+    fast = optimal_theta(bs, js, f_o, f_i, clamp=clamp, offsets=off)
+    answered = theta_module._kernel_batch(bs, js, f_o, f_i, off, clamp)
+    assert answered is not None  # the kernel computed it
+    np.testing.assert_array_equal(answered, fast)
+    slow = _numpy_theta(bs, js, f_o, f_i, clamp=clamp, offsets=off)
+    assert fast.shape == slow.shape == ((2, count) if layout == "grid" else (count,))
+    np.testing.assert_allclose(fast, slow, rtol=1e-10, atol=1e-12)
+    # independent reference: the vertex of the reference quadratic, instance by instance
+    for index in range(fast.size):
+        one = _instance(bs, js, f_o, f_i, index)
+        vertex = _reference_vertex(*one, off)
+        want = min(max(vertex, 0.0), 1.0) if clamp else vertex
+        assert fast.flat[index] == pytest.approx(want, rel=1e-8, abs=1e-9)
+
+
+@needs_kernels
+@pytest.mark.parametrize("where", ["b0", "j1", "wrench", "internal"])
+@pytest.mark.parametrize("bad", [np.nan, np.inf])
+def test_theta_batch_kernel_counts_non_finite_instances_and_steps_aside(
+    where: str, bad: float
+) -> None:
+    from tandem.errors import NonFiniteError
+
+    bs, js, f_o, f_i = _batch(np.random.default_rng(9), 5, 7, 7, "C", True)
+    target = {"b0": bs[0], "j1": js[1], "wrench": f_o, "internal": f_i}[where]
+    target[3].flat[2] = bad  # instance 3 only
+    out = np.empty(5)
+    assert theta_module._theta_batch(bs, js, f_o, f_i, None, True, out) == 1
+    assert np.isnan(out[3]) and np.isfinite(np.delete(out, 3)).all()
+    name = {"j1": r"jacobians\[1\]", "b0": r"biases\[0\]"}.get(where, where)
+    with pytest.raises(NonFiniteError, match=name):
+        optimal_theta(bs, js, f_o, f_i)
+
+
+@needs_kernels
+def test_theta_batch_kernel_steps_aside_for_other_layouts_and_zero_loads() -> None:
+    bs, js, f_o, f_i = _batch(np.random.default_rng(10), 4, 7, 6, "C", True)
+    batch = theta_module._theta_batch
+    out = np.empty(4)
+    loads = f_o.copy()
+    loads[2] = 0.0
+    assert batch(bs, js, loads, f_i, None, True, out) == 1  # a zero load: 0.5 from NumPy
+    assert optimal_theta(bs, js, loads, f_i)[2] == 0.5
+    assert batch(bs, js, f_o, f_i, None, True, out) == 0
+    assert batch(np.array([bs[0], bs[0]]), js, f_o, None, None, True, out) is None
+    assert batch(bs, js, f_o.astype(np.float32), f_i, None, True, out) is None
+    assert batch(bs, js, f_o[:3], f_i, None, True, out) is None  # batch extents differ
+    assert batch(bs, js, f_o, f_i[:, :5], None, True, out) is None
+    assert batch(bs, [js[0], js[1][:, :5]], f_o, None, None, True, out) is None
+    assert batch(bs, js, f_o, None, np.zeros((3, 3)), True, out) is None
+    assert batch(bs, js, f_o, None, np.full((2, 3), np.nan), True, out) is None
+    assert batch(bs, js, f_o, None, None, "no", out) is None  # clamp must be a bool
+    assert batch(bs, js, f_o, None, None, True, np.empty(3)) is None  # out's extent
+    assert batch([b[0] for b in bs], [j[0] for j in js], f_o[0], None, None, True, out) is None
+    # inputs the kernel does not take go the validating way with the same answer
+    listed = optimal_theta([b.tolist() for b in bs], js, f_o, f_i)
+    np.testing.assert_allclose(listed, optimal_theta(bs, js, f_o, f_i), rtol=1e-12)
 
 
 @needs_kernels

@@ -82,6 +82,7 @@ static Py_ssize_t extent(Buffers *b, int i, int axis) { return b->views[i].shape
 static PyMethodDef methods[] = {
     {"bias_terms", bias_terms, METH_VARARGS, "C q̇ + G and J̇ q̇."},
     {"theta_pair", (PyCFunction)(void (*)(void))theta_pair, METH_FASTCALL, "The unclamped θ* of eq 37 for one pair."},
+    {"theta_batch", (PyCFunction)(void (*)(void))theta_batch, METH_FASTCALL, "θ* of eq 37 over a batch, in one pass."},
     {"opspace_core", opspace_core, METH_VARARGS, "The dense part of the operational space."},
     {"distribute2", distribute2, METH_VARARGS, "The two-arm distribution QP's matrices."},
     {"distribute2_finish", distribute2_finish, METH_VARARGS, "Torques and wrenches of y."},

@@ -17,7 +17,6 @@ from tandem._checks import (
     FloatArray,
     as_array,
     batched,
-    batched_shape,
     check_finite,
     spd,
     spd_stack,
@@ -80,7 +79,7 @@ class ArmArrays(NamedTuple):
     """Validated per-arm arrays: ``B_k`` ``(..., n_k)`` and ``J_k`` ``(..., 6, n_k)``.
 
     Built by :func:`arm_arrays` only, so a function that takes one knows that the shapes
-    match (and, unless built with ``finite=False``, that every entry is finite).
+    match and that every entry is finite.
     """
 
     biases: list[FloatArray]
@@ -113,21 +112,18 @@ def arm_arrays(
     *,
     arms: int | None = None,
     batch: bool = True,
-    finite: bool = True,
 ) -> ArmArrays:
     """Validated ``B_k`` ``(..., n_k)`` and ``J_k`` ``(..., 6, n_k)``, one per arm.
 
-    With ``batch=False`` there may be no leading dimensions. With ``finite=False`` only
-    the shapes are checked (the caller tests what it computes).
+    With ``batch=False`` there may be no leading dimensions.
     """
-    check = batched if finite else batched_shape
     b_items = per_arm(biases, "biases", arms)
     j_items = per_arm(jacobians, "jacobians", len(b_items))
     bs: list[FloatArray] = []
     js: list[FloatArray] = []
     for k, (b_value, j_value) in enumerate(zip(b_items, j_items, strict=True)):
-        b = check(b_value, (None,), f"biases[{k}]")
-        j = check(j_value, (6, b.shape[-1]), f"jacobians[{k}]")
+        b = batched(b_value, (None,), f"biases[{k}]")
+        j = batched(j_value, (6, b.shape[-1]), f"jacobians[{k}]")
         if not batch and (b.ndim != 1 or j.ndim != 2):
             raise ShapeError(
                 f"biases[{k}] and jacobians[{k}] must have shapes (n,) and (6, n) (no batch "

@@ -29,13 +29,12 @@ Eq 39. θ* = ½ exactly when ``a_1ᵀQ_1 τ_1(½) = a_2ᵀQ_2 τ_2(½)`` (see
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from tandem._checks import FloatArray, batched, batched_shape
+from tandem._checks import FloatArray, batched
 from tandem._native import kernel
 from tandem.errors import InputError, SingularityError
 from tandem.load._inputs import (
@@ -62,6 +61,7 @@ _SHAPE6 = (6,)
 _F64 = np.dtype(np.float64)
 _INF = math.inf
 _theta_pair = kernel("theta_pair")
+_theta_batch = kernel("theta_batch")
 
 
 @dataclass(frozen=True)
@@ -84,14 +84,11 @@ def _validate(
     internal: ArrayLike | None,
     weights: WeightsArg,
     offsets: ArrayLike | None,
-    *,
-    finite: bool = True,
 ) -> _Arrays:
-    """The inputs, validated; with ``finite=False`` only their shapes (see :func:`_solve`)."""
-    bs, js = arm_arrays(biases, jacobians, arms=2, finite=finite)
-    check = batched if finite else batched_shape
-    f_o = check(wrench, (6,), "wrench")
-    f_i = None if internal is None else check(internal, (6,), "internal")
+    """The inputs, validated (shapes, finiteness, weights, offsets)."""
+    bs, js = arm_arrays(biases, jacobians, arms=2)
+    f_o = batched(wrench, (6,), "wrench")
+    f_i = None if internal is None else batched(internal, (6,), "internal")
     ws = arm_weights(weights, [b.shape[-1] for b in bs])
     geo = geometry(offsets, 2)
     shapes = [b.shape[:-1] for b in bs] + [j.shape[:-2] for j in js] + [f_o.shape[:-1]]
@@ -184,21 +181,14 @@ def _load_annihilated(x: _Arrays, mask: NDArray[np.bool_]) -> NDArray[np.bool_]:
     return out
 
 
-def _solve(x: _Arrays, recheck: Callable[[], object] | None = None) -> FloatArray:
-    """The unclamped θ* of eq 37 over the batch (0.5 where the load is zero).
-
-    ``recheck`` validates the inputs' finiteness when ``x`` was built without it: every
-    NaN or inf of an input reaches ``den`` or ``Σ cᵀQc`` (a NaN times zero is NaN), so
-    the inputs need only be checked when those are not finite.
-    """
+def _solve(x: _Arrays) -> FloatArray:
+    """The unclamped θ* of eq 37 over the (validated) batch (0.5 where the load is zero)."""
     with np.errstate(all="ignore"):  # non-finite values are reported below
         num, den, cc = _chunked_terms(x)
         regular = den > _RHO2 * cc
         theta = np.where(regular, num / np.where(regular, den, 1.0), 0.5)
     if not regular.all():
         if not (np.isfinite(den) & np.isfinite(cc)).all():
-            if recheck is not None:
-                recheck()
             raise InputError("the inputs are too large: the terms of eq 37 overflow")
         singular = _load_annihilated(x, ~regular)
         if singular.any():
@@ -212,8 +202,6 @@ def _solve(x: _Arrays, recheck: Callable[[], object] | None = None) -> FloatArra
                 f"(J_kᵀ W_k⁻¹ F_o ≈ 0 for both arms){where}, so no share changes any torque"
             )
     if not np.isfinite(theta).all():
-        if recheck is not None:
-            recheck()
         raise InputError("the inputs are too large: θ of eq 37 overflows")
     return theta
 
@@ -270,10 +258,58 @@ def optimal_theta(
         single = _theta_pair(biases, jacobians, wrench, internal, offsets, clamp)
         if single is not None:
             return single
+    if weights is None:
+        batch = _kernel_batch(biases, jacobians, wrench, internal, offsets, clamp)
+        if batch is not None:
+            return batch
     clamp = _flag(clamp, "clamp")
-    x = _validate(biases, jacobians, wrench, internal, weights, offsets, finite=False)
-    theta = _solve(x, lambda: _validate(biases, jacobians, wrench, internal, weights, offsets))
-    return _result(theta, clamp)
+    x = _validate(biases, jacobians, wrench, internal, weights, offsets)
+    return _result(_solve(x), clamp)
+
+
+_TAILS = (1, 1, 2, 2, 1, 1)  # trailing dims of B_1, B_2, J_1, J_2, F_o, F_i
+
+
+def _kernel_batch(
+    biases: PerArm,
+    jacobians: PerArm,
+    wrench: ArrayLike,
+    internal: ArrayLike | None,
+    offsets: ArrayLike | None,
+    clamp: object,
+) -> FloatArray | None:
+    """Eq 37 over a batch through the streaming kernel (Q = I), or None for the
+    validating NumPy path.
+
+    The kernel reads each instance once, checking its finiteness as it reads it, and
+    answers when every input is a float64 array with the whole batch shape or none (a
+    value shared by the batch) and every instance has a finite, non-zero load; anything
+    else (other layouts or types, a NaN, a zero load, a bad shape) is the NumPy path's
+    to compute or to name.
+    """
+    if _theta_batch is None or not isinstance(biases, (list, tuple)):
+        return None
+    if not isinstance(jacobians, (list, tuple)) or len(biases) != 2 or len(jacobians) != 2:
+        return None
+    given = [*biases, *jacobians, wrench] + ([] if internal is None else [internal])
+    arrays = [a for a in given if type(a) is np.ndarray]
+    tails = _TAILS[: len(arrays)]
+    if len(arrays) != len(given) or any(a.ndim < t for a, t in zip(arrays, tails, strict=True)):
+        return None
+    shapes = [a.shape[: a.ndim - t] for a, t in zip(arrays, tails, strict=True)]
+    batch = max(shapes, key=len)
+    if not batch or any(s and s != batch for s in shapes):
+        return None
+    flat = [
+        a.reshape(-1, *a.shape[len(batch) :]) if s else a
+        for a, s in zip(arrays, shapes, strict=True)
+    ]
+    out = np.empty(math.prod(batch))
+    pending = _theta_batch(
+        flat[:2], flat[2:4], flat[4], flat[5] if internal is not None else None, offsets,
+        clamp, out,
+    )  # fmt: skip
+    return out.reshape(batch) if pending == 0 else None
 
 
 @dataclass(frozen=True)
