@@ -12,8 +12,10 @@
  *   bias_terms       -> tandem.robots.model    (eq 1)
  *   opspace_core     -> tandem.robots.opspace  (eq 2, dynamically consistent form)
  *   distribute2      -> tandem.load.distribute (the QP of eqs 28, 32, 33)
- *   carry_prepare,
- *   carry_law        -> tandem.control.carry   (eqs 3, 4, 14, 31–33 in 6-D)
+ *   team_prepare,
+ *   team_terms,
+ *   team_law,
+ *   pose_pd          -> tandem.control.carry   (eqs 3, 4, 14, 31–33 in 6-D)
  */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
@@ -86,8 +88,6 @@ static PyMethodDef methods[] = {
     {"opspace_core", opspace_core, METH_VARARGS, "The dense part of the operational space."},
     {"distribute2", distribute2, METH_VARARGS, "The two-arm distribution QP's matrices."},
     {"distribute2_finish", distribute2_finish, METH_VARARGS, "Torques and wrenches of y."},
-    {"carry_prepare", (PyCFunction)(void (*)(void))carry_prepare, METH_FASTCALL, "Wrenches, load and offsets of the carry."},
-    {"carry_law", (PyCFunction)(void (*)(void))carry_law, METH_FASTCALL, "The carry's laws, split, energies and V."},
     {"pose_pd", (PyCFunction)(void (*)(void))pose_pd, METH_FASTCALL, "The positioning PD law of one arm."},
     {"team_prepare", (PyCFunction)(void (*)(void))team_prepare, METH_FASTCALL, "Wrenches, load and offsets of an N-arm carry."},
     {"team_terms", (PyCFunction)(void (*)(void))team_terms, METH_FASTCALL, "The share QP's curvatures and slopes."},

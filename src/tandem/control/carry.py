@@ -31,16 +31,14 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
 
 import numpy as np
 
 from tandem._checks import FloatArray
 from tandem._native import kernel
-from tandem.control.gains import follower_gain
+from tandem.control.carry_plan import CarryCommand, CarryGains, CarryPlan
 from tandem.control.identification import GRAVITY_WORLD, LoadHold
 from tandem.control.path import (
-    MinJerkPath,
     interpolate_pose,
     min_jerk,
     rotation_exp,
@@ -52,97 +50,10 @@ from tandem.load.pair import pair_basis, pair_energy
 
 __all__ = ["CarryCommand", "CarryController", "CarryGains", "CarryPlan"]
 
-_prepare = kernel("carry_prepare")
-_law = kernel("carry_law")
 _pose_pd = kernel("pose_pd")
 _team_prepare = kernel("team_prepare")
 _team_terms = kernel("team_terms")
 _team_law = kernel("team_law")
-
-
-@dataclass(frozen=True)
-class CarryGains:
-    """Gains of the two laws (the same PD serves both arms while they are positioned).
-
-    Attributes:
-        kp, kp_rot: ``K_p`` [N/m], [N m/rad].
-        kv, kv_rot: ``K_v`` [N s/m], [N m s/rad].
-        kf: the follower's force gain ``k_f`` > −1 (eq 4).
-        stiffness, torsional_stiffness: the sensors' ``k_s`` [N/m], ``k_r`` [N m/rad]
-            (for V's spring terms).
-    """
-
-    kp: float
-    kp_rot: float
-    kv: float
-    kv_rot: float
-    kf: float
-    stiffness: float
-    torsional_stiffness: float
-
-    def __post_init__(self) -> None:
-        for name in ("kp", "kp_rot", "kv", "kv_rot", "stiffness", "torsional_stiffness"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0.0):
-                raise GainError(f"{name} must be a finite number > 0, got {value}")
-        follower_gain(self.kf, 1, "kf", unproven=False)
-
-
-@dataclass(frozen=True)
-class CarryPlan:
-    """What the cell is asked to do, in the controller's terms.
-
-    Attributes:
-        grasp_offsets: per arm, the grasp point in the object frame [m].
-        grasp_rotations: per arm, the end-effector orientation in the object frame.
-        object_start: the object's planned start pose in the world (4×4).
-        path: the object's centre-of-mass path in the world during the carry.
-        approach_time: how long the arms take to move into the grasp [s].
-        close_time: when the grippers close [s] (≥ approach_time).
-        identify_time: how long the arms hold still after closing [s].
-        internal_wrench: ``F_i`` [N, N m], arm 1's internal wrench (eq 31).
-    """
-
-    grasp_offsets: tuple[FloatArray, ...]
-    grasp_rotations: tuple[FloatArray, ...]
-    object_start: FloatArray
-    path: MinJerkPath
-    approach_time: float
-    close_time: float
-    identify_time: float
-    internal_wrench: FloatArray
-
-    @property
-    def carry_time(self) -> float:
-        """When the carry starts [s]."""
-        return self.close_time + self.identify_time
-
-    def grasp_pose(self, k: int, object_pose: FloatArray) -> FloatArray:
-        """Arm k's end-effector pose (4×4) when the object is at ``object_pose``."""
-        pose = np.eye(4)
-        pose[:3, :3] = object_pose[:3, :3] @ self.grasp_rotations[k]
-        pose[:3, 3] = object_pose[:3, :3] @ self.grasp_offsets[k] + object_pose[:3, 3]
-        return pose
-
-
-@dataclass
-class CarryCommand:
-    """One control step's output and what the monitors log."""
-
-    torques: list[FloatArray]
-    close_grasp: bool
-    phase: str
-    theta: float
-    desired_wrenches: FloatArray  # (2, 6) [N, N m]
-    load_wrench: FloatArray  # F̂_o (6) [N, N m]
-    energy: float  # Σ|τ_k(θ*)|² of eqs 32–33 [N² m²]
-    energy_even: float  # the same at θ = ½
-    lyapunov: float  # V [J]
-    position_error: float  # |x1d − x1| [m]
-    force_error: float  # |F_k − F_d,k| force part, the worst follower's [N]
-    wrenches: FloatArray  # (2, 6) F_k as the controller read them
-    offsets: FloatArray  # (N, 3) grasp points relative to the estimated COM, world [m]
-    shares: FloatArray  # (N,) θ_k, each arm's share of F̂_o (θ*, 1 − θ* for two arms)
 
 
 class CarryController:
@@ -189,7 +100,7 @@ class CarryController:
         start_rotation = plan.object_start[:3, :3]
         self._grasp_offset_world = start_rotation @ plan.grasp_offsets[0]
         self._grasp_rotation_world = start_rotation @ plan.grasp_rotations[0]
-        self.use_kernels = _law is not None
+        self.use_kernels = _team_law is not None
         """Take the C kernels for the carry phase (False: the NumPy path, same results)."""
         self._prepare_params = np.zeros(6)  # [m̂, a_ref (3), 1/k_s, 1/k_r]
         self._prepare_params[4:] = (self._ks_lin_inv, self._kr_inv)
@@ -252,10 +163,7 @@ class CarryController:
         ]
         qds = [qd for _, qd in joint_states]
         if t >= plan.carry_time and self._id.done and self.use_kernels:
-            if self.count == 2:
-                command = self._carry_kernel(t, dyns, qds, readings)
-            else:
-                command = self._carry_team_kernel(t, dyns, qds, readings)
+            command = self._carry_kernel(t, dyns, qds, readings)
             if command is not None:
                 return command
         reading_window = plan.close_time + 0.5 * plan.identify_time <= t < plan.carry_time
@@ -347,50 +255,9 @@ class CarryController:
     def _carry_kernel(
         self, t: float, dyns: list, qds: list, readings: Sequence[FloatArray]
     ) -> CarryCommand | None:
-        """:meth:`_carry` through the C kernels (None: an input they do not take)."""
+        """:meth:`_carry` and :meth:`_carry_team` through the C kernels (None: an input
+        they do not take): θ* (eq 37) for two arms, the simplex shares for N."""
         from tandem.load import optimal_theta
-
-        assert _prepare is not None and _law is not None
-        position, velocity, acceleration = self.plan.path.at(t)
-        lead, follow = dyns[0], dyns[1]
-        wrenches, load, offsets = np.empty((2, 6)), np.empty(6), np.empty((2, 3))
-        params = self._prepare_params
-        params[1:4] = acceleration
-        done = _prepare(
-            lead.ee_pose, follow.ee_pose, readings[0], readings[1], self._id.com_leader, params,
-            wrenches, load, offsets,
-        )  # fmt: skip
-        if done is None:
-            return None
-        internal = self.plan.internal_wrench
-        theta = float(
-            optimal_theta(
-                (lead.bias, follow.bias), (lead.jacobian, follow.jacobian), load, internal,
-                offsets=offsets,
-            )
-        )  # fmt: skip
-        reference = self._reference
-        reference[:3] = position + self._grasp_offset_world
-        reference[3:6] = velocity
-        n1, n2 = self._sizes
-        tau1, tau2, desired, out = np.empty(n1), np.empty(n2), np.empty((2, 6)), np.empty(5)
-        done = _law(
-            theta, lead.jacobian, follow.jacobian, lead.bias, follow.bias, lead.gravity,
-            follow.gravity, lead.mass, follow.mass, qds[0], qds[1], lead.ee_pose, wrenches,
-            load, offsets, internal, self._law_params, reference, tau1, tau2, desired, out,
-        )  # fmt: skip
-        if done is None:
-            return None
-        energy, energy_even, lyapunov, position_error, force_error = out.tolist()
-        return CarryCommand(
-            [tau1, tau2], False, "carry", theta, desired, load, energy, energy_even, lyapunov,
-            position_error, force_error, wrenches, offsets, np.array((theta, 1.0 - theta)),
-        )  # fmt: skip
-
-    def _carry_team_kernel(
-        self, t: float, dyns: list, qds: list, readings: Sequence[FloatArray]
-    ) -> CarryCommand | None:
-        """:meth:`_carry_team` through the C kernels (None: an input they do not take)."""
         from tandem.load.shares import simplex_shares
 
         assert _team_prepare is not None and _team_terms is not None and _team_law is not None
@@ -408,10 +275,15 @@ class CarryController:
         ):
             return None
         jacobians, biases = tuple(d.jacobian for d in dyns), tuple(d.bias for d in dyns)
-        moved, alpha, beta = np.empty((count, 6)), np.empty(count), np.empty(count)
-        if _team_terms(jacobians, biases, load, offsets, moved, alpha, beta) is None:
-            return None
-        shares = simplex_shares(alpha, beta)  # the exact optimum on the simplex
+        internal = self.plan.internal_wrench if count == 2 else self._zero6
+        if count == 2:
+            theta = float(optimal_theta(biases, jacobians, load, internal, offsets=offsets))
+            shares = np.array((theta, 1.0 - theta))
+        else:
+            moved, alpha, beta = np.empty((count, 6)), np.empty(count), np.empty(count)
+            if _team_terms(jacobians, biases, load, offsets, moved, alpha, beta) is None:
+                return None
+            shares = simplex_shares(alpha, beta)  # the exact optimum on the simplex
         reference = self._reference
         reference[:3] = position + self._grasp_offset_world
         reference[3:6] = velocity
@@ -419,8 +291,8 @@ class CarryController:
         desired, out = np.empty((count, 6)), np.empty(5)
         done = _team_law(
             shares, jacobians, biases, tuple(d.gravity for d in dyns),
-            tuple(d.mass for d in dyns), tuple(qds), poses[0], wrenches, moved,
-            self._law_params, reference, torques, desired, out,
+            tuple(d.mass for d in dyns), tuple(qds), poses[0], wrenches, load, offsets,
+            internal, self._law_params, reference, torques, desired, out,
         )  # fmt: skip
         if done is None:
             return None
