@@ -24,11 +24,29 @@ from tandem.sweep.spec import SchedulerError, SweepSpec, TooManyRunsError, run_k
 from tandem.sweep.store import Store
 from tandem.sweep.tasks import run_chunk
 
-__all__ = ["CONFIRM_RUNS", "RETRIES", "SCHEDULER_TIMEOUT", "estimate_seconds", "run_sweep"]
+__all__ = [
+    "CONFIRM_RUNS",
+    "LOCAL_CLUSTER_CONFIG",
+    "RETRIES",
+    "SCHEDULER_TIMEOUT",
+    "estimate_seconds",
+    "run_sweep",
+]
 
 CONFIRM_RUNS = 100_000  # larger sweeps need yes=True (``--yes``)
 RETRIES = 3  # resubmissions of a chunk whose task failed or kept killing workers
 SCHEDULER_TIMEOUT = 5.0  # [s] to reach a scheduler
+LOCAL_CLUSTER_CONFIG: dict[str, object] = {
+    # What the local cluster's processes do besides the runs. The defaults (a stack
+    # sampler every 10 ms in each worker for the dashboard's profile page; system and
+    # memory monitors and event-loop ticks every 20-500 ms in every process) cost the
+    # 2 workers, 2 nannies and the scheduler about 30 % of a core when idle, and more
+    # while busy; these are their dashboard-only or slower settings.
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.system-monitor.interval": "2s",
+    "distributed.worker.memory.monitor-interval": "1s",
+    "distributed.admin.tick.interval": "1s",
+}
 
 
 def estimate_seconds(spec: SweepSpec, workers: int) -> float:
@@ -136,16 +154,19 @@ def run_sweep(
             pending[key] = point
     resumed = len(set(order) & set(done))
     start = time.perf_counter()
-    own_client, cluster = (client, None) if client is not None else _connect(scheduler, count)
-    try:
-        compute_start = time.perf_counter()
-        computed = _compute(spec, store, own_client, pending, done, on_records)
-        compute_time = time.perf_counter() - compute_start
-    finally:
-        if client is None:
-            own_client.close()
-            if cluster is not None:
-                cluster.close()
+    import dask
+
+    with dask.config.set(LOCAL_CLUSTER_CONFIG if client is None and scheduler is None else {}):
+        own_client, cluster = (client, None) if client is not None else _connect(scheduler, count)
+        try:
+            compute_start = time.perf_counter()
+            computed = _compute(spec, store, own_client, pending, done, on_records)
+            compute_time = time.perf_counter() - compute_start
+        finally:
+            if client is None:
+                own_client.close()
+                if cluster is not None:
+                    cluster.close()
     from tandem.sweep.report import finish
 
     return finish(
