@@ -333,15 +333,7 @@ class CarryController:
         c1, c2 = lead.bias - jt1[:, 1], follow.bias - jt2[:, 1]
         energy = pair_energy(c1, jt1[:, 0], c2, jt2[:, 0], theta)
         energy_even = pair_energy(c1, jt1[:, 0], c2, jt2[:, 0], 0.5)
-        # the leader places the object: its end-effector target is the grasp target less
-        # the deflection its sensor will have under F_d,1 (eq 16's k_s⁻¹ F_d, in 6-D)
-        target = np.empty((4, 4))
-        target[:3, 3] = position + self._grasp_offset_world - desired[0, :3] / gains.stiffness
-        target[:3, :3] = rotation_exp(desired[0, 3:] * -self._kr_inv) @ self._grasp_rotation_world
-        twist_target = np.zeros(6)
-        twist_target[:3] = velocity  # the path does not rotate the object
-        u1, e1 = self._pd(lead, qds[0], target, twist_target)
-        u1 -= desired[0]  # the leader's feed-forward −F_d,1
+        u1, e1 = self._leader(lead, qds[0], position, velocity, desired[0])
         u2 = gains.kf * (wrenches[1] - desired[1]) - desired[1]  # eq 4, feed-forward −F_d,2
         ef = wrenches - desired
         return CarryCommand(
@@ -395,13 +387,8 @@ class CarryController:
         energy_even = sum(
             float(np.sum((d.bias - a / count) ** 2)) for d, a in zip(dyns, loads, strict=True)
         )
-        target = np.empty((4, 4))
-        target[:3, 3] = position + self._grasp_offset_world - desired[0, :3] / gains.stiffness
-        target[:3, :3] = rotation_exp(desired[0, 3:] * -self._kr_inv) @ self._grasp_rotation_world
-        twist_target = np.zeros(6)
-        twist_target[:3] = velocity
-        u1, e1 = self._pd(dyns[0], qds[0], target, twist_target)
-        torques = [dyns[0].jacobian.T @ (u1 - desired[0]) + dyns[0].gravity]
+        u1, e1 = self._leader(dyns[0], qds[0], position, velocity, desired[0])
+        torques = [dyns[0].jacobian.T @ u1 + dyns[0].gravity]
         for k in range(1, count):
             u = gains.kf * (wrenches[k] - desired[k]) - desired[k]  # eq 4
             torques.append(dyns[k].jacobian.T @ u + dyns[k].gravity)
@@ -422,6 +409,28 @@ class CarryController:
             offsets=offsets,
             shares=shares,
         )
+
+    def _leader(
+        self,
+        dyn: object,
+        qd: FloatArray,
+        position: FloatArray,
+        velocity: FloatArray,
+        desired: FloatArray,
+    ) -> tuple[FloatArray, FloatArray]:
+        """Eq 3's task wrench with its feed-forward −F_d,1, and the pose error e1.
+
+        The leader places the object: its end-effector target is the grasp target on the
+        path less the deflection its sensor will have under F_d,1 (eq 16's k_s⁻¹ F_d, in
+        6-D); the path does not rotate the object.
+        """
+        target = np.empty((4, 4))
+        target[:3, 3] = position + self._grasp_offset_world - desired[:3] * self._ks_lin_inv
+        target[:3, :3] = rotation_exp(desired[3:] * -self._kr_inv) @ self._grasp_rotation_world
+        twist_target = np.zeros(6)
+        twist_target[:3] = velocity
+        u, error = self._pd(dyn, qd, target, twist_target)
+        return u - desired, error
 
     def _lyapunov(self, dyns: list, qds: list, e1: FloatArray, ef: FloatArray) -> float:
         """V of eq 14 with the object (DESIGN: a star of sensors) [J].
