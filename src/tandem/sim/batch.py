@@ -105,28 +105,34 @@ def _fit(fn: Any, size: int, probe: FloatArray) -> tuple[FloatArray, FloatArray]
 def _affine(
     loop: _Loop, size: int, dof: int, rng: np.random.Generator, *, discrete: bool
 ) -> _Affine:
-    """The maps of one run: the continuous closed loop, or the plant with held commands."""
+    """The maps of one run: the continuous closed loop, or the plant with held commands.
 
-    def force(y: FloatArray) -> FloatArray:
-        return loop.sensor_force(*loop.feedback(y))
+    The sensor force and the commands (and, for the continuous loop, ẏ) are read off in
+    one fit over ``[y; reading]``: one evaluation of the loop per unit vector for all of
+    them (ẏ and F_c do not depend on the reading; their columns for it come out zero).
+    """
 
-    def command(z: FloatArray) -> FloatArray:
+    def outputs(z: FloatArray) -> FloatArray:
         y, reading = z[:size], z[size:]
-        tau1, tau2 = loop.team.torques(*loop.feedback(y), reading)
-        return np.concatenate([tau1, tau2])
+        fb1, fb2 = loop.feedback(y)
+        tau1, tau2 = loop.team.torques(fb1, fb2, reading)
+        rate = () if discrete else (loop.derivative(y, None),)
+        return np.concatenate([*rate, loop.sensor_force(fb1, fb2), tau1, tau2])
 
     def plant(z: FloatArray) -> FloatArray:
         y, u = z[:size], z[size:]
         return loop.derivative(y, (u[:dof], u[dof:]))
 
     probe = rng.normal(size=size + 2 * dof)
+    maps, offsets = _fit(outputs, size + dof, probe[: size + dof])
     if discrete:
         dynamics = _fit(plant, size + 2 * dof, probe)
     else:
-        dynamics = _fit(lambda y: loop.derivative(y, None), size, probe[:size])
-    s, s0 = _fit(force, size, probe[:size])
-    k_all, k0 = _fit(command, size + dof, probe[: size + dof])
-    return _Affine(dynamics=dynamics, force=(s, s0), command=(k_all[:, :size], k_all[:, size:], k0))
+        dynamics = (maps[:size, :size], offsets[:size])
+        maps, offsets = maps[size:], offsets[size:]
+    force = (maps[:dof, :size], offsets[:dof])
+    command = (maps[dof:, :size], maps[dof:, size:], offsets[dof:])
+    return _Affine(dynamics=dynamics, force=force, command=command)
 
 
 def _expm(matrices: FloatArray) -> FloatArray:
