@@ -7,15 +7,16 @@ scaling measurement, default 4000), ``TANDEM_BENCH_SWEEP_FULL`` (0 skips the end
 - ``point_runs_per_s_1_worker`` / ``_2_workers``: reduced-model runs of 10 s
   (``scenarios/sweep_gains.toml``'s model) per second through dask, with a LocalCluster
   of 1 and of 2 worker processes already started and warmed up (start-up and imports
-  are timed apart), over the sweep's compute time (first task submitted to last record
-  written), and the scaling efficiency ``rate_2 / (2 rate_1)``. On a 2-core machine the
-  client and scheduler share the cores with the 2 workers.
+  are timed apart; the settings of ``tandem sweep``'s own cluster, LOCAL_CLUSTER_CONFIG),
+  over the sweep's compute time (first task submitted to last record written), and the
+  scaling efficiency ``rate_2 / (2 rate_1)``. On a 2-core machine the client and
+  scheduler share the cores with the 2 workers.
 - ``sweep_gains_10000_runs_s``: ``tandem sweep scenarios/sweep_gains.toml`` end to end
   (10,000 runs, the cluster's start included), as the README runs it.
-- batched ``optimal_theta`` on 7-DOF pairs, without and with ``F_i``, against this
-  machine's memory bandwidth measured in the same run (a 512 MB ``np.copyto``: bytes read
-  plus bytes written per second): the limit is bandwidth / bytes per instance (the inputs
-  read once and θ written once).
+- batched ``optimal_theta`` on 7-DOF pairs (the streaming kernel ``theta_batch``),
+  without and with ``F_i``, against this machine's memory bandwidth measured in the same
+  run (a 512 MB ``np.copyto``: bytes read plus bytes written per second): the limit is
+  bandwidth / bytes per instance (the inputs read once and θ written once).
 
 The machine is shared: ``load_average`` (1, 5, 15 min) is recorded before and after so
 that the figures can be read with the load they were measured under.
@@ -35,6 +36,7 @@ import numpy as np
 
 from tandem.load import optimal_theta
 from tandem.sweep import load_sweep, parse_sweep, run_sweep
+from tandem.sweep.engine import LOCAL_CLUSTER_CONFIG
 from tandem.sweep.tasks import run_chunk
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -49,10 +51,12 @@ def _spec(runs: int) -> Any:
 
 
 def _rate(workers: int, runs: int) -> dict[str, float]:
+    import dask
     from distributed import Client, LocalCluster
 
     start = time.perf_counter()
     with (
+        dask.config.set(LOCAL_CLUSTER_CONFIG),  # as tandem sweep's own LocalCluster
         LocalCluster(
             n_workers=workers,
             threads_per_worker=1,
