@@ -266,15 +266,12 @@ class CarryController:
         wrenches, load, offsets = np.empty((count, 6)), np.empty(6), np.empty((count, 3))
         params = self._prepare_params
         params[1:4] = acceleration
-        poses = tuple(d.ee_pose for d in dyns)
-        if (
-            _team_prepare(
-                poses, tuple(readings), self._id.com_leader, params, wrenches, load, offsets
-            )
-            is None
-        ):
+        masses, biases, gravities, jacobians, poses = zip(*dyns, strict=True)  # ControlTerms
+        done = _team_prepare(
+            poses, tuple(readings), self._id.com_leader, params, wrenches, load, offsets
+        )
+        if done is None:
             return None
-        jacobians, biases = tuple(d.jacobian for d in dyns), tuple(d.bias for d in dyns)
         internal = self.plan.internal_wrench if count == 2 else self._zero6
         if count == 2:
             theta = float(optimal_theta(biases, jacobians, load, internal, offsets=offsets))
@@ -290,8 +287,8 @@ class CarryController:
         torques = tuple(np.empty(n) for n in self._sizes)
         desired, out = np.empty((count, 6)), np.empty(5)
         done = _team_law(
-            shares, jacobians, biases, tuple(d.gravity for d in dyns),
-            tuple(d.mass for d in dyns), tuple(qds), poses[0], wrenches, load, offsets,
+            shares, jacobians, biases, gravities, masses, tuple(qds), poses[0], wrenches,
+            load, offsets,
             internal, self._law_params, reference, torques, desired, out,
         )  # fmt: skip
         if done is None:

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -77,16 +78,24 @@ class MinJerkPath:
         """When the last segment ends [s]."""
         return self.start_time + float(self.durations.sum())
 
+    @cached_property
+    def _segments(self) -> tuple[tuple[float, float, FloatArray, FloatArray], ...]:
+        """``(start [s], duration [s], start point, displacement)`` per segment, in floats
+        (the 1 kHz loop calls :meth:`at` every step)."""
+        out, start = [], float(self.start_time)
+        for i, duration in enumerate(self.durations.tolist()):
+            a = self.waypoints[i]
+            out.append((start, duration, a, self.waypoints[i + 1] - a))
+            start += duration
+        return tuple(out)
+
     def at(self, t: float) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Position [m], velocity [m/s] and acceleration [m/s²] at time ``t`` [s]."""
-        local = t - self.start_time
-        for i, duration in enumerate(self.durations):
+        for start, duration, a, delta in self._segments:
+            local = t - start
             if local < duration:
-                a, b = self.waypoints[i], self.waypoints[i + 1]
                 s, ds, dds = min_jerk(local / duration)
-                delta = b - a
-                return a + s * delta, (ds / duration) * delta, (dds / duration**2) * delta
-            local -= duration
+                return a + s * delta, (ds / duration) * delta, (dds / (duration * duration)) * delta
         zero = np.zeros(3)
         return self.waypoints[-1].copy(), zero, zero.copy()
 
