@@ -11,6 +11,9 @@ e.g. ``leader.kp``. The format::
     control_dt = 0.001        # [s] control period, and the log's sample period
     discrete = false          # optional: zero-order-hold control at control_dt
     sensor_delay = 0.0        # optional [s]: delay of the force reading (discrete only)
+    wall_budget = 600.0       # optional [s]: the run stops (results marked incomplete)
+                              # after this much wall-clock time; a run estimated at more
+                              # than twice it is refused before it starts
     [arms]
     model = "point"           # "point", "planar2", "panda", "ur5" or a URDF path
     dof = 1                   # task dimensions ("point": 1..6; arms: their task rows)
@@ -163,6 +166,7 @@ class Scenario(ScenarioFile):
     control_dt: Annotated[Number, field("a number [s]")]
     discrete: Annotated[bool, field("true or false")] = False
     sensor_delay: Annotated[Number, field("a number [s]")] = 0.0
+    wall_budget: Annotated[Number, field("a number [s]")] = 600.0
     name: Annotated[str | None, field("a string")] = None
     description: Annotated[str | None, field("a string")] = None
     arms: ArmsSection

@@ -45,7 +45,7 @@ from tandem.errors import InputError
 from tandem.scenario import Setup
 from tandem.sim import _energy
 from tandem.sim.log import Trajectory
-from tandem.sim.paper import Disturbance, Solver, _Loop
+from tandem.sim.paper import Disturbance, Solver, _Loop, divergence_reason, divergence_threshold
 from tandem.sim.point import ConstantMass, PointArm
 from tandem.sim.runner import _summary
 from tandem.sim.timing import sample_times
@@ -219,10 +219,9 @@ def _propagate_delayed(
     return out, readings
 
 
-def _samples_kept(states: FloatArray) -> tuple[int, bool]:
+def _samples_kept(states: FloatArray, limit: float) -> tuple[int, bool]:
     """How many samples the recorder keeps, and whether the run diverged: it stops before
-    the first sample with an entry beyond the divergence limit (or not finite)."""
-    limit = Solver().divergence_limit
+    the first sample with an entry beyond ``limit`` (or not finite)."""
     with np.errstate(invalid="ignore"):
         if np.abs(states).max(initial=0.0) <= limit:  # one reduction for a bounded run
             return states.shape[0], False
@@ -235,7 +234,15 @@ def _trajectory(
 ) -> Trajectory:
     """One run's :class:`Trajectory` from its sampled states, as the recorder logs it
     (one run at a time: its arrays stay in the cache)."""
-    end, diverged = _samples_kept(states)
+    limit = divergence_threshold(setup.team, states[0], Solver().divergence_limit)
+    end, diverged = _samples_kept(states, limit)
+    reason = (
+        divergence_reason(
+            states[0], states[end], states.shape[1] // 2, limit, float(times[end - 1])
+        )
+        if diverged
+        else None
+    )
     y, t = states[:end], times[:end]
     dof = setup.team.dof
     x1, v1, x2, v2 = (y[:, i * dof : (i + 1) * dof] for i in range(4))
@@ -262,6 +269,7 @@ def _trajectory(
         lyapunov=lyapunov,
         vdot_predicted=_energy.predicted_vdots(setup.team, log, lyapunov),
         diverged=diverged,
+        stop_reason=reason,
     )
 
 

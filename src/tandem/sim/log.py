@@ -35,7 +35,9 @@ class Trajectory:
         kinetic1, kinetic2: ``½ q̇ᵀ D(q) q̇`` of each arm [J].
         lyapunov: V of eq 14 [J] (NaN when k_f is outside the proof).
         vdot_predicted: V̇ of eq 20 plus the extra dissipation [W] (NaN likewise).
-        diverged: the run stopped early because the state blew up.
+        diverged: the run stopped early because the state grew without bound.
+        stop_reason: why the run stopped early (what grew, or the wall-clock budget), or
+            ``None`` when it reached its end.
     """
 
     t: FloatArray
@@ -56,6 +58,7 @@ class Trajectory:
     lyapunov: FloatArray
     vdot_predicted: FloatArray
     diverged: bool = False
+    stop_reason: str | None = None
 
 
 _FIELDS = (
@@ -107,7 +110,12 @@ class Recorder:
         for key, value in values.items():
             self._rows.setdefault(key, []).append(np.array(value, dtype=float, copy=True))
 
-    def trajectory(self, *, diverged: bool = False) -> Trajectory:
+    @property
+    def last_time(self) -> float:
+        """The time of the last sample recorded [s]."""
+        return float(self._rows["t"][-1])
+
+    def trajectory(self, *, diverged: bool = False, stop_reason: str | None = None) -> Trajectory:
         """The recorded samples as arrays, with V and the predicted V̇."""
         log = {key: np.asarray(rows) for key, rows in self._rows.items()}
         return Trajectory(
@@ -115,4 +123,5 @@ class Recorder:
             lyapunov=_energy.lyapunov_values(self.team, log),
             vdot_predicted=_energy.predicted_vdots(self.team, log),
             diverged=diverged,
+            stop_reason=stop_reason,
         )

@@ -20,6 +20,8 @@ Two loops:
 
 from __future__ import annotations
 
+import math
+import time
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -61,7 +63,13 @@ class Solver:
     method: str = "DOP853"
     rtol: float = 1e-9
     atol: float = 1e-11
-    divergence_limit: float = 1e6  # stop when |state| exceeds this (an unstable run)
+    divergence_limit: float = 1e6
+    """The growth that is divergence: the run stops when an entry of the state grows past
+    ``divergence_limit`` times the run's own scale (the largest of 1, the initial state's
+    entries and the set points), not when it crosses a fixed value: a run that starts
+    fast and decays has not diverged."""
+    wall_budget: float = math.inf
+    """[s] wall-clock time after which the run stops, its trajectory marked incomplete."""
 
 
 @dataclass(frozen=True)
@@ -138,12 +146,64 @@ class _Loop:
         recorder.record(t, fb1, fb2, generalised, commands, fc, reading)
 
 
-def _divergence_event(limit: float) -> Callable[[float, FloatArray], float]:
-    def event(t: float, y: FloatArray) -> float:
-        return limit - float(np.abs(y).max())
+class _Watch:
+    """The terminal event of a run: the state grew past its limit (divergence), or the
+    wall-clock budget ran out. Once out of time it is ``t_ok − t``, with ``t_ok`` the last
+    time it was evaluated in time: the event's root is then the last step's start, so
+    the samples up to there are kept."""
 
-    event.terminal = True  # type: ignore[attr-defined]
-    return event
+    def __init__(self, limit: float, wall_budget: float) -> None:
+        self.limit = limit
+        self.budget = wall_budget
+        self.deadline = time.perf_counter() + wall_budget
+        self.out_of_time = False
+        self.t_ok = -math.inf
+        self.terminal = True
+
+    def check_clock(self) -> bool:
+        """True (and latched) once the wall-clock budget has run out."""
+        if not self.out_of_time and time.perf_counter() > self.deadline:
+            self.out_of_time = True
+        return self.out_of_time
+
+    def __call__(self, t: float, y: FloatArray) -> float:
+        if self.check_clock():
+            return min(self.t_ok - t, 0.0)
+        self.t_ok = max(self.t_ok, t)
+        size = float(np.abs(y).max())
+        return self.limit - size if math.isfinite(size) else -1.0
+
+
+def _scale(team: Team, y0: FloatArray) -> float:
+    """The run's own scale: the largest of 1, the initial state's entries and the set
+    points (the divergence check measures growth from it)."""
+    points = [np.abs(y0), np.abs(team.leader.target), np.abs(team.follower_target)]
+    return max(1.0, *(float(p.max()) for p in points if p.size))
+
+
+def divergence_reason(
+    y0: FloatArray, y_beyond: FloatArray, split: int, limit: float, t_last: float
+) -> str:
+    """One sentence: which entry of the state grew past ``limit`` (in ``y_beyond``, the
+    first state beyond it), from what, and where the run stopped (its last sample)."""
+    index = int(np.argmax(np.nan_to_num(np.abs(y_beyond), nan=np.inf)))
+    arm, local, size = (
+        ("leader", index, split)
+        if index < split
+        else ("follower", index - split, y0.shape[0] - split)
+    )
+    half = size // 2
+    quantity = "velocity" if local >= half else "coordinate"
+    return (
+        f"the state diverged: the {arm}'s {quantity} {local % half} grew from "
+        f"{float(abs(y0[index])):.3g} past {limit:.3g} (the divergence limit times the run's "
+        f"scale); the run stopped at t = {t_last:.6g} s"
+    )
+
+
+def divergence_threshold(team: Team, y0: FloatArray, factor: float) -> float:
+    """The state size that is divergence: ``factor`` times the run's own scale."""
+    return factor * _scale(team, y0)
 
 
 def simulate(
@@ -179,7 +239,9 @@ def simulate(
 
     Returns:
         The :class:`Trajectory`, sampled at :func:`sample_times`. It stops early, with
-        ``diverged`` true, if the state leaves ``solver.divergence_limit``.
+        ``diverged`` true and ``stop_reason`` saying what grew, when the state grows past
+        ``solver.divergence_limit`` times its own scale; with ``stop_reason`` alone when
+        ``solver.wall_budget`` runs out.
 
     Raises:
         GainError: a matrix ``k_f`` with a follower whose mass is not constant.
@@ -201,11 +263,25 @@ def simulate(
     if delay and not discrete:
         raise InputError("sensor_delay needs the discrete loop (discrete=True)")
     recorder = Recorder(team)
-    if discrete:
-        diverged = _run_discrete(loop, recorder, y0, times, control_dt, delay, solver, progress)
-    else:
-        diverged = _run_continuous(loop, recorder, y0, times, solver, progress)
-    return recorder.trajectory(diverged=diverged)
+    watch = _Watch(divergence_threshold(team, y0, solver.divergence_limit), solver.wall_budget)
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        if discrete:
+            stop = _run_discrete(
+                loop, recorder, y0, times, control_dt, delay, solver, watch, progress
+            )
+        else:
+            stop = _run_continuous(loop, recorder, y0, times, solver, watch, progress)
+        if stop is None:
+            return recorder.trajectory()
+        t_last = recorder.last_time
+        if watch.out_of_time:
+            reason = (
+                f"stopped at t = {t_last:.6g} s: the wall-clock budget of {watch.budget:g} s "
+                "ran out"
+            )
+            return recorder.trajectory(stop_reason=reason)
+        reason = divergence_reason(y0, stop[1], loop.split, watch.limit, t_last)
+        return recorder.trajectory(diverged=True, stop_reason=reason)
 
 
 def _run_continuous(
@@ -214,8 +290,11 @@ def _run_continuous(
     y0: FloatArray,
     times: FloatArray,
     solver: Solver,
+    watch: _Watch,
     progress: Callable[[float], None] | None = None,
-) -> bool:
+) -> tuple[float, FloatArray] | None:
+    """None when the run reached its end, else the time and state where it stopped."""
+
     def rhs(t: float, y: FloatArray) -> FloatArray:
         if progress is not None:
             progress(t)
@@ -229,13 +308,15 @@ def _run_continuous(
         t_eval=times,
         rtol=solver.rtol,
         atol=solver.atol,
-        events=_divergence_event(solver.divergence_limit),
+        events=watch,
     )
     if sol.status == -1:
         raise SimulationError(f"the integrator failed: {sol.message}")
     for k in range(sol.t.shape[0]):
         loop.record(recorder, float(sol.t[k]), sol.y[:, k])
-    return sol.status == 1
+    if sol.status != 1:
+        return None
+    return float(sol.t_events[0][0]), np.asarray(sol.y_events[0][0], dtype=float)
 
 
 def _run_discrete(
@@ -246,8 +327,9 @@ def _run_discrete(
     control_dt: float,
     delay: float,
     solver: Solver,
+    watch: _Watch,
     progress: Callable[[float], None] | None = None,
-) -> bool:
+) -> tuple[float, FloatArray] | None:
     lag = whole_multiple(delay, control_dt)
     if lag is None:
         raise InputError(
@@ -255,7 +337,6 @@ def _run_discrete(
         )
     readings: deque[FloatArray] = deque(maxlen=lag + 1)
     state = y0
-    event = _divergence_event(solver.divergence_limit)
     for k, t in enumerate(times):
         fb1, fb2 = loop.feedback(state)
         fc = loop.sensor_force(fb1, fb2)
@@ -270,6 +351,8 @@ def _run_discrete(
             progress(float(t))
         if k + 1 == times.shape[0]:
             break
+        if watch.check_clock():  # out of time (between samples)
+            return float(t), state
         sol = solve_ivp(
             lambda _t, y, u=commands: loop.derivative(y, u),
             (float(t), float(times[k + 1])),
@@ -277,11 +360,11 @@ def _run_discrete(
             method=solver.method,
             rtol=solver.rtol,
             atol=solver.atol,
-            events=event,
+            events=watch,
         )
         if sol.status == -1:
             raise SimulationError(f"the integrator failed at t = {t:.6g} s: {sol.message}")
         if sol.status == 1:
-            return True
+            return float(sol.t_events[0][0]), np.asarray(sol.y_events[0][0], dtype=float)
         state = sol.y[:, -1]
-    return False
+    return None

@@ -23,6 +23,7 @@ from tandem.control.gains import damping_matrix, follower_gain, gain_matrix
 from tandem.errors import ScenarioError, TandemError
 from tandem.scenario.base import bad_key, keyed
 from tandem.scenario.paper import MODELS, Scenario, TeamScenario
+from tandem.sim.paper_budget import check_budget, magnitude_problem
 from tandem.sim.timing import check_grid, whole_multiple
 from tandem.stability.certificate import certificate_tolerance
 
@@ -62,6 +63,9 @@ class Setup:
         leader_state, follower_state: the initial states ``[q, q̇]``.
         disturbance_leader, disturbance_follower: unmodelled forces [N] or ``None``.
         axes: the world axes of the task dimensions (e.g. ``("x", "z")``).
+        solver_method: the integrator the run uses: ``solver.method``, or Radau when the
+            loop is too stiff for that explicit method (:mod:`tandem.sim.paper_budget`).
+        solver_note: why the method changed, or ``None``.
     """
 
     scenario: Scenario
@@ -73,6 +77,8 @@ class Setup:
     disturbance_leader: FloatArray | None
     disturbance_follower: FloatArray | None
     axes: tuple[str, ...]
+    solver_method: str = "DOP853"
+    solver_note: str | None = None
 
 
 def _vec(value: ArrayLike | None, size: int, key: str) -> FloatArray | None:
@@ -108,6 +114,8 @@ def _check_times(scenario: Scenario) -> None:
         _checks.positive(scenario.duration, "duration")
     with keyed("control_dt"):
         _, dt = check_grid(scenario.duration, scenario.control_dt)
+    with keyed("wall_budget"):
+        _checks.positive(scenario.wall_budget, "wall_budget")
     if scenario.duration / dt > MAX_SAMPLES:
         raise bad_key(
             "control_dt", f"gives more than {MAX_SAMPLES} samples; use a larger control_dt"
@@ -207,11 +215,13 @@ def _team(scenario: Scenario, dof: int, follower_mass: FloatArray | None) -> Tea
 
 
 def _build(scenario: Scenario) -> Setup:
+    edge = magnitude_problem(scenario.model_dump())
+    if edge is not None:
+        raise bad_key(*edge)
     _check_times(scenario)
     dof = _dof(scenario)
-    if scenario.is_point:
-        return _build_point(scenario, dof)
-    return _build_arms(scenario, dof)
+    build = _build_point if scenario.is_point else _build_arms
+    return check_budget(build(scenario, dof))
 
 
 def _build_point(scenario: Scenario, dof: int) -> Setup:

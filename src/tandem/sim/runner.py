@@ -55,7 +55,10 @@ def run_setup(setup: Setup, *, progress: Callable[[float], None] | None = None) 
     """Run a built scenario (:meth:`Scenario.build`) with the paper engine."""
     scenario = setup.scenario
     solver = Solver(
-        method=scenario.solver.method, rtol=scenario.solver.rtol, atol=scenario.solver.atol
+        method=setup.solver_method,
+        rtol=scenario.solver.rtol,
+        atol=scenario.solver.atol,
+        wall_budget=scenario.wall_budget,
     )
     start = time.perf_counter()
     trajectory = simulate(
@@ -150,12 +153,17 @@ def _summary(
         "follower_target": team.follower_target,
         "desired_force": team.desired_force,
         "diverged": trajectory.diverged,
+        "incomplete": trajectory.stop_reason is not None,
+        "stop_reason": trajectory.stop_reason,
+        "solver_method": setup.solver_method,
+        "solver_note": setup.solver_note,
+        "wall_budget": scenario.wall_budget,
         "t_end": float(trajectory.t[-1]),
         "final_follower_error": float(np.linalg.norm(e2[-1])),
     }
     failures: list[str] = []
-    if trajectory.diverged:
-        failures.append(f"the state diverged; the run stopped at t = {trajectory.t[-1]:.6g} s")
+    if trajectory.stop_reason is not None:
+        failures.append(trajectory.stop_reason)
     unproven = not _energy.proven(team) or not np.isfinite(trajectory.lyapunov[:1]).all()
     if unproven or trajectory.t.shape[0] < 2:
         reason = (
@@ -193,7 +201,7 @@ def _summary(
     numbers = certificate.summary()
     return {
         **numbers,
-        "passed": bool(certificate.passed and not trajectory.diverged),
+        "passed": bool(certificate.passed and trajectory.stop_reason is None),
         "certificate_checked": True,
         "failures": failures,
         **described,

@@ -17,12 +17,14 @@ import numpy as np
 
 from tandem import _checks
 from tandem._checks import FloatArray
+from tandem._resources import fits_in_memory
 from tandem.control import Follower, Leader
 from tandem.control.gains import damping_matrix, follower_gain, gain_matrix
 from tandem.control.object_team import AXES, ObjectTeam
 from tandem.scenario.base import bad_key, keyed
 from tandem.scenario.paper import MODELS, TeamScenario
 from tandem.sim.object import ObjectBody
+from tandem.sim.paper_budget import SMALL_LOG_BYTES, bytes_per_sample, magnitude_problem
 from tandem.sim.timing import check_grid
 from tandem.stability.certificate import certificate_tolerance
 
@@ -219,7 +221,21 @@ def _controllers(scenario: TeamScenario, order: list[int], n: int) -> tuple[Lead
     return leader, followers
 
 
+def _check_memory(scenario: TeamScenario, bodies: list[Any], n: int) -> None:
+    """Refuse a run whose log would not fit in memory (:mod:`tandem.sim.paper_budget`)."""
+    samples = scenario.duration / scenario.control_dt + 1.0
+    joints = max(int(getattr(b, "nv", n)) for b in bodies)
+    # a two-arm sample's worth per pair of arms (measured: 3.5 kB for three point arms)
+    needed = samples * 0.5 * len(bodies) * bytes_per_sample(n, joints)
+    problem = None if needed < SMALL_LOG_BYTES else fits_in_memory(needed)
+    if problem is not None:
+        raise bad_key("duration", f"{problem}; shorten the run or lengthen control_dt")
+
+
 def _build(scenario: TeamScenario) -> StarSetup:
+    edge = magnitude_problem(scenario.model_dump())
+    if edge is not None:
+        raise bad_key(*edge)
     _check_times(scenario)
     lead = _roles(scenario)
     axes = _axes(scenario)
@@ -240,6 +256,7 @@ def _build(scenario: TeamScenario) -> StarSetup:
     from tandem.sim.star_bodies import arm_bodies
 
     bodies, states = arm_bodies(scenario, order, axes, team, body, object_state)
+    _check_memory(scenario, list(bodies), n)
     imbalance = np.zeros(n)
     if team.fixed is not None:
         imbalance = team.imbalance(team.fixed, body.load)
