@@ -119,6 +119,11 @@ def test_a_tiny_mass_names_the_mass_not_the_gain() -> None:
     assert error.key == "arms.leader_mass"
 
 
+def test_a_run_whose_samples_outrun_the_budget_is_refused_naming_wall_budget() -> None:
+    error = _refused(_text(duration=5.0, top="wall_budget = 0.01"))
+    assert error.key == "wall_budget" and "samples" in str(error)
+
+
 def test_wall_budget_must_be_positive() -> None:
     assert _refused(_text(top="wall_budget = 0.0")).key == "wall_budget"
     assert _refused(_text(top="wall_budget = -3.0")).key == "wall_budget"
@@ -234,3 +239,32 @@ def test_any_magnitude_is_refused_in_one_line_or_runs_without_warnings(
             return
         results = run_scenario(scenario)
     assert np.isfinite(results.summary["t_end"])
+
+
+# --- docs/limits.md -------------------------------------------------------------------
+
+
+def test_the_limits_page_names_each_limit_with_its_value() -> None:
+    from tandem import video
+    from tandem.scenario import read
+    from tandem.sim import paper_setup
+    from tandem.sim.mujoco import scene
+    from tandem.stability.certificate import CERTIFICATE_BOUNDS
+
+    page = (Path(__file__).resolve().parents[1] / "docs" / "limits.md").read_text()
+    pairs = {
+        "MAX_SCENARIO_BYTES": (read.MAX_SCENARIO_BYTES, 1 << 20, "1 MiB"),
+        "MEMORY_FRACTION": (_resources.MEMORY_FRACTION, 0.5, "50 %"),
+        "MAX_SAMPLES": (paper_setup.MAX_SAMPLES, 10_000_000, "10,000,000"),
+        "MAX_MAGNITUDE": (paper_budget.MAX_MAGNITUDE, 1e30, "1e30"),
+        "MIN_MAGNITUDE": (paper_budget.MIN_MAGNITUDE, 1e-30, "1e-30"),
+        "MAX_GIF_FRAMES": (video.MAX_GIF_FRAMES, 300, "300"),
+        "STABILITY_MARGIN": (scene.STABILITY_MARGIN, 0.5, "0.5"),
+        "SWITCH_SECONDS": (paper_budget.SWITCH_SECONDS, 30.0, "30 s"),
+    }
+    for name, (value, written, text) in pairs.items():
+        assert name in page and text in page, name
+        assert value == written, f"{name} changed: update docs/limits.md"
+    assert Solver().divergence_limit == 1e6 and "1e6" in page
+    for name, bound in CERTIFICATE_BOUNDS.items():
+        assert f"`{name}` ≤ {bound:g}" in page, name

@@ -340,6 +340,14 @@ def check_budget(setup: Setup) -> Setup:
             method, seconds = "Radau", stiff
     if not seconds <= 2.0 * budget:
         fastest = rates[0]
+        logging = samples * (3.0 * rhs + LOG_SECONDS_PER_SAMPLE)
+        if logging >= 0.5 * seconds:  # the samples, not the stiffness, take the time
+            raise bad_key(
+                "wall_budget",
+                f"the run would take about {seconds:.3g} s ({samples:.3g} samples), more "
+                f"than twice its wall-clock budget of {budget:g} s: raise wall_budget, "
+                "shorten the run or lengthen control_dt",
+            )
         raise bad_key(
             fastest.culprit,
             f"the loop has {fastest.describe()}: {method} would need about "
