@@ -1,0 +1,135 @@
+"""Random mutations of valid scenario files through ``tandem simulate`` (issue 11's
+property test): wrong types, extreme magnitudes, deep nesting, long lists, missing and
+extra keys. For every mutation the command exits 0, 1 or 2 within a bounded time,
+prints no traceback, and leaves no folder that looks complete unless the run completed.
+
+The bases are short (0.2 s at 10 ms) so that each example runs in about a second. The
+N-arm file (three_point_arms.toml) is not among them yet: a mutated arm mass can make its
+star loop too stiff to finish, and the N-arm engine has no up-front time estimate nor a
+wall-clock budget yet.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import math
+import re
+import time
+import tomllib
+from pathlib import Path
+from typing import Any
+
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from typer.testing import CliRunner
+
+from tandem.cli import app
+from tandem.overrides import toml_text
+from tandem.results import INCOMPLETE_FILE, SUMMARY_FILE, is_complete
+
+SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
+BASES = ("point1d.toml", "point3d.toml", "follower_damping.toml", "sensor_delay.toml")
+SECONDS = 60.0  # a generous bound on one mutated run (build, run, figures, report)
+
+runner = CliRunner()
+
+
+def _base(name: str) -> dict[str, Any]:
+    data = tomllib.loads((SCENARIOS / name).read_text(encoding="utf-8"))
+    data["duration"], data["control_dt"] = 0.2, 0.01
+    return data
+
+
+def _paths(value: Any, prefix: tuple[Any, ...] = ()) -> list[tuple[Any, ...]]:
+    """Every key and list entry of a TOML document, as a path of keys and indices."""
+    found = [prefix] if prefix else []
+    if isinstance(value, dict):
+        for key, item in value.items():
+            found += _paths(item, (*prefix, key))
+    elif isinstance(value, list):
+        for index, item in enumerate(value):
+            found += _paths(item, (*prefix, index))
+    return found
+
+
+def _parent(data: Any, path: tuple[Any, ...]) -> Any:
+    for step in path[:-1]:
+        data = data[step]
+    return data
+
+
+HOSTILE = st.one_of(
+    st.sampled_from(
+        ["x", "", True, [], {}, [1.0, 2.0], {"a": 1.0}, 0, -1, math.nan, math.inf, -math.inf]
+    ),
+    st.integers(-320, 320).map(lambda e: 10.0**e if e < 309 else math.inf),
+    st.integers(-320, 308).map(lambda e: -(10.0**e)),
+    st.integers(-(2**63), 2**63 - 1),
+)
+
+
+@st.composite
+def mutations(draw: st.DrawFn) -> tuple[str, dict[str, Any], str]:
+    """A base file's data, mutated once, and what was done (for the failure message)."""
+    name = draw(st.sampled_from(BASES))
+    data = _base(name)
+    path = draw(st.sampled_from(_paths(data)))
+    parent, last = _parent(data, path), path[-1]
+    kind = draw(st.sampled_from(["value", "scale", "nest", "grow", "drop", "extra"]))
+    old = parent[last]
+    if kind == "value":
+        parent[last] = draw(HOSTILE)
+    elif kind == "scale" and isinstance(old, int | float) and not isinstance(old, bool):
+        parent[last] = old * 10.0 ** draw(st.sampled_from([-300, -30, -8, 8, 30, 300]))
+    elif kind == "nest":
+        nested: Any = old
+        for _ in range(draw(st.integers(2, 60))):
+            nested = [nested]
+        parent[last] = nested
+    elif kind == "grow":
+        size = draw(st.sampled_from([7, 1000, 30000]))
+        parent[last] = [old if not isinstance(old, dict) else 1.0] * size
+    elif kind == "drop" and isinstance(parent, dict):
+        del parent[last]
+    else:
+        table = parent if isinstance(parent, dict) else data
+        table[draw(st.sampled_from(["bogus", "kp", "wall_budget", "duration"]))] = draw(HOSTILE)
+    return name, data, f"{kind} at {'.'.join(map(str, path))} of {name}"
+
+
+@settings(
+    max_examples=20, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
+@given(mutation=mutations())
+def test_a_mutated_scenario_exits_cleanly_and_leaves_no_false_results(
+    mutation: tuple[str, dict[str, Any], str], tmp_path_factory: Any
+) -> None:
+    _, data, what = mutation
+    folder = tmp_path_factory.mktemp("mutation")
+    scenario = folder / "s.toml"
+    try:
+        scenario.write_text(toml_text(copy.deepcopy(data)), encoding="utf-8")
+    except (TypeError, ValueError):  # not representable in TOML (the writer refuses it)
+        return
+    out = folder / "out"
+    start = time.perf_counter()
+    result = runner.invoke(app, ["simulate", str(scenario), "--out", str(out)])
+    elapsed = time.perf_counter() - start
+    output = result.output
+    assert elapsed < SECONDS, f"{what}: {elapsed:.1f} s"
+    assert result.exit_code in (0, 1, 2), f"{what}: exit {result.exit_code}\n{output}"
+    assert "Traceback" not in output, f"{what}:\n{output}"
+    assert not re.search(r"\w+Warning:", output), f"{what}:\n{output}"
+    if result.exit_code == 2:
+        assert output.startswith("error: ") and len(output.strip().splitlines()) == 1, output
+        assert not (out / SUMMARY_FILE).exists(), what
+        return
+    if not is_complete(out):  # the run failed: marked incomplete, no summary
+        assert result.exit_code == 1 and not (out / SUMMARY_FILE).exists(), what
+        assert (out / INCOMPLETE_FILE).exists() or not out.exists(), what
+        return
+    summary = json.loads((out / SUMMARY_FILE).read_text(encoding="utf-8"))
+    assert (result.exit_code == 0) == (summary["passed"] is True), what
+    if summary.get("incomplete") or summary.get("diverged"):
+        assert summary["passed"] is False and summary.get("stop_reason"), what
