@@ -215,7 +215,7 @@ def _team(scenario: Scenario, dof: int, follower_mass: FloatArray | None) -> Tea
 
 
 def _build(scenario: Scenario) -> Setup:
-    edge = magnitude_problem(scenario.model_dump())
+    edge = magnitude_problem(scenario.model_dump(warnings=False))
     if edge is not None:
         raise bad_key(*edge)
     _check_times(scenario)

@@ -233,7 +233,7 @@ def _check_memory(scenario: TeamScenario, bodies: list[Any], n: int) -> None:
 
 
 def _build(scenario: TeamScenario) -> StarSetup:
-    edge = magnitude_problem(scenario.model_dump())
+    edge = magnitude_problem(scenario.model_dump(warnings=False))
     if edge is not None:
         raise bad_key(*edge)
     _check_times(scenario)
