@@ -47,6 +47,8 @@ from tandem.control.path import (
 from tandem.control.wrist import sensor_grasp, shift_wrench
 from tandem.errors import GainError
 from tandem.load.pair import pair_basis, pair_energy
+from tandem.load.shares import optimal_shares, simplex_shares
+from tandem.load.theta import optimal_theta
 
 __all__ = ["CarryCommand", "CarryController", "CarryGains", "CarryPlan"]
 
@@ -257,9 +259,6 @@ class CarryController:
     ) -> CarryCommand | None:
         """:meth:`_carry` and :meth:`_carry_team` through the C kernels (None: an input
         they do not take): θ* (eq 37) for two arms, the simplex shares for N."""
-        from tandem.load import optimal_theta
-        from tandem.load.shares import simplex_shares
-
         assert _team_prepare is not None and _team_terms is not None and _team_law is not None
         count = self.count
         position, velocity, acceleration = self.plan.path.at(t)
@@ -302,8 +301,6 @@ class CarryController:
     def _carry(
         self, t: float, dyns: list, qds: list, wrenches: FloatArray, grasps: tuple
     ) -> CarryCommand:
-        from tandem.load import optimal_theta
-
         plan, gains = self.plan, self.gains
         position, velocity, acceleration = plan.path.at(t)
         lead, follow = dyns[0], dyns[1]
@@ -357,8 +354,6 @@ class CarryController:
         minimise Σ|τ_k|² on the simplex (:func:`tandem.load.optimal_shares`), each arm's
         desired wrench ``F_d,k = θ_k W_k⁻¹ F̂_o``; the leader runs eq 3, each follower eq 4.
         (``load.internal_wrench`` is a two-arm key: N-arm carries use none.)"""
-        from tandem.load import optimal_shares
-
         plan, gains, count = self.plan, self.gains, self.count
         position, velocity, acceleration = plan.path.at(t)
         points = np.stack([g[:3, 3] for g in grasps])
