@@ -4,9 +4,9 @@ extra keys. For every mutation the command exits 0, 1 or 2 within a bounded time
 prints no traceback, and leaves no folder that looks complete unless the run completed.
 
 The bases are short (0.2 s at 10 ms) so that each example runs in about a second. The
-N-arm file (three_point_arms.toml) is not among them yet: a mutated arm mass can make its
-star loop too stiff to finish, and the N-arm engine has no up-front time estimate nor a
-wall-clock budget yet.
+N-arm file (three_point_arms.toml) is not among them yet: its engine (sim/object.py)
+still stops at an absolute state size, so a huge gravity "diverges" at t = 0, and the
+one-sample run's figures print a matplotlib warning (plots.py).
 """
 
 from __future__ import annotations

@@ -116,7 +116,19 @@ def test_an_ordinary_run_keeps_its_method() -> None:
 
 def test_a_tiny_mass_names_the_mass_not_the_gain() -> None:
     error = _refused(_text(m1=1e-12, duration=10.0))
-    assert error.key == "arms.leader_mass"
+    assert error.key == "arms.leader_mass" and "raise arms.leader_mass" in str(error)
+
+
+def test_an_n_arm_loop_too_stiff_to_finish_is_refused_naming_the_arm() -> None:
+    text = (SCENARIOS / "three_point_arms.toml").read_text()
+    first = text.index("mass = ", text.index("[[arms]]"))
+    end = text.index("\n", first)
+    start = time.perf_counter()
+    error = _refused(text[:first] + "mass = 1e-8" + text[end:])
+    assert time.perf_counter() - start < 10.0
+    assert error.key == "arms[0].mass" and "steps" in str(error)
+    error = _refused(text.replace("stiffness = ", "stiffness = 1e12 #", 1))
+    assert error.key is not None and error.key.endswith("].stiffness")
 
 
 def test_a_run_whose_samples_outrun_the_budget_is_refused_naming_wall_budget() -> None:

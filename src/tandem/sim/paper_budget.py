@@ -81,6 +81,11 @@ class Rate:
         decades = [abs(math.log10(v)) if v > 0 else math.inf for v in (self.gain, self.mass)]
         return self.key if decades[0] >= decades[1] else self.mass_key
 
+    @property
+    def remedy(self) -> str:
+        """What to change: lower the gain, or raise the mass."""
+        return f"lower {self.key}" if self.culprit == self.key else f"raise {self.mass_key}"
+
     def describe(self) -> str:
         kind = "an oscillation of ω" if self.oscillatory else "a decay rate of σ"
         return (
@@ -352,7 +357,7 @@ def check_budget(setup: Setup) -> Setup:
             fastest.culprit,
             f"the loop has {fastest.describe()}: {method} would need about "
             f"{steps_needed(rates, scenario.duration, method):.3g} steps, about {seconds:.3g} s, "
-            f"more than twice wall_budget ({budget:g} s); lower {fastest.culprit}, shorten "
+            f"more than twice wall_budget ({budget:g} s); {fastest.remedy}, shorten "
             "duration or raise wall_budget",
         )
     return replace(setup, solver_method=method, solver_note=note)

@@ -23,8 +23,9 @@ from tandem.control.gains import damping_matrix, follower_gain, gain_matrix
 from tandem.control.object_team import AXES, ObjectTeam
 from tandem.scenario.base import bad_key, keyed
 from tandem.scenario.paper import MODELS, TeamScenario
+from tandem.sim import paper_budget
 from tandem.sim.object import ObjectBody
-from tandem.sim.paper_budget import SMALL_LOG_BYTES, bytes_per_sample, magnitude_problem
+from tandem.sim.paper_budget import SMALL_LOG_BYTES, Rate, bytes_per_sample, magnitude_problem
 from tandem.sim.timing import check_grid
 from tandem.stability.certificate import certificate_tolerance
 
@@ -232,6 +233,55 @@ def _check_memory(scenario: TeamScenario, bodies: list[Any], n: int) -> None:
         raise bad_key("duration", f"{problem}; shorten the run or lengthen control_dt")
 
 
+STAR_WALL_SECONDS = 600.0
+"""[s] an N-arm run estimated at more than twice this is refused (the two-arm default
+``wall_budget``; the N-arm engine has no budget key yet)."""
+
+
+def _check_time(
+    scenario: TeamScenario, order: list[int], bodies: list[Any], states: list[FloatArray],
+    body: ObjectBody, team: ObjectTeam,
+) -> None:  # fmt: skip
+    """Refuse a star loop too stiff to finish (:mod:`tandem.sim.paper_budget`'s rates:
+    each wrist's spring over its arm's and the object's mass, the leader's gains)."""
+    from tandem.sim.object import _StarLoop
+
+    big = paper_budget._largest
+    rates: list[Rate] = []
+    m_object = float(scenario.object.mass)
+    for slot, k in enumerate(order):
+        arm = scenario.arms[k]
+        mass = paper_budget._smallest(paper_budget._task_mass(bodies[slot], states[slot]))
+        key = f"arms[{k}].mass" if arm.model == "point" else f"arms[{k}].model"
+        spring = big(np.asarray(arm.stiffness, dtype=float))
+        gain = 1.0 + abs(float(arm.kf or 0.0))
+        over = paper_budget._ratio(gain * spring, mass) + paper_budget._ratio(spring, m_object)
+        rates.append(Rate(f"arms[{k}].stiffness", float(np.sqrt(over)), True, spring, mass, key))
+        for name, value in (("kp", arm.kp), ("kv", arm.kv), ("damping", arm.damping)):
+            if value is not None:
+                c = big(np.asarray(value, dtype=float))
+                rate = paper_budget._ratio(c, mass)
+                rate = float(np.sqrt(rate)) if name == "kp" else rate
+                rates.append(Rate(f"arms[{k}].{name}", rate, name == "kp", c, mass, key))
+    rates.sort(key=lambda r: -r.value)
+    samples = scenario.duration / scenario.control_dt + 1.0
+    steps = paper_budget.steps_needed(rates, scenario.duration, scenario.solver.method)
+    loop = _StarLoop(team, bodies, body)
+    y0 = np.concatenate([*states, np.zeros(2 * team.dof)])
+    rhs = paper_budget.rhs_seconds(lambda: loop.derivative(y0))
+    calls = paper_budget.calls_per_step(scenario.solver.method, int(y0.shape[0]))
+    with np.errstate(over="ignore"):
+        seconds = float(samples * 3.0 * rhs + np.float64(steps) * calls * rhs)
+    if not seconds <= 2.0 * STAR_WALL_SECONDS:
+        fastest = rates[0]
+        raise bad_key(
+            fastest.culprit,
+            f"the loop has {fastest.describe()}: {scenario.solver.method} would need about "
+            f"{steps:.3g} steps, about {seconds:.3g} s, more than twice "
+            f"{STAR_WALL_SECONDS:g} s; {fastest.remedy} or shorten duration",
+        )
+
+
 def _build(scenario: TeamScenario) -> StarSetup:
     edge = magnitude_problem(scenario.model_dump(warnings=False))
     if edge is not None:
@@ -257,6 +307,7 @@ def _build(scenario: TeamScenario) -> StarSetup:
 
     bodies, states = arm_bodies(scenario, order, axes, team, body, object_state)
     _check_memory(scenario, list(bodies), n)
+    _check_time(scenario, order, list(bodies), list(states), body, team)
     imbalance = np.zeros(n)
     if team.fixed is not None:
         imbalance = team.imbalance(team.fixed, body.load)
