@@ -388,3 +388,14 @@ def test_controller_and_stability_agree_on_matrix_kf(seed: int) -> None:
     except GainError:
         stability_ok = False
     assert controller_ok == stability_ok
+
+
+@pytest.mark.parametrize("value", [[], np.zeros((0,)), np.zeros(7)])
+def test_a_task_needs_one_to_six_dimensions(value: object) -> None:
+    from tandem.control import Follower, Leader
+    from tandem.errors import ShapeError
+
+    with pytest.raises(ShapeError, match="task dimensions"):
+        Leader(100.0, 20.0, value)  # type: ignore[arg-type]
+    with pytest.raises(ShapeError, match="task dimensions"):
+        Follower(0.5, value)  # type: ignore[arg-type]

@@ -253,3 +253,15 @@ def time_grid(value: ArrayLike, name: str = "time") -> FloatArray:
     if not np.all(np.diff(t) > 0.0):
         raise InputError(f"{name} must be strictly increasing")
     return t
+
+
+def task_vector(value: ArrayLike, name: str) -> FloatArray:
+    """A vector whose length sets a controller's task dimensions m: finite, 1 ≤ m ≤ 6
+    (a task has at least one direction, and a 6-D pose at most six)."""
+    size = as_array(value, name).size
+    if not 1 <= size <= 6:
+        raise ShapeError(
+            f"{name} must have between 1 and 6 task dimensions, got {size} "
+            f"(shape {as_array(value, name).shape})"
+        )
+    return vector(value, size, name)

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from tandem._checks import FloatArray, as_array, positive, read_only, vector
+from tandem._checks import FloatArray, as_array, positive, read_only, task_vector, vector
 from tandem.control.feedback import ArmFeedback, task_torque
 from tandem.control.gains import (
     damping_matrix,
@@ -73,7 +73,7 @@ class Follower(_FollowerRecord):
         null_damping: float = 1.0,
         unproven: bool = False,
     ) -> None:
-        fd = vector(desired_force, as_array(desired_force, "desired_force").size, "desired_force")
+        fd = task_vector(desired_force, "desired_force")
         m = fd.shape[0]
         gain = follower_gain(kf, m, "kf", unproven=unproven)
         kd = None if damping is None else damping_matrix(damping, m, "damping")

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from tandem._checks import FloatArray, as_array, positive, read_only, vector
+from tandem._checks import FloatArray, positive, read_only, task_vector, vector
 from tandem.control.feedback import ArmFeedback, task_torque
 from tandem.control.gains import gain_matrix
 
@@ -47,7 +47,7 @@ class Leader(_LeaderRecord):
     def __init__(
         self, kp: ArrayLike, kv: ArrayLike, target: ArrayLike, *, null_damping: float = 1.0
     ) -> None:
-        x1d = vector(target, as_array(target, "target").size, "target")
+        x1d = task_vector(target, "target")
         m = x1d.shape[0]
         super().__init__(
             kp=read_only(gain_matrix(kp, m, "kp")),
