@@ -41,6 +41,7 @@ __all__ = [
     "check_budget",
     "fastest_rates",
     "magnitude_problem",
+    "refuse_extreme_numbers",
     "rhs_seconds",
     "steps_needed",
 ]
@@ -220,6 +221,14 @@ def _numbers(value: object, key: str) -> list[tuple[str, float]]:
             pairs += _numbers(item, f"{key}[{index}]")
         return pairs
     return []
+
+
+def refuse_extreme_numbers(scenario: Any) -> None:
+    """Raise a ScenarioError naming the first physical number of a scenario (a pydantic
+    model) outside the float range tandem computes in (:func:`magnitude_problem`)."""
+    edge = magnitude_problem(scenario.model_dump(warnings=False))
+    if edge is not None:
+        raise bad_key(*edge)
 
 
 def magnitude_problem(data: dict[str, object]) -> tuple[str, str] | None:

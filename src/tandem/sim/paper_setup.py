@@ -23,7 +23,7 @@ from tandem.control.gains import damping_matrix, follower_gain, gain_matrix
 from tandem.errors import ScenarioError, TandemError
 from tandem.scenario.base import bad_key, keyed
 from tandem.scenario.paper import MODELS, Scenario, TeamScenario
-from tandem.sim.paper_budget import check_budget, magnitude_problem
+from tandem.sim.paper_budget import check_budget, refuse_extreme_numbers
 from tandem.sim.timing import check_grid, whole_multiple
 from tandem.stability.certificate import certificate_tolerance
 
@@ -215,9 +215,7 @@ def _team(scenario: Scenario, dof: int, follower_mass: FloatArray | None) -> Tea
 
 
 def _build(scenario: Scenario) -> Setup:
-    edge = magnitude_problem(scenario.model_dump(warnings=False))
-    if edge is not None:
-        raise bad_key(*edge)
+    refuse_extreme_numbers(scenario)
     _check_times(scenario)
     dof = _dof(scenario)
     build = _build_point if scenario.is_point else _build_arms

@@ -25,7 +25,12 @@ from tandem.scenario.base import bad_key, keyed
 from tandem.scenario.paper import MODELS, TeamScenario
 from tandem.sim import paper_budget
 from tandem.sim.object import ObjectBody
-from tandem.sim.paper_budget import SMALL_LOG_BYTES, Rate, bytes_per_sample, magnitude_problem
+from tandem.sim.paper_budget import (
+    SMALL_LOG_BYTES,
+    Rate,
+    bytes_per_sample,
+    refuse_extreme_numbers,
+)
 from tandem.sim.timing import check_grid
 from tandem.stability.certificate import certificate_tolerance
 
@@ -283,9 +288,7 @@ def _check_time(
 
 
 def _build(scenario: TeamScenario) -> StarSetup:
-    edge = magnitude_problem(scenario.model_dump(warnings=False))
-    if edge is not None:
-        raise bad_key(*edge)
+    refuse_extreme_numbers(scenario)
     _check_times(scenario)
     lead = _roles(scenario)
     axes = _axes(scenario)
