@@ -54,15 +54,18 @@ def joint_parameter(value: ArrayLike | None, nv: int, name: str) -> FloatArray:
     return arr.copy()
 
 
-def check_inertias(model: pin.Model, name: str) -> None:
-    """Refuse a model whose links have negative masses or an indefinite mass matrix."""
+def check_inertias(model: pin.Model, data: pin.Data, name: str) -> None:
+    """Refuse a model whose links have negative masses or an indefinite mass matrix.
+
+    ``data`` is the model's own work area: a second one would double the peak memory of
+    building a model (Pinocchio's ``Data`` holds nv×nv×nv tensors)."""
     for joint, inertia in zip(model.names[1:], list(model.inertias)[1:], strict=True):
         if not inertia.mass >= 0.0:
             raise ModelError(
                 f"the body moved by joint {joint!r} of {name!r} has mass {inertia.mass}; "
                 "masses must be ≥ 0"
             )
-    mass = pin.crba(model, model.createData(), pin.neutral(model))
+    mass = pin.crba(model, data, pin.neutral(model))
     if not np.isfinite(mass).all() or np.linalg.eigvalsh(mass).min() <= 0.0:
         raise ModelError(
             f"the joint-space inertia of {name!r} is not positive definite at the neutral "

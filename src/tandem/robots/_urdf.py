@@ -28,6 +28,56 @@ UNLIMITED_ANGLE = 1e6
 """[rad] the position limits written for a continuous joint (read back as ±inf)."""
 BASE_JOINT = "tandem_base_joint"
 
+MAX_URDF_BYTES = 8 << 20
+"""The largest URDF file read (8 MiB; example-robot-data's largest is 0.2 MiB): at most
+this much + 1 byte is read, so a huge file is refused before it fills memory."""
+MAX_URDF_JOINTS = 1000
+"""The most ``<joint>`` elements (of any type) a URDF may have. Pinocchio's and MuJoCo's
+URDF readers recurse along a chain, and Pinocchio's stack overflows (a crash, not an
+error) near 4000 joints in a row; example-robot-data's largest file has 129."""
+MAX_DOF = 128
+"""The most degrees of freedom a model may have once its joints are locked (a revolute,
+prismatic or continuous joint 1, a planar 3, a floating 6). Pinocchio's work area
+(``Model.createData``) holds four nv×nv×nv tensors of second derivatives: about
+64 nv³ bytes at its peak, 140 MB at 128 and 12 GB at 500. example-robot-data's largest
+(TIAGo dual) has 101."""
+_DOF = {"fixed": 0, "planar": 3, "floating": 6}  # any other type counts as 1
+
+
+def read(path: Path) -> str:
+    """The text of the URDF file at ``path``, refusing one over :data:`MAX_URDF_BYTES`."""
+    try:
+        with path.open("rb") as handle:
+            data = handle.read(MAX_URDF_BYTES + 1)
+    except OSError as exc:
+        raise ModelNotFoundError(f"cannot read the URDF {str(path)!r}: {exc}") from None
+    if len(data) > MAX_URDF_BYTES:
+        raise ModelError(
+            f"the URDF {str(path)!r} is larger than {MAX_URDF_BYTES >> 20} MiB "
+            "(MAX_URDF_BYTES); a robot description is far smaller (is this the right file?)"
+        )
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise ModelError(f"the URDF {str(path)!r} is not UTF-8 text: {exc}") from None
+
+
+def _check_size(joints: Sequence[ET.Element], source: str) -> None:
+    """Refuse a model too large to build (see :data:`MAX_URDF_JOINTS`, :data:`MAX_DOF`),
+    before Pinocchio reads it."""
+    if len(joints) > MAX_URDF_JOINTS:
+        raise ModelError(
+            f"the URDF {source} has {len(joints)} joints; tandem reads at most "
+            f"{MAX_URDF_JOINTS} (MAX_URDF_JOINTS)"
+        )
+    dof = sum(_DOF.get(joint.get("type", ""), 1) for joint in joints)
+    if dof > MAX_DOF:
+        raise ModelError(
+            f"the URDF {source} has {dof} degrees of freedom; tandem builds at most "
+            f"{MAX_DOF} (MAX_DOF: the dynamics' work area grows with the cube of it); "
+            "lock the joints the task does not need (locked_joints=...)"
+        )
+
 
 @lru_cache(maxsize=1)
 def example_robot_data_share() -> Path:
@@ -144,14 +194,20 @@ def prepare(
     package_dirs: Sequence[Path],
     locked: Mapping[str, float],
     base_world: NDArray[np.float64] | None,
+    source: str = "text",
 ) -> PreparedUrdf:
-    """Resolve paths, lock joints and place the base; see the module docstring."""
+    """Resolve paths, lock joints and place the base; see the module docstring.
+
+    ``source`` names the file in the messages. A model too large to build is refused
+    here (:data:`MAX_URDF_JOINTS`, :data:`MAX_DOF`), before Pinocchio reads it.
+    """
     try:
         root = ET.fromstring(text)
     except ET.ParseError as exc:
-        raise ModelError(f"the URDF is not valid XML: {exc}") from exc
+        raise ModelError(f"the URDF {source} is not valid XML: {exc}") from exc
     if root.tag != "robot":
         raise ModelError(f"the URDF's root element must be <robot>, got <{root.tag}>")
+    all_joints = root.findall("joint")
 
     for mesh in root.iter("mesh"):
         uri = mesh.get("filename")
@@ -189,6 +245,7 @@ def prepare(
         for tag in ("axis", "limit", "dynamics", "mimic", "calibration", "safety_controller"):
             for sub in joint.findall(tag):
                 joint.remove(sub)
+    _check_size(all_joints, source)  # the locked joints are fixed now
 
     unbounded = []
     for name, joint in joints.items():
@@ -255,8 +312,12 @@ def prepare(
     moving = tuple(
         name for name, j in joints.items() if j.get("type") not in ("fixed", "floating", "planar")
     )
+    try:
+        xml = ET.tostring(root, encoding="unicode")
+    except RecursionError:
+        raise ModelError(f"the URDF {source} is nested too deeply to be a robot") from None
     return PreparedUrdf(
-        xml=ET.tostring(root, encoding="unicode"),
+        xml=xml,
         child_link=child_link,
         parent_link=parent_link,
         moving_joints=moving,

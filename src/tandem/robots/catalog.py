@@ -69,7 +69,12 @@ def _build(
     dirs += [source_dir, *source_dir.parents][:4]
     dirs.append(_urdf.example_robot_data_share())
     prepared = _urdf.prepare(
-        text, source_dir=source_dir, package_dirs=dirs, locked=locked, base_world=base_world
+        text,
+        source_dir=source_dir,
+        package_dirs=dirs,
+        locked=locked,
+        base_world=base_world,
+        source=repr(str(urdf_path)) if urdf_path is not None else repr(name),
     )
     return ArmModel(
         prepared,
@@ -121,7 +126,7 @@ def load(
     else:
         path = planar2.urdf_path()
     return _build(
-        path.read_text(),
+        _urdf.read(path),
         entry.ee_frame,
         name=name,
         urdf_path=path,
@@ -148,7 +153,9 @@ def from_urdf(
     """An ArmModel from any URDF file.
 
     Args:
-        path: the URDF file.
+        path: the URDF file, at most 8 MiB (``MAX_URDF_BYTES``), with at most 1000
+            joints (``MAX_URDF_JOINTS``) and 128 degrees of freedom once
+            ``locked_joints`` are fixed (``MAX_DOF``; see docs/limits.md).
         ee_frame: the name of the end-effector frame (a link or a joint of the file).
         locked_joints: joints to hold fixed, by name (locked at 0) or as a mapping
             from name to value [rad or m].
@@ -165,7 +172,7 @@ def from_urdf(
         raise ModelNotFoundError(f"no URDF file at {str(urdf_path)!r}")
     rows = model.task_rows(task_rows, "task_rows")
     return _build(
-        urdf_path.read_text(),
+        _urdf.read(urdf_path),
         ee_frame,
         name=urdf_path.stem,
         urdf_path=urdf_path.resolve(),

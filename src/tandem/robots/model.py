@@ -147,7 +147,7 @@ class ArmModel:
         for joint in prepared.unbounded_joints:  # continuous joints: no position limits
             index = model.idx_qs[model.getJointId(joint)]
             self.lower[index], self.upper[index] = -np.inf, np.inf
-        check_inertias(model, name)
+        check_inertias(model, self._data, name)
         # the fast path of _state needs q and q̇ of one length (else it never applies)
         self._fast_shape = (self.nv,) if self.nq == self.nv else None
         self._ones_v = np.ones(self.nv)
