@@ -93,13 +93,45 @@ def test_sensor_wrench_is_minus_the_rotated_reading() -> None:
     assert wrench[3:] == pytest.approx(-rotation @ reading[3:])
 
 
-@pytest.fixture(scope="module")
-def setup() -> object:
+def _build(name: str) -> object:
+    """The setup of the scenario ``scenarios/<name>.toml`` (the controller's factory)."""
     from tandem.scenario import load_scenario
     from tandem.sim.mujoco.setup import build_setup
 
     root = __import__("pathlib").Path(__file__).resolve().parents[1]
-    return build_setup(load_scenario(root / "scenarios" / "beam_carry.toml"))
+    return build_setup(load_scenario(root / "scenarios" / f"{name}.toml"))
+
+
+def _assert_same_command(fast: object, slow: object, arms: int) -> None:
+    """Two carry commands agree: scalars, wrenches and every arm's torques."""
+    for name in ("theta", "energy", "energy_even", "lyapunov", "position_error", "force_error"):
+        assert getattr(fast, name) == pytest.approx(getattr(slow, name), rel=1e-10, abs=1e-12)
+    for name in ("desired_wrenches", "load_wrench", "wrenches", "offsets", "shares"):
+        assert getattr(fast, name) == pytest.approx(getattr(slow, name), rel=1e-10, abs=1e-10)
+    for k in range(arms):
+        assert fast.torques[k] == pytest.approx(slow.torques[k], rel=1e-10, abs=1e-9)  # type: ignore[attr-defined]
+
+
+def _fast_and_slow(setup: object, mass: float, com: np.ndarray) -> list:
+    """Two controllers of a setup past the identification with the load (m̂, ĉ): the
+    first on the C kernels, the second on the NumPy path."""
+    controllers = [setup.controller(), setup.controller()]  # type: ignore[attr-defined]
+    for controller in controllers:
+        controller.assume_load(mass, com)
+        controller._closed = True
+    controllers[1].use_kernels = False
+    return controllers
+
+
+def _near(grasp_q: list, rng: np.random.Generator) -> tuple[list, list]:
+    """Joint states near the grasp configurations, and random wrist readings."""
+    states = [(q + 0.05 * rng.normal(size=q.size), 0.3 * rng.normal(size=q.size)) for q in grasp_q]
+    return states, [5.0 * rng.normal(size=6) for _ in grasp_q]
+
+
+@pytest.fixture(scope="module")
+def setup() -> object:
+    return _build("beam_carry")
 
 
 @pytest.mark.skipif(not AVAILABLE, reason="the C kernels are not built")
@@ -109,22 +141,12 @@ def test_carry_kernels_equal_the_numpy_path(setup: object, seed: int) -> None:
     rng = np.random.default_rng(seed)
     mass = 0.5 + 3.0 * rng.random()
     com = np.array([0.3, 0.0, 0.0]) + 0.02 * rng.normal(size=3)
-    controllers = [setup.controller(), setup.controller()]  # type: ignore[attr-defined]
-    for controller in controllers:
-        controller.assume_load(mass, com)
-        controller._closed = True
-    controllers[1].use_kernels = False
+    controllers = _fast_and_slow(setup, mass, com)
     grasp_q = setup.grasp_q  # type: ignore[attr-defined]
-    states = [(grasp_q[k] + 0.05 * rng.normal(size=7), 0.3 * rng.normal(size=7)) for k in range(2)]
-    readings = [5.0 * rng.normal(size=6) for _ in range(2)]
+    states, readings = _near(grasp_q, rng)
     t = 3.0 + 6.0 * rng.random()
     fast, slow = (c.step(t, states, readings) for c in controllers)
-    for name in ("theta", "energy", "energy_even", "lyapunov", "position_error", "force_error"):
-        assert getattr(fast, name) == pytest.approx(getattr(slow, name), rel=1e-10, abs=1e-12)
-    for name in ("desired_wrenches", "load_wrench", "wrenches", "offsets"):
-        assert getattr(fast, name) == pytest.approx(getattr(slow, name), rel=1e-10, abs=1e-10)
-    for k in range(2):
-        assert fast.torques[k] == pytest.approx(slow.torques[k], rel=1e-10, abs=1e-9)
+    _assert_same_command(fast, slow, 2)
     assert fast.energy <= fast.energy_even * (1.0 + 1e-12)  # θ* minimises eq 36
 
 
@@ -148,11 +170,7 @@ def test_positioning_kernel_equals_the_numpy_path(setup: object, seed: int, t: f
 
 @pytest.fixture(scope="module")
 def plate() -> object:
-    from tandem.scenario import load_scenario
-    from tandem.sim.mujoco.setup import build_setup
-
-    root = __import__("pathlib").Path(__file__).resolve().parents[1]
-    return build_setup(load_scenario(root / "scenarios" / "three_arm_plate.toml"))
+    return _build("three_arm_plate")
 
 
 @pytest.mark.skipif(not AVAILABLE, reason="the C kernels are not built")
@@ -162,19 +180,46 @@ def test_team_kernels_equal_the_numpy_path(plate: object, seed: int) -> None:
     """Three arms: the N-arm kernels (shares, laws, V) against the NumPy path."""
     rng = np.random.default_rng(seed)
     mass, com = 0.5 + 4.0 * rng.random(), 0.02 * rng.normal(size=3)
-    controllers = [plate.controller(), plate.controller()]  # type: ignore[attr-defined]
-    for controller in controllers:
-        controller.assume_load(mass, com)
-        controller._closed = True
-    controllers[1].use_kernels = False
+    controllers = _fast_and_slow(plate, mass, com)
     grasp_q = plate.grasp_q  # type: ignore[attr-defined]
-    states = [(q + 0.05 * rng.normal(size=7), 0.3 * rng.normal(size=7)) for q in grasp_q]
-    readings = [5.0 * rng.normal(size=6) for _ in grasp_q]
+    states, readings = _near(grasp_q, rng)
     t = 3.0 + 5.0 * rng.random()
     fast, slow = (c.step(t, states, readings) for c in controllers)
-    for name in ("theta", "energy", "energy_even", "lyapunov", "position_error", "force_error"):
-        assert getattr(fast, name) == pytest.approx(getattr(slow, name), rel=1e-10, abs=1e-12)
-    for name in ("desired_wrenches", "load_wrench", "wrenches", "offsets", "shares"):
-        assert getattr(fast, name) == pytest.approx(getattr(slow, name), rel=1e-10, abs=1e-10)
-    for k in range(3):
-        assert fast.torques[k] == pytest.approx(slow.torques[k], rel=1e-10, abs=1e-9)
+    _assert_same_command(fast, slow, 3)
+
+
+@pytest.fixture(scope="module")
+def asymmetric() -> object:
+    return _build("asymmetric_carry")
+
+
+@pytest.mark.skipif(not AVAILABLE, reason="the C kernels are not built")
+@settings(max_examples=30, deadline=None)
+@given(st.integers(0, 2**32 - 1))
+def test_the_fused_step_of_a_panda_and_a_ur5_equals_the_numpy_path(
+    asymmetric: object, seed: int
+) -> None:
+    """Arms of 7 and 6 joints, the internal wrench, and times past the path's end."""
+    rng = np.random.default_rng(seed)
+    mass = 0.5 + 3.0 * rng.random()
+    com = 0.02 * rng.normal(size=3)
+    controllers = _fast_and_slow(asymmetric, mass, com)
+    grasp_q = asymmetric.grasp_q  # type: ignore[attr-defined]
+    states, readings = _near(grasp_q, rng)
+    plan = controllers[0].plan
+    t = plan.carry_time + (plan.path.end_time - plan.carry_time + 2.0) * rng.random()
+    fast, slow = (c.step(t, states, readings) for c in controllers)
+    _assert_same_command(fast, slow, 2)
+
+
+@pytest.mark.skipif(not AVAILABLE, reason="the C kernels are not built")
+def test_the_fused_step_is_what_the_carry_phase_runs(setup: object) -> None:
+    controller = setup.controller()  # type: ignore[attr-defined]
+    assert controller._fused is not None
+    controller.assume_load(2.0, np.array([0.3, 0.0, 0.0]))
+    grasp_q = setup.grasp_q  # type: ignore[attr-defined]
+    states = [(q, np.zeros(q.size)) for q in grasp_q]
+    command = controller.step(controller.plan.carry_time + 1.0, states, [np.zeros(6)] * 2)
+    first = command.torques[0].copy()
+    controller.step(controller.plan.carry_time + 2.0, states, [np.ones(6)] * 2)
+    assert np.array_equal(command.torques[0], first)  # a command is not overwritten later

@@ -13,9 +13,9 @@
  *   opspace_core     -> tandem.robots.opspace  (eq 2, dynamically consistent form)
  *   distribute2      -> tandem.load.distribute (the QP of eqs 28, 32, 33)
  *   team_prepare,
- *   team_terms,
- *   team_law,
- *   pose_pd          -> tandem.control.carry   (eqs 3, 4, 14, 31–33 in 6-D)
+ *   pose_pd          -> tandem.control.carry   (the wrist sensors; the positioning PD)
+ *   chain_terms      -> tandem.robots.chain    (eq 1's D, C q̇ + G, G, J of a serial chain)
+ *   carry_step       -> tandem.control.carry_step (one whole carry step: the above chained)
  */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
@@ -80,6 +80,8 @@ static Py_ssize_t extent(Buffers *b, int i, int axis) { return b->views[i].shape
 #include "_kernels_dynamics.c"
 #include "_kernels_load.c"
 #include "_kernels_carry.c"
+#include "_kernels_chain.c"
+#include "_kernels_step.c"
 
 static PyMethodDef methods[] = {
     {"bias_terms", bias_terms, METH_VARARGS, "C q̇ + G and J̇ q̇."},
@@ -90,8 +92,8 @@ static PyMethodDef methods[] = {
     {"distribute2_finish", distribute2_finish, METH_VARARGS, "Torques and wrenches of y."},
     {"pose_pd", (PyCFunction)(void (*)(void))pose_pd, METH_FASTCALL, "The positioning PD law of one arm."},
     {"team_prepare", (PyCFunction)(void (*)(void))team_prepare, METH_FASTCALL, "Wrenches, load and offsets of an N-arm carry."},
-    {"team_terms", (PyCFunction)(void (*)(void))team_terms, METH_FASTCALL, "The share QP's curvatures and slopes."},
-    {"team_law", (PyCFunction)(void (*)(void))team_law, METH_FASTCALL, "The N-arm carry's laws, energies and V."},
+    {"chain_terms", (PyCFunction)(void (*)(void))chain_terms, METH_FASTCALL, "D, C q̇ + G, G, J and the end-effector pose of a serial chain."},
+    {"carry_step", (PyCFunction)(void (*)(void))carry_step, METH_FASTCALL, "One whole carry step of N arms."},
     {NULL, NULL, 0, NULL},
 };
 

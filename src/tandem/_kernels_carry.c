@@ -1,9 +1,9 @@
 /*
- * tandem._kernels, part: the two-arm carry controller (tandem.control.carry).
+ * tandem._kernels, part: the carry controller's sensors, shares and laws (tandem.control.carry).
  * Not compiled on its own: _kernels.c includes it (one translation unit, so the buffer
  * helpers stay static). See _kernels.c for the conventions.
  */
-/* --- the two-arm carry controller (tandem.control.carry) ------------------------------ */
+/* --- the carry controller (tandem.control.carry, tandem.control.carry_step) ----------- */
 
 static void cross3c(const double *a, const double *b, double *out) {
     out[0] = a[1] * b[2] - a[2] * b[1];
@@ -117,30 +117,12 @@ static int take_each(Buffers *b, PyObject *tuple, Py_ssize_t count, int writable
     return 1;
 }
 
-/* team_prepare(poses (N × (4,4)), readings (N × (6,)), com_leader (3), params (6),
- *              out wrenches (N,6), out load (6), out offsets (N,3)) -> True or None.
- * The wrist sensors of N arms as control.wrist.sensor_grasp reads them. */
-static PyObject *team_prepare(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
-    if (nargs != 7) {
-        PyErr_SetString(PyExc_TypeError, "team_prepare takes 7 arguments");
-        return NULL;
-    }
-    Py_ssize_t count = PyTuple_Check(args[0]) ? PyTuple_GET_SIZE(args[0]) : 0;
-    if (count < 2 || count > MAX_ARMS) Py_RETURN_NONE;
-    Buffers b = {.count = 0};
-    double *pose[MAX_ARMS], *reading[MAX_ARMS];
-    static const Py_ssize_t fours[MAX_ARMS] = {4, 4, 4, 4, 4, 4, 4, 4};
-    int ok = take_each(&b, args[0], count, 0, 2, 4, fours, pose) &&
-             take_each(&b, args[1], count, 0, 1, 6, NULL, reading);
-    double *com = ok ? take(&b, args[2], 0, 1, 3, -1) : NULL;
-    double *prm = ok ? take(&b, args[3], 0, 1, 6, -1) : NULL;
-    double *wrenches = ok ? take(&b, args[4], 1, 2, count, 6) : NULL;
-    double *load = ok ? take(&b, args[5], 1, 1, 6, -1) : NULL;
-    double *offsets = ok ? take(&b, args[6], 1, 2, count, 3) : NULL;
-    if (!ok || !com || !prm || !wrenches || !load || !offsets) {
-        release_all(&b);
-        Py_RETURN_NONE;
-    }
+/* The wrist sensors of N arms as control.wrist.sensor_grasp reads them: each F_k, the
+ * estimated load F̂_o = m̂ (g − a_ref) and the grasp points r_k from the estimated COM.
+ * prm (6): [m̂, a_ref (3), 1/k_s, 1/k_r]. */
+static void prepare_core(Py_ssize_t count, double *const *pose, double *const *reading,
+                         const double *com, const double *prm, double *wrenches,
+                         double *load, double *offsets) {
     double grip_r[9], first_r[9], grip_p[MAX_ARMS][3];
     for (Py_ssize_t k = 0; k < count; k++) {
         const double *t = pose[k], *rd = reading[k];
@@ -173,40 +155,43 @@ static PyObject *team_prepare(PyObject *self, PyObject *const *args, Py_ssize_t 
     }
     for (Py_ssize_t k = 0; k < count; k++)
         for (int i = 0; i < 3; i++) offsets[3 * k + i] = grip_p[k][i] - com_world[i];
-    release_all(&b);
-    Py_RETURN_TRUE;
 }
 
-/* team_terms(jacobians (N × (6,n_k)), biases (N × (n_k,)), load (6), offsets (N,3),
- *            out moved (N,6), out alpha (N), out beta (N)) -> True or None.
- * moved_k = W_k⁻¹ F_o = [f; n − r_k × f], a_k = J_kᵀ moved_k, α_k = a_kᵀa_k, β_k = a_kᵀB_k:
- * the curvatures and slopes of E(θ) = Σ_k |B_k − θ_k a_k|² (load.shares.simplex_shares). */
-static PyObject *team_terms(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
+/* team_prepare(poses (N × (4,4)), readings (N × (6,)), com_leader (3), params (6),
+ *              out wrenches (N,6), out load (6), out offsets (N,3)) -> True or None.
+ * The wrist sensors of N arms as control.wrist.sensor_grasp reads them. */
+static PyObject *team_prepare(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
     if (nargs != 7) {
-        PyErr_SetString(PyExc_TypeError, "team_terms takes 7 arguments");
+        PyErr_SetString(PyExc_TypeError, "team_prepare takes 7 arguments");
         return NULL;
     }
     Py_ssize_t count = PyTuple_Check(args[0]) ? PyTuple_GET_SIZE(args[0]) : 0;
     if (count < 2 || count > MAX_ARMS) Py_RETURN_NONE;
     Buffers b = {.count = 0};
-    double *jac[MAX_ARMS], *bias[MAX_ARMS];
-    Py_ssize_t sizes[MAX_ARMS];
-    int ok = take_each(&b, args[0], count, 0, 2, 6, NULL, jac);
-    if (ok)
-        for (Py_ssize_t k = 0; k < count; k++) {
-            sizes[k] = extent(&b, (int)k, 1);
-            if (sizes[k] > 64) ok = 0;
-        }
-    ok = ok && take_each(&b, args[1], count, 0, 1, -1, sizes, bias);
-    double *load = ok ? take(&b, args[2], 0, 1, 6, -1) : NULL;
-    double *off = ok ? take(&b, args[3], 0, 2, count, 3) : NULL;
-    double *moved = ok ? take(&b, args[4], 1, 2, count, 6) : NULL;
-    double *alpha = ok ? take(&b, args[5], 1, 1, count, -1) : NULL;
-    double *beta = ok ? take(&b, args[6], 1, 1, count, -1) : NULL;
-    if (!ok || !load || !off || !moved || !alpha || !beta) {
+    double *pose[MAX_ARMS], *reading[MAX_ARMS];
+    static const Py_ssize_t fours[MAX_ARMS] = {4, 4, 4, 4, 4, 4, 4, 4};
+    int ok = take_each(&b, args[0], count, 0, 2, 4, fours, pose) &&
+             take_each(&b, args[1], count, 0, 1, 6, NULL, reading);
+    double *com = ok ? take(&b, args[2], 0, 1, 3, -1) : NULL;
+    double *prm = ok ? take(&b, args[3], 0, 1, 6, -1) : NULL;
+    double *wrenches = ok ? take(&b, args[4], 1, 2, count, 6) : NULL;
+    double *load = ok ? take(&b, args[5], 1, 1, 6, -1) : NULL;
+    double *offsets = ok ? take(&b, args[6], 1, 2, count, 3) : NULL;
+    if (!ok || !com || !prm || !wrenches || !load || !offsets) {
         release_all(&b);
         Py_RETURN_NONE;
     }
+    prepare_core(count, pose, reading, com, prm, wrenches, load, offsets);
+    release_all(&b);
+    Py_RETURN_TRUE;
+}
+
+/* For N arms of sizes[k] ≤ 64 joints: moved_k = W_k⁻¹ F_o = [f; n − r_k × f],
+ * a_k = J_kᵀ moved_k, α_k = a_kᵀa_k, β_k = a_kᵀB_k: the curvatures and slopes of
+ * E(θ) = Σ_k |B_k − θ_k a_k|² (load.shares.simplex_shares). */
+static void terms_core(Py_ssize_t count, double *const *jac, double *const *bias,
+                       const Py_ssize_t *sizes, const double *load, const double *off,
+                       double *moved, double *alpha, double *beta) {
     for (Py_ssize_t k = 0; k < count; k++) {
         double tmp[3], a[64], *m = moved + 6 * k;
         cross3c(off + 3 * k, load, tmp);
@@ -217,8 +202,6 @@ static PyObject *team_terms(PyObject *self, PyObject *const *args, Py_ssize_t na
         alpha[k] = aa;
         beta[k] = ab;
     }
-    release_all(&b);
-    Py_RETURN_TRUE;
 }
 
 /* x^T M x for an n×n row-major M. */
@@ -232,56 +215,21 @@ static double quadratic(const double *m, const double *x, Py_ssize_t n) {
     return total;
 }
 
-/* team_law(shares (N), jacobians, biases, gravities, masses, qds (N-tuples), pose1 (4,4),
- *          wrenches (N,6), load (6), offsets (N,3), internal (6),
- *          params (22): [kp (6), kv (6), ks_inv (6), kf, 1/k_s, 1/k_r, m̂],
- *          ref (15): [leader grasp target position (3), object velocity (3),
- *                     leader grasp rotation, world (9)],
- *          out torques (N-tuple), out desired (N,6), out scalars (5): [E(θ), E(1/N), V,
- *          |e1 position|, the largest follower force error]) -> True or None.
- * The carry's step after the shares θ_k (θ*, 1 − θ* for two arms; the simplex optimum for
- * N): F_d,k = θ_k W_k⁻¹ F_o + F_i,k (eq 31 with eq 29; F_i for two arms, −W_2⁻¹W_1F_i for
- * arm 2, none for N > 2), E(θ) = Σ|B_k − J_kᵀF_d,k|² and at θ_k = 1/N (eqs 32–33), the
- * leader's eq 3 with its feed-forward on its grasp target less its sensor's deflection,
- * each follower's eq 4, and V of eq 14 with the object; as the NumPy paths
- * CarryController._carry and _carry_team. */
-static PyObject *team_law(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
-    if (nargs != 16) {
-        PyErr_SetString(PyExc_TypeError, "team_law takes 16 arguments");
-        return NULL;
-    }
-    Py_ssize_t count = PyTuple_Check(args[1]) ? PyTuple_GET_SIZE(args[1]) : 0;
-    if (count < 2 || count > MAX_ARMS) Py_RETURN_NONE;
-    Buffers b = {.count = 0};
-    double *jac[MAX_ARMS], *bias[MAX_ARMS], *grav[MAX_ARMS], *mass[MAX_ARMS], *qd[MAX_ARMS],
-        *tau[MAX_ARMS];
-    Py_ssize_t n[MAX_ARMS];
-    double *shares = take(&b, args[0], 0, 1, count, -1);
-    int ok = shares != NULL && take_each(&b, args[1], count, 0, 2, 6, NULL, jac);
-    if (ok)
-        for (Py_ssize_t k = 0; k < count; k++) {
-            n[k] = extent(&b, (int)(1 + k), 1);
-            if (n[k] > 64) ok = 0;
-        }
-    ok = ok && take_each(&b, args[2], count, 0, 1, -1, n, bias) &&
-         take_each(&b, args[3], count, 0, 1, -1, n, grav) &&
-         take_each(&b, args[4], count, 0, 2, -1, n, mass) &&
-         take_each(&b, args[5], count, 0, 1, -1, n, qd);
-    double *pose1 = ok ? take(&b, args[6], 0, 2, 4, 4) : NULL;
-    double *wr = ok ? take(&b, args[7], 0, 2, count, 6) : NULL;
-    double *load = ok ? take(&b, args[8], 0, 1, 6, -1) : NULL;
-    double *off = ok ? take(&b, args[9], 0, 2, count, 3) : NULL;
-    double *fi = ok ? take(&b, args[10], 0, 1, 6, -1) : NULL;
-    double *prm = ok ? take(&b, args[11], 0, 1, 22, -1) : NULL;
-    double *ref = ok ? take(&b, args[12], 0, 1, 15, -1) : NULL;
-    ok = ok && pose1 && wr && load && off && fi && prm && ref &&
-         take_each(&b, args[13], count, 1, 1, -1, n, tau);
-    double *desired = ok ? take(&b, args[14], 1, 2, count, 6) : NULL;
-    double *out = ok ? take(&b, args[15], 1, 1, 5, -1) : NULL;
-    if (!ok || !desired || !out) {
-        release_all(&b);
-        Py_RETURN_NONE;
-    }
+/* The carry's step after the shares θ_k (θ*, 1 − θ* for two arms; the simplex optimum for
+ * N), as the NumPy paths CarryController._carry and _carry_team:
+ *   F_d,k = θ_k W_k⁻¹ F_o + F_i,k (eq 31 with eq 29; F_i for two arms, −W_2⁻¹W_1F_i for
+ *   arm 2, none for N > 2), E(θ) = Σ|B_k − J_kᵀF_d,k|² and at θ_k = 1/N (eqs 32–33), the
+ *   leader's eq 3 with its feed-forward on its grasp target less its sensor's deflection,
+ *   each follower's eq 4, and V of eq 14 with the object.
+ * prm (22): [kp (6), kv (6), ks_inv (6), kf, 1/k_s, 1/k_r, m̂]; ref (15): [the leader's
+ * grasp target position (3), the object's velocity (3), the leader's grasp rotation,
+ * world (9)]; out (5): [E(θ), E(1/N), V, |e1 position|, the worst follower force error]. */
+static void law_core(Py_ssize_t count, const double *shares, double *const *jac,
+                     double *const *bias, double *const *grav, double *const *mass,
+                     double *const *qd, const Py_ssize_t *n, const double *pose1,
+                     const double *wr, const double *load, const double *off,
+                     const double *fi, const double *prm, const double *ref,
+                     double *const *tau, double *desired, double *out) {
     const double *kp = prm, *kv = prm + 6, *ks_inv = prm + 12;
     double kf = prm[18], ks_lin_inv = prm[19], kr_inv = prm[20], obj_mass = prm[21];
     /* eq 31 with eq 29: the internal wrenches (two arms: F_i and −W_2⁻¹ W_1 F_i) */
@@ -363,6 +311,5 @@ static PyObject *team_law(PyObject *self, PyObject *const *args, Py_ssize_t narg
                     springs + obj_mass * v2);
     out[3] = sqrt(perr);
     out[4] = worst;
-    release_all(&b);
-    Py_RETURN_TRUE;
 }
+

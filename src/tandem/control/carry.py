@@ -37,6 +37,7 @@ import numpy as np
 from tandem._checks import FloatArray
 from tandem._native import kernel
 from tandem.control.carry_plan import CarryCommand, CarryGains, CarryPlan
+from tandem.control.carry_step import CarryStep
 from tandem.control.identification import GRAVITY_WORLD, LoadHold
 from tandem.control.path import (
     interpolate_pose,
@@ -47,15 +48,14 @@ from tandem.control.path import (
 from tandem.control.wrist import sensor_grasp, shift_wrench
 from tandem.errors import GainError
 from tandem.load.pair import pair_basis, pair_energy
-from tandem.load.shares import optimal_shares, simplex_shares
+from tandem.load.shares import optimal_shares
 from tandem.load.theta import optimal_theta
+from tandem.robots.model import ControlTerms
 
 __all__ = ["CarryCommand", "CarryController", "CarryGains", "CarryPlan"]
 
 _pose_pd = kernel("pose_pd")
 _team_prepare = kernel("team_prepare")
-_team_terms = kernel("team_terms")
-_team_law = kernel("team_law")
 
 
 class CarryController:
@@ -102,7 +102,7 @@ class CarryController:
         start_rotation = plan.object_start[:3, :3]
         self._grasp_offset_world = start_rotation @ plan.grasp_offsets[0]
         self._grasp_rotation_world = start_rotation @ plan.grasp_rotations[0]
-        self.use_kernels = _team_law is not None
+        self.use_kernels = _team_prepare is not None
         """Take the C kernels for the carry phase (False: the NumPy path, same results)."""
         self._prepare_params = np.zeros(6)  # [m̂, a_ref (3), 1/k_s, 1/k_r]
         self._prepare_params[4:] = (self._ks_lin_inv, self._kr_inv)
@@ -114,9 +114,22 @@ class CarryController:
             rotation_log(self.grasp_start[k][:3, :3] @ self.start_poses[k][:3, :3].T)
             for k in range(self.count)
         ]
-        self._reference = np.zeros(15)
-        self._reference[6:] = self._grasp_rotation_world.reshape(-1)
-        self._sizes = tuple(int(arm.nv) for arm in arms)  # type: ignore[attr-defined]
+        self._chains = tuple(
+            getattr(arm, "chain_terms", lambda: None)() for arm in arms
+        )  # the one-pass C kernels of each arm's terms (None: Pinocchio's calls)
+        self._fused = (
+            CarryStep(
+                [c.params for c in self._chains],  # type: ignore[union-attr]
+                self._law_params,
+                plan.internal_wrench,
+                self._grasp_offset_world,
+                self._grasp_rotation_world,
+                plan.path,
+            )
+            if CarryStep.available() and all(c is not None for c in self._chains)
+            else None
+        )
+        """The carry phase in one C call (None: the step's own path)."""
 
     # --- estimates ---------------------------------------------------------------------
 
@@ -137,6 +150,8 @@ class CarryController:
 
     def _use_estimate(self) -> None:
         self._prepare_params[0] = self._law_params[21] = self._id.mass
+        if self._fused is not None:
+            self._fused.set_load(self._id.mass, self._id.com_leader)
 
     # --- the laws ------------------------------------------------------------------------
 
@@ -159,15 +174,20 @@ class CarryController:
     ) -> CarryCommand:
         """The torques for the next control period, from encoders and wrist sensors."""
         plan = self.plan
-        dyns = [
-            arm.control_terms(q, qd)  # type: ignore[attr-defined]
-            for arm, (q, qd) in zip(self.arms, joint_states, strict=True)
-        ]
+        if t >= plan.carry_time and self._id.done and self.use_kernels and self._fused:
+            fused = self._fused(
+                t, tuple(q for q, _ in joint_states), tuple(qd for _, qd in joint_states),
+                tuple(readings),
+            )  # fmt: skip
+            if fused is not None:
+                energy, energy_even, lyapunov, position_error, force_error = fused.scalars
+                return CarryCommand(
+                    fused.torques, False, "carry", float(fused.shares[0]), fused.desired,
+                    fused.load, energy, energy_even, lyapunov, position_error, force_error,
+                    fused.wrenches, fused.offsets, fused.shares,
+                )  # fmt: skip
+        dyns = [self._terms(k, q, qd) for k, (q, qd) in enumerate(joint_states)]
         qds = [qd for _, qd in joint_states]
-        if t >= plan.carry_time and self._id.done and self.use_kernels:
-            command = self._carry_kernel(t, dyns, qds, readings)
-            if command is not None:
-                return command
         reading_window = plan.close_time + 0.5 * plan.identify_time <= t < plan.carry_time
         wrenches, grasps = self._sense(
             dyns, readings, grasps=reading_window or t >= plan.carry_time
@@ -218,6 +238,16 @@ class CarryController:
             return self._carry(t, dyns, qds, wrenches, grasps)
         return self._carry_team(t, dyns, qds, wrenches, grasps)
 
+    def _terms(self, k: int, q: FloatArray, qd: FloatArray) -> ControlTerms:
+        """Arm k's ``D, C q̇ + G, G, J`` and pose at ``(q, q̇)``: from its C kernel when it
+        has one (arrays valid for this step only), else from its model."""
+        chain = self._chains[k]
+        if chain is not None:
+            terms = chain(q, qd)
+            if terms is not None:
+                return ControlTerms(*terms)
+        return self.arms[k].control_terms(q, qd)  # type: ignore[attr-defined]
+
     def _sense(
         self, dyns: list, readings: Sequence[FloatArray], *, grasps: bool
     ) -> tuple[FloatArray, tuple[FloatArray, ...] | None]:
@@ -253,50 +283,6 @@ class CarryController:
                 return tau, error
         u, error = self._pd(dyn, qd, target, target_twist)
         return jacobian.T @ u + gravity, error
-
-    def _carry_kernel(
-        self, t: float, dyns: list, qds: list, readings: Sequence[FloatArray]
-    ) -> CarryCommand | None:
-        """:meth:`_carry` and :meth:`_carry_team` through the C kernels (None: an input
-        they do not take): θ* (eq 37) for two arms, the simplex shares for N."""
-        assert _team_prepare is not None and _team_terms is not None and _team_law is not None
-        count = self.count
-        position, velocity, acceleration = self.plan.path.at(t)
-        wrenches, load, offsets = np.empty((count, 6)), np.empty(6), np.empty((count, 3))
-        params = self._prepare_params
-        params[1:4] = acceleration
-        masses, biases, gravities, jacobians, poses = zip(*dyns, strict=True)  # ControlTerms
-        done = _team_prepare(
-            poses, tuple(readings), self._id.com_leader, params, wrenches, load, offsets
-        )
-        if done is None:
-            return None
-        internal = self.plan.internal_wrench if count == 2 else self._zero6
-        if count == 2:
-            theta = float(optimal_theta(biases, jacobians, load, internal, offsets=offsets))
-            shares = np.array((theta, 1.0 - theta))
-        else:
-            moved, alpha, beta = np.empty((count, 6)), np.empty(count), np.empty(count)
-            if _team_terms(jacobians, biases, load, offsets, moved, alpha, beta) is None:
-                return None
-            shares = simplex_shares(alpha, beta)  # the exact optimum on the simplex
-        reference = self._reference
-        reference[:3] = position + self._grasp_offset_world
-        reference[3:6] = velocity
-        torques = tuple(np.empty(n) for n in self._sizes)
-        desired, out = np.empty((count, 6)), np.empty(5)
-        done = _team_law(
-            shares, jacobians, biases, gravities, masses, tuple(qds), poses[0], wrenches,
-            load, offsets,
-            internal, self._law_params, reference, torques, desired, out,
-        )  # fmt: skip
-        if done is None:
-            return None
-        energy, energy_even, lyapunov, position_error, force_error = out.tolist()
-        return CarryCommand(
-            list(torques), False, "carry", float(shares[0]), desired, load, energy,
-            energy_even, lyapunov, position_error, force_error, wrenches, offsets, shares,
-        )  # fmt: skip
 
     def _carry(
         self, t: float, dyns: list, qds: list, wrenches: FloatArray, grasps: tuple

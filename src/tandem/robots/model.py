@@ -33,6 +33,7 @@ from tandem.robots._model_checks import (
     task_rows,
 )
 from tandem.robots._urdf import PreparedUrdf
+from tandem.robots.chain import ChainTerms
 from tandem.robots.opspace import MAX_DAMPING, SINGULAR_THRESHOLD, OpSpace, operational_space
 
 FloatArray = NDArray[np.float64]
@@ -293,6 +294,13 @@ class ArmModel:
         if not math.isfinite(float(bias.sum())):
             raise _overflow("control_terms")
         return ControlTerms(mass, bias, gravity, jacobian, pose)
+
+    def chain_terms(self) -> ChainTerms | None:
+        """A one-pass C kernel for :meth:`control_terms`' five terms, in buffers it reuses
+        (the 1 kHz controllers' path; see :mod:`tandem.robots.chain`), or None when the
+        kernels are absent or the model is not a serial chain of 1-DOF joints. It holds
+        the model as it is now: build it again after changing :attr:`pinocchio_model`."""
+        return ChainTerms.of(self._model, self._frame_id)
 
     def mass_matrix(self, q: ArrayLike) -> FloatArray:
         """D(q) alone (armature included)."""

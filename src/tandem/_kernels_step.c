@@ -1,0 +1,212 @@
+/*
+ * tandem._kernels, part: one whole carry step in one call (tandem.control.carry_step).
+ * Not compiled on its own: _kernels.c includes it after the chain, load and carry parts,
+ * whose functions it chains: chain_compute (eq 1's terms), prepare_core (the sensors),
+ * theta_instance (eq 37) or terms_core and the simplex (the N-arm shares), the path, and
+ * law_core (eqs 3, 4, 31–33 and V of eq 14). Each of those is the kernel of a Python
+ * path that documents it; the tests hold this call to those paths.
+ *
+ * params (float64), laid out by tandem.control.carry_step.StepLayout:
+ *   [0] N, [1] K (path segments), [2:24] law (22): kp (6), kv (6), ks_inv (6), kf, 1/k_s,
+ *   1/k_r, m̂; [24:27] ĉ in the leader's grasp frame; [27:33] F_i; [33:36] the leader's
+ *   grasp offset (world); [36:45] its grasp rotation (world, row-major);
+ *   [45 : 45 + 8K] segments: start [s], duration [s], start point (3), displacement (3);
+ *   the last waypoint (3), where the path holds; then each arm's chain (tandem.robots.chain's layout).
+ * out (float64): torques (Σ n_k), wrenches (N,6), desired (N,6), load (6), offsets (N,3),
+ *   shares (N), scalars (5): E(θ), E(1/N), V, |e1 position|, the worst force error.
+ */
+
+#define STEP_FIXED 45
+
+/* The path's position, velocity and acceleration at t, as control.path.MinJerkPath.at. */
+static void path_at(const double *seg, int segments, double t, double *p, double *v,
+                    double *a) {
+    for (int i = 0; i < segments; i++) {
+        const double *sg = seg + 8 * i;
+        double local = t - sg[0], duration = sg[1];
+        if (local < duration) {
+            double tau = local / duration, s = 0.0, ds = 0.0, dds = 0.0;
+            if (tau >= 1.0) {
+                s = 1.0;
+            } else if (tau > 0.0) {
+                double t2 = tau * tau, t3 = t2 * tau;
+                s = t3 * (10.0 - 15.0 * tau + 6.0 * t2);
+                ds = 30.0 * t2 * (1.0 - 2.0 * tau + t2);
+                dds = 60.0 * tau * (1.0 - 3.0 * tau + 2.0 * t2);
+            }
+            for (int k = 0; k < 3; k++) {
+                p[k] = sg[2 + k] + s * sg[5 + k];
+                v[k] = (ds / duration) * sg[5 + k];
+                a[k] = (dds / (duration * duration)) * sg[5 + k];
+            }
+            return;
+        }
+    }
+    const double *last = seg + 8 * segments; /* the last waypoint */
+    for (int k = 0; k < 3; k++) p[k] = last[k], v[k] = 0.0, a[k] = 0.0;
+}
+
+/* The exact minimiser of Σ_k (α_k θ_k² − 2 β_k θ_k) on the simplex, as
+ * load.shares._simplex_small (the same steps in the same order). */
+static void simplex_core(Py_ssize_t count, const double *alpha, const double *beta,
+                         double *theta) {
+    int pos[MAX_ARMS], npos = 0, nfree = 0;
+    for (Py_ssize_t k = 0; k < count; k++) {
+        theta[k] = 0.0;
+        if (alpha[k] > 0.0) pos[npos++] = (int)k;
+        else nfree++;
+    }
+    if (nfree) {
+        double total = 0.0;
+        for (int i = 0; i < npos; i++) total += (beta[pos[i]] > 0.0 ? beta[pos[i]] : 0.0) / alpha[pos[i]];
+        if (total <= 1.0) {
+            double used = 0.0;
+            for (int i = 0; i < npos; i++) {
+                int k = pos[i];
+                theta[k] = (beta[k] > 0.0 ? beta[k] : 0.0) / alpha[k];
+                used += theta[k];
+            }
+            double rest = (1.0 - used) / (double)nfree;
+            for (Py_ssize_t k = 0; k < count; k++)
+                if (!(alpha[k] > 0.0)) theta[k] = rest;
+            return;
+        }
+    }
+    int order[MAX_ARMS];
+    for (int i = 0; i < npos; i++) { /* stable sort by −β (insertion) */
+        int k = pos[i], j = i;
+        while (j > 0 && -beta[order[j - 1]] > -beta[k]) order[j] = order[j - 1], j--;
+        order[j] = k;
+    }
+    double cum_inv = 0.0, cum_t = 0.0, nu = 0.0;
+    int chosen = 0;
+    for (int m = 0; m < npos; m++) {
+        int k = order[m];
+        double inv = 1.0 / alpha[k];
+        cum_inv += inv;
+        cum_t += beta[k] * inv;
+        if (cum_t - beta[k] * cum_inv <= 1.0) chosen = m + 1, nu = (cum_t - 1.0) / cum_inv;
+    }
+    int stiff = -1;
+    for (int m = 0; m < chosen; m++) {
+        int k = order[m];
+        double value = (beta[k] - nu) / alpha[k];
+        theta[k] = value > 0.0 ? value : 0.0;
+        if (stiff < 0 || alpha[k] < alpha[stiff]) stiff = k;
+    }
+    if (stiff < 0) return; /* not reached: the first branch takes a team with no costed arm */
+    theta[stiff] = 0.0;
+    double sum = 0.0;
+    for (Py_ssize_t k = 0; k < count; k++) sum += theta[k];
+    theta[stiff] = 1.0 - sum > 0.0 ? 1.0 - sum : 0.0;
+}
+
+/* carry_step(params, t, qs (N-tuple), qds (N-tuple), readings (N-tuple), out) -> True or
+ * None. None: an input without the layout above, a non-finite term, or a case the Python
+ * path decides (a two-arm load that counts as zero): the caller then
+ * takes CarryController's own path. */
+static PyObject *carry_step(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
+    if (nargs != 6) {
+        PyErr_SetString(PyExc_TypeError, "carry_step takes 6 arguments");
+        return NULL;
+    }
+    double t = PyFloat_AsDouble(args[1]);
+    if (t == -1.0 && PyErr_Occurred()) {
+        PyErr_Clear();
+        Py_RETURN_NONE;
+    }
+    Buffers b = {.count = 0};
+    double *prm = take(&b, args[0], 0, 1, -1, -1);
+    if (!prm) Py_RETURN_NONE;
+    Py_ssize_t size = extent(&b, 0, 0), count = size > STEP_FIXED ? (Py_ssize_t)prm[0] : 0;
+    int segments = size > STEP_FIXED ? (int)prm[1] : 0;
+    Py_ssize_t at = STEP_FIXED + 8 * (Py_ssize_t)segments + 3, total = 0;
+    const double *chain[MAX_ARMS];
+    Py_ssize_t n[MAX_ARMS];
+    int ok = count >= 2 && count <= MAX_ARMS && segments >= 1 && at <= size;
+    for (Py_ssize_t k = 0; ok && k < count; k++) {
+        if (at + CHAIN_HEADER > size) {
+            ok = 0;
+            break;
+        }
+        chain[k] = prm + at;
+        n[k] = (Py_ssize_t)chain[k][0];
+        ok = n[k] >= 1 && n[k] <= MAX_CHAIN && chain[k][1] >= 1.0 && chain[k][1] <= (double)n[k];
+        at += CHAIN_HEADER + CHAIN_JOINT * n[k];
+        total += n[k];
+    }
+    ok = ok && at == size;
+    double *q[MAX_ARMS], *qd[MAX_ARMS], *reading[MAX_ARMS];
+    ok = ok && take_each(&b, args[2], count, 0, 1, -1, n, q) &&
+         take_each(&b, args[3], count, 0, 1, -1, n, qd) &&
+         take_each(&b, args[4], count, 0, 1, 6, NULL, reading);
+    Py_ssize_t out_size = total + 6 * count + 6 * count + 6 + 3 * count + count + 5;
+    double *out = ok ? take(&b, args[5], 1, 1, out_size, -1) : NULL;
+    if (!out) {
+        release_all(&b);
+        Py_RETURN_NONE;
+    }
+    double *tau[MAX_ARMS], *wrenches = out + total, *desired = wrenches + 6 * count,
+                           *load = desired + 6 * count, *offsets = load + 6,
+                           *shares = offsets + 3 * count, *scalars = shares + count;
+    /* eq 1's terms of each arm, in work arrays (D, C q̇ + G, G, J, pose) */
+    static double work[MAX_ARMS][MAX_CHAIN * MAX_CHAIN + 3 * MAX_CHAIN + 6 * MAX_CHAIN + 16];
+    double *mass[MAX_ARMS], *bias[MAX_ARMS], *grav[MAX_ARMS], *jac[MAX_ARMS], *pose[MAX_ARMS];
+    Py_ssize_t offset = 0;
+    for (Py_ssize_t k = 0; k < count; k++) {
+        Py_ssize_t m = n[k];
+        mass[k] = work[k], bias[k] = mass[k] + m * m, grav[k] = bias[k] + m;
+        jac[k] = grav[k] + m, pose[k] = jac[k] + 6 * m;
+        chain_compute(chain[k], (int)m, q[k], qd[k], mass[k], bias[k], grav[k], jac[k], pose[k]);
+        tau[k] = out + offset;
+        offset += m;
+    }
+    /* the sensors, the load at the path's acceleration, the grasp points */
+    double position[3], velocity[3], accel[3], prep[6], ref[15];
+    path_at(prm + STEP_FIXED, segments, t, position, velocity, accel);
+    prep[0] = prm[23], prep[1] = accel[0], prep[2] = accel[1], prep[3] = accel[2];
+    prep[4] = prm[21], prep[5] = prm[22];
+    prepare_core(count, pose, reading, prm + 24, prep, wrenches, load, offsets);
+    /* the shares: θ* of eq 37 for two arms, the simplex optimum for N */
+    const double *internal = prm + 27;
+    static const double zero6[6] = {0, 0, 0, 0, 0, 0};
+    int shares_ok = 1;
+    if (count == 2) {
+        Loads ld;
+        Arm arms[2];
+        for (int k = 0; k < 2; k++)
+            arms[k] = (Arm){(const char *)bias[k], (const char *)jac[k], n[k], sizeof(double),
+                            n[k] * (Py_ssize_t)sizeof(double), sizeof(double)};
+        double num, den, cc;
+        shares_ok = loads(load, internal, offsets, offsets + 3, &ld) &&
+                    theta_instance(&arms[0], &arms[1], &ld, &num, &den, &cc) &&
+                    den > ZERO_RATIO * cc && isfinite(num / den);
+        if (shares_ok) {
+            double theta = num / den;
+            theta = theta < 0.0 ? 0.0 : (theta > 1.0 ? 1.0 : theta);
+            shares[0] = theta, shares[1] = 1.0 - theta;
+        }
+    } else {
+        double moved[MAX_ARMS * 6], alpha[MAX_ARMS], beta[MAX_ARMS];
+        terms_core(count, jac, bias, n, load, offsets, moved, alpha, beta);
+        for (Py_ssize_t k = 0; k < count; k++)
+            if (!isfinite(alpha[k]) || !isfinite(beta[k])) shares_ok = 0;
+        if (shares_ok) simplex_core(count, alpha, beta, shares);
+        internal = zero6;
+    }
+    if (!shares_ok) {
+        release_all(&b);
+        Py_RETURN_NONE;
+    }
+    for (int i = 0; i < 3; i++) {
+        ref[i] = position[i] + prm[33 + i];
+        ref[3 + i] = velocity[i];
+    }
+    memcpy(ref + 6, prm + 36, 9 * sizeof(double));
+    law_core(count, shares, jac, bias, grav, mass, qd, n, pose[0], wrenches, load, offsets,
+             internal, prm + 2, ref, tau, desired, scalars);
+    release_all(&b);
+    for (Py_ssize_t i = 0; i < out_size; i++)
+        if (!isfinite(out[i])) Py_RETURN_NONE;
+    Py_RETURN_TRUE;
+}

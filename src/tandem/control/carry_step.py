@@ -1,0 +1,114 @@
+"""The carry phase's control step in one C call (the 1 kHz path of
+:class:`~tandem.control.carry.CarryController`).
+
+One call chains, in C, what the controller's NumPy path does in turn: each arm's terms of
+eq 1 (:mod:`tandem.robots.chain`), the wrist sensors and the estimated load, the shares
+(θ* of eq 37 for two arms, the simplex optimum for N), the object's minimum-jerk path,
+and the laws of eqs 3 and 4 with the split of eq 31, the energies of eqs 32–33 and V of
+eq 14. :class:`CarryStep` lays out the parameters once and reads the results back; the
+tests hold it to the NumPy path.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from tandem._checks import FloatArray
+from tandem._native import kernel
+from tandem.control.path import MinJerkPath
+
+__all__ = ["CarryStep"]
+
+_carry_step = kernel("carry_step")
+_FIXED = 45  # see _kernels_step.c: N, K, the law's 22 numbers, ĉ, F_i, the leader's grasp
+_LAW = slice(2, 24)
+_MASS = 23
+_COM = slice(24, 27)
+_SCALARS = 5  # E(θ), E(1/N), V, |e1 position|, the worst force error
+
+
+class StepResult:
+    """One step's outputs, copied out of the kernel's buffer (views of one array)."""
+
+    __slots__ = ("desired", "load", "offsets", "scalars", "shares", "torques", "wrenches")
+
+    def __init__(self, flat: FloatArray, sizes: Sequence[int]) -> None:
+        count, at = len(sizes), 0
+        self.torques = []
+        for n in sizes:
+            self.torques.append(flat[at : at + n])
+            at += n
+        self.wrenches = flat[at : at + 6 * count].reshape(count, 6)
+        self.desired = flat[at + 6 * count : at + 12 * count].reshape(count, 6)
+        at += 12 * count
+        self.load = flat[at : at + 6]
+        self.offsets = flat[at + 6 : at + 6 + 3 * count].reshape(count, 3)
+        at += 6 + 3 * count
+        self.shares = flat[at : at + count]
+        self.scalars = flat[at + count : at + count + _SCALARS].tolist()
+
+
+class CarryStep:
+    """The fused carry step of one team (see the module docstring).
+
+    Args:
+        chains: each arm's chain parameters (:func:`tandem.robots.chain.chain_parameters`).
+        law: the law's 22 numbers ``[kp (6), kv (6), 1/k_s (6), kf, 1/k_s, 1/k_r, m̂]``.
+        internal: ``F_i`` (6) [N, N m] (two arms; ignored for N > 2).
+        grasp_offset_world, grasp_rotation_world: the leader's grasp in the object, world
+            axes [m] and 3×3.
+        path: the object's centre-of-mass path.
+    """
+
+    def __init__(
+        self,
+        chains: Sequence[FloatArray],
+        law: FloatArray,
+        internal: FloatArray,
+        grasp_offset_world: FloatArray,
+        grasp_rotation_world: FloatArray,
+        path: MinJerkPath,
+    ) -> None:
+        segments = len(path.durations)
+        fixed = np.zeros(_FIXED + 8 * segments + 3)
+        fixed[0], fixed[1] = len(chains), segments
+        fixed[_LAW] = law
+        fixed[27:33] = internal
+        fixed[33:36] = grasp_offset_world
+        fixed[36:45] = np.asarray(grasp_rotation_world, dtype=float).reshape(-1)
+        start = float(path.start_time)
+        for i, duration in enumerate(path.durations.tolist()):
+            a = path.waypoints[i]
+            row = fixed[_FIXED + 8 * i : _FIXED + 8 * (i + 1)]
+            row[0], row[1], row[2:5], row[5:8] = start, duration, a, path.waypoints[i + 1] - a
+            start += duration
+        fixed[_FIXED + 8 * segments :] = path.waypoints[-1]
+        self._params = np.concatenate([fixed, *chains])
+        self.sizes = tuple(int(c[0]) for c in chains)
+        count = len(chains)
+        self._out = np.zeros(sum(self.sizes) + 12 * count + 6 + 3 * count + count + _SCALARS)
+
+    @classmethod
+    def available(cls) -> bool:
+        """Whether the C kernels are there."""
+        return _carry_step is not None
+
+    def set_load(self, mass: float, com_leader: FloatArray) -> None:
+        """The estimated load: ``m̂`` [kg] and ``ĉ`` in the leader's grasp frame [m]."""
+        self._params[_MASS] = mass
+        self._params[_COM] = com_leader
+
+    def __call__(
+        self,
+        t: float,
+        qs: tuple[FloatArray, ...],
+        qds: tuple[FloatArray, ...],
+        readings: tuple[FloatArray, ...],
+    ) -> StepResult | None:
+        """The step at ``t`` [s] from the encoders and the wrist sensors, or None when the
+        kernel leaves the case to the NumPy path."""
+        if _carry_step(self._params, t, qs, qds, readings, self._out) is None:  # type: ignore[misc]
+            return None
+        return StepResult(self._out.copy(), self.sizes)
