@@ -104,6 +104,7 @@ def run_loop(
     phases: list[str] = []
     frames: list[FloatArray] = []
     limit = MAX_WRENCH_FACTOR * max(weight_scale, 10.0)
+    monitor = _Bounds(sizes, limit)
     clock = time.perf_counter
     start = clock()
     reason: str | None = None
@@ -142,7 +143,8 @@ def run_loop(
                 progress(t)
             if frame_every and step % frame_every == 0:
                 frames.append(plant.data.qpos.copy())
-            reason = _diverged(states, command.wrenches, command.torques, limit)
+            if not monitor.within(states, command.torques, command.wrenches):
+                reason = _diverged(states, command.wrenches, command.torques, limit)
             if reason is not None:
                 reason = f"diverged at t = {t:.4g} s: {reason}"
                 break
@@ -157,7 +159,8 @@ def run_loop(
             if plant.unstable():
                 reason = (
                     f"diverged at t = {t + control_dt:.4g} s: MuJoCo met a non-finite or huge "
-                    "acceleration (a physics step too large for the stiffness?)"
+                    "position, velocity or acceleration (a physics step too large for the "
+                    "stiffness?)"
                 )
                 step += 1
                 break
@@ -195,6 +198,33 @@ def run_loop(
         controller_us=step_us[:used],
         frames=frames,
     )
+
+
+class _Bounds:
+    """One vectorised test of the step's joint speeds, torques and wrist forces against
+    their limits (NaN fails it); :func:`_diverged` says what crossed, when one did."""
+
+    def __init__(self, sizes: list[int], force_limit: float) -> None:
+        count = len(sizes)
+        huge = np.finfo(np.float64).max  # a torque need only be finite
+        limits = [np.full(n, MAX_JOINT_SPEED) for n in sizes]
+        limits += [np.full(n, huge) for n in sizes]
+        limits.append(np.full(3 * count, force_limit))
+        self._limits = np.concatenate(limits)
+        self._values = np.empty_like(self._limits)
+
+    def within(
+        self,
+        states: list[tuple[FloatArray, FloatArray]],
+        torques: list[FloatArray],
+        wrenches: FloatArray,
+    ) -> bool:
+        values = self._values
+        np.concatenate(
+            [*(qd for _, qd in states), *torques, wrenches[:, :3].reshape(-1)], out=values
+        )
+        np.abs(values, out=values)
+        return bool((values <= self._limits).all())
 
 
 def _diverged(

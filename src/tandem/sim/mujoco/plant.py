@@ -44,7 +44,15 @@ class Plant:
         mujoco.mj_resetDataKeyframe(self.model, self.data, self.model.key("initial").id)
         mujoco.mj_forward(self.model, self.data)
         self._ctrl = self.data.ctrl
-        self._bad_acceleration = int(mujoco.mjtWarning.mjWARN_BADQACC)
+        self._warnings = self.data.warning.number  # a live view of MuJoCo's counters
+        self._bad_state = tuple(
+            int(w)
+            for w in (
+                mujoco.mjtWarning.mjWARN_BADQPOS,
+                mujoco.mjtWarning.mjWARN_BADQVEL,
+                mujoco.mjtWarning.mjWARN_BADQACC,
+            )
+        )
         self._qpos_arm = [_as_slice(a) for a in scene.qpos_arm]
         self._dof_arm = [_as_slice(a) for a in scene.dof_arm]
         self._sensor_arm = [_as_slice(a) for a in scene.sensor_arm]
@@ -90,7 +98,8 @@ class Plant:
         """The torque [N m] arm k's motors apply for a command: clipped to the joints'
         effort limits (the URDF's, which MuJoCo enforces as actuator force ranges)."""
         low, high = self._effort[k]
-        return np.minimum(np.maximum(torque, low), high)
+        applied = np.maximum(torque, low)
+        return np.minimum(applied, high, out=applied)
 
     def step(self, torques: list[FloatArray], substeps: int) -> None:
         """Hold the joint torques [N m] (within the effort limits, see :meth:`applied`)
@@ -100,9 +109,10 @@ class Plant:
         self._mj.mj_step(self.model, self.data, nstep=substeps)
 
     def unstable(self) -> bool:
-        """MuJoCo's own verdict: a non-finite or huge acceleration was met."""
-        # (read each time: indexing data.warning returns a copy of the counter's struct)
-        return bool(self.data.warning[self._bad_acceleration].number > 0)
+        """MuJoCo's own verdict: a non-finite or huge position, velocity or acceleration
+        was met (MuJoCo then resets the state and counts a warning)."""
+        warnings = self._warnings
+        return any(warnings[w] > 0 for w in self._bad_state)
 
     # --- privileged (monitors and results only) --------------------------------------
 
