@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from tandem._checks import FloatArray
-from tandem.control.carry import CarryController
+from tandem.control.carry import CarryCommand, CarryController
 from tandem.sim.mujoco.plant import Plant
 
 __all__ = ["CarryLog", "run_loop"]
@@ -89,18 +89,7 @@ def run_loop(
     rows = round(duration / control_dt) + 1
     arms = range(len(plant.scene.arms))
     sizes = [int(a.nv) for a in plant.scene.arms]
-    q_log = [np.full((rows, n), np.nan) for n in sizes]
-    qd_log = [np.full((rows, n), np.nan) for n in sizes]
-    tau_log = [np.full((rows, n), np.nan) for n in sizes]
-    wrench_log = np.full((rows, len(sizes), 6), np.nan)
-    desired_log = np.full((rows, len(sizes), 6), np.nan)
-    offsets_log = np.full((rows, len(sizes), 3), np.nan)
-    shares_log = np.full((rows, len(sizes)), np.nan)
-    scalar_log = np.full((rows, len(_SCALARS)), np.nan)
-    load_log = np.full((rows, 6), np.nan)
-    object_log = np.full((rows, 3), np.nan)
-    closed_log = np.zeros(rows)
-    step_us = np.full(rows, np.nan)
+    table = _Table(sizes, rows)
     phases: list[str] = []
     frames: list[FloatArray] = []
     limit = MAX_WRENCH_FACTOR * max(weight_scale, 10.0)
@@ -120,24 +109,11 @@ def run_loop(
             tick = clock()
             command = controller.step(t, states, readings)
             command.torques = [plant.applied(k, command.torques[k]) for k in arms]
-            step_us[step] = 1e6 * (clock() - tick)
-            for k in arms:
-                q_log[k][step] = states[k][0]
-                qd_log[k][step] = states[k][1]
-                tau_log[k][step] = command.torques[k]
-            wrench_log[step] = command.wrenches
-            desired_log[step] = command.desired_wrenches
-            offsets_log[step] = command.offsets
-            shares_log[step] = command.shares
-            scalar_log[step] = (
-                command.theta, command.energy, command.energy_even, command.lyapunov,
-                command.position_error, command.force_error,
-            )  # fmt: skip
-            load_log[step] = command.load_wrench
+            elapsed_us = 1e6 * (clock() - tick)
             if command.close_grasp:
                 plant.close_grasp()
-            closed_log[step] = plant.grasp_closed  # in force for this period
-            object_log[step] = plant.true_object_position()
+            table.record(step, states, command, plant.grasp_closed, plant.true_object_position(),
+                         elapsed_us)  # fmt: skip
             phases.append(command.phase)
             if progress is not None and step % 100 == 0:
                 progress(t)
@@ -167,37 +143,99 @@ def run_loop(
     finally:
         gc.unfreeze()
     used = step + 1
-    wall = clock() - start
-    scalars = scalar_log[:used]
-    wrenches = wrench_log[:used]
-    return CarryLog(
-        t=control_dt * np.arange(used, dtype=np.float64),
-        q=[a[:used] for a in q_log],
-        qd=[a[:used] for a in qd_log],
-        tau=[a[:used] for a in tau_log],
-        wrench=[wrenches[:, k] for k in arms],
-        desired=[desired_log[:used, k] for k in arms],
-        load=load_log[:used],
-        offsets=[offsets_log[:used, k] for k in arms],
-        shares=shares_log[:used],
-        theta=scalars[:, 0],
-        energy=scalars[:, 1],
-        energy_even=scalars[:, 2],
-        lyapunov=scalars[:, 3],
-        position_error=scalars[:, 4],
-        force_error=scalars[:, 5],
-        phase=phases[:used],
-        grasp_closed=closed_log[:used],
-        true_object_position=object_log[:used],
-        true_internal_force=wrenches[:, 0, :3] - scalars[:, :1] * load_log[:used, :3],
-        steps=used,
-        incomplete=reason is not None,
-        stop_reason=reason,
-        wall_time=wall,
-        controller_time=float(np.nansum(step_us)) * 1e-6,
-        controller_us=step_us[:used],
-        frames=frames,
-    )
+    return table.log(
+        used, control_dt, phases[:used], frames,
+        incomplete=reason is not None, stop_reason=reason, wall_time=clock() - start,
+    )  # fmt: skip
+
+
+class _Table:
+    """The log as one table, a row per control step (one copy per step into it), read
+    back as :class:`CarryLog`'s arrays at the end. Rows not reached stay NaN."""
+
+    def __init__(self, sizes: list[int], rows: int) -> None:
+        self.sizes, count = sizes, len(sizes)
+        widths = [("q", n) for n in sizes] + [("qd", n) for n in sizes]
+        widths += [("tau", n) for n in sizes]
+        widths += [("wrench", 6 * count), ("desired", 6 * count), ("offsets", 3 * count)]
+        widths += [("shares", count), ("scalars", len(_SCALARS)), ("load", 6), ("object", 3)]
+        widths += [("closed", 1), ("us", 1)]
+        self.blocks: dict[str, list[slice]] = {}
+        at = 0
+        for name, width in widths:
+            self.blocks.setdefault(name, []).append(slice(at, at + width))
+            at += width
+        self.data = np.full((rows, at), np.nan)
+
+    def record(
+        self,
+        step: int,
+        states: list[tuple[FloatArray, FloatArray]],
+        command: CarryCommand,
+        closed: bool,
+        true_object_position: FloatArray,
+        elapsed_us: float,
+    ) -> None:
+        np.concatenate(
+            [
+                *(q for q, _ in states), *(qd for _, qd in states), *command.torques,
+                command.wrenches.reshape(-1), command.desired_wrenches.reshape(-1),
+                command.offsets.reshape(-1), command.shares,
+                (command.theta, command.energy, command.energy_even, command.lyapunov,
+                 command.position_error, command.force_error),
+                command.load_wrench, true_object_position, (float(closed), elapsed_us),
+            ],
+            out=self.data[step],
+        )  # fmt: skip
+
+    def log(
+        self,
+        used: int,
+        control_dt: float,
+        phases: list[str],
+        frames: list[FloatArray],
+        *,
+        incomplete: bool,
+        stop_reason: str | None,
+        wall_time: float,
+    ) -> CarryLog:
+        data, blocks, count = self.data[:used], self.blocks, len(self.sizes)
+
+        def block(name: str, k: int = 0) -> FloatArray:
+            return data[:, blocks[name][k]].copy()
+
+        wrenches = block("wrench").reshape(used, count, 6)
+        desired = block("desired").reshape(used, count, 6)
+        offsets = block("offsets").reshape(used, count, 3)
+        scalars, load, step_us = block("scalars"), block("load"), block("us")[:, 0]
+        return CarryLog(
+            t=control_dt * np.arange(used, dtype=np.float64),
+            q=[block("q", k) for k in range(count)],
+            qd=[block("qd", k) for k in range(count)],
+            tau=[block("tau", k) for k in range(count)],
+            wrench=[wrenches[:, k] for k in range(count)],
+            desired=[desired[:, k] for k in range(count)],
+            load=load,
+            offsets=[offsets[:, k] for k in range(count)],
+            shares=block("shares"),
+            theta=scalars[:, 0],
+            energy=scalars[:, 1],
+            energy_even=scalars[:, 2],
+            lyapunov=scalars[:, 3],
+            position_error=scalars[:, 4],
+            force_error=scalars[:, 5],
+            phase=phases,
+            grasp_closed=block("closed")[:, 0],
+            true_object_position=block("object"),
+            true_internal_force=wrenches[:, 0, :3] - scalars[:, :1] * load[:, :3],
+            steps=used,
+            incomplete=incomplete,
+            stop_reason=stop_reason,
+            wall_time=wall_time,
+            controller_time=float(np.nansum(step_us)) * 1e-6,
+            controller_us=step_us,
+            frames=frames,
+        )
 
 
 class _Bounds:
