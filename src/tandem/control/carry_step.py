@@ -30,7 +30,7 @@ _SCALARS = 5  # E(θ), E(1/N), V, |e1 position|, the worst force error
 
 
 class StepResult:
-    """One step's outputs, copied out of the kernel's buffer (views of one array)."""
+    """One step's outputs: views of the one array the kernel wrote."""
 
     __slots__ = ("desired", "load", "offsets", "scalars", "shares", "torques", "wrenches")
 
@@ -88,7 +88,7 @@ class CarryStep:
         self._params = np.concatenate([fixed, *chains])
         self.sizes = tuple(int(c[0]) for c in chains)
         count = len(chains)
-        self._out = np.zeros(sum(self.sizes) + 12 * count + 6 + 3 * count + count + _SCALARS)
+        self._out_size = sum(self.sizes) + 12 * count + 6 + 3 * count + count + _SCALARS
 
     @classmethod
     def available(cls) -> bool:
@@ -109,6 +109,7 @@ class CarryStep:
     ) -> StepResult | None:
         """The step at ``t`` [s] from the encoders and the wrist sensors, or None when the
         kernel leaves the case to the NumPy path."""
-        if _carry_step(self._params, t, qs, qds, readings, self._out) is None:  # type: ignore[misc]
+        out = np.empty(self._out_size)
+        if _carry_step(self._params, t, qs, qds, readings, out) is None:  # type: ignore[misc]
             return None
-        return StepResult(self._out.copy(), self.sizes)
+        return StepResult(out, self.sizes)

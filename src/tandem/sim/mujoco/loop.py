@@ -108,7 +108,7 @@ def run_loop(
             readings = [plant.sensor_reading(k) for k in arms]
             tick = clock()
             command = controller.step(t, states, readings)
-            command.torques = [plant.applied(k, command.torques[k]) for k in arms]
+            command.torques = plant.applied(command.torques)
             elapsed_us = 1e6 * (clock() - tick)
             if command.close_grasp:
                 plant.close_grasp()

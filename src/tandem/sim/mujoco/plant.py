@@ -11,6 +11,8 @@ One control period is ``substeps`` physics steps with the torques held (zero-ord
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 
 from tandem._checks import FloatArray
@@ -62,7 +64,10 @@ class Plant:
             np.array([-np.inf, np.inf]),
         )
         joint_ids = [self.model.dof_jntid[dofs] for dofs in scene.dof_arm]
-        self._effort = [(limits[ids, 0].copy(), limits[ids, 1].copy()) for ids in joint_ids]
+        self._effort_low = np.concatenate([limits[ids, 0] for ids in joint_ids])
+        self._effort_high = np.concatenate([limits[ids, 1] for ids in joint_ids])
+        ends = np.cumsum([0] + [len(ids) for ids in joint_ids]).tolist()
+        self._arm_parts = [slice(a, b) for a, b in itertools.pairwise(ends)]
         self._sensordata = self.data.sensordata
         self._qpos, self._qvel = self.data.qpos, self.data.qvel
 
@@ -94,12 +99,14 @@ class Plant:
     def grasp_closed(self) -> bool:
         return bool(self.data.eq_active[self.scene.grasp_eq[0]])
 
-    def applied(self, k: int, torque: FloatArray) -> FloatArray:
-        """The torque [N m] arm k's motors apply for a command: clipped to the joints'
-        effort limits (the URDF's, which MuJoCo enforces as actuator force ranges)."""
-        low, high = self._effort[k]
-        applied = np.maximum(torque, low)
-        return np.minimum(applied, high, out=applied)
+    def applied(self, torques: list[FloatArray]) -> list[FloatArray]:
+        """The torques [N m] the arms' motors apply for a command (one array per arm):
+        clipped to the joints' effort limits (the URDF's, which MuJoCo enforces as
+        actuator force ranges)."""
+        flat = np.concatenate(torques)
+        np.maximum(flat, self._effort_low, out=flat)
+        np.minimum(flat, self._effort_high, out=flat)
+        return [flat[part] for part in self._arm_parts]
 
     def step(self, torques: list[FloatArray], substeps: int) -> None:
         """Hold the joint torques [N m] (within the effort limits, see :meth:`applied`)
