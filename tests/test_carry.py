@@ -166,6 +166,31 @@ def test_positioning_kernel_equals_the_numpy_path(setup: object, seed: int, t: f
     for k in range(2):
         assert fast.torques[k] == pytest.approx(slow.torques[k], rel=1e-10, abs=1e-9)
     assert fast.position_error == pytest.approx(slow.position_error, rel=1e-10, abs=1e-13)
+    assert fast.energy == pytest.approx(slow.energy, rel=1e-10)
+    assert fast.wrenches == pytest.approx(slow.wrenches, rel=1e-10, abs=1e-10)
+    assert fast.close_grasp == slow.close_grasp
+
+
+@pytest.mark.skipif(not AVAILABLE, reason="the C kernels are not built")
+@settings(max_examples=20, deadline=None)
+@given(st.integers(0, 2**32 - 1))
+def test_the_identification_reads_the_same_through_the_kernels(setup: object, seed: int) -> None:
+    """The readings summed at the leader's grasp, and its grasp pose, that identify_load
+    gets during the hold: the same from the kernels as from the NumPy path."""
+    rng = np.random.default_rng(seed)
+    controllers = [setup.controller(), setup.controller()]  # type: ignore[attr-defined]
+    controllers[1].use_kernels = False
+    plan = controllers[0].plan
+    grasp_q = setup.grasp_q  # type: ignore[attr-defined]
+    start = plan.close_time + 0.5 * plan.identify_time
+    for t in np.linspace(start, plan.carry_time, 6, endpoint=False):
+        states, readings = _near(grasp_q, rng)
+        for controller in controllers:
+            controller.step(float(t), states, readings)
+    fast, slow = (c._id for c in controllers)
+    assert len(fast.readings) == len(slow.readings) == 6
+    for a, b in zip(fast.readings + fast.poses, slow.readings + slow.poses, strict=True):
+        assert a == pytest.approx(b, rel=1e-10, abs=1e-10)
 
 
 @pytest.fixture(scope="module")

@@ -15,7 +15,8 @@
  *   team_prepare,
  *   pose_pd          -> tandem.control.carry   (the wrist sensors; the positioning PD)
  *   chain_terms      -> tandem.robots.chain    (eq 1's D, C q̇ + G, G, J of a serial chain)
- *   carry_step       -> tandem.control.carry_step (one whole carry step: the above chained)
+ *   carry_step,
+ *   position_step    -> tandem.control.carry_step (one whole step: the above chained)
  */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
@@ -94,6 +95,7 @@ static PyMethodDef methods[] = {
     {"team_prepare", (PyCFunction)(void (*)(void))team_prepare, METH_FASTCALL, "Wrenches, load and offsets of an N-arm carry."},
     {"chain_terms", (PyCFunction)(void (*)(void))chain_terms, METH_FASTCALL, "D, C q̇ + G, G, J and the end-effector pose of a serial chain."},
     {"carry_step", (PyCFunction)(void (*)(void))carry_step, METH_FASTCALL, "One whole carry step of N arms."},
+    {"position_step", (PyCFunction)(void (*)(void))position_step, METH_FASTCALL, "One positioning step of N arms."},
     {NULL, NULL, 0, NULL},
 };
 

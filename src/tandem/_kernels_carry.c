@@ -62,6 +62,26 @@ static void rotation_exp3(const double *v, double *out) {
     out[6] = z * x * w - y * s, out[7] = z * y * w + x * s, out[8] = c + z * z * w;
 }
 
+/* The positioning law of pose_pd (below) for one arm of n joints. */
+static void pose_pd_core(const double *jac, const double *grav, const double *pose,
+                         const double *qd, const double *target, const double *tw,
+                         const double *gains, Py_ssize_t n, double *tau, double *err) {
+    double rel[9], u[6];
+    for (int i = 0; i < 3; i++) /* R_d Rᵀ */
+        for (int j = 0; j < 3; j++)
+            rel[3 * i + j] = target[4 * i] * pose[4 * j] + target[4 * i + 1] * pose[4 * j + 1] +
+                             target[4 * i + 2] * pose[4 * j + 2];
+    for (int i = 0; i < 3; i++) err[i] = target[4 * i + 3] - pose[4 * i + 3];
+    rotation_log3(rel, err + 3);
+    for (int r = 0; r < 6; r++) {
+        double twist = 0.0;
+        for (Py_ssize_t i = 0; i < n; i++) twist += jac[r * n + i] * qd[i];
+        u[r] = gains[r] * err[r] - gains[6 + r] * (twist - tw[r]);
+    }
+    jt_times(jac, (int)n, u, tau);
+    for (Py_ssize_t i = 0; i < n; i++) tau[i] += grav[i];
+}
+
 /* pose_pd(J (6,n), gravity (n), pose (4,4), qd (n), target (4,4), target_twist (6),
  *         gains (12): [kp (6), kv (6)], out tau (n), out error (6)) -> True or None.
  * The positioning law of both arms before the carry (eq 3 without a feed-forward):
@@ -83,20 +103,7 @@ static PyObject *pose_pd(PyObject *self, PyObject *const *args, Py_ssize_t nargs
         release_all(&b);
         Py_RETURN_NONE;
     }
-    double rel[9], u[6];
-    for (int i = 0; i < 3; i++) /* R_d Rᵀ */
-        for (int j = 0; j < 3; j++)
-            rel[3 * i + j] = target[4 * i] * pose[4 * j] + target[4 * i + 1] * pose[4 * j + 1] +
-                             target[4 * i + 2] * pose[4 * j + 2];
-    for (int i = 0; i < 3; i++) err[i] = target[4 * i + 3] - pose[4 * i + 3];
-    rotation_log3(rel, err + 3);
-    for (int r = 0; r < 6; r++) {
-        double twist = 0.0;
-        for (Py_ssize_t i = 0; i < n; i++) twist += jac[r * n + i] * qd[i];
-        u[r] = gains[r] * err[r] - gains[6 + r] * (twist - tw[r]);
-    }
-    jt_times(jac, (int)n, u, tau);
-    for (Py_ssize_t i = 0; i < n; i++) tau[i] += grav[i];
+    pose_pd_core(jac, grav, pose, qd, target, tw, gains, n, tau, err);
     release_all(&b);
     Py_RETURN_TRUE;
 }
@@ -118,11 +125,12 @@ static int take_each(Buffers *b, PyObject *tuple, Py_ssize_t count, int writable
 }
 
 /* The wrist sensors of N arms as control.wrist.sensor_grasp reads them: each F_k, the
- * estimated load F̂_o = m̂ (g − a_ref) and the grasp points r_k from the estimated COM.
+ * estimated load F̂_o = m̂ (g − a_ref) and the grasp points r_k from the estimated COM,
+ * and (unless grasps is NULL) each gripper's pose (N, 4, 4).
  * prm (6): [m̂, a_ref (3), 1/k_s, 1/k_r]. */
 static void prepare_core(Py_ssize_t count, double *const *pose, double *const *reading,
                          const double *com, const double *prm, double *wrenches,
-                         double *load, double *offsets) {
+                         double *load, double *offsets, double *grasps) {
     double grip_r[9], first_r[9], grip_p[MAX_ARMS][3];
     for (Py_ssize_t k = 0; k < count; k++) {
         const double *t = pose[k], *rd = reading[k];
@@ -142,6 +150,14 @@ static void prepare_core(Py_ssize_t count, double *const *pose, double *const *r
             wrenches[6 * k + i] = f;
             wrenches[6 * k + 3 + i] = n;
             grip_p[k][i] = t[4 * i + 3] + f * prm[4];
+        }
+        if (grasps) { /* the gripper's pose (4×4), as sensor_grasp returns it */
+            double *g = grasps + 16 * k;
+            for (int i = 0; i < 3; i++) {
+                for (int j = 0; j < 3; j++) g[4 * i + j] = grip_r[3 * i + j];
+                g[4 * i + 3] = grip_p[k][i];
+            }
+            g[12] = g[13] = g[14] = 0.0, g[15] = 1.0;
         }
     }
     double com_world[3];
@@ -181,7 +197,7 @@ static PyObject *team_prepare(PyObject *self, PyObject *const *args, Py_ssize_t 
         release_all(&b);
         Py_RETURN_NONE;
     }
-    prepare_core(count, pose, reading, com, prm, wrenches, load, offsets);
+    prepare_core(count, pose, reading, com, prm, wrenches, load, offsets, NULL);
     release_all(&b);
     Py_RETURN_TRUE;
 }

@@ -1,19 +1,24 @@
 /*
- * tandem._kernels, part: one whole carry step in one call (tandem.control.carry_step).
+ * tandem._kernels, part: one whole control step of a team in one call
+ * (tandem.control.carry_step): the carry (carry_step) and the positioning before it
+ * (position_step).
  * Not compiled on its own: _kernels.c includes it after the chain, load and carry parts,
  * whose functions it chains: chain_compute (eq 1's terms), prepare_core (the sensors),
  * theta_instance (eq 37) or terms_core and the simplex (the N-arm shares), the path, and
  * law_core (eqs 3, 4, 31–33 and V of eq 14). Each of those is the kernel of a Python
  * path that documents it; the tests hold this call to those paths.
  *
- * params (float64), laid out by tandem.control.carry_step.StepLayout:
+ * params (float64), laid out by tandem.control.carry_step.CarryStep:
  *   [0] N, [1] K (path segments), [2:24] law (22): kp (6), kv (6), ks_inv (6), kf, 1/k_s,
  *   1/k_r, m̂; [24:27] ĉ in the leader's grasp frame; [27:33] F_i; [33:36] the leader's
  *   grasp offset (world); [36:45] its grasp rotation (world, row-major);
  *   [45 : 45 + 8K] segments: start [s], duration [s], start point (3), displacement (3);
- *   the last waypoint (3), where the path holds; then each arm's chain (tandem.robots.chain's layout).
- * out (float64): torques (Σ n_k), wrenches (N,6), desired (N,6), load (6), offsets (N,3),
- *   shares (N), scalars (5): E(θ), E(1/N), V, |e1 position|, the worst force error.
+ *   the last waypoint (3), where the path holds; per arm, two positioning targets of 18
+ *   (the approach and the hold): R_start (9), p_start (3), displacement (3) and the
+ *   rotation vector log(R_end R_startᵀ) (3); then each arm's chain (tandem.robots.chain).
+ * carry_step's out (float64): torques (Σ n_k), wrenches (N,6), desired (N,6), load (6),
+ *   offsets (N,3), shares (N), scalars (5): E(θ), E(1/N), V, |e1 position|, the worst
+ *   force error.
  */
 
 #define STEP_FIXED 45
@@ -101,10 +106,68 @@ static void simplex_core(Py_ssize_t count, const double *alpha, const double *be
     theta[stiff] = 1.0 - sum > 0.0 ? 1.0 - sum : 0.0;
 }
 
+/* One team's inputs and eq 1's terms at the step's state. */
+typedef struct {
+    Py_ssize_t count, n[MAX_ARMS], total;
+    int segments;
+    const double *prm, *targets;
+    double *q[MAX_ARMS], *qd[MAX_ARMS], *reading[MAX_ARMS];
+    double *mass[MAX_ARMS], *bias[MAX_ARMS], *grav[MAX_ARMS], *jac[MAX_ARMS], *pose[MAX_ARMS];
+} Team;
+
+/* Work arrays for the terms: D, C q̇ + G, G, J, pose of each arm (the GIL serialises calls). */
+static double team_work[MAX_ARMS][MAX_CHAIN * MAX_CHAIN + 8 * MAX_CHAIN + 16];
+
+/* Read the params' layout, take the state's buffers (args: qs, qds, readings) and compute
+ * each arm's terms. Returns 1, or 0 when a layout does not fit (buffers taken are in b). */
+static int team_take(Buffers *b, PyObject *params, PyObject *const *state, Team *team) {
+    double *prm = take(b, params, 0, 1, -1, -1);
+    if (!prm) return 0;
+    Py_ssize_t size = extent(b, 0, 0);
+    if (size <= STEP_FIXED) return 0;
+    Py_ssize_t count = (Py_ssize_t)prm[0];
+    int segments = (int)prm[1];
+    Py_ssize_t at = STEP_FIXED + 8 * (Py_ssize_t)segments + 3;
+    if (count < 2 || count > MAX_ARMS || segments < 1 || at + 36 * count > size) return 0;
+    team->count = count, team->segments = segments, team->prm = prm;
+    team->targets = prm + at, team->total = 0;
+    at += 36 * count;
+    const double *chain[MAX_ARMS];
+    for (Py_ssize_t k = 0; k < count; k++) {
+        if (at + CHAIN_HEADER > size) return 0;
+        chain[k] = prm + at;
+        Py_ssize_t n = (Py_ssize_t)chain[k][0];
+        if (n < 1 || n > MAX_CHAIN || !(chain[k][1] >= 1.0 && chain[k][1] <= (double)n)) return 0;
+        team->n[k] = n;
+        at += CHAIN_HEADER + CHAIN_JOINT * n;
+        team->total += n;
+    }
+    if (at != size || !take_each(b, state[0], count, 0, 1, -1, team->n, team->q) ||
+        !take_each(b, state[1], count, 0, 1, -1, team->n, team->qd) ||
+        !take_each(b, state[2], count, 0, 1, 6, NULL, team->reading))
+        return 0;
+    for (Py_ssize_t k = 0; k < count; k++) {
+        Py_ssize_t m = team->n[k];
+        team->mass[k] = team_work[k], team->bias[k] = team->mass[k] + m * m;
+        team->grav[k] = team->bias[k] + m, team->jac[k] = team->grav[k] + m;
+        team->pose[k] = team->jac[k] + 6 * m;
+        chain_compute(chain[k], (int)m, team->q[k], team->qd[k], team->mass[k], team->bias[k],
+                      team->grav[k], team->jac[k], team->pose[k]);
+    }
+    return 1;
+}
+
+/* Whether every entry of out is finite (else the caller takes the NumPy path). */
+static int all_finite(const double *out, Py_ssize_t size) {
+    for (Py_ssize_t i = 0; i < size; i++)
+        if (!isfinite(out[i])) return 0;
+    return 1;
+}
+
 /* carry_step(params, t, qs (N-tuple), qds (N-tuple), readings (N-tuple), out) -> True or
  * None. None: an input without the layout above, a non-finite term, or a case the Python
- * path decides (a two-arm load that counts as zero): the caller then
- * takes CarryController's own path. */
+ * path decides (a two-arm load that counts as zero): the caller then takes
+ * CarryController's own path. */
 static PyObject *carry_step(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
     if (nargs != 6) {
         PyErr_SetString(PyExc_TypeError, "carry_step takes 6 arguments");
@@ -116,57 +179,26 @@ static PyObject *carry_step(PyObject *self, PyObject *const *args, Py_ssize_t na
         Py_RETURN_NONE;
     }
     Buffers b = {.count = 0};
-    double *prm = take(&b, args[0], 0, 1, -1, -1);
-    if (!prm) Py_RETURN_NONE;
-    Py_ssize_t size = extent(&b, 0, 0), count = size > STEP_FIXED ? (Py_ssize_t)prm[0] : 0;
-    int segments = size > STEP_FIXED ? (int)prm[1] : 0;
-    Py_ssize_t at = STEP_FIXED + 8 * (Py_ssize_t)segments + 3, total = 0;
-    const double *chain[MAX_ARMS];
-    Py_ssize_t n[MAX_ARMS];
-    int ok = count >= 2 && count <= MAX_ARMS && segments >= 1 && at <= size;
-    for (Py_ssize_t k = 0; ok && k < count; k++) {
-        if (at + CHAIN_HEADER > size) {
-            ok = 0;
-            break;
-        }
-        chain[k] = prm + at;
-        n[k] = (Py_ssize_t)chain[k][0];
-        ok = n[k] >= 1 && n[k] <= MAX_CHAIN && chain[k][1] >= 1.0 && chain[k][1] <= (double)n[k];
-        at += CHAIN_HEADER + CHAIN_JOINT * n[k];
-        total += n[k];
-    }
-    ok = ok && at == size;
-    double *q[MAX_ARMS], *qd[MAX_ARMS], *reading[MAX_ARMS];
-    ok = ok && take_each(&b, args[2], count, 0, 1, -1, n, q) &&
-         take_each(&b, args[3], count, 0, 1, -1, n, qd) &&
-         take_each(&b, args[4], count, 0, 1, 6, NULL, reading);
-    Py_ssize_t out_size = total + 6 * count + 6 * count + 6 + 3 * count + count + 5;
+    Team tm;
+    int ok = team_take(&b, args[0], args + 2, &tm);
+    Py_ssize_t count = ok ? tm.count : 0;
+    Py_ssize_t out_size = tm.total + 6 * count + 6 * count + 6 + 3 * count + count + 5;
     double *out = ok ? take(&b, args[5], 1, 1, out_size, -1) : NULL;
     if (!out) {
         release_all(&b);
         Py_RETURN_NONE;
     }
-    double *tau[MAX_ARMS], *wrenches = out + total, *desired = wrenches + 6 * count,
+    const double *prm = tm.prm;
+    double *tau[MAX_ARMS], *wrenches = out + tm.total, *desired = wrenches + 6 * count,
                            *load = desired + 6 * count, *offsets = load + 6,
                            *shares = offsets + 3 * count, *scalars = shares + count;
-    /* eq 1's terms of each arm, in work arrays (D, C q̇ + G, G, J, pose) */
-    static double work[MAX_ARMS][MAX_CHAIN * MAX_CHAIN + 3 * MAX_CHAIN + 6 * MAX_CHAIN + 16];
-    double *mass[MAX_ARMS], *bias[MAX_ARMS], *grav[MAX_ARMS], *jac[MAX_ARMS], *pose[MAX_ARMS];
-    Py_ssize_t offset = 0;
-    for (Py_ssize_t k = 0; k < count; k++) {
-        Py_ssize_t m = n[k];
-        mass[k] = work[k], bias[k] = mass[k] + m * m, grav[k] = bias[k] + m;
-        jac[k] = grav[k] + m, pose[k] = jac[k] + 6 * m;
-        chain_compute(chain[k], (int)m, q[k], qd[k], mass[k], bias[k], grav[k], jac[k], pose[k]);
-        tau[k] = out + offset;
-        offset += m;
-    }
+    for (Py_ssize_t k = 0, offset = 0; k < count; offset += tm.n[k], k++) tau[k] = out + offset;
     /* the sensors, the load at the path's acceleration, the grasp points */
     double position[3], velocity[3], accel[3], prep[6], ref[15];
-    path_at(prm + STEP_FIXED, segments, t, position, velocity, accel);
+    path_at(prm + STEP_FIXED, tm.segments, t, position, velocity, accel);
     prep[0] = prm[23], prep[1] = accel[0], prep[2] = accel[1], prep[3] = accel[2];
     prep[4] = prm[21], prep[5] = prm[22];
-    prepare_core(count, pose, reading, prm + 24, prep, wrenches, load, offsets);
+    prepare_core(count, tm.pose, tm.reading, prm + 24, prep, wrenches, load, offsets, NULL);
     /* the shares: θ* of eq 37 for two arms, the simplex optimum for N */
     const double *internal = prm + 27;
     static const double zero6[6] = {0, 0, 0, 0, 0, 0};
@@ -175,8 +207,8 @@ static PyObject *carry_step(PyObject *self, PyObject *const *args, Py_ssize_t na
         Loads ld;
         Arm arms[2];
         for (int k = 0; k < 2; k++)
-            arms[k] = (Arm){(const char *)bias[k], (const char *)jac[k], n[k], sizeof(double),
-                            n[k] * (Py_ssize_t)sizeof(double), sizeof(double)};
+            arms[k] = (Arm){(const char *)tm.bias[k], (const char *)tm.jac[k], tm.n[k],
+                            sizeof(double), tm.n[k] * (Py_ssize_t)sizeof(double), sizeof(double)};
         double num, den, cc;
         shares_ok = loads(load, internal, offsets, offsets + 3, &ld) &&
                     theta_instance(&arms[0], &arms[1], &ld, &num, &den, &cc) &&
@@ -188,7 +220,7 @@ static PyObject *carry_step(PyObject *self, PyObject *const *args, Py_ssize_t na
         }
     } else {
         double moved[MAX_ARMS * 6], alpha[MAX_ARMS], beta[MAX_ARMS];
-        terms_core(count, jac, bias, n, load, offsets, moved, alpha, beta);
+        terms_core(count, tm.jac, tm.bias, tm.n, load, offsets, moved, alpha, beta);
         for (Py_ssize_t k = 0; k < count; k++)
             if (!isfinite(alpha[k]) || !isfinite(beta[k])) shares_ok = 0;
         if (shares_ok) simplex_core(count, alpha, beta, shares);
@@ -203,10 +235,76 @@ static PyObject *carry_step(PyObject *self, PyObject *const *args, Py_ssize_t na
         ref[3 + i] = velocity[i];
     }
     memcpy(ref + 6, prm + 36, 9 * sizeof(double));
-    law_core(count, shares, jac, bias, grav, mass, qd, n, pose[0], wrenches, load, offsets,
-             internal, prm + 2, ref, tau, desired, scalars);
+    law_core(count, shares, tm.jac, tm.bias, tm.grav, tm.mass, tm.qd, tm.n, tm.pose[0], wrenches,
+             load, offsets, internal, prm + 2, ref, tau, desired, scalars);
     release_all(&b);
-    for (Py_ssize_t i = 0; i < out_size; i++)
-        if (!isfinite(out[i])) Py_RETURN_NONE;
+    if (!all_finite(out, out_size)) Py_RETURN_NONE;
+    Py_RETURN_TRUE;
+}
+
+/* position_step(params, which (0: approach, 1: hold), s, rate, qs, qds, readings, out)
+ * -> True or None. Before the carry every arm runs the positioning PD (pose_pd_core) to
+ * its target at phase s ∈ [0, 1] with rate ṡ [1/s] (control.path.interpolate_pose):
+ *   pose = [exp(s ρ) R_start, p_start + s δ], twist = ṡ [δ; ρ].
+ * out: torques (Σ n_k), wrenches (N,6) and the grippers' poses (N,4,4) as the sensors
+ * read them (prepare_core), the wrenches summed at the leader's grasp (6), and (2):
+ * [Σ_k |B_k|², |e_1 position|]. */
+static PyObject *position_step(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
+    if (nargs != 8) {
+        PyErr_SetString(PyExc_TypeError, "position_step takes 8 arguments");
+        return NULL;
+    }
+    long which = PyLong_AsLong(args[1]);
+    double s = PyFloat_AsDouble(args[2]), rate = PyFloat_AsDouble(args[3]);
+    if (PyErr_Occurred()) {
+        PyErr_Clear();
+        Py_RETURN_NONE;
+    }
+    Buffers b = {.count = 0};
+    Team tm;
+    int ok = (which == 0 || which == 1) && team_take(&b, args[0], args + 4, &tm);
+    Py_ssize_t count = ok ? tm.count : 0, out_size = tm.total + 22 * count + 8;
+    double *out = ok ? take(&b, args[7], 1, 1, out_size, -1) : NULL;
+    if (!out) {
+        release_all(&b);
+        Py_RETURN_NONE;
+    }
+    const double *prm = tm.prm;
+    double *wrenches = out + tm.total, *grasps = wrenches + 6 * count;
+    double *total = grasps + 16 * count, *scalars = total + 6;
+    double prep[6] = {0.0, 0.0, 0.0, 0.0, prm[21], prm[22]}, load[6], offsets[3 * MAX_ARMS];
+    static const double zero3[3] = {0, 0, 0};
+    prepare_core(count, tm.pose, tm.reading, zero3, prep, wrenches, load, offsets, grasps);
+    double energy = 0.0, position_error = 0.0;
+    for (Py_ssize_t k = 0, offset = 0; k < count; offset += tm.n[k], k++) {
+        const double *tg = tm.targets + 36 * k + 18 * which;
+        double target[16], twist[6], vec[3], rot[9], err[6];
+        for (int i = 0; i < 3; i++) vec[i] = s * tg[15 + i];
+        rotation_exp3(vec, rot);
+        for (int i = 0; i < 3; i++) {
+            for (int j = 0; j < 3; j++)
+                target[4 * i + j] =
+                    rot[3 * i] * tg[j] + rot[3 * i + 1] * tg[3 + j] + rot[3 * i + 2] * tg[6 + j];
+            target[4 * i + 3] = tg[9 + i] + s * tg[12 + i];
+            twist[i] = rate * tg[12 + i], twist[3 + i] = rate * tg[15 + i];
+        }
+        target[12] = target[13] = target[14] = 0.0, target[15] = 1.0;
+        pose_pd_core(tm.jac[k], tm.grav[k], tm.pose[k], tm.qd[k], target, twist, prm + 2, tm.n[k],
+                     out + offset, err);
+        if (k == 0) position_error = sqrt(err[0] * err[0] + err[1] * err[1] + err[2] * err[2]);
+        for (Py_ssize_t i = 0; i < tm.n[k]; i++) energy += tm.bias[k][i] * tm.bias[k][i];
+    }
+    /* the readings summed at the leader's grasp (control.wrist.shift_wrench) */
+    for (int i = 0; i < 6; i++) total[i] = wrenches[i];
+    for (Py_ssize_t k = 1; k < count; k++) {
+        double d[3], m[3];
+        for (int i = 0; i < 3; i++) d[i] = grasps[16 * k + 4 * i + 3] - grasps[4 * i + 3];
+        cross3c(d, wrenches + 6 * k, m);
+        for (int i = 0; i < 3; i++)
+            total[i] += wrenches[6 * k + i], total[3 + i] += wrenches[6 * k + 3 + i] + m[i];
+    }
+    scalars[0] = energy, scalars[1] = position_error;
+    release_all(&b);
+    if (!all_finite(out, out_size)) Py_RETURN_NONE;
     Py_RETURN_TRUE;
 }

@@ -125,6 +125,7 @@ class CarryController:
                 self._grasp_offset_world,
                 self._grasp_rotation_world,
                 plan.path,
+                list(zip(self.start_poses, self.grasp_start, strict=True)),
             )
             if CarryStep.available() and all(c is not None for c in self._chains)
             else None
@@ -174,27 +175,27 @@ class CarryController:
     ) -> CarryCommand:
         """The torques for the next control period, from encoders and wrist sensors."""
         plan = self.plan
-        if t >= plan.carry_time and self._id.done and self.use_kernels and self._fused:
-            fused = self._fused(
-                t, tuple(q for q, _ in joint_states), tuple(qd for _, qd in joint_states),
-                tuple(readings),
-            )  # fmt: skip
-            if fused is not None:
-                energy, energy_even, lyapunov, position_error, force_error = fused.scalars
-                return CarryCommand(
-                    fused.torques, False, "carry", float(fused.shares[0]), fused.desired,
-                    fused.load, energy, energy_even, lyapunov, position_error, force_error,
-                    fused.wrenches, fused.offsets, fused.shares,
-                )  # fmt: skip
+        if t >= plan.carry_time and not self._id.done:
+            self._id.finish()  # the carry starts: the load's estimate from the readings
+            self._use_estimate()
+        if t < plan.close_time:
+            phase = "approach"
+        else:
+            phase = "identify" if t < plan.carry_time else "carry"
+        close = phase == "identify" and not self._closed
+        self._closed = self._closed or close
+        reading_window = plan.close_time + 0.5 * plan.identify_time <= t < plan.carry_time
+        if self.use_kernels and self._fused is not None:
+            command = self._fused_step(t, phase, reading_window, joint_states, readings)
+            if command is not None:
+                command.close_grasp = close
+                return command
         dyns = [self._terms(k, q, qd) for k, (q, qd) in enumerate(joint_states)]
         qds = [qd for _, qd in joint_states]
-        reading_window = plan.close_time + 0.5 * plan.identify_time <= t < plan.carry_time
         wrenches, grasps = self._sense(
             dyns, readings, grasps=reading_window or t >= plan.carry_time
         )
-        close = False
-        if t < plan.close_time:
-            phase = "approach"
+        if phase == "approach":
             s, ds, _ = min_jerk(t / plan.approach_time)
             targets = [
                 interpolate_pose(
@@ -203,10 +204,7 @@ class CarryController:
                 )
                 for k in range(self.count)
             ]  # fmt: skip
-        elif t < plan.carry_time:
-            phase = "identify"
-            if not self._closed:
-                self._closed, close = True, True
+        elif phase == "identify":
             targets = [(self.grasp_start[k], self._zero6) for k in range(self.count)]
             if reading_window:
                 assert grasps is not None
@@ -214,12 +212,6 @@ class CarryController:
                 for k in range(1, self.count):
                     total += shift_wrench(wrenches[k], grasps[k][:3, 3] - grasps[0][:3, 3])
                 self._id.add(total, grasps[0])
-        else:
-            phase = "carry"
-            if not self._id.done:
-                self._id.finish()
-                self._use_estimate()
-            targets = []
         if phase != "carry":
             torques, errors = [], []
             for k in range(self.count):
@@ -227,16 +219,66 @@ class CarryController:
                 torques.append(tau)
                 errors.append(e)
             energy = float(sum(float(d.bias @ d.bias) for d in dyns))
-            even = np.full(self.count, 1.0 / self.count)
-            return CarryCommand(
-                torques, close, phase, 1.0 / self.count, np.zeros((self.count, 6)),
-                np.zeros(6), energy, energy, math.nan, _norm3(errors[0][:3]), math.nan,
-                wrenches, np.zeros((self.count, 3)), even,
-            )  # fmt: skip
+            return self._positioning(torques, close, phase, energy, _norm3(errors[0][:3]), wrenches)
         assert grasps is not None
         if self.count == 2:
             return self._carry(t, dyns, qds, wrenches, grasps)
         return self._carry_team(t, dyns, qds, wrenches, grasps)
+
+    def _positioning(
+        self,
+        torques: list[FloatArray],
+        close: bool,
+        phase: str,
+        energy: float,
+        position_error: float,
+        wrenches: FloatArray,
+    ) -> CarryCommand:
+        """The command of a step before the carry (no load is shared yet)."""
+        count = self.count
+        return CarryCommand(
+            torques, close, phase, 1.0 / count, np.zeros((count, 6)), np.zeros(6), energy,
+            energy, math.nan, position_error, math.nan, wrenches, np.zeros((count, 3)),
+            np.full(count, 1.0 / count),
+        )  # fmt: skip
+
+    def _fused_step(
+        self,
+        t: float,
+        phase: str,
+        reading_window: bool,
+        joint_states: Sequence[tuple[FloatArray, FloatArray]],
+        readings: Sequence[FloatArray],
+    ) -> CarryCommand | None:
+        """The step through the C kernels of :mod:`tandem.control.carry_step` (the same
+        laws as the NumPy path), or None where they leave the case to it."""
+        assert self._fused is not None
+        qs = tuple(q for q, _ in joint_states)
+        qds = tuple(qd for _, qd in joint_states)
+        readings = tuple(readings)
+        if phase == "carry":
+            fused = self._fused(t, qs, qds, readings)
+            if fused is None:
+                return None
+            energy, energy_even, lyapunov, position_error, force_error = fused.scalars
+            return CarryCommand(
+                fused.torques, False, "carry", float(fused.shares[0]), fused.desired,
+                fused.load, energy, energy_even, lyapunov, position_error, force_error,
+                fused.wrenches, fused.offsets, fused.shares,
+            )  # fmt: skip
+        if phase == "approach":
+            approach_time = self.plan.approach_time
+            s, ds, _ = min_jerk(t / approach_time)
+            result = self._fused.position(False, s, ds / approach_time, qs, qds, readings)
+        else:
+            result = self._fused.position(True, 0.0, 0.0, qs, qds, readings)
+        if result is None:
+            return None
+        if reading_window:
+            self._id.add(result.total, result.grasps[0])
+        return self._positioning(
+            result.torques, False, phase, result.energy, result.position_error, result.wrenches
+        )
 
     def _terms(self, k: int, q: FloatArray, qd: FloatArray) -> ControlTerms:
         """Arm k's ``D, C q̇ + G, G, J`` and pose at ``(q, q̇)``: from its C kernel when it

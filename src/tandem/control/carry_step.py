@@ -17,11 +17,12 @@ import numpy as np
 
 from tandem._checks import FloatArray
 from tandem._native import kernel
-from tandem.control.path import MinJerkPath
+from tandem.control.path import MinJerkPath, rotation_log
 
-__all__ = ["CarryStep"]
+__all__ = ["CarryStep", "PositionResult", "StepResult"]
 
 _carry_step = kernel("carry_step")
+_position_step = kernel("position_step")
 _FIXED = 45  # see _kernels_step.c: N, K, the law's 22 numbers, ĉ, F_i, the leader's grasp
 _LAW = slice(2, 24)
 _MASS = 23
@@ -35,11 +36,8 @@ class StepResult:
     __slots__ = ("desired", "load", "offsets", "scalars", "shares", "torques", "wrenches")
 
     def __init__(self, flat: FloatArray, sizes: Sequence[int]) -> None:
-        count, at = len(sizes), 0
-        self.torques = []
-        for n in sizes:
-            self.torques.append(flat[at : at + n])
-            at += n
+        count = len(sizes)
+        self.torques, at = _torques(flat, sizes)
         self.wrenches = flat[at : at + 6 * count].reshape(count, 6)
         self.desired = flat[at + 6 * count : at + 12 * count].reshape(count, 6)
         at += 12 * count
@@ -60,6 +58,8 @@ class CarryStep:
         grasp_offset_world, grasp_rotation_world: the leader's grasp in the object, world
             axes [m] and 3×3.
         path: the object's centre-of-mass path.
+        approach: per arm, ``(start pose, grasp pose)`` (4×4 each): the positioning
+            target's line and geodesic before the grasp; the hold's target is the grasp.
     """
 
     def __init__(
@@ -70,6 +70,7 @@ class CarryStep:
         grasp_offset_world: FloatArray,
         grasp_rotation_world: FloatArray,
         path: MinJerkPath,
+        approach: Sequence[tuple[FloatArray, FloatArray]],
     ) -> None:
         segments = len(path.durations)
         fixed = np.zeros(_FIXED + 8 * segments + 3)
@@ -85,10 +86,16 @@ class CarryStep:
             row[0], row[1], row[2:5], row[5:8] = start, duration, a, path.waypoints[i + 1] - a
             start += duration
         fixed[_FIXED + 8 * segments :] = path.waypoints[-1]
-        self._params = np.concatenate([fixed, *chains])
+        targets = [_target(start, end) for start, end in approach]
+        targets = [
+            np.concatenate((a, _target(end, end)))
+            for a, (_, end) in zip(targets, approach, strict=True)
+        ]
+        self._params = np.concatenate([fixed, *targets, *chains])
         self.sizes = tuple(int(c[0]) for c in chains)
         count = len(chains)
         self._out_size = sum(self.sizes) + 12 * count + 6 + 3 * count + count + _SCALARS
+        self._position_size = sum(self.sizes) + 22 * count + 8
 
     @classmethod
     def available(cls) -> bool:
@@ -113,3 +120,56 @@ class CarryStep:
         if _carry_step(self._params, t, qs, qds, readings, out) is None:  # type: ignore[misc]
             return None
         return StepResult(out, self.sizes)
+
+    def position(
+        self,
+        hold: bool,
+        s: float,
+        rate: float,
+        qs: tuple[FloatArray, ...],
+        qds: tuple[FloatArray, ...],
+        readings: tuple[FloatArray, ...],
+    ) -> PositionResult | None:
+        """The positioning step before the carry: every arm's PD to its approach target at
+        phase ``s`` with rate ``ṡ`` [1/s] (``hold``: to its grasp, at rest), or None when
+        the kernel leaves the case to the NumPy path."""
+        out = np.empty(self._position_size)
+        if _position_step(self._params, int(hold), s, rate, qs, qds, readings, out) is None:  # type: ignore[misc]
+            return None
+        return PositionResult(out, self.sizes)
+
+
+class PositionResult:
+    """One positioning step's outputs: views of the one array the kernel wrote."""
+
+    __slots__ = ("energy", "grasps", "position_error", "torques", "total", "wrenches")
+
+    def __init__(self, flat: FloatArray, sizes: Sequence[int]) -> None:
+        count = len(sizes)
+        self.torques, at = _torques(flat, sizes)
+        self.wrenches = flat[at : at + 6 * count].reshape(count, 6)
+        self.grasps = flat[at + 6 * count : at + 22 * count].reshape(count, 4, 4)
+        at += 22 * count
+        self.total = flat[at : at + 6]
+        """The wrenches summed at the leader's grasp [N, N m]."""
+        self.energy, self.position_error = flat[at + 6 : at + 8].tolist()
+
+
+def _torques(flat: FloatArray, sizes: Sequence[int]) -> tuple[list[FloatArray], int]:
+    """Each arm's torques (views of the kernel's output) and where the next block starts."""
+    torques, at = [], 0
+    for n in sizes:
+        torques.append(flat[at : at + n])
+        at += n
+    return torques, at
+
+
+def _target(start: FloatArray, end: FloatArray) -> FloatArray:
+    """The 18 numbers of a positioning target from ``start`` to ``end`` (4×4 poses):
+    ``R_start``, ``p_start``, ``p_end − p_start``, ``log(R_end R_startᵀ)``."""
+    out = np.empty(18)
+    out[:9] = start[:3, :3].reshape(-1)
+    out[9:12] = start[:3, 3]
+    out[12:15] = end[:3, 3] - start[:3, 3]
+    out[15:] = rotation_log(end[:3, :3] @ start[:3, :3].T)
+    return out
