@@ -288,3 +288,23 @@ def test_the_wall_clock_budget_stops_a_run() -> None:
     summary = run_carry(parse_scenario(text)).summary
     assert summary["incomplete"] and not summary["passed"]
     assert "wall-clock budget" in summary["stop_reason"]
+
+
+@pytest.mark.parametrize("speed", [1e12, np.inf, np.nan])
+def test_the_plant_reports_mujocos_own_instability_verdict(
+    speed: float, tmp_path, monkeypatch
+) -> None:
+    """A huge or non-finite velocity (MuJoCo's bad-state warnings; it resets the state):
+    the plant says unstable, and a healthy step does not."""
+    from tandem.sim.mujoco.plant import Plant
+    from tandem.sim.mujoco.setup import build_setup
+
+    monkeypatch.chdir(tmp_path)  # MuJoCo writes MUJOCO_LOG.TXT where it runs
+    setup = build_setup(parse_scenario(SHORT))
+    plant = Plant(setup.scene)
+    zero = [np.zeros(len(a)) for a in setup.scene.dof_arm]
+    plant.step(zero, 1)
+    assert not plant.unstable()
+    plant.data.qvel[0] = speed
+    plant.step(zero, 1)
+    assert plant.unstable()
