@@ -186,7 +186,10 @@ class CarryController:
         self._closed = self._closed or close
         reading_window = plan.close_time + 0.5 * plan.identify_time <= t < plan.carry_time
         if self.use_kernels and self._fused is not None:
-            command = self._fused_step(t, phase, reading_window, joint_states, readings)
+            command = self._fused.command(
+                t, phase, self._id if reading_window else None, self.plan.approach_time,
+                joint_states, readings,
+            )  # fmt: skip
             if command is not None:
                 command.close_grasp = close
                 return command
@@ -219,66 +222,13 @@ class CarryController:
                 torques.append(tau)
                 errors.append(e)
             energy = float(sum(float(d.bias @ d.bias) for d in dyns))
-            return self._positioning(torques, close, phase, energy, _norm3(errors[0][:3]), wrenches)
+            return CarryCommand.positioning(
+                torques, close, phase, energy, _norm3(errors[0][:3]), wrenches
+            )
         assert grasps is not None
         if self.count == 2:
             return self._carry(t, dyns, qds, wrenches, grasps)
         return self._carry_team(t, dyns, qds, wrenches, grasps)
-
-    def _positioning(
-        self,
-        torques: list[FloatArray],
-        close: bool,
-        phase: str,
-        energy: float,
-        position_error: float,
-        wrenches: FloatArray,
-    ) -> CarryCommand:
-        """The command of a step before the carry (no load is shared yet)."""
-        count = self.count
-        return CarryCommand(
-            torques, close, phase, 1.0 / count, np.zeros((count, 6)), np.zeros(6), energy,
-            energy, math.nan, position_error, math.nan, wrenches, np.zeros((count, 3)),
-            np.full(count, 1.0 / count),
-        )  # fmt: skip
-
-    def _fused_step(
-        self,
-        t: float,
-        phase: str,
-        reading_window: bool,
-        joint_states: Sequence[tuple[FloatArray, FloatArray]],
-        readings: Sequence[FloatArray],
-    ) -> CarryCommand | None:
-        """The step through the C kernels of :mod:`tandem.control.carry_step` (the same
-        laws as the NumPy path), or None where they leave the case to it."""
-        assert self._fused is not None
-        qs = tuple(q for q, _ in joint_states)
-        qds = tuple(qd for _, qd in joint_states)
-        readings = tuple(readings)
-        if phase == "carry":
-            fused = self._fused(t, qs, qds, readings)
-            if fused is None:
-                return None
-            energy, energy_even, lyapunov, position_error, force_error = fused.scalars
-            return CarryCommand(
-                fused.torques, False, "carry", float(fused.shares[0]), fused.desired,
-                fused.load, energy, energy_even, lyapunov, position_error, force_error,
-                fused.wrenches, fused.offsets, fused.shares,
-            )  # fmt: skip
-        if phase == "approach":
-            approach_time = self.plan.approach_time
-            s, ds, _ = min_jerk(t / approach_time)
-            result = self._fused.position(False, s, ds / approach_time, qs, qds, readings)
-        else:
-            result = self._fused.position(True, 0.0, 0.0, qs, qds, readings)
-        if result is None:
-            return None
-        if reading_window:
-            self._id.add(result.total, result.grasps[0])
-        return self._positioning(
-            result.torques, False, phase, result.energy, result.position_error, result.wrenches
-        )
 
     def _terms(self, k: int, q: FloatArray, qd: FloatArray) -> ControlTerms:
         """Arm k's ``D, C q̇ + G, G, J`` and pose at ``(q, q̇)``: from its C kernel when it

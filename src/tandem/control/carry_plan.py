@@ -105,3 +105,22 @@ class CarryCommand:
     wrenches: FloatArray  # (2, 6) F_k as the controller read them
     offsets: FloatArray  # (N, 3) grasp points relative to the estimated COM, world [m]
     shares: FloatArray  # (N,) θ_k, each arm's share of F̂_o (θ*, 1 − θ* for two arms)
+
+    @classmethod
+    def positioning(
+        cls,
+        torques: list[FloatArray],
+        close: bool,
+        phase: str,
+        energy: float,
+        position_error: float,
+        wrenches: FloatArray,
+    ) -> CarryCommand:
+        """The command of a step before the carry (no load is shared yet: the shares are
+        even, the desired wrenches, load and offsets zero, V and the force error NaN)."""
+        count = len(torques)
+        return cls(
+            torques, close, phase, 1.0 / count, np.zeros((count, 6)), np.zeros(6), energy,
+            energy, math.nan, position_error, math.nan, wrenches, np.zeros((count, 3)),
+            np.full(count, 1.0 / count),
+        )  # fmt: skip

@@ -17,7 +17,9 @@ import numpy as np
 
 from tandem._checks import FloatArray
 from tandem._native import kernel
-from tandem.control.path import MinJerkPath, rotation_log
+from tandem.control.carry_plan import CarryCommand
+from tandem.control.identification import LoadHold
+from tandem.control.path import MinJerkPath, min_jerk, rotation_log
 
 __all__ = ["CarryStep", "PositionResult", "StepResult"]
 
@@ -120,6 +122,46 @@ class CarryStep:
         if _carry_step(self._params, t, qs, qds, readings, out) is None:  # type: ignore[misc]
             return None
         return StepResult(out, self.sizes)
+
+    def command(
+        self,
+        t: float,
+        phase: str,
+        readings_to: LoadHold | None,
+        approach_time: float,
+        joint_states: Sequence[tuple[FloatArray, FloatArray]],
+        readings: Sequence[FloatArray],
+    ) -> CarryCommand | None:
+        """The controller's command at ``t`` [s] in ``phase`` ("approach", "identify" or
+        "carry"; the grasp's closing is the caller's), or None where the kernels leave
+        the case to :class:`~tandem.control.carry.CarryController`'s NumPy path. During
+        the identification's reading window, ``readings_to`` gets the step's readings
+        summed at the leader's grasp."""
+        qs = tuple(q for q, _ in joint_states)
+        qds = tuple(qd for _, qd in joint_states)
+        readings = tuple(readings)
+        if phase == "carry":
+            fused = self(t, qs, qds, readings)
+            if fused is None:
+                return None
+            energy, energy_even, lyapunov, position_error, force_error = fused.scalars
+            return CarryCommand(
+                fused.torques, False, "carry", float(fused.shares[0]), fused.desired,
+                fused.load, energy, energy_even, lyapunov, position_error, force_error,
+                fused.wrenches, fused.offsets, fused.shares,
+            )  # fmt: skip
+        if phase == "approach":
+            s, ds, _ = min_jerk(t / approach_time)
+            result = self.position(False, s, ds / approach_time, qs, qds, readings)
+        else:
+            result = self.position(True, 0.0, 0.0, qs, qds, readings)
+        if result is None:
+            return None
+        if readings_to is not None:
+            readings_to.add(result.total, result.grasps[0])
+        return CarryCommand.positioning(
+            result.torques, False, phase, result.energy, result.position_error, result.wrenches
+        )
 
     def position(
         self,
