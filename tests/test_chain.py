@@ -8,6 +8,7 @@ triangle inequality), armature, base pose and an end-effector on a link of the c
 from __future__ import annotations
 
 import numpy as np
+import pinocchio as pin
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -76,18 +77,38 @@ def _random_urdf(tmp_path, rng: np.random.Generator, joints: int, ee_link: int) 
     return str(path)
 
 
+def _pinocchio(arm, q: np.ndarray, qd: np.ndarray) -> dict[str, np.ndarray]:
+    """Eq 1's terms from Pinocchio's own algorithms (the reference)."""
+    model, data = arm.pinocchio_model, arm.pinocchio_model.createData()
+    frame, lwa = arm.pinocchio_model.getFrameId(arm.ee_frame), pin.LOCAL_WORLD_ALIGNED
+    out = {"coriolis": pin.computeCoriolisMatrix(model, data, q, qd)}
+    out["jacobian"] = pin.getFrameJacobian(model, data, frame, lwa).reshape(6, -1)
+    jdot = pin.getFrameJacobianTimeVariation(model, data, frame, lwa).reshape(6, -1)
+    out["jacobian_dot_qd"] = jdot @ qd
+    out["ee_pose"] = pin.updateFramePlacement(model, data, frame).homogeneous
+    out["mass"] = pin.crba(model, data, q)
+    out["bias"] = pin.rnea(model, data, q, qd, np.zeros(arm.nv))
+    out["gravity"] = pin.computeGeneralizedGravity(model, data, q)
+    return {key: np.array(value) for key, value in out.items()}
+
+
 def _agrees(arm, chain: ChainTerms, rng: np.random.Generator) -> None:
+    """The kernel's terms, ArmModel.control_terms and ArmModel.dynamics (which take it)
+    against Pinocchio's, at random states."""
     for _ in range(5):
         q = arm.random_configuration(rng)
         qd = 2.0 * rng.normal(size=arm.nv)
+        ref = _pinocchio(arm, q, qd)
         got = chain(q, qd)
         assert got is not None
-        ref = arm.control_terms(q, qd)
-        for name, value, expected in zip(
-            ("mass", "bias", "gravity", "jacobian", "ee_pose"), got, ref, strict=True
-        ):
-            scale = max(1.0, float(np.abs(expected).max()))
-            assert np.abs(value - expected).max() <= 1e-11 * scale, name
+        named = dict(zip(("mass", "bias", "gravity", "jacobian", "ee_pose"), got, strict=True))
+        named_terms = arm.control_terms(q, qd)._asdict()
+        named_dynamics = arm.dynamics(q, qd)._asdict()
+        for terms in (named, named_terms, named_dynamics):
+            for name, value in terms.items():
+                expected = ref[name]
+                scale = max(1.0, float(np.abs(expected).max()))
+                assert np.abs(value - expected).max() <= 1e-11 * scale, name
 
 
 @settings(max_examples=40, deadline=None)

@@ -94,6 +94,7 @@ static PyMethodDef methods[] = {
     {"pose_pd", (PyCFunction)(void (*)(void))pose_pd, METH_FASTCALL, "The positioning PD law of one arm."},
     {"team_prepare", (PyCFunction)(void (*)(void))team_prepare, METH_FASTCALL, "Wrenches, load and offsets of an N-arm carry."},
     {"chain_terms", (PyCFunction)(void (*)(void))chain_terms, METH_FASTCALL, "D, C q̇ + G, G, J and the end-effector pose of a serial chain."},
+    {"chain_dynamics", (PyCFunction)(void (*)(void))chain_dynamics, METH_FASTCALL, "chain_terms with C and J̇ q̇."},
     {"carry_step", (PyCFunction)(void (*)(void))carry_step, METH_FASTCALL, "One whole carry step of N arms."},
     {"position_step", (PyCFunction)(void (*)(void))position_step, METH_FASTCALL, "One positioning step of N arms."},
     {NULL, NULL, 0, NULL},

@@ -69,9 +69,77 @@ static double dot6(const double *s, const double *f) {
     return s[0] * f[0] + s[1] * f[1] + s[2] * f[2] + s[3] * f[3] + s[4] * f[4] + s[5] * f[5];
 }
 
+/* J̇ q̇ at the end-effector origin p_e (world-aligned, [linear; angular]): the classical
+ * acceleration at q̈ = 0 of the point of the frame's body, from that body's spatial
+ * acceleration (acc, with the gravity offset a_0 = [−g; 0] removed) and velocity:
+ * a_p = a_O + α × p_e + ω × v_p, v_p = v_O + ω × p_e. */
+static void frame_accel(const double *acc, const double *gravity, const double *vel,
+                        const double *pe, double *out) {
+    double a[3] = {acc[0] + gravity[0], acc[1] + gravity[1], acc[2] + gravity[2]}, t[3], vp[3];
+    cross3c(vel + 3, pe, t);
+    for (int k = 0; k < 3; k++) vp[k] = vel[k] + t[k];
+    cross3c(acc + 3, pe, t);
+    double u[3];
+    cross3c(vel + 3, vp, u);
+    for (int k = 0; k < 3; k++) out[k] = a[k] + t[k] + u[k], out[3 + k] = acc[3 + k];
+}
+
+/* The 3×3 block at (r, c) of a row-major 6×6 matrix m set to s·[a×]. */
+static void skew_block(double *m, int r, int c, const double *a, double s) {
+    double *b = m + 18 * r + 3 * c;
+    b[0] = 0.0, b[1] = -s * a[2], b[2] = s * a[1];
+    b[6] = s * a[2], b[7] = 0.0, b[8] = -s * a[0];
+    b[12] = -s * a[1], b[13] = s * a[0], b[14] = 0.0;
+}
+
+/* out += B(I, v) = ½ [(v ×*) I − I (v ×) + (I v) ×̄*] (row-major 6×6), the body term of
+ * the Christoffel-consistent factorisation C = Σ_i J_iᵀ (I_i J̇_i + B_i J_i) (Echeandia and
+ * Wensing 2021), with (h ×̄*) u = u ×* h. */
+static void add_coriolis_inertia(const WorldInertia *in, const double *v, double *out) {
+    double mi[36] = {0}, crf[36] = {0}, crm[36] = {0}, bar[36] = {0}, h[6];
+    for (int k = 0; k < 3; k++) mi[7 * k] = in->m;
+    skew_block(mi, 0, 1, in->h, -1.0);
+    skew_block(mi, 1, 0, in->h, 1.0);
+    for (int r = 0; r < 3; r++)
+        for (int c = 0; c < 3; c++) mi[6 * (3 + r) + 3 + c] = in->io[3 * r + c];
+    skew_block(crm, 0, 0, v + 3, 1.0), skew_block(crm, 0, 1, v, 1.0);
+    skew_block(crm, 1, 1, v + 3, 1.0);
+    skew_block(crf, 0, 0, v + 3, 1.0), skew_block(crf, 1, 0, v, 1.0);
+    skew_block(crf, 1, 1, v + 3, 1.0);
+    inertia_times(in, v, h);
+    skew_block(bar, 0, 1, h, -1.0), skew_block(bar, 1, 0, h, -1.0);
+    skew_block(bar, 1, 1, h + 3, -1.0);
+    for (int r = 0; r < 6; r++)
+        for (int c = 0; c < 6; c++) {
+            double x = bar[6 * r + c];
+            for (int k = 0; k < 6; k++) x += crf[6 * r + k] * mi[6 * k + c] - mi[6 * r + k] * crm[6 * k + c];
+            out[6 * r + c] += 0.5 * x;
+        }
+}
+
+/* Column j and row j (left of the diagonal) of C, once the composite inertia comp and the
+ * composite body term bsum hold the bodies j..n−1: with m = max(i, k),
+ * C_ik = S_iᵀ (Σ_{l ≥ m} I_l Ṡ_k + Σ_{l ≥ m} B_l S_k). is = comp · S_j. */
+static void coriolis_column(const WorldInertia *comp, const WorldInertia *body,
+                            const double *vel, double *bsum, double (*s)[6],
+                            double (*sdot)[6], int j, int n, const double *is,
+                            double *coriolis) {
+    add_coriolis_inertia(body, vel, bsum);
+    double w[6], u[6];
+    inertia_times(comp, sdot[j], w);
+    for (int r = 0; r < 6; r++) {
+        double x = 0.0, y = 0.0;
+        for (int c = 0; c < 6; c++) x += bsum[6 * r + c] * s[j][c], y += bsum[6 * c + r] * s[j][c];
+        w[r] += x, u[r] = y; /* w = Ic Ṡ_j + Bc S_j, u = Bcᵀ S_j */
+    }
+    for (int i = 0; i <= j; i++) coriolis[i * n + j] = dot6(s[i], w);
+    for (int k = 0; k < j; k++) coriolis[j * n + k] = dot6(is, sdot[k]) + dot6(u, s[k]);
+}
+
 /* The chain's terms at (q, q̇); see the file's comment. Returns 0 on a bad header. */
 static int chain_compute(const double *prm, int n, const double *q, const double *qd,
-                         double *mass, double *bias, double *grav, double *jac, double *pose) {
+                         double *mass, double *bias, double *grav, double *jac, double *pose,
+                         double *coriolis, double *jdot_qd) {
     int frame_parent = (int)prm[1];
     const double *gravity = prm + 2;
     double rot[MAX_CHAIN][9], pos[MAX_CHAIN][3], s[MAX_CHAIN][6];
@@ -146,7 +214,7 @@ static int chain_compute(const double *prm, int n, const double *q, const double
     }
     /* RNEA at q̈ = 0 and gravity, forward: velocities and accelerations */
     double vel[6] = {0, 0, 0, 0, 0, 0}, acc[6] = {-gravity[0], -gravity[1], -gravity[2], 0, 0, 0};
-    double force[MAX_CHAIN][6], gforce[MAX_CHAIN][6];
+    double force[MAX_CHAIN][6], gforce[MAX_CHAIN][6], vels[MAX_CHAIN][6], sdot[MAX_CHAIN][6];
     for (int i = 0; i < n; i++) {
         for (int k = 0; k < 6; k++) vel[k] += s[i][k] * qd[i];
         double vs[6], t1[3], t2[3]; /* v ×ₘ S = [ω × s_lin + v_lin × s_ang; ω × s_ang] */
@@ -155,6 +223,9 @@ static int chain_compute(const double *prm, int n, const double *q, const double
         for (int k = 0; k < 3; k++) vs[k] = t1[k] + t2[k];
         cross3c(vel + 3, s[i] + 3, vs + 3);
         for (int k = 0; k < 6; k++) acc[k] += vs[k] * qd[i];
+        memcpy(vels[i], vel, sizeof vel);
+        memcpy(sdot[i], vs, sizeof vs); /* Ṡ_i = v_i ×ₘ S_i */
+        if (jdot_qd && i == frame_parent - 1) frame_accel(acc, gravity, vel, pe, jdot_qd);
         double ia[6], iv[6];
         inertia_times(&body[i], acc, ia);
         inertia_times(&body[i], vel, iv);
@@ -169,7 +240,7 @@ static int chain_compute(const double *prm, int n, const double *q, const double
     }
     /* backward: the subtree's force and composite inertia */
     WorldInertia comp = {.m = 0.0, .h = {0, 0, 0}, .io = {0, 0, 0, 0, 0, 0, 0, 0, 0}};
-    double fsum[6] = {0, 0, 0, 0, 0, 0}, gsum[6] = {0, 0, 0, 0, 0, 0};
+    double fsum[6] = {0, 0, 0, 0, 0, 0}, gsum[6] = {0, 0, 0, 0, 0, 0}, bsum[36] = {0};
     for (int j = n - 1; j >= 0; j--) {
         for (int k = 0; k < 6; k++) fsum[k] += force[j][k], gsum[k] += gforce[j][k];
         bias[j] = dot6(s[j], fsum);
@@ -185,6 +256,7 @@ static int chain_compute(const double *prm, int n, const double *q, const double
             mass[j * n + i] = value;
         }
         mass[j * n + j] += prm[CHAIN_HEADER + CHAIN_JOINT * j + 29];
+        if (coriolis) coriolis_column(&comp, &body[j], vels[j], bsum, s, sdot, j, n, is, coriolis);
     }
     return 1;
 }
@@ -214,7 +286,40 @@ static PyObject *chain_terms(PyObject *self, PyObject *const *args, Py_ssize_t n
         release_all(&b);
         Py_RETURN_NONE;
     }
-    chain_compute(prm, n, q, qd, mass, bias, grav, jac, pose);
+    chain_compute(prm, n, q, qd, mass, bias, grav, jac, pose, NULL, NULL);
+    release_all(&b);
+    Py_RETURN_TRUE;
+}
+
+/* chain_dynamics(params, q (n), qd (n), out mass (n,n), out coriolis (n,n),
+ *                out gravity (n), out bias (n), out jacobian (6,n), out J̇q̇ (6),
+ *                out pose (4,4)) -> True or None: chain_terms' terms with C (Christoffel
+ * form) and J̇ q̇, as ArmModel.dynamics returns them. */
+static PyObject *chain_dynamics(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
+    if (nargs != 10) {
+        PyErr_SetString(PyExc_TypeError, "chain_dynamics takes 10 arguments");
+        return NULL;
+    }
+    Buffers b = {.count = 0};
+    double *prm = take(&b, args[0], 0, 1, -1, -1);
+    if (!prm) Py_RETURN_NONE;
+    Py_ssize_t size = extent(&b, 0, 0);
+    int n = size >= CHAIN_HEADER ? (int)prm[0] : 0;
+    if (n < 1 || n > MAX_CHAIN || size != CHAIN_HEADER + CHAIN_JOINT * (Py_ssize_t)n ||
+        !(prm[1] >= 1.0 && prm[1] <= (double)n)) {
+        release_all(&b);
+        Py_RETURN_NONE;
+    }
+    double *q = take(&b, args[1], 0, 1, n, -1), *qd = take(&b, args[2], 0, 1, n, -1);
+    double *mass = take(&b, args[3], 1, 2, n, n), *cor = take(&b, args[4], 1, 2, n, n);
+    double *grav = take(&b, args[5], 1, 1, n, -1), *bias = take(&b, args[6], 1, 1, n, -1);
+    double *jac = take(&b, args[7], 1, 2, 6, n), *jdq = take(&b, args[8], 1, 1, 6, -1);
+    double *pose = take(&b, args[9], 1, 2, 4, 4);
+    if (!q || !qd || !mass || !cor || !grav || !bias || !jac || !jdq || !pose) {
+        release_all(&b);
+        Py_RETURN_NONE;
+    }
+    chain_compute(prm, n, q, qd, mass, bias, grav, jac, pose, cor, jdq);
     release_all(&b);
     Py_RETURN_TRUE;
 }

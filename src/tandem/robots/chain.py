@@ -9,6 +9,9 @@ bindings' overhead); :class:`ChainTerms` walks it once in C, from the parameters
 same Pinocchio model, and writes into buffers it owns. The equations are in
 ``_kernels_chain.c``; the tests hold the result to Pinocchio's on random states.
 
+:meth:`ChainTerms.dynamics` adds ``C`` itself (the Christoffel form) and ``J̇ q̇``, as
+:meth:`~tandem.robots.ArmModel.dynamics` returns them.
+
 Only serial chains of one-degree-of-freedom revolute or prismatic joints (any axis) are
 taken: :func:`chain_parameters` returns None for any other model, and the caller keeps
 Pinocchio's path.
@@ -25,6 +28,7 @@ from tandem._native import kernel
 __all__ = ["ChainTerms", "chain_parameters"]
 
 _chain_terms = kernel("chain_terms")
+_chain_dynamics = kernel("chain_dynamics")
 HEADER = 20
 """Numbers before the first joint's: n, the frame's joint, gravity (3), the frame's
 placement (R 9, p 3) and 3 reserved (see ``_kernels_chain.c``)."""
@@ -136,3 +140,32 @@ class ChainTerms:
         if done is None:
             return None
         return self.mass, self.bias, self.gravity, self.jacobian, self.pose
+
+    def fresh(
+        self, q: FloatArray, qd: FloatArray
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray] | None:
+        """:meth:`__call__`'s terms in fresh arrays (nothing aliases the buffers)."""
+        n = self.nv
+        out = (np.empty((n, n)), np.empty(n), np.empty(n), np.empty((6, n)), np.empty((4, 4)))
+        if _chain_terms(self._params, q, qd, *out) is None:  # type: ignore[misc]
+            return None
+        return out
+
+    def dynamics(
+        self, q: FloatArray, qd: FloatArray
+    ) -> (
+        tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]
+        | None
+    ):
+        """``(D, C, G, C q̇ + G, J, J̇ q̇, pose)`` at ``(q, q̇)`` in fresh arrays (C in the
+        Christoffel form, from ``C = Σ_i J_iᵀ (I_i J̇_i + B_i J_i)``, see
+        ``_kernels_chain.c``), or None when ``q`` or ``q̇`` is not a float64 array of the
+        chain's length."""
+        n = self.nv
+        out = (
+            np.empty((n, n)), np.empty((n, n)), np.empty(n), np.empty(n), np.empty((6, n)),
+            np.empty(6), np.empty((4, 4)),
+        )  # fmt: skip
+        if _chain_dynamics(self._params, q, qd, *out) is None:  # type: ignore[misc]
+            return None
+        return out

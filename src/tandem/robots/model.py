@@ -133,6 +133,7 @@ class ArmModel:
         self._model = model
         self._data = model.createData()
         self._frame_id = model.getFrameId(ee_frame)
+        self._chain = ChainTerms.of(model, self._frame_id)  # None: Pinocchio's calls
         self.ee_frame = ee_frame
         self.ee_parent_joint = model.names[model.frames[self._frame_id].parentJoint]
         self.task_rows = tuple(int(r) for r in task_rows)
@@ -260,6 +261,11 @@ class ArmModel:
     def dynamics(self, q: ArrayLike, qd: ArrayLike) -> ArmDynamics:
         """D, C, G, C q̇ + G, J, J̇ q̇ and the end-effector pose at ``(q, q̇)`` (eq 1)."""
         q, qd = self._state(q, qd)
+        terms = None if self._chain is None else self._chain.dynamics(q, qd)
+        if terms is not None:  # one C pass over the chain (tests hold it to Pinocchio)
+            if not math.isfinite(terms[3].dot(self._ones_v) + terms[5].sum()):
+                raise _overflow("dynamics")
+            return ArmDynamics(*terms)
         coriolis, jacobian, jdot, gravity = self._motion_terms(q, qd)
         model, data = self._model, self._data
         pose = pin.updateFramePlacement(model, data, self._frame_id).homogeneous
@@ -282,6 +288,11 @@ class ArmModel:
         task-space controller needs, without C itself or J̇ (cheaper than :meth:`dynamics`).
         """
         q, qd = self._state(q, qd)
+        terms = None if self._chain is None else self._chain.fresh(q, qd)
+        if terms is not None:  # one C pass over the chain (tests hold it to Pinocchio)
+            if not math.isfinite(float(terms[1].sum())):
+                raise _overflow("control_terms")
+            return ControlTerms(*terms)
         model, data, fid = self._model, self._data, self._frame_id
         pin.computeJointJacobians(model, data, q)  # also the joint placements
         jacobian = pin.getFrameJacobian(model, data, fid, _LWA)
@@ -298,8 +309,7 @@ class ArmModel:
     def chain_terms(self) -> ChainTerms | None:
         """A one-pass C kernel for :meth:`control_terms`' five terms, in buffers it reuses
         (the 1 kHz controllers' path; see :mod:`tandem.robots.chain`), or None when the
-        kernels are absent or the model is not a serial chain of 1-DOF joints. It holds
-        the model as it is now: build it again after changing :attr:`pinocchio_model`."""
+        kernels are absent or the model is not a serial chain of 1-DOF joints."""
         return ChainTerms.of(self._model, self._frame_id)
 
     def mass_matrix(self, q: ArrayLike) -> FloatArray:
