@@ -7,8 +7,11 @@ are not copied from module to module.
 
 from __future__ import annotations
 
+import dataclasses
+import functools
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from typing import ParamSpec, TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -16,6 +19,8 @@ from numpy.typing import ArrayLike, NDArray
 from tandem.errors import InputError, NonFiniteError, NotPositiveDefiniteError, ShapeError
 
 FloatArray = NDArray[np.float64]
+_P = ParamSpec("_P")
+_R = TypeVar("_R")
 
 
 def _shape_str(shape: Sequence[int | None]) -> str:
@@ -27,14 +32,39 @@ def _shape_str(shape: Sequence[int | None]) -> str:
     )
 
 
+MAX_DIMENSION = 128
+"""The most entries of one state vector, task or joint space (the trailing axis of
+:func:`task_vectors`): the most degrees of freedom a model may have
+(:data:`tandem.robots._urdf.MAX_DOF`). A scalar gain becomes a matrix of this size
+squared, so a vector of a million entries is refused instead of asking for 8 TB."""
+
+
+def shown(value: object, limit: int = 80) -> str:
+    """``repr(value)`` on one line and at most ``limit`` characters, for a message."""
+    text = " ".join(repr(value).split())
+    return text if len(text) <= limit else text[: limit - 1] + "…"
+
+
 def as_array(value: ArrayLike, name: str) -> FloatArray:
-    """``value`` as a float64 array, or a :class:`ShapeError` naming ``name``."""
-    if np.iscomplexobj(value):
-        raise ShapeError(f"{name} must be real numbers, got complex values")
+    """``value`` as a float64 array, or a :class:`ShapeError` naming ``name``.
+
+    Numbers only: a string (even ``"1.0"``), complex values, or ragged nesting are
+    refused, never converted.
+    """
+    if isinstance(value, str | bytes):
+        raise ShapeError(f"{name} must be numbers, got the string {shown(value)}")
     try:
-        arr = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise ShapeError(f"{name} must be an array of numbers, got {value!r:.80}") from exc
+        raw = np.asarray(value)
+        kind = raw.dtype.kind
+        if kind == "c" or (kind == "O" and any(isinstance(x, complex) for x in raw.flat)):
+            raise ShapeError(f"{name} must be real numbers, got complex values")
+        if kind in "USVMm" or (kind == "O" and any(isinstance(x, str | bytes) for x in raw.flat)):
+            raise ShapeError(f"{name} must be numbers, got {shown(value)}")
+        arr = raw.astype(np.float64, copy=False)
+    except (TypeError, ValueError, OverflowError) as exc:
+        if isinstance(exc, ShapeError):
+            raise
+        raise ShapeError(f"{name} must be an array of numbers, got {shown(value)}") from None
     return arr
 
 
@@ -50,9 +80,49 @@ def check_finite(arr: FloatArray, name: str) -> FloatArray:
     return arr
 
 
-def vector(value: ArrayLike, size: int, name: str) -> FloatArray:
-    """A finite float vector of length ``size`` (a scalar is a vector of length 1)."""
+def all_finite(value: object) -> bool:
+    """Whether every number in ``value`` (a number, an array, a dataclass, a named tuple,
+    a list, tuple or dict of them) is finite."""
+    if isinstance(value, float | np.floating):
+        return math.isfinite(value)
+    if isinstance(value, np.ndarray):
+        return value.dtype.kind not in "fc" or bool(np.isfinite(value).all())
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return all(all_finite(getattr(value, f.name)) for f in dataclasses.fields(value))
+    if isinstance(value, list | tuple):
+        return all(all_finite(item) for item in value)
+    if isinstance(value, dict):
+        return all(all_finite(item) for item in value.values())
+    return True
+
+
+def finite_result(function: Callable[_P, _R]) -> Callable[_P, _R]:
+    """Decorate a public numeric function: its arithmetic runs without NumPy warnings,
+    and a result that is not finite, from inputs that were checked finite, is an
+    :class:`InputError` naming the function (the inputs were so large, or so small, that
+    the arithmetic overflowed). The one home of the overflow rule for functions of
+    arrays (:class:`~tandem.robots.ArmModel`'s methods test their own terms)."""
+
+    @functools.wraps(function)
+    def guarded(*args: _P.args, **kwargs: _P.kwargs) -> _R:
+        with np.errstate(all="ignore"):
+            result = function(*args, **kwargs)
+        if not all_finite(result):
+            raise InputError(
+                f"{function.__name__}: the inputs are finite but so large or so small that "
+                "the result overflows; check their units and magnitudes"
+            )
+        return result
+
+    return guarded
+
+
+def vector(value: ArrayLike, size: int | None, name: str) -> FloatArray:
+    """A finite float vector of length ``size`` (a scalar is a vector of length 1);
+    ``size=None`` takes any length."""
     arr = as_array(value, name)
+    if size is None:
+        size = 1 if arr.ndim == 0 else arr.shape[0]
     if arr.ndim == 0 and size == 1:
         arr = arr.reshape(1)
     if arr.shape != (size,):
@@ -97,7 +167,11 @@ def pose(value: ArrayLike, name: str) -> FloatArray:
     """A 4×4 homogeneous transform with an orthonormal, right-handed rotation."""
     arr = matrix(value, 4, 4, name)
     rot = arr[:3, :3]
-    if not np.allclose(rot.T @ rot, np.eye(3), atol=1e-6) or np.linalg.det(rot) < 0.0:
+    if (
+        not np.abs(rot).max() <= 1.0 + 1e-6
+        or not np.allclose(rot.T @ rot, np.eye(3), atol=1e-6)
+        or np.linalg.det(rot) < 0.0
+    ):
         raise ShapeError(f"{name} must be a rigid transform: its 3×3 block is not a rotation")
     if not np.allclose(arr[3], [0.0, 0.0, 0.0, 1.0]):
         raise ShapeError(
@@ -109,8 +183,11 @@ def pose(value: ArrayLike, name: str) -> FloatArray:
 def spd(value: ArrayLike, size: int, name: str, *, allow_scalar: bool = True) -> FloatArray:
     """A symmetric positive definite ``size``×``size`` matrix.
 
-    A positive scalar ``s`` means ``s·I`` when ``allow_scalar`` is true.
+    A positive scalar ``s`` means ``s·I`` when ``allow_scalar`` is true. ``size`` is at
+    most :data:`MAX_DIMENSION`.
     """
+    if not 1 <= size <= MAX_DIMENSION:
+        raise ShapeError(f"{name} must be a {size}×{size} matrix, more than {MAX_DIMENSION} a side")
     arr = as_array(value, name)
     if arr.ndim == 0 and allow_scalar:
         check_finite(arr, name)
@@ -148,11 +225,13 @@ def spd_stack(value: ArrayLike, size: int, name: str) -> FloatArray:
 
 
 def scalar(value: float, name: str) -> float:
-    """A finite float."""
+    """A finite float (not a string, not complex)."""
+    if isinstance(value, str | bytes | complex | np.complexfloating):
+        raise ShapeError(f"{name} must be a real number, got {shown(value)}")
     try:
         x = float(value)
-    except (TypeError, ValueError) as exc:
-        raise ShapeError(f"{name} must be a number, got {value!r:.80}") from exc
+    except (TypeError, ValueError, OverflowError):
+        raise ShapeError(f"{name} must be a number, got {shown(value)}") from None
     if not math.isfinite(x):
         raise NonFiniteError(f"{name} must be finite, got {x}")
     return x
@@ -168,14 +247,43 @@ def positive(value: float, name: str, *, allow_zero: bool = False) -> float:
 
 
 def task_rows(rows: Sequence[int], name: str = "task_rows") -> tuple[int, ...]:
-    """Distinct row indices into a 6-row wrench or twist, in 0..5."""
+    """Distinct row indices into a 6-row wrench or twist, in 0..5: whole real numbers
+    (``2`` or ``2.0``; ``0.7``, ``True`` or ``1j`` is not a row)."""
     try:
-        out = tuple(int(r) for r in rows)
-    except (TypeError, ValueError) as exc:
-        raise InputError(f"{name} must be a sequence of integers in 0..5, got {rows!r}") from exc
+        given = tuple(rows)
+    except TypeError:
+        raise InputError(
+            f"{name} must be a sequence of integers in 0..5, got {shown(rows)}"
+        ) from None
+    if not all(_whole(r) for r in given):
+        raise InputError(f"{name} must be whole numbers in 0..5, got {shown(given)}")
+    out = tuple(int(r) for r in given)
     if not out or len(set(out)) != len(out) or not all(0 <= r < 6 for r in out):
         raise InputError(f"{name} must be distinct indices in 0..5, got {out}")
     return out
+
+
+def count(value: object, name: str, low: int, high: int) -> int:
+    """A whole number in ``low..high`` (an ``int``, or a float with no fraction; not a
+    bool, a string or an array): the one check of a count, a size or an index."""
+    if not _whole(value) or not low <= value <= high:  # type: ignore[operator]
+        raise InputError(f"{name} must be a whole number in {low}..{high}, got {shown(value)}")
+    return int(value)  # type: ignore[call-overload]
+
+
+def flag(value: object, name: str) -> bool:
+    """``True`` or ``False`` (a NumPy bool too); not 0, 1, a string or an array."""
+    if not isinstance(value, bool | np.bool_):
+        raise InputError(f"{name} must be True or False, got {shown(value)}")
+    return bool(value)
+
+
+def _whole(value: object) -> bool:
+    if isinstance(value, bool | np.bool_):
+        return False
+    if isinstance(value, int | np.integer):
+        return True
+    return isinstance(value, float | np.floating) and float(value).is_integer()
 
 
 # --- trajectories: a state (n,) or a stack of samples (..., n) -------------------------
@@ -194,12 +302,18 @@ def read_only(arr: FloatArray) -> FloatArray:
 
 
 def task_vectors(value: ArrayLike, name: str) -> FloatArray:
-    """A finite state ``(n,)`` or trajectory ``(..., n)`` of task-space vectors."""
+    """A finite state ``(n,)`` or trajectory ``(..., n)`` of task-space (or joint-space)
+    vectors, 1 ≤ n ≤ :data:`MAX_DIMENSION`."""
     arr = as_array(value, name)
     if arr.ndim == 0:
         raise ShapeError(
             f"{name} must be a vector (n,) or a trajectory (T, n); the trailing axis is "
             f"the task dimension (a 1-D trajectory has shape (T, 1)), got a scalar"
+        )
+    if not 1 <= arr.shape[-1] <= MAX_DIMENSION:
+        raise ShapeError(
+            f"{name} must have 1 to {MAX_DIMENSION} entries along its trailing axis (the "
+            f"task or joint dimension; a 1-D trajectory has shape (T, 1)), got shape {arr.shape}"
         )
     return check_finite(arr, name)
 

@@ -45,8 +45,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from tandem._checks import FloatArray
-from tandem.errors import ResultsError
+from tandem._checks import FloatArray, as_array, shown
+from tandem.errors import ResultsError, ShapeError
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -93,7 +93,12 @@ def json_value(value: Any) -> Any:
     if isinstance(value, float | np.floating):
         number = float(value)
         return number if math.isfinite(number) else None
-    return value
+    if value is None or isinstance(value, str | int):
+        return value
+    raise ResultsError(
+        f"a summary holds numbers, strings, booleans, None, lists and mappings of them, "
+        f"got {shown(value, 60)} ({type(value).__name__})"
+    )
 
 
 def _umask() -> int:
@@ -264,6 +269,8 @@ class Results:
             raise ResultsError(f"two signals would write the same CSV columns {repeated}")
         for label in flat:
             _check_label(label)
+        if summary is not None and not isinstance(summary, Mapping):
+            raise ResultsError(f"summary must be a mapping (a dict), got {shown(summary, 60)}")
         self.signals, self.labels = arrays, labels
         self.summary = json_value(dict(summary or {}))
 
@@ -363,7 +370,7 @@ class Results:
         """These results with every ``stride``-th sample (the last one always kept), for a
         smaller ``timeseries.csv``; the summary is the full run's."""
         if isinstance(stride, bool) or not isinstance(stride, int) or stride < 1:
-            raise ResultsError(f"stride must be a whole number ≥ 1, got {stride!r}")
+            raise ResultsError(f"stride must be a whole number ≥ 1, got {shown(stride)}")
         rows = np.arange(0, self.t.shape[0], stride)
         if self.t.shape[0] and rows[-1] != self.t.shape[0] - 1:
             rows = np.append(rows, self.t.shape[0] - 1)
@@ -429,7 +436,7 @@ def _check_label(label: str) -> None:
     """A CSV column name that :meth:`Results.load` reads back as written."""
     if not isinstance(label, str) or not label or label != label.strip():
         raise ResultsError(
-            f"signal names must be non-empty strings without surrounding spaces, got {label!r}"
+            f"signal names must be non-empty strings without surrounding spaces, got {shown(label)}"
         )
     if _FORBIDDEN.search(label):
         raise ResultsError(
@@ -438,21 +445,23 @@ def _check_label(label: str) -> None:
         )
 
 
-def _column(value: ArrayLike, name: str) -> FloatArray:
+def _numbers(value: ArrayLike, name: str) -> FloatArray:
+    """A signal's values as a fresh float array (numbers only, as :func:`as_array`)."""
     try:
-        arr = np.array(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise ResultsError(f"signal {name!r} must be numbers, got {value!r:.80}") from exc
+        return np.array(as_array(value, f"signal {name!r}"), dtype=float)
+    except ShapeError as exc:
+        raise ResultsError(str(exc)) from None
+
+
+def _column(value: ArrayLike, name: str) -> FloatArray:
+    arr = _numbers(value, name)
     if arr.ndim != 1:
         raise ResultsError(f"the column {name!r} must be 1-D, got shape {arr.shape}")
     return arr
 
 
 def _signal(value: ArrayLike, name: str, samples: int) -> FloatArray:
-    try:
-        arr = np.array(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise ResultsError(f"signal {name!r} must be numbers, got {value!r:.80}") from exc
+    arr = _numbers(value, name)
     if arr.ndim not in (1, 2) or arr.shape[0] != samples:
         raise ResultsError(
             f"every signal must be (T,) or (T, n) with T = {samples}, the length of 't'; "

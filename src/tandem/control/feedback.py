@@ -96,7 +96,7 @@ class ArmFeedback:
         (eqs 3, 4 never read the mass). ``dof`` is the expected task dimension m
         (inferred from ``position`` when ``None``).
         """
-        x = vector(position, np.size(position) if dof is None else dof, "position")
+        x = vector(position, dof, "position")
         m = x.shape[0]
         v = vector(velocity, m, "velocity")
         return cls(

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from tandem._checks import FloatArray, read_only
+from tandem._checks import FloatArray, matrix, read_only, shown, vector
 from tandem.control.feedback import ArmFeedback
 from tandem.control.follower import Follower
 from tandem.control.leader import Leader
@@ -88,9 +88,13 @@ class ObjectTeam(_StarRecord):
         load: ArrayLike,
         desired: ArrayLike | None = None,
     ) -> None:
-        names = tuple(axes)
-        if any(a not in AXES for a in names) or list(names) != sorted(names, key=AXES.index):
-            raise InputError(f"axes must be distinct, in the order {AXES}, got {names}")
+        names = tuple(axes) if isinstance(axes, Sequence) and not isinstance(axes, str) else ()
+        if (
+            not names
+            or not all(isinstance(a, str) and a in AXES for a in names)
+            or list(names) != sorted(set(names), key=AXES.index)
+        ):
+            raise InputError(f"axes must be distinct, in the order {AXES}, got {shown(axes)}")
         n = len(names)
         arms = 1 + len(followers)
         if arms < 2:
@@ -99,10 +103,10 @@ class ObjectTeam(_StarRecord):
         for index, size in enumerate(sizes):
             if size != n:
                 raise InputError(f"arm {index} has {size} task dimensions, expected {n}")
-        offs = np.asarray(offsets, dtype=float).reshape(arms, 3)
+        offs = matrix(offsets, arms, 3, "offsets")
         maps = grasp_maps(offs, names)
-        wrench = np.asarray(load, dtype=float).reshape(n)
-        fixed = None if desired is None else np.asarray(desired, dtype=float).reshape(arms, n)
+        wrench = vector(load, n, "load")
+        fixed = None if desired is None else matrix(desired, arms, n, "desired")
         super().__init__(
             leader,
             tuple(followers),

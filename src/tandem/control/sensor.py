@@ -100,7 +100,7 @@ class Sensor(_SensorRecord):
 
     def measure(self, leader_position: ArrayLike, follower_position: ArrayLike) -> FloatArray:
         """``F_c = k_s (x2 − x1 − L)`` [N] for end-effector positions x1, x2 [m] (eq 17 with L)."""
-        x1 = vector(leader_position, np.size(leader_position), "leader_position")
+        x1 = vector(leader_position, None, "leader_position")
         x2 = vector(follower_position, self._dims(x1.shape[0]), "follower_position")
         return self._spring(x2 - x1)
 
@@ -110,6 +110,6 @@ class Sensor(_SensorRecord):
 
     def rest_offset(self, desired_force: ArrayLike) -> FloatArray:
         """``x2d − x1d = L + k_s⁻¹ F_d`` [m]: the offset at which ``F_c = F_d`` (eq 16 with L)."""
-        fd = vector(desired_force, np.size(desired_force), "desired_force")
+        fd = vector(desired_force, None, "desired_force")
         m = self._dims(fd.shape[0])
         return self.length_vector(m) + np.linalg.solve(self.stiffness_matrix(m), fd)

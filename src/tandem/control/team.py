@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
 from numpy.typing import ArrayLike
 
 from tandem._checks import FloatArray, read_only, vector
@@ -71,10 +70,10 @@ class Team(_TeamRecord):
         self, leader_position: ArrayLike, follower_position: ArrayLike
     ) -> tuple[FloatArray, FloatArray, FloatArray]:
         """``(e1, e2, e_f)`` of eqs 9–11 [m, m, N]."""
-        ef = self.sensor.measure(leader_position, follower_position) - self.desired_force
-        e1 = np.asarray(leader_position, dtype=float) - self.leader.target
-        e2 = np.asarray(follower_position, dtype=float) - self.follower_target
-        return e1, e2, ef
+        x1 = vector(leader_position, self.dof, "leader_position")
+        x2 = vector(follower_position, self.dof, "follower_position")
+        ef = self.sensor.measure(x1, x2) - self.desired_force
+        return x1 - self.leader.target, x2 - self.follower_target, ef
 
     def torques(
         self, leader: ArmFeedback, follower: ArmFeedback, sensor_force: ArrayLike | None = None

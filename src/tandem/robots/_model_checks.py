@@ -1,41 +1,30 @@
 """The checks an :class:`~tandem.robots.ArmModel` makes when it is built (private).
 
-Task rows, the singularity damping law's arguments, per-joint parameters (armature,
-damping) and the model's inertias are checked once, here, and trusted afterwards.
+Task rows (:func:`tandem._checks.task_rows`, re-exported), the singularity damping law's
+arguments, per-joint parameters (armature, damping) and the model's inertias are checked
+once, here, and trusted afterwards.
 """
 
 from __future__ import annotations
-
-from collections.abc import Sequence
 
 import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
 from tandem import _checks
-from tandem._checks import FloatArray
+from tandem._checks import FloatArray, task_rows
 from tandem.errors import InputError, ModelError, ShapeError
 
 __all__ = ["check_damping_law", "check_inertias", "joint_parameter", "task_rows"]
 
 
-def task_rows(rows: Sequence[int], name: str) -> tuple[int, ...]:
-    """Distinct rows in 0..5 (see :func:`tandem._checks.task_rows`), refusing numbers that
-    are not whole: ``0.7`` is not row 0."""
-    try:
-        given = tuple(rows)
-    except TypeError:
-        given = ()  # not a sequence: the shared check names it
-    if any(isinstance(r, float | np.floating) and not float(r).is_integer() for r in given):
-        raise InputError(f"{name} must be whole numbers in 0..5, got {given}")
-    return _checks.task_rows(rows if given == () else given, name)
-
-
-def check_damping_law(singular_threshold: float, max_damping: float) -> None:
+def check_damping_law(singular_threshold: float, max_damping: float) -> tuple[float, float]:
+    """The singularity damping law's arguments as floats: a threshold in [0, 1) and a
+    damping ≥ 0."""
     threshold = _checks.positive(singular_threshold, "singular_threshold", allow_zero=True)
     if threshold >= 1.0:
         raise InputError(f"singular_threshold must be in [0, 1), got {threshold}")
-    _checks.positive(max_damping, "max_damping", allow_zero=True)
+    return threshold, _checks.positive(max_damping, "max_damping", allow_zero=True)
 
 
 def joint_parameter(value: ArrayLike | None, nv: int, name: str) -> FloatArray:

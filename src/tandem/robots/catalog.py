@@ -118,7 +118,7 @@ def load(
     entry = ROBOTS.get(name) if isinstance(name, str) else None
     if entry is None:
         raise ModelNotFoundError(
-            f"unknown robot {name!r}; the robots are {sorted(ROBOTS)} "
+            f"unknown robot {_checks.shown(name)}; the robots are {sorted(ROBOTS)} "
             "(or use tandem.robots.from_urdf for any URDF)"
         )
     if entry.urdf:
@@ -166,7 +166,7 @@ def from_urdf(
         armature, damping: as in :func:`load` (one value per joint of this URDF).
     """
     if not isinstance(path, str | Path):
-        raise ModelNotFoundError(f"path must be the URDF file's path, got {path!r:.80}")
+        raise ModelNotFoundError(f"path must be the URDF file's path, got {_checks.shown(path)}")
     urdf_path = Path(path).expanduser()
     if not urdf_path.is_file():
         raise ModelNotFoundError(f"no URDF file at {str(urdf_path)!r}")

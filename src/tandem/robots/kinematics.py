@@ -32,9 +32,14 @@ def _settings(tolerance: float, max_iterations: int) -> float:
             f"tolerance must be in (0, {MAX_IK_TOLERANCE}] m (a looser one would call a "
             f"pose that misses the target reached), got {tolerance}"
         )
-    if not isinstance(max_iterations, int | np.integer) or not 1 <= max_iterations <= 10_000:
-        raise InputError(f"max_iterations must be an integer in 1..10000, got {max_iterations!r}")
+    _checks.count(max_iterations, "max_iterations", 1, 10_000)
     return tolerance
+
+
+def _norm(vector: FloatArray) -> float:
+    """|v| for a message, without overflow warnings (inf for a residual near 1e300)."""
+    with np.errstate(all="ignore"):
+        return float(np.linalg.norm(vector))
 
 
 def _solve(
@@ -47,16 +52,19 @@ def _solve(
 ) -> tuple[FloatArray, FloatArray]:
     """``(q, e)``: the last configuration and its error; converged when ``|e|∞ < tolerance``."""
     q = q0.copy()
-    err = error(q)
-    eye = np.eye(len(rows))
-    for _ in range(max_iterations):
-        if float(np.abs(err).max()) < tolerance:
-            break
-        jac = arm.jacobian(q)[rows]  # type: ignore[attr-defined]
-        damping = 1e-6 + 1e-2 * float(err @ err)
-        step = jac.T @ np.linalg.solve(jac @ jac.T + damping * eye, err)
-        q = np.clip(q + step, arm.lower, arm.upper)  # type: ignore[attr-defined]
+    with np.errstate(all="ignore"):  # a target far out of reach: its residual overflows
         err = error(q)
+        eye = np.eye(len(rows))
+        for _ in range(max_iterations):
+            if float(np.abs(err).max()) < tolerance:
+                break
+            jac = arm.jacobian(q)[rows]  # type: ignore[attr-defined]
+            damping = 1e-6 + 1e-2 * float(err @ err)
+            step = jac.T @ np.linalg.solve(jac @ jac.T + damping * eye, err)
+            if not np.isfinite(step).all():  # the residual's square overflowed: out of reach
+                break
+            q = np.clip(q + step, arm.lower, arm.upper)  # type: ignore[attr-defined]
+            err = error(q)
     return q, err
 
 
@@ -90,7 +98,7 @@ def inverse_kinematics(
         return q
     raise InputError(
         f"inverse kinematics did not reach {target.tolist()} (residual "
-        f"{float(np.linalg.norm(err)):.3g} m after {max_iterations} iterations); "
+        f"{_norm(err):.3g} m after {max_iterations} iterations); "
         "the point may be out of reach: give another q0 or target"
     )
 
@@ -122,6 +130,5 @@ def pose_inverse_kinematics(
         return q
     raise InputError(
         f"the pose at {np.round(target[:3, 3], 4).tolist()} m is not reachable: inverse "
-        f"kinematics left {float(np.linalg.norm(err[:3])):.3g} m and "
-        f"{float(np.linalg.norm(err[3:])):.3g} rad of error"
+        f"kinematics left {_norm(err[:3]):.3g} m and {_norm(err[3:]):.3g} rad of error"
     )

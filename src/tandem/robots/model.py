@@ -114,7 +114,8 @@ class ArmModel:
         if not isinstance(ee_frame, str) or not model.existFrame(ee_frame):
             frames = sorted({f.name for f in model.frames} - {"universe"})
             raise UnknownFrameError(
-                f"the model {name!r} has no frame {ee_frame!r}; its frames are {frames}"
+                f"the model {name!r} has no frame {_checks.shown(ee_frame)}; "
+                f"its frames are {frames}"
             )
         self.armature = joint_parameter(armature, model.nv, "armature [kg m² or kg]")
         """Rotor inertia added to each joint's diagonal of D(q) (nv) [kg m² or kg]."""
@@ -333,7 +334,11 @@ class ArmModel:
         # From D itself: Pinocchio 4.1's computeKineticEnergy adds the armature of some
         # joint types only (axis-aligned revolute joints, not unaligned ones).
         mass = pin.crba(self._model, self._data, q)
-        return 0.5 * float(qd.dot(mass.dot(qd)))
+        with np.errstate(over="ignore", invalid="ignore"):  # overflow is reported below
+            energy = 0.5 * float(qd.dot(mass.dot(qd)))
+        if not math.isfinite(energy):
+            raise _overflow("kinetic_energy")
+        return energy
 
     def jacobian(self, q: ArrayLike) -> FloatArray:
         """J(q), 6×nv, world-aligned at the end-effector origin."""
@@ -356,7 +361,10 @@ class ArmModel:
         """B = D q̈ + C q̇ + G, the free-space inverse dynamics (B of eq 32) [N m]."""
         q, qd = self._state(q, qd)
         qdd = self._vector_v(qdd, "qdd [rad/s²]")
-        return pin.rnea(self._model, self._data, q, qd, qdd).copy()
+        tau = pin.rnea(self._model, self._data, q, qd, qdd).copy()
+        if not math.isfinite(tau.dot(self._ones_v)):
+            raise _overflow("inverse_dynamics")
+        return tau
 
     def forward_dynamics(
         self,
@@ -401,8 +409,8 @@ class ArmModel:
             max_damping: λ² ≥ 0 at σ_min = 0, relative to the mean eigenvalue of J D⁻¹ Jᵀ.
         """
         q, qd = self._state(q, qd)
-        if singular_threshold != SINGULAR_THRESHOLD or max_damping != MAX_DAMPING:
-            check_damping_law(singular_threshold, max_damping)
+        if singular_threshold is not SINGULAR_THRESHOLD or max_damping is not MAX_DAMPING:
+            singular_threshold, max_damping = check_damping_law(singular_threshold, max_damping)
         task = self.task_rows if rows is None else task_rows(rows, "rows")
         coriolis, jac, jdot, gravity = self._motion_terms(q, qd)
         mass_inv = pin.computeMinverse(self._model, self._data, q)

@@ -155,7 +155,8 @@ def _operational_space_numpy(
         h_x = k.dot(jbar)
         mu = k.dot(qd)
         p = jbar.T.dot(gravity)
-    if not math.isfinite(lam.sum() + h_x.sum() + mu.sum() + p.sum() + nullspace.sum()):
+        finite = math.isfinite(lam.sum() + h_x.sum() + mu.sum() + p.sum() + nullspace.sum())
+    if not finite:
         raise InputError(
             "opspace: the inputs are finite but so large that the result overflows; "
             "check their units and magnitudes"

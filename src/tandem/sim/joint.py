@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from tandem._checks import FloatArray, vector
+from tandem._checks import FloatArray, flag, vector
 from tandem.control import ArmFeedback
 from tandem.errors import InputError, ModelError
 
@@ -29,7 +29,7 @@ def facing_base(position_world: ArrayLike, *, facing: bool) -> FloatArray:
     (so an arm at the other end of the x axis faces the first one)."""
     pose = np.eye(4)
     pose[:3, 3] = vector(position_world, 3, "base position [m]")
-    if facing:
+    if flag(facing, "facing"):
         pose[:3, :3] = np.diag([-1.0, -1.0, 1.0])
     return pose
 

@@ -24,15 +24,13 @@ from tandem.errors import ScenarioError, TandemError
 from tandem.scenario.base import bad_key, keyed
 from tandem.scenario.paper import MODELS, Scenario, TeamScenario
 from tandem.sim.paper_budget import check_budget, refuse_extreme_numbers
-from tandem.sim.timing import check_grid, whole_multiple
+from tandem.sim.timing import MAX_SAMPLES, check_grid, whole_multiple
 from tandem.stability.certificate import certificate_tolerance
 
 if TYPE_CHECKING:
     from tandem.sim.star_setup import StarSetup
 
 __all__ = ["MAX_SAMPLES", "Setup", "build_setup"]
-
-MAX_SAMPLES = 10_000_000
 
 
 def build_setup(scenario: Scenario | TeamScenario) -> Setup | StarSetup:

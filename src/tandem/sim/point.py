@@ -17,7 +17,7 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import ArrayLike
 
-from tandem._checks import FloatArray, spd, vector
+from tandem._checks import MAX_DIMENSION, FloatArray, count, spd, vector
 from tandem.control import ArmFeedback
 from tandem.errors import ShapeError
 
@@ -53,7 +53,8 @@ class ConstantMass:
     inverse: FloatArray
 
     def __init__(self, mass: ArrayLike, dof: int) -> None:
-        object.__setattr__(self, "matrix", spd(mass, dof, "mass"))
+        size = count(dof, "dof", 1, MAX_DIMENSION)
+        object.__setattr__(self, "matrix", spd(mass, size, "mass"))
         object.__setattr__(self, "inverse", np.linalg.inv(self.matrix))
 
     @property

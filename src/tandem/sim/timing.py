@@ -14,10 +14,13 @@ import numpy as np
 from tandem._checks import FloatArray, positive
 from tandem.errors import InputError
 
-__all__ = ["GRID_RTOL", "check_grid", "sample_times", "whole_multiple"]
+__all__ = ["GRID_RTOL", "MAX_SAMPLES", "check_grid", "sample_times", "whole_multiple"]
 
 GRID_RTOL = 1e-9
 """Relative tolerance of "a whole multiple" and of "on the grid" (floating-point steps)."""
+MAX_SAMPLES = 10_000_000
+"""The most samples of a run's time grid: a cap that holds even when the free memory is
+large (the paper engine keeps every sample; docs/limits.md)."""
 
 
 def check_grid(
@@ -46,6 +49,11 @@ def sample_times(duration: float, control_dt: float) -> FloatArray:
     """``0, dt, 2 dt, …`` up to ``duration`` [s] (``duration`` itself appended if off-grid)."""
     duration, control_dt = check_grid(duration, control_dt)
     n = math.floor(duration / control_dt + GRID_RTOL)
+    if n > MAX_SAMPLES:  # the bound paper_setup applies to duration / control_dt
+        raise InputError(
+            f"duration = {duration:g} s at control_dt = {control_dt:g} s gives {n:.3g} "
+            f"steps, more than MAX_SAMPLES = {MAX_SAMPLES}; use a larger control_dt"
+        )
     grid = control_dt * np.arange(n + 1)
     if duration - grid[-1] > GRID_RTOL * duration:
         grid = np.append(grid, duration)

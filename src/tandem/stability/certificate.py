@@ -17,7 +17,15 @@ from types import MappingProxyType
 import numpy as np
 from numpy.typing import ArrayLike
 
-from tandem._checks import FloatArray, as_array, check_finite, per_sample, positive, time_grid
+from tandem._checks import (
+    FloatArray,
+    as_array,
+    check_finite,
+    finite_result,
+    per_sample,
+    positive,
+    time_grid,
+)
 from tandem.errors import InputError, ShapeError
 from tandem.stability.vdot import numeric_vdot
 
@@ -213,6 +221,7 @@ def _errors(value: ArrayLike, samples: int, name: str) -> FloatArray:
     return arr
 
 
+@finite_result
 def certify(
     time: ArrayLike,
     lyapunov_values: ArrayLike,

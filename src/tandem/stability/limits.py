@@ -35,7 +35,16 @@ from dataclasses import asdict, dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from tandem._checks import FloatArray, as_array, check_finite, positive, spd
+from tandem._checks import (
+    FloatArray,
+    as_array,
+    check_finite,
+    count,
+    finite_result,
+    positive,
+    scalar,
+    spd,
+)
 from tandem.errors import InputError
 from tandem.stability.loop import (
     LinearLoop,
@@ -43,6 +52,7 @@ from tandem.stability.loop import (
     critical_kf,
     discrete_closed_loop,
     kf_sweep,
+    overflow,
     spectral_abscissa,
     spectral_radius,
 )
@@ -115,7 +125,10 @@ def _on_imaginary_axis(coefficients: FloatArray) -> np.ndarray:
 def _crossings(a: FloatArray, b: FloatArray) -> list[float]:
     """The frequencies ω > 0 where |a(jω)| = |b(jω)| (real roots of a polynomial)."""
     aw, bw = _on_imaginary_axis(a), _on_imaginary_axis(b)
-    magnitude = np.polysub(np.polymul(aw, np.conj(aw)), np.polymul(bw, np.conj(bw))).real
+    with np.errstate(all="ignore"):
+        magnitude = np.polysub(np.polymul(aw, np.conj(aw)), np.polymul(bw, np.conj(bw))).real
+    if not np.isfinite(magnitude).all():
+        raise overflow("delay_margin")
     return [
         float(root.real)
         for root in np.roots(magnitude)
@@ -171,6 +184,9 @@ def delay_margin(loop: LinearLoop) -> DelayMargin:
 
 # --- (c) sampled controller -------------------------------------------------------------
 
+MAX_POINTS = 100_000
+"""The most stiffness values :func:`discrete_stiffness_margin` scans."""
+
 
 @dataclass(frozen=True)
 class StiffnessMargin:
@@ -215,7 +231,15 @@ def discrete_stiffness_margin(
     """
     dt = positive(control_dt, "control_dt")
     top = positive(highest, "highest")
-    scale = loop.reduced_mass / dt**2  # ks = kappa · scale
+    width = positive(tolerance, "tolerance")
+    points = count(points, "points", 2, MAX_POINTS)
+    square = dt * dt
+    scale = loop.reduced_mass / square if square > 0.0 else math.inf  # ks = kappa · scale
+    if not 0.0 < scale < math.inf:
+        raise InputError(
+            f"control_dt = {dt:g} s is too large or too small for this loop (ks·dt²/μ "
+            "overflows); check its units"
+        )
 
     def unstable(kappa: float) -> bool:
         return spectral_radius(loop.replace(ks=kappa * scale), dt) >= 1.0
@@ -229,11 +253,13 @@ def discrete_stiffness_margin(
     if start >= top:
         return result(math.inf)
     previous = start
-    for kappa in np.geomspace(start, top, max(int(points), 2))[1:]:
+    for kappa in np.geomspace(start, top, points)[1:]:
         if unstable(float(kappa)):
             lower, upper = previous, float(kappa)
-            while upper - lower > tolerance * upper:
+            while upper - lower > width * upper:
                 middle = math.sqrt(lower * upper)
+                if not lower < middle < upper:  # the bracket is as narrow as floats get
+                    break
                 if unstable(middle):
                     upper = middle
                 else:
@@ -280,7 +306,7 @@ def wrong_payload_forces(
     """
     true_mass = positive(payload_mass, "payload_mass", allow_zero=True)
     model_mass = positive(payload_mass_model, "payload_mass_model", allow_zero=True)
-    share = float(leader_share)
+    share = scalar(leader_share, "leader_share")
     if not 0.0 <= share <= 1.0:
         raise InputError(f"leader_share must be in [0, 1], got {leader_share}")
     g = check_finite(as_array(gravity, "gravity"), "gravity")
@@ -341,6 +367,7 @@ def payload_offset(
 # --- all of it ----------------------------------------------------------------------------
 
 
+@finite_result
 def margins(
     loop: LinearLoop,
     *,

@@ -13,14 +13,13 @@ hold. :mod:`tandem.stability.limits` measures the margins with them.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike
 from scipy.linalg import expm
 
-from tandem._checks import FloatArray, as_array, check_finite, positive
+from tandem._checks import FloatArray, as_array, check_finite, positive, scalar
 from tandem.errors import InputError
 
 __all__ = [
@@ -70,9 +69,7 @@ class LinearLoop(_LinearLoopRecord):
         ks: float,
         follower_damping: float = 0.0,
     ) -> None:
-        kf_value = float(kf)
-        if not math.isfinite(kf_value):
-            raise InputError(f"kf must be finite, got {kf_value}")
+        kf_value = scalar(kf, "kf")
         super().__init__(
             mass_leader=positive(mass_leader, "mass_leader"),
             mass_follower=positive(mass_follower, "mass_follower"),
@@ -107,6 +104,26 @@ class LinearLoop(_LinearLoopRecord):
         return self.mass_leader * self.mass_follower / (self.mass_leader + self.mass_follower)
 
 
+def _eigenvalues(matrix: FloatArray, what: str) -> np.ndarray:
+    """The eigenvalues of a loop's state matrix, which must be finite: parameters so large
+    or so small that it overflows are an :class:`InputError`, not a LinAlgError."""
+    if not np.isfinite(matrix).all():
+        raise overflow(what)
+    with np.errstate(all="ignore"):
+        eig = np.linalg.eigvals(matrix)
+    if not np.isfinite(eig).all():
+        raise overflow(what)
+    return eig
+
+
+def overflow(what: str) -> InputError:
+    """The error for a loop whose matrices or polynomials overflow (private to stability)."""
+    return InputError(
+        f"{what}: the loop's parameters are so large or so small (masses, gains, ks, "
+        "control_dt) that its matrices overflow; check their units and magnitudes"
+    )
+
+
 # --- (a) kf ---------------------------------------------------------------------------
 
 
@@ -114,19 +131,20 @@ def closed_loop_matrix(loop: LinearLoop) -> FloatArray:
     """A of ż = A z for z = [e1, ė1, e2, ė2] (eqs 12–13, 1-D, H = 0)."""
     m1, m2, ks = loop.mass_leader, loop.mass_follower, loop.ks
     gain = loop.kf + 1.0
-    return np.array(
-        [
-            [0.0, 1.0, 0.0, 0.0],
-            [-(loop.kp + ks) / m1, -loop.kv / m1, ks / m1, 0.0],
-            [0.0, 0.0, 0.0, 1.0],
-            [gain * ks / m2, 0.0, -gain * ks / m2, -loop.follower_damping / m2],
-        ]
-    )
+    with np.errstate(all="ignore"):  # an overflow is refused where the matrix is used
+        return np.array(
+            [
+                [0.0, 1.0, 0.0, 0.0],
+                [-(loop.kp + ks) / m1, -loop.kv / m1, ks / m1, 0.0],
+                [0.0, 0.0, 0.0, 1.0],
+                [gain * ks / m2, 0.0, -gain * ks / m2, -loop.follower_damping / m2],
+            ]
+        )
 
 
 def spectral_abscissa(loop: LinearLoop) -> float:
     """max Re λ(A) [1/s]: < 0 exactly when the continuous loop is asymptotically stable."""
-    return float(np.linalg.eigvals(closed_loop_matrix(loop)).real.max())
+    return float(_eigenvalues(closed_loop_matrix(loop), "spectral_abscissa").real.max())
 
 
 def kf_sweep(loop: LinearLoop, kf_values: ArrayLike) -> np.ndarray:
@@ -134,7 +152,7 @@ def kf_sweep(loop: LinearLoop, kf_values: ArrayLike) -> np.ndarray:
     values = check_finite(as_array(kf_values, "kf_values"), "kf_values").reshape(-1)
     out = np.empty((values.size, 4), dtype=complex)
     for index, kf in enumerate(values):
-        eig = np.linalg.eigvals(closed_loop_matrix(loop.replace(kf=float(kf))))
+        eig = _eigenvalues(closed_loop_matrix(loop.replace(kf=float(kf))), "kf_sweep")
         out[index] = eig[np.argsort(-eig.real)]
     return out
 
@@ -155,11 +173,14 @@ def critical_kf(loop: LinearLoop, *, lowest: float = -10.0, tolerance: float = 1
     upper = loop.kf
     if spectral_abscissa(loop) >= 0.0:
         raise InputError(f"the loop is not stable at kf = {upper}; give a stable kf to start from")
-    lower = float(lowest)
+    lower = scalar(lowest, "lowest")
+    width = positive(tolerance, "tolerance")
     if spectral_abscissa(loop.replace(kf=lower)) < 0.0:
         raise InputError(f"the loop is still stable at kf = {lower}; give a lower 'lowest'")
-    while upper - lower > tolerance:
+    while upper - lower > width:
         middle = 0.5 * (lower + upper)
+        if not lower < middle < upper:  # the bracket is as narrow as floats get
+            break
         if spectral_abscissa(loop.replace(kf=middle)) < 0.0:
             upper = middle
         else:
@@ -198,10 +219,15 @@ def discrete_closed_loop(loop: LinearLoop, control_dt: float) -> FloatArray:
     block = np.zeros((6, 6))
     block[:4, :4] = plant
     block[:4, 4:] = inputs
-    sampled = expm(block * dt)
-    return sampled[:4, :4] + sampled[:4, 4:] @ feedback
+    with np.errstate(all="ignore"):  # an overflow is refused where the matrix is used
+        scaled = block * dt
+        if not np.isfinite(scaled).all() or not np.isfinite(feedback).all():
+            return np.full((4, 4), np.nan)
+        sampled = expm(scaled)
+        return sampled[:4, :4] + sampled[:4, 4:] @ feedback
 
 
 def spectral_radius(loop: LinearLoop, control_dt: float) -> float:
     """max |λ(Φ_cl)|: < 1 exactly when the sampled loop is asymptotically stable."""
-    return float(np.abs(np.linalg.eigvals(discrete_closed_loop(loop, control_dt))).max())
+    eig = _eigenvalues(discrete_closed_loop(loop, control_dt), "spectral_radius")
+    return float(np.abs(eig).max())

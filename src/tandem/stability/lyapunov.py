@@ -32,6 +32,7 @@ from tandem._checks import (
     FloatArray,
     as_array,
     check_finite,
+    finite_result,
     mass_matrices,
     nonnegative,
     per_sample,
@@ -73,6 +74,7 @@ def _scalar_kf(kf: ArrayLike) -> float:
     return gains.scalar_kf(value, "kf", unproven=None)
 
 
+@finite_result
 def follower_metric(kf: ArrayLike, mass_follower: ArrayLike) -> FloatArray:
     """The follower's kinetic weight ``(I + kf)⁻¹ D2`` of eq 14, checked.
 
@@ -109,6 +111,7 @@ def follower_metric(kf: ArrayLike, mass_follower: ArrayLike) -> FloatArray:
 # --- errors of eqs 9–11, 16–18 ---------------------------------------------------------
 
 
+@finite_result
 def force_error(
     position_leader: ArrayLike,
     position_follower: ArrayLike,
@@ -135,6 +138,7 @@ def force_error(
     return (x2 - x1 - offset) @ stiffness.T - force_d
 
 
+@finite_result
 def follower_target(
     target_leader: ArrayLike, length: ArrayLike, desired_force: ArrayLike, ks: ArrayLike
 ) -> FloatArray:
@@ -199,6 +203,7 @@ class LyapunovTerms:
         }
 
 
+@finite_result
 def kinetic_energy(velocity: ArrayLike, mass: ArrayLike) -> FloatArray | float:
     """½ vᵀ M v per sample [J].
 
@@ -212,6 +217,7 @@ def kinetic_energy(velocity: ArrayLike, mass: ArrayLike) -> FloatArray | float:
     return as_output(0.5 * quadratic(v, weight))
 
 
+@finite_result
 def lyapunov_terms(
     kinetic_leader: ArrayLike,
     kinetic_follower: ArrayLike,
@@ -254,6 +260,7 @@ def lyapunov_terms(
     )
 
 
+@finite_result
 def lyapunov(
     kinetic_leader: ArrayLike,
     kinetic_follower: ArrayLike,
@@ -270,6 +277,7 @@ def lyapunov(
     return lyapunov_terms(kinetic_leader, kinetic_follower, e1, ef, kp, kf, ks).total
 
 
+@finite_result
 def point_lyapunov(
     position_leader: ArrayLike,
     velocity_leader: ArrayLike,

@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 
 import sympy as sp
 
+from tandem._checks import count, shown
 from tandem.errors import InputError, ProofError
 from tandem.stability._explicit import explicit_derivation
 from tandem.stability._general import general_derivation, pretty
@@ -210,9 +211,9 @@ def derive(
         echo: where ``verbose`` output goes.
     """
     chosen = Premises() if premises is None else premises
-    sizes = tuple(int(n) for n in dimensions)
-    if any(n < 1 or n > 6 for n in sizes):
-        raise InputError(f"dimensions must be in 1..6, got {sizes}")
+    if not isinstance(dimensions, Iterable) or isinstance(dimensions, str | bytes):
+        raise InputError(f"dimensions must be whole numbers in 1..6, got {shown(dimensions)}")
+    sizes = tuple(count(n, "dimensions", 1, 6) for n in dimensions)
     if not sizes and not general:
         raise InputError("nothing to derive: give dimensions or general=True")
     start = _time.perf_counter()

@@ -20,6 +20,7 @@ from tandem._checks import (
     as_array,
     batched,
     check_finite,
+    finite_result,
     nonnegative,
     per_sample,
     spd,
@@ -39,6 +40,7 @@ __all__ = [
 ]
 
 
+@finite_result
 def damping_power(
     velocity: ArrayLike, damping: ArrayLike, *, scale: float = 1.0
 ) -> FloatArray | float:
@@ -66,6 +68,7 @@ def damping_power(
     return as_output(factor * quadratic(v, weight))
 
 
+@finite_result
 def follower_damping_power(
     velocity_follower: ArrayLike, damping: ArrayLike, kf: ArrayLike
 ) -> FloatArray | float:
@@ -87,6 +90,7 @@ def follower_damping_power(
     return damping_power(v2, gains.follower_damping_weight(gain, _damping(damping, v2)))
 
 
+@finite_result
 def null_space_damping_power(
     joint_velocity: ArrayLike, projector: ArrayLike, gain: ArrayLike, *, scale: float = 1.0
 ) -> FloatArray | float:
@@ -114,6 +118,7 @@ def null_space_damping_power(
     return damping_power(projected, gain, scale=scale)
 
 
+@finite_result
 def predicted_vdot(
     velocity_leader: ArrayLike, kv: ArrayLike, *, dissipation: Sequence[ArrayLike] = ()
 ) -> FloatArray | float:
@@ -135,6 +140,7 @@ def predicted_vdot(
     return as_output(vdot)
 
 
+@finite_result
 def numeric_vdot(time: ArrayLike, lyapunov_values: ArrayLike) -> FloatArray:
     """dV/dt along a sampled trajectory [W], by finite differences.
 
