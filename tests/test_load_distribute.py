@@ -534,3 +534,148 @@ def test_inputs_at_the_edge_of_the_float_range_name_the_argument(where, scale, s
                 args["biases"], args["jacobians"], args["wrench"][0],
                 torque_limits=(30.0, 30.0), solver=solver,
             )  # fmt: skip
+
+
+# --- the C-assembled two-arm problem against the NumPy builder --------------------------
+
+_PROBLEM_ARRAYS = (
+    "hessian", "gradient", "constraints", "lower", "upper", "wrench", "pseudo_inverse",
+    "basis", "torques_at_zero", "torque_map",
+)  # fmt: skip
+
+
+def _kernel_limits(rng, sizes, kind):
+    if kind == "none":
+        return None
+    limits = [rng.uniform(5.0, 60.0, n) for n in sizes]
+    limits[0][rng.integers(0, sizes[0])] = np.inf  # an unlimited joint
+    if kind == "arm models":
+        return tuple(SimpleNamespace(effort_limit=lim) for lim in limits)
+    return tuple(limits) if kind == "tuple" else limits
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    seed=SEEDS,
+    sizes=st.tuples(st.integers(1, 9), st.integers(1, 9)),
+    kind=st.sampled_from(["tuple", "list", "arm models", "none"]),
+)
+def test_the_kernel_builds_the_numpy_builders_problem(seed, sizes, kind):
+    from tandem._native import AVAILABLE
+    from tandem.load.build import general_problem, two_arm_problem
+
+    if not AVAILABLE:
+        pytest.skip("the C kernels are not built")
+    rng = np.random.default_rng(seed)
+    bs, js, f_o = _instance(rng, list(sizes))
+    limits = _kernel_limits(rng, sizes, kind)
+    fast = two_arm_problem(bs, js, f_o, limits)
+    slow = general_problem(bs, js, f_o, limits, None, None, None, None)
+    assert fast is not None and isinstance(fast, DistributionProblem)
+    for name in _PROBLEM_ARRAYS:
+        got, want = getattr(fast, name), getattr(slow, name)
+        assert got.shape == want.shape, name
+        np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-9, err_msg=name)
+    assert fast.energy_offset == pytest.approx(slow.energy_offset, rel=1e-12)
+    assert (fast.sizes, fast.segments, fast.labels) == (slow.sizes, slow.segments, slow.labels)
+    assert fast.torque_weight is None and slow.torque_weight is None
+    assert fast.internal_components == slow.internal_components == ()
+    assert fast.even_share and slow.even_share
+    # the problem owns its arrays: changing the inputs afterwards changes nothing
+    before = fast.hessian.copy(), fast.wrench.copy()
+    bs[0][:] += 1.0
+    f_o[:] = 0.0
+    np.testing.assert_array_equal(fast.hessian, before[0])
+    np.testing.assert_array_equal(fast.wrench, before[1])
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=SEEDS, sizes=st.tuples(st.integers(1, 9), st.integers(1, 9)))
+def test_the_kernel_finishes_as_the_numpy_path(seed, sizes):
+    from tandem._native import AVAILABLE
+    from tandem.load.build import general_problem
+
+    if not AVAILABLE:
+        pytest.skip("the C kernels are not built")
+    solve = _distribute_module()._distribution
+    rng = np.random.default_rng(seed)
+    bs, js, f_o = _instance(rng, list(sizes))
+    problem = general_problem(bs, js, f_o, None, None, None, None, None)
+    y = rng.normal(0.0, 10.0, 6)
+    fast = solve(problem, y, 0.0, "daqp", None)
+    # the same problem without the even-share flag takes the NumPy path
+    plain = DistributionProblem(
+        **{name: getattr(problem, name) for name in DistributionProblem.__dataclass_fields__}
+        | {"even_share": False}
+    )
+    slow = solve(plain, y, 0.0, "daqp", None)
+    assert fast is not None and slow is not None
+    np.testing.assert_allclose(fast.wrenches, slow.wrenches, rtol=1e-12, atol=1e-12)
+    assert [t.shape for t in fast.torques] == [(sizes[0],), (sizes[1],)]
+    for got, want in zip(fast.torques, slow.torques, strict=True):
+        np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-9)
+    assert fast.energy == pytest.approx(slow.energy, rel=1e-12)
+    y[2] = np.inf  # a solver's non-finite answer is no result
+    assert solve(problem, y, 0.0, "daqp", None) is None
+
+
+def _distribute_module():
+    import sys
+
+    return sys.modules["tandem.load.distribute"]
+
+
+@pytest.mark.parametrize(
+    "layout",
+    [
+        "fortran jacobian",
+        "int biases",
+        "scalar limits",
+        "negative limit",
+        "nan limit",
+        "three arms",
+        "tuple subclass",
+        "strided wrench",
+        "nan bias",
+    ],
+)
+def test_the_kernel_steps_aside_and_the_numpy_path_answers(layout):
+    from tandem.load.build import two_arm_problem
+
+    rng = np.random.default_rng(95)
+    bs, js, f_o = _instance(rng, [7, 6])
+    limits = (np.full(7, 80.0), np.full(6, 80.0))
+    if layout == "fortran jacobian":
+        js[1] = np.asfortranarray(js[1])
+    elif layout == "int biases":
+        bs[0] = np.round(bs[0]).astype(np.int64)
+    elif layout == "scalar limits":
+        limits = (80.0, 80.0)
+    elif layout in ("negative limit", "nan limit"):
+        limits[1][2] = -1.0 if layout == "negative limit" else np.nan
+    elif layout == "three arms":
+        bs, js = [*bs, bs[0]], [*js, js[0]]
+        limits = (*limits, limits[0])
+    elif layout == "tuple subclass":
+        bs = type("Pair", (tuple,), {})(bs)
+    elif layout == "strided wrench":
+        f_o = np.repeat(f_o, 2)[::2]
+    elif layout == "nan bias":
+        bs[1][3] = np.nan
+    assert two_arm_problem(bs, js, f_o, limits) is None
+    if layout in ("negative limit", "nan limit", "nan bias"):
+        error = InputError if layout == "negative limit" else NonFiniteError
+        with pytest.raises(error, match=r"torque_limits\[1\]|biases\[1\]"):
+            distribute(bs, js, f_o, torque_limits=limits)
+        return
+    got = distribute(bs, js, f_o, torque_limits=limits)
+    want = distribute(
+        [np.asarray(b, dtype=float) for b in bs],
+        [np.ascontiguousarray(j, dtype=float) for j in js],
+        np.ascontiguousarray(f_o),
+        torque_limits=[np.broadcast_to(np.asarray(lim, dtype=float), (len(b),)).copy()
+                       for lim, b in zip(limits, bs, strict=True)],
+        solver="quadprog",
+    )  # fmt: skip
+    np.testing.assert_allclose(got.wrenches, want.wrenches, rtol=1e-6, atol=1e-6)
+    assert got.energy == pytest.approx(want.energy, rel=1e-6, abs=1e-6)

@@ -1,5 +1,6 @@
 /*
- * tandem._kernels, part: eq 37 for one pair and the two-arm distribution QP (tandem.load).
+ * tandem._kernels, part: eq 37 for one pair and over a batch (tandem.load.theta), and
+ * through _kernels_distribute.c the two-arm distribution QP (tandem.load.build).
  * Not compiled on its own: _kernels.c includes it (one translation unit, so the buffer
  * helpers stay static). See _kernels.c for the conventions.
  */
@@ -401,118 +402,6 @@ static PyObject *theta_batch(PyObject *self, PyObject *const *args, Py_ssize_t n
     return PyLong_FromSsize_t(pending);
 }
 
-/* --- the two-arm distribution QP (W = [I6 I6]) ----------------------------------------- */
+/* --- the two-arm distribution QP (W = [I6 I6]): its own file, in this unit ----------- */
 
-/* distribute2(b1 (n1,), b2 (n2,), j1 (6,n1), j2 (6,n2), wrench (6,), lim1 (n1,), lim2 (n2,),
- *             c (n,), g_rows (n,6), hessian (6,6), gradient (6,), lower (n,), upper (n,))
- *   -> c·c, or None (a layout that does not fit, a limit that is negative or NaN, or a
- *      non-finite result: the caller's NumPy path then names the problem).
- * F_1 = F_o/2 + y, F_2 = F_o/2 − y; τ = c − G y with c_k = B_k − J_kᵀ F_o/2,
- * G = [J_1ᵀ; −J_2ᵀ]; H = GᵀG, g = −Gᵀc; c − τ_max ≤ G y ≤ c + τ_max. */
-static PyObject *distribute2(PyObject *self, PyObject *args) {
-    PyObject *ob1, *ob2, *oj1, *oj2, *of, *ol1, *ol2, *oc, *og, *oh, *ograd, *olo, *oup;
-    if (!PyArg_UnpackTuple(args, "distribute2", 13, 13, &ob1, &ob2, &oj1, &oj2, &of, &ol1, &ol2,
-                           &oc, &og, &oh, &ograd, &olo, &oup))
-        return NULL;
-    Buffers bufs = {.count = 0};
-    double *b1 = take(&bufs, ob1, 0, 1, -1, -1);
-    double *b2 = b1 ? take(&bufs, ob2, 0, 1, -1, -1) : NULL;
-    if (!b2) {
-        release_all(&bufs);
-        Py_RETURN_NONE;
-    }
-    Py_ssize_t n1 = extent(&bufs, 0, 0), n2 = extent(&bufs, 1, 0), n = n1 + n2;
-    double *j1 = take(&bufs, oj1, 0, 2, 6, n1);
-    double *j2 = j1 ? take(&bufs, oj2, 0, 2, 6, n2) : NULL;
-    double *f = j2 ? take(&bufs, of, 0, 1, 6, -1) : NULL;
-    double *lim1 = f ? take(&bufs, ol1, 0, 1, n1, -1) : NULL;
-    double *lim2 = lim1 ? take(&bufs, ol2, 0, 1, n2, -1) : NULL;
-    double *c = lim2 ? take(&bufs, oc, 1, 1, n, -1) : NULL;
-    double *g = c ? take(&bufs, og, 1, 2, n, 6) : NULL;
-    double *hess = g ? take(&bufs, oh, 1, 2, 6, 6) : NULL;
-    double *grad = hess ? take(&bufs, ograd, 1, 1, 6, -1) : NULL;
-    double *lo = grad ? take(&bufs, olo, 1, 1, n, -1) : NULL;
-    double *up = lo ? take(&bufs, oup, 1, 1, n, -1) : NULL;
-    if (!up) {
-        release_all(&bufs);
-        Py_RETURN_NONE;
-    }
-    double half[6];
-    for (int r = 0; r < 6; r++) half[r] = 0.5 * f[r];
-    double offset = 0, check = 0, hmax = 0;
-    int limits_ok = 1;
-    for (Py_ssize_t i = 0; i < n; i++) {
-        int first = i < n1;
-        Py_ssize_t col = first ? i : i - n1, cols = first ? n1 : n2;
-        const double *jk = first ? j1 : j2;
-        double lim = first ? lim1[col] : lim2[col];
-        if (!(lim >= 0.0)) limits_ok = 0; /* negative or NaN */
-        double s = first ? b1[col] : b2[col];
-        for (int r = 0; r < 6; r++) {
-            double v = jk[r * cols + col];
-            s -= v * half[r];
-            g[i * 6 + r] = first ? v : -v;
-        }
-        c[i] = s;
-        lo[i] = s - lim;
-        up[i] = s + lim;
-        offset += s * s;
-    }
-    for (int r = 0; r < 6; r++) {
-        double s = 0;
-        for (Py_ssize_t i = 0; i < n; i++) s -= g[i * 6 + r] * c[i];
-        grad[r] = s;
-        check += s;
-        for (int q = r; q < 6; q++) {
-            double t = 0;
-            for (Py_ssize_t i = 0; i < n; i++) t += g[i * 6 + r] * g[i * 6 + q];
-            hess[r * 6 + q] = t;
-            hess[q * 6 + r] = t;
-            check += t;
-            if (fabs(t) > hmax) hmax = fabs(t);
-        }
-    }
-    release_all(&bufs);
-    /* TERM_LIMIT: terms this large overflow inside the solvers; the NumPy path names the
-     * input that made them */
-    if (!limits_ok || !(offset < TERM_LIMIT) || !(hmax < TERM_LIMIT) || !isfinite(check))
-        Py_RETURN_NONE;
-    return PyFloat_FromDouble(offset);
-}
-
-/* distribute2_finish(c (n,), g_rows (n,6), y (6,), wrench (6,), tau (n,), wrenches (2,6))
- *   -> τᵀτ (NaN or inf when τ or a wrench is not), or None (layout).
- * τ = c − G y, F_1 = F_o/2 + y, F_2 = F_o/2 − y. */
-static PyObject *distribute2_finish(PyObject *self, PyObject *args) {
-    PyObject *oc, *og, *oy, *of, *otau, *ow;
-    if (!PyArg_UnpackTuple(args, "distribute2_finish", 6, 6, &oc, &og, &oy, &of, &otau, &ow))
-        return NULL;
-    Buffers bufs = {.count = 0};
-    double *c = take(&bufs, oc, 0, 1, -1, -1);
-    if (!c) Py_RETURN_NONE;
-    Py_ssize_t n = extent(&bufs, 0, 0);
-    double *g = take(&bufs, og, 0, 2, n, 6);
-    double *y = g ? take(&bufs, oy, 0, 1, 6, -1) : NULL;
-    double *f = y ? take(&bufs, of, 0, 1, 6, -1) : NULL;
-    double *tau = f ? take(&bufs, otau, 1, 1, n, -1) : NULL;
-    double *w = tau ? take(&bufs, ow, 1, 2, 2, 6) : NULL;
-    if (!w) {
-        release_all(&bufs);
-        Py_RETURN_NONE;
-    }
-    double energy = 0;
-    for (Py_ssize_t i = 0; i < n; i++) {
-        double s = c[i];
-        for (int r = 0; r < 6; r++) s -= g[i * 6 + r] * y[r];
-        tau[i] = s;
-        energy += s * s;
-    }
-    double check = 0.0;
-    for (int r = 0; r < 6; r++) {
-        w[r] = 0.5 * f[r] + y[r];
-        w[6 + r] = 0.5 * f[r] - y[r];
-        check += (w[r] + w[6 + r]) * 0.0;
-    }
-    release_all(&bufs);
-    return PyFloat_FromDouble(energy + check); /* NaN when a wrench is not finite */
-}
+#include "_kernels_distribute.c"

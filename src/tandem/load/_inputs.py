@@ -16,7 +16,7 @@ from numpy.typing import ArrayLike, NDArray
 from tandem._checks import (
     FloatArray,
     as_array,
-    batched,
+    batched_shape,
     check_finite,
     spd,
     spd_stack,
@@ -26,6 +26,7 @@ from tandem.load.grasp import Geometry
 
 _vecmat = getattr(np, "vecmat", None)
 _SEQUENCES = (list, tuple)
+_F64 = np.dtype(np.float64)
 
 
 class HasEffortLimit(Protocol):
@@ -79,7 +80,8 @@ class ArmArrays(NamedTuple):
     """Validated per-arm arrays: ``B_k`` ``(..., n_k)`` and ``J_k`` ``(..., 6, n_k)``.
 
     Built by :func:`arm_arrays` only, so a function that takes one knows that the shapes
-    match and that every entry is finite.
+    match and that every entry is finite (the shapes only with ``finite=False``, whose
+    caller tests the finiteness on what it computes).
     """
 
     biases: list[FloatArray]
@@ -112,18 +114,30 @@ def arm_arrays(
     *,
     arms: int | None = None,
     batch: bool = True,
+    finite: bool = True,
 ) -> ArmArrays:
     """Validated ``B_k`` ``(..., n_k)`` and ``J_k`` ``(..., 6, n_k)``, one per arm.
 
-    With ``batch=False`` there may be no leading dimensions.
+    With ``batch=False`` there may be no leading dimensions. Float64 arrays of the right
+    shapes are taken as they are. ``finite=False`` checks the shapes only: for a builder
+    that tests finiteness once, on the terms it computes from these arrays (every NaN or
+    inf of them reaches those terms), and calls this again to name the culprit when that
+    test fails.
     """
     b_items = per_arm(biases, "biases", arms)
     j_items = per_arm(jacobians, "jacobians", len(b_items))
     bs: list[FloatArray] = []
     js: list[FloatArray] = []
-    for k, (b_value, j_value) in enumerate(zip(b_items, j_items, strict=True)):
-        b = batched(b_value, (None,), f"biases[{k}]")
-        j = batched(j_value, (6, b.shape[-1]), f"jacobians[{k}]")
+    for k, (b, j) in enumerate(zip(b_items, j_items, strict=True)):
+        # float64 arrays of the right shapes as they are (batched_shape returns them too)
+        if not (type(b) is np.ndarray and b.dtype is _F64 and b.ndim >= 1):
+            b = batched_shape(b, (None,), f"biases[{k}]")
+        if finite:
+            check_finite(b, f"biases[{k}]")
+        if not (type(j) is np.ndarray and j.dtype is _F64 and j.shape[-2:] == (6, b.shape[-1])):
+            j = batched_shape(j, (6, b.shape[-1]), f"jacobians[{k}]")
+        if finite:
+            check_finite(j, f"jacobians[{k}]")
         if not batch and (b.ndim != 1 or j.ndim != 2):
             raise ShapeError(
                 f"biases[{k}] and jacobians[{k}] must have shapes (n,) and (6, n) (no batch "

@@ -23,7 +23,7 @@ the torque limits are ``c − τ_max ≤ G y ≤ c + τ_max``.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import NamedTuple
+from typing import NamedTuple, TypeGuard
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -43,20 +43,20 @@ from tandem.load.grasp import Geometry, geometry
 from tandem.load.limits import FrictionArg, friction_cones
 from tandem.load.limits import internal_bounds as parse_internal_bounds
 from tandem.load.limits import torque_limits as parse_torque_limits
-from tandem.load.problem import DistributionProblem
+from tandem.load.problem import DistributionProblem, Segments, trusted_problem
 
-__all__ = ["build_distribution"]
+__all__ = ["build_distribution", "general_problem", "two_arm_problem"]
 
 TERM_LIMIT = 1e150
 """The largest QP term (``|H|``, ``Σ cᵀQc``) the builder accepts: the solvers form
 products of these, which would overflow. Larger terms are refused naming the input."""
 
-_PAIRS = (list, tuple)
 _NO_ROWS = np.zeros(0)
+_NO_CONSTRAINTS = np.zeros((0, 6))  # the rows of a two-arm problem without limits
+_F64 = np.dtype(np.float64)
 _distribute2 = kernel("distribute2")
-_EQ28_TWO_ARMS = geometry(None, 2)
-
-Segments = tuple[tuple[str, int, int], ...]
+_EQ28_PINV = geometry(None, 2).pseudo_inverse
+_EQ28_BASIS = geometry(None, 2).basis
 
 
 class _Objective(NamedTuple):
@@ -67,6 +67,8 @@ class _Objective(NamedTuple):
     weight: FloatArray | None  # Q
     hessian: FloatArray  # H = GᵀQG
     gradient: FloatArray  # g = −GᵀQc
+    energy_offset: float  # cᵀQc, the energy at y = 0
+    peak: float  # the largest |H_ij| (H is positive semi-definite: its largest entry)
 
 
 class _Rows(NamedTuple):
@@ -99,18 +101,33 @@ def build_distribution(
         ShapeError, NonFiniteError, InputError: bad inputs, each naming its argument
             (a finite input so large that the QP overflows is named too).
     """
-    if (
-        _distribute2 is not None
-        and offsets is None
-        and weights is None
-        and internal_bounds is None
-        and friction is None
-    ):
+    if offsets is None and weights is None and internal_bounds is None and friction is None:
         fast = two_arm_problem(biases, jacobians, wrench, torque_limits)
         if fast is not None:
             return fast
-    arms_in = arm_arrays(biases, jacobians, batch=False)
-    f_o = vector(wrench, 6, "wrench")
+    return general_problem(
+        biases, jacobians, wrench, torque_limits, internal_bounds, friction, weights, offsets
+    )
+
+
+def general_problem(
+    biases: PerArm,
+    jacobians: PerArm,
+    wrench: ArrayLike,
+    torque_limits: TorqueLimitsArg,
+    internal_bounds: tuple[ArrayLike | None, ArrayLike | None] | None,
+    friction: FrictionArg,
+    weights: WeightsArg,
+    offsets: ArrayLike | None,
+) -> DistributionProblem:
+    """:func:`build_distribution` in NumPy, for every case (the arguments in its order).
+
+    Finiteness is tested once, on the QP's terms: every NaN or inf of ``B``, ``J`` or
+    ``F_o`` reaches ``c`` or ``H``, which are tested anyway for a finite input so large
+    that the solvers would overflow; the inputs are then named.
+    """
+    arms_in = arm_arrays(biases, jacobians, batch=False, finite=False)
+    f_o = wrench if _is_wrench(wrench) else vector(wrench, 6, "wrench")
     arms = len(arms_in.biases)
     geo = geometry(offsets, arms)
     sizes = arms_in.sizes
@@ -118,12 +135,11 @@ def build_distribution(
     limits = None if torque_limits is None else parse_torque_limits(torque_limits, sizes)
     bounds = None if internal_bounds is None else parse_internal_bounds(internal_bounds, arms)
     cones = friction_cones(friction, arms)
-    with np.errstate(all="ignore"):  # overflow is reported below, naming the input
-        obj = _objective(geo, arms_in, f_o, qs)
-        c = obj.torques_at_zero
-        offset = float(c @ (c if obj.weight is None else obj.weight @ c))
-        fits = offset < TERM_LIMIT and float(np.abs(obj.hessian).max()) < TERM_LIMIT
-    if not fits:  # NaN and inf fail the comparisons too
+    obj = _objective(geo, arms_in, f_o, qs, sizes)
+    c, offset = obj.torques_at_zero, obj.energy_offset
+    if not (offset < TERM_LIMIT and obj.peak < TERM_LIMIT):  # false for NaN and inf too
+        arm_arrays(biases, jacobians, batch=False)  # a NaN or inf input is named first
+        vector(f_o, 6, "wrench")
         named = [*arms_in.named(), ("wrench", f_o)]
         named += [] if qs is None else [(f"weights[{k}]", q) for k, q in enumerate(qs)]
         named += [] if geo.offsets is None else [("offsets", geo.offsets)]
@@ -136,81 +152,48 @@ def build_distribution(
         rows = _Rows(obj.torque_map, c - joined, c + joined, _torque_segments(sizes))
     else:
         rows = _Rows(np.zeros((0, obj.gradient.shape[0])), _NO_ROWS, _NO_ROWS, ())
-    return DistributionProblem(
-        hessian=obj.hessian,
-        gradient=obj.gradient,
-        constraints=rows.matrix,
-        lower=rows.lower,
-        upper=rows.upper,
-        wrench=f_o.copy(),
-        pseudo_inverse=geo.pseudo_inverse,
-        basis=geo.basis,
-        energy_offset=offset,
-        torques_at_zero=c,
-        torque_map=obj.torque_map,
-        torque_weight=obj.weight,
-        sizes=sizes,
-        segments=rows.segments,
-        internal_components=rows.internal_components,
-        even_share=arms == 2 and geo.offsets is None and qs is None,
-    )
+    return trusted_problem(
+        obj.hessian, obj.gradient, rows.matrix, rows.lower, rows.upper, f_o.copy(),
+        geo.pseudo_inverse, geo.basis, offset, c, obj.torque_map, obj.weight, sizes,
+        rows.segments, rows.internal_components,
+        arms == 2 and geo.offsets is None and qs is None,
+    )  # fmt: skip
 
 
 def two_arm_problem(
     biases: PerArm, jacobians: PerArm, wrench: ArrayLike, torque_limits: TorqueLimitsArg
 ) -> DistributionProblem | None:
-    """The common case's problem, filled in C; None for any other case (and without
+    """The common case's problem, assembled in C; None for any other case (and without
     the C kernels).
 
     Two arms, ``W = [I6 I6]``, no weights, torque limits on both arms (arrays or
-    ArmModels) and nothing else: ``F_1 = F_o/2 + y``, ``F_2 = F_o/2 − y`` (the same QP
-    as :func:`_objective` and :func:`_constraints` build). The kernel checks the layouts
-    (C-contiguous float64 of matching shapes), the limits (≥ 0, not NaN) and the
-    finiteness of what it computes, and returns None otherwise: then the general path
-    validates the inputs and names the bad one.
+    ArmModels) or none at all, and nothing else: ``F_1 = F_o/2 + y``, ``F_2 = F_o/2 − y``
+    (the same QP as :func:`_objective` and :func:`_constraints` build). The kernel takes
+    the pairs as given, checks the layouts (lists or tuples of two, C-contiguous float64
+    of matching shapes), the limits (≥ 0, not NaN) and the finiteness and size of what it
+    computes, and allocates the problem's arrays; it returns None otherwise, and then
+    :func:`general_problem` validates the inputs and names the bad one.
     """
-    if _distribute2 is None or not (
-        isinstance(biases, _PAIRS)
-        and isinstance(jacobians, _PAIRS)
-        and isinstance(torque_limits, _PAIRS)
-        and len(biases) == len(jacobians) == len(torque_limits) == 2
-    ):
+    if _distribute2 is None:
         return None
-    b1, b2 = biases
-    if not (isinstance(b1, np.ndarray) and isinstance(b2, np.ndarray)):
+    built = _distribute2(biases, jacobians, wrench, torque_limits, np.empty)
+    if built is None:
         return None
-    if b1.ndim != 1 or b2.ndim != 1 or not isinstance(wrench, np.ndarray):
-        return None
-    l1, l2 = torque_limits
-    l1 = getattr(l1, "effort_limit", l1)
-    l2 = getattr(l2, "effort_limit", l2)
-    j1, j2 = jacobians
-    sizes = (b1.shape[0], b2.shape[0])
-    n = sizes[0] + sizes[1]
-    c, g_rows, hessian = np.empty(n), np.empty((n, 6)), np.empty((6, 6))
-    gradient, lower, upper = np.empty(6), np.empty(n), np.empty(n)
-    offset = _distribute2(
-        b1, b2, j1, j2, wrench, l1, l2, c, g_rows, hessian, gradient, lower, upper
-    )
-    if offset is None:
-        return None
-    geo = _EQ28_TWO_ARMS
-    return DistributionProblem(
-        hessian=hessian,
-        gradient=gradient,
-        constraints=g_rows,
-        lower=lower,
-        upper=upper,
-        wrench=wrench.copy(),
-        pseudo_inverse=geo.pseudo_inverse,
-        basis=geo.basis,
-        energy_offset=offset,
-        torques_at_zero=c,
-        torque_map=g_rows,
-        sizes=sizes,
-        segments=_torque_segments(sizes),
-        even_share=True,
-    )
+    hessian, gradient, g_rows, lower, upper, f_o, c, offset, sizes = built
+    if lower is None:  # no torque limit: no constraint row
+        return trusted_problem(
+            hessian, gradient, _NO_CONSTRAINTS, _NO_ROWS, _NO_ROWS, f_o, _EQ28_PINV,
+            _EQ28_BASIS, offset, c, g_rows, None, sizes, (), (), True,
+        )  # fmt: skip
+    return trusted_problem(
+        hessian, gradient, g_rows, lower, upper, f_o, _EQ28_PINV, _EQ28_BASIS, offset,
+        c, g_rows, None, sizes, _torque_segments(sizes), (), True,
+    )  # fmt: skip
+
+
+def _is_wrench(value: object) -> TypeGuard[FloatArray]:
+    """Whether ``value`` is already a float64 array of shape (6,)."""
+    return type(value) is np.ndarray and value.dtype is _F64 and value.shape == (6,)
 
 
 _SIGNS: dict[tuple[int, ...], FloatArray] = {}
@@ -261,26 +244,38 @@ def _block_diagonal(blocks: Sequence[FloatArray]) -> FloatArray:
     return out
 
 
+@np.errstate(all="ignore")  # an overflow is refused by the caller, naming the input
 def _objective(
-    geo: Geometry, arms: ArmArrays, f_o: FloatArray, qs: Sequence[FloatArray] | None
+    geo: Geometry,
+    arms: ArmArrays,
+    f_o: FloatArray,
+    qs: Sequence[FloatArray] | None,
+    sizes: tuple[int, ...],
 ) -> _Objective:
-    """``τ = c − G y``, ``H = GᵀQG`` and ``g = −GᵀQc``."""
+    """``τ = c − G y``, ``H = GᵀQG``, ``g = −GᵀQc`` and the sizes of the terms."""
     bs, js = arms.biases, arms.jacobians
     if geo.offsets is None:
         # every arm's part of W⁺F_o is F_o / N: one product for all arms
         share = f_o * (1.0 / geo.arms)
         jt = np.concatenate([j.T for j in js])
         c = np.concatenate(bs) - jt @ share
-        signs = _star_signs(geo.arms, arms.sizes)
+        signs = _star_signs(geo.arms, sizes)
         g_rows = jt * signs if geo.arms == 2 else np.tile(jt, (1, geo.arms - 1)) * signs
     else:
         particular = (geo.pseudo_inverse @ f_o).reshape(geo.arms, 6)
         c = np.concatenate([b - p @ j for b, p, j in zip(bs, particular, js, strict=True)])
         g_rows = np.concatenate([j.T @ geo.basis[6 * k : 6 * k + 6] for k, j in enumerate(js)])
     if qs is None:
-        return _Objective(c, g_rows, None, g_rows.T @ g_rows, -(c @ g_rows))
+        hessian = g_rows.T @ g_rows
+        return _Objective(
+            c, g_rows, None, hessian, -(c @ g_rows), float(c @ c), float(hessian.max())
+        )
     q_block = _block_diagonal(qs)
-    return _Objective(c, g_rows, q_block, g_rows.T @ q_block @ g_rows, -((q_block @ c) @ g_rows))
+    hessian = g_rows.T @ q_block @ g_rows
+    qc = q_block @ c
+    return _Objective(
+        c, g_rows, q_block, hessian, -(qc @ g_rows), float(c @ qc), float(hessian.max())
+    )
 
 
 def _constraints(
@@ -309,10 +304,10 @@ def _constraints(
             start += n
     components: tuple[int, ...] = ()
     if bounds is not None:  # the internal wrench is exactly Z y
-        low, high = (b.reshape(-1) for b in bounds)
+        low, high = bounds[0].reshape(-1), bounds[1].reshape(-1)
         bounded = np.flatnonzero(np.isfinite(low) | np.isfinite(high))
         if bounded.size:
-            components = tuple(int(i) for i in bounded)
+            components = tuple(bounded.tolist())
             segments.append(("internal", -1, int(bounded.size)))
             mats.append(geo.basis[bounded])
             lows.append(low[bounded])

@@ -33,7 +33,7 @@ from tandem._checks import FloatArray
 from tandem._native import kernel
 from tandem.errors import InputError, SingularityError
 from tandem.load._inputs import PerArm, TorqueLimitsArg, WeightsArg
-from tandem.load.build import build_distribution, two_arm_problem
+from tandem.load.build import general_problem, two_arm_problem
 from tandem.load.limits import FrictionArg
 from tandem.load.problem import DistributionProblem, infeasible, violations
 
@@ -43,7 +43,7 @@ _DAQP_INFEASIBLE = -1
 _DAQP_NONCONVEX = -5
 _distribute2_finish = kernel("distribute2_finish")
 # bound once: DAQP and the clock are called on every solve of a 1 kHz loop
-_solve_daqp = daqp.solve
+_daqp_solve = daqp.solve
 _clock = time.perf_counter
 
 
@@ -138,20 +138,15 @@ def distribute(
     """
     if solver != "daqp":
         _check_solver(solver)  # before the work of building
-    elif internal_bounds is None and friction is None and weights is None and offsets is None:
+    if internal_bounds is None and friction is None and weights is None and offsets is None:
         # the 1 kHz case, without the keyword hops of build_distribution (same problem)
         fast = two_arm_problem(biases, jacobians, wrench, torque_limits)
-        if fast is not None:
-            return _solve(fast, "daqp")
-    problem = build_distribution(
-        biases,
-        jacobians,
-        wrench,
-        torque_limits=torque_limits,
-        internal_bounds=internal_bounds,
-        friction=friction,
-        weights=weights,
-        offsets=offsets,
+        if fast is not None and solver == "daqp" and torque_limits is not None:
+            return _solve_daqp(fast)
+        if fast is not None:  # without limits it has no rows: the closed form
+            return _solve(fast, solver)
+    problem = general_problem(
+        biases, jacobians, wrench, torque_limits, internal_bounds, friction, weights, offsets
     )
     return _solve(problem, solver)
 
@@ -182,20 +177,55 @@ def solve_distribution(problem: DistributionProblem, *, solver: str = "daqp") ->
 
 def _solve(problem: DistributionProblem, solver: str) -> Distribution:
     """:func:`solve_distribution` for a solver name already checked."""
-    multipliers = None
     if problem.constraints.shape[0] == 0:
-        name = "closed form"
         t0 = _clock()
         y = _closed_form(problem.hessian, problem.gradient)
-        solve_time = _clock() - t0
-    elif solver == "daqp":
-        name = "daqp"
-        y, solve_time, multipliers = _daqp(problem)
-    else:
-        name = solver
-        y, solve_time = _solve_qpsolvers(problem, solver)
-    out = _distribution(problem, y, solve_time, name, multipliers)
-    if out is None and name == "daqp":  # DAQP claimed an optimum that is not finite
+        return _finish(problem, y, _clock() - t0, "closed form", None)
+    if solver == "daqp":
+        return _solve_daqp(problem)
+    y, solve_time = _solve_qpsolvers(problem, solver)
+    return _finish(problem, y, solve_time, solver, None)
+
+
+def _solve_daqp(problem: DistributionProblem) -> Distribution:
+    """The problem (with constraint rows) solved by DAQP, raising on infeasibility.
+
+    DAQP answers "infeasible" (−1) and "not convex" (−5) definitively, but the first
+    only when the elastic LP agrees. Its other failures (an over-determined initial
+    active set (−6), as with equal lower and upper bounds, cycling, the iteration limit)
+    say nothing about the problem, so quadprog, through qpsolvers, settles those cases:
+    it finds the optimum or the failure is named.
+    """
+    t0 = _clock()
+    y, _, exitflag, info = _daqp_solve(
+        problem.hessian, problem.gradient, problem.constraints, problem.upper, problem.lower,
+        eps_prox=0,
+    )  # fmt: skip
+    solve_time = _clock() - t0
+    if exitflag > 0:
+        out = _distribution(problem, y, solve_time, "daqp", info["lam"])
+        return _finish(problem, y, solve_time, "daqp", None) if out is None else out
+    if exitflag == _DAQP_NONCONVEX:
+        raise _singular()
+    if exitflag == _DAQP_INFEASIBLE:
+        broken = violations(problem)
+        if broken:
+            raise infeasible(problem, broken)
+    y, more_time = _solve_qpsolvers(problem, "quadprog")
+    return _finish(problem, y, solve_time + more_time, "daqp", None)
+
+
+def _finish(
+    problem: DistributionProblem,
+    y: FloatArray,
+    solve_time: float,
+    solver: str,
+    multipliers: FloatArray | None,
+) -> Distribution:
+    """The :class:`Distribution` at ``y``; when it is not finite (a solver's numerical
+    failure), DAQP's answer is settled by quadprog and any other is infeasible."""
+    out = _distribution(problem, y, solve_time, solver, multipliers)
+    if out is None and solver == "daqp":  # DAQP claimed an optimum that is not finite
         y, more_time = _solve_qpsolvers(problem, "quadprog")
         out = _distribution(problem, y, solve_time + more_time, "quadprog", None)
     if out is None:
@@ -214,22 +244,23 @@ def _distribution(
 
     None when any of them is not finite (a solver's numerical failure).
     """
-    c, sizes = problem.torques_at_zero, problem.sizes
     if problem.even_share and _distribute2_finish is not None:
-        tau, wrenches = np.empty(c.shape[0]), np.empty((2, 6))
-        energy = _distribute2_finish(c, problem.torque_map, y, problem.wrench, tau, wrenches)
-    else:
-        energy = None
-    if energy is None:  # no kernel, or not its case
-        tau = c - problem.torque_map @ y
-        weight = problem.torque_weight
-        energy = float(tau @ tau) if weight is None else float(tau @ weight @ tau)
-        wrenches = problem.wrenches(y)
-        if not np.isfinite(wrenches).all():
-            return None
-    if energy - energy != 0.0:  # NaN or inf (the kernel's energy is NaN for bad wrenches)
+        done = _distribute2_finish(
+            problem.torques_at_zero, problem.torque_map, y, problem.wrench, problem.sizes, np.empty
+        )
+        if done is not None:  # else not its layout, or not finite: decided below
+            energy, tau1, tau2, wrenches = done
+            return Distribution(
+                wrenches, [tau1, tau2], energy, True, solve_time, solver, problem, multipliers
+            )
+    c, sizes = problem.torques_at_zero, problem.sizes
+    tau = c - problem.torque_map @ y
+    weight = problem.torque_weight
+    energy = float(tau @ tau) if weight is None else float(tau @ weight @ tau)
+    wrenches = problem.wrenches(y)
+    if energy - energy != 0.0 or not np.isfinite(wrenches).all():  # NaN or inf
         return None
-    torques = [tau[: sizes[0]], tau[sizes[0] :]] if len(sizes) == 2 else _split(tau, sizes)
+    torques = _split(tau, sizes)
     return Distribution(wrenches, torques, energy, True, solve_time, solver, problem, multipliers)
 
 
@@ -242,35 +273,14 @@ def _check_solver(solver: str) -> None:
         )
 
 
-def _daqp(problem: DistributionProblem) -> tuple[FloatArray, float, FloatArray | None]:
-    """``(y, solve_time, multipliers)`` from DAQP, raising on infeasibility.
-
-    DAQP answers "infeasible" (−1) and "not convex" (−5) definitively, but the first
-    only when the elastic LP agrees. Its other failures (an over-determined initial
-    active set (−6), as with equal lower and upper bounds, cycling, the iteration limit)
-    say nothing about the problem, so quadprog, through qpsolvers, settles those cases:
-    it finds the optimum or the failure is named.
-    """
-    t0 = _clock()
-    y, _, exitflag, info = _solve_daqp(
-        problem.hessian, problem.gradient, problem.constraints, problem.upper, problem.lower,
-        eps_prox=0,
-    )  # fmt: skip
-    solve_time = _clock() - t0
-    if exitflag > 0:  # a non-finite y is caught by _distribution
-        return y, solve_time, info["lam"]
-    if exitflag == _DAQP_NONCONVEX:
-        raise _singular()
-    if exitflag == _DAQP_INFEASIBLE:
-        broken = violations(problem)
-        if broken:
-            raise infeasible(problem, broken)
-    y, more_time = _solve_qpsolvers(problem, "quadprog")
-    return y, solve_time + more_time, None
-
-
 def _split(tau: FloatArray, sizes: Sequence[int]) -> list[FloatArray]:
-    return np.split(tau, np.cumsum(sizes[:-1]))
+    """``τ`` cut into the arms' torques (views), ``sizes`` joints each."""
+    out = []
+    start = 0
+    for n in sizes:
+        out.append(tau[start : start + n])
+        start += n
+    return out
 
 
 def _closed_form(hessian: FloatArray, gradient: FloatArray) -> FloatArray:

@@ -23,7 +23,10 @@ from tandem._checks import FloatArray
 from tandem.errors import InfeasibleDistribution
 from tandem.load.limits import NO_BOUND
 
-__all__ = ["DistributionProblem", "infeasible", "violations"]
+__all__ = ["DistributionProblem", "infeasible", "trusted_problem", "violations"]
+
+Segments = tuple[tuple[str, int, int], ...]
+"""The constraint rows' blocks in order, ``(kind, arm, count)``."""
 
 
 @dataclass(kw_only=True, eq=False, slots=True)
@@ -68,7 +71,7 @@ class DistributionProblem:
     torque_map: FloatArray
     torque_weight: FloatArray | None = None
     sizes: tuple[int, ...]
-    segments: tuple[tuple[str, int, int], ...]
+    segments: Segments
     internal_components: tuple[int, ...] = ()
     even_share: bool = False
 
@@ -115,6 +118,52 @@ class DistributionProblem:
         if g_mat.shape[0] == 0:
             return qpsolvers.Problem(self.hessian, self.gradient)
         return qpsolvers.Problem(self.hessian, self.gradient, g_mat, h)
+
+
+_new = object.__new__
+
+
+def trusted_problem(
+    hessian: FloatArray,
+    gradient: FloatArray,
+    constraints: FloatArray,
+    lower: FloatArray,
+    upper: FloatArray,
+    wrench: FloatArray,
+    pseudo_inverse: FloatArray,
+    basis: FloatArray,
+    energy_offset: float,
+    torques_at_zero: FloatArray,
+    torque_map: FloatArray,
+    torque_weight: FloatArray | None,
+    sizes: tuple[int, ...],
+    segments: Segments,
+    internal_components: tuple[int, ...],
+    even_share: bool,
+) -> DistributionProblem:
+    """A :class:`DistributionProblem` from parts its builder has already checked.
+
+    The builder's form of the keyword constructor (the same fields, in their order): it
+    sets the slots directly, without the keyword call's cost on a 1 kHz path.
+    """
+    problem = _new(DistributionProblem)
+    problem.hessian = hessian
+    problem.gradient = gradient
+    problem.constraints = constraints
+    problem.lower = lower
+    problem.upper = upper
+    problem.wrench = wrench
+    problem.pseudo_inverse = pseudo_inverse
+    problem.basis = basis
+    problem.energy_offset = energy_offset
+    problem.torques_at_zero = torques_at_zero
+    problem.torque_map = torque_map
+    problem.torque_weight = torque_weight
+    problem.sizes = sizes
+    problem.segments = segments
+    problem.internal_components = internal_components
+    problem.even_share = even_share
+    return problem
 
 
 def _elastic(problem: DistributionProblem) -> tuple[FloatArray, FloatArray, FloatArray]:
