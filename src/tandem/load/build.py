@@ -40,7 +40,7 @@ from tandem.load._inputs import (
     too_large,
 )
 from tandem.load.grasp import Geometry, geometry
-from tandem.load.limits import FrictionArg, friction_cones
+from tandem.load.limits import FrictionArg, InternalBoundsArg, friction_cones
 from tandem.load.limits import internal_bounds as parse_internal_bounds
 from tandem.load.limits import torque_limits as parse_torque_limits
 from tandem.load.problem import DistributionProblem, Segments, trusted_problem
@@ -87,7 +87,7 @@ def build_distribution(
     wrench: ArrayLike,
     *,
     torque_limits: TorqueLimitsArg,
-    internal_bounds: tuple[ArrayLike | None, ArrayLike | None] | None = None,
+    internal_bounds: InternalBoundsArg = None,
     friction: FrictionArg = None,
     weights: WeightsArg = None,
     offsets: ArrayLike | None = None,
@@ -115,7 +115,7 @@ def general_problem(
     jacobians: PerArm,
     wrench: ArrayLike,
     torque_limits: TorqueLimitsArg,
-    internal_bounds: tuple[ArrayLike | None, ArrayLike | None] | None,
+    internal_bounds: InternalBoundsArg,
     friction: FrictionArg,
     weights: WeightsArg,
     offsets: ArrayLike | None,

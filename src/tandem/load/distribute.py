@@ -34,7 +34,7 @@ from tandem._native import kernel
 from tandem.errors import InputError, SingularityError
 from tandem.load._inputs import PerArm, TorqueLimitsArg, WeightsArg
 from tandem.load.build import general_problem, two_arm_problem
-from tandem.load.limits import FrictionArg
+from tandem.load.limits import FrictionArg, InternalBoundsArg
 from tandem.load.problem import DistributionProblem, infeasible, violations
 
 __all__ = ["Distribution", "distribute", "solve_distribution"]
@@ -93,7 +93,7 @@ def distribute(
     wrench: ArrayLike,
     *,
     torque_limits: TorqueLimitsArg,
-    internal_bounds: tuple[ArrayLike | None, ArrayLike | None] | None = None,
+    internal_bounds: InternalBoundsArg = None,
     friction: FrictionArg = None,
     weights: WeightsArg = None,
     offsets: ArrayLike | None = None,

@@ -9,21 +9,23 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, TypeGuard
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from tandem._checks import FloatArray, as_array, positive, vector
 from tandem.errors import InputError, NonFiniteError, ShapeError
-from tandem.load._inputs import per_arm
+from tandem.load._inputs import HasEffortLimit, TorqueLimit, TorqueLimitsArg, per_arm
+
+if TYPE_CHECKING:
+    from typing_extensions import TypeIs  # typing.TypeIs from Python 3.13
 
 __all__ = ["NO_BOUND", "FrictionCone"]
 
 NO_BOUND = 1e30  # DAQP's "no bound"; larger magnitudes are clipped to it
 _F64 = np.dtype(np.float64)
-_concat = np.concatenate
 _SEQUENCES = (list, tuple)
-_minimum = np.minimum.reduce
 
 
 @dataclass(frozen=True)
@@ -78,27 +80,55 @@ FrictionArg = Sequence[FrictionCone | None] | None
 """Per arm a :class:`FrictionCone` or None; None for no friction constraint at all."""
 
 
-def torque_limit(value: Any, n: int, k: int) -> FloatArray | None:
+InternalBoundsArg = tuple[ArrayLike | None, ArrayLike | None] | None
+"""``(lower, upper)`` on the internal wrench, each broadcastable to ``(N, 6)`` (None for
+no bound on that side); None for no bound at all."""
+
+
+def _gives_effort(value: object) -> TypeIs[HasEffortLimit]:
+    """Whether a torque limit comes from an ``effort_limit`` (an ArmModel's): any object
+    but an array whose attribute is there and not None. Anything else is read as numbers
+    (:func:`~tandem._checks.as_array` refuses what is not)."""
+    return type(value) is not np.ndarray and getattr(value, "effort_limit", None) is not None
+
+
+def _has_effort_attribute(value: object) -> TypeGuard[HasEffortLimit]:
+    """Whether ``value`` has an ``effort_limit`` attribute at all (then it is one limit
+    meant for every arm)."""
+    return hasattr(value, "effort_limit")
+
+
+def _plain_sequence(value: object) -> TypeGuard[list[TorqueLimit] | tuple[TorqueLimit, ...]]:
+    """Whether ``value`` is a list or a tuple itself (a subclass is read as an array)."""
+    return type(value) in _SEQUENCES
+
+
+def torque_limit(value: TorqueLimit, n: int, k: int) -> FloatArray | None:
     """Arm k's symmetric torque limit ``(n,)`` [N m], from an array, a scalar or an ArmModel.
 
-    Anything with an ``effort_limit`` attribute (a :class:`~tandem.robots.ArmModel`)
-    gives its URDF limits. Limits must be ≥ 0; inf means an unlimited joint. A float
-    array of the right shape is returned as is: :func:`torque_limits` checks its values.
+    Anything but an array with an ``effort_limit`` attribute (a
+    :class:`~tandem.robots.ArmModel`) gives its URDF limits. Limits must be ≥ 0; inf
+    means an unlimited joint. A float array of the right shape is returned as is:
+    :func:`torque_limits` checks its values.
     """
-    if type(value) is not np.ndarray:
-        if value is None:
-            return None
-        effort = getattr(value, "effort_limit", None)
-        if effort is not None:
-            if type(effort) is np.ndarray and effort.dtype is _F64 and effort.shape == (n,):
-                return effort
-            return _limit_array(effort, n, f"torque_limits[{k}].effort_limit")
-    elif value.dtype is _F64 and value.shape == (n,):
+    if value is None:
+        return None
+    if _gives_effort(value):
+        return _effort_limit(value, n, k)
+    if type(value) is np.ndarray and value.dtype is _F64 and value.shape == (n,):
         return value
     return _limit_array(value, n, f"torque_limits[{k}]")
 
 
-def _limit_array(value: Any, n: int, name: str) -> FloatArray:
+def _effort_limit(owner: HasEffortLimit, n: int, k: int) -> FloatArray:
+    """Arm k's limit from its ``owner.effort_limit`` (the URDF's, of an ArmModel)."""
+    effort = owner.effort_limit
+    if type(effort) is np.ndarray and effort.dtype is _F64 and effort.shape == (n,):
+        return effort
+    return _limit_array(effort, n, f"torque_limits[{k}].effort_limit")
+
+
+def _limit_array(value: ArrayLike, n: int, name: str) -> FloatArray:
     arr = as_array(value, name)
     if arr.ndim == 0:
         arr = np.full(n, float(arr))
@@ -119,7 +149,7 @@ def _check_limit(arr: FloatArray, name: str) -> None:
 
 
 def torque_limits(
-    value: Any, sizes: Sequence[int]
+    value: TorqueLimitsArg, sizes: Sequence[int]
 ) -> tuple[list[FloatArray | None], FloatArray | None] | None:
     """Every arm's torque limit (None for an unlimited arm), or None for no limits at all.
 
@@ -130,7 +160,8 @@ def torque_limits(
     """
     if value is None:
         return None
-    if type(value) in _SEQUENCES and len(value) == len(sizes):
+    items: Sequence[TorqueLimit]
+    if _plain_sequence(value) and len(value) == len(sizes):
         items = value  # one entry per arm, the common case
     else:
         items = _shared(value, sizes) or per_arm(value, "torque_limits", len(sizes))
@@ -138,23 +169,23 @@ def torque_limits(
     given = [lim for lim in out if lim is not None]
     if not given:
         return out, None
-    joined = _concat(given)
-    if not _minimum(joined) >= 0.0:  # false for NaN too
+    joined = np.concatenate(given)
+    if not np.minimum.reduce(joined) >= 0.0:  # false for NaN too
         for k, lim in enumerate(out):
             if lim is not None:
                 _check_limit(lim, f"torque_limits[{k}]")
     return out, (joined if len(given) == len(out) else None)
 
 
-def _shared(value: Any, sizes: Sequence[int]) -> list[Any] | None:
+def _shared(value: TorqueLimitsArg, sizes: Sequence[int]) -> list[TorqueLimit] | None:
     """``[value] * N`` if ``value`` is one limit meant for every arm, else None."""
-    if type(value) in _SEQUENCES:
+    if _plain_sequence(value):
         if len(value) == len(sizes) or len(set(sizes)) != 1 or len(value) != sizes[0]:
             return None
         if all(isinstance(v, (int, float)) for v in value):
             return [np.asarray(value, dtype=np.float64)] * len(sizes)
         return None
-    if isinstance(value, (int, float)) or hasattr(value, "effort_limit"):
+    if isinstance(value, (int, float)) or _has_effort_attribute(value):
         return [value] * len(sizes)
     uniform = len(set(sizes)) == 1
     if isinstance(value, np.ndarray) and (
@@ -165,7 +196,7 @@ def _shared(value: Any, sizes: Sequence[int]) -> list[Any] | None:
     return None
 
 
-def internal_bounds(bounds: Any, arms: int) -> tuple[FloatArray, FloatArray] | None:
+def internal_bounds(bounds: InternalBoundsArg, arms: int) -> tuple[FloatArray, FloatArray] | None:
     """``(lower, upper)``, each ``(N, 6)``, on the internal wrench; None if not given."""
     if bounds is None:
         return None
@@ -199,7 +230,7 @@ def internal_bounds(bounds: Any, arms: int) -> tuple[FloatArray, FloatArray] | N
 
 
 def friction_cones(
-    friction: Any, arms: int
+    friction: FrictionArg, arms: int
 ) -> list[tuple[int, FloatArray, FloatArray, FloatArray]]:
     """``(arm, D, lower, upper)`` for every arm that has a :class:`FrictionCone`."""
     if friction is None:

@@ -14,7 +14,7 @@ torque limit, N or N m for an internal bound, N for a friction row).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -22,6 +22,9 @@ from numpy.typing import ArrayLike
 from tandem._checks import FloatArray
 from tandem.errors import InfeasibleDistribution
 from tandem.load.limits import NO_BOUND
+
+if TYPE_CHECKING:
+    import qpsolvers
 
 __all__ = ["DistributionProblem", "infeasible", "trusted_problem", "violations"]
 
@@ -107,7 +110,7 @@ class DistributionProblem:
         y = np.asarray(coordinates, dtype=np.float64)
         return float(y @ self.hessian @ y + 2.0 * self.gradient @ y + self.energy_offset)
 
-    def to_qpsolvers(self) -> Any:
+    def to_qpsolvers(self) -> qpsolvers.Problem:
         """The same QP as a :class:`qpsolvers.Problem`, in its ``G y ≤ h`` form."""
         import qpsolvers
 
