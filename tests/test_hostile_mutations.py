@@ -3,10 +3,11 @@ property test): wrong types, extreme magnitudes, deep nesting, long lists, missi
 extra keys. For every mutation the command exits 0, 1 or 2 within a bounded time,
 prints no traceback, and leaves no folder that looks complete unless the run completed.
 
-The bases are short (0.2 s at 10 ms) so that each example runs in about a second. The
-N-arm file (three_point_arms.toml) is not among them yet: its engine (sim/object.py)
-still stops at an absolute state size, so a huge gravity "diverges" at t = 0, and the
-one-sample run's figures print a matplotlib warning (plots.py).
+The bases are four two-arm files and the N-arm paper file (three_point_arms.toml), each
+shortened to 0.2 s at 10 ms so that an example runs in a few seconds; CI runs the 20
+examples below (200 more on the N-arm file alone ran clean locally). A mutation that
+stops a run at its first sample (a huge gravity diverges at once) draws its figures
+without a warning (``_mpl.set_span``: a one-sample time axis has no span to set).
 """
 
 from __future__ import annotations
@@ -29,7 +30,13 @@ from tandem.overrides import toml_text
 from tandem.results import INCOMPLETE_FILE, SUMMARY_FILE, is_complete
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
-BASES = ("point1d.toml", "point3d.toml", "follower_damping.toml", "sensor_delay.toml")
+BASES = (
+    "point1d.toml",
+    "point3d.toml",
+    "follower_damping.toml",
+    "sensor_delay.toml",
+    "three_point_arms.toml",
+)
 SECONDS = 60.0  # a generous bound on one mutated run (build, run, figures, report)
 
 runner = CliRunner()

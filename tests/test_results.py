@@ -9,6 +9,7 @@ import os
 import subprocess
 import sys
 import tempfile
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -133,6 +134,41 @@ def test_figures_are_written(results: Results, tmp_path: Path) -> None:
     ]
     for path in paths:
         assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.mark.parametrize("samples", [1, 2])
+@pytest.mark.parametrize("lyapunov", ["finite", "nan"])
+def test_a_run_of_one_or_two_samples_is_drawn_without_warnings(
+    results: Results, samples: int, lyapunov: str, tmp_path: Path
+) -> None:
+    # a run stopped at its first sample with no V drew its time axis from t[0] to t[0]:
+    # matplotlib warned "identical low and high xlims" (now _mpl.set_span leaves it alone)
+    signals = {name: array[:samples].copy() for name, array in results.signals.items()}
+    if lyapunov == "nan":
+        signals["V"][:] = np.nan
+    short = Results.from_signals(signals, results.summary)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        paths = short.plot(tmp_path)
+    assert len(paths) == 4
+
+
+def test_set_span_sets_only_a_span() -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots()
+    ax.plot([0.0, 1.0], [0.0, 1.0])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        _mpl.set_span(ax, 3.0, 3.0)
+        _mpl.set_span(ax, 0.0, np.inf, axis="y")
+        before = ax.get_xlim()
+        _mpl.set_span(ax, 0.25, 0.5)
+    assert before != (0.25, 0.5) and ax.get_xlim() == (0.25, 0.5)
+    plt.close(fig)
 
 
 def test_plot_functions_take_an_axes(results: Results) -> None:

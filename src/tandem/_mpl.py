@@ -11,16 +11,22 @@ matplotlib is imported only here and only when a figure is drawn. The rule:
   backend set through ``MPLBACKEND`` is kept unless ``headless`` is asked.
 
 Every module that draws (:mod:`tandem.plots`, the stability limits figure) calls
-:func:`pyplot` instead of importing matplotlib itself.
+:func:`pyplot` instead of importing matplotlib itself, and :func:`set_span` to set an
+axis' limits (a one-sample run's time axis has none to set).
 """
 
 from __future__ import annotations
 
+import math
 import os
 import sys
 from types import ModuleType
+from typing import TYPE_CHECKING
 
-__all__ = ["has_display", "pyplot"]
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+
+__all__ = ["has_display", "pyplot", "set_span"]
 
 HEADLESS_BACKEND = "Agg"
 
@@ -48,3 +54,15 @@ def pyplot(*, headless: bool | None = None) -> ModuleType:
     import matplotlib.pyplot as plt
 
     return plt
+
+
+def set_span(ax: Axes, low: float, high: float, *, axis: str = "x") -> None:
+    """Set ``axis``' limits to ``[low, high]`` when that is a span (finite, low < high).
+
+    A run of one sample has ``t[0] == t[-1]``, and identical limits make matplotlib warn
+    ("makes transformation singular") and widen them itself: then its own autoscaling
+    is left to choose, without the warning.
+    """
+    low, high = float(low), float(high)
+    if math.isfinite(low) and math.isfinite(high) and low < high:
+        (ax.set_xlim if axis == "x" else ax.set_ylim)(low, high)

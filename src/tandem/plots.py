@@ -95,7 +95,7 @@ def plot_lyapunov(results: Results, ax: Axes | None = None) -> Axes:
             _mark_rise(ax, t, v)
     else:
         if t.size:
-            ax.set_xlim(t[0], t[-1])
+            _mpl.set_span(ax, t[0], t[-1])
         ax.text(
             0.5, 0.5, "no Lyapunov function:\nk_f is outside the proof (eq 14)",
             transform=ax.transAxes, ha="center", va="center",

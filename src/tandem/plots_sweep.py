@@ -84,7 +84,8 @@ def plot_stability_map(
         (line,) = ax.plot(ks[finite], tau[finite] * 1e3, "k-", lw=2, label="delay margin τ*(k_s)")
         handles.append(line)
     _axis_scale(ax, stiffness, "x")
-    ax.set_ylim(delay.min() * 1e3, delay.max() * 1e3) if delay.size > 1 else None
+    if delay.size:
+        _mpl.set_span(ax, delay.min() * 1e3, delay.max() * 1e3, axis="y")
     ax.set_xlabel("sensor.stiffness  k_s [N/m]")
     ax.set_ylabel("sensor_delay  τ [ms]")
     ax.set_title("stable and unstable runs, and the analytic delay margin")
