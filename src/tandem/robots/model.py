@@ -264,7 +264,8 @@ class ArmModel:
         q, qd = self._state(q, qd)
         terms = None if self._chain is None else self._chain.dynamics(q, qd)
         if terms is not None:  # one C pass over the chain (tests hold it to Pinocchio)
-            if not math.isfinite(terms[3].dot(self._ones_v) + terms[5].sum()):
+            # Python's sums keep inf − inf as NaN without NumPy's "invalid value" warning
+            if not math.isfinite(sum(terms[3].tolist()) + sum(terms[5].tolist())):
                 raise _overflow("dynamics")
             return ArmDynamics(*terms)
         coriolis, jacobian, jdot, gravity = self._motion_terms(q, qd)
