@@ -11,10 +11,13 @@
  *   theta_pair       -> tandem.load.theta      (eq 37, one pair)
  *   bias_terms       -> tandem.robots.model    (eq 1)
  *   opspace_core     -> tandem.robots.opspace  (eq 2, dynamically consistent form)
- *   distribute2      -> tandem.load.distribute (the QP of eqs 28, 32, 33)
+ *   distribute2,
+ *   distribute2_finish -> tandem.load.build   (the QP of eqs 28, 32, 33; these two allocate
+ *                       their outputs through the numpy.empty they are given)
  *   team_prepare,
  *   pose_pd          -> tandem.control.carry   (the wrist sensors; the positioning PD)
- *   chain_terms      -> tandem.robots.chain    (eq 1's D, C q̇ + G, G, J of a serial chain)
+ *   chain_terms,
+ *   chain_dynamics   -> tandem.robots.chain    (eq 1's terms of a serial chain in one pass)
  *   carry_step,
  *   position_step    -> tandem.control.carry_step (one whole step: the above chained)
  */
