@@ -253,6 +253,9 @@ class TeamScenario(ScenarioFile):
                                   # (default: the first dof of them; arms: x y z, or
                                   # x z for planar2)
         unproven = false          # accept a follower kf ≤ −1 (a study of the claim's limits)
+        wall_budget = 600.0       # optional [s]: the run stops (results marked incomplete)
+                                  # after this much wall-clock time; a run estimated at
+                                  # more than twice it is refused before it starts
         [object]
         mass = 2.0                # m [kg]
         inertia = [0.01, 0.02, 0.02]  # principal moments [kg m²] (or a 3×3 matrix),
@@ -299,6 +302,7 @@ class TeamScenario(ScenarioFile):
         field('a list of axes, e.g. ["x", "z"]'),
     ] = None
     unproven: Annotated[bool, field("true or false")] = False
+    wall_budget: Annotated[Number, field("a number [s]")] = 600.0
     object: ObjectSection
     load: LoadModelSection = LoadModelSection()
     arms: Annotated[list[TeamArmSection], field("a list of [[arms]] tables")]

@@ -11,7 +11,9 @@ axes) and the rest offsets ℓ_k (the grasp points). ``F_k`` is the wrench the o
 exerts on end-effector k, which arm k's sensor reads. The controller is an
 :class:`~tandem.control.ObjectTeam`; its desired wrenches are recomputed from the state
 at every evaluation of the right-hand side (the continuous loop; the engine has no
-discrete form for the star). Integrated with scipy's ``solve_ivp``.
+discrete form for the star). Integrated with scipy's ``solve_ivp``, under the two-arm
+engine's watch (:mod:`tandem.sim.watch`): the run stops when the state grows past
+``Solver.divergence_limit`` times its own scale, or when ``Solver.wall_budget`` runs out.
 """
 
 from __future__ import annotations
@@ -22,16 +24,15 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.integrate import solve_ivp
 
 from tandem._checks import FloatArray
 from tandem.control import ArmFeedback, self_motion
 from tandem.control.object_team import ObjectTeam
-from tandem.errors import SimulationError
 from tandem.sim.joint import JointArm
-from tandem.sim.paper import Solver
+from tandem.sim.paper import Solver, state_entry
 from tandem.sim.point import ConstantMass, PointArm
 from tandem.sim.timing import sample_times
+from tandem.sim.watch import Watch, grew, out_of_time, run_scale, solve_watched
 
 __all__ = ["ObjectBody", "StarTrajectory", "simulate_star"]
 
@@ -65,7 +66,9 @@ class StarTrajectory:
         desired_rate: ``Ḟ_d,k`` (T, N, n) [N/s]. shares: θ_k (T, N) (NaN if by hand).
         y, ydot: the object's coordinates and rates (T, n).
         kinetic: ``½ q̇kᵀ Dk q̇k`` (T, N) [J]. self_motion: per arm ``N q̇`` (T, nv_k).
-        diverged: the run stopped early because the state blew up.
+        diverged: the run stopped early because the state grew without bound.
+        stop_reason: why the run stopped early (what grew, or the wall-clock budget), or
+            None when it reached its end.
     """
 
     t: FloatArray
@@ -83,6 +86,7 @@ class StarTrajectory:
     kinetic: FloatArray
     self_motion: list[FloatArray]
     diverged: bool = False
+    stop_reason: str | None = None
 
 
 def _feedback(body: Any, state: FloatArray) -> tuple[ArmFeedback, FloatArray]:
@@ -159,6 +163,7 @@ def simulate_star(
     control_dt: float,
     solver: Solver | None = None,
     progress: Callable[[float], None] | None = None,
+    names: Sequence[str] | None = None,
 ) -> StarTrajectory:
     """Run the star (N arms and the object) from the given initial states.
 
@@ -168,6 +173,14 @@ def simulate_star(
         body: the object. object_state: ``[y, ẏ]`` (2n).
         duration, control_dt: simulated time and log period [s].
         solver: the integrator's settings. progress: called with the simulated time [s].
+        names: what to call each arm when its state grows (default ``arm 1``, …).
+
+    Returns:
+        The :class:`StarTrajectory`, sampled at :func:`sample_times`. It stops early, with
+        ``diverged`` true and ``stop_reason`` saying what grew, when the state grows past
+        ``solver.divergence_limit`` times its own scale (the largest of 1, the initial
+        state's entries and the leader's target); with ``stop_reason`` alone when
+        ``solver.wall_budget`` runs out.
 
     Raises:
         SimulationError: the integrator failed.
@@ -176,27 +189,49 @@ def simulate_star(
     loop = _StarLoop(team, bodies, body)
     y0 = np.concatenate([*(np.asarray(s, dtype=float) for s in states), object_state])
     times = sample_times(duration, control_dt)
+    limit = solver.divergence_limit * run_scale(y0, team.leader.target)
+    watch = Watch(limit, solver.wall_budget)
 
     def rhs(t: float, y: FloatArray) -> FloatArray:
         if progress is not None:
             progress(t)
         return loop.derivative(y)
 
-    def blown(t: float, y: FloatArray) -> float:
-        return solver.divergence_limit - float(np.abs(y).max())
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        span = (float(times[0]), float(times[-1]))
+        sol, stop = solve_watched(rhs, span, y0, solver, watch, t_eval=times)
+        if stop is None:
+            return _record(loop, sol.t, sol.y.T)
+        if watch.out_of_time:
+            reason = out_of_time(float(sol.t[-1]), watch.budget)
+            return _record(loop, sol.t, sol.y.T, stop_reason=reason)
+        labels = list(names) if names is not None else [f"arm {k + 1}" for k in range(len(bodies))]
+        reason = grew(y0, stop[1], limit, float(sol.t[-1]), _namer(loop, labels))
+        return _record(loop, sol.t, sol.y.T, diverged=True, stop_reason=reason)
 
-    blown.terminal = True  # type: ignore[attr-defined]
-    sol = solve_ivp(
-        rhs, (float(times[0]), float(times[-1])), y0, method=solver.method, t_eval=times,
-        rtol=solver.rtol, atol=solver.atol, events=blown,
-    )  # fmt: skip
-    if sol.status == -1:
-        raise SimulationError(f"the integrator failed: {sol.message}")
-    return _record(loop, sol.t, sol.y.T, diverged=sol.status == 1)
+
+def _namer(loop: _StarLoop, labels: Sequence[str]) -> Callable[[int], str]:
+    """What entry ``index`` of the star's state is: an arm's coordinate or velocity, or
+    the object's."""
+
+    def name(index: int) -> str:
+        arm = int(np.searchsorted(loop.starts, index, side="right")) - 1
+        if arm < len(labels):
+            size = int(loop.starts[arm + 1] - loop.starts[arm])
+            return f"{labels[arm]}'s {state_entry(index - int(loop.starts[arm]), size)}"
+        local = index - int(loop.starts[-1])
+        return f"the object's {state_entry(local, 2 * loop.n)}"
+
+    return name
 
 
 def _record(
-    loop: _StarLoop, t: FloatArray, states: FloatArray, *, diverged: bool
+    loop: _StarLoop,
+    t: FloatArray,
+    states: FloatArray,
+    *,
+    diverged: bool = False,
+    stop_reason: str | None = None,
 ) -> StarTrajectory:
     rows: dict[str, list[Any]] = {}
     for state in states:
@@ -240,4 +275,5 @@ def _record(
         kinetic=np.array(rows["kinetic"]),
         self_motion=per_arm("self_motion"),
         diverged=diverged,
+        stop_reason=stop_reason,
     )

@@ -21,7 +21,6 @@ Two loops:
 from __future__ import annotations
 
 import math
-import time
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -29,13 +28,13 @@ from typing import Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.integrate import solve_ivp
 
 from tandem._checks import FloatArray, positive, vector
 from tandem.control import ArmFeedback, Team
-from tandem.errors import InputError, SimulationError
+from tandem.errors import InputError
 from tandem.sim.log import Recorder, Trajectory
 from tandem.sim.timing import sample_times, whole_multiple
+from tandem.sim.watch import Watch, grew, out_of_time, run_scale, solve_watched
 
 
 class Body(Protocol):
@@ -146,59 +145,32 @@ class _Loop:
         recorder.record(t, fb1, fb2, generalised, commands, fc, reading)
 
 
-class _Watch:
-    """The terminal event of a run: the state grew past its limit (divergence), or the
-    wall-clock budget ran out. Once out of time it is ``t_ok − t``, with ``t_ok`` the last
-    time it was evaluated in time: the event's root is then the last step's start, so
-    the samples up to there are kept."""
-
-    def __init__(self, limit: float, wall_budget: float) -> None:
-        self.limit = limit
-        self.budget = wall_budget
-        self.deadline = time.perf_counter() + wall_budget
-        self.out_of_time = False
-        self.t_ok = -math.inf
-        self.terminal = True
-
-    def check_clock(self) -> bool:
-        """True (and latched) once the wall-clock budget has run out."""
-        if not self.out_of_time and time.perf_counter() > self.deadline:
-            self.out_of_time = True
-        return self.out_of_time
-
-    def __call__(self, t: float, y: FloatArray) -> float:
-        if self.check_clock():
-            return min(self.t_ok - t, 0.0)
-        self.t_ok = max(self.t_ok, t)
-        size = float(np.abs(y).max())
-        return self.limit - size if math.isfinite(size) else -1.0
-
-
 def _scale(team: Team, y0: FloatArray) -> float:
-    """The run's own scale: the largest of 1, the initial state's entries and the set
-    points (the divergence check measures growth from it)."""
-    points = [np.abs(y0), np.abs(team.leader.target), np.abs(team.follower_target)]
-    return max(1.0, *(float(p.max()) for p in points if p.size))
+    """The run's own scale (:func:`tandem.sim.watch.run_scale`) with the two set points."""
+    return run_scale(y0, team.leader.target, team.follower_target)
 
 
 def divergence_reason(
     y0: FloatArray, y_beyond: FloatArray, split: int, limit: float, t_last: float
 ) -> str:
-    """One sentence: which entry of the state grew past ``limit`` (in ``y_beyond``, the
-    first state beyond it), from what, and where the run stopped (its last sample)."""
-    index = int(np.argmax(np.nan_to_num(np.abs(y_beyond), nan=np.inf)))
-    arm, local, size = (
-        ("leader", index, split)
-        if index < split
-        else ("follower", index - split, y0.shape[0] - split)
-    )
+    """:func:`tandem.sim.watch.grew` for two arms: ``split`` is the leader's state size."""
+
+    def name(index: int) -> str:
+        arm, local, size = (
+            ("leader", index, split)
+            if index < split
+            else ("follower", index - split, y0.shape[0] - split)
+        )
+        return f"the {arm}'s {state_entry(local, size)}"
+
+    return grew(y0, y_beyond, limit, t_last, name)
+
+
+def state_entry(index: int, size: int) -> str:
+    """What entry ``index`` of a body's state ``[q, q̇]`` of ``size`` is: "coordinate 1",
+    "velocity 0"."""
     half = size // 2
-    quantity = "velocity" if local >= half else "coordinate"
-    return (
-        f"the state diverged: the {arm}'s {quantity} {local % half} grew from "
-        f"{float(abs(y0[index])):.3g} past {limit:.3g} (the divergence limit times the run's "
-        f"scale); the run stopped at t = {t_last:.6g} s"
-    )
+    return f"{'velocity' if index >= half else 'coordinate'} {index % half}"
 
 
 def divergence_threshold(team: Team, y0: FloatArray, factor: float) -> float:
@@ -263,7 +235,7 @@ def simulate(
     if delay and not discrete:
         raise InputError("sensor_delay needs the discrete loop (discrete=True)")
     recorder = Recorder(team)
-    watch = _Watch(divergence_threshold(team, y0, solver.divergence_limit), solver.wall_budget)
+    watch = Watch(divergence_threshold(team, y0, solver.divergence_limit), solver.wall_budget)
     with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
         if discrete:
             stop = _run_discrete(
@@ -275,11 +247,7 @@ def simulate(
             return recorder.trajectory()
         t_last = recorder.last_time
         if watch.out_of_time:
-            reason = (
-                f"stopped at t = {t_last:.6g} s: the wall-clock budget of {watch.budget:g} s "
-                "ran out"
-            )
-            return recorder.trajectory(stop_reason=reason)
+            return recorder.trajectory(stop_reason=out_of_time(t_last, watch.budget))
         reason = divergence_reason(y0, stop[1], loop.split, watch.limit, t_last)
         return recorder.trajectory(diverged=True, stop_reason=reason)
 
@@ -290,7 +258,7 @@ def _run_continuous(
     y0: FloatArray,
     times: FloatArray,
     solver: Solver,
-    watch: _Watch,
+    watch: Watch,
     progress: Callable[[float], None] | None = None,
 ) -> tuple[float, FloatArray] | None:
     """None when the run reached its end, else the time and state where it stopped."""
@@ -300,23 +268,11 @@ def _run_continuous(
             progress(t)
         return loop.derivative(y, None)
 
-    sol = solve_ivp(
-        rhs,
-        (float(times[0]), float(times[-1])),
-        y0,
-        method=solver.method,
-        t_eval=times,
-        rtol=solver.rtol,
-        atol=solver.atol,
-        events=watch,
-    )
-    if sol.status == -1:
-        raise SimulationError(f"the integrator failed: {sol.message}")
+    span = (float(times[0]), float(times[-1]))
+    sol, stop = solve_watched(rhs, span, y0, solver, watch, t_eval=times)
     for k in range(sol.t.shape[0]):
         loop.record(recorder, float(sol.t[k]), sol.y[:, k])
-    if sol.status != 1:
-        return None
-    return float(sol.t_events[0][0]), np.asarray(sol.y_events[0][0], dtype=float)
+    return stop
 
 
 def _run_discrete(
@@ -327,7 +283,7 @@ def _run_discrete(
     control_dt: float,
     delay: float,
     solver: Solver,
-    watch: _Watch,
+    watch: Watch,
     progress: Callable[[float], None] | None = None,
 ) -> tuple[float, FloatArray] | None:
     lag = whole_multiple(delay, control_dt)
@@ -353,18 +309,21 @@ def _run_discrete(
             break
         if watch.check_clock():  # out of time (between samples)
             return float(t), state
-        sol = solve_ivp(
-            lambda _t, y, u=commands: loop.derivative(y, u),
+
+        def held(
+            _t: float, y: FloatArray, u: tuple[FloatArray, FloatArray] = commands
+        ) -> FloatArray:
+            return loop.derivative(y, u)
+
+        sol, stop = solve_watched(
+            held,
             (float(t), float(times[k + 1])),
             state,
-            method=solver.method,
-            rtol=solver.rtol,
-            atol=solver.atol,
-            events=watch,
+            solver,
+            watch,
+            where=f" at t = {t:.6g} s",
         )
-        if sol.status == -1:
-            raise SimulationError(f"the integrator failed at t = {t:.6g} s: {sol.message}")
-        if sol.status == 1:
-            return float(sol.t_events[0][0]), np.asarray(sol.y_events[0][0], dtype=float)
+        if stop is not None:
+            return stop
         state = sol.y[:, -1]
     return None

@@ -352,21 +352,37 @@ def check_budget(setup: Setup) -> Setup:
                 f"about {seconds:.3g} s, so the run uses Radau (implicit), about {stiff:.3g} s"
             )
             method, seconds = "Radau", stiff
-    if not seconds <= 2.0 * budget:
-        fastest = rates[0]
-        logging = samples * (3.0 * rhs + LOG_SECONDS_PER_SAMPLE)
-        if logging >= 0.5 * seconds:  # the samples, not the stiffness, take the time
-            raise bad_key(
-                "wall_budget",
-                f"the run would take about {seconds:.3g} s ({samples:.3g} samples), more "
-                f"than twice its wall-clock budget of {budget:g} s: raise wall_budget, "
-                "shorten the run or lengthen control_dt",
-            )
-        raise bad_key(
-            fastest.culprit,
-            f"the loop has {fastest.describe()}: {method} would need about "
-            f"{steps_needed(rates, scenario.duration, method):.3g} steps, about {seconds:.3g} s, "
-            f"more than twice wall_budget ({budget:g} s); {fastest.remedy}, shorten "
-            "duration or raise wall_budget",
-        )
+    logging = samples * (3.0 * rhs + LOG_SECONDS_PER_SAMPLE)
+    steps = steps_needed(rates, scenario.duration, method)
+    refuse_over_budget(rates, seconds, logging, budget, method, steps, samples)
     return replace(setup, solver_method=method, solver_note=note)
+
+
+def refuse_over_budget(
+    rates: list[Rate],
+    seconds: float,
+    logging: float,
+    budget: float,
+    method: str,
+    steps: float,
+    samples: float,
+) -> None:
+    """Refuse a run estimated at more than twice its ``wall_budget`` (both paper
+    engines): naming ``wall_budget`` when the samples (``logging`` [s] of the estimated
+    ``seconds``) take the time, else the key of the fastest of ``rates``."""
+    if seconds <= 2.0 * budget:
+        return
+    if logging >= 0.5 * seconds:  # the samples, not the stiffness, take the time
+        raise bad_key(
+            "wall_budget",
+            f"the run would take about {seconds:.3g} s ({samples:.3g} samples), more "
+            f"than twice its wall-clock budget of {budget:g} s: raise wall_budget, "
+            "shorten the run or lengthen control_dt",
+        )
+    fastest = rates[0]
+    raise bad_key(
+        fastest.culprit,
+        f"the loop has {fastest.describe()}: {method} would need about {steps:.3g} steps, "
+        f"about {seconds:.3g} s, more than twice wall_budget ({budget:g} s); "
+        f"{fastest.remedy}, shorten duration or raise wall_budget",
+    )

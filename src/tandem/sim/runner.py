@@ -23,6 +23,7 @@ from tandem.sim import _energy
 from tandem.sim.log import Trajectory
 from tandem.sim.paper import Disturbance, Solver, simulate
 from tandem.sim.paper_setup import Setup
+from tandem.sim.watch import stop_summary
 from tandem.stability import certify, numeric_vdot
 
 __all__ = ["run_scenario", "run_setup", "trajectory_columns"]
@@ -152,12 +153,9 @@ def _summary(
         "leader_target": team.leader.target,
         "follower_target": team.follower_target,
         "desired_force": team.desired_force,
-        "diverged": trajectory.diverged,
-        "incomplete": trajectory.stop_reason is not None,
-        "stop_reason": trajectory.stop_reason,
+        **stop_summary(trajectory.diverged, trajectory.stop_reason, scenario.wall_budget),
         "solver_method": setup.solver_method,
         "solver_note": setup.solver_note,
-        "wall_budget": scenario.wall_budget,
         "t_end": float(trajectory.t[-1]),
         "final_follower_error": float(np.linalg.norm(e2[-1])),
     }

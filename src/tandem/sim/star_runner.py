@@ -22,6 +22,7 @@ from tandem.results import Results
 from tandem.sim.object import StarTrajectory, simulate_star
 from tandem.sim.paper import Solver
 from tandem.sim.star_setup import StarSetup
+from tandem.sim.watch import stop_summary
 from tandem.stability import certify, damping_power, follower_damping_power, numeric_vdot
 from tandem.stability.star import StarTerms, StarVdot, star_lyapunov_terms, star_vdot
 
@@ -77,12 +78,17 @@ def _targets(setup: StarSetup, run: StarTrajectory) -> FloatArray:
 def run_star(setup: StarSetup, *, progress: Callable[[float], None] | None = None) -> Results:
     """Run a built N-arm scenario and certify it."""
     scenario = setup.scenario
-    solver = Solver(scenario.solver.method, scenario.solver.rtol, scenario.solver.atol)
+    solver = Solver(
+        scenario.solver.method,
+        scenario.solver.rtol,
+        scenario.solver.atol,
+        wall_budget=scenario.wall_budget,
+    )
     start = time.perf_counter()
     run = simulate_star(
         setup.team, setup.bodies, setup.states, setup.object, setup.object_state,
         duration=scenario.duration, control_dt=scenario.control_dt, solver=solver,
-        progress=progress,
+        progress=progress, names=[f"arms[{k}]" for k in setup.order],
     )  # fmt: skip
     wall = time.perf_counter() - start
     energy = star_energy(setup, run)
@@ -154,11 +160,12 @@ def _summary(
         "object_mass": float(scenario.object.mass),
         "load_mass_model": float(scenario.load.mass or scenario.object.mass),
         "load_imbalance": setup.imbalance.tolist(),
-        "diverged": run.diverged, "t_end": float(run.t[-1]),
+        **stop_summary(run.diverged, run.stop_reason, scenario.wall_budget),
+        "t_end": float(run.t[-1]),
     }  # fmt: skip
     failures: list[str] = []
-    if run.diverged:
-        failures.append(f"the state diverged; the run stopped at t = {run.t[-1]:.6g} s")
+    if run.stop_reason is not None:
+        failures.append(run.stop_reason)
     if energy is None or run.t.shape[0] < 2:
         failures.append(
             "a follower's kf is outside the proof (kf ≤ −1): V is not positive definite, "
@@ -192,7 +199,7 @@ def _summary(
         )
     return {
         **certificate.summary(),
-        "passed": bool(certificate.passed and not run.diverged and balanced),
+        "passed": bool(certificate.passed and run.stop_reason is None and balanced),
         "certificate_checked": True,
         "load_balanced": balanced,
         "load_balance_max_power": float(np.abs(vdot.load_balance).max()),

@@ -61,6 +61,17 @@ class StarSetup:
     axes: tuple[str, ...]
     imbalance: FloatArray
 
+    @property
+    def order(self) -> list[int]:
+        """The arms' indices in the file, in the order of :attr:`bodies` (leader first)."""
+        arms = self.scenario.arms
+        return _order(len(arms), next(k for k, arm in enumerate(arms) if arm.role == "leader"))
+
+
+def _order(count: int, lead: int) -> list[int]:
+    """The leader first, then the followers in file order."""
+    return [lead] + [k for k in range(count) if k != lead]
+
 
 def build_star(scenario: TeamScenario) -> StarSetup:
     """The checked setup of an N-arm scenario (built once, then kept on the scenario)."""
@@ -81,6 +92,8 @@ def _check_times(scenario: TeamScenario) -> None:
         _checks.positive(scenario.duration, "duration")
     with keyed("control_dt"):
         check_grid(scenario.duration, scenario.control_dt)
+    with keyed("wall_budget"):
+        _checks.positive(scenario.wall_budget, "wall_budget")
     for name in ("rtol", "atol"):
         with keyed(f"solver.{name}"):
             value = _checks.positive(getattr(scenario.solver, name), f"solver.{name}")
@@ -238,11 +251,6 @@ def _check_memory(scenario: TeamScenario, bodies: list[Any], n: int) -> None:
         raise bad_key("duration", f"{problem}; shorten the run or lengthen control_dt")
 
 
-STAR_WALL_SECONDS = 600.0
-"""[s] an N-arm run estimated at more than twice this is refused (the two-arm default
-``wall_budget``; the N-arm engine has no budget key yet)."""
-
-
 def _check_time(
     scenario: TeamScenario, order: list[int], bodies: list[Any], states: list[FloatArray],
     body: ObjectBody, team: ObjectTeam,
@@ -275,16 +283,12 @@ def _check_time(
     y0 = np.concatenate([*states, np.zeros(2 * team.dof)])
     rhs = paper_budget.rhs_seconds(lambda: loop.derivative(y0))
     calls = paper_budget.calls_per_step(scenario.solver.method, int(y0.shape[0]))
+    logging = samples * 3.0 * rhs
     with np.errstate(over="ignore"):
-        seconds = float(samples * 3.0 * rhs + np.float64(steps) * calls * rhs)
-    if not seconds <= 2.0 * STAR_WALL_SECONDS:
-        fastest = rates[0]
-        raise bad_key(
-            fastest.culprit,
-            f"the loop has {fastest.describe()}: {scenario.solver.method} would need about "
-            f"{steps:.3g} steps, about {seconds:.3g} s, more than twice "
-            f"{STAR_WALL_SECONDS:g} s; {fastest.remedy} or shorten duration",
-        )
+        seconds = float(logging + np.float64(steps) * calls * rhs)
+    paper_budget.refuse_over_budget(
+        rates, seconds, logging, scenario.wall_budget, scenario.solver.method, steps, samples
+    )
 
 
 def _build(scenario: TeamScenario) -> StarSetup:
@@ -293,8 +297,7 @@ def _build(scenario: TeamScenario) -> StarSetup:
     lead = _roles(scenario)
     axes = _axes(scenario)
     n = len(axes)
-    # the leader first, then the followers in file order
-    order = [lead] + [k for k in range(len(scenario.arms)) if k != lead]
+    order = _order(len(scenario.arms), lead)
     body, object_state, offsets, believed = _object(scenario, axes, order)
     leader, followers = _controllers(scenario, order, n)
     desired = scenario.load.desired_wrenches
