@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -35,6 +35,7 @@ from tandem.robots._model_checks import (
 from tandem.robots._urdf import PreparedUrdf
 from tandem.robots.chain import ChainTerms
 from tandem.robots.opspace import MAX_DAMPING, SINGULAR_THRESHOLD, OpSpace, operational_space
+from tandem.robots.terms import ArmDynamics, ControlTerms
 
 FloatArray = NDArray[np.float64]
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -42,41 +43,6 @@ _F64 = np.dtype(np.float64)
 _ALL_ROWS = (0, 1, 2, 3, 4, 5)
 """The loosest residual [m] that inverse_kinematics may call reached."""
 _bias_terms = kernel("bias_terms")
-
-
-class ArmDynamics(NamedTuple):
-    """The terms of eq 1 at one state ``(q, q̇)``. All arrays are fresh copies."""
-
-    mass: FloatArray
-    """D(q), the joint-space inertia matrix (nv×nv, symmetric positive definite), with the
-    joints' armature on its diagonal."""
-    coriolis: FloatArray
-    """C(q, q̇), Christoffel form: ``Ḋ − 2C`` is skew-symmetric (nv×nv)."""
-    gravity: FloatArray
-    """G(q), the generalised gravity torque [N m] (nv)."""
-    bias: FloatArray
-    """C(q, q̇) q̇ + G(q) [N m] (nv)."""
-    jacobian: FloatArray
-    """J(q), 6×nv, world-aligned at the end-effector origin: [linear; angular]."""
-    jacobian_dot_qd: FloatArray
-    """J̇ q̇, the end-effector's classical acceleration at q̈ = 0 (6)."""
-    ee_pose: FloatArray
-    """The end-effector pose in the world, a 4×4 homogeneous matrix."""
-
-
-class ControlTerms(NamedTuple):
-    """The terms of eq 1 a task-space controller reads at one state (fresh arrays)."""
-
-    mass: FloatArray
-    """D(q) (nv×nv), armature included."""
-    bias: FloatArray
-    """C(q, q̇) q̇ + G(q) [N m]: B of eq 32 at q̈ = 0."""
-    gravity: FloatArray
-    """G(q) [N m]."""
-    jacobian: FloatArray
-    """J(q), 6×nv, world-aligned at the end-effector origin."""
-    ee_pose: FloatArray
-    """The end-effector pose in the world (4×4)."""
 
 
 class ArmModel:
