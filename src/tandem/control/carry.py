@@ -50,7 +50,7 @@ from tandem.errors import GainError
 from tandem.load.pair import pair_basis, pair_energy
 from tandem.load.shares import optimal_shares
 from tandem.load.theta import optimal_theta
-from tandem.robots.model import ControlTerms
+from tandem.robots.terms import ControlTerms
 
 __all__ = ["CarryCommand", "CarryController", "CarryGains", "CarryPlan"]
 
