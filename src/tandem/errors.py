@@ -8,7 +8,11 @@ was wrong and what would be valid.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # the floor imports nothing of tandem at run time
+    from tandem.load.problem import DistributionProblem
+    from tandem.stability.proof import ProofReport
 
 
 class TandemError(Exception):
@@ -68,7 +72,13 @@ class InfeasibleDistribution(TandemError):  # noqa: N818 - the name the issue gi
         violated: the name of the limit that cannot be met, when it is known.
     """
 
-    def __init__(self, message: str, *, problem: Any = None, violated: str | None = None):
+    def __init__(
+        self,
+        message: str,
+        *,
+        problem: DistributionProblem | None = None,
+        violated: str | None = None,
+    ):
         super().__init__(message)
         self.problem = problem
         self.violated = violated
@@ -111,7 +121,7 @@ class ProofError(TandemError):
         report: the :class:`tandem.stability.ProofReport` with each step's residual.
     """
 
-    def __init__(self, message: str, *, report: Any = None):
+    def __init__(self, message: str, *, report: ProofReport | None = None):
         super().__init__(message)
         self.report = report
 
