@@ -84,6 +84,7 @@ def _pinocchio(arm, q: np.ndarray, qd: np.ndarray) -> dict[str, np.ndarray]:
     out = {"coriolis": pin.computeCoriolisMatrix(model, data, q, qd)}
     out["jacobian"] = pin.getFrameJacobian(model, data, frame, lwa).reshape(6, -1)
     jdot = pin.getFrameJacobianTimeVariation(model, data, frame, lwa).reshape(6, -1)
+    out["jacobian_dot"] = jdot
     out["jacobian_dot_qd"] = jdot @ qd
     out["ee_pose"] = pin.updateFramePlacement(model, data, frame).homogeneous
     out["mass"] = pin.crba(model, data, q)
@@ -104,7 +105,10 @@ def _agrees(arm, chain: ChainTerms, rng: np.random.Generator) -> None:
         named = dict(zip(("mass", "bias", "gravity", "jacobian", "ee_pose"), got, strict=True))
         named_terms = arm.control_terms(q, qd)._asdict()
         named_dynamics = arm.dynamics(q, qd)._asdict()
-        for terms in (named, named_terms, named_dynamics):
+        full = chain.dynamics(q, qd, jacobian_dot=True)
+        assert full is not None
+        named_rate = {"jacobian_dot": full[7]}
+        for terms in (named, named_terms, named_dynamics, named_rate):
             for name, value in terms.items():
                 expected = ref[name]
                 scale = max(1.0, float(np.abs(expected).max()))

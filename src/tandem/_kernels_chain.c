@@ -136,10 +136,48 @@ static void coriolis_column(const WorldInertia *comp, const WorldInertia *body,
     for (int k = 0; k < j; k++) coriolis[j * n + k] = dot6(is, sdot[k]) + dot6(u, s[k]);
 }
 
+/* J̇ (6×n, row-major), the time derivative of the world-aligned Jacobian at the frame's
+ * origin p_e: a joint's axis a_i and origin p_i are fixed in its body, so ȧ_i = ω_i × a_i
+ * and ṗ_i = v_i + ω_i × p_i (v_i, ω_i: body i's spatial velocity at the world origin);
+ * a revolute column [a × (p_e − p_i); a] changes at [ȧ × (p_e − p_i) + a × (ṗ_e − ṗ_i); ȧ],
+ * a prismatic one [a; 0] at [ȧ; 0]. */
+static void jacobian_rate(const double *prm, int n, int frame_parent, double (*s)[6],
+                          double (*vels)[6], double (*pos)[3], const double *pe,
+                          double *jdot) {
+    double pe_dot[3], t[3];
+    const double *ve = vels[frame_parent - 1];
+    cross3c(ve + 3, pe, t);
+    for (int k = 0; k < 3; k++) pe_dot[k] = ve[k] + t[k];
+    for (int i = 0; i < n; i++) {
+        double col[6] = {0, 0, 0, 0, 0, 0};
+        if (i < frame_parent) {
+            const double *w = vels[i] + 3;
+            int revolute = prm[CHAIN_HEADER + CHAIN_JOINT * i + 12] == 0.0;
+            const double *a = revolute ? s[i] + 3 : s[i];
+            double a_dot[3];
+            cross3c(w, a, a_dot);
+            if (revolute) {
+                double pi_dot[3], d[3], dd[3], u[3];
+                cross3c(w, pos[i], t);
+                for (int k = 0; k < 3; k++) {
+                    pi_dot[k] = vels[i][k] + t[k];
+                    d[k] = pe[k] - pos[i][k], dd[k] = pe_dot[k] - pi_dot[k];
+                }
+                cross3c(a_dot, d, t);
+                cross3c(a, dd, u);
+                for (int k = 0; k < 3; k++) col[k] = t[k] + u[k], col[3 + k] = a_dot[k];
+            } else {
+                memcpy(col, a_dot, sizeof a_dot);
+            }
+        }
+        for (int r = 0; r < 6; r++) jdot[r * n + i] = col[r];
+    }
+}
+
 /* The chain's terms at (q, q̇); see the file's comment. Returns 0 on a bad header. */
 static int chain_compute(const double *prm, int n, const double *q, const double *qd,
                          double *mass, double *bias, double *grav, double *jac, double *pose,
-                         double *coriolis, double *jdot_qd) {
+                         double *coriolis, double *jdot_qd, double *jdot) {
     int frame_parent = (int)prm[1];
     const double *gravity = prm + 2;
     double rot[MAX_CHAIN][9], pos[MAX_CHAIN][3], s[MAX_CHAIN][6];
@@ -238,6 +276,7 @@ static int chain_compute(const double *prm, int n, const double *q, const double
         double g_lin[6] = {-gravity[0], -gravity[1], -gravity[2], 0, 0, 0};
         inertia_times(&body[i], g_lin, gforce[i]);
     }
+    if (jdot) jacobian_rate(prm, n, frame_parent, s, vels, pos, pe, jdot);
     /* backward: the subtree's force and composite inertia */
     WorldInertia comp = {.m = 0.0, .h = {0, 0, 0}, .io = {0, 0, 0, 0, 0, 0, 0, 0, 0}};
     double fsum[6] = {0, 0, 0, 0, 0, 0}, gsum[6] = {0, 0, 0, 0, 0, 0}, bsum[36] = {0};
@@ -286,18 +325,18 @@ static PyObject *chain_terms(PyObject *self, PyObject *const *args, Py_ssize_t n
         release_all(&b);
         Py_RETURN_NONE;
     }
-    chain_compute(prm, n, q, qd, mass, bias, grav, jac, pose, NULL, NULL);
+    chain_compute(prm, n, q, qd, mass, bias, grav, jac, pose, NULL, NULL, NULL);
     release_all(&b);
     Py_RETURN_TRUE;
 }
 
 /* chain_dynamics(params, q (n), qd (n), out mass (n,n), out coriolis (n,n),
  *                out gravity (n), out bias (n), out jacobian (6,n), out J̇q̇ (6),
- *                out pose (4,4)) -> True or None: chain_terms' terms with C (Christoffel
- * form) and J̇ q̇, as ArmModel.dynamics returns them. */
+ *                out pose (4,4), out J̇ (6,n) or None) -> True or None: chain_terms' terms
+ * with C (Christoffel form) and J̇ q̇, as ArmModel.dynamics returns them, and J̇. */
 static PyObject *chain_dynamics(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
-    if (nargs != 10) {
-        PyErr_SetString(PyExc_TypeError, "chain_dynamics takes 10 arguments");
+    if (nargs != 11) {
+        PyErr_SetString(PyExc_TypeError, "chain_dynamics takes 11 arguments");
         return NULL;
     }
     Buffers b = {.count = 0};
@@ -315,11 +354,13 @@ static PyObject *chain_dynamics(PyObject *self, PyObject *const *args, Py_ssize_
     double *grav = take(&b, args[5], 1, 1, n, -1), *bias = take(&b, args[6], 1, 1, n, -1);
     double *jac = take(&b, args[7], 1, 2, 6, n), *jdq = take(&b, args[8], 1, 1, 6, -1);
     double *pose = take(&b, args[9], 1, 2, 4, 4);
-    if (!q || !qd || !mass || !cor || !grav || !bias || !jac || !jdq || !pose) {
+    double *jdot = args[10] == Py_None ? NULL : take(&b, args[10], 1, 2, 6, n);
+    if (!q || !qd || !mass || !cor || !grav || !bias || !jac || !jdq || !pose ||
+        (args[10] != Py_None && !jdot)) {
         release_all(&b);
         Py_RETURN_NONE;
     }
-    chain_compute(prm, n, q, qd, mass, bias, grav, jac, pose, cor, jdq);
+    chain_compute(prm, n, q, qd, mass, bias, grav, jac, pose, cor, jdq, jdot);
     release_all(&b);
     Py_RETURN_TRUE;
 }

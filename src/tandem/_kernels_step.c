@@ -152,7 +152,7 @@ static int team_take(Buffers *b, PyObject *params, PyObject *const *state, Team 
         team->grav[k] = team->bias[k] + m, team->jac[k] = team->grav[k] + m;
         team->pose[k] = team->jac[k] + 6 * m;
         chain_compute(chain[k], (int)m, team->q[k], team->qd[k], team->mass[k], team->bias[k],
-                      team->grav[k], team->jac[k], team->pose[k], NULL, NULL);
+                      team->grav[k], team->jac[k], team->pose[k], NULL, NULL, NULL);
     }
     return 1;
 }

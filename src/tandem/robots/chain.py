@@ -152,20 +152,18 @@ class ChainTerms:
         return out
 
     def dynamics(
-        self, q: FloatArray, qd: FloatArray
-    ) -> (
-        tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]
-        | None
-    ):
+        self, q: FloatArray, qd: FloatArray, *, jacobian_dot: bool = False
+    ) -> tuple[FloatArray, ...] | None:
         """``(D, C, G, C q̇ + G, J, J̇ q̇, pose)`` at ``(q, q̇)`` in fresh arrays (C in the
         Christoffel form, from ``C = Σ_i J_iᵀ (I_i J̇_i + B_i J_i)``, see
-        ``_kernels_chain.c``), or None when ``q`` or ``q̇`` is not a float64 array of the
-        chain's length."""
+        ``_kernels_chain.c``), and ``J̇`` (6×n) last when ``jacobian_dot``; or None when
+        ``q`` or ``q̇`` is not a float64 array of the chain's length."""
         n = self.nv
         out = (
             np.empty((n, n)), np.empty((n, n)), np.empty(n), np.empty(n), np.empty((6, n)),
             np.empty(6), np.empty((4, 4)),
         )  # fmt: skip
-        if _chain_dynamics(self._params, q, qd, *out) is None:  # type: ignore[misc]
+        jdot = np.empty((6, n)) if jacobian_dot else None
+        if _chain_dynamics(self._params, q, qd, *out, jdot) is None:  # type: ignore[misc]
             return None
-        return out
+        return out if jdot is None else (*out, jdot)

@@ -379,7 +379,11 @@ class ArmModel:
         if singular_threshold is not SINGULAR_THRESHOLD or max_damping is not MAX_DAMPING:
             singular_threshold, max_damping = check_damping_law(singular_threshold, max_damping)
         task = self.task_rows if rows is None else task_rows(rows, "rows")
-        coriolis, jac, jdot, gravity = self._motion_terms(q, qd)
+        terms = None if self._chain is None else self._chain.dynamics(q, qd, jacobian_dot=True)
+        if terms is None:
+            coriolis, jac, jdot, gravity = self._motion_terms(q, qd)
+        else:  # one C pass over the chain (tests hold it to Pinocchio)
+            coriolis, gravity, jac, jdot = terms[1], terms[2], terms[4], terms[7]
         mass_inv = pin.computeMinverse(self._model, self._data, q)
         if task != _ALL_ROWS:
             jac, jdot = jac[task, :], jdot[task, :]
