@@ -18,11 +18,15 @@ import os
 import time
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from tandem.sweep.spec import SchedulerError, SweepSpec, TooManyRunsError, run_key
 from tandem.sweep.store import Store
 from tandem.sweep.tasks import run_chunk
+
+if TYPE_CHECKING:  # distributed is imported when a sweep runs
+    from dask.typing import Key
+    from distributed import Client, Future, LocalCluster
 
 __all__ = [
     "CONFIRM_RUNS",
@@ -75,7 +79,7 @@ def _duration(seconds: float) -> str:
     return f"about {seconds:,.0f} s"
 
 
-def _connect(scheduler: str | None, workers: int) -> tuple[Any, Any]:
+def _connect(scheduler: str | None, workers: int) -> tuple[Client, LocalCluster | None]:
     """``(client, cluster)``: a client of ``scheduler``, or of a new loopback LocalCluster."""
     from distributed import Client, LocalCluster
 
@@ -113,7 +117,7 @@ def run_sweep(
     scheduler: str | None = None,
     workers: int | None = None,
     yes: bool = False,
-    client: Any = None,
+    client: Client | None = None,
     on_records: Callable[[int], None] | None = None,
 ) -> dict[str, Any]:
     """Run (or continue) a sweep into ``out``; returns what ``summary.json`` holds.
@@ -183,7 +187,7 @@ def run_sweep(
 def _compute(
     spec: SweepSpec,
     store: Store,
-    client: Any,
+    client: Client,
     pending: dict[str, dict[str, Any]],
     done: dict[str, dict[str, Any]],
     on_records: Callable[[int], None] | None,
@@ -193,10 +197,10 @@ def _compute(
 
     items = list(pending.items())
     chunks = [items[i : i + spec.batch] for i in range(0, len(items), spec.batch)]
-    attempts: dict[str, int] = {}
-    owner: dict[str, list[tuple[str, dict[str, Any]]]] = {}
+    attempts: dict[Key, int] = {}
+    owner: dict[Key, list[tuple[str, dict[str, Any]]]] = {}
 
-    def submit(chunk: list[tuple[str, dict[str, Any]]], attempt: int) -> Any:
+    def submit(chunk: list[tuple[str, dict[str, Any]]], attempt: int) -> Future:
         name = _chunk_key(spec, [k for k, _ in chunk], attempt)
         future = client.submit(run_chunk, spec, [p for _, p in chunk], key=name, pure=False)
         attempts[future.key] = attempt

@@ -20,14 +20,18 @@ kinematics; B_k = G_k(q_k)), and eq 37 gives θ* for the whole grid in one batch
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from tandem._checks import FloatArray
 from tandem.errors import InputError, ScenarioError
 from tandem.load import optimal_theta
 from tandem.load.split import joint_torques, split
+
+if TYPE_CHECKING:
+    from tandem.robots import ArmModel
 
 __all__ = ["PlacementMap", "placement_map"]
 
@@ -64,7 +68,9 @@ def _axis(table: dict[str, Any], name: str) -> FloatArray:
     return np.linspace(float(spec["start"]), float(spec["stop"]), num)
 
 
-def _vector(table: dict[str, Any], name: str, shape: tuple[int, ...], default: Any) -> FloatArray:
+def _vector(
+    table: dict[str, Any], name: str, shape: tuple[int, ...], default: ArrayLike | None
+) -> FloatArray:
     key = f"sweep.placement.{name}"
     try:
         value = np.asarray(table.get(name, default), dtype=float)
@@ -75,7 +81,7 @@ def _vector(table: dict[str, Any], name: str, shape: tuple[int, ...], default: A
     return value
 
 
-def _reach(arm: Any, target: FloatArray, seeds: list[FloatArray | None]) -> FloatArray | None:
+def _reach(arm: ArmModel, target: FloatArray, seeds: list[FloatArray | None]) -> FloatArray | None:
     """A configuration reaching ``target`` (base frame) [rad], trying each seed in turn."""
     for seed in seeds:
         try:

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -46,7 +47,7 @@ def grid_map(
     y_key: str,
     xs: list[float],
     ys: list[float],
-    value: Any,
+    value: Callable[[dict[str, Any]], float | None],
 ) -> FloatArray:
     """``(len(ys), len(xs))``: the worst (largest) ``value(record)`` per cell, NaN where a
     run gave None."""

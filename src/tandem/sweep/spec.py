@@ -38,6 +38,7 @@ from typing import Any
 import numpy as np
 from pydantic import BaseModel, ValidationError
 
+from tandem._data import TomlValue
 from tandem.errors import ScenarioError, TandemError
 from tandem.scenario import Scenario, TeamScenario, parse_scenario
 from tandem.scenario.mujoco import MujocoScenario
@@ -90,7 +91,7 @@ class Axis:
     """One swept key: listed grid values, or a random distribution (``low``..``high``)."""
 
     key: str
-    values: tuple[Any, ...] = ()
+    values: tuple[TomlValue, ...] = ()
     low: float = math.nan
     high: float = math.nan
     log: bool = False
@@ -129,7 +130,7 @@ def _check_key(key: str, where: str, root: type[BaseModel], base: dict[str, Any]
     if not _KEY.match(key):
         raise _bad(label, 'is not a dotted scenario key such as "leader.kp" or "arms.dof"')
     model: type[BaseModel] | None = root
-    node: Any = base
+    node: TomlValue = base
     parts = _parts(key)
     for depth, (name, index) in enumerate(parts):
         if model is None or name not in model.model_fields:
@@ -153,8 +154,8 @@ def _check_key(key: str, where: str, root: type[BaseModel], base: dict[str, Any]
             raise _bad(label, f"unknown scenario key: {name} holds a value, not a table")
 
 
-def _set(data: dict[str, Any], key: str, value: Any) -> None:
-    node: Any = data
+def _set(data: dict[str, Any], key: str, value: TomlValue) -> None:
+    node: TomlValue = data
     parts = _parts(key)
     for depth, (name, index) in enumerate(parts):
         last = depth + 1 == len(parts)
@@ -170,13 +171,13 @@ def _set(data: dict[str, Any], key: str, value: Any) -> None:
         node = node[name][index]
 
 
-def _number(value: Any, label: str) -> float:
+def _number(value: object, label: str) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
         raise _bad(label, f"must be a finite number, got {value!r:.60}")
     return float(value)
 
 
-def _grid_axis(key: str, spec: Any, label: str) -> Axis:
+def _grid_axis(key: str, spec: object, label: str) -> Axis:
     if isinstance(spec, list):
         values = tuple(spec)
     elif isinstance(spec, dict):
@@ -204,7 +205,7 @@ def _grid_axis(key: str, spec: Any, label: str) -> Axis:
     return Axis(key, values)
 
 
-def _random_axis(key: str, spec: Any, label: str) -> Axis:
+def _random_axis(key: str, spec: object, label: str) -> Axis:
     if (
         not isinstance(spec, dict)
         or set(spec) - {"low", "high", "log"}
@@ -226,7 +227,7 @@ def _random_axis(key: str, spec: Any, label: str) -> Axis:
     return Axis(key, (), low, high, log)
 
 
-def _canonical(value: Any) -> str:
+def _canonical(value: object) -> str:
     return json.dumps(value, sort_keys=True, separators=(",", ":"), allow_nan=True)
 
 
@@ -235,7 +236,7 @@ def run_key(data: dict[str, Any]) -> str:
     return hashlib.sha256(_canonical(data).encode()).hexdigest()[:16]
 
 
-def _toml_value(value: Any) -> str:
+def _toml_value(value: object) -> str:
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, int | float):

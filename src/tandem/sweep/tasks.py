@@ -18,6 +18,7 @@ import math
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from tandem._checks import FloatArray
 from tandem.errors import ScenarioError, TandemError
@@ -65,19 +66,30 @@ def convergence_time(
     return float(t[last + 1])
 
 
-def _record(key: str, point: dict[str, Any], status: str, **fields: Any) -> dict[str, Any]:
+def _record(
+    key: str,
+    point: dict[str, Any],
+    status: str,
+    *,
+    summary: dict[str, Any] | None = None,
+    failures: list[str] | None = None,
+    convergence_time: float | None = None,
+    error: str | None = None,
+) -> dict[str, Any]:
     return {
         "key": key,
         "point": point,
         "status": status,
-        "summary": fields.get("summary", {}),
-        "failures": fields.get("failures", []),
-        "convergence_time": fields.get("convergence_time"),
-        "error": fields.get("error"),
+        "summary": {} if summary is None else summary,
+        "failures": [] if failures is None else failures,
+        "convergence_time": convergence_time,
+        "error": error,
     }
 
 
-def _converged_at(scenario: Scenario, t: FloatArray, e1: Any, e2: Any, ef: Any) -> float | None:
+def _converged_at(
+    scenario: Scenario, t: FloatArray, e1: ArrayLike, e2: ArrayLike, ef: ArrayLike
+) -> float | None:
     cert = scenario.certificate
     return convergence_time(
         t,
