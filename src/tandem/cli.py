@@ -22,7 +22,7 @@ import importlib.resources
 import math
 import tomllib
 from pathlib import Path
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 
@@ -39,6 +39,9 @@ from tandem._cli_common import (
 )
 from tandem._cli_tools import bench, distribute, robots, verify
 from tandem.errors import InputError, ModelError, ResultsError, ScenarioError, TandemError
+
+if TYPE_CHECKING:  # tandem.runs is imported when a command runs
+    from tandem.runs import CheckedScenario, RunOutcome
 
 __all__ = ["app", "demo_scenario_text", "main"]
 
@@ -58,7 +61,9 @@ _fail, _emit = fail, emit
 # --- scenarios into results folders ----------------------------------------------------------
 
 
-def _scenario(file: Path | None, text: str | None, sets: list[str]) -> tuple[Any, str, str]:
+def _scenario(
+    file: Path | None, text: str | None, sets: list[str]
+) -> tuple[CheckedScenario, str, str]:
     """The checked scenario, its text as run (after ``--set``) and its name for messages."""
     from tandem.overrides import apply_overrides, parse_override, toml_text
     from tandem.scenario import parse_scenario
@@ -105,9 +110,9 @@ def _stride(log_dt: float | None, control_dt: float) -> int:
 
 
 def _execute(
-    scenario: Any, text: str, out: Path, *, quiet: bool, video: bool | None, stride: int,
-    ignored_by_git: bool = False,
-) -> Any:  # fmt: skip
+    scenario: CheckedScenario, text: str, out: Path, *, quiet: bool, video: bool | None,
+    stride: int, ignored_by_git: bool = False,
+) -> RunOutcome:  # fmt: skip
     """Run into ``out`` with a progress bar; Ctrl-C marks the folder incomplete."""
     from tandem._console import ProgressBar
     from tandem.results import mark_incomplete, unwritable
@@ -154,7 +159,7 @@ _SHOWN = (
 )  # fmt: skip
 
 
-def _verdict_line(outcome: Any, source: str) -> str:
+def _verdict_line(outcome: RunOutcome, source: str) -> str:
     summary = outcome.summary
     reasons = "; ".join(str(f) for f in summary.get("failures") or [])
     line = f"{outcome.verdict.upper()}: {source}: {_WORDS[outcome.verdict]}"
@@ -164,7 +169,7 @@ def _verdict_line(outcome: Any, source: str) -> str:
     return f"{line}; {partial} in {outcome.folder}/"
 
 
-def _finish_run(outcome: Any, source: str, *, as_json: bool, quiet: bool) -> int:
+def _finish_run(outcome: RunOutcome, source: str, *, as_json: bool, quiet: bool) -> int:
     from tandem._console import print_table
 
     code = EXIT_OK if outcome.verdict == "passed" else EXIT_FAILED

@@ -19,9 +19,15 @@ import json
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 from tandem.results import FIGURES_DIR, SUMMARY_FILE, Results, json_value, write_atomically
+
+if TYPE_CHECKING:  # tandem.scenario is imported when a run starts
+    from tandem.scenario import MujocoScenario, Scenario, TeamScenario
+
+    # What tandem.scenario.parse_scenario returns: a checked scenario of any engine.
+    CheckedScenario = Scenario | TeamScenario | MujocoScenario
 
 __all__ = ["SCENARIO_FILE", "RunOutcome", "Verdict", "run_into", "verdict_of"]
 
@@ -79,7 +85,7 @@ def _finish(
 
 
 def run_into(
-    scenario: Any,
+    scenario: CheckedScenario,
     scenario_text: str,
     out: str | Path,
     *,
