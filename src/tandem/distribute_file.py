@@ -26,12 +26,16 @@ import json
 import math
 import sys
 import tomllib
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from tandem.errors import InputError
+
+if TYPE_CHECKING:
+    from tandem.robots import ArmModel
 
 __all__ = ["KEYS", "read_instance", "solve_instance"]
 
@@ -87,7 +91,9 @@ def _per_arm(data: dict[str, Any], key: str, ndim: int) -> list[np.ndarray]:
     return [_array({f"{key}[{k}]": v}, f"{key}[{k}]", ndim) for k, v in enumerate(value)]
 
 
-def _terms(data: dict[str, Any]) -> tuple[list[np.ndarray], list[np.ndarray], list[Any]]:
+def _terms(
+    data: dict[str, Any],
+) -> tuple[list[np.ndarray], list[np.ndarray], Sequence[ArmModel | None]]:
     """The biases, Jacobians and (for robots) the models."""
     if "robots" in data:
         from tandem.robots import load
@@ -121,7 +127,9 @@ def _terms(data: dict[str, Any]) -> tuple[list[np.ndarray], list[np.ndarray], li
     return biases, jacobians, [None, None]
 
 
-def _limits(data: dict[str, Any], arms: list[Any]) -> Any:
+def _limits(
+    data: dict[str, Any], arms: Sequence[ArmModel | None]
+) -> tuple[ArmModel | None, ...] | tuple[np.ndarray, ...] | None:
     value = data.get("torque_limits")
     if value is None or value is False:
         return None

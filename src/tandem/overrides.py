@@ -22,6 +22,7 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
+from tandem._data import TomlValue
 from tandem.errors import ScenarioError
 
 __all__ = ["Override", "apply_overrides", "parse_override", "toml_text"]
@@ -36,7 +37,7 @@ class Override:
     text: str
     key: str
     path: tuple[str | int, ...]
-    value: Any
+    value: TomlValue
 
 
 def _bad(text: str, message: str, key: str | None = None) -> ScenarioError:
@@ -75,7 +76,7 @@ def parse_override(text: str) -> Override:
 
 
 def _assign(data: dict[str, Any], override: Override) -> None:
-    node: Any = data
+    node: TomlValue = data
     *parents, last = override.path
     walked = ""
     for step, part in enumerate(parents):
@@ -104,7 +105,7 @@ def _walked(walked: str, part: str | int) -> str:
     )
 
 
-def _child(node: Any, part: str | int, override: Override, walked: str) -> Any:
+def _child(node: TomlValue, part: str | int, override: Override, walked: str) -> TomlValue:
     if isinstance(part, int):
         if part >= len(node):
             raise _bad(override.text, f"the scenario has no entry {walked}", override.key)
@@ -129,7 +130,7 @@ def apply_overrides(data: Mapping[str, Any], overrides: Iterable[str]) -> dict[s
 # --- TOML out ----------------------------------------------------------------------------
 
 
-def _scalar(value: Any) -> str:
+def _scalar(value: object) -> str:
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, int):
@@ -159,7 +160,7 @@ def _name(key: str) -> str:
     return key if re.fullmatch(r"[A-Za-z0-9_-]+", key) else _basic_string(key)
 
 
-def _is_tables(value: Any) -> bool:
+def _is_tables(value: object) -> bool:
     return isinstance(value, list) and bool(value) and all(isinstance(v, dict) for v in value)
 
 

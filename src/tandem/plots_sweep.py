@@ -7,7 +7,7 @@ write a PNG.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -15,18 +15,21 @@ from tandem import _mpl
 from tandem._checks import FloatArray
 
 if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+
     from tandem.sweep.placement import PlacementMap
 
 __all__ = ["plot_convergence_map", "plot_placement_map", "plot_stability_map"]
 
 
-def _axis_scale(ax: Any, values: FloatArray, axis: str) -> None:
+def _axis_scale(ax: Axes, values: FloatArray, axis: str) -> None:
     """A log axis for positive values spanning more than a decade."""
     if values.size > 2 and values.min() > 0 and values.max() / values.min() > 10:
         (ax.set_xscale if axis == "x" else ax.set_yscale)("log")
 
 
-def _save(fig: Any, path: Path) -> None:
+def _save(fig: Figure, path: Path) -> None:
     plt = _mpl.pyplot(headless=True)
     try:
         fig.savefig(path, dpi=110)

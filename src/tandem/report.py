@@ -34,7 +34,7 @@ class CertificateStep:
     detail: str
 
 
-def _num(value: Any, unit: str = "") -> str:
+def _num(value: object, unit: str = "") -> str:
     if value is None:
         return "n/a"
     if isinstance(value, float | int) and not isinstance(value, bool):
@@ -145,7 +145,7 @@ def certificate_steps(summary: Mapping[str, Any]) -> list[CertificateStep]:
     return _carry_steps(summary) if engine == "mujoco" else _paper_steps(summary)
 
 
-def dotted_items(data: Any, prefix: str = "") -> Iterator[tuple[str, Any]]:
+def dotted_items(data: object, prefix: str = "") -> Iterator[tuple[str, object]]:
     """``(dotted key, value)`` of nested TOML/JSON data: ``leader.kp``, ``arms[1].model``."""
     if isinstance(data, Mapping):
         for key, value in data.items():
@@ -157,7 +157,7 @@ def dotted_items(data: Any, prefix: str = "") -> Iterator[tuple[str, Any]]:
         yield prefix, data
 
 
-def _value(value: Any) -> str:
+def _value(value: object) -> str:
     if isinstance(value, float):
         return f"{value:.6g}" if math.isfinite(value) else str(value)
     if isinstance(value, str):

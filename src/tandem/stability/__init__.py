@@ -20,7 +20,7 @@ The functions are pure and work on arrays, so any engine can call them.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 from tandem.stability import limits
 from tandem.stability.certificate import (
@@ -65,7 +65,7 @@ _PROOF_NAMES = frozenset(
 )
 
 
-def __getattr__(name: str) -> Any:
+def __getattr__(name: str) -> object:
     # The symbolic proof needs sympy (about a quarter of a second to import): load it
     # only when asked for, so that simulations and the CLI start fast.
     if name in _PROOF_NAMES:
