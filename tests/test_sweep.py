@@ -348,3 +348,28 @@ def test_placement_figure(tmp_path: Path, client: Any) -> None:
         parse_sweep(sweep_text('"leader.kp" = [50.0]\n', extra)), tmp_path / "o", client=client
     )
     assert "map_placement_theta.png" in summary["figures"]
+
+
+def test_a_sweep_over_an_n_arm_paper_file(tmp_path: Path, client: Any) -> None:
+    """[[arms]] keys are swept by index, and each point runs on the N-arm paper engine
+    (it went to the MuJoCo runner and failed)."""
+    root = Path(__file__).resolve().parents[1]
+    text = (root / "scenarios" / "three_point_arms.toml").read_text()
+    text = text.replace("duration = 20.0", "duration = 1.0")
+    spec = parse_sweep(text + '\n[sweep]\nbatch = 2\n[sweep.grid]\n"arms[1].kf" = [0.5, 1.5]\n')
+    summary = run_sweep(spec, tmp_path / "out", client=client)
+    assert summary["runs"] == summary["ok"] == 2
+    records = sorted(_records(tmp_path / "out"), key=lambda r: r["point"]["arms[1].kf"])
+    for record, kf in zip(records, (0.5, 1.5), strict=True):
+        data = spec.scenario_data({"arms[1].kf": kf})
+        reference = run_scenario(parse_scenario(scenario_text(data))).summary
+        assert record["summary"]["V0"] == pytest.approx(reference["V0"], rel=1e-9)
+        assert record["summary"]["passed"] == reference["passed"]
+
+
+def test_an_n_arm_sweep_names_an_entry_it_does_not_have() -> None:
+    root = Path(__file__).resolve().parents[1]
+    text = (root / "scenarios" / "three_point_arms.toml").read_text()
+    with pytest.raises(ScenarioError) as info:
+        parse_sweep(text + '\n[sweep]\n[sweep.grid]\n"arms[5].kf" = [0.5]\n')
+    assert info.value.key == "sweep.grid.arms[5].kf"

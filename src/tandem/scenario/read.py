@@ -12,6 +12,7 @@ from __future__ import annotations
 import difflib
 import tomllib
 from pathlib import Path
+from typing import Any
 
 from pydantic import BaseModel, ValidationError
 
@@ -57,16 +58,22 @@ def read_scenario(
         raise ScenarioError(f"{filename}: not valid TOML: {exc}") from None
     except RecursionError:
         raise ScenarioError(f"{filename}: nested too deeply to be a scenario") from None
-    root: type[BaseModel] = MujocoScenario if data.get("engine") == "mujoco" else paper_schema(data)
+    root = schema_of(data)
     try:
         parsed = root.model_validate(data)
     except ValidationError as exc:
         raise _from_pydantic(exc, root) from None
     except RecursionError:
         raise ScenarioError(f"{filename}: nested too deeply to be a scenario") from None
-    parsed._source = None if source is None else str(source)  # type: ignore[attr-defined]
+    parsed._source = None if source is None else str(source)
     assert isinstance(parsed, (Scenario, TeamScenario, MujocoScenario))
     return parsed
+
+
+def schema_of(data: dict[str, Any]) -> type[Scenario] | type[TeamScenario] | type[MujocoScenario]:
+    """The schema a scenario's TOML data is read with: :class:`MujocoScenario` for
+    ``engine = "mujoco"``, else the paper engine's (:func:`paper_schema`)."""
+    return MujocoScenario if data.get("engine") == "mujoco" else paper_schema(data)
 
 
 def _from_pydantic(exc: ValidationError, root: type[BaseModel]) -> ScenarioError:

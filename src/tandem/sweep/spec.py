@@ -42,6 +42,7 @@ from tandem._data import TomlValue
 from tandem.errors import ScenarioError, TandemError
 from tandem.scenario import Scenario, TeamScenario, parse_scenario
 from tandem.scenario.mujoco import MujocoScenario
+from tandem.scenario.read import schema_of
 
 __all__ = [
     "Axis",
@@ -385,7 +386,7 @@ def parse_sweep(
     table = dict(table)
     src = None if source is None else str(source)
     parse_scenario(scenario_text(data), source=src, filename=filename)  # the base must be valid
-    root: type[BaseModel] = MujocoScenario if data.get("engine") == "mujoco" else Scenario
+    root: type[BaseModel] = schema_of(data)
     seed = _int(table, "seed", 0, 0, 2**63 - 1)
     batch = _int(table, "batch", 64, 1, 100_000)
     grid_table = table.pop("grid", {})

@@ -22,7 +22,7 @@ from numpy.typing import ArrayLike
 
 from tandem._checks import FloatArray
 from tandem.errors import ScenarioError, TandemError
-from tandem.scenario import Scenario
+from tandem.scenario import MujocoScenario, Scenario, TeamScenario
 from tandem.sweep.spec import SweepSpec, run_key
 
 __all__ = ["convergence_time", "run_chunk", "scalar_summary"]
@@ -101,19 +101,24 @@ def _converged_at(
     )
 
 
-def _single(scenario: Any) -> tuple[dict[str, Any], float | None]:
-    """One run that cannot be batched: ``(summary, convergence time)``."""
-    if isinstance(scenario, Scenario):
-        from tandem.sim.runner import run_scenario
+def _single(
+    scenario: Scenario | TeamScenario | MujocoScenario,
+) -> tuple[dict[str, Any], float | None]:
+    """One run that cannot be batched: ``(summary, convergence time)`` (the convergence
+    time of the two-arm paper engine's e1, e2 and e_f; None for the other engines)."""
+    if isinstance(scenario, MujocoScenario):
+        from tandem.sim.mujoco.run import run_carry
 
-        results = run_scenario(scenario)
-        at = _converged_at(
-            scenario, results.t, results.vector("e1"), results.vector("e2"), results.vector("ef")
-        )
-        return results.summary, at
-    from tandem.sim.mujoco.run import run_carry
+        return run_carry(scenario).summary, None
+    from tandem.sim.runner import run_scenario
 
-    return run_carry(scenario).summary, None
+    results = run_scenario(scenario)
+    if not isinstance(scenario, Scenario):  # an N-arm team: no two-arm e1, e2, e_f
+        return results.summary, None
+    at = _converged_at(
+        scenario, results.t, results.vector("e1"), results.vector("e2"), results.vector("ef")
+    )
+    return results.summary, at
 
 
 def run_chunk(spec: SweepSpec, points: list[dict[str, Any]]) -> list[dict[str, Any]]:
