@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import tandem
@@ -425,30 +425,6 @@ def hostile_calls(draw: st.DrawFn, names: list[str]) -> Call:
     return Call(name, {**kwargs, arg: new}, arg, kind, bad)
 
 
-# --- tandem.load: what the other helper's modules do not yet refuse ---------------------
-# Each is an xfail(strict=True) test below; the property skips exactly these inputs.
-
-
-def _ragged(value: Any) -> bool:
-    return isinstance(value, list) and any(isinstance(x, list) for x in value)
-
-
-def _load_bug(call: Call) -> str | None:
-    """Why ``call`` is one of the known load/ violations (or None)."""
-    value = call.value
-    if call.name in ("grasp_matrix", "internal_basis") and call.arg == "offsets" and _ragged(value):
-        return "load/grasp.py: ragged offsets raise NumPy's ValueError"
-    if call.arg == "arms" and isinstance(value, int) and abs(value) >= 2**62:
-        return "load/grasp.py: a huge integer number of arms raises OverflowError"
-    if call.arg in ("arms", "clamp", "facets") and isinstance(value, np.ndarray) and value.ndim > 1:
-        return "load/grasp.py, theta.py, limits.py: the message prints the array on many lines"
-    if call.arg == "facets" and isinstance(value, int) and value >= 2**31:
-        return "load/limits.py: FrictionCone.facets has no upper bound (MemoryError)"
-    if call.arg == "normal" and call.kind in ("entry", "scale") and np.abs(value).max() > 1e150:
-        return "load/limits.py: a normal near 1e300 overflows n @ n with a RuntimeWarning"
-    return None
-
-
 # --- the contract -----------------------------------------------------------------------
 
 _BOUNDS = ("lower", "upper")  # a problem's ±inf bound is "no bound", not a number
@@ -522,7 +498,6 @@ def check(call: Call, folder: Path) -> None:
 def test_a_hostile_argument_is_refused_with_a_tandem_error_or_gives_finite_numbers(
     call: Call, tmp_path_factory: pytest.TempPathFactory
 ) -> None:
-    assume(_load_bug(call) is None)
     check(call, tmp_path_factory.mktemp("r") / "out")
 
 
@@ -726,37 +701,31 @@ def test_a_complex_signal_is_a_results_error_without_a_complex_warning() -> None
     _refused(ResultsError, Results.from_signals, {"t": [0.0, 1.0j]})
 
 
-# --- tandem.load: known violations the other helper owns (xfail until fixed) ------------
+# --- tandem.load: the violations the property found, fixed at their root -------------
 
 
-@pytest.mark.xfail(strict=True, reason="load/grasp.py: np.ndim(offsets) raises NumPy's ValueError")
 def test_load_ragged_offsets_are_a_shape_error() -> None:
     _refused(ShapeError, load.grasp_matrix, [[0.1, 0.0, 0.0], [0.2, [0.0], 0.0]])
 
 
-@pytest.mark.xfail(strict=True, reason="load/grasp.py: OverflowError from np.repeat")
 def test_load_an_integer_number_of_arms_beyond_int64_is_an_input_error() -> None:
     _refused(InputError, load.internal_basis, arms=2**63)
 
 
-@pytest.mark.xfail(strict=True, reason="load/grasp.py: no upper bound on arms (MemoryError)")
 def test_load_a_number_of_arms_beyond_memory_is_refused_before_allocating() -> None:
     # 2**40 arms asks for 288 TiB at once (an immediate MemoryError); 10**4 arms would
     # ask for 29 GB that the OS may grant, and 10**5 for 2.9 TB of SVD work
     _refused(InputError, load.internal_basis, arms=2**40)
 
 
-@pytest.mark.xfail(strict=True, reason="load/theta.py _flag: {value!r:.80} spans lines")
 def test_load_a_clamp_that_is_an_array_is_named_on_one_line() -> None:
     _refused(InputError, load.optimal_theta, **_ARM_PAIR, wrench=_WRENCH, clamp=np.ones((2, 2)))
 
 
-@pytest.mark.xfail(strict=True, reason="load/limits.py: facets has no upper bound (MemoryError)")
 def test_load_friction_facets_beyond_memory_are_refused() -> None:
     # 2**40 facets fail at once; 10**8 would build a 10⁸-row QP and exhaust memory
     _refused(InputError, _friction, (0.0, 0.0, -1.0), 0.5, 2**40, 0.0)
 
 
-@pytest.mark.xfail(strict=True, reason="load/limits.py: n @ n overflows with a RuntimeWarning")
 def test_load_a_friction_normal_near_the_float_limit_prints_no_warning() -> None:
     _refused(InputError, _friction, (0.0, 1e300, -1.0), 0.5, 4, 0.0)

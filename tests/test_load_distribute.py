@@ -679,3 +679,57 @@ def test_the_kernel_steps_aside_and_the_numpy_path_answers(layout):
     )  # fmt: skip
     np.testing.assert_allclose(got.wrenches, want.wrenches, rtol=1e-6, atol=1e-6)
     assert got.energy == pytest.approx(want.energy, rel=1e-6, abs=1e-6)
+
+
+def _friction_pair(cone):
+    bs, js, f_o = _instance(np.random.default_rng(3), [7, 7])
+    return distribute(bs, js, f_o, torque_limits=None, friction=[cone, None])
+
+
+@pytest.mark.parametrize("facets", [3, 4.0, np.int64(5)])
+def test_friction_facets_are_a_count(facets):
+    assert FrictionCone((0, 0, -1), 0.5, facets).rows()[0].shape == (int(facets) + 1, 3)
+
+
+def test_max_facets_is_accepted_and_more_are_refused_before_the_rows_are_built():
+    from tandem.load.limits import MAX_FACETS
+
+    assert FrictionCone((0, 0, -1), 0.5, MAX_FACETS).rows()[0].shape == (MAX_FACETS + 1, 3)
+    for bad in (MAX_FACETS + 1, 2**40, 10**30, np.ones((3, 3)), 4.5, True):
+        with pytest.raises(InputError, match=r"friction\[0\]\.facets") as info:
+            _friction_pair(FrictionCone((0, 0, -1), 0.5, bad))
+        assert "\n" not in str(info.value)
+
+
+@settings(max_examples=50, deadline=None)
+@given(
+    direction=st.tuples(*[st.floats(-1.0, 1.0)] * 3).filter(lambda v: max(map(abs, v)) > 0.1),
+    exponent=st.integers(-300, 150),
+)
+def test_a_friction_normal_is_a_direction_of_any_length_up_to_max_normal(direction, exponent):
+    import warnings
+
+    unit = FrictionCone(direction, 0.5).rows()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        scaled = FrictionCone(np.array(direction) * 10.0**exponent, 0.5).rows()
+    for got, want in zip(scaled, unit, strict=True):
+        np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-15)
+
+
+@pytest.mark.parametrize("normal", [(0.0, 1e300, -1.0), (0.0, 0.0, -1e151), (-1e308, 1e308, 0)])
+def test_a_friction_normal_beyond_max_normal_is_refused_without_warnings(normal):
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(InputError, match=r"friction\[0\]\.normal.*MAX_NORMAL"):
+            _friction_pair(FrictionCone(normal, 0.5))
+
+
+@pytest.mark.parametrize("solver", [np.array(["daqp", "osqp"]), np.ones((3, 3)), None, 3])
+def test_a_solver_that_is_not_a_name_is_an_input_error_on_one_line(solver):
+    bs, js, f_o = _instance(np.random.default_rng(3), [7, 7])
+    with pytest.raises(InputError, match="unknown solver") as info:
+        distribute(bs, js, f_o, torque_limits=None, solver=solver)
+    assert "\n" not in str(info.value)

@@ -99,3 +99,31 @@ def test_offsets_too_large_for_eq29_name_the_argument_without_warnings(size):
         warnings.simplefilter("error")
         with pytest.raises(InputError, match="offsets are too large"):
             grasp_matrix(np.array([[size, 0.0, 0.0], [-size, 1.0, 0.0]]))
+
+
+def test_max_arms_is_accepted_and_one_more_is_refused_before_anything_is_built():
+    from tandem.load.grasp import MAX_ARMS
+
+    assert internal_basis(arms=MAX_ARMS).shape == (6 * MAX_ARMS, 6 * (MAX_ARMS - 1))
+    for bad in (MAX_ARMS + 1, 2**40, 2**63, np.int64(2**62)):
+        with pytest.raises(InputError, match="MAX_ARMS") as info:
+            internal_basis(arms=bad)
+        assert "\n" not in str(info.value)
+    with pytest.raises(InputError, match="MAX_ARMS"):
+        grasp_matrix(np.zeros((MAX_ARMS + 1, 3)))
+
+
+@pytest.mark.parametrize(
+    "offsets",
+    [[[0.1, 0.0, 0.0], [0.2, [0.0], 0.0]], [[0.1, 0.0, 0.0], [0.2, 0.0]], [["a", 0, 0], [0, 0, 0]]],
+)
+def test_ragged_or_non_numeric_offsets_are_a_shape_error_naming_offsets(offsets):
+    with pytest.raises(ShapeError, match="offsets") as info:
+        grasp_matrix(offsets)
+    assert "\n" not in str(info.value)
+
+
+def test_an_arm_count_that_is_an_array_is_named_on_one_line():
+    with pytest.raises(InputError, match="number of arms") as info:
+        internal_basis(arms=np.ones((3, 3)))  # type: ignore[arg-type]
+    assert "\n" not in str(info.value)

@@ -238,3 +238,21 @@ def test_the_few_arm_simplex_path_equals_the_numpy_one(pairs) -> None:
     reference = _simplex_numpy(alpha, beta)
     assert small == pytest.approx(reference, rel=1e-12, abs=1e-14)
     assert small.sum() == pytest.approx(1.0, abs=1e-12)
+
+
+def test_more_than_max_arms_are_refused_by_every_n_arm_function():
+    from tandem.load import distribute
+    from tandem.load.grasp import MAX_ARMS
+
+    bs, js = random_arms(np.random.default_rng(1), [7] * MAX_ARMS)
+    assert distribute(bs, js, np.ones(6), torque_limits=None).found
+    assert optimal_shares(bs, js, np.ones(6)).shape == (MAX_ARMS,)
+    more_bs, more_js = [*bs, bs[0]], [*js, js[0]]
+    calls = [
+        lambda: distribute(more_bs, more_js, np.ones(6), torque_limits=None),
+        lambda: optimal_shares(more_bs, more_js, np.ones(6)),
+        lambda: split_shares(np.ones(6), np.full(MAX_ARMS + 1, 1.0 / (MAX_ARMS + 1))),
+    ]
+    for call in calls:
+        with pytest.raises(InputError, match="MAX_ARMS"):
+            call()

@@ -432,3 +432,11 @@ def test_optimal_split_clamp_must_be_a_bool_too():
     bs, js, f_o, _ = _instance(35, sizes=(7, 7))
     with pytest.raises(InputError, match="clamp must be True or False"):
         optimal_split(bs, js, f_o, clamp="no")
+
+
+@pytest.mark.parametrize("clamp", [np.ones((2, 2)), "no", 1, None])
+def test_a_clamp_that_is_not_a_bool_is_named_on_one_line(clamp):
+    bs, js = [np.ones(2), np.ones(2)], [np.eye(6)[:, :2], np.eye(6)[:, :2]]
+    with pytest.raises(InputError, match="clamp must be True or False") as info:
+        optimal_theta(bs, js, np.ones(6), clamp=clamp)
+    assert "\n" not in str(info.value)

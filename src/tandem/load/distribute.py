@@ -29,7 +29,7 @@ import daqp
 import numpy as np
 from numpy.typing import ArrayLike
 
-from tandem._checks import FloatArray
+from tandem._checks import FloatArray, shown
 from tandem._native import kernel
 from tandem.errors import InputError, SingularityError
 from tandem.load._inputs import PerArm, TorqueLimitsArg, WeightsArg
@@ -136,7 +136,7 @@ def distribute(
             torque: the Jacobians are singular along it).
         ShapeError, NonFiniteError, InputError: bad inputs, an unknown solver.
     """
-    if solver != "daqp":
+    if type(solver) is not str or solver != "daqp":  # an array compares elementwise
         _check_solver(solver)  # before the work of building
     if internal_bounds is None and friction is None and weights is None and offsets is None:
         # the 1 kHz case, without the keyword hops of build_distribution (same problem)
@@ -170,7 +170,7 @@ def solve_distribution(problem: DistributionProblem, *, solver: str = "daqp") ->
         SingularityError: the optimum is not unique (a singular reduced Hessian).
         InputError: an unknown solver.
     """
-    if solver != "daqp":
+    if type(solver) is not str or solver != "daqp":
         _check_solver(solver)
     return _solve(problem, solver)
 
@@ -254,10 +254,11 @@ def _distribution(
                 wrenches, [tau1, tau2], energy, True, solve_time, solver, problem, multipliers
             )
     c, sizes = problem.torques_at_zero, problem.sizes
-    tau = c - problem.torque_map @ y
-    weight = problem.torque_weight
-    energy = float(tau @ tau) if weight is None else float(tau @ weight @ tau)
-    wrenches = problem.wrenches(y)
+    with np.errstate(over="ignore", invalid="ignore"):  # a non-finite y: None, below
+        tau = c - problem.torque_map @ y
+        weight = problem.torque_weight
+        energy = float(tau @ tau) if weight is None else float(tau @ weight @ tau)
+        wrenches = problem.wrenches(y)
     if energy - energy != 0.0 or not np.isfinite(wrenches).all():  # NaN or inf
         return None
     torques = _split(tau, sizes)
@@ -267,9 +268,9 @@ def _distribution(
 def _check_solver(solver: str) -> None:
     import qpsolvers
 
-    if solver not in qpsolvers.available_solvers:
+    if not isinstance(solver, str) or solver not in qpsolvers.available_solvers:
         raise InputError(
-            f"unknown solver {solver!r}; available: {', '.join(qpsolvers.available_solvers)}"
+            f"unknown solver {shown(solver)}; available: {', '.join(qpsolvers.available_solvers)}"
         )
 
 

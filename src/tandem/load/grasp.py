@@ -29,10 +29,15 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from tandem._checks import FloatArray, matrix
+from tandem._checks import FloatArray, as_array, matrix, shown
 from tandem.errors import InputError
 
-__all__ = ["cross_matrix", "grasp_matrix", "internal_basis"]
+__all__ = ["MAX_ARMS", "cross_matrix", "grasp_matrix", "internal_basis"]
+
+MAX_ARMS = 64
+"""The most arms a grasp may have. A grasp's :class:`Geometry` holds ``(6N)²`` matrices
+(the projector onto null(W), the star basis): 1.2 MB each at 64 arms, 29 GB at 10⁴; and
+``np.repeat`` overflows past 2⁶³; a larger count is refused before anything is built."""
 
 
 def cross_matrix(vector_world: FloatArray) -> FloatArray:
@@ -129,20 +134,26 @@ def geometry(offsets: ArrayLike | None, arms: int | None = None) -> Geometry:
             number = operator.index(count)  # ints and NumPy integers, not floats or bools
         except TypeError:
             number = -1
-        if isinstance(count, bool) or number < 2:
-            raise InputError(f"the number of arms must be an integer ≥ 2, got {count!r}")
+        if isinstance(count, bool) or not 2 <= number <= MAX_ARMS:
+            raise InputError(
+                f"the number of arms must be an integer ≥ 2 and ≤ {MAX_ARMS} (MAX_ARMS), "
+                f"got {shown(count)}"
+            )
         found = _bare[number] = _build(number, None)
         return found
-    rows = np.shape(offsets)[0] if np.ndim(offsets) == 2 else -1
+    given = as_array(offsets, "offsets")  # ragged nesting is a ShapeError here
+    rows = given.shape[0] if given.ndim == 2 else -1
     if arms is not None and rows != arms:
-        raise InputError(
-            f"offsets must have shape ({arms}, 3), one row per arm, got {np.shape(offsets)}"
-        )
+        raise InputError(f"offsets must have shape ({arms}, 3), one row per arm, got {given.shape}")
     if rows < 2:
         raise InputError(
-            f"offsets must have shape (N, 3) with N ≥ 2 grasp points, got {np.shape(offsets)}"
+            f"offsets must have shape (N, 3) with N ≥ 2 grasp points, got {given.shape}"
         )
-    arr = matrix(offsets, rows, 3, "offsets")
+    if rows > MAX_ARMS:
+        raise InputError(
+            f"offsets must have at most {MAX_ARMS} rows (MAX_ARMS grasp points), got {given.shape}"
+        )
+    arr = matrix(given, rows, 3, "offsets")
     key = (rows, arr.tobytes())
     found = _with_offsets.get(key)
     if found is None:

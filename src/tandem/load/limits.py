@@ -14,16 +14,23 @@ from typing import TYPE_CHECKING, TypeGuard
 import numpy as np
 from numpy.typing import ArrayLike
 
-from tandem._checks import FloatArray, as_array, positive, vector
+from tandem._checks import FloatArray, as_array, count, positive, vector
 from tandem.errors import InputError, NonFiniteError, ShapeError
 from tandem.load._inputs import HasEffortLimit, TorqueLimit, TorqueLimitsArg, per_arm
 
 if TYPE_CHECKING:
     from typing_extensions import TypeIs  # typing.TypeIs from Python 3.13
 
-__all__ = ["NO_BOUND", "FrictionCone"]
+__all__ = ["MAX_FACETS", "MAX_NORMAL", "NO_BOUND", "FrictionCone"]
 
 NO_BOUND = 1e30  # DAQP's "no bound"; larger magnitudes are clipped to it
+MAX_FACETS = 256
+"""The most sides of a friction pyramid. Each is a row of the distribution's QP; at 256
+the inscribed pyramid keeps ``cos(π/256) ≈ 0.99992`` of the cone, and 2⁴⁰ facets asked
+for terabytes before anything looked at the count."""
+MAX_NORMAL = 1e150
+"""The largest entry of a friction normal (the load QP's ``TERM_LIMIT``): a direction
+given with entries near 1e300 is a unit mistake, and its length overflows float64."""
 _F64 = np.dtype(np.float64)
 _SEQUENCES = (list, tuple)
 
@@ -35,10 +42,10 @@ class FrictionCone:
     Attributes:
         normal: the contact normal, world frame, pointing from the object into the
             end-effector: the direction in which the object pushes on the end-effector.
-            Normalised on use.
+            Normalised on use; any length, its entries at most :data:`MAX_NORMAL`.
         coefficient: the friction coefficient μ > 0.
-        facets: sides of the inscribed pyramid (≥ 3); its faces use ``μ cos(π/facets)``,
-            so the linearisation never allows more than the true cone.
+        facets: sides of the inscribed pyramid (3 to :data:`MAX_FACETS`); its faces use
+            ``μ cos(π/facets)``, so the linearisation never allows more than the true cone.
         min_normal: the least normal force [N] (a minimum grip); 0 by default.
 
     Only the force is constrained; the torque of the grasp stays free (a contact that can
@@ -57,22 +64,27 @@ class FrictionCone:
         force (``≥ min_normal``).
         """
         n = vector(self.normal, 3, f"{name}.normal")
-        norm = math.sqrt(float(n @ n))
-        if norm == 0.0:
+        peak = float(np.abs(n).max())
+        if peak == 0.0:
             raise InputError(f"{name}.normal must be a non-zero vector")
-        n = n / norm
+        if peak > MAX_NORMAL:
+            raise InputError(
+                f"{name}.normal has an entry of magnitude {peak:.3g}, beyond {MAX_NORMAL:.0e} "
+                "(MAX_NORMAL); give the contact's direction, a unit vector for instance"
+            )
+        n = n / peak  # entries ≤ 1: n @ n neither overflows nor underflows to 0
+        n = n / math.sqrt(float(n @ n))
         mu = positive(self.coefficient, f"{name}.coefficient")
-        if not isinstance(self.facets, int) or isinstance(self.facets, bool) or self.facets < 3:
-            raise InputError(f"{name}.facets must be an integer ≥ 3, got {self.facets!r}")
+        facets = count(self.facets, f"{name}.facets", 3, MAX_FACETS)
         grip = positive(self.min_normal, f"{name}.min_normal", allow_zero=True)
         t1 = np.cross(n, [1.0, 0.0, 0.0] if abs(n[0]) < 0.9 else [0.0, 1.0, 0.0])
         t1 /= np.linalg.norm(t1)
         t2 = np.cross(n, t1)
-        angles = 2.0 * np.pi * np.arange(self.facets) / self.facets
+        angles = 2.0 * np.pi * np.arange(facets) / facets
         tangents = np.cos(angles)[:, None] * t1 + np.sin(angles)[:, None] * t2
-        faces = tangents - mu * math.cos(math.pi / self.facets) * n
-        lower = np.concatenate([np.full(self.facets, -NO_BOUND), [grip]])
-        upper = np.concatenate([np.zeros(self.facets), [NO_BOUND]])
+        faces = tangents - mu * math.cos(math.pi / facets) * n
+        lower = np.concatenate([np.full(facets, -NO_BOUND), [grip]])
+        upper = np.concatenate([np.zeros(facets), [NO_BOUND]])
         return np.vstack([faces, n]), lower, upper
 
 

@@ -34,7 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from tandem._checks import FloatArray, batched
+from tandem._checks import FloatArray, batched, flag
 from tandem._native import kernel
 from tandem.errors import InputError, SingularityError
 from tandem.load._inputs import (
@@ -206,13 +206,6 @@ def _solve(x: _Arrays) -> FloatArray:
     return theta
 
 
-def _flag(value: object, name: str) -> bool:
-    """``value`` as a bool; anything but True, False or a NumPy bool is an InputError."""
-    if isinstance(value, (bool, np.bool_)):
-        return bool(value)
-    raise InputError(f"{name} must be True or False, got {value!r:.80}")
-
-
 def _result(theta: FloatArray, clamp: bool) -> float | FloatArray:
     if clamp:
         theta = np.clip(theta, 0.0, 1.0)
@@ -262,7 +255,7 @@ def optimal_theta(
         batch = _kernel_batch(biases, jacobians, wrench, internal, offsets, clamp)
         if batch is not None:
             return batch
-    clamp = _flag(clamp, "clamp")
+    clamp = flag(clamp, "clamp")
     x = _validate(biases, jacobians, wrench, internal, weights, offsets)
     return _result(_solve(x), clamp)
 
@@ -345,7 +338,7 @@ def optimal_split(
 
     The arguments are those of :func:`optimal_theta`.
     """
-    clamp = _flag(clamp, "clamp")
+    clamp = flag(clamp, "clamp")
     x = _validate(biases, jacobians, wrench, internal, weights, offsets)
     unclamped = _solve(x)
     theta = np.clip(unclamped, 0.0, 1.0) if clamp else unclamped
