@@ -4,10 +4,11 @@ extra keys. For every mutation the command exits 0, 1 or 2 within a bounded time
 prints no traceback, and leaves no folder that looks complete unless the run completed.
 
 The bases are four two-arm files and the N-arm paper file (three_point_arms.toml), each
-shortened to 0.2 s at 10 ms so that an example runs in a few seconds; CI runs the 20
-examples below (200 more on the N-arm file alone ran clean locally). A mutation that
-stops a run at its first sample (a huge gravity diverges at once) draws its figures
-without a warning (``_mpl.set_span``: a one-sample time axis has no span to set).
+shortened to 0.2 s at 10 ms with a wall_budget of 20 s, so that an example runs in a few
+seconds and none runs longer than its budget; CI runs the 20 examples below (more ran
+clean locally). A mutation that stops a run at its first sample (a huge gravity
+diverges at once) draws its figures without a warning (``_mpl.set_span``: a one-sample
+time axis has no span to set).
 """
 
 from __future__ import annotations
@@ -37,7 +38,11 @@ BASES = (
     "sensor_delay.toml",
     "three_point_arms.toml",
 )
-SECONDS = 60.0  # a generous bound on one mutated run (build, run, figures, report)
+BUDGET = 20.0
+"""[s] each base's wall_budget: a mutated run estimated at more than twice it is refused,
+and one that outlasts it stops, so that a run's time is bounded by design (a stiffness
+of 1e10 on an N-arm wrist is accepted by the default 600 s and takes about 130 s)."""
+SECONDS = 60.0  # a generous bound on one mutated run (build, BUDGET, figures, report)
 
 runner = CliRunner()
 
@@ -45,6 +50,7 @@ runner = CliRunner()
 def _base(name: str) -> dict[str, Any]:
     data = tomllib.loads((SCENARIOS / name).read_text(encoding="utf-8"))
     data["duration"], data["control_dt"] = 0.2, 0.01
+    data["wall_budget"] = BUDGET
     return data
 
 
