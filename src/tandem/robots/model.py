@@ -230,8 +230,7 @@ class ArmModel:
         q, qd = self._state(q, qd)
         terms = None if self._chain is None else self._chain.dynamics(q, qd)
         if terms is not None:  # one C pass over the chain (tests hold it to Pinocchio)
-            # Python's sums keep inf − inf as NaN without NumPy's "invalid value" warning
-            if not math.isfinite(sum(terms[3].tolist()) + sum(terms[5].tolist())):
+            if not _finite(terms[3], terms[5]):
                 raise _overflow("dynamics")
             return ArmDynamics(*terms)
         coriolis, jacobian, jdot, gravity = self._motion_terms(q, qd)
@@ -247,7 +246,7 @@ class ArmModel:
                 raise _overflow("dynamics")
         with np.errstate(over="ignore", invalid="ignore"):  # overflow is reported below
             bias, jdot_qd = coriolis.dot(qd) + gravity, jdot.dot(qd)
-        if not math.isfinite(bias.dot(self._ones_v) + jdot_qd.sum()):
+        if not _finite(bias, jdot_qd):
             raise _overflow("dynamics")
         return ArmDynamics(mass, coriolis, gravity, bias, jacobian, jdot_qd, pose)
 
@@ -419,6 +418,12 @@ class ArmModel:
 
 opspace = ArmModel.opspace
 """``opspace(arm, q, qd, ...)``: the operational-space model of eq 2, :meth:`ArmModel.opspace`."""
+
+
+def _finite(*terms: FloatArray) -> bool:
+    """Whether the terms are finite: Python's sums keep inf − inf as NaN without NumPy's
+    "invalid value" warning (and cost less than np.isfinite for a few entries)."""
+    return math.isfinite(sum(sum(term.tolist()) for term in terms))
 
 
 def _overflow(what: str) -> InputError:
