@@ -108,8 +108,8 @@ def run_loop(
             readings = [plant.sensor_reading(k) for k in arms]
             tick = clock()
             command = controller.step(t, states, readings)
+            elapsed_us = 1e6 * (clock() - tick)  # the controller's step (not the motors')
             command.torques = plant.applied(command.torques)
-            elapsed_us = 1e6 * (clock() - tick)
             if command.close_grasp:
                 plant.close_grasp()
             table.record(step, states, command, plant.grasp_closed, plant.true_object_position(),
