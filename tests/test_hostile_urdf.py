@@ -196,6 +196,7 @@ def test_the_cli_refuses_a_scenario_with_a_too_long_chain_in_one_line(tmp_path: 
     lines = result.output.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error: "), result.output
     assert "500 degrees of freedom" in lines[0] and "MAX_DOF" in lines[0]
+    assert "arms.model" in lines[0]  # the file is the problem, not its end-effector frame
 
 
 # --- docs/limits.md ------------------------------------------------------------------

@@ -9,7 +9,7 @@ from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field, PrivateAttr
 
-from tandem.errors import ScenarioError, TandemError
+from tandem.errors import ScenarioError, TandemError, UnknownFrameError
 
 __all__ = ["ScenarioFile", "Section", "bad_key", "field", "keyed"]
 
@@ -57,3 +57,18 @@ def keyed(key: str) -> Iterator[None]:
         if message.startswith(key + " "):
             message = message[len(key) + 1 :]
         raise bad_key(key, message) from None
+
+
+@contextmanager
+def keyed_urdf(model_key: str, frame_key: str) -> Iterator[None]:
+    """:func:`keyed` for reading a URDF arm: an unknown end-effector frame names
+    ``frame_key``; anything else about the file (too large, too many joints, malformed)
+    names ``model_key``."""
+    try:
+        yield
+    except ScenarioError:
+        raise
+    except UnknownFrameError as exc:
+        raise bad_key(frame_key, str(exc)) from None
+    except (TandemError, ValueError) as exc:
+        raise bad_key(model_key, str(exc)) from None

@@ -21,7 +21,7 @@ from tandem._checks import FloatArray
 from tandem.control import Follower, Leader, Sensor, Team
 from tandem.control.gains import damping_matrix, follower_gain, gain_matrix
 from tandem.errors import ScenarioError, TandemError
-from tandem.scenario.base import bad_key, keyed
+from tandem.scenario.base import bad_key, keyed, keyed_urdf
 from tandem.scenario.paper import MODELS, Scenario, TeamScenario
 from tandem.sim.paper_budget import check_budget, refuse_extreme_numbers
 from tandem.sim.timing import MAX_SAMPLES, check_grid, whole_multiple
@@ -296,7 +296,7 @@ def _load_arm(scenario: Scenario, base: FloatArray) -> Any:
             raise _unknown_model(arms.model)
         if arms.ee_frame is None:
             raise bad_key("arms.ee_frame", "missing: a URDF model needs its end-effector frame")
-    with keyed("arms.ee_frame"):
+    with keyed_urdf("arms.model", "arms.ee_frame"):
         return robots.from_urdf(
             path, arms.ee_frame, locked_joints=arms.locked_joints or (), base=base
         )

@@ -12,7 +12,7 @@ import numpy as np
 from tandem import _checks
 from tandem._checks import FloatArray
 from tandem.control.object_team import AXES, ObjectTeam
-from tandem.scenario.base import bad_key, keyed
+from tandem.scenario.base import bad_key, keyed, keyed_urdf
 from tandem.scenario.paper import MODELS, TeamArmSection, TeamScenario
 from tandem.sim.joint import JointArm
 from tandem.sim.object import ObjectBody
@@ -45,7 +45,7 @@ def _load(scenario: TeamScenario, arm: TeamArmSection, key: str, base: FloatArra
             raise bad_key(f"{key}.model", f"no such URDF file: {arm.model}")
         if arm.ee_frame is None:
             raise bad_key(f"{key}.ee_frame", "missing: a URDF model needs its end-effector frame")
-    with keyed(f"{key}.ee_frame"):
+    with keyed_urdf(f"{key}.model", f"{key}.ee_frame"):
         return robots.from_urdf(
             path, arm.ee_frame, locked_joints=arm.locked_joints or (), base=base
         )

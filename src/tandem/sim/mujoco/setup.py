@@ -20,7 +20,7 @@ from tandem.control.carry import CarryController, CarryGains, CarryPlan
 from tandem.control.path import MinJerkPath, rotation_exp, waypoints_from
 from tandem.robots.kinematics import pose_inverse_kinematics
 from tandem.robots.model import ArmModel
-from tandem.scenario.base import bad_key, keyed
+from tandem.scenario.base import bad_key, keyed, keyed_urdf
 from tandem.scenario.mujoco import MujocoScenario
 from tandem.sim.mujoco.scene import (
     Compliance,
@@ -203,7 +203,7 @@ def _arm(s: MujocoScenario, k: int) -> ArmModel:
             raise bad_key(
                 f"arms[{k}].ee_frame", "missing: a URDF model needs its end-effector frame"
             )
-    with keyed(f"arms[{k}].ee_frame"):
+    with keyed_urdf(f"arms[{k}].model", f"arms[{k}].ee_frame"):
         return robots.from_urdf(path, entry.ee_frame, base=base, armature=armature, damping=damping)
 
 
