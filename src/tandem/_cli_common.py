@@ -4,10 +4,14 @@ from __future__ import annotations
 
 import json
 import re
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 from typer.core import TyperCommand
+
+if TYPE_CHECKING:
+    # The click that typer vendors: TyperCommand's methods take its Context.
+    from typer._click import Context
 
 __all__ = [
     "EXIT_BAD_INPUT",
@@ -38,7 +42,7 @@ def fail(message: str, code: int) -> typer.Exit:
     return typer.Exit(code)
 
 
-def emit(data: Any) -> None:
+def emit(data: object) -> None:
     """Print ``data`` as JSON on stdout (non-finite numbers as null)."""
     from tandem.results import json_value
 
@@ -49,10 +53,10 @@ class Command(TyperCommand):
     """A command whose help reads in the conventional form: ``FILE`` rather than typer's
     ``{FILE}``, and no ``<path>`` or ``<text>`` type tag after an argument's name."""
 
-    def collect_usage_pieces(self, ctx: Any) -> list[str]:
+    def collect_usage_pieces(self, ctx: Context) -> list[str]:
         pieces = super().collect_usage_pieces(ctx)
         return [re.sub(r"^\{(.*)\}$", r"\1", piece) for piece in pieces]
 
-    def get_help(self, ctx: Any) -> str:
+    def get_help(self, ctx: Context) -> str:
         text = super().get_help(ctx)
         return re.sub(r"^(  [^\s-]\S*) <[^>\n]+>", r"\1", text, flags=re.MULTILINE)

@@ -9,8 +9,10 @@ from typing import Annotated, Any
 
 import numpy as np
 import typer
+from numpy.typing import ArrayLike
 
 from tandem._cli_common import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, Json, Quiet, emit, fail
+from tandem._data import JsonValue
 from tandem.errors import (
     InfeasibleDistribution,
     InputError,
@@ -24,7 +26,7 @@ __all__ = ["bench", "distribute", "robots", "verify"]
 BUDGET_US = 1000.0  # [µs]: one period of the 1 kHz control loop
 
 
-def _vector(values: Any) -> str:
+def _vector(values: ArrayLike) -> str:
     return "[" + ", ".join(f"{v:.4g}" for v in np.asarray(values, dtype=float).ravel()) + "]"
 
 
@@ -203,7 +205,7 @@ def robots(as_json: Json = False) -> None:
     from tandem.robots import load
     from tandem.robots.catalog import ROBOTS
 
-    rows = []
+    rows: list[dict[str, JsonValue]] = []
     for name in sorted(ROBOTS):
         arm = load(name)
         rows.append(

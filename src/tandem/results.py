@@ -79,7 +79,7 @@ EXACT_PREFIXES = ("tau",)
 the run through ``scene.xml`` needs bit for bit."""
 
 
-def json_value(value: Any) -> Any:
+def json_value(value: object) -> Any:
     """``value`` with numpy types turned into Python ones and non-finite floats into None
     (what ``summary.json`` holds)."""
     if isinstance(value, Mapping):
