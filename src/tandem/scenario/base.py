@@ -14,7 +14,7 @@ from tandem.errors import ScenarioError, TandemError, UnknownFrameError
 __all__ = ["ScenarioFile", "Section", "bad_key", "field", "keyed"]
 
 
-def field(expected: str, default: Any = ...) -> Any:
+def field(expected: str, default: object = ...) -> Any:
     """A key whose ``description`` is the form its value must have (used in messages)."""
     return Field(default, description=expected)
 

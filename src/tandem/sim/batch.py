@@ -33,7 +33,7 @@ paper engine's discrete loop.
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -88,7 +88,9 @@ class _Affine:
     command: tuple[FloatArray, FloatArray, FloatArray]  # u = K y + R reading + k0
 
 
-def _fit(fn: Any, size: int, probe: FloatArray) -> tuple[FloatArray, FloatArray]:
+def _fit(
+    fn: Callable[[FloatArray], FloatArray], size: int, probe: FloatArray
+) -> tuple[FloatArray, FloatArray]:
     """``(M, b)`` with ``fn(z) = M z + b``, read off ``fn`` at 0 and the unit vectors, and
     checked at ``probe``. Raises InputError when ``fn`` is not affine."""
     base = np.asarray(fn(np.zeros(size)), dtype=float)
