@@ -8,7 +8,7 @@ end-effector wrench, ``D q̈ + C q̇ + G = τ + Jᵀ F``.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -17,8 +17,11 @@ from tandem._checks import FloatArray, flag, vector
 from tandem.control import ArmFeedback
 from tandem.errors import InputError, ModelError
 
+if TYPE_CHECKING:
+    from tandem.robots import ArmModel
 
-def position_rows(arm: Any) -> tuple[int, ...]:
+
+def position_rows(arm: ArmModel) -> tuple[int, ...]:
     """The translational task rows of an arm: its task rows below 3 (x, y, z)."""
     rows = tuple(int(r) for r in getattr(arm, "task_rows", (0, 1, 2)) if int(r) < 3)
     return rows or (0, 1, 2)
@@ -43,7 +46,7 @@ class JointArm:
             by default :func:`position_rows`.
     """
 
-    def __init__(self, arm: Any, rows: tuple[int, ...] | None = None) -> None:
+    def __init__(self, arm: ArmModel, rows: tuple[int, ...] | None = None) -> None:
         if int(arm.nq) != int(arm.nv):
             raise ModelError(
                 f"the paper engine integrates q̇ directly and needs nq == nv; {arm!r} has "

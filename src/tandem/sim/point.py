@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -20,6 +20,9 @@ from numpy.typing import ArrayLike
 from tandem._checks import MAX_DIMENSION, FloatArray, count, spd, vector
 from tandem.control import ArmFeedback
 from tandem.errors import ShapeError
+
+if TYPE_CHECKING:
+    from tandem.robots import ArmModel
 
 
 class TaskMass(Protocol):
@@ -156,7 +159,7 @@ class OperationalMass(VaryingMass):
     """
 
     def __init__(
-        self, arm: Any, rows: tuple[int, ...], q_start: ArrayLike, *, step: float = 1e-6
+        self, arm: ArmModel, rows: tuple[int, ...], q_start: ArrayLike, *, step: float = 1e-6
     ) -> None:
         self.arm = arm
         self.rows = tuple(int(r) for r in rows)
