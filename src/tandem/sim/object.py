@@ -89,7 +89,7 @@ class StarTrajectory:
     stop_reason: str | None = None
 
 
-def _feedback(body: Any, state: FloatArray) -> tuple[ArmFeedback, FloatArray]:
+def _feedback(body: PointArm | JointArm, state: FloatArray) -> tuple[ArmFeedback, FloatArray]:
     """An arm's feedback and its bias ``B = C q̇ + G`` at q̈ = 0 [N m] (eq 32)."""
     if isinstance(body, JointArm):
         q, qd = state[: body.nv], state[body.nv :]
@@ -102,7 +102,9 @@ def _feedback(body: Any, state: FloatArray) -> tuple[ArmFeedback, FloatArray]:
 
 
 class _StarLoop:
-    def __init__(self, team: ObjectTeam, bodies: Sequence[Any], body: ObjectBody) -> None:
+    def __init__(
+        self, team: ObjectTeam, bodies: Sequence[PointArm | JointArm], body: ObjectBody
+    ) -> None:
         self.team, self.bodies, self.object = team, list(bodies), body
         sizes = [b.state_size for b in self.bodies]
         self.starts = np.concatenate([[0], np.cumsum(sizes)]).astype(int)

@@ -21,16 +21,18 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, replace
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from tandem._checks import FloatArray
 from tandem._resources import fits_in_memory
-from tandem.scenario.base import bad_key
+from tandem.scenario.base import ScenarioFile, bad_key
 
 if TYPE_CHECKING:
+    from tandem.sim.joint import JointArm
     from tandem.sim.paper_setup import Setup
+    from tandem.sim.point import PointArm
 
 __all__ = [
     "EXPLICIT_METHODS",
@@ -223,7 +225,7 @@ def _numbers(value: object, key: str) -> list[tuple[str, float]]:
     return []
 
 
-def refuse_extreme_numbers(scenario: Any) -> None:
+def refuse_extreme_numbers(scenario: ScenarioFile) -> None:
     """Raise a ScenarioError naming the first physical number of a scenario (a pydantic
     model) outside the float range tandem computes in (:func:`magnitude_problem`)."""
     edge = magnitude_problem(scenario.model_dump(warnings=False))
@@ -277,7 +279,7 @@ SMALL_LOG_BYTES = 64e6
 """A log below this size is not weighed against the free memory."""
 
 
-def _task_mass(body: Any, state: FloatArray) -> FloatArray:
+def _task_mass(body: PointArm | JointArm, state: FloatArray) -> FloatArray:
     """Eq 2's D = (J D_q⁻¹ Jᵀ)⁻¹ at ``state`` (the point model's own D)."""
     constant = getattr(getattr(body, "task_mass", None), "constant", None)
     if constant is not None:
