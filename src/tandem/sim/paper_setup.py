@@ -28,6 +28,8 @@ from tandem.sim.timing import MAX_SAMPLES, check_grid, whole_multiple
 from tandem.stability.certificate import certificate_tolerance
 
 if TYPE_CHECKING:
+    from tandem.sim.joint import JointArm
+    from tandem.sim.point import PointArm
     from tandem.sim.star_setup import StarSetup
 
 __all__ = ["MAX_SAMPLES", "Setup", "build_setup"]
@@ -256,8 +258,8 @@ def _build_point(scenario: Scenario, dof: int) -> Setup:
 def _setup(
     scenario: Scenario,
     team: Team,
-    leader: Any,
-    follower: Any,
+    leader: PointArm | JointArm,
+    follower: PointArm | JointArm,
     state1: FloatArray,
     state2: FloatArray,
     dof: int,
@@ -303,7 +305,7 @@ def _load_arm(scenario: Scenario, base: FloatArray) -> Any:
 
 
 def _check_reachable(
-    body: Any, position: FloatArray, state: FloatArray, key: str, what: str
+    body: JointArm, position: FloatArray, state: FloatArray, key: str, what: str
 ) -> None:
     """Refuse a set point the arm cannot reach (it would run, fail, and exit 1)."""
     try:
