@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from tandem import _checks
 from tandem._checks import FloatArray
@@ -82,7 +83,7 @@ def build_star(scenario: TeamScenario) -> StarSetup:
     return setup
 
 
-def _vector(value: Any, size: int, key: str) -> FloatArray:
+def _vector(value: ArrayLike, size: int, key: str) -> FloatArray:
     with keyed(key):
         return _checks.vector(value, size, key)
 
@@ -217,8 +218,9 @@ def _controllers(scenario: TeamScenario, order: list[int], n: int) -> tuple[Lead
     for name in ("kp", "kv"):
         with keyed(f"arms[{index}].{name}"):
             gain_matrix(getattr(leader_entry, name), n, f"arms[{index}].{name}")
-    target = _vector(leader_entry.target, n, f"arms[{index}].target")
     assert leader_entry.kp is not None and leader_entry.kv is not None
+    assert leader_entry.target is not None  # all three checked above
+    target = _vector(leader_entry.target, n, f"arms[{index}].target")
     leader = Leader(
         leader_entry.kp, leader_entry.kv, target, null_damping=leader_entry.null_damping
     )
