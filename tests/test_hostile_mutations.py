@@ -1,7 +1,10 @@
 """Random mutations of valid scenario files through ``tandem simulate`` (issue 11's
 property test): wrong types, extreme magnitudes, deep nesting, long lists, missing and
-extra keys. For every mutation the command exits 0, 1 or 2 within a bounded time,
-prints no traceback, and leaves no folder that looks complete unless the run completed.
+extra keys. For every mutation the command exits 0, 1 or 2, prints no traceback, and
+leaves no folder that looks complete unless the run completed. Its time is bounded by
+design, not by a stopwatch here: each base's wall_budget refuses a run estimated past it
+and stops one that outlasts it (the time to refuse is a figure of
+``benchmarks/refusal.py``).
 
 The bases are four two-arm files and the N-arm paper file (three_point_arms.toml), each
 shortened to 0.2 s at 10 ms with a wall_budget of 20 s, so that an example runs in a few
@@ -17,7 +20,6 @@ import copy
 import json
 import math
 import re
-import time
 import tomllib
 from pathlib import Path
 from typing import Any
@@ -42,7 +44,6 @@ BUDGET = 20.0
 """[s] each base's wall_budget: a mutated run estimated at more than twice it is refused,
 and one that outlasts it stops, so that a run's time is bounded by design (a stiffness
 of 1e10 on an N-arm wrist is accepted by the default 600 s and takes about 130 s)."""
-SECONDS = 60.0  # a generous bound on one mutated run (build, BUDGET, figures, report)
 
 runner = CliRunner()
 
@@ -126,11 +127,8 @@ def test_a_mutated_scenario_exits_cleanly_and_leaves_no_false_results(
     except (TypeError, ValueError):  # not representable in TOML (the writer refuses it)
         return
     out = folder / "out"
-    start = time.perf_counter()
     result = runner.invoke(app, ["simulate", str(scenario), "--out", str(out)])
-    elapsed = time.perf_counter() - start
     output = result.output
-    assert elapsed < SECONDS, f"{what}: {elapsed:.1f} s"
     assert result.exit_code in (0, 1, 2), f"{what}: exit {result.exit_code}\n{output}"
     assert "Traceback" not in output, f"{what}:\n{output}"
     assert not re.search(r"\w+Warning:", output), f"{what}:\n{output}"

@@ -7,7 +7,6 @@ refused in one line naming their key, without a NumPy warning."""
 from __future__ import annotations
 
 import re
-import time
 import warnings
 from pathlib import Path
 
@@ -61,9 +60,7 @@ def test_a_run_whose_log_would_not_fit_is_refused_naming_duration(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
     monkeypatch.setattr(_resources, "available_memory", lambda: 2_000_000_000)
-    start = time.perf_counter()
     error = _refused(_text(duration=10000.0))  # 1e7 samples: the issue's 14 GB run
-    assert time.perf_counter() - start < 10.0
     assert error.key == "duration"
     assert "GB" in str(error) and "free memory" in str(error)
 
@@ -91,9 +88,7 @@ def test_an_n_arm_run_whose_log_would_not_fit_is_refused(monkeypatch: pytest.Mon
 
 
 def test_a_stiffness_no_integrator_can_take_in_time_is_refused_naming_it() -> None:
-    start = time.perf_counter()
     error = _refused(_text(ks=1e12, duration=10.0))
-    assert time.perf_counter() - start < 10.0
     assert error.key == "sensor.stiffness"
     assert "wall_budget" in str(error) and "steps" in str(error)
 
@@ -123,9 +118,7 @@ def test_an_n_arm_loop_too_stiff_to_finish_is_refused_naming_the_arm() -> None:
     text = (SCENARIOS / "three_point_arms.toml").read_text()
     first = text.index("mass = ", text.index("[[arms]]"))
     end = text.index("\n", first)
-    start = time.perf_counter()
     error = _refused(text[:first] + "mass = 1e-8" + text[end:])
-    assert time.perf_counter() - start < 10.0
     assert error.key == "arms[0].mass" and "steps" in str(error)
     error = _refused(text.replace("stiffness = ", "stiffness = 1e12 #", 1))
     assert error.key is not None and error.key.endswith("].stiffness")
@@ -149,9 +142,7 @@ def test_a_run_that_outruns_its_budget_stops_and_is_marked_incomplete(
     monkeypatch.setattr(paper_budget, "_seconds", lambda *args: 0.0)
     top = f"wall_budget = 0.05\ndiscrete = {'true' if discrete else 'false'}"
     scenario = parse_scenario(_text(duration=20.0, top=top))
-    start = time.perf_counter()
     results = run_scenario(scenario)
-    assert time.perf_counter() - start < 10.0
     summary = results.summary
     assert summary["incomplete"] is True and summary["diverged"] is False
     assert summary["passed"] is False

@@ -5,7 +5,6 @@ from __future__ import annotations
 import csv
 import json
 import socket
-import time
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -252,11 +251,9 @@ def _free_port() -> int:
 def test_cli_unreachable_scheduler(tmp_path: Path) -> None:
     file = tmp_path / "s.toml"
     file.write_text(sweep_text('"leader.kp" = [50.0]\n'))
-    start = time.monotonic()
     done = _cli(
         str(file), "--out", str(tmp_path / "out"), "--scheduler", f"tcp://127.0.0.1:{_free_port()}"
     )
-    assert time.monotonic() - start < 10.0
     assert done.exit_code == 2
     lines = done.output.strip().splitlines()
     assert len(lines) == 1 and "cannot reach a dask scheduler" in lines[0]

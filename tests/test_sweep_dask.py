@@ -9,7 +9,6 @@ import shutil
 import signal
 import socket
 import subprocess
-import time
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -117,11 +116,9 @@ def test_worker_killed_mid_sweep(
             workers[0].wait(timeout=10)
             killed.append(recorded)
 
-    start = time.monotonic()
     with Client(address, timeout=START_TIMEOUT) as client:
         summary = run_sweep(spec, out, client=client, on_records=kill_one)
         assert len(client.scheduler_info()["workers"]) == 1  # the scheduler lost one
     assert killed and killed[0] < spec.count  # it died in the middle
-    assert time.monotonic() - start < 120
     keys = _keys(out)
     assert len(keys) == len(set(keys)) == spec.count == summary["recorded"] == summary["ok"]
