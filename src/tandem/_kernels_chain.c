@@ -300,6 +300,26 @@ static int chain_compute(const double *prm, int n, const double *q, const double
     return 1;
 }
 
+/* The number of joints of the chain parameters at prm, with `available` numbers from
+ * there, or 0 when they do not have a chain's layout (see the file's comment). */
+static int chain_length(const double *prm, Py_ssize_t available) {
+    if (available < CHAIN_HEADER || !(prm[0] >= 1.0 && prm[0] <= (double)MAX_CHAIN)) return 0;
+    int n = (int)prm[0];
+    if ((double)n != prm[0] || CHAIN_HEADER + CHAIN_JOINT * (Py_ssize_t)n > available ||
+        !(prm[1] >= 1.0 && prm[1] <= (double)n))
+        return 0;
+    return n;
+}
+
+/* Take one chain's parameter array (exactly its layout) into *prm: its joint count, or 0. */
+static int take_chain(Buffers *b, PyObject *obj, double **prm) {
+    *prm = take(b, obj, 0, 1, -1, -1);
+    if (!*prm) return 0;
+    Py_ssize_t size = extent(b, b->count - 1, 0);
+    int n = chain_length(*prm, size);
+    return n && size == CHAIN_HEADER + CHAIN_JOINT * (Py_ssize_t)n ? n : 0;
+}
+
 /* chain_terms(params, q (n), qd (n), out mass (n,n), out bias (n), out gravity (n),
  *             out jacobian (6,n), out pose (4,4)) -> True or None. */
 static PyObject *chain_terms(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
@@ -308,12 +328,9 @@ static PyObject *chain_terms(PyObject *self, PyObject *const *args, Py_ssize_t n
         return NULL;
     }
     Buffers b = {.count = 0};
-    double *prm = take(&b, args[0], 0, 1, -1, -1);
-    if (!prm) Py_RETURN_NONE;
-    Py_ssize_t size = extent(&b, 0, 0);
-    int n = size >= CHAIN_HEADER ? (int)prm[0] : 0;
-    if (n < 1 || n > MAX_CHAIN || size != CHAIN_HEADER + CHAIN_JOINT * (Py_ssize_t)n ||
-        !(prm[1] >= 1.0 && prm[1] <= (double)n)) {
+    double *prm;
+    int n = take_chain(&b, args[0], &prm);
+    if (!n) {
         release_all(&b);
         Py_RETURN_NONE;
     }
@@ -340,12 +357,9 @@ static PyObject *chain_dynamics(PyObject *self, PyObject *const *args, Py_ssize_
         return NULL;
     }
     Buffers b = {.count = 0};
-    double *prm = take(&b, args[0], 0, 1, -1, -1);
-    if (!prm) Py_RETURN_NONE;
-    Py_ssize_t size = extent(&b, 0, 0);
-    int n = size >= CHAIN_HEADER ? (int)prm[0] : 0;
-    if (n < 1 || n > MAX_CHAIN || size != CHAIN_HEADER + CHAIN_JOINT * (Py_ssize_t)n ||
-        !(prm[1] >= 1.0 && prm[1] <= (double)n)) {
+    double *prm;
+    int n = take_chain(&b, args[0], &prm);
+    if (!n) {
         release_all(&b);
         Py_RETURN_NONE;
     }

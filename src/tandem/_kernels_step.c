@@ -134,10 +134,9 @@ static int team_take(Buffers *b, PyObject *params, PyObject *const *state, Team 
     at += 36 * count;
     const double *chain[MAX_ARMS];
     for (Py_ssize_t k = 0; k < count; k++) {
-        if (at + CHAIN_HEADER > size) return 0;
         chain[k] = prm + at;
-        Py_ssize_t n = (Py_ssize_t)chain[k][0];
-        if (n < 1 || n > MAX_CHAIN || !(chain[k][1] >= 1.0 && chain[k][1] <= (double)n)) return 0;
+        Py_ssize_t n = chain_length(chain[k], size - at);
+        if (!n) return 0;
         team->n[k] = n;
         at += CHAIN_HEADER + CHAIN_JOINT * n;
         team->total += n;
