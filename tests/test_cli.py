@@ -511,7 +511,7 @@ def test_bench_reports_percentiles_against_the_budget() -> None:
     assert reply["budget_us"] == 1000.0 and reply["exit_code"] == result.exit_code
 
 
-# --- tandem.overrides ----------------------------------------------------------------------------
+# --- tandem.scenario.overrides ---------------------------------------------------------
 
 _SCALARS = st.one_of(
     st.booleans(), st.integers(-(10**6), 10**6), st.floats(allow_nan=False, width=64),
@@ -530,13 +530,13 @@ _TABLE = st.dictionaries(_KEYS, st.one_of(_SCALARS, st.lists(_SCALARS, max_size=
 def test_toml_text_reads_back_to_its_data(data: dict[str, object]) -> None:
     import tomllib
 
-    from tandem.overrides import toml_text
+    from tandem.scenario.overrides import toml_text
 
     assert tomllib.loads(toml_text(data, comment="two\nlines")) == data
 
 
 def test_overrides_set_nested_and_indexed_keys() -> None:
-    from tandem.overrides import apply_overrides
+    from tandem.scenario.overrides import apply_overrides
 
     data = {"leader": {"kp": 1.0}, "arms": [{"model": "panda"}, {"model": "panda"}]}
     out = apply_overrides(data, ["leader.kp=2", "arms[1].model=ur5", "solver.rtol=1e-8"])

@@ -40,7 +40,7 @@ from tandem.errors import (
     TandemError,
 )
 from tandem.results import Results
-from tandem.sim.timing import MAX_SAMPLES
+from tandem.sim.common.timing import MAX_SAMPLES
 from tandem.stability import limits
 
 PLANAR = robots.load("planar2")

@@ -29,8 +29,8 @@ from hypothesis import strategies as st
 from typer.testing import CliRunner
 
 from tandem.cli import app
-from tandem.overrides import toml_text
 from tandem.results import INCOMPLETE_FILE, SUMMARY_FILE, is_complete
+from tandem.scenario.overrides import toml_text
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
 BASES = (

@@ -19,9 +19,9 @@ from tandem import _resources
 from tandem.errors import ScenarioError
 from tandem.runs import verdict_of
 from tandem.scenario import parse_scenario
-from tandem.sim import paper_budget
-from tandem.sim.paper import Solver, simulate
-from tandem.sim.runner import run_scenario
+from tandem.sim.common import budget as paper_budget
+from tandem.sim.paper.loop import Solver, simulate
+from tandem.sim.paper.run import run_scenario
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
 
@@ -248,10 +248,10 @@ def test_any_magnitude_is_refused_in_one_line_or_runs_without_warnings(
 
 
 def test_the_limits_page_names_each_limit_with_its_value() -> None:
-    from tandem import video
+    from tandem.present import video
     from tandem.scenario import read
-    from tandem.sim import paper_setup
     from tandem.sim.mujoco import scene
+    from tandem.sim.paper import setup as paper_setup
     from tandem.stability.certificate import CERTIFICATE_BOUNDS
 
     page = (Path(__file__).resolve().parents[1] / "docs" / "limits.md").read_text()

@@ -1,8 +1,8 @@
-"""Hostile N-arm ``paper`` runs (issue 11, kinds 2 and 3, for sim/object.py): the
+"""Hostile N-arm ``paper`` runs (issue 11, kinds 2 and 3, for sim/star/loop.py): the
 ``wall_budget`` key stops a run that outlasts it (results marked incomplete, verdict
 ``stopped``, exit 1), a run estimated at more than twice it is refused, and divergence
 is judged by growth from the run's own scale and says what grew, through the same
-mechanism as the two-arm engine (sim/watch.py)."""
+mechanism as the two-arm engine (sim/common/watch.py)."""
 
 from __future__ import annotations
 
@@ -19,11 +19,11 @@ from tandem.errors import ScenarioError
 from tandem.results import SUMMARY_FILE
 from tandem.runs import verdict_of
 from tandem.scenario import parse_scenario
-from tandem.sim import paper_budget
-from tandem.sim.object import simulate_star
-from tandem.sim.paper import Solver
-from tandem.sim.runner import run_scenario
-from tandem.sim.star_setup import build_star
+from tandem.sim.common import budget as paper_budget
+from tandem.sim.paper.loop import Solver
+from tandem.sim.paper.run import run_scenario
+from tandem.sim.star.loop import simulate_star
+from tandem.sim.star.setup import build_star
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
 THREE = (SCENARIOS / "three_point_arms.toml").read_text(encoding="utf-8")

@@ -14,7 +14,7 @@ from typer.testing import CliRunner
 
 from chromium import Browser, find_browser
 from tandem.cli import app
-from tandem.report import certificate_steps, dotted_items
+from tandem.present.report import certificate_steps, dotted_items
 
 ROOT = Path(__file__).resolve().parents[1]
 runner = CliRunner()

@@ -21,7 +21,7 @@ from tandem import _mpl
 from tandem.errors import ResultsError
 from tandem.results import SUMMARY_FILE, TIMESERIES_FILE, Results, write_atomically
 from tandem.scenario import parse_scenario
-from tandem.sim.runner import run_scenario
+from tandem.sim.paper.run import run_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 POINT = (
@@ -177,7 +177,7 @@ def test_plot_functions_take_an_axes(results: Results) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from tandem import plots
+    from tandem.present import plots
 
     _, ax = plt.subplots()
     for draw in (plots.plot_lyapunov, plots.plot_vdot, plots.plot_forces, plots.plot_positions,
@@ -311,10 +311,10 @@ def _imports(module: str) -> set[str]:
 
 def test_results_do_not_import_the_plots() -> None:
     assert not {m for m in _imports("tandem.results") if "plots" in m}
-    assert "tandem.results" in _imports("tandem.plots")
+    assert "tandem.results" in _imports("tandem.present.plots")
     code = (
         "import sys, tandem.results; "
-        "print('tandem.plots' in sys.modules, 'matplotlib' in sys.modules)"
+        "print('tandem.present.plots' in sys.modules, 'matplotlib' in sys.modules)"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.split() == ["False", "False"]
@@ -323,7 +323,7 @@ def test_results_do_not_import_the_plots() -> None:
 def test_plot_functions_return_their_axes_or_a_new_one(results: Results) -> None:
     from matplotlib.axes import Axes
 
-    from tandem import plots
+    from tandem.present import plots
 
     for draw in (plots.plot_lyapunov, plots.plot_vdot, plots.plot_forces, plots.plot_positions,
                  plots.plot_position_errors, plots.plot_force_errors):  # fmt: skip
@@ -392,7 +392,7 @@ def _figure_results(v: np.ndarray, summary: dict[str, object] | None = None) -> 
 
 
 def test_v_spanning_decades_is_drawn_on_a_log_scale() -> None:
-    from tandem import plots
+    from tandem.present import plots
 
     t = np.linspace(0.0, 1.0, 50)
     log_ax = plots.plot_lyapunov(_figure_results(2.0 * np.exp(-12.0 * t)))
@@ -403,7 +403,7 @@ def test_v_spanning_decades_is_drawn_on_a_log_scale() -> None:
 
 
 def test_a_failed_rise_check_marks_the_rise() -> None:
-    from tandem import plots
+    from tandem.present import plots
 
     t = np.linspace(0.0, 1.0, 50)
     v = 2.0 - t + 0.3 * np.exp(-((t - 0.6) ** 2) / 0.005)
@@ -416,7 +416,7 @@ def test_a_failed_rise_check_marks_the_rise() -> None:
 
 
 def test_one_dimensional_legends_have_no_index() -> None:
-    from tandem import plots
+    from tandem.present import plots
 
     res = _figure_results(np.linspace(2.0, 1.0, 20), {"axes": ["0"]})
     labels = [text.get_text() for text in plots.plot_positions(res).get_legend().get_texts()]

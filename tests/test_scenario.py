@@ -9,7 +9,7 @@ import pytest
 
 from tandem.errors import ScenarioError
 from tandem.scenario import load_scenario, parse_scenario
-from tandem.sim.runner import run_scenario
+from tandem.sim.paper.run import run_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 POINT = (ROOT / "scenarios" / "point1d.toml").read_text()

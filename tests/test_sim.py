@@ -21,8 +21,8 @@ from tandem.sim import (
     sample_times,
     simulate,
 )
-from tandem.sim.joint import JointArm, facing_base
-from tandem.sim.point import christoffel_coriolis
+from tandem.sim.common.joint import JointArm, facing_base
+from tandem.sim.common.point import christoffel_coriolis
 
 PROPS = settings(max_examples=12, deadline=None)
 

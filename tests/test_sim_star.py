@@ -16,8 +16,8 @@ from typer.testing import CliRunner
 from tandem.cli import app
 from tandem.errors import ScenarioError
 from tandem.scenario import parse_scenario
-from tandem.sim.runner import run_scenario
-from tandem.sim.star_setup import ImbalanceWarning
+from tandem.sim.paper.run import run_scenario
+from tandem.sim.star.setup import ImbalanceWarning
 
 G = 9.81
 
@@ -254,7 +254,7 @@ def test_a_panda_and_a_ur5_carry_the_object_with_theta_star():
 
 
 def test_team_figures_draw_the_v_terms_and_the_shares(tmp_path):
-    from tandem.plots_team import team_figures
+    from tandem.present.team import team_figures
 
     results = run(star_text(3, 3, duration=0.1))
     figures = team_figures(results, headless=True)

@@ -13,7 +13,7 @@ import pytest
 
 from tandem.errors import ScenarioError
 from tandem.scenario import parse_scenario
-from tandem.sim.runner import run_scenario
+from tandem.sim.paper.run import run_scenario
 from tandem.sweep import (
     OutputConflictError,
     TooManyRunsError,

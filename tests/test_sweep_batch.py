@@ -1,4 +1,4 @@
-"""tandem.sim.batch: batched point-model runs against scipy and against `tandem simulate`."""
+"""tandem.sim.paper.batch: batched point-model runs against scipy and against `tandem simulate`."""
 
 from __future__ import annotations
 
@@ -13,9 +13,9 @@ from scipy.integrate import solve_ivp
 
 from tandem.errors import InputError
 from tandem.scenario import load_scenario, parse_scenario
-from tandem.sim.batch import batchable, run_batch
-from tandem.sim.paper import Disturbance, _Loop
-from tandem.sim.runner import run_scenario
+from tandem.sim.paper.batch import batchable, run_batch
+from tandem.sim.paper.loop import Disturbance, _Loop
+from tandem.sim.paper.run import run_scenario
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
 
@@ -171,7 +171,7 @@ def test_expm_matches_a_40_digit_reference(seed: int, scale: float) -> None:
     this one is at 1.9e-13), and the test failed on scipy's error."""
     import mpmath
 
-    from tandem.sim.batch import _expm
+    from tandem.sim.paper.batch import _expm
 
     matrices = np.random.default_rng(seed).normal(size=(6, 5, 5)) * scale / 5
     with mpmath.workdps(40):

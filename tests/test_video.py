@@ -8,7 +8,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from tandem import video
+from tandem.present import video
 
 
 @pytest.fixture(scope="module")

@@ -8,7 +8,7 @@ The facade below is the public API. Names are imported on first use, so that
 ``import tandem`` (and the ``tandem`` command) start fast. ``tandem.load`` is the load
 distribution subpackage; the robot loader is ``tandem.robots.load``. The subpackages are
 ``tandem.robots``, ``tandem.load``, ``tandem.control``, ``tandem.stability``,
-``tandem.sim``, ``tandem.scenario``, ``tandem.results`` and ``tandem.plots``.
+``tandem.sim``, ``tandem.scenario``, ``tandem.results`` and ``tandem.present.plots``.
 """
 
 from __future__ import annotations

@@ -10,7 +10,7 @@ matplotlib is imported only here and only when a figure is drawn. The rule:
   ``DISPLAY`` nor ``WAYLAND_DISPLAY`` is set (macOS and Windows always have one). A
   backend set through ``MPLBACKEND`` is kept unless ``headless`` is asked.
 
-Every module that draws (:mod:`tandem.plots`, the stability limits figure) calls
+Every module that draws (:mod:`tandem.present.plots`, the stability limits figure) calls
 :func:`pyplot` instead of importing matplotlib itself, and :func:`set_span` to set an
 axis' limits (a one-sample run's time axis has none to set).
 """

@@ -2,7 +2,7 @@
 do, as a library call.
 
 :func:`run_into` runs a checked scenario with its engine (``paper``:
-:func:`tandem.sim.runner.run_scenario`; ``mujoco``: :func:`tandem.sim.mujoco.run.run_carry`)
+:func:`tandem.sim.paper.run.run_scenario`; ``mujoco``: :func:`tandem.sim.mujoco.run.run_carry`)
 and writes, in one atomic step (:func:`tandem.results.write_atomically`; ``summary.json``
 last):
 
@@ -10,7 +10,7 @@ last):
   summary plus ``tandem_version`` and ``timeseries_stride``; see docs/summary.md);
 - ``scenario.toml``: the scenario as it was run (after ``--set``);
 - ``figures/*.png``; ``scene.xml`` and the video (mujoco);
-- ``report.html`` (:mod:`tandem.report`).
+- ``report.html`` (:mod:`tandem.present.report`).
 """
 
 from __future__ import annotations
@@ -74,7 +74,7 @@ def _finish(
     """Add the folder's own keys to the summary, write scenario.toml, the report and,
     last, summary.json (inside the temporary folder of the atomic write)."""
     from tandem import __version__
-    from tandem.report import write_report
+    from tandem.present.report import write_report
 
     summary = json_value({**summary, "tandem_version": __version__, **extras})
     (folder / SCENARIO_FILE).write_text(scenario_text, encoding="utf-8")
@@ -130,7 +130,7 @@ def run_into(
             result["summary"] = _finish(tmp, run.summary, scenario_text, extras)
 
     else:
-        from tandem.sim.runner import run_scenario
+        from tandem.sim.paper.run import run_scenario
 
         results = run_scenario(scenario, progress=progress)
 

@@ -5,7 +5,7 @@
 * :mod:`tandem.scenario.read`: TOML to validated data, errors naming their key.
 
 :func:`load_scenario` and :func:`parse_scenario` read a file and then have its engine
-check it (``tandem.sim.paper_setup`` or ``tandem.sim.mujoco.setup``, which build the run
+check it (``tandem.sim.paper.setup`` or ``tandem.sim.mujoco.setup``, which build the run
 and so find every inconsistency, an unreachable grasp among them, before a run starts).
 Data flows one way: the schema modules import no engine; only these two functions call
 into the engines, lazily. A new engine adds its schema module here and its check to
@@ -37,7 +37,7 @@ ENGINES = ("paper", "mujoco")
 """The engines a scenario can name."""
 
 _CHECKS = {
-    "paper": ("tandem.sim.paper_setup", "build_setup"),
+    "paper": ("tandem.sim.paper.setup", "build_setup"),
     "mujoco": ("tandem.sim.mujoco.setup", "check_scenario"),
 }
 
@@ -70,7 +70,7 @@ def parse_scenario(
 
 def __getattr__(name: str) -> Any:
     if name == "Setup":  # the paper engine's built run (kept here for older imports)
-        from tandem.sim.paper_setup import Setup
+        from tandem.sim.paper.setup import Setup
 
         return Setup
     raise AttributeError(f"module 'tandem.scenario' has no attribute {name!r}")

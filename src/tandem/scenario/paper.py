@@ -1,7 +1,7 @@
 """The ``paper`` engine's scenario schema: one run of the leader/follower loop, in TOML.
 
 The validated data only: :mod:`tandem.scenario` reads the file, and
-:mod:`tandem.sim.paper_setup` checks it for consistency (dimensions, definiteness, the
+:mod:`tandem.sim.paper.setup` checks it for consistency (dimensions, definiteness, the
 follower gain's rules) while building the run. Every problem is a
 :class:`~tandem.errors.ScenarioError` whose ``key`` is the dotted name of the bad key,
 e.g. ``leader.kp``. The format::
@@ -57,7 +57,7 @@ from typing import TYPE_CHECKING, Annotated, Any, Literal
 from tandem.scenario.base import ScenarioFile, Section, field
 
 if TYPE_CHECKING:
-    from tandem.sim.paper_setup import Setup
+    from tandem.sim.paper.setup import Setup
 
 __all__ = ["MODELS", "Scenario", "TeamScenario", "paper_schema"]
 
@@ -187,10 +187,10 @@ class Scenario(ScenarioFile):
         """Controllers, arms and initial states, checked; every problem is a
         :class:`ScenarioError` naming its key. Built once, then reused.
 
-        The building is the paper engine's (:func:`tandem.sim.paper_setup.build_setup`);
+        The building is the paper engine's (:func:`tandem.sim.paper.setup.build_setup`);
         this is a shortcut to it.
         """
-        from tandem.sim.paper_setup import Setup, build_setup
+        from tandem.sim.paper.setup import Setup, build_setup
 
         setup = build_setup(self)
         assert isinstance(setup, Setup)
@@ -315,8 +315,8 @@ class TeamScenario(ScenarioFile):
         return all(arm.model == "point" for arm in self.arms)
 
     def build(self) -> Any:
-        """The star setup (:func:`tandem.sim.star_setup.build_star`), built once."""
-        from tandem.sim.star_setup import build_star
+        """The star setup (:func:`tandem.sim.star.setup.build_star`), built once."""
+        from tandem.sim.star.setup import build_star
 
         return build_star(self)
 

@@ -5,7 +5,7 @@
 - :func:`run_sweep`: the runs as dask tasks (a loopback LocalCluster, or a scheduler
   address), one record per run keyed by :func:`run_key`, resumable; ``runs.csv``, the
   maps and ``summary.json`` at the end. The ``point`` model runs batched
-  (:mod:`tandem.sim.batch`).
+  (:mod:`tandem.sim.paper.batch`).
 - :func:`placement_map`: θ* and the energy saving over two arms' placements.
 
 See ``docs/sweep.md``.

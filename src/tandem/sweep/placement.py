@@ -36,7 +36,7 @@ if TYPE_CHECKING:
 __all__ = ["PlacementMap", "placement_map"]
 
 GRAVITY = np.array([0.0, 0.0, -9.81])  # [m/s²]
-_FACING = np.diag([-1.0, -1.0, 1.0])  # the follower turned π about z (tandem.sim.joint)
+_FACING = np.diag([-1.0, -1.0, 1.0])  # the follower turned π about z (tandem.sim.common.joint)
 
 
 @dataclass(frozen=True)

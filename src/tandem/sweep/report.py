@@ -1,7 +1,7 @@
 """The end of a sweep: ``runs.csv``, the maps, and the sweep's ``summary.json``.
 
 The maps' numbers are computed here (plots never compute physics); the figures are
-:mod:`tandem.plots_sweep`'s:
+:mod:`tandem.present.sweep`'s:
 
 - convergence time over ``leader.kp`` × ``follower.kf`` (when both are swept): for each
   cell the longest :func:`~tandem.sweep.tasks.convergence_time` over the other keys
@@ -103,7 +103,7 @@ def delay_margin_curve(spec: SweepSpec, stiffness: FloatArray) -> FloatArray | N
 
 
 def _maps(spec: SweepSpec, store: Store, records: list[dict[str, Any]]) -> list[str]:
-    from tandem import plots_sweep
+    from tandem.present import sweep as plots_sweep
 
     figures = []
     ok = [r for r in records if r.get("point")]

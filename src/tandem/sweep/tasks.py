@@ -7,7 +7,7 @@ A record is a JSON-able dict::
      "error": message or None}
 
 ``summary`` holds the scalar keys of the ``summary.json`` that ``tandem simulate`` writes
-for the same run (the point model through :func:`tandem.sim.batch.run_batch`, anything
+for the same run (the point model through :func:`tandem.sim.paper.batch.run_batch`, anything
 else one run at a time); ``status`` is ``"invalid"`` when the run's scenario is bad (for
 instance a grid point with k_f ≤ −1) and ``"failed"`` when its simulation failed.
 """
@@ -110,7 +110,7 @@ def _single(
         from tandem.sim.mujoco.run import run_carry
 
         return run_carry(scenario).summary, None
-    from tandem.sim.runner import run_scenario
+    from tandem.sim.paper.run import run_scenario
 
     results = run_scenario(scenario)
     if not isinstance(scenario, Scenario):  # an N-arm team: no two-arm e1, e2, e_f
@@ -123,7 +123,7 @@ def _single(
 
 def run_chunk(spec: SweepSpec, points: list[dict[str, Any]]) -> list[dict[str, Any]]:
     """Run ``points`` of ``spec``; one record per point (see the module docstring)."""
-    from tandem.sim.batch import batchable, run_batch
+    from tandem.sim.paper.batch import batchable, run_batch
 
     records: list[dict[str, Any] | None] = [None] * len(points)
     batched: list[tuple[int, str, Scenario]] = []

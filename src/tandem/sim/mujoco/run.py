@@ -220,7 +220,7 @@ def _summary(setup: CarrySetup, log: CarryLog, mass_estimate: float) -> dict[str
 def save_carry(run: CarryRun, directory: str | Path, *, video: bool = True) -> Path:
     """Write the run into ``directory`` atomically: ``scene.xml``, the figures, the video,
     ``timeseries.csv`` and, last, ``summary.json``. Returns the folder."""
-    from tandem.plots_carry import save_carry_figures
+    from tandem.present.carry import save_carry_figures
     from tandem.results import Results, write_atomically
 
     results = Results(run.columns, run.summary)
@@ -229,7 +229,7 @@ def save_carry(run: CarryRun, directory: str | Path, *, video: bool = True) -> P
         (folder / "scene.xml").write_text(run.scene_xml, encoding="utf-8")
         save_carry_figures(run.columns, folder)
         if video and run.frames:
-            from tandem.video import write_video
+            from tandem.present.video import write_video
 
             path = write_video(run.setup.scene.model, run.frames, folder, 1.0 / run.frame_dt)
             results.summary["video"] = run.summary["video"] = path.name

@@ -22,6 +22,7 @@ from tandem.robots.kinematics import pose_inverse_kinematics
 from tandem.robots.model import ArmModel
 from tandem.scenario.base import bad_key, keyed, keyed_urdf
 from tandem.scenario.mujoco import MujocoScenario
+from tandem.sim.common.timing import check_grid, whole_multiple
 from tandem.sim.mujoco.scene import (
     Compliance,
     Grasp,
@@ -31,7 +32,6 @@ from tandem.sim.mujoco.scene import (
     default_inertia,
     max_stable_timestep,
 )
-from tandem.sim.timing import check_grid, whole_multiple
 
 __all__ = ["READY", "CarrySetup", "build_setup", "check_scenario"]
 

@@ -32,9 +32,9 @@ from numpy.typing import ArrayLike
 from tandem._checks import FloatArray, positive, vector
 from tandem.control import ArmFeedback, Team
 from tandem.errors import InputError
-from tandem.sim.log import Recorder, Trajectory
-from tandem.sim.timing import sample_times, whole_multiple
-from tandem.sim.watch import Watch, grew, out_of_time, run_scale, solve_watched
+from tandem.sim.common.timing import sample_times, whole_multiple
+from tandem.sim.common.watch import Watch, grew, out_of_time, run_scale, solve_watched
+from tandem.sim.paper.log import Recorder, Trajectory
 
 
 class Body(Protocol):
@@ -146,14 +146,14 @@ class _Loop:
 
 
 def _scale(team: Team, y0: FloatArray) -> float:
-    """The run's own scale (:func:`tandem.sim.watch.run_scale`) with the two set points."""
+    """The run's own scale (:func:`tandem.sim.common.watch.run_scale`) with the two set points."""
     return run_scale(y0, team.leader.target, team.follower_target)
 
 
 def divergence_reason(
     y0: FloatArray, y_beyond: FloatArray, split: int, limit: float, t_last: float
 ) -> str:
-    """:func:`tandem.sim.watch.grew` for two arms: ``split`` is the leader's state size."""
+    """:func:`tandem.sim.common.watch.grew` for two arms: ``split`` is the leader's state size."""
 
     def name(index: int) -> str:
         arm, local, size = (
@@ -197,8 +197,8 @@ def simulate(
 
     Args:
         team: the leader, follower and sensor.
-        leader, follower: the two bodies (:class:`~tandem.sim.point.PointArm` or
-            :class:`~tandem.sim.joint.JointArm`).
+        leader, follower: the two bodies (:class:`~tandem.sim.common.point.PointArm` or
+            :class:`~tandem.sim.common.joint.JointArm`).
         leader_state, follower_state: their initial states ``[q, q̇]`` (or ``[x, ẋ]``).
         duration: simulated time [s].
         control_dt: control period and log period [s].

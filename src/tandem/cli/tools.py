@@ -11,8 +11,8 @@ import numpy as np
 import typer
 from numpy.typing import ArrayLike
 
-from tandem._cli_common import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, Json, Quiet, emit, fail
 from tandem._data import JsonValue
+from tandem.cli.common import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, Json, Quiet, emit, fail
 from tandem.errors import (
     InfeasibleDistribution,
     InputError,
@@ -42,8 +42,8 @@ def distribute(
     """Solve one load-distribution instance: θ* (eq 37), the wrenches (eq 31), the torques
     (eqs 32, 33) and the energy. Give biases and jacobians, or robots and q; the wrench;
     optional internal, offsets, theta, torque_limits (docs/cli.md)."""
-    from tandem._console import print_table
-    from tandem.distribute_file import read_instance, solve_instance
+    from tandem.cli.console import print_table
+    from tandem.cli.distribute import read_instance, solve_instance
 
     try:
         solved = solve_instance(read_instance(file))
@@ -78,7 +78,7 @@ def verify(
 ) -> None:
     """Run the symbolic proof (eq 14 → 15 → 20, sympy) and, with FILE, the scenario's
     numerical certificate; print each step. Exit 0 when every step holds, 1 otherwise."""
-    from tandem.report import certificate_steps
+    from tandem.present.report import certificate_steps
     from tandem.runs import verdict_of
     from tandem.stability import derive
 
@@ -129,7 +129,7 @@ def _status(message: str, *, enabled: bool) -> Any:
 
 def _certify(file: Path, *, quiet: bool) -> dict[str, Any]:
     """Run the scenario in memory (no video, no folder) and return its summary."""
-    from tandem._console import ProgressBar
+    from tandem.cli.console import ProgressBar
     from tandem.scenario import MujocoScenario, load_scenario
 
     try:
@@ -140,7 +140,7 @@ def _certify(file: Path, *, quiet: bool) -> dict[str, Any]:
 
                 carry = scenario.model_copy(update={"video": False})
                 return dict(run_carry(carry, progress=bar).summary)
-            from tandem.sim.runner import run_scenario
+            from tandem.sim.paper.run import run_scenario
 
             return dict(run_scenario(scenario, progress=bar).summary)
     except (ScenarioError, InputError, ModelError) as exc:
@@ -163,8 +163,8 @@ def bench(
     """Time the carry controller's step (two 7-DOF Pandas, eq 37 and both laws) during a
     beam carry on this machine: P50, P99, P99.9 and the maximum against the 1 kHz budget.
     Exit 0 when P99.9 fits the budget, 1 otherwise."""
-    from tandem._console import ProgressBar
     from tandem.cli import demo_scenario_text
+    from tandem.cli.console import ProgressBar
     from tandem.scenario import MujocoScenario, parse_scenario
     from tandem.sim.mujoco.run import run_carry
 
@@ -201,7 +201,7 @@ def bench(
 
 def robots(as_json: Json = False) -> None:
     """List the shipped robot models: DOF, end-effector frame, torque limits."""
-    from tandem._console import print_table
+    from tandem.cli.console import print_table
     from tandem.robots import load
     from tandem.robots.catalog import ROBOTS
 

@@ -23,14 +23,14 @@ from tandem.control.gains import damping_matrix, follower_gain, gain_matrix
 from tandem.errors import ScenarioError, TandemError
 from tandem.scenario.base import bad_key, keyed, keyed_urdf
 from tandem.scenario.paper import MODELS, Scenario, TeamScenario
-from tandem.sim.paper_budget import check_budget, refuse_extreme_numbers
-from tandem.sim.timing import MAX_SAMPLES, check_grid, whole_multiple
+from tandem.sim.common.budget import check_budget, refuse_extreme_numbers
+from tandem.sim.common.timing import MAX_SAMPLES, check_grid, whole_multiple
 from tandem.stability.certificate import certificate_tolerance
 
 if TYPE_CHECKING:
-    from tandem.sim.joint import JointArm
-    from tandem.sim.point import PointArm
-    from tandem.sim.star_setup import StarSetup
+    from tandem.sim.common.joint import JointArm
+    from tandem.sim.common.point import PointArm
+    from tandem.sim.star.setup import StarSetup
 
 __all__ = ["MAX_SAMPLES", "Setup", "build_setup"]
 
@@ -39,9 +39,9 @@ def build_setup(scenario: Scenario | TeamScenario) -> Setup | StarSetup:
     """Controllers, arms and initial states, checked; every problem is a
     :class:`ScenarioError` naming its key. Built once per scenario, then reused. An N-arm
     file (``[[arms]]``, :class:`TeamScenario`) is built by
-    :func:`tandem.sim.star_setup.build_star`."""
+    :func:`tandem.sim.star.setup.build_star`."""
     if isinstance(scenario, TeamScenario):
-        from tandem.sim.star_setup import build_star
+        from tandem.sim.star.setup import build_star
 
         return build_star(scenario)
     cached = scenario._setup
@@ -64,7 +64,7 @@ class Setup:
         disturbance_leader, disturbance_follower: unmodelled forces [N] or ``None``.
         axes: the world axes of the task dimensions (e.g. ``("x", "z")``).
         solver_method: the integrator the run uses: ``solver.method``, or Radau when the
-            loop is too stiff for that explicit method (:mod:`tandem.sim.paper_budget`).
+            loop is too stiff for that explicit method (:mod:`tandem.sim.common.budget`).
         solver_note: why the method changed, or ``None``.
     """
 
@@ -223,7 +223,7 @@ def _build(scenario: Scenario) -> Setup:
 
 
 def _build_point(scenario: Scenario, dof: int) -> Setup:
-    from tandem.sim.point import ConstantMass, PointArm
+    from tandem.sim.common.point import ConstantMass, PointArm
 
     arms, init = scenario.arms, scenario.initial
     masses = []
@@ -317,7 +317,7 @@ def _check_reachable(
 
 
 def _build_arms(scenario: Scenario, dof: int) -> Setup:
-    from tandem.sim.joint import JointArm, facing_base
+    from tandem.sim.common.joint import JointArm, facing_base
 
     arms, init = scenario.arms, scenario.initial
     base1 = _required_vec(arms.leader_base or [0.0, 0.0, 0.0], 3, "arms.leader_base")

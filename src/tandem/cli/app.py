@@ -26,7 +26,7 @@ from typing import TYPE_CHECKING, Annotated
 
 import typer
 
-from tandem._cli_common import (
+from tandem.cli.common import (
     EXIT_BAD_INPUT,
     EXIT_FAILED,
     EXIT_INTERRUPTED,
@@ -37,7 +37,7 @@ from tandem._cli_common import (
     emit,
     fail,
 )
-from tandem._cli_tools import bench, distribute, robots, verify
+from tandem.cli.tools import bench, distribute, robots, verify
 from tandem.errors import InputError, ModelError, ResultsError, ScenarioError, TandemError
 
 if TYPE_CHECKING:  # tandem.runs is imported when a command runs
@@ -65,8 +65,8 @@ def _scenario(
     file: Path | None, text: str | None, sets: list[str]
 ) -> tuple[CheckedScenario, str, str]:
     """The checked scenario, its text as run (after ``--set``) and its name for messages."""
-    from tandem.overrides import apply_overrides, parse_override, toml_text
     from tandem.scenario import parse_scenario
+    from tandem.scenario.overrides import apply_overrides, parse_override, toml_text
     from tandem.scenario.read import read_scenario_file
 
     folder: Path | None = None
@@ -114,7 +114,7 @@ def _execute(
     stride: int, ignored_by_git: bool = False,
 ) -> RunOutcome:  # fmt: skip
     """Run into ``out`` with a progress bar; Ctrl-C marks the folder incomplete."""
-    from tandem._console import ProgressBar
+    from tandem.cli.console import ProgressBar
     from tandem.results import mark_incomplete, unwritable
     from tandem.runs import run_into
 
@@ -170,7 +170,7 @@ def _verdict_line(outcome: RunOutcome, source: str) -> str:
 
 
 def _finish_run(outcome: RunOutcome, source: str, *, as_json: bool, quiet: bool) -> int:
-    from tandem._console import print_table
+    from tandem.cli.console import print_table
 
     code = EXIT_OK if outcome.verdict == "passed" else EXIT_FAILED
     if as_json:

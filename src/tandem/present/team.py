@@ -1,7 +1,7 @@
 """Figures of an N-arm run with an object (issue 8): V term by term, and the shares θ_k.
 
 They take :class:`~tandem.results.Results` of the star engine
-(:func:`tandem.sim.star_runner.run_star`, columns ``V_leader``, ``V_follower{k}``,
+(:func:`tandem.sim.star.run.run_star`, columns ``V_leader``, ``V_follower{k}``,
 ``V_object``, ``V_spring{k}``, ``Vdot_*`` and ``theta_{k}``) and ``ax=None``; they compute no
 physics. :func:`team_figures` draws both, for the CLI to save beside the others.
 """

@@ -24,15 +24,15 @@ from tandem.control.gains import damping_matrix, follower_gain, gain_matrix
 from tandem.control.object_team import AXES, ObjectTeam
 from tandem.scenario.base import bad_key, keyed
 from tandem.scenario.paper import MODELS, TeamScenario
-from tandem.sim import paper_budget
-from tandem.sim.object import ObjectBody
-from tandem.sim.paper_budget import (
+from tandem.sim.common import budget as paper_budget
+from tandem.sim.common.budget import (
     SMALL_LOG_BYTES,
     Rate,
     bytes_per_sample,
     refuse_extreme_numbers,
 )
-from tandem.sim.timing import check_grid
+from tandem.sim.common.timing import check_grid
+from tandem.sim.star.loop import ObjectBody
 from tandem.stability.certificate import certificate_tolerance
 
 __all__ = ["ImbalanceWarning", "StarSetup", "build_star"]
@@ -243,7 +243,7 @@ def _controllers(scenario: TeamScenario, order: list[int], n: int) -> tuple[Lead
 
 
 def _check_memory(scenario: TeamScenario, bodies: list[Any], n: int) -> None:
-    """Refuse a run whose log would not fit in memory (:mod:`tandem.sim.paper_budget`)."""
+    """Refuse a run whose log would not fit in memory (:mod:`tandem.sim.common.budget`)."""
     samples = scenario.duration / scenario.control_dt + 1.0
     joints = max(int(getattr(b, "nv", n)) for b in bodies)
     # a two-arm sample's worth per pair of arms (measured: 3.5 kB for three point arms)
@@ -257,9 +257,9 @@ def _check_time(
     scenario: TeamScenario, order: list[int], bodies: list[Any], states: list[FloatArray],
     body: ObjectBody, team: ObjectTeam,
 ) -> None:  # fmt: skip
-    """Refuse a star loop too stiff to finish (:mod:`tandem.sim.paper_budget`'s rates:
+    """Refuse a star loop too stiff to finish (:mod:`tandem.sim.common.budget`'s rates:
     each wrist's spring over its arm's and the object's mass, the leader's gains)."""
-    from tandem.sim.object import _StarLoop
+    from tandem.sim.star.loop import _StarLoop
 
     big = paper_budget._largest
     rates: list[Rate] = []
@@ -311,7 +311,7 @@ def _build(scenario: TeamScenario) -> StarSetup:
                 f"must be {len(order)} lists of {n} numbers (one per arm, leader first)",
             )
     team = ObjectTeam(leader, followers, axes, offsets, believed, None if desired is None else rows)
-    from tandem.sim.star_bodies import arm_bodies
+    from tandem.sim.star.bodies import arm_bodies
 
     bodies, states = arm_bodies(scenario, order, axes, team, body, object_state)
     _check_memory(scenario, list(bodies), n)

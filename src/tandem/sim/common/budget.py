@@ -30,9 +30,9 @@ from tandem._resources import fits_in_memory
 from tandem.scenario.base import ScenarioFile, bad_key
 
 if TYPE_CHECKING:
-    from tandem.sim.joint import JointArm
-    from tandem.sim.paper_setup import Setup
-    from tandem.sim.point import PointArm
+    from tandem.sim.common.joint import JointArm
+    from tandem.sim.common.point import PointArm
+    from tandem.sim.paper.setup import Setup
 
 __all__ = [
     "EXPLICIT_METHODS",
@@ -308,7 +308,7 @@ def check_budget(setup: Setup) -> Setup:
     Raises:
         ScenarioError: naming ``duration`` (memory) or the key of the fastest rate.
     """
-    from tandem.sim.paper import Disturbance, _Loop
+    from tandem.sim.paper.loop import Disturbance, _Loop
 
     scenario, team = setup.scenario, setup.team
     samples = scenario.duration / scenario.control_dt + 1.0

@@ -224,7 +224,7 @@ def figures(results: Results, *, headless: bool | None = None) -> dict[str, Figu
     fig, ax = plt.subplots(figsize=(7.5, 4.0), layout="constrained")
     plot_positions(results, ax)
     out["positions"] = fig
-    from tandem.plots_team import team_figures  # an N-arm run's V terms and shares
+    from tandem.present.team import team_figures  # an N-arm run's V terms and shares
 
     out.update(team_figures(results, headless=headless))
     return out

@@ -16,7 +16,7 @@ import numpy as np
 
 from tandem import _mpl
 from tandem._checks import FloatArray
-from tandem.plots import axes_or_new
+from tandem.present.plots import axes_or_new
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes

@@ -2,7 +2,7 @@
 
 The loop calls :meth:`Recorder.record` once per control sample; the recorder computes
 nothing that feeds back into the loop. V (eq 14) and the predicted V̇ (eq 20) are
-evaluated over the whole run when the trajectory is built (:mod:`tandem.sim._energy`).
+evaluated over the whole run when the trajectory is built (:mod:`tandem.sim.common.energy`).
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ import numpy as np
 
 from tandem._checks import FloatArray
 from tandem.control import ArmFeedback, Team, self_motion
-from tandem.sim import _energy
+from tandem.sim.common import energy as _energy
 
 
 @dataclass(frozen=True)

@@ -4,7 +4,7 @@ A :class:`Results` holds one labelled array per signal (``V`` over the samples, 
 as samples × task dimensions, ...) and a JSON-able summary (as in ``summary.json``).
 The arrays become the flat columns of ``timeseries.csv`` only when written. Results are
 built by the engine's runner (:func:`tandem.sim.run_scenario`) and read back with
-:meth:`Results.load`. They are data: figures are drawn by :mod:`tandem.plots`, which
+:meth:`Results.load`. They are data: figures are drawn by :mod:`tandem.present.plots`, which
 :meth:`Results.plot` calls.
 
 Signals and their CSV columns (``i`` indexes the task dimensions from 0, ``j`` the
@@ -43,7 +43,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from tandem._checks import FloatArray, as_array, shown
-from tandem._results_folder import (
+from tandem.errors import ResultsError, ShapeError
+from tandem.results.folder import (
     FIGURES_DIR,
     INCOMPLETE_FILE,
     SUMMARY_FILE,
@@ -53,7 +54,6 @@ from tandem._results_folder import (
     unwritable,
     write_atomically,
 )
-from tandem.errors import ResultsError, ShapeError
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -309,10 +309,10 @@ class Results:
     # --- figures -------------------------------------------------------------------------
 
     def plot(self, directory: str | Path | None = None) -> list[Path] | dict[str, Figure]:
-        """The figures (drawn by :mod:`tandem.plots`, imported here): written as PNGs into
+        """The figures (drawn by :mod:`tandem.present.plots`, imported here): written as PNGs into
         ``directory`` (returns their paths), or, without a folder, returned as matplotlib
         figures by name."""
-        plots = importlib.import_module("tandem.plots")  # data never imports its drawing
+        plots = importlib.import_module("tandem.present.plots")  # data never imports its drawing
         if directory is None:
             figures: dict[str, Figure] = plots.figures(self)
             return figures

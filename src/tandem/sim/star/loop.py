@@ -1,7 +1,7 @@
 """The ``paper`` engine with an object: N arms, each holding it through its own wrist spring.
 
 The plant (a star; docs/stability.md): arm k is a point of eq 2 or a joint-space arm of
-eq 1 (:mod:`tandem.sim.point`, :mod:`tandem.sim.joint`); the object is the linear body
+eq 1 (:mod:`tandem.sim.common.point`, :mod:`tandem.sim.common.joint`); the object is the linear body
 
     Do ÿ = w − Σ_k G_k F_k,        F_k = K_s,k (G_kᵀ y + ℓ_k − x_k)
 
@@ -12,7 +12,7 @@ exerts on end-effector k, which arm k's sensor reads. The controller is an
 :class:`~tandem.control.ObjectTeam`; its desired wrenches are recomputed from the state
 at every evaluation of the right-hand side (the continuous loop; the engine has no
 discrete form for the star). Integrated with scipy's ``solve_ivp``, under the two-arm
-engine's watch (:mod:`tandem.sim.watch`): the run stops when the state grows past
+engine's watch (:mod:`tandem.sim.common.watch`): the run stops when the state grows past
 ``Solver.divergence_limit`` times its own scale, or when ``Solver.wall_budget`` runs out.
 """
 
@@ -28,11 +28,11 @@ from numpy.typing import ArrayLike
 from tandem._checks import FloatArray
 from tandem.control import ArmFeedback, self_motion
 from tandem.control.object_team import ObjectTeam
-from tandem.sim.joint import JointArm
-from tandem.sim.paper import Solver, state_entry
-from tandem.sim.point import ConstantMass, PointArm
-from tandem.sim.timing import sample_times
-from tandem.sim.watch import Watch, grew, out_of_time, run_scale, solve_watched
+from tandem.sim.common.joint import JointArm
+from tandem.sim.common.point import ConstantMass, PointArm
+from tandem.sim.common.timing import sample_times
+from tandem.sim.common.watch import Watch, grew, out_of_time, run_scale, solve_watched
+from tandem.sim.paper.loop import Solver, state_entry
 
 __all__ = ["ObjectBody", "StarTrajectory", "simulate_star"]
 

@@ -1,6 +1,6 @@
 """The arms of an N-arm ``paper`` run: points of eq 2 or Pinocchio arms of eq 1, and
 where each starts (at its grasp point unless told otherwise). Part of
-:mod:`tandem.sim.star_setup`; every problem names its key."""
+:mod:`tandem.sim.star.setup`; every problem names its key."""
 
 from __future__ import annotations
 
@@ -14,9 +14,9 @@ from tandem._checks import FloatArray
 from tandem.control.object_team import AXES, ObjectTeam
 from tandem.scenario.base import bad_key, keyed, keyed_urdf
 from tandem.scenario.paper import MODELS, TeamArmSection, TeamScenario
-from tandem.sim.joint import JointArm
-from tandem.sim.object import ObjectBody
-from tandem.sim.point import ConstantMass, PointArm
+from tandem.sim.common.joint import JointArm
+from tandem.sim.common.point import ConstantMass, PointArm
+from tandem.sim.star.loop import ObjectBody
 
 __all__ = ["arm_bodies"]
 

@@ -19,10 +19,10 @@ from scipy.integrate import cumulative_trapezoid
 from tandem._checks import FloatArray
 from tandem.control import gains
 from tandem.results import Results
-from tandem.sim.object import StarTrajectory, simulate_star
-from tandem.sim.paper import Solver
-from tandem.sim.star_setup import StarSetup
-from tandem.sim.watch import stop_summary
+from tandem.sim.common.watch import stop_summary
+from tandem.sim.paper.loop import Solver
+from tandem.sim.star.loop import StarTrajectory, simulate_star
+from tandem.sim.star.setup import StarSetup
 from tandem.stability import certify, damping_power, follower_damping_power, numeric_vdot
 from tandem.stability.star import StarTerms, StarVdot, star_lyapunov_terms, star_vdot
 

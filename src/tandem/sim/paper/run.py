@@ -19,11 +19,11 @@ from tandem.errors import ScenarioError
 from tandem.results import Results
 from tandem.scenario import Scenario
 from tandem.scenario.paper import TeamScenario
-from tandem.sim import _energy
-from tandem.sim.log import Trajectory
-from tandem.sim.paper import Disturbance, Solver, simulate
-from tandem.sim.paper_setup import Setup
-from tandem.sim.watch import stop_summary
+from tandem.sim.common import energy as _energy
+from tandem.sim.common.watch import stop_summary
+from tandem.sim.paper.log import Trajectory
+from tandem.sim.paper.loop import Disturbance, Solver, simulate
+from tandem.sim.paper.setup import Setup
 from tandem.stability import certify, numeric_vdot
 
 __all__ = ["run_scenario", "run_setup", "trajectory_columns"]
@@ -33,7 +33,7 @@ def run_scenario(
     scenario: Scenario | TeamScenario, *, progress: Callable[[float], None] | None = None
 ) -> Results:
     """Run a checked scenario and certify the run (``progress`` as in :func:`simulate`).
-    An N-arm file (:class:`TeamScenario`) runs through :func:`tandem.sim.star_runner.run_star`.
+    An N-arm file (:class:`TeamScenario`) runs through :func:`tandem.sim.star.run.run_star`.
 
     Raises:
         ScenarioError: the scenario asks for an engine that is not available.
@@ -45,8 +45,8 @@ def run_scenario(
             key="engine",
         )
     if isinstance(scenario, TeamScenario):
-        from tandem.sim.star_runner import run_star
-        from tandem.sim.star_setup import build_star
+        from tandem.sim.star.run import run_star
+        from tandem.sim.star.setup import build_star
 
         return run_star(build_star(scenario), progress=progress)
     return run_setup(scenario.build(), progress=progress)

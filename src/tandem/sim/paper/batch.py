@@ -17,10 +17,10 @@ for an affine ODE)::
 So the whole batch is propagated with batched matrix products, a block of 64 periods at a
 time (``y_{k+j} = Φ^j y_k + γ_j``). A, c, B_u, the sensor's F_c and the controllers'
 commands are not written out here: they are read off the engine's own right-hand side
-(``tandem.sim.paper``: the controllers of ``tandem.control``, the bodies of
-``tandem.sim.point``) by evaluating it at the unit states, and a check at a random state
+(``tandem.sim.paper.loop``: the controllers of ``tandem.control``, the bodies of
+``tandem.sim.common.point``) by evaluating it at the unit states, and a check at a random state
 confirms that it is affine. The trajectory then goes through the same V, predicted V̇
-(``tandem.sim._energy``) and certificate (:func:`tandem.stability.certify`, through the
+(``tandem.sim.common.energy``) and certificate (:func:`tandem.stability.certify`, through the
 runner's summary) as ``tandem simulate``; the summaries agree to the reference
 integrator's tolerance (``tests/test_sweep_batch.py`` checks both against scipy's
 ``solve_ivp``).
@@ -43,12 +43,18 @@ from tandem._checks import FloatArray
 from tandem.control import self_motion
 from tandem.errors import InputError
 from tandem.scenario import Setup
-from tandem.sim import _energy
-from tandem.sim.log import Trajectory
-from tandem.sim.paper import Disturbance, Solver, _Loop, divergence_reason, divergence_threshold
-from tandem.sim.point import ConstantMass, PointArm
-from tandem.sim.runner import _summary
-from tandem.sim.timing import sample_times
+from tandem.sim.common import energy as _energy
+from tandem.sim.common.point import ConstantMass, PointArm
+from tandem.sim.common.timing import sample_times
+from tandem.sim.paper.log import Trajectory
+from tandem.sim.paper.loop import (
+    Disturbance,
+    Solver,
+    _Loop,
+    divergence_reason,
+    divergence_threshold,
+)
+from tandem.sim.paper.run import _summary
 
 __all__ = ["BatchRun", "batchable", "run_batch"]
 
@@ -286,7 +292,7 @@ def run_batch(setups: Sequence[Setup], *, seed: int = 0) -> list[BatchRun]:
     """Run point-model setups together (see the module docstring); in input order.
 
     Runs with the same loop (continuous or discrete, lag, periods, dt, dimension) are
-    propagated together. Each summary is what :func:`tandem.sim.runner.run_setup` gives
+    propagated together. Each summary is what :func:`tandem.sim.paper.run.run_setup` gives
     for the same setup, with ``wall_time`` the batch's wall time shared among its runs.
 
     Raises:

@@ -1,7 +1,7 @@
 """When a ``paper`` run stops early, and what its results then say (issue 11, kinds 2, 3).
 
-One home for both paper engines (two arms, :mod:`tandem.sim.paper`; N arms and an
-object, :mod:`tandem.sim.object`) and the batched runs (:mod:`tandem.sim.batch`):
+One home for both paper engines (two arms, :mod:`tandem.sim.paper.loop`; N arms and an
+object, :mod:`tandem.sim.star.loop`) and the batched runs (:mod:`tandem.sim.paper.batch`):
 
 * **divergence is growth**: the run stops when an entry of the state grows past
   ``Solver.divergence_limit`` times the run's own scale (:func:`run_scale`: the largest
@@ -30,7 +30,7 @@ from tandem._checks import FloatArray
 from tandem.errors import SimulationError
 
 if TYPE_CHECKING:
-    from tandem.sim.paper import Solver
+    from tandem.sim.paper.loop import Solver
 
 __all__ = ["Watch", "grew", "out_of_time", "run_scale", "solve_watched", "stop_summary"]
 

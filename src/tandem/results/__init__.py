@@ -1,0 +1,32 @@
+"""A run's results, whatever engine made it: the labelled arrays and summary
+(:mod:`tandem.results.core`), and the folder they are written to, all or nothing
+(:mod:`tandem.results.folder`)."""
+
+from __future__ import annotations
+
+from tandem.results.core import CSV_DIGITS, EXACT_PREFIXES, Results, json_value
+from tandem.results.folder import (
+    FIGURES_DIR,
+    INCOMPLETE_FILE,
+    SUMMARY_FILE,
+    TIMESERIES_FILE,
+    is_complete,
+    mark_incomplete,
+    unwritable,
+    write_atomically,
+)
+
+__all__ = [
+    "CSV_DIGITS",
+    "EXACT_PREFIXES",
+    "FIGURES_DIR",
+    "INCOMPLETE_FILE",
+    "SUMMARY_FILE",
+    "TIMESERIES_FILE",
+    "Results",
+    "is_complete",
+    "json_value",
+    "mark_incomplete",
+    "unwritable",
+    "write_atomically",
+]
