@@ -1,7 +1,7 @@
 """Median µs per call of ArmModel.dynamics() and ArmModel.opspace() for the Panda.
 
 Prints one JSON object. Run: ``python benchmarks/dynamics.py``.
-Goals (issue 2): dynamics() ≤ 10 µs, opspace() ≤ 20 µs per call on a 2-core machine.
+Goals: dynamics() ≤ 10 µs, opspace() ≤ 20 µs per call on a 2-core machine.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Timings of tandem.load (issue 3), all measured in one run; prints one JSON object.
+"""Timings of tandem.load, all measured in one run; prints one JSON object.
 
 Run: ``python benchmarks/load.py`` (``TANDEM_BENCH_REPEATS`` sets the repeats, default 31).
 
@@ -9,9 +9,9 @@ dynamics) at random configurations, random joint velocities and accelerations
 limits (87 and 12 N m). Without Pinocchio the script falls back to synthetic 7-DOF arms
 and says so in ``"instances"``.
 
-Goals (issue 3): ``optimal_theta`` ≤ 3 µs per call for one 7-DOF pair; batched ≥ 5 million
+Goals: ``optimal_theta`` ≤ 3 µs per call for one 7-DOF pair; batched ≥ 5 million
 instances/s; ``distribute`` ≤ 30 µs per solve; ≥ 100× faster than cvxpy on the same problem.
-Issue 7: ``optimal_theta`` with an internal wrench ``F_i`` (eq 37 as printed) ≤ 1 µs for one
+``optimal_theta`` with an internal wrench ``F_i`` (eq 37 as printed) ≤ 1 µs for one
 pair; ``optimal_theta_internal_offsets_us`` times the same with the grasp offsets of eq 29.
 
 Every figure is the median over the repeats (``*_min`` is the best repeat, a view of the
@@ -280,7 +280,7 @@ def main() -> None:
         },
         "goals": {
             "optimal_theta_single_us<=3": theta_us <= 3.0,
-            "optimal_theta_internal_us<=1 (issue 7)": internal_us <= 1.0,
+            "optimal_theta_internal_us<=1": internal_us <= 1.0,
             "batched>=5e6_per_s": count / batched_s >= 5e6,
             "distribute_us<=30": distribute_us <= 30.0,
             "speedup_vs_cvxpy>=100 (parametrised)": cvxpy_param_us / distribute_us >= 100,

@@ -1,4 +1,4 @@
-"""The 1 kHz hot paths of the mujoco engine (issue 7). Prints one JSON object.
+"""The 1 kHz hot paths of the mujoco engine. Prints one JSON object.
 
 * ``controller_step_us``: the carry controller's step for two 7-DOF Pandas (both arms'
   dynamics, θ* of eq 37, both control laws, V), timed inside a real beam-carry run, over
@@ -8,7 +8,7 @@
 * ``optimal_theta_internal_us``: eq 37 with an internal wrench F_i and eq 29 offsets for
   one 7-DOF pair, median µs per call;
 * ``three_arm_step_us``: the same step for three Pandas carrying the triangular plate
-  (issue 8: the simplex shares instead of θ*), P50, P99, P99.9, max [µs].
+  (the simplex shares instead of θ*), P50, P99, P99.9, max [µs].
 
 Run: ``python benchmarks/loop.py`` (``TANDEM_BENCH_REPEATS`` runs of the carry, default 3).
 """

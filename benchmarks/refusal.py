@@ -1,11 +1,11 @@
-"""Issue 11's goals for refused inputs: the time to refuse and the peak memory. JSON out.
+"""How fast and how lean tandem refuses hostile inputs: time and peak memory. JSON out.
 
 Each hostile input runs as ``tandem simulate FILE --out DIR`` in its own process, whose
 wall time and peak resident memory (``wait4``'s ``ru_maxrss``) are measured:
 
 * ``duration = 10000`` at ``control_dt = 0.001`` (a log of tens of GB);
 * a sensor stiffness of 1e12 (no integrator finishes it in time);
-* a 500-joint URDF as the arms' model (12 GB in Pinocchio before the caps);
+* a 500-joint URDF as the arms' model (12 GB in Pinocchio without tandem's caps);
 * ``/dev/zero`` as the scenario file;
 * a TOML value nested 5000 deep.
 

@@ -1,4 +1,4 @@
-"""Timings of tandem sweep (issue 9), all measured in one run; prints one JSON object.
+"""Timings of tandem sweep, all measured in one run; prints one JSON object.
 
 Run: ``python benchmarks/sweep.py``. Environment: ``TANDEM_BENCH_SWEEP_RUNS`` (runs per
 scaling measurement, default 4000), ``TANDEM_BENCH_SWEEP_FULL`` (0 skips the end-to-end
