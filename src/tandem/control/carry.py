@@ -4,7 +4,7 @@ The controller sees what a real cell gives it: each arm's joint state and its wr
 sensor's reading. Its own model of each arm (an :class:`~tandem.robots.ArmModel`) gives
 ``D``, ``C q̇ + G``, the 6×n world-aligned Jacobian and the end-effector pose.
 
-Conventions (DESIGN.md): ``F_k`` is the wrench the object exerts on end-effector k,
+Conventions (tandem's): ``F_k`` is the wrench the object exerts on end-effector k,
 world-aligned at its origin; the sensor reports what the flange applies to the gripper,
 in the sensor frame, so ``F_k = −blockdiag(R_k, R_k) · reading``. The laws, with the
 desired wrenches ``F_d,k`` of the split as named feed-forwards::
@@ -403,7 +403,7 @@ class CarryController:
         return u - desired, error
 
     def _lyapunov(self, dyns: list, qds: list, e1: FloatArray, ef: FloatArray) -> float:
-        """V of eq 14 with the object (DESIGN: a star of sensors) [J].
+        """V of eq 14 with the object (a star of sensors, docs/mujoco.md) [J].
 
         ``½ q̇1ᵀD1q̇1 + ½ e1ᵀK_p e1 + (1 + k_f)⁻¹ ½ q̇2ᵀD2q̇2 + Σ_k ½ e_f,kᵀ K_s⁻¹ e_f,k
         + ½ m̂ |v̂_o|²``, with ``e_f,k = F_k − F_d,k`` from the readings and the object's

@@ -1,8 +1,8 @@
-"""N arms holding one object, each through its own wrist sensor: the star team (issue 8).
+"""N arms holding one object, each through its own wrist sensor: the star team.
 
 One leader runs eq 3 on its end-effector position, and each of the N − 1 followers runs
 eq 4 on its own sensor, with its own gain ``kf_k`` and its own desired wrench ``F_d,k``.
-In DESIGN's convention ``F_k`` is the wrench the object exerts on end-effector k (what
+In tandem's convention ``F_k`` is the wrench the object exerts on end-effector k (what
 its wrist sensor reads), so the laws are::
 
     f_1 = k_p (x1d − x1) − k_v ẋ1 − F_d,1      (eq 3; closed loop D1 ẍ1 = f_1 + F_1)

@@ -1,6 +1,6 @@
 """Load distribution between arms holding one object (the paper's section 3, and beyond).
 
-Conventions (binding, see DESIGN.md): a wrench is ``[force(3), torque(3)]``; ``F_k`` is
+Conventions (binding, across tandem): a wrench is ``[force(3), torque(3)]``; ``F_k`` is
 the wrench the object exerts on end-effector k, world-aligned at the grasp point, so
 ``τ_k = B_k − J_kᵀ F_k`` (eq 32, 33); ``F_o = Σ_k W_k F_k`` (eq 28/29); θ is arm 1's
 (index 0's) share of ``F_o``; Jacobians are 6×n and world-aligned.

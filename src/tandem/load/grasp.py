@@ -1,6 +1,6 @@
 """Grasp geometry: the grasp matrix W of eq 28/29 and its null space (the internal wrenches).
 
-Conventions (DESIGN.md): a wrench is ``[force(3), torque(3)]``; ``F_k`` is the wrench the
+Conventions (tandem's, binding): a wrench is ``[force(3), torque(3)]``; ``F_k`` is the wrench the
 object exerts on end-effector ``k``, world-aligned at the grasp point; the object's total
 wrench on the arms, at the object's reference point, is ``F_o = Σ_k W_k F_k``.
 

@@ -7,7 +7,7 @@
     F_2 = (1 − θ) W_2⁻¹ F_o − W_2⁻¹ W_1 F_i
 
 ``W_k⁻¹ F_o`` is ``F_o`` moved to grasp point k (with ``offsets=None``, ``W_k = I6`` and
-this is eq 31 as the seed README corrects it). ``internal`` (``F_i``) is the internal
+this is eq 31, ``[θ I6; (1−θ) I6] F_o + [I6; −I6] F_i``). ``internal`` (``F_i``) is the internal
 wrench of arm 1 at its own grasp point; arm 2 carries the wrench that cancels it at the
 reference point, so ``W_1 F_i + W_2 F_i2 = 0`` (with ``offsets=None``: ``F_i2 = −F_i``,
 eq 24). ``split_shares`` is the same for N arms with shares ``θ_k`` summing to one.

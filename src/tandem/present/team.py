@@ -1,4 +1,4 @@
-"""Figures of an N-arm run with an object (issue 8): V term by term, and the shares θ_k.
+"""Figures of an N-arm run with an object (the star team): V term by term, and the shares θ_k.
 
 They take :class:`~tandem.results.Results` of the star engine
 (:func:`tandem.sim.star.run.run_star`, columns ``V_leader``, ``V_follower{k}``,

@@ -4,7 +4,7 @@ One leader (eq 3), N − 1 followers (eq 4, each on its own sensor, gain ``kf_k`
 object with generalised velocity ``ẏ`` (a rigid body in twist coordinates: inertia
 ``D_o(t)``, with ``Ḋ_o − 2H_o`` skew as for an arm) and one wrist spring per arm,
 ``F_k = K_s,k (g_k − x_k)`` with the grasp point's velocity ``ġ_k = G_kᵀ ẏ``. ``F_k`` is
-the wrench the object exerts on end-effector k (DESIGN.md), so the object feels
+the wrench the object exerts on end-effector k (tandem's convention), so the object feels
 ``−G_k F_k``. The closed loop, in the errors ``e_f,k = F_k − F_d,k``::
 
     D1 ë1 = −(H1 + kv) ė1 − kp e1 + e_f,1                   (eq 12, star)

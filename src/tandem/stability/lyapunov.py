@@ -5,7 +5,7 @@ is a stack of samples along a leading time axis. The trailing axis of a vector i
 task-space dimension ``n`` (so a 1-D trajectory has shape ``(T, 1)``), and a per-sample
 scalar such as a kinetic energy has the vector's shape without that axis.
 
-The function is evaluated in its joint-space kinetic-energy form (``DESIGN.md``)::
+The function is evaluated in its joint-space kinetic-energy form::
 
     V = ½ q̇1ᵀ D1(q1) q̇1 + ½ e1ᵀ kp e1 + ½ (kf+1)⁻¹ q̇2ᵀ D2(q2) q̇2 + ½ e_fᵀ ks⁻¹ e_f
 

@@ -1,4 +1,4 @@
-"""V and V̇ of the N-arm object (a star of wrist springs; docs/stability.md, issue 8).
+"""V and V̇ of the N-arm object (a star of wrist springs; docs/stability.md).
 
     V = ½ q̇1ᵀ D1 q̇1 + ½ e1ᵀ kp e1 + Σ_k≥2 (1 + kf_k)⁻¹ ½ q̇kᵀ Dk q̇k
         + ½ ẏᵀ Do ẏ + Σ_k ½ e_f,kᵀ K_s,k⁻¹ e_f,k                        (eq 14, star)
