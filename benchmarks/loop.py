@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from tandem.load import optimal_theta
-from tandem.scenario import load_scenario
+from tandem.sim import load_scenario
 from tandem.sim.mujoco.run import run_carry
 
 ROOT = Path(__file__).resolve().parents[1]

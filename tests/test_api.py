@@ -12,7 +12,7 @@ PUBLIC = {
     "OpSpace", "Results", "Scenario", "Sensor", "TandemError", "Team", "__version__",
     "certify", "distribute", "errors", "from_urdf", "grasp_matrix", "identify_load",
     "internal_basis", "joint_torques", "load_scenario", "lyapunov",
-    "optimal_shares", "optimal_split", "optimal_theta", "prove", "run_scenario",
+    "optimal_shares", "optimal_split", "optimal_theta", "parse_scenario", "prove", "run_scenario",
     "simulate", "split",
 }  # fmt: skip
 

@@ -95,7 +95,7 @@ def test_sensor_wrench_is_minus_the_rotated_reading() -> None:
 
 def _build(name: str) -> object:
     """The setup of the scenario ``scenarios/<name>.toml`` (the controller's factory)."""
-    from tandem.scenario import load_scenario
+    from tandem.sim import load_scenario
     from tandem.sim.mujoco.setup import build_setup
 
     root = __import__("pathlib").Path(__file__).resolve().parents[1]

@@ -18,10 +18,9 @@ from hypothesis import strategies as st
 from tandem import _resources
 from tandem.errors import ScenarioError
 from tandem.runs import verdict_of
-from tandem.scenario import parse_scenario
+from tandem.sim import build, parse_scenario, run_scenario
 from tandem.sim.common import budget as paper_budget
 from tandem.sim.paper.loop import Solver, simulate
-from tandem.sim.paper.run import run_scenario
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
 
@@ -95,7 +94,7 @@ def test_a_stiffness_no_integrator_can_take_in_time_is_refused_naming_it() -> No
 
 def test_a_fast_decay_switches_to_radau_and_says_so() -> None:
     scenario = parse_scenario(_text(kv=1e6, duration=0.5, dt=0.01))
-    setup = scenario.build()
+    setup = build(scenario)
     assert setup.solver_method == "Radau"
     assert setup.solver_note is not None and "leader.kv" in setup.solver_note
     results = run_scenario(scenario)
@@ -105,7 +104,7 @@ def test_a_fast_decay_switches_to_radau_and_says_so() -> None:
 
 
 def test_an_ordinary_run_keeps_its_method() -> None:
-    setup = parse_scenario(_text()).build()
+    setup = build(parse_scenario(_text()))
     assert setup.solver_method == "DOP853" and setup.solver_note is None
 
 
@@ -176,7 +175,7 @@ def test_a_divergence_says_what_grew() -> None:
 
 def test_growth_is_measured_from_the_run_s_own_scale() -> None:
     scenario = parse_scenario(_text(initial="leader_velocity = [1e8]"))
-    setup = scenario.build()
+    setup = build(scenario)
     trajectory = simulate(
         setup.team, setup.leader, setup.follower, setup.leader_state, setup.follower_state,
         duration=0.2, control_dt=0.01, solver=Solver(divergence_limit=10.0),

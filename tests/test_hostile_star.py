@@ -18,10 +18,9 @@ from tandem.cli import app
 from tandem.errors import ScenarioError
 from tandem.results import SUMMARY_FILE
 from tandem.runs import verdict_of
-from tandem.scenario import parse_scenario
+from tandem.sim import build, parse_scenario, run_scenario
 from tandem.sim.common import budget as paper_budget
 from tandem.sim.paper.loop import Solver
-from tandem.sim.paper.run import run_scenario
 from tandem.sim.star.loop import simulate_star
 from tandem.sim.star.setup import build_star
 
@@ -95,7 +94,7 @@ def test_the_cli_exits_1_with_the_partial_results_of_a_stopped_star_run(
 
 def test_a_star_run_whose_samples_outrun_twice_its_budget_is_refused_naming_wall_budget() -> None:
     with pytest.raises(ScenarioError) as info:
-        parse_scenario(_text(top="wall_budget = 1.0", duration=20.0, control_dt=1e-4)).build()
+        build(parse_scenario(_text(top="wall_budget = 1.0", duration=20.0, control_dt=1e-4)))
     assert info.value.key == "wall_budget" and "samples" in str(info.value)
 
 
@@ -104,7 +103,7 @@ def test_a_star_run_too_stiff_for_its_budget_names_the_arm_and_wall_budget() -> 
         "stiffness = 800.0", "stiffness = 1e9", 1
     )
     with pytest.raises(ScenarioError) as info:
-        parse_scenario(text).build()
+        build(parse_scenario(text))
     assert info.value.key == "arms[1].stiffness"
     assert "twice wall_budget (10 s)" in str(info.value)
 

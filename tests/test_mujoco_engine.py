@@ -21,7 +21,7 @@ from tandem.errors import ScenarioError
 from tandem.load import split
 from tandem.load.pair import split_pair
 from tandem.results import Results
-from tandem.scenario import parse_scenario
+from tandem.sim import parse_scenario
 from tandem.sim.mujoco.run import run_carry, save_carry
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -20,8 +20,7 @@ from hypothesis import strategies as st
 from tandem import _mpl
 from tandem.errors import ResultsError
 from tandem.results import SUMMARY_FILE, TIMESERIES_FILE, Results, write_atomically
-from tandem.scenario import parse_scenario
-from tandem.sim.paper.run import run_scenario
+from tandem.sim import parse_scenario, run_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 POINT = (

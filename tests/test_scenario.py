@@ -8,8 +8,7 @@ import numpy as np
 import pytest
 
 from tandem.errors import ScenarioError
-from tandem.scenario import load_scenario, parse_scenario
-from tandem.sim.paper.run import run_scenario
+from tandem.sim import build, load_scenario, parse_scenario, run_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 POINT = (ROOT / "scenarios" / "point1d.toml").read_text()
@@ -127,7 +126,7 @@ def test_the_shipped_scenarios_parse() -> None:
 
 
 def test_issue_example_builds_the_right_team() -> None:
-    setup = parse_scenario(POINT).build()
+    setup = build(parse_scenario(POINT))
     assert setup.team.leader.target == pytest.approx([0.2])
     assert setup.team.follower_target == pytest.approx([0.71])
     assert setup.leader_state == pytest.approx([0.0, 0.0])
@@ -162,7 +161,7 @@ def test_matrix_entries_and_vector_length() -> None:
             ("sensor", "length", "[0.5, 0.05]"),
         ],
     )
-    setup = parse_scenario(text).build()
+    setup = build(parse_scenario(text))
     assert setup.team.leader.kp == pytest.approx(np.diag([100.0, 50.0]))
     assert setup.team.sensor.length_vector(2) == pytest.approx([0.5, 0.05])
 
@@ -185,7 +184,7 @@ def test_kf_below_minus_one_needs_unproven() -> None:
     with pytest.raises(ScenarioError):
         parse_scenario(text)
     scenario = parse_scenario(edited(text, "follower", "unproven", "true"))
-    assert scenario.build().team.follower.kf_scalar == pytest.approx(-2.0)
+    assert build(scenario).team.follower.kf_scalar == pytest.approx(-2.0)
 
 
 @pytest.mark.parametrize("name", sorted(BAD_CASES))
@@ -221,7 +220,7 @@ def test_a_paper_file_is_not_a_mujoco_scenario() -> None:
 
 
 def test_planar2_initial_positions_are_reached() -> None:
-    setup = parse_scenario(DEMO).build()
+    setup = build(parse_scenario(DEMO))
     assert setup.axes == ("x", "z")
     assert setup.leader.ee_position(setup.leader_state[:2]) == pytest.approx([0.4, 0.3], abs=1e-9)
     assert setup.follower.ee_position(setup.follower_state[:2]) == pytest.approx(
@@ -232,7 +231,7 @@ def test_planar2_initial_positions_are_reached() -> None:
 def test_joint_angles_can_be_given_instead() -> None:
     text = edited(DEMO, "initial", "leader", None)
     text = edited(text, "initial", "q_leader", "[0.9, -1.2]")
-    setup = parse_scenario(text).build()
+    setup = build(parse_scenario(text))
     assert setup.leader_state[:2] == pytest.approx([0.9, -1.2])
 
 
@@ -247,7 +246,7 @@ def test_relative_urdf_path_is_resolved_against_the_file(tmp_path: Path) -> None
         load_scenario(tmp_path / "s.toml")
     assert info.value.key == "leader.target"
     (tmp_path / "s.toml").write_text(edited(text, "arms", "axes", '["x", "z"]'))
-    setup = load_scenario(tmp_path / "s.toml").build()
+    setup = build(load_scenario(tmp_path / "s.toml"))
     assert setup.axes == ("x", "z")
     assert setup.leader.ee_position(setup.leader_state[:2]) == pytest.approx([0.4, 0.3], abs=1e-9)
 

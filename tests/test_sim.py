@@ -34,6 +34,7 @@ def test_public_api_is_pinned() -> None:
         [
             "Body", "ConstantMass", "Disturbance", "JointArm", "OperationalMass", "PointArm",
             "Recorder", "Solver", "TaskMass", "Trajectory", "VaryingMass", "facing_base",
+            "ENGINES", "Engine", "build", "engine_for", "load_scenario", "parse_scenario",
             "run_scenario", "run_setup", "sample_times", "simulate", "trajectory_columns",
         ]
     )  # fmt: skip

@@ -15,8 +15,7 @@ from typer.testing import CliRunner
 
 from tandem.cli import app
 from tandem.errors import ScenarioError
-from tandem.scenario import parse_scenario
-from tandem.sim.paper.run import run_scenario
+from tandem.sim import parse_scenario, run_scenario
 from tandem.sim.star.setup import ImbalanceWarning
 
 G = 9.81

@@ -12,8 +12,7 @@ from typing import Any
 import pytest
 
 from tandem.errors import ScenarioError
-from tandem.scenario import parse_scenario
-from tandem.sim.paper.run import run_scenario
+from tandem.sim import parse_scenario, run_scenario
 from tandem.sweep import (
     OutputConflictError,
     TooManyRunsError,

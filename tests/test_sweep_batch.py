@@ -12,10 +12,9 @@ from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
 from tandem.errors import InputError
-from tandem.scenario import load_scenario, parse_scenario
+from tandem.sim import build, load_scenario, parse_scenario, run_scenario
 from tandem.sim.paper.batch import batchable, run_batch
-from tandem.sim.paper.loop import Disturbance, _Loop
-from tandem.sim.paper.run import run_scenario
+from tandem.sim.paper.loop import ClosedLoop, Disturbance
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
 
@@ -78,14 +77,14 @@ def _same(reference: dict[str, object], batched: dict[str, object]) -> None:
 def test_batch_summary_equals_simulate(name: str) -> None:
     scenario = load_scenario(SCENARIOS / f"{name}.toml")
     reference = run_scenario(scenario).summary
-    (run,) = run_batch([scenario.build()])
+    (run,) = run_batch([build(scenario)])
     _same(reference, run.summary)
 
 
 def test_batch_of_many_equals_each_alone() -> None:
     texts = [_text(kp=kp, kf=kf) for kp in (30.0, 300.0) for kf in (0.0, 2.0)]
     texts += [_text(discrete="true", delay=0.004, ks=ks) for ks in (500.0, 4000.0)]
-    setups = [parse_scenario(t).build() for t in texts]
+    setups = [build(parse_scenario(t)) for t in texts]
     together = run_batch(setups)
     for setup, run in zip(setups, together, strict=True):
         (alone,) = run_batch([setup])
@@ -96,8 +95,8 @@ def test_batch_of_many_equals_each_alone() -> None:
 def _reference_states(text: str) -> tuple[np.ndarray, np.ndarray]:
     """The continuous closed loop through the engine's own right-hand side, by scipy at
     rtol 1e-12: the states at the sample times."""
-    setup = parse_scenario(text).build()
-    loop = _Loop(setup.team, setup.leader, setup.follower, Disturbance())
+    setup = build(parse_scenario(text))
+    loop = ClosedLoop(setup.team, setup.leader, setup.follower, Disturbance())
     y0 = np.concatenate([setup.leader_state, setup.follower_state])
     duration = setup.scenario.duration
     times = np.linspace(0.0, duration, round(duration / setup.scenario.control_dt) + 1)
@@ -119,7 +118,7 @@ def test_integrator_matches_solve_ivp(
     """The exponential integrator's error against solve_ivp at tight tolerance."""
     text = _text(m1=m1, m2=m2, kp=kp, kv=kv, kf=kf, ks=ks)
     times, states = _reference_states(text)
-    (run,) = run_batch([parse_scenario(text).build()])
+    (run,) = run_batch([build(parse_scenario(text))])
     traj = run.trajectory
     np.testing.assert_array_equal(traj.t, times)
     got = np.column_stack([traj.x1, traj.v1, traj.x2, traj.v2])
@@ -133,7 +132,7 @@ def test_discrete_delayed_matches_stepwise_solve_ivp() -> None:
     text = _text(discrete="true", delay=0.005, ks=3000.0, duration=0.5)
     scenario = parse_scenario(text)
     reference = run_scenario(scenario)
-    (run,) = run_batch([scenario.build()])
+    (run,) = run_batch([build(scenario)])
     np.testing.assert_allclose(run.trajectory.x1[:, 0], reference["x1"][:, 0], rtol=0, atol=1e-9)
     np.testing.assert_allclose(
         run.trajectory.fc_measured, reference["Fc_read"], rtol=1e-9, atol=1e-8
@@ -145,7 +144,7 @@ def test_diverging_run_stops_like_the_engine() -> None:
     text = text.replace("duration = 1.0", "duration = 10.0")
     scenario = parse_scenario(text)
     reference = run_scenario(scenario).summary
-    (run,) = run_batch([scenario.build()])
+    (run,) = run_batch([build(scenario)])
     assert reference["diverged"] and run.summary["diverged"]
     assert run.summary["t_end"] == reference["t_end"]
     assert math.isclose(
@@ -154,11 +153,11 @@ def test_diverging_run_stops_like_the_engine() -> None:
 
 
 def test_not_batchable() -> None:
-    off_grid = parse_scenario(_text(duration=1.0005)).build()
+    off_grid = build(parse_scenario(_text(duration=1.0005)))
     assert batchable(off_grid) is not None
     with pytest.raises(InputError, match="cannot run batched"):
         run_batch([off_grid])
-    arms = load_scenario(SCENARIOS / "panda.toml").build()
+    arms = build(load_scenario(SCENARIOS / "panda.toml"))
     assert "point model" in str(batchable(arms))
 
 

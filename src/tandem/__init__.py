@@ -8,7 +8,7 @@ The facade below is the public API. Names are imported on first use, so that
 ``import tandem`` (and the ``tandem`` command) start fast. ``tandem.load`` is the load
 distribution subpackage; the robot loader is ``tandem.robots.load``. The subpackages are
 ``tandem.robots``, ``tandem.load``, ``tandem.control``, ``tandem.stability``,
-``tandem.sim``, ``tandem.scenario``, ``tandem.results`` and ``tandem.present.plots``.
+``tandem.sim``, ``tandem.scenario``, ``tandem.results`` and ``tandem.present``.
 """
 
 from __future__ import annotations
@@ -36,8 +36,8 @@ if TYPE_CHECKING:
     from tandem.load.split import split
     from tandem.results import Results
     from tandem.robots import ArmDynamics, ArmModel, OpSpace, from_urdf
-    from tandem.scenario import Scenario, load_scenario
-    from tandem.sim import run_scenario, simulate
+    from tandem.scenario import Scenario
+    from tandem.sim import load_scenario, parse_scenario, run_scenario, simulate
     from tandem.stability import Certificate, certify, prove
     from tandem.stability.lyapunov import lyapunov
 
@@ -73,7 +73,8 @@ _LAZY = {
     "run_scenario": "tandem.sim",
     "simulate": "tandem.sim",
     "Scenario": "tandem.scenario",
-    "load_scenario": "tandem.scenario",
+    "load_scenario": "tandem.sim",
+    "parse_scenario": "tandem.sim",
     "Results": "tandem.results",
 }
 
@@ -118,6 +119,7 @@ __all__ = [
     "optimal_shares",
     "optimal_split",
     "optimal_theta",
+    "parse_scenario",
     "prove",
     "run_scenario",
     "simulate",

@@ -1,10 +1,9 @@
 """A scenario run into a complete results folder: what ``tandem simulate`` and ``tandem demo``
 do, as a library call.
 
-:func:`run_into` runs a checked scenario with its engine (``paper``:
-:func:`tandem.sim.paper.run.run_scenario`; ``mujoco``: :func:`tandem.sim.mujoco.run.run_carry`)
-and writes, in one atomic step (:func:`tandem.results.write_atomically`; ``summary.json``
-last):
+:func:`run_into` runs a built scenario with its engine (:func:`tandem.sim.run_setup`)
+and writes its :class:`~tandem.results.Results`, in one atomic step
+(:func:`tandem.results.write_atomically`; ``summary.json`` last):
 
 - ``timeseries.csv`` (every ``stride``-th sample) and ``summary.json`` (the engine's
   summary plus ``tandem_version`` and ``timeseries_stride``; see docs/summary.md);
@@ -19,20 +18,20 @@ import json
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Literal
+from typing import Any
 
-from tandem.results import FIGURES_DIR, SUMMARY_FILE, Results, json_value, write_atomically
-
-if TYPE_CHECKING:  # tandem.scenario is imported when a run starts
-    from tandem.scenario import MujocoScenario, Scenario, TeamScenario
-
-    # What tandem.scenario.parse_scenario returns: a checked scenario of any engine.
-    CheckedScenario = Scenario | TeamScenario | MujocoScenario
+from tandem.results import (
+    FIGURES_DIR,
+    SUMMARY_FILE,
+    Verdict,
+    json_value,
+    verdict_of,
+    write_atomically,
+)
 
 __all__ = ["SCENARIO_FILE", "RunOutcome", "Verdict", "run_into", "verdict_of"]
 
 SCENARIO_FILE = "scenario.toml"
-Verdict = Literal["passed", "failed", "diverged", "stopped"]
 Progress = Callable[[float], None]
 
 
@@ -57,17 +56,6 @@ class RunOutcome:
     report: Path
 
 
-def verdict_of(summary: dict[str, Any]) -> Verdict:
-    """The run's verdict in one word: ``passed`` (completed and met its criteria),
-    ``diverged`` (the state or the forces blew up and the run stopped), ``stopped`` (it
-    stopped early for another reason, such as a wall-clock budget) or ``failed``."""
-    if summary.get("diverged"):
-        return "diverged"
-    if summary.get("incomplete"):
-        return "diverged" if "diverged" in str(summary.get("stop_reason")) else "stopped"
-    return "passed" if summary.get("passed") is True else "failed"
-
-
 def _finish(
     folder: Path, summary: dict[str, Any], scenario_text: str, extras: dict[str, Any]
 ) -> dict[str, Any]:
@@ -78,14 +66,14 @@ def _finish(
 
     summary = json_value({**summary, "tandem_version": __version__, **extras})
     (folder / SCENARIO_FILE).write_text(scenario_text, encoding="utf-8")
-    write_report(folder, summary, scenario_text)
+    write_report(folder, summary, scenario_text, verdict=verdict_of(summary))
     text = json.dumps(summary, indent=2, allow_nan=False)
     (folder / SUMMARY_FILE).write_text(text + "\n", encoding="utf-8")
     return summary
 
 
 def run_into(
-    scenario: CheckedScenario,
+    setup: Any,
     scenario_text: str,
     out: str | Path,
     *,
@@ -94,14 +82,15 @@ def run_into(
     stride: int = 1,
     ignored_by_git: bool = False,
 ) -> RunOutcome:
-    """Run ``scenario`` and write its complete results folder ``out`` (see the module).
+    """Run a built scenario and write its complete results folder ``out`` (see the module).
 
     Args:
-        scenario: a checked scenario (:func:`tandem.scenario.parse_scenario`).
+        setup: a checked scenario's setup (:func:`tandem.sim.build`), of any engine.
         scenario_text: its TOML text, written as ``scenario.toml``.
         out: the results folder (created; files already in it are replaced).
-        progress: called with the simulated time [s] as the run goes (engines that report).
-        video: render the video (mujoco); None follows the scenario's ``video`` key.
+        progress: called with the simulated time [s] as the run goes.
+        video: render the video (a run that keeps a recording: mujoco); None follows the
+            scenario's ``video`` key.
         stride: keep every ``stride``-th sample in ``timeseries.csv`` (the summary and
             the figures use every sample). A mujoco run so thinned cannot be replayed.
         ignored_by_git: also write a ``.gitignore`` that ignores the folder itself.
@@ -109,38 +98,23 @@ def run_into(
     Raises:
         TandemError: the run or the writing failed (``ResultsError``, ``SimulationError``).
     """
-    from tandem.scenario import MujocoScenario
+    from tandem.sim import run_setup
 
     folder = Path(out)
     extras = {"timeseries_stride": stride}
+    results = run_setup(setup, progress=progress)
+    wants_video = bool(getattr(setup.scenario, "video", False) if video is None else video)
     result: dict[str, Any] = {}
 
-    if isinstance(scenario, MujocoScenario):
-        from tandem.sim.mujoco.run import run_carry, save_carry
-
-        run = run_carry(scenario, progress=progress)
-        if stride > 1:
-            run.columns = Results(run.columns).every(stride).columns
-        wants_video = scenario.video if video is None else video
-
-        def writer(tmp: Path) -> None:
-            save_carry(run, tmp, video=wants_video)
-            if ignored_by_git:
-                (tmp / ".gitignore").write_text("*\n", encoding="utf-8")
-            result["summary"] = _finish(tmp, run.summary, scenario_text, extras)
-
-    else:
-        from tandem.sim.paper.run import run_scenario
-
-        results = run_scenario(scenario, progress=progress)
-
-        def writer(tmp: Path) -> None:
-            (tmp / FIGURES_DIR).mkdir()
-            results.plot(tmp / FIGURES_DIR)
-            results.every(stride).write(tmp)
-            if ignored_by_git:
-                (tmp / ".gitignore").write_text("*\n", encoding="utf-8")
-            result["summary"] = _finish(tmp, results.summary, scenario_text, extras)
+    def writer(tmp: Path) -> None:
+        (tmp / FIGURES_DIR).mkdir()
+        results.plot(tmp / FIGURES_DIR)
+        if wants_video and results.recording is not None and results.recording.frames:
+            results.summary["video"] = results.write_video(tmp).name
+        results.every(stride).write(tmp)
+        if ignored_by_git:
+            (tmp / ".gitignore").write_text("*\n", encoding="utf-8")
+        result["summary"] = _finish(tmp, results.summary, scenario_text, extras)
 
     write_atomically(folder, writer)
     summary = result["summary"]

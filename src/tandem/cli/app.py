@@ -22,7 +22,7 @@ import importlib.resources
 import math
 import tomllib
 from pathlib import Path
-from typing import TYPE_CHECKING, Annotated
+from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
@@ -41,7 +41,7 @@ from tandem.cli.tools import bench, distribute, robots, verify
 from tandem.errors import InputError, ModelError, ResultsError, ScenarioError, TandemError
 
 if TYPE_CHECKING:  # tandem.runs is imported when a command runs
-    from tandem.runs import CheckedScenario, RunOutcome
+    from tandem.runs import RunOutcome
 
 __all__ = ["app", "demo_scenario_text", "main"]
 
@@ -61,13 +61,15 @@ _fail, _emit = fail, emit
 # --- scenarios into results folders ----------------------------------------------------------
 
 
-def _scenario(
-    file: Path | None, text: str | None, sets: list[str]
-) -> tuple[CheckedScenario, str, str]:
-    """The checked scenario, its text as run (after ``--set``) and its name for messages."""
-    from tandem.scenario import parse_scenario
+def _scenario(file: Path | None, text: str | None, sets: list[str]) -> tuple[Any, str, str]:
+    """The checked scenario's setup (:func:`tandem.sim.build`), its text as run (after
+    ``--set``) and its name for messages."""
     from tandem.scenario.overrides import apply_overrides, parse_override, toml_text
-    from tandem.scenario.read import read_scenario_file
+    from tandem.scenario.read import read_scenario, read_scenario_file
+    from tandem.sim import build
+
+    def checked(text: str, *, source: Path | None, filename: str) -> Any:
+        return build(read_scenario(text, source=source, filename=filename))
 
     folder: Path | None = None
     name = "the demo" if file is None else str(file)
@@ -76,17 +78,17 @@ def _scenario(
             text, folder = read_scenario_file(file)
         assert text is not None
         if not sets:
-            return parse_scenario(text, source=folder, filename=name), text, name
+            return checked(text, source=folder, filename=name), text, name
         try:
             data = tomllib.loads(text)
         except tomllib.TOMLDecodeError:
-            parse_scenario(text, source=folder, filename=name)  # raises its one line
+            checked(text, source=folder, filename=name)  # raises its one line
             raise
         keys = {parse_override(item).key: item for item in sets}
         note = f"{name} as run, with --set " + " --set ".join(sets)
         text = toml_text(apply_overrides(data, sets), comment=note)
         try:
-            return parse_scenario(text, source=folder, filename=name), text, name
+            return checked(text, source=folder, filename=name), text, name
         except ScenarioError as exc:
             where = next((v for k, v in keys.items() if exc.key and exc.key.startswith(k)), None)
             if where is None:
@@ -110,7 +112,7 @@ def _stride(log_dt: float | None, control_dt: float) -> int:
 
 
 def _execute(
-    scenario: CheckedScenario, text: str, out: Path, *, quiet: bool, video: bool | None,
+    setup: Any, text: str, out: Path, *, quiet: bool, video: bool | None,
     stride: int, ignored_by_git: bool = False,
 ) -> RunOutcome:  # fmt: skip
     """Run into ``out`` with a progress bar; Ctrl-C marks the folder incomplete."""
@@ -121,11 +123,12 @@ def _execute(
     problem = unwritable(out)
     if problem is not None:  # say so before a long run, not after it
         raise _fail(f"--out {out}: {problem}; give a folder you can write", EXIT_BAD_INPUT)
+    scenario = setup.scenario
     label = str(scenario.name or scenario.engine)
     try:
         with ProgressBar(scenario.duration, label, enabled=not quiet) as bar:
             return run_into(
-                scenario, text, out, progress=bar, video=video, stride=stride,
+                setup, text, out, progress=bar, video=video, stride=stride,
                 ignored_by_git=ignored_by_git,
             )  # fmt: skip
     except KeyboardInterrupt:
@@ -234,9 +237,9 @@ def simulate(
 ) -> None:
     """Run a scenario file into a results folder: summary.json, timeseries.csv,
     scenario.toml, figures/, report.html. Exit 0 passed, 1 failed or diverged, 2 bad input."""
-    scenario, text, source = _scenario(file, None, sets or [])
-    stride = _stride(log_dt, scenario.control_dt)
-    outcome = _execute(scenario, text, out, quiet=quiet or as_json, video=video, stride=stride)
+    setup, text, source = _scenario(file, None, sets or [])
+    stride = _stride(log_dt, setup.scenario.control_dt)
+    outcome = _execute(setup, text, out, quiet=quiet or as_json, video=video, stride=stride)
     raise typer.Exit(_finish_run(outcome, source, as_json=as_json, quiet=quiet))
 
 
@@ -264,9 +267,9 @@ def demo(
         raise _fail(
             f"the demo scenario is missing from the installation: {exc}", EXIT_FAILED
         ) from None
-    scenario, text, _ = _scenario(None, text, [])
+    setup, text, _ = _scenario(None, text, [])
     outcome = _execute(
-        scenario, text, out, quiet=quiet or as_json, video=video, stride=1, ignored_by_git=True
+        setup, text, out, quiet=quiet or as_json, video=video, stride=1, ignored_by_git=True
     )
     if as_json or quiet:
         raise typer.Exit(_finish_run(outcome, "tandem demo", as_json=as_json, quiet=True))

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import sys
+import tomllib
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -79,7 +80,7 @@ def verify(
     """Run the symbolic proof (eq 14 → 15 → 20, sympy) and, with FILE, the scenario's
     numerical certificate; print each step. Exit 0 when every step holds, 1 otherwise."""
     from tandem.present.report import certificate_steps
-    from tandem.runs import verdict_of
+    from tandem.results import verdict_of
     from tandem.stability import derive
 
     status = _status("proving eq 14 → eq 20 with sympy", enabled=not (quiet or as_json))
@@ -130,19 +131,16 @@ def _status(message: str, *, enabled: bool) -> Any:
 def _certify(file: Path, *, quiet: bool) -> dict[str, Any]:
     """Run the scenario in memory (no video, no folder) and return its summary."""
     from tandem.cli.console import ProgressBar
-    from tandem.scenario import MujocoScenario, load_scenario
+    from tandem.scenario import read_scenario_file
+    from tandem.scenario.read import read_scenario
+    from tandem.sim import build, run_setup
 
     try:
-        scenario = load_scenario(file)
+        text, folder = read_scenario_file(file)
+        scenario = read_scenario(text, source=folder, filename=str(file))
+        setup = build(scenario)
         with ProgressBar(scenario.duration, str(scenario.name or file), enabled=not quiet) as bar:
-            if isinstance(scenario, MujocoScenario):
-                from tandem.sim.mujoco.run import run_carry
-
-                carry = scenario.model_copy(update={"video": False})
-                return dict(run_carry(carry, progress=bar).summary)
-            from tandem.sim.paper.run import run_scenario
-
-            return dict(run_scenario(scenario, progress=bar).summary)
+            return dict(run_setup(setup, progress=bar).summary)
     except (ScenarioError, InputError, ModelError) as exc:
         raise fail(str(exc), EXIT_BAD_INPUT) from None
 
@@ -165,14 +163,19 @@ def bench(
     Exit 0 when P99.9 fits the budget, 1 otherwise."""
     from tandem.cli import demo_scenario_text
     from tandem.cli.console import ProgressBar
-    from tandem.scenario import MujocoScenario, parse_scenario
-    from tandem.sim.mujoco.run import run_carry
+    from tandem.scenario import MujocoScenario
+    from tandem.scenario.overrides import apply_overrides, toml_text
+    from tandem.scenario.read import read_scenario
+    from tandem.sim.mujoco.run import run_carry_setup
+    from tandem.sim.mujoco.setup import build_setup
 
-    parsed = parse_scenario(demo_scenario_text(), filename="beam_carry.toml")
-    assert isinstance(parsed, MujocoScenario)
-    scenario = parsed.model_copy(update={"video": False, "duration": float(duration)})
+    data = apply_overrides(
+        tomllib.loads(demo_scenario_text()), ["video=false", f"duration={float(duration)!r}"]
+    )
+    scenario = read_scenario(toml_text(data), filename="beam_carry.toml")
+    assert isinstance(scenario, MujocoScenario)  # the demo file is a MuJoCo carry
     with ProgressBar(duration, "bench", enabled=not (quiet or as_json)) as bar:
-        run = run_carry(scenario, progress=bar)
+        run = run_carry_setup(build_setup(scenario), progress=bar)
     carry = np.array([phase == "carry" for phase in run.log.phase])
     steps = np.asarray(run.log.controller_us, dtype=float)[carry]  # the full 1 kHz law
     steps = steps[np.isfinite(steps)]

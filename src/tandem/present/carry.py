@@ -20,9 +20,11 @@ from tandem.present.plots import axes_or_new
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
 
 __all__ = [
     "CARRY_FIGURES",
+    "carry_figures",
     "plot_carry_energy",
     "plot_carry_errors",
     "plot_carry_forces",
@@ -147,12 +149,9 @@ def plot_carry_errors(columns: Columns, ax: Axes | None = None) -> Axes:
     return _finish(ax, "error [m] / [N] (log scale)", "tracking errors", log=True)
 
 
-def save_carry_figures(columns: Columns, folder: Path) -> list[Path]:
-    """Write the figures of :data:`CARRY_FIGURES` as ``folder/figures/<name>.png``
-    (a results folder's figures live in its ``figures/`` subfolder)."""
-    plt = _mpl.pyplot(headless=True)
-    target = Path(folder) / "figures"
-    target.mkdir(parents=True, exist_ok=True)
+def carry_figures(columns: Columns, *, headless: bool | None = None) -> dict[str, Figure]:
+    """The figures of :data:`CARRY_FIGURES`, by name, from a carry's columns."""
+    plt = _mpl.pyplot(headless=headless)
     drawings = {
         "object": (plot_carry_object,),
         "forces": (plot_carry_forces,),
@@ -160,7 +159,7 @@ def save_carry_figures(columns: Columns, folder: Path) -> list[Path]:
         "lyapunov": (plot_carry_lyapunov,),
         "errors": (plot_carry_errors,),
     }
-    paths = []
+    out: dict[str, Figure] = {}
     for name, draws in drawings.items():
         fig, axes = plt.subplots(
             len(draws), 1, figsize=(7.5, 3.6 * len(draws)), sharex=True, layout="constrained",
@@ -168,6 +167,18 @@ def save_carry_figures(columns: Columns, folder: Path) -> list[Path]:
         )  # fmt: skip
         for draw, ax in zip(draws, axes[:, 0], strict=True):
             draw(columns, ax)
+        out[name] = fig
+    return out
+
+
+def save_carry_figures(columns: Columns, folder: Path) -> list[Path]:
+    """Write the figures of :data:`CARRY_FIGURES` as ``folder/figures/<name>.png``
+    (a results folder's figures live in its ``figures/`` subfolder)."""
+    plt = _mpl.pyplot(headless=True)
+    target = Path(folder) / "figures"
+    target.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for name, fig in carry_figures(columns, headless=True).items():
         path = target / f"{name}.png"
         fig.savefig(path, dpi=100)
         plt.close(fig)

@@ -10,33 +10,32 @@ module imports them.
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from tandem import _mpl
-from tandem.results import Results
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
+    from tandem.results import Results
+
 __all__ = [
     "FIGURES",
     "axes_or_new",
-    "figures",
+    "paper_figures",
     "plot_force_errors",
     "plot_forces",
     "plot_lyapunov",
     "plot_position_errors",
     "plot_positions",
     "plot_vdot",
-    "save_figures",
 ]
 
 FIGURES = ("lyapunov", "errors", "forces", "positions")
-"""The PNG files :func:`save_figures` writes (``<name>.png``)."""
+"""The figures of a two-arm ``paper`` run (an N-arm run adds :mod:`tandem.present.team`'s)."""
 
 
 def axes_or_new(ax: Axes | None) -> Axes:
@@ -204,8 +203,8 @@ def plot_positions(results: Results, ax: Axes | None = None) -> Axes:
     return ax
 
 
-def figures(results: Results, *, headless: bool | None = None) -> dict[str, Figure]:
-    """The figures of :data:`FIGURES`, by name (matplotlib Figure objects).
+def paper_figures(results: Results, *, headless: bool | None = None) -> dict[str, Figure]:
+    """The figures of :data:`FIGURES` of a ``paper`` run, by name (matplotlib Figures).
 
     ``headless`` picks the backend as :func:`tandem._mpl.pyplot` does."""
     plt = _mpl.pyplot(headless=headless)
@@ -224,20 +223,4 @@ def figures(results: Results, *, headless: bool | None = None) -> dict[str, Figu
     fig, ax = plt.subplots(figsize=(7.5, 4.0), layout="constrained")
     plot_positions(results, ax)
     out["positions"] = fig
-    from tandem.present.team import team_figures  # an N-arm run's V terms and shares
-
-    out.update(team_figures(results, headless=headless))
     return out
-
-
-def save_figures(results: Results, directory: str | Path) -> list[Path]:
-    """Write the figures as ``<name>.png`` into ``directory``; returns their paths."""
-    plt = _mpl.pyplot(headless=True)
-    folder = Path(directory)
-    paths = []
-    for name, fig in figures(results, headless=True).items():
-        path = folder / f"{name}.png"
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
-        paths.append(path)
-    return paths

@@ -1,6 +1,6 @@
 """``report.html``: one self-contained page per results folder.
 
-The page holds, in this order: the verdict (:func:`tandem.runs.verdict_of`) with its
+The page holds, in this order: the verdict (:func:`tandem.results.verdict_of`) with its
 reasons; the certificate's steps (:func:`certificate_steps`, each check the run's
 verdict rests on, with its numbers); the figures of ``figures/`` and the video, embedded
 as ``data:`` URLs (the page needs no other file and no network); the scenario's keys by
@@ -192,12 +192,12 @@ pre{background:#f5f5f7;padding:.8em;overflow:auto}
 """
 
 
-def report_html(folder: str | Path, summary: Mapping[str, Any], scenario_text: str) -> str:
-    """The page for the results in ``folder`` (its figures and video are embedded)."""
-    from tandem.runs import verdict_of
-
+def report_html(
+    folder: str | Path, summary: Mapping[str, Any], scenario_text: str, *, verdict: str
+) -> str:
+    """The page for the results in ``folder`` (its figures and video are embedded), under
+    the run's ``verdict`` (:func:`tandem.results.verdict_of`)."""
     base = Path(folder)
-    verdict = verdict_of(dict(summary))
     info = summary.get("scenario") or {}
     title = str(info.get("name") or info.get("description") or "tandem run")
     reasons = [str(f) for f in summary.get("failures") or []]
@@ -259,8 +259,11 @@ def report_html(folder: str | Path, summary: Mapping[str, Any], scenario_text: s
     )
 
 
-def write_report(folder: str | Path, summary: Mapping[str, Any], scenario_text: str) -> Path:
+def write_report(
+    folder: str | Path, summary: Mapping[str, Any], scenario_text: str, *, verdict: str
+) -> Path:
     """Write ``report.html`` into ``folder`` (after its figures and video); returns it."""
     path = Path(folder) / REPORT_FILE
-    path.write_text(report_html(folder, summary, scenario_text), encoding="utf-8")
+    page = report_html(folder, summary, scenario_text, verdict=verdict)
+    path.write_text(page, encoding="utf-8")
     return path

@@ -4,10 +4,11 @@
 
 from __future__ import annotations
 
-from tandem.results.core import CSV_DIGITS, EXACT_PREFIXES, Results, json_value
+from tandem.results.core import CSV_DIGITS, EXACT_PREFIXES, Recording, Results, json_value
 from tandem.results.folder import (
     FIGURES_DIR,
     INCOMPLETE_FILE,
+    SCENE_FILE,
     SUMMARY_FILE,
     TIMESERIES_FILE,
     is_complete,
@@ -15,18 +16,23 @@ from tandem.results.folder import (
     unwritable,
     write_atomically,
 )
+from tandem.results.verdict import Verdict, verdict_of
 
 __all__ = [
     "CSV_DIGITS",
     "EXACT_PREFIXES",
     "FIGURES_DIR",
     "INCOMPLETE_FILE",
+    "SCENE_FILE",
     "SUMMARY_FILE",
     "TIMESERIES_FILE",
+    "Recording",
     "Results",
+    "Verdict",
     "is_complete",
     "json_value",
     "mark_incomplete",
     "unwritable",
+    "verdict_of",
     "write_atomically",
 ]

@@ -30,12 +30,12 @@ joints; a vector signal ``x1`` is written as the columns ``x1_0, x1_1, …``):
 
 from __future__ import annotations
 
-import importlib
 import io
 import json
 import math
 import re
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -47,6 +47,7 @@ from tandem.errors import ResultsError, ShapeError
 from tandem.results.folder import (
     FIGURES_DIR,
     INCOMPLETE_FILE,
+    SCENE_FILE,
     SUMMARY_FILE,
     TIMESERIES_FILE,
     is_complete,
@@ -62,8 +63,10 @@ __all__ = [
     "CSV_DIGITS",
     "FIGURES_DIR",
     "INCOMPLETE_FILE",
+    "SCENE_FILE",
     "SUMMARY_FILE",
     "TIMESERIES_FILE",
+    "Recording",
     "Results",
     "is_complete",
     "json_value",
@@ -103,6 +106,16 @@ def json_value(value: object) -> Any:
     )
 
 
+@dataclass(frozen=True)
+class Recording:
+    """What a video of the run is drawn from (a MuJoCo carry): the compiled model, the
+    logged ``qpos`` of each frame and the frame rate [1/s]. Kept in memory only."""
+
+    model: object
+    frames: Sequence[FloatArray]
+    fps: float
+
+
 class Results:
     """The results of one run: labelled arrays per signal, and a summary.
 
@@ -118,17 +131,26 @@ class Results:
     Attributes:
         signals: the arrays by signal name, ``"t"`` (the sample times [s]) first.
         labels: the CSV column names of each signal.
-        summary: the verdict and its numbers: at least ``passed``, ``V0``, ``V_final``,
-            ``max_Vdot``, ``final_position_error`` [m] and ``final_force_error`` [N], plus
-            the certificate's fields, the failures and the scenario's description.
+        summary: the verdict and its numbers, the keys of ``summary.json`` (see
+            ``docs/summary.md``): at least ``passed`` and ``failures``.
+        files: text files of the run written beside the CSV, by name (a MuJoCo run's
+            ``scene.xml``, the scene as run).
+        recording: what a video is drawn from (a MuJoCo run), or None; not written.
     """
 
     signals: dict[str, FloatArray]
     labels: dict[str, tuple[str, ...]]
     summary: dict[str, Any]
+    files: dict[str, str]
+    recording: Recording | None
 
     def __init__(
-        self, columns: Mapping[str, ArrayLike], summary: Mapping[str, Any] | None = None
+        self,
+        columns: Mapping[str, ArrayLike],
+        summary: Mapping[str, Any] | None = None,
+        *,
+        files: Mapping[str, str] | None = None,
+        recording: Recording | None = None,
     ) -> None:
         signals: dict[str, ArrayLike] = {}
         grouped: set[str] = set()
@@ -148,18 +170,29 @@ class Results:
                 raise ResultsError(f"the columns {labels} must have one length, the length of 't'")
             signals[prefix] = np.stack(parts, axis=1)
             grouped.update(labels)
-        self._set(signals, summary)
+        self._set(signals, summary, files, recording)
 
     @classmethod
     def from_signals(
-        cls, signals: Mapping[str, ArrayLike], summary: Mapping[str, Any] | None = None
+        cls,
+        signals: Mapping[str, ArrayLike],
+        summary: Mapping[str, Any] | None = None,
+        *,
+        files: Mapping[str, str] | None = None,
+        recording: Recording | None = None,
     ) -> Results:
         """Results from arrays: ``"t"`` (T,) [s] and each signal ``(T,)`` or ``(T, n)``."""
         results = cls.__new__(cls)
-        results._set(signals, summary)
+        results._set(signals, summary, files, recording)
         return results
 
-    def _set(self, signals: Mapping[str, ArrayLike], summary: Mapping[str, Any] | None) -> None:
+    def _set(
+        self,
+        signals: Mapping[str, ArrayLike],
+        summary: Mapping[str, Any] | None,
+        files: Mapping[str, str] | None,
+        recording: Recording | None,
+    ) -> None:
         if "t" not in signals:
             raise ResultsError("results need a time signal 't'")
         arrays = {"t": _column(signals["t"], "t")}
@@ -177,6 +210,8 @@ class Results:
             raise ResultsError(f"summary must be a mapping (a dict), got {shown(summary, 60)}")
         self.signals, self.labels = arrays, labels
         self.summary = json_value(dict(summary or {}))
+        self.files = _files(files)
+        self.recording = recording
 
     def __repr__(self) -> str:
         shapes = ", ".join(f"{name}{array.shape}" for name, array in self.signals.items())
@@ -232,8 +267,8 @@ class Results:
     # --- files ---------------------------------------------------------------------------
 
     def write(self, directory: str | Path, *, digits: int = CSV_DIGITS) -> None:
-        """Write ``timeseries.csv``, then ``summary.json``, into an existing folder (not
-        atomic; see :meth:`save`).
+        """Write ``timeseries.csv``, the :attr:`files`, then ``summary.json``, into an
+        existing folder (not atomic; see :meth:`save`).
 
         Numbers get ``digits`` significant digits (at most 17, which is exact), except the
         signals of :data:`EXACT_PREFIXES` (the joint torques), which are always exact.
@@ -250,14 +285,22 @@ class Results:
             folder / TIMESERIES_FILE, table, delimiter=",", header=",".join(columns),
             comments="", fmt=formats or "%.17g", encoding="utf-8",
         )  # fmt: skip
+        for name, text in self.files.items():
+            (folder / name).write_text(text, encoding="utf-8")
         text = json.dumps(json_value(self.summary), indent=2, allow_nan=False)
         (folder / SUMMARY_FILE).write_text(text + "\n", encoding="utf-8")
 
     def save(
-        self, directory: str | Path, *, figures: bool = False, digits: int = CSV_DIGITS
+        self,
+        directory: str | Path,
+        *,
+        figures: bool = False,
+        video: bool = False,
+        digits: int = CSV_DIGITS,
     ) -> Path:
-        """Write the results (and the figures into ``figures/``, if asked) into
-        ``directory`` atomically, ``summary.json`` last (:func:`write_atomically`).
+        """Write the results (and, if asked, the figures into ``figures/`` and the video of
+        :attr:`recording`, named in the summary's ``video``) into ``directory`` atomically,
+        ``summary.json`` last (:func:`write_atomically`).
 
         Returns the folder. Raises :class:`ResultsError` when it cannot be written.
         """
@@ -266,6 +309,8 @@ class Results:
             if figures:
                 (folder / FIGURES_DIR).mkdir()
                 self.plot(folder / FIGURES_DIR)
+            if video and self.recording is not None and self.recording.frames:
+                self.summary["video"] = self.write_video(folder).name
             self.write(folder, digits=digits)
 
         return write_atomically(directory, writer)
@@ -279,13 +324,22 @@ class Results:
         if self.t.shape[0] and rows[-1] != self.t.shape[0] - 1:
             rows = np.append(rows, self.t.shape[0] - 1)
         return Results.from_signals(
-            {name: array[rows] for name, array in self.signals.items()}, self.summary
+            {name: array[rows] for name, array in self.signals.items()},
+            self.summary,
+            files=self.files,
+            recording=self.recording,
         )
 
     @classmethod
     def load(cls, directory: str | Path) -> Results:
-        """Read results written by :meth:`save`. Raises :class:`ResultsError`."""
+        """Read the results of a folder that :meth:`save` or ``tandem simulate`` wrote (with
+        its ``scene.xml``, if any). Raises :class:`ResultsError`, also for a folder marked
+        incomplete (a run that failed or was interrupted while it was written)."""
         folder = Path(directory)
+        if (folder / INCOMPLETE_FILE).exists():
+            raise ResultsError(
+                f"{folder} is marked incomplete ({INCOMPLETE_FILE}): its run did not finish"
+            )
         try:
             summary = json.loads((folder / SUMMARY_FILE).read_text(encoding="utf-8"))
             with (folder / TIMESERIES_FILE).open(encoding="utf-8-sig") as handle:
@@ -304,20 +358,37 @@ class Results:
             )
         if not isinstance(summary, dict):
             raise ResultsError(f"{folder / SUMMARY_FILE} must hold a JSON object")
-        return cls({name: table[:, k].copy() for k, name in enumerate(names)}, summary)
+        files = {}
+        if (folder / SCENE_FILE).is_file():
+            try:
+                files[SCENE_FILE] = (folder / SCENE_FILE).read_text(encoding="utf-8")
+            except (OSError, ValueError) as exc:
+                raise ResultsError(f"cannot read {folder / SCENE_FILE}: {exc}") from exc
+        columns = {name: table[:, k].copy() for k, name in enumerate(names)}
+        return cls(columns, summary, files=files)
 
     # --- figures -------------------------------------------------------------------------
 
     def plot(self, directory: str | Path | None = None) -> list[Path] | dict[str, Figure]:
-        """The figures (drawn by :mod:`tandem.present.plots`, imported here): written as PNGs into
-        ``directory`` (returns their paths), or, without a folder, returned as matplotlib
-        figures by name."""
-        plots = importlib.import_module("tandem.present.plots")  # data never imports its drawing
+        """The run's figures (drawn by :mod:`tandem.present.figures`, which picks them by
+        the signals): written as PNGs into ``directory`` (returns their paths), or, without
+        a folder, returned as matplotlib figures by name. Raises ResultsError for results
+        that no figure draws."""
+        from tandem.present import figures  # drawing is imported only when asked for
+
         if directory is None:
-            figures: dict[str, Figure] = plots.figures(self)
-            return figures
-        paths: list[Path] = plots.save_figures(self, directory)
-        return paths
+            return figures.figures(self)
+        return figures.save_figures(self, directory)
+
+    def write_video(self, directory: str | Path) -> Path:
+        """Render :attr:`recording` into ``directory`` (``video.mp4``, or ``video.gif``
+        without an encoder) and return its path. Raises ResultsError without one."""
+        if self.recording is None or not self.recording.frames:
+            raise ResultsError("these results hold no recording to make a video of")
+        from tandem.present.video import write_video
+
+        rec = self.recording
+        return write_video(rec.model, rec.frames, Path(directory), rec.fps)
 
 
 _LABEL = re.compile(r"^(.+)_(0|[1-9][0-9]*)$")
@@ -334,6 +405,23 @@ def _labels(name: str, array: FloatArray) -> tuple[str, ...]:
     if array.ndim == 1:
         return (name,)
     return tuple(f"{name}_{k}" for k in range(array.shape[1]))
+
+
+def _files(files: Mapping[str, str] | None) -> dict[str, str]:
+    """The run's text files by name: plain names (no folder), not the folder's own."""
+    out: dict[str, str] = {}
+    for name, text in (files or {}).items():
+        if (
+            not isinstance(name, str)
+            or not name
+            or Path(name).name != name
+            or name in (TIMESERIES_FILE, SUMMARY_FILE, INCOMPLETE_FILE, FIGURES_DIR)
+        ):
+            raise ResultsError(f"a results file needs a plain file name of its own, got {name!r}")
+        if not isinstance(text, str):
+            raise ResultsError(f"the results file {name!r} must be text, got {shown(text, 60)}")
+        out[name] = text
+    return out
 
 
 def _check_label(label: str) -> None:

@@ -19,6 +19,7 @@ from tandem.errors import ResultsError
 __all__ = [
     "FIGURES_DIR",
     "INCOMPLETE_FILE",
+    "SCENE_FILE",
     "SUMMARY_FILE",
     "TIMESERIES_FILE",
     "is_complete",
@@ -30,6 +31,8 @@ __all__ = [
 TIMESERIES_FILE = "timeseries.csv"
 SUMMARY_FILE = "summary.json"
 FIGURES_DIR = "figures"
+SCENE_FILE = "scene.xml"
+"""A MuJoCo run's scene as run (MJCF), beside its time series."""
 INCOMPLETE_FILE = "INCOMPLETE"
 """A marker file: the folder is being written, or its run was interrupted (Ctrl-C)."""
 

@@ -26,12 +26,10 @@ class Section(BaseModel):
 
 
 class ScenarioFile(Section):
-    """A whole scenario: a section that knows the folder it was read from and keeps the
-    setup its engine built from it (built once, then reused by the run)."""
+    """A whole scenario: a section that knows the folder it was read from."""
 
     # The file's folder, against which relative paths are resolved (set by the readers).
     _source: str | None = PrivateAttr(default=None)
-    _setup: Any = PrivateAttr(default=None)
 
     @property
     def source(self) -> str | None:

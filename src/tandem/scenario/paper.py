@@ -52,12 +52,9 @@ A file whose ``arms`` is a list of tables (``[[arms]]``) is an N-arm run with an
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Annotated, Any, Literal
+from typing import Annotated, Any, Literal
 
 from tandem.scenario.base import ScenarioFile, Section, field
-
-if TYPE_CHECKING:
-    from tandem.sim.paper.setup import Setup
 
 __all__ = ["MODELS", "Scenario", "TeamScenario", "paper_schema"]
 
@@ -183,21 +180,8 @@ class Scenario(ScenarioFile):
         """The reduced model of the paper (operational-space point masses)."""
         return self.arms.model == "point"
 
-    def build(self) -> Setup:
-        """Controllers, arms and initial states, checked; every problem is a
-        :class:`ScenarioError` naming its key. Built once, then reused.
 
-        The building is the paper engine's (:func:`tandem.sim.paper.setup.build_setup`);
-        this is a shortcut to it.
-        """
-        from tandem.sim.paper.setup import Setup, build_setup
-
-        setup = build_setup(self)
-        assert isinstance(setup, Setup)
-        return setup
-
-
-# --- N arms and an object (issue 8) ------------------------------------------------
+# --- N arms and an object ---------------------------------------------------------
 
 
 class ObjectSection(Section):
@@ -313,12 +297,6 @@ class TeamScenario(ScenarioFile):
     def is_point(self) -> bool:
         """Every arm is a point of eq 2."""
         return all(arm.model == "point" for arm in self.arms)
-
-    def build(self) -> Any:
-        """The star setup (:func:`tandem.sim.star.setup.build_star`), built once."""
-        from tandem.sim.star.setup import build_star
-
-        return build_star(self)
 
 
 def paper_schema(data: dict[str, Any]) -> type[Scenario] | type[TeamScenario]:

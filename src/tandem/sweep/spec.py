@@ -40,9 +40,9 @@ from pydantic import BaseModel, ValidationError
 
 from tandem._data import TomlValue
 from tandem.errors import ScenarioError, TandemError
-from tandem.scenario import Scenario, TeamScenario, parse_scenario
-from tandem.scenario.mujoco import MujocoScenario
+from tandem.scenario import Scenario, read_scenario
 from tandem.scenario.read import schema_of
+from tandem.sim import build, parse_scenario
 
 __all__ = [
     "Axis",
@@ -333,13 +333,14 @@ class SweepSpec:
             _set(data, key, value)
         return data
 
-    def parse(self, data: dict[str, Any]) -> Scenario | TeamScenario | MujocoScenario:
-        """One run's scenario, parsed and checked (a ScenarioError names the bad key).
+    def parse(self, data: dict[str, Any]) -> Any:
+        """One run's scenario, parsed and built by its engine (:func:`tandem.sim.build`;
+        a ScenarioError names the bad key): the setup the run goes from.
 
         A ``point`` model (which reads no file, so its source folder does not matter) is
         validated from ``data`` directly, a third of a millisecond less per run than the
         TOML text; anything else, and any run that fails validation (for the message),
-        goes through :func:`tandem.scenario.parse_scenario` with the text.
+        is read from the TOML text (:func:`tandem.scenario.read_scenario`).
         """
         arms = data.get("arms")
         if (
@@ -352,9 +353,9 @@ class SweepSpec:
             except ValidationError:
                 pass
             else:
-                scenario.build()  # the same consistency checks as parse_scenario
-                return scenario
-        return parse_scenario(scenario_text(data), source=self.source, filename="<sweep run>")
+                return build(scenario)
+        text = scenario_text(data)
+        return build(read_scenario(text, source=self.source, filename="<sweep run>"))
 
 
 def _int(table: dict[str, Any], name: str, default: int, low: int, high: int) -> int:

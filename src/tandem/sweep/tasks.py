@@ -22,7 +22,7 @@ from numpy.typing import ArrayLike
 
 from tandem._checks import FloatArray
 from tandem.errors import ScenarioError, TandemError
-from tandem.scenario import MujocoScenario, Scenario, TeamScenario
+from tandem.scenario import Scenario
 from tandem.sweep.spec import SweepSpec, run_key
 
 __all__ = ["convergence_time", "run_chunk", "scalar_summary"]
@@ -101,22 +101,17 @@ def _converged_at(
     )
 
 
-def _single(
-    scenario: Scenario | TeamScenario | MujocoScenario,
-) -> tuple[dict[str, Any], float | None]:
+def _single(setup: Any) -> tuple[dict[str, Any], float | None]:
     """One run that cannot be batched: ``(summary, convergence time)`` (the convergence
-    time of the two-arm paper engine's e1, e2 and e_f; None for the other engines)."""
-    if isinstance(scenario, MujocoScenario):
-        from tandem.sim.mujoco.run import run_carry
+    time of a run that logs the two-arm errors e1, e2 and e_f of eqs 9–11; None for runs
+    that do not)."""
+    from tandem.sim import run_setup
 
-        return run_carry(scenario).summary, None
-    from tandem.sim.paper.run import run_scenario
-
-    results = run_scenario(scenario)
-    if not isinstance(scenario, Scenario):  # an N-arm team: no two-arm e1, e2, e_f
+    results = run_setup(setup)
+    if not all(results.has(name) for name in ("e1", "e2", "ef")):
         return results.summary, None
     at = _converged_at(
-        scenario, results.t, results.vector("e1"), results.vector("e2"), results.vector("ef")
+        setup.scenario, results.t, results.vector("e1"), results.vector("e2"), results.vector("ef")
     )
     return results.summary, at
 
@@ -124,37 +119,38 @@ def _single(
 def run_chunk(spec: SweepSpec, points: list[dict[str, Any]]) -> list[dict[str, Any]]:
     """Run ``points`` of ``spec``; one record per point (see the module docstring)."""
     from tandem.sim.paper.batch import batchable, run_batch
+    from tandem.sim.paper.setup import Setup
 
     records: list[dict[str, Any] | None] = [None] * len(points)
-    batched: list[tuple[int, str, Scenario]] = []
+    batched: list[tuple[int, str, Setup]] = []
     singles: list[tuple[int, str, Any]] = []
     for i, point in enumerate(points):
         data = spec.scenario_data(point)
         key = run_key(data)
         try:
-            scenario = spec.parse(data)
+            setup = spec.parse(data)
         except ScenarioError as exc:
             records[i] = _record(key, point, "invalid", error=str(exc))
             continue
-        if isinstance(scenario, Scenario) and batchable(scenario.build()) is None:
-            batched.append((i, key, scenario))
+        if batchable(setup) is None:
+            batched.append((i, key, setup))
         else:
-            singles.append((i, key, scenario))
+            singles.append((i, key, setup))
     if batched:
-        runs = run_batch([s.build() for _, _, s in batched])
-        for (i, key, scenario), run in zip(batched, runs, strict=True):
-            trajectory, team = run.trajectory, scenario.build().team
+        runs = run_batch([setup for _, _, setup in batched])
+        for (i, key, setup), run in zip(batched, runs, strict=True):
+            trajectory, team = run.trajectory, setup.team
             at = _converged_at(
-                scenario,
+                setup.scenario,
                 trajectory.t,
                 trajectory.x1 - team.leader.target,
                 trajectory.x2 - team.follower_target,
                 trajectory.fc - team.desired_force,
             )
             records[i] = _ok(key, points[i], run.summary, at)
-    for i, key, scenario in singles:
+    for i, key, setup in singles:
         try:
-            summary, at = _single(scenario)
+            summary, at = _single(setup)
         except ScenarioError as exc:
             records[i] = _record(key, points[i], "invalid", error=str(exc))
             continue

@@ -308,7 +308,7 @@ def check_budget(setup: Setup) -> Setup:
     Raises:
         ScenarioError: naming ``duration`` (memory) or the key of the fastest rate.
     """
-    from tandem.sim.paper.loop import Disturbance, _Loop
+    from tandem.sim.paper.loop import ClosedLoop, Disturbance
 
     scenario, team = setup.scenario, setup.team
     samples = scenario.duration / scenario.control_dt + 1.0
@@ -336,7 +336,7 @@ def check_budget(setup: Setup) -> Setup:
         SWITCH_SECONDS, 2.0 * budget
     ):
         return setup  # fits even at the ceiling: no need to measure
-    loop = _Loop(
+    loop = ClosedLoop(
         team,
         setup.leader,
         setup.follower,

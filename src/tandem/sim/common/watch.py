@@ -12,7 +12,7 @@ object, :mod:`tandem.sim.star.loop`) and the batched runs (:mod:`tandem.sim.pape
 * :class:`Watch` is the terminal event that watches both, :func:`solve_watched` the
   integration under it, and :func:`stop_summary` the summary's fields that say whether
   and why a run stopped (``diverged``, ``incomplete``, ``stop_reason``; the verdict is
-  then ``diverged`` or ``stopped``, :func:`tandem.runs.verdict_of`).
+  then ``diverged`` or ``stopped``, :func:`tandem.results.verdict_of`).
 """
 
 from __future__ import annotations

@@ -27,12 +27,20 @@ from typing import Any
 import numpy as np
 
 from tandem._checks import FloatArray
+from tandem.results import SCENE_FILE, Recording, Results
 from tandem.scenario.mujoco import MujocoScenario
 from tandem.sim.mujoco.loop import CarryLog, run_loop
 from tandem.sim.mujoco.plant import Plant
 from tandem.sim.mujoco.setup import CarrySetup, build_setup
 
-__all__ = ["CarryRun", "carry_columns", "run_carry", "save_carry"]
+__all__ = [
+    "CarryRun",
+    "carry_columns",
+    "carry_results",
+    "run_carry",
+    "run_carry_setup",
+    "save_carry",
+]
 
 SETTLE_FRACTION = 0.1  # the last 10 % of the hold after the path is "settled"
 V_RISE_RTOL = 0.05
@@ -104,9 +112,20 @@ def run_carry(
     fps: float = 30.0,
     progress: Callable[[float], None] | None = None,
 ) -> CarryRun:
-    """Build and run a ``mujoco`` scenario (the monitors observe; they never steer;
-    ``progress`` is called with the simulated time [s] every 100 control steps)."""
-    setup = build_setup(scenario)
+    """Build and run a ``mujoco`` scenario (:func:`run_carry_setup`)."""
+    return run_carry_setup(build_setup(scenario), fps=fps, progress=progress)
+
+
+def run_carry_setup(
+    setup: CarrySetup,
+    *,
+    fps: float = 30.0,
+    progress: Callable[[float], None] | None = None,
+) -> CarryRun:
+    """Run a built ``mujoco`` setup (the monitors observe; they never steer; ``progress``
+    is called with the simulated time [s] every 100 control steps). Video frames (the
+    ``qpos`` at ``fps``) are kept when the scenario's ``video`` is on."""
+    scenario = setup.scenario
     plant = Plant(setup.scene)
     controller = setup.controller()
     weight = scenario.object.mass * 9.81
@@ -217,22 +236,21 @@ def _summary(setup: CarrySetup, log: CarryLog, mass_estimate: float) -> dict[str
     }
 
 
+def carry_results(run: CarryRun) -> Results:
+    """The run as :class:`~tandem.results.Results`: the columns of the module docstring,
+    the summary, ``scene.xml`` as a file and, when frames were kept, the recording."""
+    recording = None
+    if run.frames:
+        recording = Recording(run.setup.scene.model, run.frames, 1.0 / run.frame_dt)
+    return Results(run.columns, run.summary, files={SCENE_FILE: run.scene_xml}, recording=recording)
+
+
 def save_carry(run: CarryRun, directory: str | Path, *, video: bool = True) -> Path:
     """Write the run into ``directory`` atomically: ``scene.xml``, the figures, the video,
-    ``timeseries.csv`` and, last, ``summary.json``. Returns the folder."""
-    from tandem.present.carry import save_carry_figures
-    from tandem.results import Results, write_atomically
-
-    results = Results(run.columns, run.summary)
-
-    def writer(folder: Path) -> None:
-        (folder / "scene.xml").write_text(run.scene_xml, encoding="utf-8")
-        save_carry_figures(run.columns, folder)
-        if video and run.frames:
-            from tandem.present.video import write_video
-
-            path = write_video(run.setup.scene.model, run.frames, folder, 1.0 / run.frame_dt)
-            results.summary["video"] = run.summary["video"] = path.name
-        results.write(folder)
-
-    return write_atomically(directory, writer)
+    ``timeseries.csv`` and, last, ``summary.json`` (:meth:`Results.save`). Returns the
+    folder."""
+    results = carry_results(run)
+    folder = results.save(directory, figures=True, video=video)
+    if "video" in results.summary:
+        run.summary["video"] = results.summary["video"]
+    return folder

@@ -1,8 +1,8 @@
 """From a ``mujoco`` scenario to a run: arms, scene, plant and controller, all checked.
 
-:func:`check_scenario` raises a :class:`~tandem.errors.ScenarioError` naming the key of
-the first problem (it builds the setup, so that an unreachable grasp is found before a
-run); :func:`build_setup` returns the setup, built once per scenario.
+:func:`build_setup` returns the setup, or raises a :class:`~tandem.errors.ScenarioError`
+naming the key of the first problem (it builds everything, so that an unreachable grasp is
+found before a run).
 """
 
 from __future__ import annotations
@@ -33,7 +33,7 @@ from tandem.sim.mujoco.scene import (
     max_stable_timestep,
 )
 
-__all__ = ["READY", "CarrySetup", "build_setup", "check_scenario"]
+__all__ = ["READY", "CarrySetup", "build_setup"]
 
 READY = {
     "panda": (0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785),
@@ -361,10 +361,7 @@ def _check_size(s: MujocoScenario, arms: list[ArmModel], substeps: int) -> None:
 
 
 def build_setup(s: MujocoScenario) -> CarrySetup:
-    """The checked setup of a scenario, built once and kept on it."""
-    cached = s._setup
-    if isinstance(cached, CarrySetup):
-        return cached
+    """The checked setup of a scenario; every problem a ScenarioError naming its key."""
     substeps = _check_times(s)
     _check_arms(s)
     body = _object(s)
@@ -376,11 +373,4 @@ def build_setup(s: MujocoScenario) -> CarrySetup:
     start_q, grasp_q = _configurations(s, arms, plan)
     with keyed("object"):
         scene = build_scene(arms, grasps, body, physics_dt=s.physics_dt, initial_q=start_q)
-    setup = CarrySetup(s, scene, tuple(start_q), tuple(grasp_q), plan, gains, substeps)
-    s._setup = setup
-    return setup
-
-
-def check_scenario(s: MujocoScenario) -> None:
-    """Every consistency check of a ``mujoco`` scenario (raises ScenarioError)."""
-    build_setup(s)
+    return CarrySetup(s, scene, tuple(start_q), tuple(grasp_q), plan, gains, substeps)

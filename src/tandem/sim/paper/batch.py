@@ -42,19 +42,19 @@ import numpy as np
 from tandem._checks import FloatArray
 from tandem.control import self_motion
 from tandem.errors import InputError
-from tandem.scenario import Setup
 from tandem.sim.common import energy as _energy
 from tandem.sim.common.point import ConstantMass, PointArm
 from tandem.sim.common.timing import sample_times
 from tandem.sim.paper.log import Trajectory
 from tandem.sim.paper.loop import (
+    ClosedLoop,
     Disturbance,
     Solver,
-    _Loop,
     divergence_reason,
     divergence_threshold,
 )
-from tandem.sim.paper.run import _summary
+from tandem.sim.paper.run import run_summary
+from tandem.sim.paper.setup import Setup
 
 __all__ = ["BatchRun", "batchable", "run_batch"]
 
@@ -70,11 +70,13 @@ class BatchRun:
     summary: dict[str, Any]
 
 
-def batchable(setup: Setup) -> str | None:
-    """Why ``setup`` cannot run in a batch (``None`` when it can): the paper engine, the
-    ``point`` model with constant masses, and a uniform sample grid."""
+def batchable(setup: object) -> str | None:
+    """Why ``setup`` (of any engine) cannot run in a batch (``None`` when it can): the
+    two-arm paper engine, the ``point`` model with constant masses, and a uniform grid."""
+    if not isinstance(setup, Setup):
+        return "only the two-arm paper engine's point model runs batched"
     scenario = setup.scenario
-    if scenario.engine != "paper" or not scenario.is_point:
+    if not scenario.is_point:
         return "only the paper engine's point model runs batched"
     bodies = (setup.leader, setup.follower)
     if not all(isinstance(b, PointArm) and isinstance(b.task_mass, ConstantMass) for b in bodies):
@@ -111,7 +113,7 @@ def _fit(
 
 
 def _affine(
-    loop: _Loop, size: int, dof: int, rng: np.random.Generator, *, discrete: bool
+    loop: ClosedLoop, size: int, dof: int, rng: np.random.Generator, *, discrete: bool
 ) -> _Affine:
     """The maps of one run: the continuous closed loop, or the plant with held commands.
 
@@ -314,7 +316,7 @@ def run_batch(setups: Sequence[Setup], *, seed: int = 0) -> list[BatchRun]:
         y0 = np.empty((len(chosen), size))
         for j, setup in enumerate(chosen):
             disturbance = Disturbance(setup.disturbance_leader, setup.disturbance_follower)
-            loop = _Loop(setup.team, setup.leader, setup.follower, disturbance)
+            loop = ClosedLoop(setup.team, setup.leader, setup.follower, disturbance)
             y0[j] = np.concatenate([setup.leader_state, setup.follower_state])
             if np.any(self_motion(loop.feedback(y0[j])[0])):
                 raise InputError("cannot run batched: the point arm has a self-motion")
@@ -338,7 +340,7 @@ def run_batch(setups: Sequence[Setup], *, seed: int = 0) -> list[BatchRun]:
             trajectory = _trajectory(
                 chosen[j], maps[j], states[j], None if readings is None else readings[j], times
             )
-            summary = _summary(chosen[j], trajectory, {})
+            summary = run_summary(chosen[j], trajectory, {})
             summary["wall_time"] = share + time.perf_counter() - run_start
             out[index] = BatchRun(trajectory, summary)
     return [run for run in out if run is not None]

@@ -81,7 +81,7 @@ class Disturbance:
     follower: FloatArray | None = None
 
 
-class _Loop:
+class ClosedLoop:
     """The closed loop of two bodies, a team and a sensor: the right-hand side."""
 
     def __init__(self, team: Team, leader: Body, follower: Body, disturbance: Disturbance) -> None:
@@ -223,7 +223,7 @@ def simulate(
     # a matrix k_f keeps eq 14 only with a constant follower mass (Follower.check_mass)
     task_mass = getattr(follower, "task_mass", None)
     team.follower.check_mass(None if task_mass is None else task_mass.constant)
-    loop = _Loop(team, leader, follower, disturbance or Disturbance())
+    loop = ClosedLoop(team, leader, follower, disturbance or Disturbance())
     y0 = np.concatenate(
         [
             vector(leader_state, leader.state_size, "leader_state"),
@@ -253,7 +253,7 @@ def simulate(
 
 
 def _run_continuous(
-    loop: _Loop,
+    loop: ClosedLoop,
     recorder: Recorder,
     y0: FloatArray,
     times: FloatArray,
@@ -276,7 +276,7 @@ def _run_continuous(
 
 
 def _run_discrete(
-    loop: _Loop,
+    loop: ClosedLoop,
     recorder: Recorder,
     y0: FloatArray,
     times: FloatArray,

@@ -15,10 +15,7 @@ from scipy.integrate import cumulative_trapezoid
 
 from tandem._checks import FloatArray
 from tandem.control import Team
-from tandem.errors import ScenarioError
 from tandem.results import Results
-from tandem.scenario import Scenario
-from tandem.scenario.paper import TeamScenario
 from tandem.sim.common import energy as _energy
 from tandem.sim.common.watch import stop_summary
 from tandem.sim.paper.log import Trajectory
@@ -26,34 +23,12 @@ from tandem.sim.paper.loop import Disturbance, Solver, simulate
 from tandem.sim.paper.setup import Setup
 from tandem.stability import certify, numeric_vdot
 
-__all__ = ["run_scenario", "run_setup", "trajectory_columns"]
-
-
-def run_scenario(
-    scenario: Scenario | TeamScenario, *, progress: Callable[[float], None] | None = None
-) -> Results:
-    """Run a checked scenario and certify the run (``progress`` as in :func:`simulate`).
-    An N-arm file (:class:`TeamScenario`) runs through :func:`tandem.sim.star.run.run_star`.
-
-    Raises:
-        ScenarioError: the scenario asks for an engine that is not available.
-        SimulationError: the integrator failed.
-    """
-    if scenario.engine != "paper":
-        raise ScenarioError(
-            f'engine: the {scenario.engine!r} engine is not available yet; use engine = "paper"',
-            key="engine",
-        )
-    if isinstance(scenario, TeamScenario):
-        from tandem.sim.star.run import run_star
-        from tandem.sim.star.setup import build_star
-
-        return run_star(build_star(scenario), progress=progress)
-    return run_setup(scenario.build(), progress=progress)
+__all__ = ["run_setup", "run_summary", "trajectory_columns"]
 
 
 def run_setup(setup: Setup, *, progress: Callable[[float], None] | None = None) -> Results:
-    """Run a built scenario (:meth:`Scenario.build`) with the paper engine."""
+    """Run a built two-arm setup (:func:`tandem.sim.paper.setup.build_setup`) and certify it
+    (``progress`` as in :func:`simulate`)."""
     scenario = setup.scenario
     solver = Solver(
         method=setup.solver_method,
@@ -78,7 +53,7 @@ def run_setup(setup: Setup, *, progress: Callable[[float], None] | None = None) 
     )
     wall_time = time.perf_counter() - start
     columns = trajectory_columns(setup.team, trajectory, joint_space=not scenario.is_point)
-    summary = _summary(setup, trajectory, columns)
+    summary = run_summary(setup, trajectory, columns)
     summary["wall_time"] = wall_time
     return Results(columns, summary)
 
@@ -132,7 +107,7 @@ def trajectory_columns(
     return columns
 
 
-def _summary(
+def run_summary(
     setup: Setup, trajectory: Trajectory, columns: dict[str, FloatArray]
 ) -> dict[str, Any]:
     scenario, team = setup.scenario, setup.team

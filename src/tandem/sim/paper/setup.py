@@ -3,7 +3,7 @@
 Every consistency check of a paper scenario lives here (dimensions, definiteness, the
 follower gain's rules, the time grid), each problem a :class:`~tandem.errors.ScenarioError`
 naming its key; :func:`build_setup` returns the controllers, the bodies and their initial
-states, built once per scenario and kept on it.
+states.
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ from tandem.control import Follower, Leader, Sensor, Team
 from tandem.control.gains import damping_matrix, follower_gain, gain_matrix
 from tandem.errors import ScenarioError, TandemError
 from tandem.scenario.base import bad_key, keyed, keyed_urdf
-from tandem.scenario.paper import MODELS, Scenario, TeamScenario
+from tandem.scenario.paper import MODELS, Scenario
 from tandem.sim.common.budget import check_budget, refuse_extreme_numbers
 from tandem.sim.common.timing import MAX_SAMPLES, check_grid, whole_multiple
 from tandem.stability.certificate import certificate_tolerance
@@ -30,26 +30,14 @@ from tandem.stability.certificate import certificate_tolerance
 if TYPE_CHECKING:
     from tandem.sim.common.joint import JointArm
     from tandem.sim.common.point import PointArm
-    from tandem.sim.star.setup import StarSetup
 
 __all__ = ["MAX_SAMPLES", "Setup", "build_setup"]
 
 
-def build_setup(scenario: Scenario | TeamScenario) -> Setup | StarSetup:
+def build_setup(scenario: Scenario) -> Setup:
     """Controllers, arms and initial states, checked; every problem is a
-    :class:`ScenarioError` naming its key. Built once per scenario, then reused. An N-arm
-    file (``[[arms]]``, :class:`TeamScenario`) is built by
-    :func:`tandem.sim.star.setup.build_star`."""
-    if isinstance(scenario, TeamScenario):
-        from tandem.sim.star.setup import build_star
-
-        return build_star(scenario)
-    cached = scenario._setup
-    if isinstance(cached, Setup):
-        return cached
-    setup = _build(scenario)
-    scenario._setup = setup
-    return setup
+    :class:`ScenarioError` naming its key."""
+    return _build(scenario)
 
 
 @dataclass(frozen=True)

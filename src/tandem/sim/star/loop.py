@@ -101,7 +101,7 @@ def _feedback(body: PointArm | JointArm, state: FloatArray) -> tuple[ArmFeedback
     return fb, body.task_mass.coriolis(fb.position, fb.velocity) @ fb.velocity
 
 
-class _StarLoop:
+class StarLoop:
     def __init__(
         self, team: ObjectTeam, bodies: Sequence[PointArm | JointArm], body: ObjectBody
     ) -> None:
@@ -188,7 +188,7 @@ def simulate_star(
         SimulationError: the integrator failed.
     """
     solver = solver or Solver()
-    loop = _StarLoop(team, bodies, body)
+    loop = StarLoop(team, bodies, body)
     y0 = np.concatenate([*(np.asarray(s, dtype=float) for s in states), object_state])
     times = sample_times(duration, control_dt)
     limit = solver.divergence_limit * run_scale(y0, team.leader.target)
@@ -212,7 +212,7 @@ def simulate_star(
         return _record(loop, sol.t, sol.y.T, diverged=True, stop_reason=reason)
 
 
-def _namer(loop: _StarLoop, labels: Sequence[str]) -> Callable[[int], str]:
+def _namer(loop: StarLoop, labels: Sequence[str]) -> Callable[[int], str]:
     """What entry ``index`` of the star's state is: an arm's coordinate or velocity, or
     the object's."""
 
@@ -228,7 +228,7 @@ def _namer(loop: _StarLoop, labels: Sequence[str]) -> Callable[[int], str]:
 
 
 def _record(
-    loop: _StarLoop,
+    loop: StarLoop,
     t: FloatArray,
     states: FloatArray,
     *,

@@ -75,12 +75,8 @@ def _order(count: int, lead: int) -> list[int]:
 
 
 def build_star(scenario: TeamScenario) -> StarSetup:
-    """The checked setup of an N-arm scenario (built once, then kept on the scenario)."""
-    if isinstance(scenario._setup, StarSetup):
-        return scenario._setup
-    setup = _build(scenario)
-    scenario._setup = setup
-    return setup
+    """The checked setup of an N-arm scenario."""
+    return _build(scenario)
 
 
 def _vector(value: ArrayLike, size: int, key: str) -> FloatArray:
@@ -259,7 +255,7 @@ def _check_time(
 ) -> None:  # fmt: skip
     """Refuse a star loop too stiff to finish (:mod:`tandem.sim.common.budget`'s rates:
     each wrist's spring over its arm's and the object's mass, the leader's gains)."""
-    from tandem.sim.star.loop import _StarLoop
+    from tandem.sim.star.loop import StarLoop
 
     big = paper_budget._largest
     rates: list[Rate] = []
@@ -281,7 +277,7 @@ def _check_time(
     rates.sort(key=lambda r: -r.value)
     samples = scenario.duration / scenario.control_dt + 1.0
     steps = paper_budget.steps_needed(rates, scenario.duration, scenario.solver.method)
-    loop = _StarLoop(team, bodies, body)
+    loop = StarLoop(team, bodies, body)
     y0 = np.concatenate([*states, np.zeros(2 * team.dof)])
     rhs = paper_budget.rhs_seconds(lambda: loop.derivative(y0))
     calls = paper_budget.calls_per_step(scenario.solver.method, int(y0.shape[0]))

@@ -1,0 +1,207 @@
+"""How well a carry tracks its plan while the object moves: the worst figures of a run.
+
+The paper's promise is that the follower holds the wrench the split asks of it (eq 4 with
+eq 31 and θ* of eq 37) while the leader places the object (eq 3). :func:`carry_tracking`
+measures it on a finished run's log, from the privileged truth of the plant
+(:meth:`~tandem.sim.mujoco.plant.Plant.true_grasps`), at every control step of the carry
+except a settling window after each phase switch (the carry's start, when the split
+takes over from the identification hold, and the start of the final hold, when the path
+ends):
+
+* the follower wrench error ``F_k − F_d,k`` of each follower k (force [N], moment [N m]),
+  with ``F_k`` the true grasp wrench during that control period;
+* the internal-wrench error: the part of ``F − F_d`` (all grasps) in the null space of the
+  grasp matrix W of eq 29, per grasp (force [N], moment [N m]): the true internal wrench
+  against the planned one;
+* the object's path error: its true centre of mass against the planned path [m];
+* the jump of ``F_d,k`` between two control steps, per arm (force [N], moment [N m]),
+  over the whole carry (no settling window): at the carry's first step, against the
+  wrench the arm's sensor read at the hold's last step (what the arm held).
+
+Each worst figure comes with where (the arm, counting from 0 for the leader) and when
+(``t`` [s]) it happened. The tolerances (:class:`TrackingTolerances`) are the defaults of
+the carry's goals; a figure beyond its tolerance gives one failure string.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from tandem._checks import FloatArray
+from tandem.control.carry_plan import CarryPlan
+from tandem.sim.mujoco.loop import CarryLog
+
+__all__ = ["SETTLE_TIME", "TrackingTolerances", "carry_tracking"]
+
+SETTLE_TIME = 0.5
+"""[s] the settling window after each phase switch (the carry's start, the final hold's
+start) in which the wrench and path figures are not counted (the F_d jumps always are)."""
+
+
+@dataclass(frozen=True)
+class TrackingTolerances:
+    """The carry's tracking tolerances (the goals' defaults).
+
+    Attributes:
+        follower_force: the follower force error's floor [N]; a follower's tolerance is
+            ``max(follower_force, follower_force_fraction · its share)``, its share being
+            ``|F_d,k|`` (force) at the carry's last step.
+        follower_force_fraction: see above [-].
+        follower_moment: the follower moment error [N m].
+        internal_force, internal_moment: the internal-wrench error per grasp [N], [N m].
+        path: the object's path error [m].
+        jump_force, jump_moment: the F_d change between two control steps [N], [N m].
+        settle: the settling window after each phase switch [s].
+    """
+
+    follower_force: float = 1.0
+    follower_force_fraction: float = 0.05
+    follower_moment: float = 0.1
+    internal_force: float = 1.0
+    internal_moment: float = 0.1
+    path: float = 2e-3
+    jump_force: float = 0.05
+    jump_moment: float = 0.005
+    settle: float = SETTLE_TIME
+
+
+def _norms(values: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Per row and arm, ``|force|`` and ``|moment|`` of wrenches (T, N, 6)."""
+    return np.linalg.norm(values[..., :3], axis=-1), np.linalg.norm(values[..., 3:], axis=-1)
+
+
+def _worst(values: FloatArray, mask: FloatArray, t: FloatArray) -> tuple[float, float, int]:
+    """The largest entry of ``values`` (T, N) on the rows of ``mask``: (value, t, arm);
+    NaN (a row not reached, a non-finite value) counts as the worst."""
+    picked = np.where(mask[:, None], values, -np.inf)
+    picked = np.where(np.isnan(picked), np.inf, picked)
+    if not mask.any():
+        return math.nan, math.nan, -1
+    row, arm = np.unravel_index(int(np.argmax(picked)), picked.shape)
+    return float(values[row, arm]), float(t[row]), int(arm)
+
+
+def carry_tracking(
+    log: CarryLog, plan: CarryPlan, tolerances: TrackingTolerances | None = None
+) -> tuple[dict[str, Any], list[str]]:
+    """The worst tracking figures of a run and the tolerances they break.
+
+    Args:
+        log: the run's log (with its privileged ``true_…`` columns).
+        plan: the controller's plan (its carry start, path and end of path).
+        tolerances: the tolerances (default: :class:`TrackingTolerances`'s).
+
+    Returns:
+        ``(summary, failures)``: new summary keys (see :data:`SUMMARY_KEYS`; lengths [m],
+        forces [N], moments [N m], times [s]; ``None`` where the run has no carry) and one
+        string per figure beyond its tolerance (empty when all hold).
+    """
+    tol = tolerances if tolerances is not None else TrackingTolerances()
+    t = log.t
+    count = len(log.q)
+    carry = np.array([p == "carry" for p in log.phase], dtype=bool)
+    switches = [plan.carry_time, plan.path.end_time]
+    counted = carry.copy()
+    for switch in switches:
+        counted &= ~((t >= switch - 1e-12) & (t < switch + tol.settle - 1e-12))
+    true = np.stack(log.true_grasp_wrench, axis=1)  # (T, N, 6)
+    desired = np.stack(log.desired, axis=1)
+    follower_force, follower_moment = _norms(true - desired)
+    follower_force[:, 0] = follower_moment[:, 0] = 0.0  # the leader is position-controlled
+    internal_error = np.stack(log.true_internal_wrench, axis=1) - np.stack(
+        log.true_internal_desired, axis=1
+    )
+    internal_force, internal_moment = _norms(internal_error)
+    planned = np.array([plan.path.at(float(s))[0] for s in t]) if carry.any() else np.zeros((0, 3))
+    path_error = np.full(t.shape, np.nan)
+    if carry.any():
+        path_error = np.linalg.norm(log.true_object_position - planned, axis=1)
+    # F_d's step-to-step change in the carry; at its first step, against what was read
+    previous = np.empty_like(desired)
+    previous[1:] = desired[:-1]
+    previous[0] = desired[0]
+    starts = carry & ~np.r_[False, carry[:-1]]
+    read = np.stack(log.wrench, axis=1)
+    for row in np.flatnonzero(starts):
+        previous[row] = read[row - 1] if row > 0 else desired[row]
+    jump_force, jump_moment = _norms(desired - previous)
+
+    summary: dict[str, Any] = {"tracking_settle_time": tol.settle}
+    failures: list[str] = []
+    if not carry.any():
+        for key in SUMMARY_KEYS:
+            summary.setdefault(key, None)
+        return summary, ["no carry to track"]
+    last = int(np.flatnonzero(carry)[-1])
+    shares = np.linalg.norm(desired[last, :, :3], axis=1)
+    force_tol = np.maximum(tol.follower_force, tol.follower_force_fraction * shares)
+    ratio = follower_force / force_tol[None, :]
+    ratio_worst = _worst(ratio, counted, t)
+
+    def put(name: str, values: FloatArray, mask: FloatArray, limit: float | None,
+            unit: str, what: str) -> None:  # fmt: skip
+        value, when, arm = _worst(values, mask, t)
+        summary[name] = _finite(value)
+        summary[f"{name}_t"] = _finite(when)
+        summary[f"{name}_arm"] = arm if arm >= 0 else None
+        if limit is not None and not value <= limit:
+            failures.append(
+                f"{what} {value:.3g} {unit} > {limit:g} {unit} (arm {arm}, t = {when:.4g} s)"
+            )
+
+    value, when, arm = _worst(follower_force, counted, t)
+    summary["max_follower_force_error"] = _finite(value)
+    summary["max_follower_force_error_t"] = _finite(when)
+    summary["max_follower_force_error_arm"] = arm if arm >= 0 else None
+    summary["follower_force_tolerance"] = [float(x) for x in force_tol[1:]]
+    summary["max_follower_force_error_ratio"] = _finite(ratio_worst[0])
+    if not ratio_worst[0] <= 1.0:
+        k = ratio_worst[2]
+        failures.append(
+            f"follower force error in the carry {follower_force[t == ratio_worst[1], k][0]:.3g} N "
+            f"> {force_tol[k]:.3g} N (arm {k}, t = {ratio_worst[1]:.4g} s)"
+        )
+    put("max_follower_moment_error", follower_moment, counted, tol.follower_moment, "N m",
+        "follower moment error in the carry")  # fmt: skip
+    put("max_internal_wrench_force_error", internal_force, counted, tol.internal_force, "N",
+        "true internal force against the plan")  # fmt: skip
+    put("max_internal_wrench_moment_error", internal_moment, counted, tol.internal_moment, "N m",
+        "true internal moment against the plan")  # fmt: skip
+    value, when, _ = _worst(path_error[:, None], counted, t)
+    summary["max_path_error"] = _finite(value)
+    summary["max_path_error_t"] = _finite(when)
+    if not value <= tol.path:
+        failures.append(
+            f"object path error in the carry {1e3 * value:.3g} mm > {1e3 * tol.path:g} mm "
+            f"(t = {when:.4g} s)"
+        )
+    put("max_desired_force_jump", jump_force, carry, tol.jump_force, "N",
+        "F_d jump between two control steps")  # fmt: skip
+    put("max_desired_moment_jump", jump_moment, carry, tol.jump_moment, "N m",
+        "F_d moment jump between two control steps")  # fmt: skip
+    del count
+    summary["tracking_passed"] = not failures
+    return summary, failures
+
+
+SUMMARY_KEYS = (
+    "max_follower_force_error", "max_follower_force_error_t", "max_follower_force_error_arm",
+    "follower_force_tolerance", "max_follower_force_error_ratio",
+    "max_follower_moment_error", "max_follower_moment_error_t", "max_follower_moment_error_arm",
+    "max_internal_wrench_force_error", "max_internal_wrench_force_error_t",
+    "max_internal_wrench_force_error_arm", "max_internal_wrench_moment_error",
+    "max_internal_wrench_moment_error_t", "max_internal_wrench_moment_error_arm",
+    "max_path_error", "max_path_error_t",
+    "max_desired_force_jump", "max_desired_force_jump_t", "max_desired_force_jump_arm",
+    "max_desired_moment_jump", "max_desired_moment_jump_t", "max_desired_moment_jump_arm",
+    "tracking_passed",
+)  # fmt: skip
+"""The summary keys :func:`carry_tracking` adds (besides ``tracking_settle_time``)."""
+
+
+def _finite(value: float) -> float | None:
+    return float(value) if math.isfinite(value) else None
