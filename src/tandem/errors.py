@@ -64,7 +64,7 @@ class SingularityError(TandemError, ArithmeticError):
 # --- load distribution --------------------------------------------------------------
 
 
-class InfeasibleDistribution(TandemError):  # noqa: N818 - the name the issue gives
+class InfeasibleDistribution(TandemError):  # noqa: N818 - the public name
     """No wrench distribution satisfies the constraints.
 
     Attributes:

@@ -10,8 +10,8 @@ Commands (docs/cli.md has them all, with examples):
 * ``tandem bench`` times the 1 kHz controller step; ``tandem robots`` lists the models;
 * ``tandem --version``.
 
-Exit status: 0 the run completed and passed its own criteria; 1 it completed, or diverged
-and stopped, but failed them; 2 bad input (one line ``error: …`` naming the key, the value
+Exit status: 0 the run completed and passed its own criteria; 1 it failed them, diverged,
+or was stopped (``wall_budget``); 2 bad input (one line ``error: …`` naming the key, the value
 and what is allowed); 130 interrupted (Ctrl-C; the results folder is marked incomplete).
 ``--json`` prints the results as one JSON object on stdout instead of text.
 """

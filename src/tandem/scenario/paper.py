@@ -6,7 +6,7 @@ follower gain's rules) while building the run. Every problem is a
 :class:`~tandem.errors.ScenarioError` whose ``key`` is the dotted name of the bad key,
 e.g. ``leader.kp``. The format::
 
-    engine = "paper"          # "paper" (or "mujoco": not available yet)
+    engine = "paper"          # "paper" ("mujoco" files: tandem.scenario.mujoco)
     duration = 10.0           # [s]
     control_dt = 0.001        # [s] control period, and the log's sample period
     discrete = false          # optional: zero-order-hold control at control_dt

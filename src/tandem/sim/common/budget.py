@@ -1,4 +1,4 @@
-"""What a ``paper`` run will cost, estimated before it starts (issue 11, kinds 1, 2, 7).
+"""What a ``paper`` run will cost, estimated before it starts: memory, wall time, numbers.
 
 * **Memory.** The log keeps every control sample: about :func:`bytes_per_sample` bytes
   each, through the recorder, the results' columns and the CSV text. A run whose log

@@ -49,7 +49,7 @@ def sample_times(duration: float, control_dt: float) -> FloatArray:
     """``0, dt, 2 dt, …`` up to ``duration`` [s] (``duration`` itself appended if off-grid)."""
     duration, control_dt = check_grid(duration, control_dt)
     n = math.floor(duration / control_dt + GRID_RTOL)
-    if n > MAX_SAMPLES:  # the bound paper_setup applies to duration / control_dt
+    if n > MAX_SAMPLES:  # the bound sim/paper/setup.py applies to duration / control_dt
         raise InputError(
             f"duration = {duration:g} s at control_dt = {control_dt:g} s gives {n:.3g} "
             f"steps, more than MAX_SAMPLES = {MAX_SAMPLES}; use a larger control_dt"

@@ -1,4 +1,4 @@
-"""When a ``paper`` run stops early, and what its results then say (issue 11, kinds 2, 3).
+"""When a ``paper`` run stops early (growth, the wall clock), and what its results then say.
 
 One home for both paper engines (two arms, :mod:`tandem.sim.paper.loop`; N arms and an
 object, :mod:`tandem.sim.star.loop`) and the batched runs (:mod:`tandem.sim.paper.batch`):
