@@ -237,6 +237,8 @@ static double quadratic(const double *m, const double *x, Py_ssize_t n) {
  *   arm 2, none for N > 2), E(θ) = Σ|B_k − J_kᵀF_d,k|² and at θ_k = 1/N (eqs 32–33), the
  *   leader's eq 3 with its feed-forward on its grasp target less its sensor's deflection,
  *   each follower's eq 4, and V of eq 14 with the object.
+ * extra (N×6, or NULL): added to each F_d,k after the split (the blend of the phase
+ * switch, CarryController._blend), not to the energies' split.
  * prm (22): [kp (6), kv (6), ks_inv (6), kf, 1/k_s, 1/k_r, m̂]; ref (15): [the leader's
  * grasp target position (3), the object's velocity (3), the leader's grasp rotation,
  * world (9)]; out (5): [E(θ), E(1/N), V, |e1 position|, the worst follower force error]. */
@@ -245,7 +247,7 @@ static void law_core(Py_ssize_t count, const double *shares, double *const *jac,
                      double *const *qd, const Py_ssize_t *n, const double *pose1,
                      const double *wr, const double *load, const double *off,
                      const double *fi, const double *prm, const double *ref,
-                     double *const *tau, double *desired, double *out) {
+                     const double *extra, double *const *tau, double *desired, double *out) {
     const double *kp = prm, *kv = prm + 6, *ks_inv = prm + 12;
     double kf = prm[18], ks_lin_inv = prm[19], kr_inv = prm[20], obj_mass = prm[21];
     /* eq 31 with eq 29: the internal wrenches (two arms: F_i and −W_2⁻¹ W_1 F_i) */
@@ -261,7 +263,9 @@ static void law_core(Py_ssize_t count, const double *shares, double *const *jac,
         double moved[6], a[64], c[64];
         cross3c(off + 3 * k, load, tmp); /* W_k⁻¹ F_o: the load at grasp k */
         for (int i = 0; i < 3; i++) moved[i] = load[i], moved[3 + i] = load[3 + i] - tmp[i];
-        for (int i = 0; i < 6; i++) desired[6 * k + i] = shares[k] * moved[i] + internal[k][i];
+        for (int i = 0; i < 6; i++)
+            desired[6 * k + i] = shares[k] * moved[i] + internal[k][i] +
+                                 (extra ? extra[6 * k + i] : 0.0);
         jt_times(jac[k], (int)n[k], moved, a);
         jt_times(jac[k], (int)n[k], internal[k], c);
         for (Py_ssize_t i = 0; i < n[k]; i++) {

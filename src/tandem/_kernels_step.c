@@ -15,7 +15,10 @@
  *   [45 : 45 + 8K] segments: start [s], duration [s], start point (3), displacement (3);
  *   the last waypoint (3), where the path holds; per arm, two positioning targets of 18
  *   (the approach and the hold): R_start (9), p_start (3), displacement (3) and the
- *   rotation vector log(R_end R_startᵀ) (3); then each arm's chain (tandem.robots.chain).
+ *   rotation vector log(R_end R_startᵀ) (3); the tracking block (4 + 6N): [feed-forward
+ *   on (0/1), blend on (0/1), the blend's start t0 [s], its duration T [s]], then the
+ *   blend's offset Δ_k (N × 6) [N, N m]; then each arm's chain (tandem.robots.chain);
+ *   then each arm's joint damping d_k (n_k) [N m s/rad] (for the feed-forward).
  * carry_step's out (float64): torques (Σ n_k), wrenches (N,6), desired (N,6), load (6),
  *   offsets (N,3), shares (N), scalars (5): E(θ), E(1/N), V, |e1 position|, the worst
  *   force error.
@@ -110,7 +113,7 @@ static void simplex_core(Py_ssize_t count, const double *alpha, const double *be
 typedef struct {
     Py_ssize_t count, n[MAX_ARMS], total;
     int segments;
-    const double *prm, *targets;
+    const double *prm, *targets, *tracking, *damping;
     double *q[MAX_ARMS], *qd[MAX_ARMS], *reading[MAX_ARMS];
     double *mass[MAX_ARMS], *bias[MAX_ARMS], *grav[MAX_ARMS], *jac[MAX_ARMS], *pose[MAX_ARMS];
 } Team;
@@ -128,10 +131,12 @@ static int team_take(Buffers *b, PyObject *params, PyObject *const *state, Team 
     Py_ssize_t count = (Py_ssize_t)prm[0];
     int segments = (int)prm[1];
     Py_ssize_t at = STEP_FIXED + 8 * (Py_ssize_t)segments + 3;
-    if (count < 2 || count > MAX_ARMS || segments < 1 || at + 36 * count > size) return 0;
+    if (count < 2 || count > MAX_ARMS || segments < 1 || at + 42 * count + 4 > size) return 0;
     team->count = count, team->segments = segments, team->prm = prm;
     team->targets = prm + at, team->total = 0;
     at += 36 * count;
+    team->tracking = prm + at;
+    at += 4 + 6 * count;
     const double *chain[MAX_ARMS];
     for (Py_ssize_t k = 0; k < count; k++) {
         chain[k] = prm + at;
@@ -141,6 +146,8 @@ static int team_take(Buffers *b, PyObject *params, PyObject *const *state, Team 
         at += CHAIN_HEADER + CHAIN_JOINT * n;
         team->total += n;
     }
+    team->damping = prm + at; /* each arm's joint damping d (n_k), after the chains */
+    at += team->total;
     if (at != size || !take_each(b, state[0], count, 0, 1, -1, team->n, team->q) ||
         !take_each(b, state[1], count, 0, 1, -1, team->n, team->qd) ||
         !take_each(b, state[2], count, 0, 1, 6, NULL, team->reading))
@@ -161,6 +168,71 @@ static int all_finite(const double *out, Py_ssize_t size) {
     for (Py_ssize_t i = 0; i < size; i++)
         if (!isfinite(out[i])) return 0;
     return 1;
+}
+
+/* In-place Cholesky factor (lower, row-major) of an n×n SPD matrix; 0 when not positive. */
+static int cholesky_lower(double *a, int n) {
+    for (int j = 0; j < n; j++) {
+        double d = a[j * n + j];
+        for (int k = 0; k < j; k++) d -= a[j * n + k] * a[j * n + k];
+        if (!(d > 0.0)) return 0;
+        d = sqrt(d);
+        a[j * n + j] = d;
+        for (int i = j + 1; i < n; i++) {
+            double v = a[i * n + j];
+            for (int k = 0; k < j; k++) v -= a[i * n + k] * a[j * n + k];
+            a[i * n + j] = v / d;
+        }
+    }
+    return 1;
+}
+
+/* x = (L Lᵀ)⁻¹ x for the factor of cholesky_lower. */
+static void cholesky_solve(const double *l, int n, double *x) {
+    for (int i = 0; i < n; i++) {
+        double v = x[i];
+        for (int k = 0; k < i; k++) v -= l[i * n + k] * x[k];
+        x[i] = v / l[i * n + i];
+    }
+    for (int i = n - 1; i >= 0; i--) {
+        double v = x[i];
+        for (int k = i + 1; k < n; k++) v -= l[k * n + i] * x[k];
+        x[i] = v / l[i * n + i];
+    }
+}
+
+#define FEEDFORWARD_DAMPING 1e-9
+
+/* The reference's feed-forward through one arm's model (control.carry.feedforward):
+ *   τ += Jᵀ Λ a + (C q̇ + G − G) + d ⊙ q̇,   Λ = (J D⁻¹ Jᵀ + λ² I)⁻¹,   a = [a_ref (3); 0 (3)],
+ * λ² = FEEDFORWARD_DAMPING · tr(J D⁻¹ Jᵀ) / 6. Only C q̇ is added when D or Λ⁻¹ is not
+ * positive definite (not met on a sane arm). */
+static void feedforward_core(const double *mass, const double *jac, const double *bias,
+                             const double *grav, const double *qd, const double *damping,
+                             Py_ssize_t size, const double *accel, double *tau) {
+    int n = (int)size;
+    double chol[MAX_CHAIN * MAX_CHAIN], x[6][MAX_CHAIN], lam[36], y[6];
+    for (Py_ssize_t i = 0; i < size; i++) tau[i] += (bias[i] - grav[i]) + damping[i] * qd[i];
+    memcpy(chol, mass, (size_t)(n * n) * sizeof(double));
+    if (!cholesky_lower(chol, n)) return;
+    for (int r = 0; r < 6; r++) {
+        for (int i = 0; i < n; i++) x[r][i] = jac[r * n + i];
+        cholesky_solve(chol, n, x[r]); /* D⁻¹ J_rᵀ */
+    }
+    double trace = 0.0;
+    for (int r = 0; r < 6; r++)
+        for (int c = 0; c < 6; c++) {
+            double v = 0.0;
+            for (int i = 0; i < n; i++) v += jac[r * n + i] * x[c][i];
+            lam[6 * r + c] = v;
+        }
+    for (int r = 0; r < 6; r++) trace += lam[7 * r];
+    for (int r = 0; r < 6; r++) lam[7 * r] += FEEDFORWARD_DAMPING * trace / 6.0;
+    if (!cholesky_lower(lam, 6)) return;
+    for (int r = 0; r < 6; r++) y[r] = r < 3 ? accel[r] : 0.0;
+    cholesky_solve(lam, 6, y);
+    for (int r = 0; r < 6; r++)
+        for (int i = 0; i < n; i++) tau[i] += jac[r * n + i] * y[r];
 }
 
 /* carry_step(params, t, qs (N-tuple), qds (N-tuple), readings (N-tuple), out) -> True or
@@ -234,8 +306,27 @@ static PyObject *carry_step(PyObject *self, PyObject *const *args, Py_ssize_t na
         ref[3 + i] = velocity[i];
     }
     memcpy(ref + 6, prm + 36, 9 * sizeof(double));
+    /* the blend of the phase switch: F_d,k += (1 − s) Δ_k, s the min-jerk phase of t */
+    const double *track = tm.tracking;
+    double extra[MAX_ARMS * 6];
+    int blend = track[1] != 0.0;
+    if (blend) {
+        double tau_b = track[3] > 0.0 ? (t - track[2]) / track[3] : 1.0, s = 1.0;
+        if (tau_b <= 0.0) s = 0.0;
+        else if (tau_b < 1.0) {
+            double t2 = tau_b * tau_b, t3 = t2 * tau_b;
+            s = t3 * (10.0 - 15.0 * tau_b + 6.0 * t2);
+        }
+        for (Py_ssize_t i = 0; i < 6 * count; i++) extra[i] = (1.0 - s) * track[4 + i];
+    }
     law_core(count, shares, tm.jac, tm.bias, tm.grav, tm.mass, tm.qd, tm.n, tm.pose[0], wrenches,
-             load, offsets, internal, prm + 2, ref, tau, desired, scalars);
+             load, offsets, internal, prm + 2, ref, blend ? extra : NULL, tau, desired, scalars);
+    const double *damping[MAX_ARMS];
+    for (Py_ssize_t k = 0, at = 0; k < count; at += tm.n[k], k++) damping[k] = tm.damping + at;
+    if (track[0] != 0.0) /* the reference's acceleration through each arm's model */
+        for (Py_ssize_t k = 0; k < count; k++)
+            feedforward_core(tm.mass[k], tm.jac[k], tm.bias[k], tm.grav[k], tm.qd[k], damping[k],
+                             tm.n[k], accel, tau[k]);
     release_all(&b);
     if (!all_finite(out, out_size)) Py_RETURN_NONE;
     Py_RETURN_TRUE;

@@ -20,6 +20,24 @@ the split asks of it. The split is eq 31 with eq 37's θ* at every step::
     F̂_o = m̂ (g − a_ref) (force, at the estimated centre of mass), F_d,1 = θ* W_1⁻¹ F̂_o + F_i,
     F_d,2 = (1 − θ*) W_2⁻¹ F̂_o − W_2⁻¹ W_1 F_i
 
+With ``CarryGains.feedforward`` (the default) the laws get what the motion needs on top of
+eqs 3 and 4, each term named, so that the paper's structure stays visible (False: eqs 3
+and 4 exactly):
+
+* the reference's acceleration through each arm's task-space model (eq 2, in Khatib's
+  dynamically consistent form for a redundant arm): ``τ_k += J_kᵀ Λ_k a_ref + C_k q̇_k``
+  (:func:`feedforward`), so that the closed follower loop reads
+  ``Λ2 (ẍ2 − a_ref) + … = (1 + k_f)(F_2 − F_d,2)``: the follower's own inertia no longer
+  shows as a force error;
+* a smooth blend of ``F_d`` at the switch from the identification hold to the split: at
+  the carry's first step t0 the arms hold what they read, ``F_h``, and the split asks
+  ``F_s(t0)``; their gap's internal part ``Δ = (I − W⁺W)(F_h − F_s(t0))`` (null(W), so
+  that Σ W_k F_d,k = F̂_o still holds) is faded out, ``F_d = F_s(t) + (1 − s(τ)) Δ`` with
+  the minimum-jerk phase s of ``τ = (t − t0)/T``, and T as short as the blend rates allow.
+
+F̂_o = m̂ (g − a_ref) is the object's inertial wrench on the path; the path does not
+rotate the object (ω = ω̇ = 0), so its rotational part ``I ω̇ + ω × I ω`` is zero.
+
 The run has three phases: *approach* (both arms position-controlled into the grasp
 poses, no load), *identify* (the grippers close, both arms hold still, and the load's
 mass, and its centre of mass where the readings allow, is estimated with
@@ -47,12 +65,47 @@ from tandem.control.path import (
 )
 from tandem.control.wrist import sensor_grasp, shift_wrench
 from tandem.errors import GainError
+from tandem.load.grasp import geometry
 from tandem.load.pair import pair_basis, pair_energy
 from tandem.load.shares import optimal_shares
 from tandem.load.theta import optimal_theta
 from tandem.robots.terms import ControlTerms
 
-__all__ = ["CarryCommand", "CarryController", "CarryGains", "CarryPlan"]
+__all__ = ["CarryCommand", "CarryController", "CarryGains", "CarryPlan", "feedforward"]
+
+FEEDFORWARD_DAMPING = 1e-9
+"""λ² of the feed-forward's Λ, relative to the mean eigenvalue of J D⁻¹ Jᵀ (a guard
+against a singular J; the same number as in the C kernel)."""
+
+
+def feedforward(
+    terms: ControlTerms, acceleration: FloatArray, damping: FloatArray, qd: FloatArray
+) -> FloatArray:
+    """The torques [N m] that move an arm's end-effector along a reference: eq 2's
+    task-space model ``Λ ẍ + μ`` mapped through Jᵀ, with ``ẍ = [a_ref; 0]``, and the
+    model's joint damping.
+
+    ``τ_ff = Jᵀ Λ [a_ref; 0] + C q̇ + d ⊙ q̇``, ``Λ = (J D⁻¹ Jᵀ + λ² I)⁻¹`` (for a redundant arm the
+    dynamically consistent inverse's Λ, :mod:`tandem.robots.opspace`; J̇ q̇ is left out:
+    second order in the speed), with ``λ² = FEEDFORWARD_DAMPING · tr(J D⁻¹ Jᵀ)/6``.
+
+    Args:
+        terms: the arm's ``D``, ``C q̇ + G``, ``G`` and J (6×n, world-aligned).
+        acceleration: the reference acceleration of the end-effector's origin [m/s²] (3).
+        damping: the arm's viscous joint damping ``d`` (n) [N m s/rad].
+        qd: the joint velocities (n) [rad/s].
+    """
+    jac = terms.jacobian
+    tau = (terms.bias - terms.gravity) + damping * qd
+    try:
+        x = np.linalg.solve(terms.mass, jac.T)  # D⁻¹ Jᵀ
+        inverse = jac @ x
+        inverse[np.diag_indices(6)] += FEEDFORWARD_DAMPING * float(np.trace(inverse)) / 6.0
+        y = np.linalg.solve(inverse, np.r_[acceleration, 0.0, 0.0, 0.0])
+    except np.linalg.LinAlgError:
+        return tau
+    return tau + jac.T @ y
+
 
 _pose_pd = kernel("pose_pd")
 _team_prepare = kernel("team_prepare")
@@ -114,6 +167,10 @@ class CarryController:
             rotation_log(self.grasp_start[k][:3, :3] @ self.start_poses[k][:3, :3].T)
             for k in range(self.count)
         ]
+        self._damping = [
+            np.array(arm.damping, dtype=float) if hasattr(arm, "damping") else np.zeros(int(arm.nv))  # type: ignore[attr-defined]
+            for arm in arms
+        ]  # each model's viscous joint damping [N m s/rad] (the feed-forward's)
         self._chains = tuple(
             getattr(arm, "chain_terms", lambda: None)() for arm in arms
         )  # the one-pass C kernels of each arm's terms (None: Pinocchio's calls)
@@ -126,11 +183,16 @@ class CarryController:
                 self._grasp_rotation_world,
                 plan.path,
                 list(zip(self.start_poses, self.grasp_start, strict=True)),
+                self._damping,
             )
             if CarryStep.available() and all(c is not None for c in self._chains)
             else None
         )
         """The carry phase in one C call (None: the step's own path)."""
+        if self._fused is not None:
+            self._fused.set_feedforward(gains.feedforward)
+        self._blend: tuple[float, float, FloatArray] | None = None
+        """The phase switch's blend ``(t0 [s], T [s], Δ (N, 6))``, once the carry started."""
 
     # --- estimates ---------------------------------------------------------------------
 
@@ -185,6 +247,44 @@ class CarryController:
         close = phase == "identify" and not self._closed
         self._closed = self._closed or close
         reading_window = plan.close_time + 0.5 * plan.identify_time <= t < plan.carry_time
+        if phase == "carry" and self._blend is None and self.gains.feedforward:
+            self._start_blend(t, self._command(t, phase, close, False, joint_states, readings))
+        return self._command(t, phase, close, reading_window, joint_states, readings)
+
+    def _start_blend(self, t: float, first: CarryCommand) -> None:
+        """The blend from what the arms held to the split (see the module docstring), from
+        the carry's first command without it: Δ, and T from the blend rates."""
+        count = self.count
+        gap = (first.wrenches - first.desired_wrenches).reshape(-1)
+        delta = (geometry(first.offsets).projector @ gap).reshape(count, 6)
+        forces = np.linalg.norm(delta[:, :3], axis=1) / self.gains.blend_force_rate
+        moments = np.linalg.norm(delta[:, 3:], axis=1) / self.gains.blend_moment_rate
+        duration = 1.875 * float(max(forces.max(), moments.max()))  # max ds/dτ = 15/8
+        if not (np.isfinite(delta).all() and math.isfinite(duration)):
+            delta, duration = np.zeros((count, 6)), 0.0
+        self._blend = (t, duration, delta)
+        if self._fused is not None:
+            self._fused.set_blend(t, duration, delta)
+
+    def _blend_offset(self, t: float) -> FloatArray | None:
+        """``(1 − s) Δ`` (N, 6) at ``t`` [s], or None without a blend."""
+        if self._blend is None:
+            return None
+        start, duration, delta = self._blend
+        s = min_jerk((t - start) / duration)[0] if duration > 0.0 else 1.0
+        return (1.0 - s) * delta
+
+    def _command(
+        self,
+        t: float,
+        phase: str,
+        close: bool,
+        reading_window: bool,
+        joint_states: Sequence[tuple[FloatArray, FloatArray]],
+        readings: Sequence[FloatArray],
+    ) -> CarryCommand:
+        """The step's command in ``phase`` (see :meth:`step`)."""
+        plan = self.plan
         if self.use_kernels and self._fused is not None:
             command = self._fused.command(
                 t, phase, self._id if reading_window else None, self.plan.approach_time,
@@ -299,6 +399,9 @@ class CarryController:
         desired = np.empty((2, 6))
         desired[0] = theta * moved[0] + internal
         desired[1] = (1.0 - theta) * moved[1] + internal2
+        blend = self._blend_offset(t)
+        if blend is not None:
+            desired += blend
         # eqs 32–33 at θ* and at ½: τ_k(θ) = c_k − θ_k a_k, a_k = J_kᵀ W_k⁻¹ F_o
         jt1 = lead.jacobian.T @ np.stack((moved[0], internal), axis=1)
         jt2 = follow.jacobian.T @ np.stack((moved[1], internal2), axis=1)
@@ -308,8 +411,11 @@ class CarryController:
         u1, e1 = self._leader(lead, qds[0], position, velocity, desired[0])
         u2 = gains.kf * (wrenches[1] - desired[1]) - desired[1]  # eq 4, feed-forward −F_d,2
         ef = wrenches - desired
+        torques = [lead.jacobian.T @ u1 + lead.gravity, follow.jacobian.T @ u2 + follow.gravity]
+        if gains.feedforward:
+            torques = self._feedforward(torques, dyns, qds, acceleration)
         return CarryCommand(
-            torques=[lead.jacobian.T @ u1 + lead.gravity, follow.jacobian.T @ u2 + follow.gravity],
+            torques=torques,
             close_grasp=False,
             phase="carry",
             theta=theta,
@@ -349,6 +455,9 @@ class CarryController:
         moved[:, :3] = load[:3]
         moved[:, 3:] = load[3:] - np.cross(offsets, load[:3])
         desired = shares[:, None] * moved
+        blend = self._blend_offset(t)
+        if blend is not None:
+            desired += blend
         loads = [d.jacobian.T @ m for d, m in zip(dyns, moved, strict=True)]
         energy = sum(
             float(np.sum((d.bias - s * a) ** 2))
@@ -362,6 +471,8 @@ class CarryController:
         for k in range(1, count):
             u = gains.kf * (wrenches[k] - desired[k]) - desired[k]  # eq 4
             torques.append(dyns[k].jacobian.T @ u + dyns[k].gravity)
+        if gains.feedforward:
+            torques = self._feedforward(torques, dyns, qds, acceleration)
         ef = wrenches - desired
         return CarryCommand(
             torques=torques,
@@ -401,6 +512,15 @@ class CarryController:
         twist_target[:3] = velocity
         u, error = self._pd(dyn, qd, target, twist_target)
         return u - desired, error
+
+    def _feedforward(
+        self, torques: list, dyns: list, qds: list, acceleration: FloatArray
+    ) -> list[FloatArray]:
+        """Each arm's torques plus :func:`feedforward` along the object's path."""
+        return [
+            tau + feedforward(d, acceleration, damping, qd)
+            for tau, d, damping, qd in zip(torques, dyns, self._damping, qds, strict=True)
+        ]
 
     def _lyapunov(self, dyns: list, qds: list, e1: FloatArray, ef: FloatArray) -> float:
         """V of eq 14 with the object (a star of sensors, docs/mujoco.md) [J].

@@ -32,6 +32,13 @@ class CarryGains:
         kf: the follower's force gain ``k_f`` > −1 (eq 4).
         stiffness, torsional_stiffness: the sensors' ``k_s`` [N/m], ``k_r`` [N m/rad]
             (for V's spring terms).
+        feedforward: add what a careful engineer adds to eqs 3 and 4 for the motion: the
+            path's acceleration through each arm's task-space model (eq 2) and a smooth
+            blend of ``F_d`` at the switch from the identification hold to the split
+            (:class:`~tandem.control.carry.CarryController`). False: the laws are eqs 3
+            and 4 exactly.
+        blend_force_rate, blend_moment_rate: the fastest the blend changes ``F_d`` [N/s],
+            [N m/s] (its duration follows from the gap it closes).
     """
 
     kp: float
@@ -41,9 +48,15 @@ class CarryGains:
     kf: float
     stiffness: float
     torsional_stiffness: float
+    feedforward: bool = True
+    blend_force_rate: float = 30.0
+    blend_moment_rate: float = 3.0
 
     def __post_init__(self) -> None:
-        for name in ("kp", "kp_rot", "kv", "kv_rot", "stiffness", "torsional_stiffness"):
+        for name in (
+            "kp", "kp_rot", "kv", "kv_rot", "stiffness", "torsional_stiffness",
+            "blend_force_rate", "blend_moment_rate",
+        ):  # fmt: skip
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0.0):
                 raise GainError(f"{name} must be a finite number > 0, got {value}")

@@ -62,6 +62,8 @@ class CarryStep:
         path: the object's centre-of-mass path.
         approach: per arm, ``(start pose, grasp pose)`` (4×4 each): the positioning
             target's line and geodesic before the grasp; the hold's target is the grasp.
+        damping: per arm, its joint damping ``d`` (n_k) [N m s/rad] for the feed-forward
+            (None: none).
     """
 
     def __init__(
@@ -73,6 +75,7 @@ class CarryStep:
         grasp_rotation_world: FloatArray,
         path: MinJerkPath,
         approach: Sequence[tuple[FloatArray, FloatArray]],
+        damping: Sequence[FloatArray] | None = None,
     ) -> None:
         segments = len(path.durations)
         fixed = np.zeros(_FIXED + 8 * segments + 3)
@@ -93,9 +96,14 @@ class CarryStep:
             np.concatenate((a, _target(end, end)))
             for a, (_, end) in zip(targets, approach, strict=True)
         ]
-        self._params = np.concatenate([fixed, *targets, *chains])
-        self.sizes = tuple(int(c[0]) for c in chains)
         count = len(chains)
+        tracking = np.zeros(4 + 6 * count)  # [feed-forward, blend, t0, T], Δ (N, 6)
+        if damping is None:
+            damping = [np.zeros(int(c[0])) for c in chains]
+        self._params = np.concatenate([fixed, *targets, tracking, *chains, *damping])
+        at = _FIXED + 8 * segments + 3 + 36 * count
+        self._tracking = self._params[at : at + 4 + 6 * count]
+        self.sizes = tuple(int(c[0]) for c in chains)
         self._out_size = sum(self.sizes) + 12 * count + 6 + 3 * count + count + _SCALARS
         self._position_size = sum(self.sizes) + 22 * count + 8
 
@@ -108,6 +116,21 @@ class CarryStep:
         """The estimated load: ``m̂`` [kg] and ``ĉ`` in the leader's grasp frame [m]."""
         self._params[_MASS] = mass
         self._params[_COM] = com_leader
+
+    def set_feedforward(self, on: bool) -> None:
+        """Whether the torques get the reference's feed-forward through each arm's model
+        (:func:`tandem.control.carry.feedforward`)."""
+        self._tracking[0] = float(on)
+
+    def set_blend(self, start: float, duration: float, offset: FloatArray | None) -> None:
+        """The blend of the phase switch: ``F_d,k`` gets ``(1 − s) Δ_k``, s the min-jerk
+        phase of ``(t − start) / duration`` (see ``CarryController._blend``); ``offset``
+        Δ (N, 6) [N, N m], None for no blend."""
+        if offset is None:
+            self._tracking[1:] = 0.0
+            return
+        self._tracking[1:4] = (1.0, start, duration)
+        self._tracking[4:] = np.asarray(offset, dtype=float).reshape(-1)
 
     def __call__(
         self,

@@ -4,6 +4,12 @@ Each control period the loop reads the encoders and the wrist sensors, asks the
 controller for torques, and holds them for ``substeps`` physics steps. Monitors observe
 the loop (they log; they never steer it). A run that blows up stops at the first sign
 with one line naming the time and the cause, and keeps what it logged.
+
+Besides what the controller saw and did, each row holds what only the plant knows, named
+``true_…`` (privileged; :meth:`~tandem.sim.mujoco.plant.Plant.true_grasps`): the wrench
+each grasp exerts during that control period, from MuJoCo's constraint forces on the grasp
+welds, the grasp points, and the object's internal wrench, the part of the grasp wrenches
+in the null space of the grasp matrix W of eq 29 (:func:`internal_part`).
 """
 
 from __future__ import annotations
@@ -20,7 +26,7 @@ from tandem._checks import FloatArray
 from tandem.control.carry import CarryCommand, CarryController
 from tandem.sim.mujoco.plant import Plant
 
-__all__ = ["CarryLog", "run_loop"]
+__all__ = ["CarryLog", "internal_part", "run_loop"]
 
 MAX_JOINT_SPEED = 50.0  # [rad/s]: far above any arm's rating
 MAX_WRENCH_FACTOR = 100.0  # a sensor reading above this many times the load's weight
@@ -48,7 +54,14 @@ class CarryLog:
     phase: list[str]
     grasp_closed: FloatArray
     true_object_position: FloatArray  # (T, 3), privileged
-    true_internal_force: FloatArray  # (T, 3), privileged: the sensors' forces minus the load share
+    true_internal_force: (
+        FloatArray  # (T, 3): the leader's reading minus its load share (not privileged)
+    )
+    true_grasp_wrench: list[FloatArray]  # per arm (T, 6), privileged: F_k the object exerts
+    true_weld_wrench: list[FloatArray]  # per arm (T, 6), privileged: the grasp weld's wrench
+    true_grasp_point: list[FloatArray]  # per arm (T, 3), privileged: the grasp point [m]
+    true_internal_wrench: list[FloatArray]  # per arm (T, 6), privileged: null(W) part of F_k
+    true_internal_desired: list[FloatArray]  # per arm (T, 6): null(W) part of F_d,k (true W)
     steps: int
     incomplete: bool
     stop_reason: str | None
@@ -130,8 +143,11 @@ def run_loop(
                 )
                 break
             if step == rows - 1:
+                plant.forward()  # no period follows: the truth of the state reached
+                plant.true_grasps(table.truth(step))
                 break
             plant.step(command.torques, substeps)
+            plant.true_grasps(table.truth(step))
             if plant.unstable():
                 reason = (
                     f"diverged at t = {t + control_dt:.4g} s: MuJoCo met a non-finite or huge "
@@ -165,7 +181,14 @@ class _Table:
         for name, width in widths:
             self.blocks.setdefault(name, []).append(slice(at, at + width))
             at += width
-        self.data = np.full((rows, at), np.nan)
+        self._controller_width = at
+        self.blocks["true"] = [slice(at, at + 15 * count)]  # Plant.true_grasps' (N, 15)
+        self.data = np.full((rows, at + 15 * count), np.nan)
+        self._truth = self.data[:, at:].reshape(rows, count, 15)
+
+    def truth(self, step: int) -> FloatArray:
+        """The row's privileged block, (N, 15), for :meth:`Plant.true_grasps` to fill."""
+        return self._truth[step]
 
     def record(
         self,
@@ -185,7 +208,7 @@ class _Table:
                  command.position_error, command.force_error),
                 command.load_wrench, true_object_position, (float(closed), elapsed_us),
             ],
-            out=self.data[step],
+            out=self.data[step, : self._controller_width],
         )  # fmt: skip
 
     def log(
@@ -208,6 +231,10 @@ class _Table:
         desired = block("desired").reshape(used, count, 6)
         offsets = block("offsets").reshape(used, count, 3)
         scalars, load, step_us = block("scalars"), block("load"), block("us")[:, 0]
+        truth = block("true").reshape(used, count, 15)
+        points = truth[:, :, 12:15]
+        internal = internal_part(truth[:, :, :6], points)
+        internal_desired = internal_part(desired, points)
         return CarryLog(
             t=control_dt * np.arange(used, dtype=np.float64),
             q=[block("q", k) for k in range(count)],
@@ -228,6 +255,11 @@ class _Table:
             grasp_closed=block("closed")[:, 0],
             true_object_position=block("object"),
             true_internal_force=wrenches[:, 0, :3] - scalars[:, :1] * load[:, :3],
+            true_grasp_wrench=[truth[:, k, :6] for k in range(count)],
+            true_weld_wrench=[truth[:, k, 6:12] for k in range(count)],
+            true_grasp_point=[points[:, k] for k in range(count)],
+            true_internal_wrench=[internal[:, k] for k in range(count)],
+            true_internal_desired=[internal_desired[:, k] for k in range(count)],
             steps=used,
             incomplete=incomplete,
             stop_reason=stop_reason,
@@ -236,6 +268,38 @@ class _Table:
             controller_us=step_us,
             frames=frames,
         )
+
+
+def internal_part(wrenches: FloatArray, points: FloatArray) -> FloatArray:
+    """The internal part of grasp wrenches: their projection onto the null space of W.
+
+    ``wrenches`` (T, N, 6) [N, N m] at the grasp points ``points`` (T, N, 3) [m], one grasp
+    per row: returns ``(I − W⁺W) F`` per row, (T, N, 6), with W of eq 29
+    (:func:`tandem.load.grasp.grasp_matrix`; ``W⁺ = Wᵀ (W Wᵀ)⁻¹``). The null space of W
+    (no net force, no net moment) and so this projection do not depend on W's reference
+    point; the points' centroid is taken, for conditioning. A row with a non-finite
+    entry gives NaN.
+    """
+    rows, count = wrenches.shape[:2]
+    offsets = points - points.mean(axis=1, keepdims=True)
+    grasp = np.zeros((rows, 6, 6 * count))
+    for k in range(count):
+        block = grasp[:, :, 6 * k : 6 * k + 6]
+        block[:, 0, 0] = block[:, 1, 1] = block[:, 2, 2] = 1.0
+        block[:, 3, 3] = block[:, 4, 4] = block[:, 5, 5] = 1.0
+        x, y, z = offsets[:, k, 0], offsets[:, k, 1], offsets[:, k, 2]
+        block[:, 3, 1], block[:, 3, 2] = -z, y  # [r ×] below the identity (eq 29)
+        block[:, 4, 0], block[:, 4, 2] = z, -x
+        block[:, 5, 0], block[:, 5, 1] = -y, x
+    flat = wrenches.reshape(rows, 6 * count)
+    good = np.isfinite(flat).all(axis=1) & np.isfinite(offsets).all(axis=(1, 2))
+    out = np.full((rows, 6 * count), np.nan)
+    if good.any():
+        w, f = grasp[good], flat[good]
+        total = np.einsum("tij,tj->ti", w, f)
+        gram = np.einsum("tij,tkj->tik", w, w)
+        out[good] = f - np.einsum("tji,tj->ti", w, np.linalg.solve(gram, total[..., None])[..., 0])
+    return out.reshape(rows, count, 6)
 
 
 class _Bounds:

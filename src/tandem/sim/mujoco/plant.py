@@ -4,9 +4,18 @@
 controller's side reads joint positions and velocities (:meth:`Plant.joint_state`) and the
 wrist sensors (:meth:`Plant.sensor_reading`, in each sensor's own frame, as a real
 force/torque sensor reports it). Everything else is privileged and named so:
-``true_object_pose``, ``true_object_twist``.
+``true_object_pose``, ``true_object_twist``, and the grasps' true wrenches
+(:meth:`Plant.true_grasps`).
 
 One control period is ``substeps`` physics steps with the torques held (zero-order hold).
+
+Timing: MuJoCo computes a step's sensor values and constraint forces from the state at
+the *start* of that step, before it integrates. So after :meth:`Plant.step` the wrist
+readings, like the welds' constraint forces, belong to the state the controller last
+saw: a reading taken at control step k describes step k − 1 (one physics step of sensor
+latency, as a real sensor's filter has). :meth:`Plant.true_grasps`, called right after
+the step of period k, gives the wrenches *during* period k (its last physics step), the
+ones that the torques of period k produced.
 """
 
 from __future__ import annotations
@@ -70,6 +79,8 @@ class Plant:
         self._arm_parts = [slice(a, b) for a, b in itertools.pairwise(ends)]
         self._sensordata = self.data.sensordata
         self._qpos, self._qvel = self.data.qpos, self.data.qvel
+        self._handles = np.array(scene.handle_body, dtype=np.intp)
+        self._handle_roots = np.asarray(self.model.body_rootid[self._handles], dtype=np.intp)
 
     @property
     def time(self) -> float:
@@ -141,6 +152,42 @@ class Plant:
         v = self._qvel[dof : dof + 3].copy()
         omega_body = self._qvel[dof + 3 : dof + 6]
         return np.r_[v, self.data.xmat[self.scene.object_body].reshape(3, 3) @ omega_body]
+
+    def true_grasps(self, out: FloatArray) -> None:
+        """The grasps' true wrenches and points, from MuJoCo's constraint forces: privileged.
+
+        Writes ``out`` (N, 15), per arm k:
+
+        * ``[0:6]`` the *true grasp wrench*: what the object, its gripper included, exerts
+          on end-effector k, world-aligned at the grasp point [N, N m] (DESIGN's ``F_k``:
+          what an ideal sensor without latency would read). It is the weld's wrench below
+          plus the gripper's own weight and inertia, ``m_h (g − a_h)`` and
+          ``−(I_h ω̇_h + ω_h × I_h ω_h)``: the gripper (the handle) belongs to the object
+          once the grasp is closed, as the scene's masses say;
+        * ``[6:12]`` the *true weld wrench*: what the object's body exerts on gripper k
+          through the grasp weld ``arm{k}/grasp``, world-aligned at the grasp point [N, N m]
+          (MuJoCo's ``cfrc_ext`` of the handle, which holds the weld rows' ``efc_force``
+          turned into a body wrench; zero while the weld is off);
+        * ``[12:15]`` the grasp point, the handle's origin in the world [m].
+
+        MuJoCo's ``cfrc_*`` are ``[torque, force]`` about the kinematic tree's centre of
+        mass ``subtree_com[root]``; the moment is moved to the grasp point here. Call it
+        after :meth:`step`: the values are those of the last physics step's start (see
+        the module docstring).
+        """
+        d, handles = self.data, self._handles
+        points = d.xpos[handles]
+        arm = d.subtree_com[self._handle_roots] - points  # from the grasp point to the centre
+        for source, at in ((d.cfrc_ext[handles], 6), (-d.cfrc_int[handles], 0)):
+            force = source[:, 3:]
+            out[:, at : at + 3] = force
+            out[:, at + 3 : at + 6] = source[:, :3] + np.cross(arm, force)
+        out[:, 12:15] = points
+
+    def forward(self) -> None:
+        """Recompute the derived quantities (sensors, constraint forces) at the current
+        state without stepping (``mj_forward``), e.g. for the last row of a run."""
+        self._mj.mj_forward(self.model, self.data)
 
     def state(self) -> FloatArray:
         """The full physics state (``mj_getState``, ``mjSTATE_INTEGRATION``)."""
