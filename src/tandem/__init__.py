@@ -18,6 +18,7 @@ import os
 from typing import TYPE_CHECKING, Any
 
 from tandem import errors
+from tandem._version import __version__
 from tandem.errors import TandemError
 
 if TYPE_CHECKING:
@@ -40,8 +41,6 @@ if TYPE_CHECKING:
     from tandem.sim import load_scenario, parse_scenario, run_scenario, simulate
     from tandem.stability import Certificate, certify, prove
     from tandem.stability.lyapunov import lyapunov
-
-__version__ = "0.1.0"
 
 if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
     # MuJoCo picks its GL platform when first imported: without a display, offscreen EGL

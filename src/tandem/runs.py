@@ -61,7 +61,7 @@ def _finish(
 ) -> dict[str, Any]:
     """Add the folder's own keys to the summary, write scenario.toml, the report and,
     last, summary.json (inside the temporary folder of the atomic write)."""
-    from tandem import __version__
+    from tandem._version import __version__
     from tandem.present.report import write_report
 
     summary = json_value({**summary, "tandem_version": __version__, **extras})

@@ -18,7 +18,6 @@ and what is allowed); 130 interrupted (Ctrl-C; the results folder is marked inco
 
 from __future__ import annotations
 
-import importlib.resources
 import math
 import tomllib
 from pathlib import Path
@@ -37,6 +36,7 @@ from tandem.cli.common import (
     emit,
     fail,
 )
+from tandem.cli.demo import demo_scenario_text
 from tandem.cli.tools import bench, distribute, robots, verify
 from tandem.errors import InputError, ModelError, ResultsError, ScenarioError, TandemError
 
@@ -243,13 +243,6 @@ def simulate(
     raise typer.Exit(_finish_run(outcome, source, as_json=as_json, quiet=quiet))
 
 
-def demo_scenario_text() -> str:
-    """The text of the demo scenario, the beam carry (shipped in the package as
-    ``tandem/_demo/beam_carry.toml``)."""
-    resource = importlib.resources.files("tandem") / "_demo" / "beam_carry.toml"
-    return resource.read_text(encoding="utf-8")
-
-
 @app.command(cls=Command)
 def demo(
     out: Annotated[
@@ -331,7 +324,7 @@ for _command in (distribute, verify, bench, robots):
 
 def _version(value: bool) -> None:
     if value:
-        from tandem import __version__
+        from tandem._version import __version__
 
         typer.echo(f"tandem {__version__}")
         raise typer.Exit()

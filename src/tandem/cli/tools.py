@@ -161,8 +161,8 @@ def bench(
     """Time the carry controller's step (two 7-DOF Pandas, eq 37 and both laws) during a
     beam carry on this machine: P50, P99, P99.9 and the maximum against the 1 kHz budget.
     Exit 0 when P99.9 fits the budget, 1 otherwise."""
-    from tandem.cli import demo_scenario_text
     from tandem.cli.console import ProgressBar
+    from tandem.cli.demo import demo_scenario_text
     from tandem.scenario import MujocoScenario
     from tandem.scenario.overrides import apply_overrides, toml_text
     from tandem.scenario.read import read_scenario

@@ -33,7 +33,6 @@ from __future__ import annotations
 import io
 import json
 import math
-import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -42,8 +41,16 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from tandem._checks import FloatArray, as_array, shown
-from tandem.errors import ResultsError, ShapeError
+from tandem._checks import FloatArray, shown
+from tandem.errors import ResultsError
+from tandem.results.columns import (
+    check_label,
+    checked_files,
+    column,
+    labels_of,
+    signal,
+    split_label,
+)
 from tandem.results.folder import (
     FIGURES_DIR,
     INCOMPLETE_FILE,
@@ -155,17 +162,17 @@ class Results:
         signals: dict[str, ArrayLike] = {}
         grouped: set[str] = set()
         for name in columns:
-            _check_label(name)
+            check_label(name)
             if name in grouped:
                 continue
-            prefix, index = _split_label(name)
+            prefix, index = split_label(name)
             if prefix is None or index != 0 or prefix in columns or prefix == "t":
                 signals[name] = columns[name]
                 continue
             labels: list[str] = []
             while f"{prefix}_{len(labels)}" in columns:
                 labels.append(f"{prefix}_{len(labels)}")
-            parts = [_column(columns[label], label) for label in labels]
+            parts = [column(columns[label], label) for label in labels]
             if len({part.shape for part in parts}) != 1:
                 raise ResultsError(f"the columns {labels} must have one length, the length of 't'")
             signals[prefix] = np.stack(parts, axis=1)
@@ -195,22 +202,22 @@ class Results:
     ) -> None:
         if "t" not in signals:
             raise ResultsError("results need a time signal 't'")
-        arrays = {"t": _column(signals["t"], "t")}
+        arrays = {"t": column(signals["t"], "t")}
         for name, value in signals.items():
             if name != "t":
-                arrays[name] = _signal(value, name, arrays["t"].shape[0])
-        labels = {name: _labels(name, array) for name, array in arrays.items()}
+                arrays[name] = signal(value, name, arrays["t"].shape[0])
+        labels = {name: labels_of(name, array) for name, array in arrays.items()}
         flat = [label for names in labels.values() for label in names]
         repeated = sorted({label for label in flat if flat.count(label) > 1})
         if repeated:
             raise ResultsError(f"two signals would write the same CSV columns {repeated}")
         for label in flat:
-            _check_label(label)
+            check_label(label)
         if summary is not None and not isinstance(summary, Mapping):
             raise ResultsError(f"summary must be a mapping (a dict), got {shown(summary, 60)}")
         self.signals, self.labels = arrays, labels
         self.summary = json_value(dict(summary or {}))
-        self.files = _files(files)
+        self.files = checked_files(files)
         self.recording = recording
 
     def __repr__(self) -> str:
@@ -245,7 +252,7 @@ class Results:
         (``results["x1_0"]``)."""
         if name in self.signals:
             return self.signals[name]
-        prefix, index = _split_label(name)
+        prefix, index = split_label(name)
         vector = self.signals.get(prefix or "")
         if vector is not None and vector.ndim == 2 and index < vector.shape[1]:
             return vector[:, index]
@@ -389,74 +396,3 @@ class Results:
 
         rec = self.recording
         return write_video(rec.model, rec.frames, Path(directory), rec.fps)
-
-
-_LABEL = re.compile(r"^(.+)_(0|[1-9][0-9]*)$")
-_FORBIDDEN = re.compile(r'[,"\x00-\x1f\x7f]')
-
-
-def _split_label(name: str) -> tuple[str | None, int]:
-    """``"x1_3"`` → ``("x1", 3)``; a name without an index → ``(None, -1)``."""
-    match = _LABEL.match(name)
-    return (match.group(1), int(match.group(2))) if match else (None, -1)
-
-
-def _labels(name: str, array: FloatArray) -> tuple[str, ...]:
-    if array.ndim == 1:
-        return (name,)
-    return tuple(f"{name}_{k}" for k in range(array.shape[1]))
-
-
-def _files(files: Mapping[str, str] | None) -> dict[str, str]:
-    """The run's text files by name: plain names (no folder), not the folder's own."""
-    out: dict[str, str] = {}
-    for name, text in (files or {}).items():
-        if (
-            not isinstance(name, str)
-            or not name
-            or Path(name).name != name
-            or name in (TIMESERIES_FILE, SUMMARY_FILE, INCOMPLETE_FILE, FIGURES_DIR)
-        ):
-            raise ResultsError(f"a results file needs a plain file name of its own, got {name!r}")
-        if not isinstance(text, str):
-            raise ResultsError(f"the results file {name!r} must be text, got {shown(text, 60)}")
-        out[name] = text
-    return out
-
-
-def _check_label(label: str) -> None:
-    """A CSV column name that :meth:`Results.load` reads back as written."""
-    if not isinstance(label, str) or not label or label != label.strip():
-        raise ResultsError(
-            f"signal names must be non-empty strings without surrounding spaces, got {shown(label)}"
-        )
-    if _FORBIDDEN.search(label):
-        raise ResultsError(
-            f"the column name {label!r} holds a comma, a quote or a control character, "
-            "which timeseries.csv cannot hold"
-        )
-
-
-def _numbers(value: ArrayLike, name: str) -> FloatArray:
-    """A signal's values as a fresh float array (numbers only, as :func:`as_array`)."""
-    try:
-        return np.array(as_array(value, f"signal {name!r}"), dtype=float)
-    except ShapeError as exc:
-        raise ResultsError(str(exc)) from None
-
-
-def _column(value: ArrayLike, name: str) -> FloatArray:
-    arr = _numbers(value, name)
-    if arr.ndim != 1:
-        raise ResultsError(f"the column {name!r} must be 1-D, got shape {arr.shape}")
-    return arr
-
-
-def _signal(value: ArrayLike, name: str, samples: int) -> FloatArray:
-    arr = _numbers(value, name)
-    if arr.ndim not in (1, 2) or arr.shape[0] != samples:
-        raise ResultsError(
-            f"every signal must be (T,) or (T, n) with T = {samples}, the length of 't'; "
-            f"{name!r} has shape {arr.shape}"
-        )
-    return arr
