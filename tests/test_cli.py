@@ -392,7 +392,7 @@ def test_progress_is_silent_when_not_a_terminal(tmp_path: Path) -> None:
 
 
 def test_progress_bar_reports_simulated_time(monkeypatch: pytest.MonkeyPatch) -> None:
-    from tandem import _console
+    from tandem.cli import console as _console
 
     monkeypatch.setattr(_console, "SHOW_AFTER", 0.0)
     monkeypatch.setattr(sys.stderr, "isatty", lambda: True)
