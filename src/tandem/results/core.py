@@ -62,6 +62,7 @@ from tandem.results.folder import (
     unwritable,
     write_atomically,
 )
+from tandem.results.summary import Summary, parse_summary
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -230,6 +231,12 @@ class Results:
     def passed(self) -> bool:
         """The certificate's verdict."""
         return bool(self.summary.get("passed", False))
+
+    @property
+    def typed_summary(self) -> Summary:
+        """:attr:`summary` validated as its engine's model (:mod:`tandem.results.summary`:
+        a field per key of docs/summary.md, with its unit). Raises ResultsError."""
+        return parse_summary(self.summary)
 
     @property
     def t(self) -> FloatArray:
