@@ -30,9 +30,10 @@ joints; a vector signal ``x1`` is written as the columns ``x1_0, x1_1, …``):
 
 from __future__ import annotations
 
-import io
 import json
 import math
+import warnings
+from collections import Counter
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -61,6 +62,13 @@ from tandem.results.folder import (
     mark_incomplete,
     unwritable,
     write_atomically,
+)
+from tandem.results.reading import (
+    MAX_SUMMARY_BYTES,
+    MAX_TIMESERIES_BYTES,
+    json_object,
+    one_line,
+    opened,
 )
 from tandem.results.summary import Summary, parse_summary
 
@@ -354,30 +362,32 @@ class Results:
             raise ResultsError(
                 f"{folder} is marked incomplete ({INCOMPLETE_FILE}): its run did not finish"
             )
+        summary = json_object(folder / SUMMARY_FILE)
+        path = folder / TIMESERIES_FILE
         try:
-            summary = json.loads((folder / SUMMARY_FILE).read_text(encoding="utf-8"))
-            with (folder / TIMESERIES_FILE).open(encoding="utf-8-sig") as handle:
+            with opened(path, MAX_TIMESERIES_BYTES) as handle:
                 names = handle.readline().rstrip("\r\n").split(",")
-                rows = handle.read()
-            table = (
-                np.loadtxt(io.StringIO(rows), delimiter=",", ndmin=2, comments=None)
-                if rows.strip()
-                else np.zeros((0, len(names)))
-            )
-        except (OSError, ValueError) as exc:
-            raise ResultsError(f"cannot read results from {folder}: {exc}") from exc
+                with warnings.catch_warnings():  # no rows: an empty table, not a warning
+                    warnings.simplefilter("ignore", UserWarning)
+                    table = np.loadtxt(handle, delimiter=",", ndmin=2, comments=None)
+        except (OSError, ValueError, MemoryError) as exc:
+            raise ResultsError(f"{path}: cannot read it: {one_line(exc)}") from None
+        if table.size == 0:
+            table = np.zeros((0, len(names)))
         if table.shape[1] != len(names):
-            raise ResultsError(
-                f"{folder / TIMESERIES_FILE}: {len(names)} column names, {table.shape[1]} columns"
-            )
-        if not isinstance(summary, dict):
-            raise ResultsError(f"{folder / SUMMARY_FILE} must hold a JSON object")
+            raise ResultsError(f"{path}: {len(names)} column names, {table.shape[1]} columns")
+        if len(set(names)) != len(names):
+            twice = sorted(name for name, n in Counter(names).items() if n > 1)
+            raise ResultsError(f"{path}: the columns {shown(twice, 60)} appear more than once")
         files = {}
         if (folder / SCENE_FILE).is_file():
             try:
-                files[SCENE_FILE] = (folder / SCENE_FILE).read_text(encoding="utf-8")
+                with opened(folder / SCENE_FILE, MAX_SUMMARY_BYTES) as handle:
+                    files[SCENE_FILE] = handle.read()
             except (OSError, ValueError) as exc:
-                raise ResultsError(f"cannot read {folder / SCENE_FILE}: {exc}") from exc
+                raise ResultsError(
+                    f"{folder / SCENE_FILE}: cannot read it: {one_line(exc)}"
+                ) from None
         columns = {name: table[:, k].copy() for k, name in enumerate(names)}
         return cls(columns, summary, files=files)
 
@@ -394,12 +404,13 @@ class Results:
             return figures.figures(self)
         return figures.save_figures(self, directory)
 
-    def write_video(self, directory: str | Path) -> Path:
+    def write_video(self, directory: str | Path, *, deadline: float = math.inf) -> Path:
         """Render :attr:`recording` into ``directory`` (``video.mp4``, or ``video.gif``
-        without an encoder) and return its path. Raises ResultsError without one."""
+        without an encoder) and return its path. Raises ResultsError without one, and
+        :class:`~tandem.errors.OutOfTimeError` past ``deadline`` (``time.perf_counter()``)."""
         if self.recording is None or not self.recording.frames:
             raise ResultsError("these results hold no recording to make a video of")
         from tandem.present.video import write_video
 
         rec = self.recording
-        return write_video(rec.model, rec.frames, Path(directory), rec.fps)
+        return write_video(rec.model, rec.frames, Path(directory), rec.fps, deadline=deadline)
