@@ -18,7 +18,6 @@ and what is allowed); 130 interrupted (Ctrl-C; the results folder is marked inco
 
 from __future__ import annotations
 
-import math
 import tomllib
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any
@@ -31,10 +30,12 @@ from tandem.cli.common import (
     EXIT_INTERRUPTED,
     EXIT_OK,
     Command,
+    Group,
     Json,
     Quiet,
     emit,
     fail,
+    log_stride,
 )
 from tandem.cli.demo import demo_scenario_text
 from tandem.cli.tools import bench, distribute, robots, verify
@@ -48,6 +49,7 @@ __all__ = ["app", "demo_scenario_text", "main"]
 EXIT_BAD_FILE = EXIT_BAD_INPUT  # the older name
 
 app = typer.Typer(
+    cls=Group,
     add_completion=False,
     no_args_is_help=True,
     pretty_exceptions_enable=False,
@@ -96,19 +98,6 @@ def _scenario(file: Path | None, text: str | None, sets: list[str]) -> tuple[Any
             raise ScenarioError(f"--set {where}: {exc}", key=exc.key) from None
     except ScenarioError as exc:
         raise _fail(str(exc), EXIT_BAD_INPUT) from None
-
-
-def _stride(log_dt: float | None, control_dt: float) -> int:
-    if log_dt is None:
-        return 1
-    stride = round(log_dt / control_dt)
-    if not (math.isfinite(log_dt) and stride >= 1 and abs(stride * control_dt - log_dt) <= 1e-9):
-        raise _fail(
-            f"--log-dt {log_dt}: must be a whole multiple of the scenario's control_dt "
-            f"({control_dt:g} s), such as {10 * control_dt:g}",
-            EXIT_BAD_INPUT,
-        )
-    return int(stride)
 
 
 def _execute(
@@ -238,7 +227,7 @@ def simulate(
     """Run a scenario file into a results folder: summary.json, timeseries.csv,
     scenario.toml, figures/, report.html. Exit 0 passed, 1 failed or diverged, 2 bad input."""
     setup, text, source = _scenario(file, None, sets or [])
-    stride = _stride(log_dt, setup.scenario.control_dt)
+    stride = log_stride(log_dt, setup.scenario.control_dt, setup.scenario.duration)
     outcome = _execute(setup, text, out, quiet=quiet or as_json, video=video, stride=stride)
     raise typer.Exit(_finish_run(outcome, source, as_json=as_json, quiet=quiet))
 
@@ -294,8 +283,14 @@ def sweep(
     ] = None,
     workers: Annotated[
         int | None,
-        typer.Option(min=1, metavar="N", help="Local worker processes (default: the CPUs)."),
+        typer.Option(metavar="N", help="Local worker processes (default and most: the CPU cores)."),
     ] = None,
+    oversubscribe: Annotated[
+        bool,
+        typer.Option(
+            "--oversubscribe", help="Allow --workers up to 4 per CPU core (default: 1 per core)."
+        ),
+    ] = False,
     yes: Annotated[bool, typer.Option("--yes", help="Run a sweep of any size.")] = False,
     as_json: Json = False,
 ) -> None:
@@ -304,7 +299,10 @@ def sweep(
     from tandem.sweep import SweepError, load_sweep, run_sweep
 
     try:
-        summary = run_sweep(load_sweep(file), out, scheduler=scheduler, workers=workers, yes=yes)
+        summary = run_sweep(
+            load_sweep(file), out, scheduler=scheduler, workers=workers,
+            oversubscribe=oversubscribe, yes=yes, on_note=_note,
+        )  # fmt: skip
     except (ScenarioError, SweepError) as exc:
         code = EXIT_FAILED if type(exc) is SweepError else EXIT_BAD_FILE
         raise _fail(str(exc), code) from None
@@ -316,6 +314,10 @@ def sweep(
         f"before; {summary['passed']} passed, {summary['invalid']} invalid, "
         f"{summary['failed']} failed) in {summary['wall_time']:.3g} s; results in {out}/"
     )
+
+
+def _note(message: str) -> None:
+    typer.echo("note: " + " ".join(message.split()), err=True)
 
 
 for _command in (distribute, verify, bench, robots):

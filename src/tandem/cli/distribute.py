@@ -22,22 +22,27 @@ energy ``Σ_k |τ_k|²``, next to the even split's.
 
 from __future__ import annotations
 
-import json
 import math
-import sys
-import tomllib
 from collections.abc import Sequence
-from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
+from tandem._checks import ROUNDOFF
+from tandem._files import parse, read_text
 from tandem.errors import InputError
 
 if TYPE_CHECKING:
     from tandem.robots import ArmModel
 
-__all__ = ["KEYS", "read_instance", "solve_instance"]
+__all__ = ["KEYS", "MAX_MAGNITUDE", "MAX_PROBLEM_BYTES", "read_instance", "solve_instance"]
+
+MAX_PROBLEM_BYTES = 1 << 20
+"""The largest problem file read (1 MiB; two 7-joint arms' terms take 2 KiB)."""
+MAX_MAGNITUDE = 1e30
+"""The largest magnitude of a number of the problem: torques are products of two of them
+and the energy squares those, which stays far inside float64's range."""
 
 KEYS = (
     "wrench", "biases", "jacobians", "robots", "q", "qd", "internal", "offsets", "theta",
@@ -53,23 +58,13 @@ def read_instance(source: str) -> dict[str, Any]:
     """The instance in the file ``source`` (``-`` for standard input), as data.
 
     Raises:
-        InputError: no such file, or the text is neither JSON nor TOML.
+        InputError: no such file, larger than :data:`MAX_PROBLEM_BYTES`, nested deeper
+            or with longer numbers than :mod:`tandem._files` reads, or the text is
+            neither JSON nor TOML.
     """
     name = "<stdin>" if source == "-" else source
-    try:
-        text = sys.stdin.read() if source == "-" else Path(source).read_text(encoding="utf-8-sig")
-    except FileNotFoundError:
-        raise InputError(f"{name}: no such file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"{name}: cannot read it: {exc}") from None
-    try:
-        data = json.loads(text) if text.lstrip().startswith("{") else tomllib.loads(text)
-    except (json.JSONDecodeError, tomllib.TOMLDecodeError) as exc:
-        kind = "JSON" if text.lstrip().startswith("{") else "TOML (nor JSON)"
-        raise InputError(f"{name}: not valid {kind}: {exc}") from None
-    if not isinstance(data, dict):
-        raise InputError(f"{name}: must hold a table (an object) of keys")
-    return data
+    text = read_text(source, limit=MAX_PROBLEM_BYTES, what="problem file")
+    return parse(text, name=name, kind="json" if text.lstrip().startswith("{") else "toml")
 
 
 def _array(data: dict[str, Any], key: str, ndim: int) -> np.ndarray:
@@ -81,7 +76,22 @@ def _array(data: dict[str, Any], key: str, ndim: int) -> np.ndarray:
         raise _bad(key, f"must have {ndim} dimension(s), got shape {value.shape}")
     if not np.isfinite(value).all():
         raise _bad(key, "must be finite numbers (no NaN or inf)")
+    if value.size and np.abs(value).max() > MAX_MAGNITUDE:
+        raise _bad(
+            key,
+            f"must be at most {MAX_MAGNITUDE:g} in magnitude (the torques square them), got "
+            f"{np.abs(value).max():g}",
+        )
     return value
+
+
+def _clean(values: ArrayLike) -> list[float]:
+    """``values`` as a list with round-off (below :data:`ROUNDOFF` of their largest
+    magnitude) written as 0, so that an exact zero prints as 0 and not as -8.8e-19."""
+    array = np.asarray(values, dtype=float)
+    scale = float(np.abs(array).max()) if array.size else 0.0
+    cleaned = np.where(np.abs(array) <= ROUNDOFF * scale, 0.0, array)
+    return [float(v) for v in cleaned.ravel()] if array.ndim <= 1 else cleaned.tolist()
 
 
 def _per_arm(data: dict[str, Any], key: str, ndim: int) -> list[np.ndarray]:
@@ -189,7 +199,7 @@ def solve_instance(data: dict[str, Any]) -> dict[str, Any]:
         wrenches, torques = optimal.wrenches, optimal.torques
         out.update(method="energy-optimal θ* (eq 37)", theta=float(optimal.theta))
         out["theta_unclamped"] = float(optimal.theta_unclamped)
-    out["wrenches"] = np.asarray(wrenches).tolist()
-    out["torques"] = [np.asarray(t).tolist() for t in torques]
+    out["wrenches"] = _clean(wrenches)
+    out["torques"] = [_clean(t) for t in torques]
     out["energy"] = float(sum(float(np.asarray(t) @ np.asarray(t)) for t in torques))
     return out

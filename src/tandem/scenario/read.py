@@ -10,12 +10,12 @@ with a "did you mean" for an unknown key.
 from __future__ import annotations
 
 import difflib
-import tomllib
 from pathlib import Path
 from typing import Any
 
 from pydantic import BaseModel, ValidationError
 
+from tandem._files import parse, read_text
 from tandem.errors import ScenarioError
 from tandem.scenario.mujoco import MujocoScenario
 from tandem.scenario.paper import Scenario, TeamScenario, paper_schema
@@ -30,21 +30,7 @@ MAX_SCENARIO_BYTES = 1 << 20
 def read_scenario_file(path: str | Path) -> tuple[str, Path]:
     """The text of a scenario file and its folder. Raises :class:`ScenarioError`."""
     file = Path(path)
-    try:
-        with file.open("rb") as handle:
-            data = handle.read(MAX_SCENARIO_BYTES + 1)
-        if len(data) > MAX_SCENARIO_BYTES:
-            raise ScenarioError(
-                f"{file}: larger than {MAX_SCENARIO_BYTES // 1024} KiB; a scenario file is a "
-                "page of keys (is this the right file?)"
-            )
-        text = data.decode("utf-8-sig")  # a byte-order mark is no error
-    except FileNotFoundError:
-        raise ScenarioError(f"{file}: no such scenario file") from None
-    except IsADirectoryError:
-        raise ScenarioError(f"{file}: is a folder, not a scenario file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ScenarioError(f"{file}: cannot read the scenario file: {exc}") from None
+    text = read_text(file, limit=MAX_SCENARIO_BYTES, what="scenario file", error=ScenarioError)
     return text, file.parent
 
 
@@ -52,12 +38,7 @@ def read_scenario(
     text: str, *, source: str | Path | None = None, filename: str = "<scenario>"
 ) -> Scenario | TeamScenario | MujocoScenario:
     """TOML text as validated scenario data (schema checks only; the engines check the rest)."""
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"{filename}: not valid TOML: {exc}") from None
-    except RecursionError:
-        raise ScenarioError(f"{filename}: nested too deeply to be a scenario") from None
+    data = parse(text, name=filename, kind="toml", error=ScenarioError)
     root = schema_of(data)
     try:
         parsed = root.model_validate(data)

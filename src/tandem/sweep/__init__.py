@@ -13,13 +13,14 @@ See ``docs/sweep.md``.
 
 from __future__ import annotations
 
-from tandem.sweep.engine import CONFIRM_RUNS, estimate_seconds, run_sweep
+from tandem.sweep.engine import CONFIRM_RUNS, estimate_seconds, run_sweep, worker_count
 from tandem.sweep.placement import PlacementMap, placement_map
 from tandem.sweep.spec import (
     Axis,
     OutputConflictError,
     SchedulerError,
     SweepError,
+    SweepOptionError,
     SweepSpec,
     TooManyRunsError,
     load_sweep,
@@ -35,6 +36,7 @@ __all__ = [
     "PlacementMap",
     "SchedulerError",
     "SweepError",
+    "SweepOptionError",
     "SweepSpec",
     "TooManyRunsError",
     "estimate_seconds",
@@ -44,4 +46,5 @@ __all__ = [
     "run_key",
     "run_sweep",
     "scenario_text",
+    "worker_count",
 ]

@@ -14,32 +14,48 @@ run key that is already recorded is never recorded again.
 from __future__ import annotations
 
 import hashlib
+import itertools
 import os
+import socket
+import struct
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from tandem.sweep.spec import SchedulerError, SweepSpec, TooManyRunsError, run_key
-from tandem.sweep.store import Store
+from tandem.sweep.spec import (
+    SchedulerError,
+    SweepOptionError,
+    SweepSpec,
+    TooManyRunsError,
+    run_key,
+)
+from tandem.sweep.store import RECORDS, Store
 from tandem.sweep.tasks import run_chunk
 
 if TYPE_CHECKING:  # distributed is imported when a sweep runs
     from dask.typing import Key
-    from distributed import Client, Future, LocalCluster
+    from distributed import Client, LocalCluster
 
 __all__ = [
     "CONFIRM_RUNS",
     "LOCAL_CLUSTER_CONFIG",
+    "MAX_HANDSHAKE_BYTES",
+    "OVERSUBSCRIBE",
     "RETRIES",
     "SCHEDULER_TIMEOUT",
+    "WINDOW",
     "estimate_seconds",
     "run_sweep",
+    "worker_count",
 ]
 
 CONFIRM_RUNS = 100_000  # larger sweeps need yes=True (``--yes``)
 RETRIES = 3  # resubmissions of a chunk whose task failed or kept killing workers
 SCHEDULER_TIMEOUT = 5.0  # [s] to reach a scheduler
+MAX_HANDSHAKE_BYTES = 1 << 20  # a dask handshake is ~100 bytes
+OVERSUBSCRIBE = 4  # with --oversubscribe: at most this many workers per core
+WINDOW = 4  # chunks in flight per worker: the plan is walked only this far ahead
 LOCAL_CLUSTER_CONFIG: dict[str, object] = {
     # What the local cluster's processes do besides the runs. The defaults (a stack
     # sampler every 10 ms in each worker for the dashboard's profile page; system and
@@ -93,16 +109,91 @@ def _connect(scheduler: str | None, workers: int) -> tuple[Client, LocalCluster 
             silence_logs=40,
         )
         return Client(cluster), cluster
+    _probe(scheduler)
     try:
         client = Client(scheduler, timeout=SCHEDULER_TIMEOUT)
-    except (OSError, ValueError, TypeError) as exc:
-        reason = " ".join(str(exc).split()) or type(exc).__name__
-        raise SchedulerError(
-            f"--scheduler {scheduler}: cannot reach a dask scheduler within "
-            f"{SCHEDULER_TIMEOUT:g} s ({reason[:120]}); start one with `dask scheduler` and "
-            "give its tcp://host:port"
-        ) from None
+    except Exception as exc:  # whatever dask makes of a peer that is no scheduler
+        raise _unreachable(scheduler, " ".join(str(exc).split()) or type(exc).__name__) from None
     return client, None
+
+
+def _unreachable(scheduler: str, reason: str) -> SchedulerError:
+    return SchedulerError(
+        f"--scheduler {scheduler}: cannot reach a dask scheduler within "
+        f"{SCHEDULER_TIMEOUT:g} s ({reason[:120]}); start one with `dask scheduler` and "
+        "give its tcp://host:port"
+    )
+
+
+def _probe(scheduler: str) -> None:
+    """A plain TCP look at ``tcp://host:port`` before dask connects: a dask scheduler
+    sends its handshake first, one small frame; anything else (an HTTP server, which waits
+    for a request, or a peer sending a length of exabytes) is refused here, where dask
+    would wait or try to allocate the length it read. Other schemes are left to dask."""
+    scheme, _, rest = scheduler.rpartition("://")
+    if scheme not in ("", "tcp"):
+        return
+    host, _, port = rest.rpartition(":")
+    if not host or not port.isdigit() or not 0 < int(port) < 65536:
+        raise SchedulerError(f"--scheduler {scheduler}: is not an address tcp://host:port")
+    try:
+        with socket.create_connection((host.strip("[]"), int(port)), SCHEDULER_TIMEOUT) as sock:
+            sock.settimeout(SCHEDULER_TIMEOUT)
+            (size,) = struct.unpack("<Q", _receive(sock, 8))
+            if not 0 < size <= MAX_HANDSHAKE_BYTES:
+                raise _unreachable(scheduler, f"the peer's first frame claims {size:,} bytes")
+            frames = _receive(sock, size)
+    except TimeoutError:
+        reason = "the peer sent no dask handshake: not a dask scheduler?"
+        raise _unreachable(scheduler, reason) from None
+    except OSError as exc:
+        raise _unreachable(scheduler, exc.strerror or str(exc) or type(exc).__name__) from None
+    try:
+        from distributed.protocol import loads
+        from distributed.protocol.utils import unpack_frames
+
+        handshake = loads(unpack_frames(frames))
+    except Exception:
+        handshake = None
+    if not isinstance(handshake, dict):
+        raise _unreachable(scheduler, "the peer's first frame is no dask handshake")
+
+
+def _receive(sock: socket.socket, size: int) -> bytes:
+    data = b""
+    while len(data) < size:
+        part = sock.recv(min(size - len(data), 65536))
+        if not part:
+            raise ConnectionError("the peer closed the connection")
+        data += part
+    return data
+
+
+def worker_count(
+    workers: int | None, *, oversubscribe: bool = False, note: Callable[[str], None] | None = None
+) -> int:
+    """The LocalCluster's worker processes: ``workers`` (default: the CPU cores), at most
+    the cores (or :data:`OVERSUBSCRIBE` × the cores with ``oversubscribe``); more are
+    capped there, with a ``note``.
+
+    Raises:
+        SweepOptionError: ``workers`` is not a whole number ≥ 1.
+    """
+    cores = os.cpu_count() or 1
+    if workers is None:
+        return cores
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise SweepOptionError(
+            f"--workers {workers!r:.40}: must be a whole number ≥ 1 (worker processes; "
+            f"this machine has {cores} cores)"
+        )
+    most = cores * OVERSUBSCRIBE if oversubscribe else cores
+    if workers > most:
+        if note is not None:
+            more = "" if oversubscribe else f"; --oversubscribe allows up to {most * OVERSUBSCRIBE}"
+            note(f"--workers {workers}: this machine has {cores} cores, so {most} start{more}")
+        return most
+    return workers
 
 
 def _chunk_key(spec: SweepSpec, keys: list[str], attempt: int) -> str:
@@ -116,28 +207,39 @@ def run_sweep(
     *,
     scheduler: str | None = None,
     workers: int | None = None,
+    oversubscribe: bool = False,
     yes: bool = False,
     client: Client | None = None,
     on_records: Callable[[int], None] | None = None,
+    on_note: Callable[[str], None] | None = None,
 ) -> dict[str, Any]:
     """Run (or continue) a sweep into ``out``; returns what ``summary.json`` holds.
+
+    The plan is walked lazily: runs are keyed and submitted a chunk at a time, at most
+    :data:`WINDOW` chunks per worker ahead of the records, so the first records of a
+    sweep of millions of runs arrive within seconds.
 
     Args:
         spec: the sweep (:func:`~tandem.sweep.spec.load_sweep`).
         out: its folder (see :mod:`tandem.sweep.store`).
         scheduler: a dask scheduler address (``tcp://host:port``); None for a LocalCluster.
-        workers: the LocalCluster's worker processes (default: the CPU count).
+        workers: the LocalCluster's worker processes (default and most: the CPU cores,
+            see :func:`worker_count`).
+        oversubscribe: allow up to :data:`OVERSUBSCRIBE` workers per core.
         yes: run a sweep of more than :data:`CONFIRM_RUNS` runs.
         client: an existing ``distributed.Client`` to use instead (not closed here).
         on_records: called with the number of runs recorded so far, after each chunk.
+        on_note: called with a one-line note: workers capped at the cores, bad records
+            found in ``records.jsonl`` (their runs are done again).
 
     Raises:
         TooManyRunsError: more than :data:`CONFIRM_RUNS` runs and not ``yes``.
+        SweepOptionError: ``workers`` is not a whole number ≥ 1.
         OutputConflictError: ``out`` holds something else.
-        SchedulerError: the scheduler cannot be reached.
+        SchedulerError: the scheduler cannot be reached, or is no dask scheduler.
         SweepError: runs are missing at the end (should not happen).
     """
-    count = workers or os.cpu_count() or 1
+    count = worker_count(workers, oversubscribe=oversubscribe, note=on_note)
     if spec.count > CONFIRM_RUNS and not yes:
         seconds = estimate_seconds(spec, count)
         raise TooManyRunsError(
@@ -148,15 +250,7 @@ def run_sweep(
             seconds=seconds,
         )
     store = Store(out, spec)
-    done = store.done()
-    order: list[str] = []
-    pending: dict[str, dict[str, Any]] = {}
-    for point in spec.points():
-        key = run_key(spec.scenario_data(point))
-        order.append(key)
-        if key not in done and key not in pending:
-            pending[key] = point
-    resumed = len(set(order) & set(done))
+    plan = _Plan(spec, store.done())
     start = time.perf_counter()
     import dask
 
@@ -164,70 +258,131 @@ def run_sweep(
         own_client, cluster = (client, None) if client is not None else _connect(scheduler, count)
         try:
             compute_start = time.perf_counter()
-            computed = _compute(spec, store, own_client, pending, done, on_records)
+            given = client is not None or scheduler is not None
+            threads = sum(own_client.nthreads().values()) if given else count
+            window = WINDOW * max(1, threads)
+            computed = _compute(spec, store, own_client, plan, window, on_records)
             compute_time = time.perf_counter() - compute_start
         finally:
             if client is None:
                 own_client.close()
                 if cluster is not None:
                     cluster.close()
+    bad = store.bad + plan.off_plan
+    if bad and on_note is not None:
+        more = f" and {len(bad) - 3} more" if len(bad) > 3 else ""
+        on_note(
+            f"{store.folder / RECORDS}: {len(bad)} bad record{'s' if len(bad) != 1 else ''} "
+            f"({'; '.join(bad[:3])}{more}); their runs were done again"
+        )
     from tandem.sweep.report import finish
 
     return finish(
         spec,
         store,
-        done,
-        order,
+        plan.done,
+        plan.order,
         computed=computed,
-        resumed=resumed,
+        resumed=plan.resumed,
         times=(start, compute_time),
+        bad_records=len(bad),
     )
+
+
+class _Plan:
+    """The sweep's runs not yet recorded, ``(key, point)`` a chunk at a time, walked
+    lazily over :meth:`SweepSpec.points`.
+
+    A run whose key is recorded is skipped (and counted as resumed), unless its record's
+    ``point`` is not the plan's (a tampered or foreign record): then it is listed in
+    :attr:`off_plan` and run again. A key that repeats in the plan, or is in flight, is
+    not submitted twice.
+    """
+
+    def __init__(self, spec: SweepSpec, done: dict[str, dict[str, Any]]) -> None:
+        self.spec = spec
+        self.done = done
+        self.order: list[str] = []
+        self.resumed = 0
+        self.off_plan: list[str] = []
+        self.in_flight: set[str] = set()
+        self._checked: set[str] = set()  # recorded keys met in the plan
+        self._recorded = set(done)
+        self._points = self._pending()
+
+    def _pending(self) -> Iterator[tuple[str, dict[str, Any]]]:
+        for point in self.spec.points():
+            key = run_key(self.spec.scenario_data(point))
+            self.order.append(key)
+            if key in self._recorded and key not in self._checked:
+                self._checked.add(key)
+                if self.done[key]["point"] == point:
+                    self.resumed += 1
+                    continue
+                self.off_plan.append(f"run {key}: its point is not the plan's")
+                del self.done[key]
+            if key in self.done or key in self.in_flight:
+                continue
+            self.in_flight.add(key)
+            yield key, point
+
+    def chunk(self) -> list[tuple[str, dict[str, Any]]]:
+        return list(itertools.islice(self._points, self.spec.batch))
 
 
 def _compute(
     spec: SweepSpec,
     store: Store,
     client: Client,
-    pending: dict[str, dict[str, Any]],
-    done: dict[str, dict[str, Any]],
+    plan: _Plan,
+    window: int,
     on_records: Callable[[int], None] | None,
 ) -> int:
-    """Submit the pending runs in chunks and record each chunk as it finishes."""
+    """Submit the plan's runs in chunks, at most ``window`` in flight, and record each
+    chunk as it finishes."""
     from distributed import as_completed
 
-    items = list(pending.items())
-    chunks = [items[i : i + spec.batch] for i in range(0, len(items), spec.batch)]
     attempts: dict[Key, int] = {}
     owner: dict[Key, list[tuple[str, dict[str, Any]]]] = {}
+    futures = as_completed()
 
-    def submit(chunk: list[tuple[str, dict[str, Any]]], attempt: int) -> Future:
+    def submit(chunk: list[tuple[str, dict[str, Any]]], attempt: int) -> None:
         name = _chunk_key(spec, [k for k, _ in chunk], attempt)
         future = client.submit(run_chunk, spec, [p for _, p in chunk], key=name, pure=False)
         attempts[future.key] = attempt
         owner[future.key] = chunk
-        return future
+        futures.add(future)
+
+    def refill() -> None:
+        while len(owner) < window:
+            chunk = plan.chunk()
+            if not chunk:
+                return
+            submit(chunk, 0)
 
     computed = 0
-    futures = as_completed([submit(c, 0) for c in chunks])
+    refill()
     for future in futures:
         chunk = owner.pop(future.key)
         attempt = attempts.pop(future.key)
         if future.status == "finished":
             records = future.result()
         elif attempt < RETRIES:
-            futures.add(submit(chunk, attempt + 1))
+            submit(chunk, attempt + 1)
             continue
         else:
             error = repr(future.exception())[:300]
             records = [_failed(key, point, error) for key, point in chunk]
-        fresh = [r for r in records if r["key"] not in done]
+        fresh = [r for r in records if r["key"] not in plan.done]
         for record in fresh:
-            done[record["key"]] = record
+            plan.done[record["key"]] = record
+        plan.in_flight.difference_update(key for key, _ in chunk)
         store.append(fresh)
         computed += len(fresh)
         future.release()
         if on_records is not None:
-            on_records(len(done))
+            on_records(len(plan.done))
+        refill()
     return computed
 
 

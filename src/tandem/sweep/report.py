@@ -148,6 +148,7 @@ def finish(
     computed: int,
     resumed: int,
     times: tuple[float, float],
+    bad_records: int = 0,
 ) -> dict[str, Any]:
     """Write ``runs.csv``, the maps and ``summary.json``; return the summary.
 
@@ -155,7 +156,8 @@ def finish(
     and the seconds from the first task submitted to the last record written; the
     summary's ``wall_time`` runs from the start to the end of this function (the
     cluster's start-up, the computation, the table and the maps), its
-    ``runs_per_second`` is the runs computed over ``compute_time``.
+    ``runs_per_second`` is the runs computed over ``compute_time``; ``bad_records``
+    counts the records on disk that were unsound or off the plan (their runs done again).
 
     Raises:
         SweepError: a run of the sweep has no record (after writing what there is).
@@ -182,6 +184,7 @@ def finish(
         "not_passed": status.count("ok") - passed,
         "computed": computed,
         "resumed": resumed,
+        "bad_records": bad_records,
         "wall_time": 0.0,
         "compute_time": times[1],
         "runs_per_second": computed / times[1] if computed and times[1] > 0 else None,

@@ -29,7 +29,6 @@ import itertools
 import json
 import math
 import re
-import tomllib
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -39,16 +38,20 @@ import numpy as np
 from pydantic import BaseModel, ValidationError
 
 from tandem._data import TomlValue
-from tandem.errors import ScenarioError, TandemError
+from tandem._files import parse, read_text
+from tandem.errors import InputError, ScenarioError, TandemError
 from tandem.scenario import Scenario, read_scenario
-from tandem.scenario.read import schema_of
+from tandem.scenario.read import MAX_SCENARIO_BYTES, schema_of
 from tandem.sim import build, parse_scenario
 
 __all__ = [
+    "MAX_AXIS_POINTS",
+    "MAX_RUNS",
     "Axis",
     "OutputConflictError",
     "SchedulerError",
     "SweepError",
+    "SweepOptionError",
     "SweepSpec",
     "TooManyRunsError",
     "load_sweep",
@@ -58,6 +61,12 @@ __all__ = [
 ]
 
 MAX_SAMPLES = 10_000_000
+MAX_AXIS_POINTS = 100_000
+"""The most values of one ``{ start, stop, num }`` grid axis (checked before they are made)."""
+MAX_RUNS = 10_000_000_000
+"""The most runs of a sweep (the grid's size times the samples), checked axis by axis as
+they are read: 1e10 runs of a millisecond take 4 months on a thousand cores."""
+_DRAW_BLOCK = 4096  # random draws made at a time while the plan is walked
 _KEY = re.compile(r"^[a-z_][a-z0-9_]*(\[\d+\])?(\.[a-z_][a-z0-9_]*(\[\d+\])?)*$")
 _PART = re.compile(r"^([a-z_][a-z0-9_]*)(?:\[(\d+)\])?$")
 
@@ -68,6 +77,10 @@ class SweepError(TandemError):
 
 class OutputConflictError(SweepError, ValueError):
     """``--out`` holds something that is not this sweep's results."""
+
+
+class SweepOptionError(SweepError, InputError):
+    """An option of the sweep's run (``--workers``) has a bad value."""
 
 
 class SchedulerError(SweepError, ConnectionError):
@@ -178,6 +191,16 @@ def _number(value: object, label: str) -> float:
     return float(value)
 
 
+def _span(low: float, high: float, label: str, first: str, last: str) -> None:
+    """The axis's width is a float (±1.7e308 each way is not: its width overflows)."""
+    if not math.isfinite(high - low):
+        raise _bad(
+            label,
+            f"{last} − {first} overflows float64 ({low:g} to {high:g}); give an axis at "
+            "most 1.7e308 wide",
+        )
+
+
 def _grid_axis(key: str, spec: object, label: str) -> Axis:
     if isinstance(spec, list):
         values = tuple(spec)
@@ -190,8 +213,11 @@ def _grid_axis(key: str, spec: object, label: str) -> Axis:
             _number(spec["stop"], label + ".stop"),
         )
         num = spec["num"]
-        if isinstance(num, bool) or not isinstance(num, int) or num < 0:
-            raise _bad(label + ".num", f"must be a whole number ≥ 1, got {num!r:.60}")
+        if isinstance(num, bool) or not isinstance(num, int) or not 0 <= num <= MAX_AXIS_POINTS:
+            raise _bad(
+                label + ".num", f"must be a whole number in 1..{MAX_AXIS_POINTS:,}, got {num!r:.60}"
+            )
+        _span(start, stop, label, "start", "stop")
         log = spec.get("log", False)
         if not isinstance(log, bool):
             raise _bad(label + ".log", "must be true or false")
@@ -223,6 +249,7 @@ def _random_axis(key: str, spec: object, label: str) -> Axis:
         raise _bad(label + ".log", "must be true or false")
     if not low < high:
         raise _bad(label, f"needs low < high, got {low} and {high}")
+    _span(low, high, label, "low", "high")
     if log and low <= 0:
         raise _bad(label, "a log-uniform axis needs low > 0")
     return Axis(key, (), low, high, log)
@@ -306,25 +333,40 @@ class SweepSpec:
         text = _canonical([self.base, axes, self.samples, self.seed, self.placement])
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
-    def _draws(self) -> np.ndarray:
-        rng = np.random.default_rng(self.seed)
-        out = np.empty((self.samples, len(self.random)))
-        for j, axis in enumerate(self.random):
-            if axis.log:
-                out[:, j] = np.exp(
-                    rng.uniform(math.log(axis.low), math.log(axis.high), self.samples)
-                )
-            else:
-                out[:, j] = rng.uniform(axis.low, axis.high, self.samples)
-        return out
+    def _draws(self) -> Iterator[tuple[float, ...]]:
+        """The random axes' draws, one row per sample, made :data:`_DRAW_BLOCK` at a time.
+
+        The values are those of one ``default_rng(seed)`` drawing each axis's ``samples``
+        in turn (axis j's draws start ``j × samples`` numbers into the stream, where the
+        generator is advanced to), so a plan of millions of samples holds one block.
+        """
+        streams = []
+        for j in range(len(self.random)):
+            bits = np.random.PCG64(self.seed)
+            bits.advance(j * self.samples)  # one 64-bit draw per uniform double
+            streams.append(np.random.Generator(bits))
+        for start in range(0, self.samples, _DRAW_BLOCK):
+            size = min(_DRAW_BLOCK, self.samples - start)
+            columns = []
+            for axis, rng in zip(self.random, streams, strict=True):
+                if axis.log:
+                    low, high = math.log(axis.low), math.log(axis.high)
+                    columns.append(np.exp(rng.uniform(low, high, size)))
+                else:
+                    columns.append(rng.uniform(axis.low, axis.high, size))
+            yield from zip(*(c.tolist() for c in columns), strict=True)
 
     def points(self) -> Iterator[dict[str, Any]]:
-        """Each run's swept values ``{key: value}``, lazily, in a fixed order."""
-        draws = self._draws() if self.random else np.empty((1, 0))
+        """Each run's swept values ``{key: value}``, lazily, in a fixed order: every grid
+        point with each random draw (the draws made again for each grid point)."""
+        names = [a.key for a in self.random]
         for values in itertools.product(*(a.values for a in self.grid)):
             point = dict(zip((a.key for a in self.grid), values, strict=True))
-            for row in draws:
-                yield {**point, **{a.key: float(v) for a, v in zip(self.random, row, strict=True)}}
+            if not self.random:
+                yield point
+                continue
+            for row in self._draws():
+                yield {**point, **dict(zip(names, row, strict=True))}
 
     def scenario_data(self, point: dict[str, Any]) -> dict[str, Any]:
         """The base scenario with ``point``'s values set."""
@@ -374,10 +416,7 @@ def parse_sweep(
         ScenarioError: a bad scenario or ``[sweep]`` key (its ``key`` is the dotted name,
             ``sweep.grid.leader.kpp`` for a swept key that is no scenario key).
     """
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"{filename}: not valid TOML: {exc}") from None
+    data = parse(text, name=filename, kind="toml", error=ScenarioError, dates=False)
     table = data.pop("sweep", None)
     if not isinstance(table, dict):
         raise _bad(
@@ -402,9 +441,17 @@ def parse_sweep(
         raise _bad("sweep.grid", "must be tables of dotted keys")
     samples = _int(random_table, "samples", 0, 0, MAX_SAMPLES) if random_table else 0
     grid = []
+    runs = max(1, samples)
     for key, spec in grid_table.items():
         _check_key(key, "sweep.grid", root, data)
         grid.append(_grid_axis(key, spec, f"sweep.grid.{key}"))
+        runs *= len(grid[-1].values)
+        if runs > MAX_RUNS:
+            raise _bad(
+                f"sweep.grid.{key}",
+                f"makes the sweep more than {MAX_RUNS:,} runs (the grid's size times the "
+                "random samples); sweep fewer values",
+            )
     random = []
     for key, spec in random_table.items():
         _check_key(key, "sweep.random", root, data)
@@ -433,10 +480,5 @@ def parse_sweep(
 def load_sweep(path: str | Path) -> SweepSpec:
     """Read and parse a sweep file (:func:`parse_sweep`). Raises ScenarioError."""
     file = Path(path)
-    try:
-        text = file.read_text(encoding="utf-8-sig")
-    except FileNotFoundError:
-        raise ScenarioError(f"{file}: no such sweep file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ScenarioError(f"{file}: cannot read the sweep file: {exc}") from None
+    text = read_text(file, limit=MAX_SCENARIO_BYTES, what="sweep file", error=ScenarioError)
     return parse_sweep(text, source=file.parent, filename=str(file))

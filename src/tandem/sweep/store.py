@@ -4,7 +4,8 @@
 folder that holds another sweep, or anything else, is refused, so results are never
 mixed. ``DIR/records.jsonl`` gets one line per finished run, appended and flushed to disk
 as the results arrive; a sweep that starts again reads it and runs only what is missing
-(a line cut short by a crash is dropped and its run done again). ``runs.csv`` and
+(a line cut short by a crash is dropped and its run done again, and so is a line
+that is no sound record: the sweep says how many). ``runs.csv`` and
 ``summary.json`` are written from the records at the end, each run once.
 """
 
@@ -19,15 +20,19 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
+from tandem._files import read_text
+from tandem.errors import InputError
 from tandem.sweep.spec import OutputConflictError, SweepSpec
 
-__all__ = ["MANIFEST", "RECORDS", "RUNS_CSV", "SUMMARY", "Store"]
+__all__ = ["MANIFEST", "MAX_RECORD_BYTES", "RECORDS", "RUNS_CSV", "SUMMARY", "Store"]
 
 MANIFEST = "sweep.json"
 RECORDS = "records.jsonl"
 RUNS_CSV = "runs.csv"
 SUMMARY = "summary.json"
 EXTRA_COLUMNS = ("convergence_time", "status", "run_key", "error")
+MAX_RECORD_BYTES = 1 << 20
+"""The longest line of ``records.jsonl`` (and ``sweep.json``) read; a record is ~1 KiB."""
 
 
 class Store:
@@ -37,12 +42,16 @@ class Store:
         self.folder = Path(out)
         self.spec = spec
         manifest = self.folder / MANIFEST
+        self._records = self.folder / RECORDS
+        self.bad: list[str] = []
+        """What :meth:`done` found wrong in ``records.jsonl`` (``line N: …``), one each."""
         if self.folder.exists() and not self.folder.is_dir():
             raise OutputConflictError(f"--out {self.folder}: is a file, not a folder")
         if manifest.is_file():
             try:
-                held = json.loads(manifest.read_text(encoding="utf-8")).get("sweep_id")
-            except (OSError, ValueError, AttributeError):
+                text = read_text(manifest, limit=MAX_RECORD_BYTES, what="sweep manifest")
+                held = json.loads(text).get("sweep_id")
+            except (InputError, ValueError, AttributeError, RecursionError):
                 held = None
             if held != spec.sweep_id:
                 raise OutputConflictError(
@@ -62,26 +71,49 @@ class Store:
                 indent=2,
             )
             manifest.write_text(text + "\n", encoding="utf-8")
-        self._records = self.folder / RECORDS
+        if self._records.exists() and not self._records.is_file():
+            raise OutputConflictError(
+                f"--out {self.folder}: {RECORDS} is not a file (a folder?), so no record can "
+                "be added; move it away and run the sweep again"
+            )
 
     def done(self) -> dict[str, dict[str, Any]]:
-        """The records on disk by run key (the first of any repeat); a torn last line is
-        cut off so that the next append starts a fresh line."""
+        """The records on disk by run key (the last sound one of any repeat: a run done
+        again after a bad record follows it).
+
+        A line that is no sound record (not UTF-8, not JSON, a field of the wrong form,
+        longer than :data:`MAX_RECORD_BYTES`) is skipped and listed in :attr:`bad`, so
+        that its run is done again; a torn last line is cut off so that the next append
+        starts a fresh line. The file is read line by line, never whole.
+        """
         out: dict[str, dict[str, Any]] = {}
+        self.bad = []
         if not self._records.is_file():
             return out
-        raw = self._records.read_bytes()
-        good = raw.rfind(b"\n") + 1
-        if good < len(raw):
+        good = 0  # the end of the last whole line
+        with self._records.open("rb") as handle:
+            for number, line in enumerate(
+                iter(lambda: handle.readline(MAX_RECORD_BYTES + 1), b""), 1
+            ):
+                if not line.endswith(b"\n"):
+                    if len(line) <= MAX_RECORD_BYTES:
+                        break  # a torn last line
+                    self.bad.append(f"line {number}: longer than {MAX_RECORD_BYTES >> 20} MiB")
+                    while line and not line.endswith(b"\n"):  # skip to its end
+                        line = handle.readline(MAX_RECORD_BYTES + 1)
+                    if not line:
+                        break
+                    good = handle.tell()
+                    continue
+                good = handle.tell()
+                record, problem = _record(line)
+                if record is None:
+                    self.bad.append(f"line {number}: {problem}")
+                else:
+                    out[record["key"]] = record
+        if good < self._records.stat().st_size:
             with self._records.open("r+b") as handle:
                 handle.truncate(good)
-        for line in raw[:good].decode("utf-8").splitlines():
-            try:
-                record = json.loads(line)
-            except ValueError:
-                continue
-            if isinstance(record, dict) and "key" in record:
-                out.setdefault(str(record["key"]), record)
         return out
 
     def append(self, records: Iterable[dict[str, Any]]) -> None:
@@ -124,6 +156,41 @@ class Store:
         path = self.folder / SUMMARY
         path.write_text(json.dumps(summary, indent=2, allow_nan=False) + "\n", encoding="utf-8")
         return path
+
+
+_FIELDS: dict[str, tuple[type | tuple[type, ...], str]] = {
+    "key": (str, "a run key"),
+    "point": (dict, "a table of swept values"),
+    "status": (str, '"ok", "invalid" or "failed"'),
+    "summary": (dict, "a table of the summary's scalars"),
+    "failures": (list, "a list"),
+    "convergence_time": ((int, float, type(None)), "a number or null"),
+    "error": ((str, type(None)), "a string or null"),
+}
+_STATUSES = ("ok", "invalid", "failed")
+
+
+def _record(line: bytes) -> tuple[dict[str, Any] | None, str]:
+    """``(record, "")`` for a sound line of ``records.jsonl``, else ``(None, problem)``."""
+    if not line.strip():
+        return None, "empty"
+    try:
+        record = json.loads(line.decode("utf-8"))
+    except UnicodeDecodeError:
+        return None, "not UTF-8 text"
+    except (ValueError, RecursionError):
+        return None, "not JSON"
+    if not isinstance(record, dict):
+        return None, "not a record (a JSON object)"
+    for name, (kind, form) in _FIELDS.items():
+        value = record.get(name)
+        if isinstance(value, bool) or not isinstance(value, kind):
+            return None, f"its {name} is not {form}"
+    if record["status"] not in _STATUSES:
+        return None, f"its status is not {_FIELDS['status'][1]}"
+    if not all(v is None or isinstance(v, bool | int | float) for v in record["summary"].values()):
+        return None, "its summary holds a value that is not a number, a boolean or null"
+    return record, ""
 
 
 def _cell(value: object) -> str:
