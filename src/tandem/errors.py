@@ -107,6 +107,10 @@ class SimulationError(TandemError, RuntimeError):
     """A simulation could not be completed (the integrator failed, the state blew up)."""
 
 
+class OutOfTimeError(SimulationError):
+    """The run's wall-clock budget (``wall_budget``) ran out before a phase finished."""
+
+
 class ResultsError(TandemError):
     """A results directory cannot be written or read."""
 
@@ -134,6 +138,7 @@ __all__ = [
     "ModelNotFoundError",
     "NonFiniteError",
     "NotPositiveDefiniteError",
+    "OutOfTimeError",
     "ProofError",
     "ResultsError",
     "ScenarioError",

@@ -15,14 +15,20 @@ and writes its :class:`~tandem.results.Results`, in one atomic step
 from __future__ import annotations
 
 import json
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from tandem.errors import OutOfTimeError
+from tandem.present.report import REPORT_FILE
+from tandem.present.video import VIDEO_FILES
 from tandem.results import (
     FIGURES_DIR,
+    GITIGNORE_TEXT,
     SUMMARY_FILE,
+    Results,
     Verdict,
     json_value,
     verdict_of,
@@ -32,6 +38,8 @@ from tandem.results import (
 __all__ = ["SCENARIO_FILE", "RunOutcome", "Verdict", "run_into", "verdict_of"]
 
 SCENARIO_FILE = "scenario.toml"
+RUN_FILES = (SCENARIO_FILE, REPORT_FILE, *VIDEO_FILES)
+"""What a run writes beside its Results' own files: an older run's are replaced or removed."""
 Progress = Callable[[float], None]
 
 
@@ -81,6 +89,7 @@ def run_into(
     video: bool | None = None,
     stride: int = 1,
     ignored_by_git: bool = False,
+    phase: Callable[[str], None] | None = None,
 ) -> RunOutcome:
     """Run a built scenario and write its complete results folder ``out`` (see the module).
 
@@ -89,11 +98,16 @@ def run_into(
         scenario_text: its TOML text, written as ``scenario.toml``.
         out: the results folder (created; files already in it are replaced).
         progress: called with the simulated time [s] as the run goes.
-        video: render the video (a run that keeps a recording: mujoco); None follows the
-            scenario's ``video`` key.
+        video: render the video (a run that keeps a recording: mujoco); None: when the
+            run kept one (the scenario's ``video`` key).
         stride: keep every ``stride``-th sample in ``timeseries.csv`` (the summary and
             the figures use every sample). A mujoco run so thinned cannot be replayed.
         ignored_by_git: also write a ``.gitignore`` that ignores the folder itself.
+        phase: called with what is being done after the loop ("figures", "video", ...).
+
+    The scenario's ``wall_budget`` covers the whole run: the loop stops when it runs out,
+    and so does the video, which is then left out and the run marked incomplete
+    (``stop_reason`` says so; the verdict is ``stopped``).
 
     Raises:
         TandemError: the run or the writing failed (``ResultsError``, ``SimulationError``).
@@ -102,21 +116,28 @@ def run_into(
 
     folder = Path(out)
     extras = {"timeseries_stride": stride}
+    deadline = time.perf_counter() + setup.scenario.wall_budget
     results = run_setup(setup, progress=progress)
-    wants_video = bool(getattr(setup.scenario, "video", False) if video is None else video)
+    recorded = results.recording is not None and bool(results.recording.frames)
+    wants_video = recorded and (video is None or video)
     result: dict[str, Any] = {}
+    say = phase or (lambda _: None)
 
     def writer(tmp: Path) -> None:
+        say("figures")
         (tmp / FIGURES_DIR).mkdir()
         results.plot(tmp / FIGURES_DIR)
-        if wants_video and results.recording is not None and results.recording.frames:
-            results.summary["video"] = results.write_video(tmp).name
+        if wants_video:
+            say("video")
+            _video(results, tmp, deadline, setup.scenario.wall_budget)
+        say("results")
         results.every(stride).write(tmp)
         if ignored_by_git:
-            (tmp / ".gitignore").write_text("*\n", encoding="utf-8")
+            (tmp / ".gitignore").write_text(GITIGNORE_TEXT, encoding="utf-8")
+        say("report")
         result["summary"] = _finish(tmp, results.summary, scenario_text, extras)
 
-    write_atomically(folder, writer)
+    write_atomically(folder, writer, owned=RUN_FILES)
     summary = result["summary"]
     name = summary.get("video")
     return RunOutcome(
@@ -125,5 +146,19 @@ def run_into(
         verdict=verdict_of(summary),
         figures=tuple(sorted((folder / FIGURES_DIR).glob("*.png"))),
         video=folder / name if name else None,
-        report=folder / "report.html",
+        report=folder / REPORT_FILE,
     )
+
+
+def _video(results: Results, folder: Path, deadline: float, budget: float) -> None:
+    """Render the video into ``folder`` and name it in the summary; when the run's
+    wall-clock budget runs out first, leave it out and mark the run stopped."""
+    try:
+        results.summary["video"] = results.write_video(folder, deadline=deadline).name
+    except OutOfTimeError as exc:
+        reason = f"the wall-clock budget of {budget:g} s ran out while rendering the video ({exc})"
+        summary = results.summary
+        summary["incomplete"] = True
+        summary["passed"] = False
+        summary["stop_reason"] = summary.get("stop_reason") or reason
+        summary["failures"] = [*summary.get("failures", []), reason]

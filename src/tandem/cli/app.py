@@ -12,7 +12,8 @@ Commands (docs/cli.md has them all, with examples):
 
 Exit status: 0 the run completed and passed its own criteria; 1 it failed them, diverged,
 or was stopped (``wall_budget``); 2 bad input (one line ``error: …`` naming the key, the value
-and what is allowed); 130 interrupted (Ctrl-C; the results folder is marked incomplete).
+and what is allowed); 130 interrupted (Ctrl-C; 143 for SIGTERM; the results folder is
+marked incomplete).
 ``--json`` prints the results as one JSON object on stdout instead of text.
 """
 
@@ -104,8 +105,10 @@ def _execute(
     setup: Any, text: str, out: Path, *, quiet: bool, video: bool | None,
     stride: int, ignored_by_git: bool = False,
 ) -> RunOutcome:  # fmt: skip
-    """Run into ``out`` with a progress bar; Ctrl-C marks the folder incomplete."""
+    """Run into ``out`` with a progress bar; Ctrl-C (exit 130) or SIGTERM (exit 143)
+    marks the folder incomplete and leaves no temporary folder or child process."""
     from tandem.cli.console import ProgressBar
+    from tandem.cli.signals import Terminated, signals_interrupt
     from tandem.results import mark_incomplete, unwritable
     from tandem.runs import run_into
 
@@ -115,19 +118,22 @@ def _execute(
     scenario = setup.scenario
     label = str(scenario.name or scenario.engine)
     try:
-        with ProgressBar(scenario.duration, label, enabled=not quiet) as bar:
+        with signals_interrupt(), ProgressBar(scenario.duration, label, enabled=not quiet) as bar:
             return run_into(
                 setup, text, out, progress=bar, video=video, stride=stride,
-                ignored_by_git=ignored_by_git,
+                ignored_by_git=ignored_by_git, phase=bar.phase,
             )  # fmt: skip
-    except KeyboardInterrupt:
-        mark_incomplete(out, "interrupted by Ctrl-C before the run finished")
+    except KeyboardInterrupt as exc:
+        killed = isinstance(exc, Terminated)
+        what = "SIGTERM" if killed else "Ctrl-C"
+        mark_incomplete(out, f"interrupted by {what} before the run finished")
         typer.echo(
-            f"INTERRUPTED: Ctrl-C stopped the run; {out}/ is marked incomplete "
+            f"INTERRUPTED: {what} stopped the run; {out}/ is marked incomplete "
             "(it has an INCOMPLETE file and no summary.json)",
             err=True,
         )
-        raise typer.Exit(EXIT_INTERRUPTED) from None
+        code = 128 + Terminated.signal_number if killed else EXIT_INTERRUPTED
+        raise typer.Exit(code) from None
     except (ScenarioError, InputError, ModelError) as exc:
         raise _fail(str(exc), EXIT_BAD_INPUT) from None
     except ResultsError as exc:

@@ -1,8 +1,9 @@
 """The command line's output: a progress bar that appears only when it helps, and tables.
 
 * :class:`ProgressBar` shows the simulated time against the run's duration on stderr
-  (rich), but only on a terminal, not with ``--quiet``, and only once the run has taken
-  longer than :data:`SHOW_AFTER` seconds: a short run prints nothing extra.
+  (rich), then what the run writes after its loop (figures, video, report), but only on
+  a terminal, not with ``--quiet``, and only once the run has taken longer than
+  :data:`SHOW_AFTER` seconds: a short run prints nothing extra.
 * :func:`print_table` prints rows as a rich table (plain text when not a terminal).
 """
 
@@ -50,6 +51,17 @@ class ProgressBar:
                 return
             self._open()
         self._progress.update(self._task, completed=min(float(t), self.duration))
+
+    def phase(self, what: str) -> None:
+        """Say what the run does after its loop (``"figures"``, ``"video"``, ...): the bar
+        then reads "label: what" (shown under the same rules as the time)."""
+        if not self.enabled:
+            return
+        if self._progress is None:
+            if time.perf_counter() - self._start < SHOW_AFTER:
+                return
+            self._open()
+        self._progress.update(self._task, description=f"{self.label}: {what}")
 
     def _open(self) -> None:
         from rich.console import Console

@@ -7,6 +7,7 @@ from __future__ import annotations
 from tandem.results.core import CSV_DIGITS, EXACT_PREFIXES, Recording, Results, json_value
 from tandem.results.folder import (
     FIGURES_DIR,
+    GITIGNORE_TEXT,
     INCOMPLETE_FILE,
     SCENE_FILE,
     SUMMARY_FILE,
@@ -22,6 +23,7 @@ __all__ = [
     "CSV_DIGITS",
     "EXACT_PREFIXES",
     "FIGURES_DIR",
+    "GITIGNORE_TEXT",
     "INCOMPLETE_FILE",
     "SCENE_FILE",
     "SUMMARY_FILE",

@@ -11,13 +11,14 @@ from __future__ import annotations
 import os
 import shutil
 import tempfile
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from pathlib import Path
 
 from tandem.errors import ResultsError
 
 __all__ = [
     "FIGURES_DIR",
+    "GITIGNORE_TEXT",
     "INCOMPLETE_FILE",
     "SCENE_FILE",
     "SUMMARY_FILE",
@@ -35,6 +36,9 @@ SCENE_FILE = "scene.xml"
 """A MuJoCo run's scene as run (MJCF), beside its time series."""
 INCOMPLETE_FILE = "INCOMPLETE"
 """A marker file: the folder is being written, or its run was interrupted (Ctrl-C)."""
+GITIGNORE_TEXT = "*\n"
+"""What ``tandem demo`` writes into its folder's ``.gitignore`` (removed with the rest
+of an older run; a ``.gitignore`` of other text is the user's, and kept)."""
 
 
 def _umask() -> int:
@@ -91,15 +95,20 @@ def mark_incomplete(directory: str | Path, reason: str) -> Path:
     return marker
 
 
-def write_atomically(directory: str | Path, writer: Callable[[Path], None]) -> Path:
+def write_atomically(
+    directory: str | Path, writer: Callable[[Path], None], *, owned: Iterable[str] = ()
+) -> Path:
     """Call ``writer(tmp)`` on a fresh temporary folder, then move its files to ``directory``.
 
     A writer that fails (or is interrupted) leaves ``directory`` as it was. A new
     ``directory`` appears in one rename. Into an existing one, the folder is first marked
-    incomplete (:func:`mark_incomplete`: its old ``summary.json`` goes), each file is
-    moved with an atomic replace, ``summary.json`` last, and then the marker is removed:
-    at every moment, a ``summary.json`` without ``INCOMPLETE`` beside it belongs to the
-    files around it.
+    incomplete (:func:`mark_incomplete`: its old ``summary.json`` goes), the files of
+    ``owned`` (the names a run of this kind may write) that the new run does not write
+    are removed, as is tandem's own ``.gitignore``, each new file
+    is moved with an atomic replace, ``summary.json`` last, and then the marker is
+    removed: at every moment, a ``summary.json`` without ``INCOMPLETE`` beside it belongs
+    to the files around it, and after the write the folder holds that run's files and
+    none of an older run's (any other file is the user's, and kept).
 
     Raises:
         ResultsError: the folder cannot be created or written.
@@ -120,6 +129,7 @@ def write_atomically(directory: str | Path, writer: Callable[[Path], None]) -> P
             tmp.rename(target)
             return target
         mark_incomplete(target, "tandem is writing new results into this folder")
+        _remove_stale(target, {item.name for item in tmp.iterdir()}, owned)
         items = sorted(tmp.iterdir(), key=lambda item: item.name == SUMMARY_FILE)
         for item in items:  # summary.json last
             destination = target / item.name
@@ -133,3 +143,24 @@ def write_atomically(directory: str | Path, writer: Callable[[Path], None]) -> P
         if tmp.exists():
             shutil.rmtree(tmp, ignore_errors=True)
     return target
+
+
+def _remove_stale(target: Path, new: set[str], owned: Iterable[str]) -> None:
+    """Remove the files of ``owned`` (and tandem's ``.gitignore``) that ``target`` holds
+    from an older run and the new run does not write."""
+    for name in {*owned, TIMESERIES_FILE, SUMMARY_FILE, SCENE_FILE, FIGURES_DIR}:
+        old = target / name
+        if name in new or not (old.exists() or old.is_symlink()):
+            continue
+        if old.is_dir() and not old.is_symlink():
+            shutil.rmtree(old)
+        else:
+            old.unlink()
+    ignore = target / ".gitignore"
+    if ".gitignore" not in new and ignore.is_file():
+        try:
+            text = ignore.read_text(encoding="utf-8")
+        except (OSError, ValueError):
+            return
+        if text == GITIGNORE_TEXT:
+            ignore.unlink()
