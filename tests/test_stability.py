@@ -115,13 +115,15 @@ class PointLoop:
 def eq14_by_hand(loop: PointLoop, x1, v1, x2, v2) -> np.ndarray:
     """Eq 14 written out, sample by sample."""
     out = []
+    mass2 = loop.mass2 / (loop.kf + 1.0)  # the same two matrices at every sample
+    compliance = np.linalg.inv(loop.ks)
     for a, b, c, d in zip(x1, v1, x2, v2, strict=True):
         e1 = a - loop.target
         ef = loop.ks @ (c - a - loop.length) - loop.force
         mass1 = loop.leader_mass(a)
         value = 0.5 * (b @ mass1 @ b + e1 @ loop.kp @ e1)
-        value += 0.5 * d @ (loop.mass2 / (loop.kf + 1.0)) @ d
-        value += 0.5 * ef @ np.linalg.inv(loop.ks) @ ef
+        value += 0.5 * d @ mass2 @ d
+        value += 0.5 * ef @ compliance @ ef
         out.append(value)
     return np.array(out)
 
@@ -501,8 +503,9 @@ def test_public_api_is_pinned():
     assert stab.__all__ == sorted(stab.__all__)
     assert set(stab.__all__) == {
         "CERTIFICATE_BOUNDS", "Certificate", "LinearLoop", "LyapunovTerms", "Premises",
-        "ProofReport", "ProofStep", "StarPremises", "StarReport", "certificate_tolerance",
-        "certify", "damping_power",
+        "ProofReport", "ProofSection", "ProofStep", "StarPremises", "StarReport",
+        "TrackingPremises", "TrackingReport", "TrackingVdot", "certificate_tolerance",
+        "certify", "damping_power", "tracking_kinetic_energy", "tracking_vdot",
         "derive", "follower_damping_power", "follower_metric",
         "follower_target", "force_error", "kinetic_energy", "limits", "lyapunov",
         "lyapunov_terms", "margins", "null_space_damping_power", "numeric_vdot",
@@ -556,3 +559,186 @@ def test_certificate_tolerances_must_be_finite_numbers(bad):
 def test_unknown_certificate_tolerance_lists_the_valid_ones():
     with pytest.raises(InputError, match="valid: rtol, atol"):
         stab.certificate_tolerance("tolerance", 1e-6)
+
+
+# --- tracking a moving reference: V and V̇ from sampled signals -----------------------------
+
+
+def _star_carry(
+    *,
+    feed_forward: bool = True,
+    inertial: bool = True,
+    amplitude: float = 0.1,
+    start: tuple[float, ...] = (0.002, -0.001, 0.0015),
+    followers_damping: float = 0.0,
+    masses: tuple[float, ...] = (2.0, 1.5, 1.5),
+    duration: float = 2.0,
+):
+    """An independent 1-D model: a leader and two followers carry an object (mass 1.2 kg,
+    load w) along y_d(t) = a sin(ωt) through wrist springs, under eqs 3, 4 with (or
+    without) the feed-forward m_k ẍ_kd, F_d,k = θ_k (w − m_o ÿ_d) (or θ_k w), and
+    x_kd = y_d + r_k − F_d,k / ks_k (eq 16 along the path)."""
+    m = np.array(masses)
+    mo, w, omega = 1.2, -11.8, 2.0
+    ks = np.array([800.0, 600.0, 700.0])
+    offsets = np.array([-0.2, 0.25, 0.1])
+    theta = np.array([0.5, 0.3, 0.2])
+    kp, kv, kf = 150.0, 25.0, np.array([0.5, 0.8])
+
+    def reference(t: float) -> tuple[np.ndarray, ...]:
+        # y_d and its derivatives up to the fourth (ẍ_kd needs F̈_d,k, hence y_d⁗)
+        s, c = np.sin(omega * t), np.cos(omega * t)
+        y = amplitude * np.array([s, omega * c, -(omega**2) * s, -(omega**3) * c, omega**4 * s])
+        inertia = mo * y[2:] if inertial else np.zeros(3)
+        fd = theta[None, :] * (np.array([w, 0.0, 0.0]) - inertia)[:, None]  # F_d, Ḟ_d, F̈_d
+        xd = (
+            y[None, :3] + np.array([1.0, 0.0, 0.0])[None, :] * offsets[:, None] - fd.T / ks[:, None]
+        )
+        return y, fd, xd  # xd (3 arms, [x, ẋ, ẍ])
+
+    def rhs(t: float, state: np.ndarray) -> np.ndarray:
+        x, v, y, vy = state[:3], state[3:6], state[6], state[7]
+        _, fd, xd = reference(t)
+        forces = ks * (y + offsets - x)
+        ff = xd[:, 2] if feed_forward else np.zeros(3)
+        acc = np.empty(3)
+        acc[0] = (
+            ff[0] + (-kv * (v[0] - xd[0, 1]) - kp * (x[0] - xd[0, 0]) + forces[0] - fd[0, 0]) / m[0]
+        )
+        brake = followers_damping * (v[1:] - xd[1:, 1])
+        acc[1:] = ff[1:] + ((1 + kf) * (forces[1:] - fd[0, 1:]) - brake) / m[1:]
+        return np.concatenate([v, acc, [vy, (w - forces.sum()) / mo]])
+
+    y0, _, xd0 = reference(0.0)
+    state0 = np.concatenate([xd0[:, 0] + np.array(start), xd0[:, 1], [y0[0], y0[1]]])
+    t = np.linspace(0.0, duration, 2001)
+    sol = solve_ivp(rhs, (0.0, duration), state0, t_eval=t, rtol=1e-11, atol=1e-12, method="DOP853")
+    x, v, y, vy = sol.y[:3].T, sol.y[3:6].T, sol.y[6], sol.y[7]
+    refs = [reference(ti) for ti in t]
+    yd = np.array([r[0] for r in refs])
+    fd = np.array([r[1][0] for r in refs])  # (T, 3)
+    fd_rate = np.array([r[1][1] for r in refs])
+    xd = np.array([r[2] for r in refs])  # (T, 3, 3)
+    velocity_error = v - xd[:, :, 1]
+    forces = ks[None] * (y[:, None] + offsets[None] - x)
+    inertia = mo * yd[:, 2]
+    vdot = stab.tracking_vdot(
+        t,
+        kinetic=0.5 * m[None] * velocity_error**2,
+        e1=(x[:, 0] - xd[:, 0, 0])[:, None],
+        leader_velocity_error=velocity_error[:, :1],
+        kp=kp, kv=kv, kf=kf,
+        object_velocity_error=(vy - yd[:, 1])[:, None],
+        object_mass=mo,
+        spring_errors=(forces - fd)[..., None],
+        stiffness=ks[:, None, None],
+        imbalance=(w - inertia - fd.sum(axis=1))[:, None],
+        reference_mismatch=(ks[None] * (yd[:, 1:2] - xd[:, :, 1]) - fd_rate)[..., None],
+        dissipation=[
+            stab.follower_damping_power(velocity_error[:, k : k + 1], followers_damping, kf[k - 1])
+            for k in (1, 2)
+        ],
+    )  # fmt: skip
+    return vdot, velocity_error
+
+
+def test_tracking_vdot_certifies_a_carry_with_feed_forward():
+    vdot, _ = _star_carry()
+    assert vdot.V.shape == (2001,) and vdot.V[0] > 0
+    # the premises hold in this model: no load-balance work, no reference mismatch
+    assert np.abs(vdot.load_balance).max() < 1e-9 and np.abs(vdot.reference).max() < 1e-9
+    # V̇ is eq 20's −ė1ᵀ kv ė1: V falls, and the energy it does not explain is the
+    # trapezoidal integral's error at 1 ms
+    assert np.all(vdot.dissipation <= 0.0)
+    assert np.all(np.diff(vdot.V) <= 1e-9 * vdot.V[0])
+    assert vdot.max_unexplained_rise < 1e-4 * vdot.V[0]
+    assert np.abs(vdot.numeric - vdot.predicted)[1:-1].max() < 1e-3 * np.abs(vdot.predicted).max()
+    assert vdot.within(rtol=1e-4, atol=1e-9)
+    summary = vdot.summary()
+    assert summary["V0"] == pytest.approx(vdot.V[0]) and summary["max_unexplained_rise"] >= 0.0
+    json.dumps(summary)
+
+
+def test_tracking_vdot_sees_a_missing_feed_forward_or_inertial_wrench():
+    # without the feed-forward eqs 7, 8 are not eqs 12, 13 in the tracking errors: V̇ is
+    # not −ė1ᵀ kv ė1 and V rises by more than the certificate explains
+    vdot, _ = _star_carry(feed_forward=False)
+    assert vdot.max_unexplained_rise > 1e-2 * vdot.V[0] and not vdot.within()
+    # F_d without the object's inertial wrench: the load-balance work is reported, and
+    # with it in the prediction V̇ is explained again
+    vdot, _ = _star_carry(inertial=False)
+    assert np.abs(vdot.load_balance).max() > 1e-2
+    assert vdot.max_unexplained_rise < 1e-4 * np.abs(vdot.V).max()
+    # and V itself rises where that work is positive: it is no certificate then
+    assert vdot.load_balance.max() > 0.0 and np.diff(vdot.V).max() > 1e-6 * vdot.V[0]
+
+
+def test_balanced_antiphase_followers_keep_v_constant_and_damping_ends_it():
+    """The counterexample of docs/stability.md, simulated: at rest (a = 0), two followers
+    with equal (kf + 1) ks / m pushed apart in antiphase (their springs cancel on the
+    object), the leader and the object at rest. V̇ = −ė1ᵀ kv ė1 = 0: V stays, the errors
+    never converge. A follower damping on the velocity error ends it."""
+    # equal frequencies: (1 + 0.5)·600/1.5 = 600 = (1 + 0.8)·700/2.1
+    antiphase = dict(amplitude=0.0, masses=(2.0, 1.5, 2.1), duration=20.0)
+    split = (0.0, 0.007, -0.006)  # 600·0.007 = 700·0.006: e_f,2 = −e_f,3, the object feels nothing
+    vdot, velocity_error = _star_carry(start=split, **antiphase)
+    assert vdot.V[0] > 0
+    assert np.ptp(vdot.V) < 1e-6 * vdot.V[0]  # constant, to the integrator's tolerance
+    assert np.abs(velocity_error[:, 0]).max() < 1e-9  # the damped leader never moves
+    late = velocity_error[-200:, 1:]
+    assert np.abs(late).max() > 0.5 * np.abs(velocity_error[:, 1:]).max()  # no decay
+    assert vdot.within(rtol=1e-6, atol=1e-12)  # V̇ ≤ 0 holds: it just does not converge
+    damped, _ = _star_carry(start=split, followers_damping=5.0, **antiphase)
+    assert damped.V[-1] < 1e-3 * damped.V[0]
+    assert damped.within()  # sampled at 10 ms: the trapezoid errs by ~0.2 % of V0
+
+
+def test_tracking_kinetic_energy_splits_into_task_and_self_motion():
+    rng = np.random.default_rng(3)
+    samples, dof, size = 5, 7, 6
+    mass = np.stack([random_spd(rng, dof, 0.5, 3.0) for _ in range(samples)])
+    jac = rng.normal(size=(samples, size, dof))
+    qd = rng.normal(size=(samples, dof))
+    ref = rng.normal(size=(samples, size))
+    energy = stab.tracking_kinetic_energy(qd, mass, jac, ref)
+    for k in range(samples):
+        inv = np.linalg.inv(mass[k])
+        task = np.linalg.inv(jac[k] @ inv @ jac[k].T)  # Λ = D(x) of eq 2
+        bar = inv @ jac[k].T @ task
+        err = jac[k] @ qd[k] - ref[k]
+        self_motion = (np.eye(dof) - bar @ jac[k]) @ qd[k]
+        expected = 0.5 * err @ task @ err + 0.5 * self_motion @ mass[k] @ self_motion
+        assert energy[k] == pytest.approx(expected, rel=1e-9)
+    # a square Jacobian: ½ ėᵀ D(x) ė, the task-space form of eq 14
+    square = stab.tracking_kinetic_energy(qd[:, :6], mass[:, :6, :6], jac[:, :, :6], ref)
+    k = 0
+    d_x = np.linalg.inv(jac[k, :, :6] @ np.linalg.inv(mass[k, :6, :6]) @ jac[k, :, :6].T)
+    err = jac[k, :, :6] @ qd[k, :6] - ref[k]
+    assert square[k] == pytest.approx(0.5 * err @ d_x @ err, rel=1e-9)
+
+
+def test_tracking_vdot_rejects_bad_inputs():
+    t = np.linspace(0.0, 1.0, 4)
+    good = dict(
+        kinetic=np.zeros((4, 2)), e1=np.zeros((4, 1)), leader_velocity_error=np.zeros((4, 1)),
+        kp=1.0, kv=1.0, kf=[0.5], object_velocity_error=np.zeros((4, 1)), object_mass=1.0,
+        spring_errors=np.zeros((4, 2, 1)), stiffness=np.ones((2, 1, 1)),
+        imbalance=np.zeros((4, 1)), reference_mismatch=np.zeros((4, 2, 1)),
+    )  # fmt: skip
+    assert stab.tracking_vdot(t, **good).within()
+    with pytest.raises(GainError):
+        stab.tracking_vdot(t, **{**good, "kf": [-1.0]})
+    with pytest.raises(ShapeError):
+        stab.tracking_vdot(t, **{**good, "kf": [0.5, 0.5]})
+    with pytest.raises(ShapeError):
+        stab.tracking_vdot(t, **{**good, "spring_errors": np.zeros((4, 3, 1))})
+    with pytest.raises(InputError):
+        stab.tracking_vdot(t, **{**good, "kinetic": -np.ones((4, 2))})
+    with pytest.raises(InputError):
+        stab.tracking_vdot(t, **{**good, "dissipation": [-np.ones(4)]})
+    with pytest.raises(NonFiniteError):
+        stab.tracking_vdot(t, **{**good, "imbalance": np.full((4, 1), np.nan)})
+    with pytest.raises(ShapeError):
+        stab.tracking_kinetic_energy(
+            np.zeros((2, 3)), np.eye(3), np.zeros((2, 4, 3)), np.zeros((2, 4))
+        )

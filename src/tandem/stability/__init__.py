@@ -3,13 +3,19 @@
 - :func:`lyapunov` / :func:`lyapunov_terms` / :func:`point_lyapunov`: V of eq 14 in its
   joint-space kinetic-energy form, for one state or a trajectory.
 - :func:`predicted_vdot` (eq 20 plus extra dissipation) and :func:`numeric_vdot`.
+- :func:`tracking_vdot` → :class:`TrackingVdot`: V and V̇ along a moving reference (the
+  tracking case, N arms and an object), with the energy the prediction does not explain;
+  :func:`tracking_kinetic_energy` gives an arm's term from q̇, M, J and ẋ_d.
 - :func:`certify` → :class:`Certificate`: V non-increasing, the largest V̇, and
   convergence of e1, e2, e_f (the LaSalle step the paper leaves out); its tolerances are
   bounded by :data:`CERTIFICATE_BOUNDS` (:func:`certificate_tolerance` checks one).
 - :func:`prove` / :func:`derive` → :class:`ProofReport`: eq 14 → 15 → 20 with sympy,
-  for general n and explicit n = 1, 2, 3, under stated :class:`Premises`; and the N-arm
+  for general n and explicit n = 1, 2, 3, under stated :class:`Premises`; the N-arm
   object case (a star of wrist springs, N = 2, 3, 4; :class:`StarPremises`,
-  :class:`StarReport`).
+  :class:`StarReport`); and both along a moving reference with feed-forward
+  (:class:`TrackingPremises`, :class:`TrackingReport`). All of it proves V̇ ≤ 0;
+  convergence is argued separately, and for N ≥ 3 undamped followers it does not hold
+  (docs/stability.md).
 - :mod:`tandem.stability.limits`: where "always stable" stops holding (kf ≤ −1, a
   delayed force measurement, a sampled controller, a wrong payload) for the 1-D point
   model: :func:`margins` (the model itself is :mod:`tandem.stability.loop`), and
@@ -41,6 +47,7 @@ from tandem.stability.lyapunov import (
     lyapunov_terms,
     point_lyapunov,
 )
+from tandem.stability.tracking import TrackingVdot, tracking_kinetic_energy, tracking_vdot
 from tandem.stability.vdot import (
     damping_power,
     follower_damping_power,
@@ -53,15 +60,29 @@ if TYPE_CHECKING:
     from tandem.stability.proof import (
         Premises,
         ProofReport,
+        ProofSection,
         ProofStep,
         StarPremises,
         StarReport,
+        TrackingPremises,
+        TrackingReport,
         derive,
         prove,
     )
 
 _PROOF_NAMES = frozenset(
-    {"Premises", "ProofReport", "ProofStep", "StarPremises", "StarReport", "derive", "prove"}
+    {
+        "Premises",
+        "ProofReport",
+        "ProofSection",
+        "ProofStep",
+        "StarPremises",
+        "StarReport",
+        "TrackingPremises",
+        "TrackingReport",
+        "derive",
+        "prove",
+    }
 )
 
 
@@ -82,9 +103,13 @@ __all__ = [
     "LyapunovTerms",
     "Premises",
     "ProofReport",
+    "ProofSection",
     "ProofStep",
     "StarPremises",
     "StarReport",
+    "TrackingPremises",
+    "TrackingReport",
+    "TrackingVdot",
     "certificate_tolerance",
     "certify",
     "damping_power",
@@ -104,4 +129,6 @@ __all__ = [
     "point_lyapunov",
     "predicted_vdot",
     "prove",
+    "tracking_kinetic_energy",
+    "tracking_vdot",
 ]

@@ -17,7 +17,7 @@ from sympy.polys.rings import PolyElement, ring
 
 from tandem.stability.premises import Premises
 
-__all__ = ["Explicit", "explicit_derivation"]
+__all__ = ["Explicit", "explicit_derivation", "rational_zero", "zero_entries"]
 
 
 class Explicit:
@@ -167,13 +167,45 @@ def explicit_derivation(premises: Premises, size: int) -> dict[str, bool]:
     return {
         "V": True,
         "Vdot": True,
-        "closed_loop": _zero_entries(ex, d1 * accel1 - rhs1)
-        and _zero_entries(ex, d2 * accel2 - rhs2),
+        "closed_loop": zero_entries(ex, d1 * accel1 - rhs1)
+        and zero_entries(ex, d2 * accel2 - rhs2),
         "eq15": ex.is_zero(closed - eq15),
         "eq19": ex.is_zero(eq15 - eq20),
         "eq20": ex.is_zero(closed - eq20),
     }
 
 
-def _zero_entries(ex: Explicit, mat: sp.Matrix) -> bool:
+def zero_entries(ex: Explicit, mat: sp.Matrix) -> bool:
     return all(ex.is_zero(entry) for entry in mat)
+
+
+def rational_zero(expr: sp.Expr) -> bool:
+    """Whether a rational function of plain symbols whose denominators are products of
+    symbols is identically zero: each ``b⁻ⁿ`` becomes ``uⁿ`` with a placeholder u = 1/b,
+    and the polynomial is cleared of the placeholders as in :meth:`Explicit.cleared`
+    (sympy's sparse polynomial ring; no expansion of the expression tree)."""
+    inverses: dict[sp.Symbol, sp.Symbol] = {}
+    mapping = {}
+    for power in expr.atoms(sp.Pow):
+        if power.exp.is_Integer and power.exp < 0:
+            if not isinstance(power.base, sp.Symbol):
+                return bool(sp.simplify(expr) == 0)
+            u = inverses.setdefault(power.base, sp.Symbol(f"u_{power.base}"))
+            mapping[power] = u ** (-power.exp)
+    plain = expr.xreplace(mapping)
+    gens = sorted(plain.free_symbols | set(inverses), key=str)
+    if not gens:
+        return bool(plain == 0)
+    poly_ring, *_ = ring(gens, QQ)
+    index = {s: g for s, g in zip(gens, poly_ring.gens, strict=True)}
+    poly = poly_ring.from_expr(plain)
+    for base, placeholder in inverses.items():
+        if poly == 0:
+            break
+        u, den = index[placeholder], index[base]
+        degree = poly.degree(u)
+        total = poly_ring.zero
+        for k in range(degree, -1, -1):
+            total += poly.coeff_wrt(u, k) * den ** (degree - k)
+        poly = total
+    return bool(poly == 0)

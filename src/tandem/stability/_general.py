@@ -10,12 +10,14 @@ Nothing depends on the dimension, so this is the proof for every n. Used by
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import sympy as sp
 
 from tandem.errors import ProofError
 from tandem.stability.premises import Premises
 
-__all__ = ["Algebra", "general_derivation", "pretty"]
+__all__ = ["Algebra", "TwoArms", "general_derivation", "pretty", "two_arms"]
 
 
 class Algebra:
@@ -157,12 +159,29 @@ def pretty(expr: sp.Expr) -> str:
     return "0" if expr == 0 else str(expr).replace("**(-1)", "⁻¹").replace("*", "·")
 
 
-def general_derivation(premises: Premises) -> dict[str, tuple[str, sp.Expr]]:
-    """Run the general-n derivation. Returns, per step, (expression, residual)."""
-    alg = Algebra(premises)
-    e1, e1d, e1dd = alg.vector("e1", "ė1", "ë1")
-    _, e2d, e2dd = alg.vector("e2", "ė2", "ë2")  # e2 itself enters only through e_f
-    ef, efd, _ = alg.vector("e_f", "ė_f", "ë_f")
+@dataclass(frozen=True)
+class TwoArms:
+    """The matrices of the two-arm loop (eqs 12, 13) as symbols of one :class:`Algebra`.
+
+    ``h1``, ``h2`` are ``(Ḋk − Sk)/2`` with ``Sk`` skew when ``Ḋk − 2Hk`` is skew;
+    ``gain`` is ``(I + kf)`` and ``weight`` V's ``(I + kf)⁻¹`` (eq 14).
+    """
+
+    d1: sp.Expr
+    d2: sp.Expr
+    kp: sp.Expr
+    ks: sp.Expr
+    kv: sp.Expr
+    damping: sp.Expr
+    h1: sp.Expr
+    h2: sp.Expr
+    gain: sp.Expr
+    weight: sp.Expr
+
+
+def two_arms(alg: Algebra) -> TwoArms:
+    """The two-arm loop's matrices under ``alg.premises`` (shared with the tracking case)."""
+    premises = alg.premises
     sym_i, sym_g = premises.symmetric_inertia, premises.symmetric_gains
     d1, d1d = alg.matrix("D1", symmetric=sym_i, derivative="Ḋ1")
     if premises.constant_follower_inertia:
@@ -190,6 +209,18 @@ def general_derivation(premises: Premises) -> dict[str, tuple[str, sp.Expr]]:
         metric, _ = alg.matrix("P", symmetric=True)  # P = (I + kf)⁻¹ D2
         gain = d2 * metric**-1
         weight = metric * d2**-1
+    return TwoArms(d1, d2, kp, ks, kv, damping, h1, h2, gain, weight)
+
+
+def general_derivation(premises: Premises) -> dict[str, tuple[str, sp.Expr]]:
+    """Run the general-n derivation. Returns, per step, (expression, residual)."""
+    alg = Algebra(premises)
+    e1, e1d, e1dd = alg.vector("e1", "ė1", "ë1")
+    _, e2d, e2dd = alg.vector("e2", "ė2", "ë2")  # e2 itself enters only through e_f
+    ef, efd, _ = alg.vector("e_f", "ė_f", "ë_f")
+    arms = two_arms(alg)
+    d1, d2, kp, ks, kv = arms.d1, arms.d2, arms.kp, arms.ks, arms.kv
+    damping, h1, h2, gain, weight = arms.damping, arms.h1, arms.h2, arms.gain, arms.weight
     follower_force = damping * e2d if premises.follower_damping else sp.S.Zero
 
     def half_quadratic(row: sp.Expr, mid: sp.Expr, col: sp.Expr) -> sp.Expr:

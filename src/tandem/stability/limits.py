@@ -45,6 +45,7 @@ from tandem._checks import (
     scalar,
     spd,
 )
+from tandem.control.gains import kf_matrix, scalar_kf
 from tandem.errors import InputError
 from tandem.stability.loop import (
     LinearLoop,
@@ -348,13 +349,9 @@ def payload_offset(
         )
     gain_p, stiffness = spd(kp, size, "kp"), spd(ks, size, "ks")
     kf_arr = check_finite(as_array(kf, "kf"), "kf")
-    follower_gain = (
-        np.eye(size) * (1.0 + float(kf_arr)) if kf_arr.ndim == 0 else np.eye(size) + kf_arr
-    )
-    if kf_arr.ndim == 0 and not float(kf_arr) > -1.0:
-        raise InputError(
-            f"kf must be > −1 for the loop to have a stable equilibrium, got {float(kf_arr)}"
-        )
+    if kf_arr.ndim == 0:  # the one k_f rule (GainError); V is undefined at k_f ≤ −1
+        scalar_kf(float(kf_arr), "kf", unproven=None)
+    follower_gain = np.eye(size) + kf_matrix(kf_arr, size, "kf")
     try:
         force_error = np.linalg.solve(follower_gain, w2)
     except np.linalg.LinAlgError:
