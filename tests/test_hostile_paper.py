@@ -18,7 +18,7 @@ from hypothesis import strategies as st
 from tandem import _resources
 from tandem.errors import ScenarioError
 from tandem.runs import verdict_of
-from tandem.sim import build, parse_scenario, run_scenario
+from tandem.sim import build, parse_scenario, run_scenario, run_setup
 from tandem.sim.common import budget as paper_budget
 from tandem.sim.paper.loop import Solver, simulate
 
@@ -97,7 +97,7 @@ def test_a_fast_decay_switches_to_radau_and_says_so() -> None:
     setup = build(scenario)
     assert setup.solver_method == "Radau"
     assert setup.solver_note is not None and "leader.kv" in setup.solver_note
-    results = run_scenario(scenario)
+    results = run_setup(setup)  # the setup built (and timed) once
     assert results.summary["solver_method"] == "Radau"
     assert results.summary["solver_note"] == setup.solver_note
     assert not results.summary["diverged"] and not results.summary["incomplete"]
