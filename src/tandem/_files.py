@@ -75,7 +75,7 @@ def read_text(
     except IsADirectoryError:
         raise error(f"{name}: is a folder, not a {what}") from None
     except UnicodeDecodeError as exc:
-        raise error(f"{name}: not UTF-8 text (byte {exc.start}): is this a {what}?") from None
+        raise error(f"{name}: not UTF-8 text (byte {exc.start}), so no {what}") from None
     except OSError as exc:
         raise error(f"{name}: cannot read the {what}: {exc.strerror or exc}") from None
 

@@ -352,7 +352,7 @@ def _root(
 
 def main() -> None:
     """The console script ``tandem``."""
-    app()
+    app(prog_name="tandem")
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -63,7 +63,7 @@ def read_instance(source: str) -> dict[str, Any]:
             neither JSON nor TOML.
     """
     name = "<stdin>" if source == "-" else source
-    text = read_text(source, limit=MAX_PROBLEM_BYTES, what="problem file")
+    text = read_text(source, limit=MAX_PROBLEM_BYTES, what="file")
     return parse(text, name=name, kind="json" if text.lstrip().startswith("{") else "toml")
 
 
