@@ -515,7 +515,7 @@ def test_public_api_is_pinned():
         assert getattr(stab, name) is not None
 
 
-# --- certificates that can fail: bounded tolerances (issue 11 item 5) ----------------------
+# --- certificates that can fail: bounded tolerances -----------------------------------------
 
 
 def _rising_run():

@@ -116,7 +116,7 @@ def test_bad_premises_and_dimensions():
         derive(dimensions=(), general=False)
 
 
-# --- the N-arm object (a star of wrist springs, issue 8) ---------------------------
+# --- the N-arm object (a star of wrist springs) ------------------------------------
 
 STAR_KEYS = ("V", "V_definite", "closed_loop", "eq15", "work", "eq20")
 

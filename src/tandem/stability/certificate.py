@@ -4,8 +4,8 @@
 the errors e1, e2, e_f of eqs 9–11 — and returns a :class:`Certificate`: whether V stayed
 non-increasing within the integration tolerance, the largest numeric V̇, and whether the
 errors converged. Convergence is what the paper claims but does not prove (eq 20 gives
-only V̇ ≤ 0); the argument that does, LaSalle's invariance principle, is in the
-:class:`Certificate` docstring and in ``docs/stability.md``.
+only V̇ ≤ 0); the argument that does for two arms at rest, LaSalle's invariance
+principle, is in the :class:`Certificate` docstring and in ``docs/stability.md``.
 """
 
 from __future__ import annotations
@@ -113,6 +113,14 @@ class Certificate:
       of its own;
     - the model of eqs 12, 13 is violated: a delayed or sampled force measurement, or a
       gravity compensation with the wrong payload (``tandem.stability.limits``).
+
+    This is the argument for **two arms with constant targets**. For the N-arm object
+    it carries over to N = 2 and to N ≥ 3 with every follower damped, but not to N ≥ 3
+    undamped followers: two of them in antiphase (equal ``(kf + 1) ks / m``) keep V
+    constant with the leader and the object at rest, for ever (docs/stability.md). Along
+    a moving reference the loop is not autonomous and LaSalle does not apply as it
+    stands. In those cases the convergence checks are a finding of the run, not a
+    consequence of eq 20.
 
     Attributes:
         passed: V non-increasing, predicted V̇ ≤ 0, the errors converged and V fell to
