@@ -80,6 +80,7 @@ def _scenario(file: Path | None, text: str | None, sets: list[str]) -> tuple[Any
         if file is not None:
             text, folder = read_scenario_file(file)
         assert text is not None
+        text = _without_sweep(text, name)
         if not sets:
             return checked(text, source=folder, filename=name), text, name
         try:
@@ -99,6 +100,22 @@ def _scenario(file: Path | None, text: str | None, sets: list[str]) -> tuple[Any
             raise ScenarioError(f"--set {where}: {exc}", key=exc.key) from None
     except ScenarioError as exc:
         raise _fail(str(exc), EXIT_BAD_INPUT) from None
+
+
+def _without_sweep(text: str, name: str) -> str:
+    """A sweep file's base scenario (its ``[sweep]`` table left out, which ``tandem
+    simulate`` says on stderr); any other text as it is."""
+    from tandem.scenario.overrides import toml_text
+
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError:
+        return text  # the reader says what is wrong with it
+    if "sweep" not in data:
+        return text
+    del data["sweep"]
+    _note(f"{name} is a sweep file: running its base scenario, without [sweep]")
+    return toml_text(data, comment=f"{name} without its [sweep] table: the sweep's base scenario")
 
 
 def _execute(
@@ -169,6 +186,7 @@ def _verdict_line(outcome: RunOutcome, source: str) -> str:
 
 def _finish_run(outcome: RunOutcome, source: str, *, as_json: bool, quiet: bool) -> int:
     from tandem.cli.console import print_table
+    from tandem.present.numbers import quantity
 
     code = EXIT_OK if outcome.verdict == "passed" else EXIT_FAILED
     if as_json:
@@ -184,7 +202,7 @@ def _finish_run(outcome: RunOutcome, source: str, *, as_json: bool, quiet: bool)
     typer.echo(_verdict_line(outcome, source))
     if not quiet:
         rows = [
-            (key, f"{outcome.summary[key]:.4g} {unit}".strip())
+            (key, quantity(outcome.summary[key], unit))
             for key, unit in _SHOWN
             if isinstance(outcome.summary.get(key), int | float)
         ]

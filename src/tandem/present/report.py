@@ -19,6 +19,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from tandem.present.numbers import quantity
+
 __all__ = ["REPORT_FILE", "CertificateStep", "certificate_steps", "report_html", "write_report"]
 
 REPORT_FILE = "report.html"
@@ -35,11 +37,7 @@ class CertificateStep:
 
 
 def _num(value: object, unit: str = "") -> str:
-    if value is None:
-        return "n/a"
-    if isinstance(value, float | int) and not isinstance(value, bool):
-        return f"{value:.4g}" + (f" {unit}" if unit else "")
-    return str(value)
+    return quantity(value, unit)
 
 
 def _paper_steps(s: Mapping[str, Any]) -> list[CertificateStep]:

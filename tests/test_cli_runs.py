@@ -1,0 +1,53 @@
+"""What a user sees of a run: a sweep file runs its base scenario, numbers read plainly."""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from tandem.cli import app
+from tandem.present.numbers import quantity
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_simulate_on_a_sweep_file_runs_its_base_scenario(tmp_path: Path) -> None:
+    out = tmp_path / "row"
+    args = ["simulate", str(ROOT / "scenarios" / "sweep_gains.toml"), "--out", str(out), "-q"]
+    result = CliRunner().invoke(app, [*args, "--set", "leader.kp=50", "--set", "duration=2.0"])
+    assert result.exit_code in (0, 1), result.output
+    assert "is a sweep file: running its base scenario, without [sweep]" in result.output
+    ran = tomllib.loads((out / "scenario.toml").read_text())
+    assert "sweep" not in ran and ran["leader"]["kp"] == 50 and ran["duration"] == 2.0
+    base = tomllib.loads((ROOT / "scenarios" / "sweep_gains.toml").read_text())
+    assert ran["follower"] == base["follower"] and ran["arms"] == base["arms"]
+
+
+def test_a_sweep_files_bad_base_is_still_one_line(tmp_path: Path) -> None:
+    path = tmp_path / "sweep.toml"
+    text = (ROOT / "scenarios" / "sweep_gains.toml").read_text()
+    path.write_text(text.replace("kv = 20.0", "kv = -20.0"))
+    result = CliRunner().invoke(app, ["simulate", str(path), "--out", str(tmp_path / "o")])
+    assert result.exit_code == 2
+    errors = [line for line in result.output.splitlines() if line.startswith("error:")]
+    assert len(errors) == 1 and "leader.kv" in errors[0], result.output
+
+
+@pytest.mark.parametrize(
+    ("value", "unit", "text"),
+    [
+        (-0.0, "W", "0 W"),
+        (0.0, "W", "0 W"),
+        (0, "", "0"),
+        (-1.234567e-5, "m", "-1.235e-05 m"),
+        (None, "J", "n/a"),
+        (float("nan"), "J", "nan J"),
+        (12, "", "12"),
+        (True, "", "True"),
+    ],
+)
+def test_numbers_read_plainly(value: object, unit: str, text: str) -> None:
+    assert quantity(value, unit) == text
