@@ -346,3 +346,23 @@ def test_a_record_line_that_never_ends_is_skipped(tmp_path: Path, client: Any) -
     again = run_sweep(spec, out, client=client, on_note=notes.append)
     assert again["computed"] == 0 and again["bad_records"] == 1
     assert "longer than 1 MiB" in notes[0]
+
+
+# --- the maps draw every run --------------------------------------------------------------
+
+
+def test_the_convergence_map_marks_every_run_that_did_not_pass(tmp_path: Path, client: Any) -> None:
+    from tandem.sweep.report import run_marks
+
+    grid = '[sweep]\nbatch = 4\n[sweep.grid]\n"leader.kp" = [50.0, 200.0]\n'
+    spec = parse_sweep(_sweep(grid + '"follower.kf" = [-2.0, 0.5, 1.0]\n'))
+    out = tmp_path / "out"
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        summary = run_sweep(spec, out, client=client)
+    records = [json.loads(line) for line in (out / RECORDS).read_text().splitlines()]
+    marks = run_marks(records, "leader.kp", "follower.kf")
+    marked = sum(count for _, count in marks.values())
+    assert marked == summary["runs"] - summary["passed"] and summary["invalid"] == 2
+    assert sorted(marks["invalid"][0]) == [(50.0, -2.0), (200.0, -2.0)]
+    assert (out / "map_convergence_kp_kf.png").stat().st_size > 0

@@ -7,7 +7,7 @@ write a PNG.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -15,6 +15,7 @@ from tandem import _mpl
 from tandem._checks import FloatArray
 
 if TYPE_CHECKING:
+    from matplotlib.artist import Artist
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
@@ -37,13 +38,45 @@ def _save(fig: Figure, path: Path) -> None:
         plt.close(fig)
 
 
-def plot_convergence_map(kp: FloatArray, kf: FloatArray, times: FloatArray, path: Path) -> None:
-    """Convergence time [s] over k_p [N/m] × k_f [-] (grey: not converged in the run)."""
+Marks = dict[str, tuple[list[tuple[float, float]], int]]
+"""The runs to mark on a map's cells: for each kind (``"did not pass"``, ``"failed"``,
+``"invalid"``), the cells ``(x, y)`` and how many runs (:func:`tandem.sweep.report.run_marks`)."""
+_MARK_STYLE = {
+    "did not pass": {"marker": "o", "facecolors": "none", "edgecolors": "#d81b60", "s": 50},
+    "failed": {"marker": "X", "color": "#e53935", "edgecolors": "black", "s": 60},
+    "invalid": {"marker": "x", "color": "black", "s": 40},
+}
+
+
+def _draw_marks(ax: Axes, marks: Marks | None, y_scale: float = 1.0) -> list[Artist]:
+    """Every marked run drawn on its cell, each kind in the legend with its count."""
+    handles: list[Artist] = []
+    for name, (cells, count) in (marks or {}).items():
+        if not cells:
+            continue
+        xs, ys = zip(*cells, strict=True)
+        label = f"{name} ({count} run{'s' if count != 1 else ''})"
+        style: dict[str, Any] = dict(_MARK_STYLE[name])
+        ys_drawn = np.array(ys) * y_scale
+        handles.append(ax.scatter(xs, ys_drawn, label=label, zorder=3, linewidths=1.2, **style))
+    return handles
+
+
+def plot_convergence_map(
+    kp: FloatArray, kf: FloatArray, times: FloatArray, path: Path, *, marks: Marks | None = None
+) -> None:
+    """Convergence time [s] over k_p [N/m] × k_f [-] (grey: not converged in the run), with
+    every run that did not pass, failed or was invalid marked on its cell."""
     plt = _mpl.pyplot(headless=True)
     fig, ax = plt.subplots(figsize=(6.4, 4.8), layout="constrained")
     ax.set_facecolor("0.8")
     mesh = ax.pcolormesh(kp, kf, np.ma.masked_invalid(times), shading="nearest", cmap="viridis")
     fig.colorbar(mesh, ax=ax, label="convergence time [s]")
+    handles = _draw_marks(ax, marks)
+    if handles:
+        ax.legend(
+            handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=3, fontsize=8
+        )
     _axis_scale(ax, kp, "x")
     _axis_scale(ax, kf, "y")
     ax.set_xlabel("leader.kp  k_p [N/m]")
@@ -59,9 +92,11 @@ def plot_stability_map(
     path: Path,
     *,
     margin: tuple[FloatArray, FloatArray] | None = None,
+    marks: Marks | None = None,
 ) -> None:
     """Converged / bounded / grew over k_s [N/m] × delay [s], with the analytic margin
-    τ*(k_s) drawn where it is finite."""
+    τ*(k_s) drawn where it is finite and every run that did not pass, failed or was
+    invalid marked on its cell."""
     from matplotlib.colors import ListedColormap
     from matplotlib.patches import Patch
 
@@ -77,7 +112,7 @@ def plot_stability_map(
         vmin=-0.5,
         vmax=2.5,
     )
-    handles = [
+    handles: list[Artist] = [
         Patch(color=c, label=n)
         for c, n in zip(colours, ("converged", "bounded", "grew"), strict=True)
     ]
@@ -86,6 +121,7 @@ def plot_stability_map(
         finite = np.isfinite(tau)
         (line,) = ax.plot(ks[finite], tau[finite] * 1e3, "k-", lw=2, label="delay margin τ*(k_s)")
         handles.append(line)
+    handles += _draw_marks(ax, marks, y_scale=1e3)
     _axis_scale(ax, stiffness, "x")
     if delay.size:
         _mpl.set_span(ax, delay.min() * 1e3, delay.max() * 1e3, axis="y")

@@ -26,7 +26,7 @@ from tandem._checks import FloatArray
 from tandem.sweep.spec import SweepError, SweepSpec
 from tandem.sweep.store import Store
 
-__all__ = ["delay_margin_curve", "finish", "grid_map"]
+__all__ = ["MARKS", "delay_margin_curve", "finish", "grid_map", "run_marks"]
 
 CONVERGENCE_FIGURE = "map_convergence_kp_kf.png"
 STABILITY_FIGURE = "map_stability_delay_ks.png"
@@ -61,6 +61,32 @@ def grid_map(
         out[i, j] = math.nan if got is None or math.isnan(out[i, j]) else max(out[i, j], got)
     out[np.isneginf(out)] = math.nan
     return out
+
+
+MARKS = ("did not pass", "failed", "invalid")
+"""The runs a map marks on its cells, besides its colour: an ``ok`` run whose summary
+did not pass, a run whose simulation failed, a run whose scenario was invalid."""
+
+
+def run_marks(
+    records: list[dict[str, Any]], x_key: str, y_key: str
+) -> dict[str, tuple[list[tuple[float, float]], int]]:
+    """For each of :data:`MARKS`, the cells ``(x, y)`` holding such a run and the number
+    of those runs, so that a map shows every run, not only the ones its colour encodes."""
+    cells: dict[str, dict[tuple[float, float], None]] = {name: {} for name in MARKS}
+    counts = dict.fromkeys(MARKS, 0)
+    for record in records:
+        status = record.get("status")
+        if status == "ok":
+            if record.get("summary", {}).get("passed") is True:
+                continue
+            name = "did not pass"
+        else:
+            name = "failed" if status == "failed" else "invalid"
+        point = record["point"]
+        cells[name][(float(point[x_key]), float(point[y_key]))] = None
+        counts[name] += 1
+    return {name: (list(cells[name]), counts[name]) for name in MARKS}
 
 
 def _stability_class(record: dict[str, Any]) -> float:
@@ -113,7 +139,8 @@ def _maps(spec: SweepSpec, store: Store, records: list[dict[str, Any]]) -> list[
             ok, "leader.kp", "follower.kf", kps, kfs, lambda r: r.get("convergence_time")
         )
         path = store.folder / CONVERGENCE_FIGURE
-        plots_sweep.plot_convergence_map(np.array(kps), np.array(kfs), times, path)
+        marks = run_marks(ok, "leader.kp", "follower.kf")
+        plots_sweep.plot_convergence_map(np.array(kps), np.array(kfs), times, path, marks=marks)
         figures.append(path.name)
     delays, stiffs = _grid_values(spec, "sensor_delay"), _grid_values(spec, "sensor.stiffness")
     if delays and stiffs:
@@ -127,6 +154,7 @@ def _maps(spec: SweepSpec, store: Store, records: list[dict[str, Any]]) -> list[
             classes,
             path,
             margin=(fine, margin) if margin is not None else None,
+            marks=run_marks(ok, "sensor.stiffness", "sensor_delay"),
         )
         figures.append(path.name)
     if spec.placement is not None:
