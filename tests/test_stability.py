@@ -506,6 +506,7 @@ def test_public_api_is_pinned():
         "ProofReport", "ProofSection", "ProofStep", "StarPremises", "StarReport",
         "TrackingPremises", "TrackingReport", "TrackingVdot", "certificate_tolerance",
         "certify", "damping_power", "tracking_kinetic_energy", "tracking_vdot",
+        "load_imbalance", "reference_mismatch",
         "derive", "follower_damping_power", "follower_metric",
         "follower_target", "force_error", "kinetic_energy", "limits", "lyapunov",
         "lyapunov_terms", "margins", "null_space_damping_power", "numeric_vdot",
@@ -632,8 +633,10 @@ def _star_carry(
         object_mass=mo,
         spring_errors=(forces - fd)[..., None],
         stiffness=ks[:, None, None],
-        imbalance=(w - inertia - fd.sum(axis=1))[:, None],
-        reference_mismatch=(ks[None] * (yd[:, 1:2] - xd[:, :, 1]) - fd_rate)[..., None],
+        imbalance=stab.load_imbalance([w], inertia[:, None], np.ones((3, 1, 1)), fd[..., None]),
+        reference_mismatch=stab.reference_mismatch(
+            ks[:, None, None], np.ones((3, 1, 1)), yd[:, 1:2], xd[:, :, 1, None], fd_rate[..., None]
+        ),
         dissipation=[
             stab.follower_damping_power(velocity_error[:, k : k + 1], followers_damping, kf[k - 1])
             for k in (1, 2)
@@ -742,3 +745,32 @@ def test_tracking_vdot_rejects_bad_inputs():
         stab.tracking_kinetic_energy(
             np.zeros((2, 3)), np.eye(3), np.zeros((2, 4, 3)), np.zeros((2, 4))
         )
+
+
+def test_load_imbalance_and_reference_mismatch_follow_their_formulas():
+    rng = np.random.default_rng(5)
+    samples, arms, size, n_o = 4, 3, 6, 6
+    grasp = rng.normal(size=(samples, arms, n_o, size))
+    desired = rng.normal(size=(samples, arms, size))
+    load, inertial = rng.normal(size=n_o), rng.normal(size=(samples, n_o))
+    springs = np.stack([random_spd(rng, size, 100.0, 900.0) for _ in range(arms)])
+    ydot_d = rng.normal(size=(samples, n_o))
+    xdot_d = rng.normal(size=(samples, arms, size))
+    rate = rng.normal(size=(samples, arms, size))
+    delta = stab.load_imbalance(load, inertial, grasp, desired)
+    rho = stab.reference_mismatch(springs, grasp, ydot_d, xdot_d, rate)
+    for t in range(samples):
+        carried = sum(grasp[t, k] @ desired[t, k] for k in range(arms))
+        np.testing.assert_allclose(delta[t], load - inertial[t] - carried, rtol=1e-12)
+        for k in range(arms):
+            expected = springs[k] @ (grasp[t, k].T @ ydot_d[t] - xdot_d[t, k]) - rate[t, k]
+            np.testing.assert_allclose(rho[t, k], expected, rtol=1e-12, atol=1e-12)
+    # constant grasp maps broadcast over the samples
+    np.testing.assert_allclose(
+        stab.load_imbalance(load, inertial, grasp[0], desired),
+        stab.load_imbalance(load, inertial, np.broadcast_to(grasp[0], grasp.shape), desired),
+    )
+    with pytest.raises(ShapeError):
+        stab.load_imbalance(load, inertial, grasp[:, :2], desired)
+    with pytest.raises(ShapeError):
+        stab.reference_mismatch(springs[:2], grasp, ydot_d, xdot_d, rate)

@@ -5,7 +5,8 @@
 - :func:`predicted_vdot` (eq 20 plus extra dissipation) and :func:`numeric_vdot`.
 - :func:`tracking_vdot` → :class:`TrackingVdot`: V and V̇ along a moving reference (the
   tracking case, N arms and an object), with the energy the prediction does not explain;
-  :func:`tracking_kinetic_energy` gives an arm's term from q̇, M, J and ẋ_d.
+  :func:`tracking_kinetic_energy` gives an arm's term from q̇, M, J and ẋ_d, and
+  :func:`load_imbalance`, :func:`reference_mismatch` the two residual signals.
 - :func:`certify` → :class:`Certificate`: V non-increasing, the largest V̇, and
   convergence of e1, e2, e_f (the LaSalle step the paper leaves out); its tolerances are
   bounded by :data:`CERTIFICATE_BOUNDS` (:func:`certificate_tolerance` checks one).
@@ -47,7 +48,13 @@ from tandem.stability.lyapunov import (
     lyapunov_terms,
     point_lyapunov,
 )
-from tandem.stability.tracking import TrackingVdot, tracking_kinetic_energy, tracking_vdot
+from tandem.stability.tracking import (
+    TrackingVdot,
+    load_imbalance,
+    reference_mismatch,
+    tracking_kinetic_energy,
+    tracking_vdot,
+)
 from tandem.stability.vdot import (
     damping_power,
     follower_damping_power,
@@ -120,6 +127,7 @@ __all__ = [
     "force_error",
     "kinetic_energy",
     "limits",
+    "load_imbalance",
     "lyapunov",
     "lyapunov_terms",
     "margins",
@@ -129,6 +137,7 @@ __all__ = [
     "point_lyapunov",
     "predicted_vdot",
     "prove",
+    "reference_mismatch",
     "tracking_kinetic_energy",
     "tracking_vdot",
 ]

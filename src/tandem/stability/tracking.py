@@ -20,7 +20,8 @@ on a real plant they are what is left of them, and the engine reports them. At r
 
 :func:`tracking_vdot` evaluates V, its numeric derivative and this prediction along a run,
 and the energy the prediction does not account for; :func:`tracking_kinetic_energy` gives
-an arm's kinetic term from joint-space signals. Pure functions on arrays: samples on the
+an arm's kinetic term from joint-space signals, :func:`load_imbalance` and
+:func:`reference_mismatch` the two residual signals. Pure functions on arrays: samples on the
 leading axis, arms next, the task dimension last.
 """
 
@@ -47,7 +48,13 @@ from tandem.errors import InputError, ShapeError
 from tandem.stability.star import StarTerms, _scalar_gains
 from tandem.stability.vdot import numeric_vdot
 
-__all__ = ["TrackingVdot", "tracking_kinetic_energy", "tracking_vdot"]
+__all__ = [
+    "TrackingVdot",
+    "load_imbalance",
+    "reference_mismatch",
+    "tracking_kinetic_energy",
+    "tracking_vdot",
+]
 
 
 @dataclass(frozen=True)
@@ -170,6 +177,85 @@ def tracking_kinetic_energy(
     return np.asarray(0.5 * np.einsum("ti,tij,tj->t", error, inertia, error), dtype=float)
 
 
+def _grasps(grasp_maps: ArrayLike, samples: int, arms: int, n_o: int, size: int) -> FloatArray:
+    """The grasp maps G_k as (T, N, n_o, n): constant (N, n_o, n) or one per sample."""
+    grasp = batched(grasp_maps, (arms, n_o, size), "grasp_maps")
+    if grasp.ndim == 3:
+        return np.broadcast_to(grasp, (samples, arms, n_o, size))
+    if grasp.shape[0] != samples or grasp.ndim != 4:
+        raise ShapeError(
+            f"grasp_maps must be ({arms}, {n_o}, {size}) or ({samples}, {arms}, {n_o}, {size}), "
+            f"got {grasp.shape}"
+        )
+    return grasp
+
+
+@finite_result
+def load_imbalance(
+    load: ArrayLike,
+    inertial: ArrayLike,
+    grasp_maps: ArrayLike,
+    desired: ArrayLike,
+) -> FloatArray:
+    """δ = w − (Do ÿ_d + Ho ẏ_d) − Σ_k G_k F_d,k [N, N m] (T, n_o): the load and the
+    object's inertial wrench along the path that the desired wrenches do not carry (zero
+    under the tracking proof's load balance in motion).
+
+    Args:
+        load: w, the object's load (gravity, a disturbance) [N, N m] (T, n_o) or (n_o,).
+        inertial: ``Do ÿ_d + Ho ẏ_d`` along the path [N, N m] (T, n_o) (for a rigid body,
+            ``[m a_d; I α_d + ω_d × I ω_d]``).
+        grasp_maps: G_k [-, m] (N, n_o, n) or (T, N, n_o, n) (eq 29's W_k for a pose).
+        desired: F_d,k [N, N m] (T, N, n).
+    """
+    fd = batched(desired, (None, None), "desired")
+    if fd.ndim != 3:
+        raise ShapeError(f"desired must be (T, N, n), got {fd.shape}")
+    samples, arms, size = fd.shape
+    wrench = batched(inertial, (None,), "inertial")
+    if wrench.ndim != 2 or wrench.shape[0] != samples:
+        raise ShapeError(f"inertial must be ({samples}, n_o), got {wrench.shape}")
+    n_o = wrench.shape[1]
+    weight = batched(load, (n_o,), "load")
+    if weight.shape not in ((n_o,), (samples, n_o)):
+        raise ShapeError(f"load must be ({n_o},) or ({samples}, {n_o}), got {weight.shape}")
+    grasp = _grasps(grasp_maps, samples, arms, n_o, size)
+    return np.asarray(weight - wrench - np.einsum("tkij,tkj->ti", grasp, fd), dtype=float)
+
+
+@finite_result
+def reference_mismatch(
+    stiffness: ArrayLike,
+    grasp_maps: ArrayLike,
+    object_reference_velocity: ArrayLike,
+    reference_velocity: ArrayLike,
+    desired_rate: ArrayLike,
+) -> FloatArray:
+    """ρ_k = K_s,k (G_kᵀ ẏ_d − ẋ_kd) − Ḟ_d,k [N/s, N m/s] (T, N, n): how far the
+    reference rates disagree with the springs (zero when eq 16 holds along the path:
+    ``x_kd = g_kd − K_s,k⁻¹ F_d,k``).
+
+    Args:
+        stiffness: K_s,k (N, n, n).
+        grasp_maps: G_k (N, n_o, n) or (T, N, n_o, n), at the current pose.
+        object_reference_velocity: ẏ_d [m/s, rad/s] (T, n_o).
+        reference_velocity: each arm's ẋ_kd [m/s, rad/s] (T, N, n).
+        desired_rate: Ḟ_d,k [N/s, N m/s] (T, N, n).
+    """
+    rate = batched(desired_rate, (None, None), "desired_rate")
+    if rate.ndim != 3:
+        raise ShapeError(f"desired_rate must be (T, N, n), got {rate.shape}")
+    samples, arms, size = rate.shape
+    springs = _stack(stiffness, (arms, size, size), "stiffness")
+    yd = batched(object_reference_velocity, (None,), "object_reference_velocity")
+    if yd.ndim != 2 or yd.shape[0] != samples:
+        raise ShapeError(f"object_reference_velocity must be ({samples}, n_o), got {yd.shape}")
+    xd = _stack(reference_velocity, (samples, arms, size), "reference_velocity")
+    grasp = _grasps(grasp_maps, samples, arms, yd.shape[1], size)
+    grasp_velocity = np.einsum("tkij,ti->tkj", grasp, yd)  # G_kᵀ ẏ_d
+    return np.asarray(np.einsum("kij,tkj->tki", springs, grasp_velocity - xd) - rate, dtype=float)
+
+
 def _stack(value: ArrayLike, shape: tuple[int, ...], name: str) -> FloatArray:
     arr = batched(value, shape[1:], name)
     if arr.shape != shape:
@@ -213,10 +299,11 @@ def tracking_vdot(
         spring_errors: e_f,k = F_k − F_d,k(t) [N, N m] (T, N, n), leader first.
         stiffness: K_s,k [N/m, N m/rad] (N, n, n), SPD.
         imbalance: δ = w − Do ÿ_d − Ho ẏ_d − Σ_k G_k F_d,k [N, N m] (T, n_o): the load
-            and inertial wrench along the path that the desired wrenches do not carry.
+            and inertial wrench along the path that the desired wrenches do not carry
+            (:func:`load_imbalance`).
         reference_mismatch: ρ_k = K_s,k (G_kᵀ ẏ_d − ẋ_kd) − Ḟ_d,k [N/s, N m/s]
             (T, N, n): how far the reference rates disagree with the springs (eq 16
-            along the path).
+            along the path; :func:`reference_mismatch`).
         dissipation: extra dissipated powers [W], each (T,) and ≥ 0: a follower damping
             on the velocity error (:func:`~tandem.stability.follower_damping_power` of
             ė_k), null-space damping (:func:`~tandem.stability.null_space_damping_power`).
