@@ -14,23 +14,21 @@ and writes its :class:`~tandem.results.Results`, in one atomic step
 
 from __future__ import annotations
 
-import json
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from tandem._version import __version__
 from tandem.errors import OutOfTimeError
 from tandem.present.report import REPORT_FILE
 from tandem.present.video import VIDEO_FILES
 from tandem.results import (
     FIGURES_DIR,
     GITIGNORE_TEXT,
-    SUMMARY_FILE,
     Results,
     Verdict,
-    json_value,
     verdict_of,
     write_atomically,
 )
@@ -62,22 +60,6 @@ class RunOutcome:
     figures: tuple[Path, ...]
     video: Path | None
     report: Path
-
-
-def _finish(
-    folder: Path, summary: dict[str, Any], scenario_text: str, extras: dict[str, Any]
-) -> dict[str, Any]:
-    """Add the folder's own keys to the summary, write scenario.toml, the report and,
-    last, summary.json (inside the temporary folder of the atomic write)."""
-    from tandem._version import __version__
-    from tandem.present.report import write_report
-
-    summary = json_value({**summary, "tandem_version": __version__, **extras})
-    (folder / SCENARIO_FILE).write_text(scenario_text, encoding="utf-8")
-    write_report(folder, summary, scenario_text, verdict=verdict_of(summary))
-    text = json.dumps(summary, indent=2, allow_nan=False)
-    (folder / SUMMARY_FILE).write_text(text + "\n", encoding="utf-8")
-    return summary
 
 
 def run_into(
@@ -112,15 +94,15 @@ def run_into(
     Raises:
         TandemError: the run or the writing failed (``ResultsError``, ``SimulationError``).
     """
+    from tandem.present.report import write_report
     from tandem.sim import run_setup
 
     folder = Path(out)
-    extras = {"timeseries_stride": stride}
     deadline = time.perf_counter() + setup.scenario.wall_budget
     results = run_setup(setup, progress=progress)
+    results.summary.update(tandem_version=__version__, timeseries_stride=stride)
     recorded = results.recording is not None and bool(results.recording.frames)
     wants_video = recorded and (video is None or video)
-    result: dict[str, Any] = {}
     say = phase or (lambda _: None)
 
     def writer(tmp: Path) -> None:
@@ -132,13 +114,14 @@ def run_into(
             _video(results, tmp, deadline, setup.scenario.wall_budget)
         say("results")
         results.every(stride).write(tmp)
+        (tmp / SCENARIO_FILE).write_text(scenario_text, encoding="utf-8")
         if ignored_by_git:
             (tmp / ".gitignore").write_text(GITIGNORE_TEXT, encoding="utf-8")
         say("report")
-        result["summary"] = _finish(tmp, results.summary, scenario_text, extras)
+        write_report(tmp, results, scenario_text, verdict=verdict_of(results.summary))
 
     write_atomically(folder, writer, owned=RUN_FILES)
-    summary = result["summary"]
+    summary = results.summary
     name = summary.get("video")
     return RunOutcome(
         folder=folder,

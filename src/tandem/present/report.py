@@ -17,9 +17,12 @@ import tomllib
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from tandem.present.numbers import quantity
+
+if TYPE_CHECKING:
+    from tandem.results import Results
 
 __all__ = ["REPORT_FILE", "CertificateStep", "certificate_steps", "report_html", "write_report"]
 
@@ -257,11 +260,10 @@ def report_html(
     )
 
 
-def write_report(
-    folder: str | Path, summary: Mapping[str, Any], scenario_text: str, *, verdict: str
-) -> Path:
-    """Write ``report.html`` into ``folder`` (after its figures and video); returns it."""
+def write_report(folder: str | Path, results: Results, scenario_text: str, *, verdict: str) -> Path:
+    """Write ``report.html`` of ``results`` into ``folder`` (after its figures and video,
+    which it embeds); returns its path."""
     path = Path(folder) / REPORT_FILE
-    page = report_html(folder, summary, scenario_text, verdict=verdict)
+    page = report_html(folder, results.summary, scenario_text, verdict=verdict)
     path.write_text(page, encoding="utf-8")
     return path
