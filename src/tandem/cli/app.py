@@ -19,12 +19,12 @@ marked incomplete).
 
 from __future__ import annotations
 
-import tomllib
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
+from tandem._files import parse
 from tandem.cli.common import (
     EXIT_BAD_INPUT,
     EXIT_FAILED,
@@ -83,11 +83,7 @@ def _scenario(file: Path | None, text: str | None, sets: list[str]) -> tuple[Any
         text = _without_sweep(text, name)
         if not sets:
             return checked(text, source=folder, filename=name), text, name
-        try:
-            data = tomllib.loads(text)
-        except tomllib.TOMLDecodeError:
-            checked(text, source=folder, filename=name)  # raises its one line
-            raise
+        data = parse(text, name=name, kind="toml", error=ScenarioError)  # bounded, one line
         keys = {parse_override(item).key: item for item in sets}
         note = f"{name} as run, with --set " + " --set ".join(sets)
         text = toml_text(apply_overrides(data, sets), comment=note)
@@ -108,8 +104,8 @@ def _without_sweep(text: str, name: str) -> str:
     from tandem.scenario.overrides import toml_text
 
     try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError:
+        data = parse(text, name=name, kind="toml", error=ScenarioError)
+    except ScenarioError:
         return text  # the reader says what is wrong with it
     if "sweep" not in data:
         return text
