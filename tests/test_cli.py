@@ -6,6 +6,7 @@ import json
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -34,9 +35,17 @@ def _write(tmp_path: Path, text: str, name: str = "s.toml") -> Path:
     return path
 
 
-def test_simulate_writes_the_results(tmp_path: Path) -> None:
+@pytest.fixture(scope="module")
+def short_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Any, Path]:
+    """One ``tandem simulate`` of SHORT into a fresh --out folder, for the tests that only
+    read the result and the folder: the CliRunner result and the folder."""
+    tmp_path = tmp_path_factory.mktemp("short")
     out = tmp_path / "out"
-    result = runner.invoke(app, ["simulate", str(_write(tmp_path, SHORT)), "--out", str(out)])
+    return runner.invoke(app, ["simulate", str(_write(tmp_path, SHORT)), "--out", str(out)]), out
+
+
+def test_simulate_writes_the_results(short_run: tuple[Any, Path]) -> None:
+    result, out = short_run
     assert _completed(result), result.output
     names = sorted(p.name for p in out.iterdir())
     assert names == ["figures", "report.html", "scenario.toml", "summary.json", "timeseries.csv"]
@@ -116,9 +125,8 @@ def test_missing_file_and_bad_toml_exit_2(tmp_path: Path) -> None:
     assert "not valid TOML" in result.output
 
 
-def test_demo_runs_and_reports(tmp_path: Path) -> None:
-    out = tmp_path / "demo"
-    result = runner.invoke(app, ["demo", "--out", str(out)])
+def test_demo_runs_and_reports(demo_run: tuple[Any, Path]) -> None:
+    result, out = demo_run  # `tandem demo --out DIR`, run once (tests/conftest.py)
     assert result.exit_code == 0, result.output
     assert "certificate PASSED" in result.output
     assert str(out) in result.output
@@ -152,11 +160,9 @@ def test_an_out_path_that_is_a_file_exits_2_before_running(tmp_path: Path) -> No
     assert blocker.read_text() == "keep me"
 
 
-def test_results_are_readable_by_others(tmp_path: Path) -> None:
-    out = tmp_path / "out"
-    assert _completed(
-        runner.invoke(app, ["simulate", str(_write(tmp_path, SHORT)), "--out", str(out)])
-    )
+def test_results_are_readable_by_others(short_run: tuple[Any, Path]) -> None:
+    result, out = short_run
+    assert _completed(result), result.output
     assert out.stat().st_mode & 0o055  # mkdtemp's 0700 is not kept
 
 

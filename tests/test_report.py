@@ -8,6 +8,7 @@ import json
 import os
 import re
 from pathlib import Path
+from typing import Any
 
 import pytest
 from typer.testing import CliRunner
@@ -18,9 +19,6 @@ from tandem.present.report import certificate_steps, dotted_items
 
 ROOT = Path(__file__).resolve().parents[1]
 runner = CliRunner()
-
-# The beam carry, short: the grasp closes at 2 s, the carry runs 3-4 s, then 0.5 s of hold.
-CARRY_SETS = ["duration=4.5", "path.durations=[0.5, 0.5]", "video=true"]
 
 _DECODE_IMAGES = """Promise.all([...document.images].map(
   img => img.decode().then(() => ({alt: img.alt, w: img.naturalWidth, h: img.naturalHeight}))))"""
@@ -46,12 +44,11 @@ _DECODE_VIDEO = """(async () => {
 
 
 @pytest.fixture(scope="module")
-def carry_folder(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    out = tmp_path_factory.mktemp("report") / "carry"
-    args = ["simulate", str(ROOT / "scenarios" / "beam_carry.toml"), "-o", str(out), "-q"]
-    for item in CARRY_SETS:
-        args += ["--set", item]
-    result = runner.invoke(app, args)
+def carry_folder(demo_run: tuple[Any, Path]) -> Path:
+    """The MuJoCo beam carry with its video: the folder of `tandem demo`, which runs
+    scenarios/beam_carry.toml through the same writer as `tandem simulate` (run once for
+    the session, tests/conftest.py; these tests only read it)."""
+    result, out = demo_run
     assert result.exit_code in (0, 1), result.output
     return out
 
