@@ -366,3 +366,23 @@ def test_the_convergence_map_marks_every_run_that_did_not_pass(tmp_path: Path, c
     assert marked == summary["runs"] - summary["passed"] and summary["invalid"] == 2
     assert sorted(marks["invalid"][0]) == [(50.0, -2.0), (200.0, -2.0)]
     assert (out / "map_convergence_kp_kf.png").stat().st_size > 0
+
+
+def test_a_huge_mujoco_sweep_is_refused_from_an_estimate_not_a_run(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from tandem.sweep import TooManyRunsError, engine
+
+    def no_run(*args: Any) -> None:
+        raise AssertionError("a run was timed")
+
+    monkeypatch.setattr(engine, "run_chunk", no_run)
+    text = (ROOT / "scenarios" / "beam_carry.toml").read_text(encoding="utf-8") + (
+        '\n[sweep.grid]\n"sensor.stiffness" = { start = 1000.0, stop = 2000.0, num = 2000 }\n'
+        '"object.mass" = { start = 1.0, stop = 2.0, num = 100 }\n'
+    )
+    spec = parse_sweep(text, source=ROOT / "scenarios")
+    with pytest.raises(TooManyRunsError, match="200,000 runs") as info:
+        run_sweep(spec, tmp_path / "out", workers=1)
+    assert info.value.seconds > 200_000 * 0.1  # a carry of seconds at 60 µs a step
+    assert not (tmp_path / "out").exists()

@@ -39,6 +39,7 @@ if TYPE_CHECKING:  # distributed is imported when a sweep runs
 
 __all__ = [
     "CONFIRM_RUNS",
+    "HANDSHAKE_TIMEOUT",
     "LOCAL_CLUSTER_CONFIG",
     "MAX_HANDSHAKE_BYTES",
     "OVERSUBSCRIBE",
@@ -54,6 +55,7 @@ CONFIRM_RUNS = 100_000  # larger sweeps need yes=True (``--yes``)
 RETRIES = 3  # resubmissions of a chunk whose task failed or kept killing workers
 SCHEDULER_TIMEOUT = 5.0  # [s] to reach a scheduler
 MAX_HANDSHAKE_BYTES = 1 << 20  # a dask handshake is ~100 bytes
+HANDSHAKE_TIMEOUT = 2.0  # [s] for a scheduler's handshake, which it sends on accepting
 OVERSUBSCRIBE = 4  # with --oversubscribe: at most this many workers per core
 WINDOW = 4  # chunks in flight per worker: the plan is walked only this far ahead
 LOCAL_CLUSTER_CONFIG: dict[str, object] = {
@@ -70,17 +72,33 @@ LOCAL_CLUSTER_CONFIG: dict[str, object] = {
 
 
 def estimate_seconds(spec: SweepSpec, workers: int) -> float:
-    """The wall time [s] the whole sweep would take on ``workers`` workers, from timing a
-    few of its runs here (the first ``min(count, batch, 16)``)."""
-    points = []
-    for point in spec.points():
-        points.append(point)
-        if len(points) >= min(spec.batch, 16):
-            break
-    start = time.perf_counter()
-    run_chunk(spec, points)
-    per_run = (time.perf_counter() - start) / max(1, len(points))
+    """The wall time [s] the whole sweep would take on ``workers`` workers: for a MuJoCo
+    sweep from the engine's own per-step estimate (a MuJoCo run takes seconds, so timing
+    one would make the refusal slow), else from timing a few of its runs here (the first
+    ``min(count, batch, 16)``)."""
+    per_run = _mujoco_seconds(spec.base)
+    if per_run is None:
+        points = list(itertools.islice(spec.points(), min(spec.batch, 16)))
+        start = time.perf_counter()
+        run_chunk(spec, points)
+        per_run = (time.perf_counter() - start) / max(1, len(points))
     return spec.count * per_run / max(1, workers)
+
+
+def _mujoco_seconds(base: dict[str, Any]) -> float | None:
+    """A MuJoCo run's wall time [s] from ``STEP_SECONDS_ESTIMATE`` per control step, or
+    None for another engine (or values that are no numbers: then a run is timed)."""
+    if base.get("engine") != "mujoco":
+        return None
+    from tandem.sim.mujoco.setup import STEP_SECONDS_ESTIMATE
+
+    duration, control_dt = base.get("duration"), base.get("control_dt", 0.001)
+    physics_dt = base.get("physics_dt", 0.001)
+    numbers = (duration, control_dt, physics_dt)
+    if not all(isinstance(v, int | float) and not isinstance(v, bool) and v > 0 for v in numbers):
+        return None
+    substeps = control_dt / physics_dt
+    return (duration / control_dt + 1) * STEP_SECONDS_ESTIMATE * max(1.0, substeps / 2)
 
 
 def _duration(seconds: float) -> str:
@@ -138,13 +156,13 @@ def _probe(scheduler: str) -> None:
         raise SchedulerError(f"--scheduler {scheduler}: is not an address tcp://host:port")
     try:
         with socket.create_connection((host.strip("[]"), int(port)), SCHEDULER_TIMEOUT) as sock:
-            sock.settimeout(SCHEDULER_TIMEOUT)
+            sock.settimeout(HANDSHAKE_TIMEOUT)
             (size,) = struct.unpack("<Q", _receive(sock, 8))
             if not 0 < size <= MAX_HANDSHAKE_BYTES:
                 raise _unreachable(scheduler, f"the peer's first frame claims {size:,} bytes")
             frames = _receive(sock, size)
     except TimeoutError:
-        reason = "the peer sent no dask handshake: not a dask scheduler?"
+        reason = f"the peer sent no dask handshake in {HANDSHAKE_TIMEOUT:g} s: not a scheduler?"
         raise _unreachable(scheduler, reason) from None
     except OSError as exc:
         raise _unreachable(scheduler, exc.strerror or str(exc) or type(exc).__name__) from None
@@ -245,7 +263,7 @@ def run_sweep(
         raise TooManyRunsError(
             f"the sweep has {spec.count:,} runs, which would take {_duration(seconds)} on "
             f"{count} worker{'s' if count != 1 else ''} ({seconds / spec.count * 1e3:.3g} ms "
-            "per run measured here); pass --yes to run it, or make the grid smaller",
+            "per run, estimated here); pass --yes to run it, or make the grid smaller",
             runs=spec.count,
             seconds=seconds,
         )
