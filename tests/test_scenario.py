@@ -304,3 +304,176 @@ def test_an_unreachable_target_is_refused(target: str) -> None:
     with pytest.raises(ScenarioError, match="out of the arm's reach") as info:
         parse_scenario(text)
     assert info.value.key == "leader.target"
+
+
+# --- the schema's shapes and ranges (tandem.scenario.base), the same for every engine ---
+
+STAR = (ROOT / "scenarios" / "three_point_arms.toml").read_text()
+BEAM = (ROOT / "scenarios" / "beam_carry.toml").read_text()
+
+
+def _in_arm(text: str, k: int, old: str, new: str) -> str:
+    parts = text.split("[[arms]]")
+    assert old in parts[k + 1], old
+    parts[k + 1] = parts[k + 1].replace(old, new, 1)
+    return "[[arms]]".join(parts)
+
+
+RANGE_CASES = {
+    "duration-inf": (edited(POINT, "", "duration", "inf"), "duration", "must be finite"),
+    "duration-negative": (edited(POINT, "", "duration", "-1.0"), "duration", "must be > 0 s"),
+    "delay-negative": (
+        edited(POINT, "", "sensor_delay", "-0.001"),
+        "sensor_delay",
+        "must be ≥ 0 s",
+    ),
+    "kp-nan": (edited(POINT, "leader", "kp", "nan"), "leader.kp", "must be finite"),
+    "matrix-entry-inf": (
+        edited(POINT, "leader", "kp", "[[inf]]"),
+        "leader.kp[0][0]",
+        "must be finite",
+    ),
+    "target-entry-nan": (
+        edited(POINT, "leader", "target", "[nan]"),
+        "leader.target[0]",
+        "must be finite",
+    ),
+    "null-damping-negative": (
+        edited(DEMO, "arms", "null_damping", "-1.0"),
+        "arms.null_damping",
+        "must be ≥ 0 N m s/rad",
+    ),
+    "base-two-numbers": (
+        edited(DEMO, "arms", "leader_base", "[0.0, 0.0]"),
+        "arms.leader_base",
+        "3 numbers",
+    ),
+    "rtol-below-limit": (
+        edited(POINT, "solver", "rtol", "1e-14"),
+        "solver.rtol",
+        "≥ 1e-13",
+    ),
+    "certificate-loose": (
+        edited(POINT, "certificate", "force_tol", "2000.0"),
+        "certificate.force_tol",
+        "≤ 1000 N, got 2000.0: a looser tolerance",
+    ),
+    "star-rtol-below-limit": (  # the star's solver had no lower bound
+        STAR + "\n[solver]\nrtol = 1e-14\n",
+        "solver.rtol",
+        "≥ 1e-13",
+    ),
+    "star-size-negative": (
+        STAR.replace("size = [0.6, 0.6, 0.1]", "size = [-0.6, 0.6, 0.1]"),
+        "object.size[0]",
+        "must be > 0 m",
+    ),
+    "star-yaw-nan": (
+        _in_arm(STAR, 1, "stiffness = ", "yaw = nan\nstiffness = "),
+        "arms[1].yaw",
+        "must be finite",
+    ),
+    "star-dof": (STAR.replace("dof = 3", "dof = 9"), "dof", "must be ≤ 6"),
+    "mujoco-armature": (
+        _in_arm(BEAM, 0, "yaw = 0.0", "yaw = 0.0\narmature = -0.1"),
+        "arms[0].armature",
+        "must be ≥ 0 kg m²",
+    ),
+    "mujoco-wrench-length": (
+        BEAM + "\n[load]\ninternal_wrench = [1.0, 2.0]\n",
+        "load.internal_wrench",
+        "6 numbers",
+    ),
+}
+
+
+@pytest.mark.parametrize("name", sorted(RANGE_CASES))
+def test_the_schema_declares_each_value_s_range(name: str) -> None:
+    from tandem.scenario import read_scenario
+
+    text, key, fragment = RANGE_CASES[name]
+    with pytest.raises(ScenarioError) as info:
+        read_scenario(text)  # the schema alone: no engine is asked
+    assert info.value.key == key, str(info.value)
+    message = str(info.value)
+    assert message.startswith(f"{key}: ") and "\n" not in message
+    assert fragment in message, message
+
+
+def test_the_annotated_types_hold_in_any_section() -> None:
+    from typing import Annotated
+
+    from pydantic import Field, ValidationError
+
+    from tandem.scenario.base import (
+        MAX_ANGLE,
+        Angle,
+        Finite,
+        NonNegative,
+        Positive,
+        Positive3,
+        Section,
+        Vector3,
+        Vector6,
+    )
+
+    class Probe(Section):
+        finite: Finite = 0.0
+        positive: Positive = 1.0
+        nonnegative: NonNegative = 0.0
+        angle: Angle = 0.0
+        point: Vector3 = Field(default_factory=lambda: [0.0] * 3)
+        wrench: Vector6 = Field(default_factory=lambda: [0.0] * 6)
+        extents: Annotated[Positive3, "doc"] = Field(default_factory=lambda: [1.0] * 3)
+
+    Probe(positive=1, nonnegative=0, angle=-MAX_ANGLE, point=[1, 2, 3])  # ints are numbers
+    for bad in [
+        {"finite": float("nan")},
+        {"finite": float("inf")},
+        {"positive": 0.0},
+        {"positive": float("inf")},
+        {"nonnegative": -1e-300},
+        {"angle": MAX_ANGLE * 1.01},
+        {"point": [0.0, 0.0]},
+        {"point": [0.0, 0.0, float("nan")]},
+        {"wrench": [0.0] * 7},
+        {"extents": [1.0, 0.0, 1.0]},
+        {"positive": True},
+        {"finite": "1.0"},
+    ]:
+        with pytest.raises(ValidationError):
+            Probe(**bad)
+
+
+def test_the_float_range_walk_is_part_of_the_schema() -> None:
+    import tomllib
+
+    from pydantic import ValidationError
+
+    from tandem.scenario import MujocoScenario, Scenario
+    from tandem.scenario.base import magnitude_problem
+
+    data = tomllib.loads(edited(POINT, "leader", "kp", "1e300"))
+    with pytest.raises(ValidationError) as info:
+        Scenario.model_validate(data)  # every way in, not only the TOML reader
+    error = info.value.errors()[0]
+    assert error["type"] == "float_range" and error["ctx"]["key"] == "leader.kp"
+    beam = tomllib.loads(BEAM)
+    beam["sensor"]["stiffness"] = 1e-300
+    with pytest.raises(ValidationError, match="float range"):
+        MujocoScenario.model_validate(beam)
+    assert magnitude_problem({"duration": 1e300, "solver": {"rtol": 1e300}}) is None
+    key, sentence = magnitude_problem({"object": {"mass": 1e-31}}) or ("", "")
+    assert key == "object.mass" and "1e-30" in sentence
+
+
+def test_a_key_inside_a_message_is_the_key_named() -> None:
+    from tandem.errors import InputError
+    from tandem.scenario.base import bad_key, keyed
+
+    with pytest.raises(ScenarioError) as info, keyed("object"):
+        raise InputError("object.mass: must exceed the grippers' mass")
+    assert info.value.key == "object.mass"
+    assert str(info.value) == "object.mass: must exceed the grippers' mass"
+    error = bad_key("object", "Error: size 1 must be positive\nElement name 'object'")
+    assert str(error) == "object: Error: size 1 must be positive; Element name 'object'"

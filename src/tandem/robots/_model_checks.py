@@ -15,7 +15,18 @@ from tandem import _checks
 from tandem._checks import FloatArray, task_rows
 from tandem.errors import InputError, ModelError, ShapeError
 
-__all__ = ["check_damping_law", "check_inertias", "joint_parameter", "task_rows"]
+__all__ = [
+    "MAX_LINK_INERTIA",
+    "check_damping_law",
+    "check_inertias",
+    "joint_parameter",
+    "task_rows",
+]
+
+MAX_LINK_INERTIA = 1e30
+"""The largest mass [kg] and moment of inertia [kg m²] of a model's link: the dynamics
+multiply them by squared velocities and lever arms, and beyond it the energies and the
+torques of a carry leave the float range (the bound of a scenario's numbers too)."""
 
 
 def check_damping_law(singular_threshold: float, max_damping: float) -> tuple[float, float]:
@@ -53,6 +64,13 @@ def check_inertias(model: pin.Model, data: pin.Data, name: str) -> None:
             raise ModelError(
                 f"the body moved by joint {joint!r} of {name!r} has mass {inertia.mass}; "
                 "masses must be ≥ 0"
+            )
+        moments = float(np.abs(inertia.inertia).max())
+        if not max(inertia.mass, moments) <= MAX_LINK_INERTIA:
+            raise ModelError(
+                f"the body moved by joint {joint!r} of {name!r} has mass {inertia.mass:g} kg "
+                f"and moments of inertia up to {moments:g} kg m²; each must be at most "
+                f"{MAX_LINK_INERTIA:g}, or its dynamics leave the float range"
             )
     mass = pin.crba(model, data, pin.neutral(model))
     if not np.isfinite(mass).all() or np.linalg.eigvalsh(mass).min() <= 0.0:

@@ -63,11 +63,26 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from tandem.scenario.base import ScenarioFile, Section, field
+from pydantic import Field
+
+from tandem.scenario.base import (
+    Angle,
+    Finite,
+    NonNegative,
+    Positive,
+    Positive3,
+    ScenarioFile,
+    Section,
+    Vector3,
+    Vector6,
+    field,
+)
 
 __all__ = ["MujocoArm", "MujocoScenario"]
 
-Vector = list[float]
+Size = Annotated[list[Positive], Field(min_length=2, max_length=3)]
+"""An object's extents: 3 for a box, 2 for a cylinder or a triangle (the engine matches
+them to the shape)."""
 
 
 class ObjectSection(Section):
@@ -76,10 +91,10 @@ class ObjectSection(Section):
     shape: Annotated[
         Literal["box", "cylinder", "triangle"], field('"box", "cylinder" or "triangle"')
     ] = "box"
-    size: Annotated[Vector, field("a list of numbers [m]")]
-    mass: Annotated[float, field("a number [kg]")]
-    inertia: Annotated[Vector | None, field("a list of 3 numbers [kg m²]")] = None
-    position: Annotated[Vector, field("a list of 3 numbers [m]")]
+    size: Annotated[Size, field("a list of 2 or 3 numbers [m]")]
+    mass: Annotated[Positive, field("a number [kg]")]
+    inertia: Annotated[Positive3 | None, field("a list of 3 numbers [kg m²]")] = None
+    position: Annotated[Vector3, field("a list of 3 numbers [m]")]
     mesh: Annotated[str | None, field("a mesh file path")] = None
 
 
@@ -88,53 +103,61 @@ class MujocoArm(Section):
 
     model: Annotated[str, field('"panda", "ur5" or a URDF path')] = "panda"
     ee_frame: Annotated[str | None, field("a frame name")] = None
-    base: Annotated[Vector, field("a list of 3 numbers [m]")]
-    yaw: Annotated[float, field("a number [rad]")] = 0.0
-    grasp: Annotated[Vector, field("a list of 3 numbers [m]")]
-    grasp_rpy: Annotated[Vector | None, field("a list of 3 numbers [rad]")] = None
-    armature: Annotated[float, field("a number [kg m²]")] = 0.1
-    damping: Annotated[float, field("a number [N m s/rad]")] = 0.5
+    base: Annotated[Vector3, field("a list of 3 numbers [m]")]
+    yaw: Annotated[Angle, field("a number [rad]")] = 0.0
+    grasp: Annotated[Vector3, field("a list of 3 numbers [m]")]
+    grasp_rpy: Annotated[
+        Annotated[list[Angle], Field(min_length=3, max_length=3)] | None,
+        field("a list of 3 numbers [rad]"),
+    ] = None
+    armature: Annotated[NonNegative, field("a number [kg m²]")] = 0.1
+    damping: Annotated[NonNegative, field("a number [N m s/rad]")] = 0.5
 
 
 class SensorSection(Section):
     """``[sensor]``: each wrist's compliance."""
 
-    stiffness: Annotated[float, field("a number [N/m]")] = 5000.0
-    torsional_stiffness: Annotated[float, field("a number [N m/rad]")] = 100.0
-    damping: Annotated[float, field("a number [N s/m]")] = 20.0
-    torsional_damping: Annotated[float, field("a number [N m s/rad]")] = 0.5
+    stiffness: Annotated[Positive, field("a number [N/m]")] = 5000.0
+    torsional_stiffness: Annotated[Positive, field("a number [N m/rad]")] = 100.0
+    damping: Annotated[NonNegative, field("a number [N s/m]")] = 20.0
+    torsional_damping: Annotated[NonNegative, field("a number [N m s/rad]")] = 0.5
 
 
 class LeaderSection(Section):
     """``[leader]``: eq 3's gains in 6-D."""
 
-    kp: Annotated[float, field("a number [N/m]")] = 2000.0
-    kp_rot: Annotated[float, field("a number [N m/rad]")] = 100.0
-    kv: Annotated[float, field("a number [N s/m]")] = 200.0
-    kv_rot: Annotated[float, field("a number [N m s/rad]")] = 10.0
+    kp: Annotated[Positive, field("a number [N/m]")] = 2000.0
+    kp_rot: Annotated[Positive, field("a number [N m/rad]")] = 100.0
+    kv: Annotated[Positive, field("a number [N s/m]")] = 200.0
+    kv_rot: Annotated[Positive, field("a number [N m s/rad]")] = 10.0
 
 
 class FollowerSection(Section):
     """``[follower]``: eq 4's gain."""
 
-    kf: Annotated[float, field("a number > -1")] = 0.5
+    kf: Annotated[Finite, field("a number > -1")] = 0.5
 
 
 class LoadSection(Section):
     """``[load]``: the internal wrench of eq 31."""
 
-    internal_wrench: Annotated[Vector, field("a list of 6 numbers [N, N m]")] = [0.0] * 6
+    internal_wrench: Annotated[Vector6, field("a list of 6 numbers [N, N m]")] = [0.0] * 6
 
 
 class PathSection(Section):
     """``[path]``: the task's timing and the object's path."""
 
-    displacements: Annotated[list[Vector], field("a list of [x, y, z] displacements [m]")]
-    durations: Annotated[Vector, field("a list of numbers [s]")]
-    approach_time: Annotated[float, field("a number [s]")] = 1.5
-    close_time: Annotated[float, field("a number [s]")] = 2.0
-    identify_time: Annotated[float, field("a number [s]")] = 1.0
-    approach_height: Annotated[float, field("a number [m]")] = 0.15
+    displacements: Annotated[
+        Annotated[list[Vector3], Field(min_length=1)],
+        field("a list of [x, y, z] displacements [m]"),
+    ]
+    durations: Annotated[
+        Annotated[list[Positive], Field(min_length=1)], field("a list of numbers [s]")
+    ]
+    approach_time: Annotated[Positive, field("a number [s]")] = 1.5
+    close_time: Annotated[Positive, field("a number [s]")] = 2.0
+    identify_time: Annotated[Positive, field("a number [s]")] = 1.0
+    approach_height: Annotated[NonNegative, field("a number [m]")] = 0.15
 
 
 class MujocoScenario(ScenarioFile):
@@ -143,11 +166,11 @@ class MujocoScenario(ScenarioFile):
     engine: Annotated[Literal["mujoco"], field('"mujoco"')]
     name: Annotated[str | None, field("a string")] = None
     description: Annotated[str | None, field("a string")] = None
-    duration: Annotated[float, field("a number [s]")]
-    control_dt: Annotated[float, field("a number [s]")] = 0.001
-    physics_dt: Annotated[float, field("a number [s]")] = 0.001
+    duration: Annotated[Positive, field("a number [s]")]
+    control_dt: Annotated[Positive, field("a number [s]")] = 0.001
+    physics_dt: Annotated[Positive, field("a number [s]")] = 0.001
     video: Annotated[bool, field("true or false")] = True
-    wall_budget: Annotated[float, field("a number [s]")] = 600.0
+    wall_budget: Annotated[Positive, field("a number [s]")] = 600.0
     object: ObjectSection
     arms: Annotated[list[MujocoArm], field("two [[arms]] tables")]
     sensor: SensorSection = SensorSection()

@@ -54,7 +54,22 @@ from __future__ import annotations
 
 from typing import Annotated, Any, Literal
 
-from tandem.scenario.base import ScenarioFile, Section, field
+from pydantic import Field
+
+from tandem.scenario.base import (
+    Angle,
+    Finite,
+    FiniteMatrix,
+    FiniteVector,
+    NonNegative,
+    Positive,
+    Positive3,
+    ScenarioFile,
+    Section,
+    Vector3,
+    field,
+)
+from tandem.stability.certificate import CERTIFICATE_BOUNDS
 
 __all__ = ["MODELS", "Scenario", "TeamScenario", "paper_schema"]
 
@@ -66,50 +81,65 @@ _VECTOR = "a list of numbers"
 _GAIN = "a number or a matrix (a list of rows of numbers)"
 _LENGTH = "a number or a list of numbers"
 
-Number = float
-Vector = list[float]
-Matrix = list[list[float]]
+Vector = FiniteVector
+Matrix = FiniteMatrix
+Dof = Annotated[int, Field(ge=1, le=6)]
+"""Task dimensions: 1..6 (point models; an arm's task has 2 or 3)."""
+
+_CERTIFICATE_WHY = (
+    "a looser tolerance lets a run whose V rose or whose errors did not converge pass"
+)
+_SOLVER_WHY = "a looser integration makes V's monotonicity meaningless"
+
+
+def _bounded(name: str, *, zero: bool) -> Any:
+    """The range of a ``[certificate]`` tolerance: > 0 (≥ 0 when ``zero``), at most its
+    bound (:data:`~tandem.stability.certificate.CERTIFICATE_BOUNDS`)."""
+    bound = CERTIFICATE_BOUNDS[name]
+    if zero:
+        return Field(ge=0.0, le=bound, allow_inf_nan=False)
+    return Field(gt=0.0, le=bound, allow_inf_nan=False)
 
 
 class ArmsSection(Section):
     """``[arms]``: which arms, and their masses or bases."""
 
     model: Annotated[str, field('"point", "planar2", "panda", "ur5" or a URDF path')] = "point"
-    dof: Annotated[int | None, field("an integer")] = None
-    leader_mass: Annotated[Number | Matrix | None, field(_GAIN)] = None
-    follower_mass: Annotated[Number | Matrix | None, field(_GAIN)] = None
-    leader_base: Annotated[Vector | None, field("a list of 3 numbers [m]")] = None
-    follower_base: Annotated[Vector | None, field("a list of 3 numbers [m]")] = None
+    dof: Annotated[Dof | None, field("an integer")] = None
+    leader_mass: Annotated[Positive | Matrix | None, field(_GAIN)] = None
+    follower_mass: Annotated[Positive | Matrix | None, field(_GAIN)] = None
+    leader_base: Annotated[Vector3 | None, field("a list of 3 numbers [m]")] = None
+    follower_base: Annotated[Vector3 | None, field("a list of 3 numbers [m]")] = None
     axes: Annotated[
         list[Literal["x", "y", "z"]] | None, field('a list of world axes, e.g. ["x", "z"]')
     ] = None
     ee_frame: Annotated[str | None, field("a frame name")] = None
     locked_joints: Annotated[list[str] | None, field("a list of joint names")] = None
-    null_damping: Annotated[Number, field(_NUMBER)] = 1.0
+    null_damping: Annotated[NonNegative, field("a number [N m s/rad]")] = 1.0
 
 
 class LeaderSection(Section):
     """``[leader]``: eq 3's gains and set point."""
 
-    kp: Annotated[Number | Matrix, field(_GAIN)]
-    kv: Annotated[Number | Matrix, field(_GAIN)]
+    kp: Annotated[Positive | Matrix, field(_GAIN)]
+    kv: Annotated[Positive | Matrix, field(_GAIN)]
     target: Annotated[Vector, field(_VECTOR)]
 
 
 class FollowerSection(Section):
     """``[follower]``: eq 4's gain and the desired internal force."""
 
-    kf: Annotated[Number | Matrix, field(_GAIN)]
+    kf: Annotated[Finite | Matrix, field(_GAIN)]
     desired_force: Annotated[Vector, field(_VECTOR)]
-    damping: Annotated[Number | Matrix | None, field(_GAIN)] = None
+    damping: Annotated[NonNegative | Matrix | None, field(_GAIN)] = None
     unproven: Annotated[bool, field("true or false")] = False
 
 
 class SensorSection(Section):
     """``[sensor]``: the spring between the end-effectors."""
 
-    stiffness: Annotated[Number | Matrix, field(_GAIN)]
-    length: Annotated[Number | Vector, field(_LENGTH)]
+    stiffness: Annotated[Positive | Matrix, field(_GAIN)]
+    length: Annotated[Finite | Vector, field(_LENGTH)]
 
 
 class InitialSection(Section):
@@ -137,18 +167,30 @@ class SolverSection(Section):
         Literal["DOP853", "RK45", "RK23", "Radau", "BDF", "LSODA"],
         field('one of "DOP853", "RK45", "RK23", "Radau", "BDF", "LSODA"'),
     ] = "DOP853"
-    rtol: Annotated[Number, field(_NUMBER)] = 1e-9
-    atol: Annotated[Number, field(_NUMBER)] = 1e-11
+    rtol: Annotated[
+        Annotated[float, Field(ge=1e-13, le=1e-3, allow_inf_nan=False)],
+        field("a number in [1e-13, 1e-3]", why=_SOLVER_WHY + " (1e-13: the integrator's limit)"),
+    ] = 1e-9
+    atol: Annotated[
+        Annotated[float, Field(gt=0.0, le=1e-3, allow_inf_nan=False)],
+        field("a number in (0, 1e-3]", why=_SOLVER_WHY),
+    ] = 1e-11
 
 
 class CertificateSection(Section):
     """``[certificate]``: the tolerances of :func:`tandem.stability.certify`."""
 
-    rtol: Annotated[Number, field(_NUMBER)] = 1e-6
-    atol: Annotated[Number, field(_NUMBER)] = 1e-9
-    position_tol: Annotated[Number, field(_NUMBER)] = 1e-3
-    force_tol: Annotated[Number, field(_NUMBER)] = 1e-2
-    settle_fraction: Annotated[Number, field(_NUMBER)] = 0.05
+    rtol: Annotated[float, _bounded("rtol", zero=True), field(_NUMBER, why=_CERTIFICATE_WHY)] = 1e-6
+    atol: Annotated[float, _bounded("atol", zero=True), field(_NUMBER, why=_CERTIFICATE_WHY)] = 1e-9
+    position_tol: Annotated[
+        float, _bounded("position_tol", zero=False), field("a number [m]", why=_CERTIFICATE_WHY)
+    ] = 1e-3
+    force_tol: Annotated[
+        float, _bounded("force_tol", zero=False), field("a number [N]", why=_CERTIFICATE_WHY)
+    ] = 1e-2
+    settle_fraction: Annotated[
+        float, _bounded("settle_fraction", zero=False), field(_NUMBER, why=_CERTIFICATE_WHY)
+    ] = 0.05
 
 
 class Scenario(ScenarioFile):
@@ -159,11 +201,11 @@ class Scenario(ScenarioFile):
     """
 
     engine: Annotated[Literal["paper", "mujoco"], field('"paper" or "mujoco"')]
-    duration: Annotated[Number, field("a number [s]")]
-    control_dt: Annotated[Number, field("a number [s]")]
+    duration: Annotated[Positive, field("a number [s]")]
+    control_dt: Annotated[Positive, field("a number [s]")]
     discrete: Annotated[bool, field("true or false")] = False
-    sensor_delay: Annotated[Number, field("a number [s]")] = 0.0
-    wall_budget: Annotated[Number, field("a number [s]")] = 600.0
+    sensor_delay: Annotated[NonNegative, field("a number [s]")] = 0.0
+    wall_budget: Annotated[Positive, field("a number [s]")] = 600.0
     name: Annotated[str | None, field("a string")] = None
     description: Annotated[str | None, field("a string")] = None
     arms: ArmsSection
@@ -187,18 +229,18 @@ class Scenario(ScenarioFile):
 class ObjectSection(Section):
     """``[object]``: the carried body of an N-arm run (a box)."""
 
-    mass: Annotated[Number, field("a number [kg]")]
-    inertia: Annotated[Vector | Matrix | None, field("3 numbers or a 3×3 matrix [kg m²]")] = None
-    size: Annotated[Vector, field("a list of 3 numbers [m]")]
+    mass: Annotated[Positive, field("a number [kg]")]
+    inertia: Annotated[Vector3 | Matrix | None, field("3 numbers or a 3×3 matrix [kg m²]")] = None
+    size: Annotated[Positive3, field("a list of 3 numbers [m]")]
     position: Annotated[Vector | None, field(_VECTOR)] = None
     velocity: Annotated[Vector | None, field(_VECTOR)] = None
-    gravity: Annotated[Vector, field("a list of 3 numbers [m/s²]")] = (0.0, 0.0, -9.81)  # type: ignore[assignment]
+    gravity: Annotated[Vector3, field("a list of 3 numbers [m/s²]")] = (0.0, 0.0, -9.81)  # type: ignore[assignment]
 
 
 class LoadModelSection(Section):
     """``[load]``: what the team believes it carries, and how it shares it."""
 
-    mass: Annotated[Number | None, field("a number [kg]")] = None
+    mass: Annotated[Positive | None, field("a number [kg]")] = None
     desired_wrenches: Annotated[Matrix | None, field("one list of numbers per arm [N]")] = None
 
 
@@ -207,21 +249,21 @@ class TeamArmSection(Section):
 
     role: Annotated[Literal["leader", "follower"], field('"leader" or "follower"')]
     model: Annotated[str, field('"point", "planar2", "panda", "ur5" or a URDF path')] = "point"
-    mass: Annotated[Number | Matrix | None, field(_GAIN)] = None
-    base: Annotated[Vector | None, field("a list of 3 numbers [m]")] = None
-    yaw: Annotated[Number, field("a number [rad]")] = 0.0
-    grasp: Annotated[Vector, field("a list of 3 numbers [m]")]
-    stiffness: Annotated[Number | Matrix, field(_GAIN)]
-    kp: Annotated[Number | Matrix | None, field(_GAIN)] = None
-    kv: Annotated[Number | Matrix | None, field(_GAIN)] = None
+    mass: Annotated[Positive | Matrix | None, field(_GAIN)] = None
+    base: Annotated[Vector3 | None, field("a list of 3 numbers [m]")] = None
+    yaw: Annotated[Angle, field("a number [rad]")] = 0.0
+    grasp: Annotated[Vector3, field("a list of 3 numbers [m]")]
+    stiffness: Annotated[Positive | Matrix, field(_GAIN)]
+    kp: Annotated[Positive | Matrix | None, field(_GAIN)] = None
+    kv: Annotated[Positive | Matrix | None, field(_GAIN)] = None
     target: Annotated[Vector | None, field(_VECTOR)] = None
-    kf: Annotated[Number | None, field("a number > -1")] = None
-    damping: Annotated[Number | Matrix | None, field(_GAIN)] = None
+    kf: Annotated[Finite | None, field("a number > -1")] = None
+    damping: Annotated[NonNegative | Matrix | None, field(_GAIN)] = None
     initial: Annotated[Vector | None, field(_VECTOR)] = None
     q: Annotated[Vector | None, field(_VECTOR)] = None
     ee_frame: Annotated[str | None, field("a frame name")] = None
     locked_joints: Annotated[list[str] | None, field("a list of joint names")] = None
-    null_damping: Annotated[Number, field(_NUMBER)] = 1.0
+    null_damping: Annotated[NonNegative, field("a number [N m s/rad]")] = 1.0
 
 
 class TeamScenario(ScenarioFile):
@@ -276,17 +318,17 @@ class TeamScenario(ScenarioFile):
     """
 
     engine: Annotated[Literal["paper"], field('"paper"')]
-    duration: Annotated[Number, field("a number [s]")]
-    control_dt: Annotated[Number, field("a number [s]")]
+    duration: Annotated[Positive, field("a number [s]")]
+    control_dt: Annotated[Positive, field("a number [s]")]
     name: Annotated[str | None, field("a string")] = None
     description: Annotated[str | None, field("a string")] = None
-    dof: Annotated[int | None, field("an integer")] = None
+    dof: Annotated[Dof | None, field("an integer")] = None
     axes: Annotated[
         list[Literal["x", "y", "z", "rx", "ry", "rz"]] | None,
         field('a list of axes, e.g. ["x", "z"]'),
     ] = None
     unproven: Annotated[bool, field("true or false")] = False
-    wall_budget: Annotated[Number, field("a number [s]")] = 600.0
+    wall_budget: Annotated[Positive, field("a number [s]")] = 600.0
     object: ObjectSection
     load: LoadModelSection = LoadModelSection()
     arms: Annotated[list[TeamArmSection], field("a list of [[arms]] tables")]

@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from pydantic import BaseModel, ValidationError
+from pydantic.fields import FieldInfo
 
 from tandem._files import parse, read_text
 from tandem.errors import ScenarioError
@@ -57,11 +58,31 @@ def schema_of(data: dict[str, Any]) -> type[Scenario] | type[TeamScenario] | typ
     return MujocoScenario if data.get("engine") == "mujoco" else paper_schema(data)
 
 
+_TYPE_ERRORS = frozenset(
+    {"float_type", "int_type", "bool_type", "string_type", "list_type", "dict_type",
+     "model_type", "model_attributes_type", "int_from_float", "literal_error", "none_required"}
+)  # fmt: skip
+"""Pydantic's errors that say a value has the wrong type (in a union: the other branches)."""
+
+_BOUNDS = {
+    "greater_than": ("gt", ">"),
+    "greater_than_equal": ("ge", "≥"),
+    "less_than": ("lt", "<"),
+    "less_than_equal": ("le", "≤"),
+}
+_NUMBER_ERRORS = frozenset({"finite_number", *_BOUNDS})
+"""Errors about one number's value: their key names its entry (``object.size[1]``)."""
+
+
 def _from_pydantic(exc: ValidationError, root: type[BaseModel]) -> ScenarioError:
     """The first problem pydantic found, as a one-line ScenarioError naming its key."""
     errors = exc.errors()
-    # An unknown key usually explains a "missing" one (a typo): report it first.
-    error = next((e for e in errors if e["type"] == "extra_forbidden"), errors[0])
+    # An unknown key usually explains a "missing" one (a typo): report it first; within a
+    # union (a number or a matrix), the branch whose type the value has.
+    error = next(
+        (e for e in errors if e["type"] == "extra_forbidden"),
+        next((e for e in errors if e["type"] not in _TYPE_ERRORS), errors[0]),
+    )
     loc = [str(part) for part in error["loc"]]
     if error["type"] == "extra_forbidden":
         key = _dotted(loc)
@@ -71,14 +92,35 @@ def _from_pydantic(exc: ValidationError, root: type[BaseModel]) -> ScenarioError
         hint = difflib.get_close_matches(loc[-1], list(parent.model_fields), n=1)
         mean = f" (did you mean {hint[0]!r}?)" if hint else ""
         return ScenarioError(f"{key}: unknown key{mean}; the keys of {where} are: {valid}", key=key)
-    key, expected = _key_of(root, loc)
+    ctx = error.get("ctx") or {}
+    if error["type"] == "float_range":  # the walk of the whole scenario (base.py)
+        return ScenarioError(f"{ctx['key']}: {ctx['message']}", key=str(ctx["key"]))
+    key, info = _key_of(root, loc, entry=error["type"] in _NUMBER_ERRORS)
+    expected = None if info is None else info.description
     if error["type"] == "missing":
         return ScenarioError(f"{key}: missing (a required key)", key=key)
+    got = error.get("input")
+    if error["type"] == "finite_number":
+        return ScenarioError(f"{key}: must be finite, got {got!r}", key=key)
+    if error["type"] in _BOUNDS:
+        name, sign = _BOUNDS[error["type"]]
+        unit = _unit(expected)
+        extra = None if info is None else info.json_schema_extra
+        why = extra.get("why") if isinstance(extra, dict) else None
+        reason = f": {why}" if why else ""
+        message = f"must be {sign} {float(ctx[name]):g}{unit}, got {got!r:.60}{reason}"
+        return ScenarioError(f"{key}: {message}", key=key)
     if error["type"] in ("literal_error",) or expected is None:
         msg = str(error["msg"])
         return ScenarioError(f"{key}: {msg[:1].lower()}{msg[1:]}", key=key)
-    got = error.get("input")
     return ScenarioError(f"{key}: must be {expected}, got {got!r:.60}", key=key)
+
+
+def _unit(expected: str | None) -> str:
+    """`` s`` for a description ending in ``[s]`` (the unit of a bound in a message)."""
+    if expected is None or not expected.endswith("]") or "[" not in expected:
+        return ""
+    return " " + expected[expected.rindex("[") + 1 : -1]
 
 
 def _dotted(loc: list[str]) -> str:
@@ -114,23 +156,26 @@ def _model_at(root: type[BaseModel], loc: list[str]) -> type[BaseModel]:
     return model
 
 
-def _key_of(root: type[BaseModel], loc: list[str]) -> tuple[str, str | None]:
-    """The dotted key of a pydantic location (union tags dropped, list indices kept) and
-    the form its value should have."""
-    model = root
+def _key_of(
+    root: type[BaseModel], loc: list[str], *, entry: bool = False
+) -> tuple[str, FieldInfo | None]:
+    """The dotted key of a pydantic location (union tags dropped, the indices of
+    ``[[arms]]`` kept: ``arms[1].grasp``) and the field it names; with ``entry``, the
+    index of the entry inside the value too (``arms[1].grasp[0]``: the number refused)."""
+    model: type[BaseModel] | None = root
     parts: list[str] = []
-    expected = None
+    info = None
     for part in loc:
         if part.isdigit() and parts:
-            parts.append(part)
+            if model is not None or entry:
+                parts.append(part)
             continue
-        info = model.model_fields.get(part)
-        if info is None:
+        field = None if model is None else model.model_fields.get(part)
+        if field is None:
+            if model is None:  # a union's tag inside a leaf value (a matrix's rows)
+                continue
             break
         parts.append(part)
-        expected = info.description
-        nested = _nested(info.annotation)
-        if nested is None:
-            break
-        model = nested
-    return _dotted(parts) or _dotted(loc), expected
+        info = field
+        model = _nested(field.annotation)
+    return _dotted(parts) or _dotted(loc), info

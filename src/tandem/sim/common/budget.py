@@ -27,7 +27,13 @@ import numpy as np
 
 from tandem._checks import FloatArray
 from tandem._resources import fits_in_memory
-from tandem.scenario.base import ScenarioFile, bad_key
+from tandem.scenario.base import (
+    MAX_MAGNITUDE,
+    MIN_MAGNITUDE,
+    ScenarioFile,
+    bad_key,
+    magnitude_problem,
+)
 
 if TYPE_CHECKING:
     from tandem.sim.common.joint import JointArm
@@ -187,76 +193,17 @@ def rhs_seconds(rhs: Callable[[], object], repeats: int = 5) -> float:
     return float(np.median(times))
 
 
-# --- the float range (kind 7) -------------------------------------------------------
-
-MAX_MAGNITUDE = 1e30
-"""The largest magnitude of a scenario's physical number (gains, masses, stiffnesses,
-lengths, velocities, forces) [SI]. V (eq 14) and the loop's forces are products of up
-to four such numbers (½ k_p e², ½ ẋᵀ D ẋ, k_f k_s Δx): bounded by 1e30 each, they stay
-within float64's 1.8e308, so no step of the run overflows."""
-
-MIN_MAGNITUDE = 1e-30
-"""The smallest non-zero magnitude of a number the loop inverts (a mass of eq 2, an
-inertia, a stiffness: k_s⁻¹ sets the follower's rest point): below it, the inverse
-leaves the float range. Other small numbers (a gain, a target, a force) are harmless."""
-
-_INVERTED = ("mass", "stiffness", "inertia")
-
-_NOT_PHYSICAL = frozenset({"solver", "certificate", "wall_budget", "duration", "control_dt"})
-
-
-def _numbers(value: object, key: str) -> list[tuple[str, float]]:
-    if isinstance(value, bool):
-        return []
-    if isinstance(value, int | float):
-        return [(key, float(value))]
-    if isinstance(value, dict):
-        return [
-            pair
-            for name, item in value.items()
-            for pair in _numbers(item, f"{key}.{name}" if key else str(name))
-        ]
-    if isinstance(value, list | tuple):
-        pairs = []
-        for index, item in enumerate(value):
-            # an entry of [[arms]] is named arms[k]; an entry of a vector, key[k] too
-            pairs += _numbers(item, f"{key}[{index}]")
-        return pairs
-    return []
+# --- the float range: declared with the schema --------------------------------------
 
 
 def refuse_extreme_numbers(scenario: ScenarioFile) -> None:
     """Raise a ScenarioError naming the first physical number of a scenario (a pydantic
-    model) outside the float range tandem computes in (:func:`magnitude_problem`)."""
+    model) outside the float range tandem computes in. Validating a scenario already
+    does this (:func:`tandem.scenario.base.magnitude_problem`); this is for a scenario
+    changed without validation (``model_copy(update=...)``)."""
     edge = magnitude_problem(scenario.model_dump(warnings=False))
     if edge is not None:
         raise bad_key(*edge)
-
-
-def magnitude_problem(data: dict[str, object]) -> tuple[str, str] | None:
-    """``(key, sentence)`` for the first physical number of a scenario outside
-    [:data:`MIN_MAGNITUDE`, :data:`MAX_MAGNITUDE`] (zero allowed), else None.
-    ``data`` is the scenario as a dict (``model_dump()``); the solver's and the
-    certificate's tolerances and the time grid have their own bounds."""
-    for name, value in data.items():
-        if name in _NOT_PHYSICAL:
-            continue
-        for key, number in _numbers(value, name):
-            size = abs(number)
-            if size == 0.0 or not math.isfinite(size):  # non-finite: the shape checks say so
-                continue
-            inverted = key.split(".")[-1].split("[")[0].endswith(_INVERTED)
-            if size > MAX_MAGNITUDE or (inverted and size < MIN_MAGNITUDE):
-                bound = (
-                    f"0 or between {MIN_MAGNITUDE:g} and {MAX_MAGNITUDE:g}"
-                    if inverted
-                    else f"at most {MAX_MAGNITUDE:g}"
-                )
-                return key, (
-                    f"{number:g} is outside the float range tandem computes in: it must be "
-                    f"{bound} in magnitude (SI units), so that V and the forces cannot overflow"
-                )
-    return None
 
 
 # --- the up-front check of a two-arm run --------------------------------------------

@@ -13,16 +13,16 @@ from pathlib import Path
 
 import numpy as np
 
-from tandem import _checks
 from tandem._checks import FloatArray
 from tandem._resources import fits_in_memory
 from tandem.control.carry import CarryController, CarryGains, CarryPlan
+from tandem.control.gains import scalar_kf
 from tandem.control.path import MinJerkPath, rotation_exp, waypoints_from
 from tandem.robots.kinematics import pose_inverse_kinematics
 from tandem.robots.model import ArmModel
 from tandem.scenario.base import bad_key, keyed, keyed_urdf
 from tandem.scenario.mujoco import MujocoScenario
-from tandem.sim.common.timing import check_grid, whole_multiple
+from tandem.sim.common.timing import check_scenario_grid
 from tandem.sim.mujoco.scene import (
     Compliance,
     Grasp,
@@ -70,72 +70,83 @@ class CarrySetup:
         return CarryController(arms, self.plan, self.gains, starts)
 
 
-def _positive(value: float, key: str, *, allow_zero: bool = False) -> float:
-    with keyed(key):
-        return _checks.positive(value, key, allow_zero=allow_zero)
-
-
-def _vector(value: list[float], size: int, key: str) -> FloatArray:
-    arr = np.asarray(value, dtype=float)
-    if arr.shape != (size,):
-        raise bad_key(key, f"must have {size} numbers, got {len(value)}")
-    if not np.isfinite(arr).all():
-        raise bad_key(key, f"must be finite, got {value}")
-    return arr
-
-
 def _check_times(s: MujocoScenario) -> int:
-    duration = _positive(s.duration, "duration")
-    with keyed("control_dt"):
-        _, control_dt = check_grid(duration, s.control_dt)
-    physics_dt = _positive(s.physics_dt, "physics_dt")
-    _positive(s.wall_budget, "wall_budget")
-    substeps = whole_multiple(control_dt, physics_dt)
-    if not substeps:
-        raise bad_key(
-            "control_dt",
-            f"must be an integer multiple of physics_dt ({physics_dt} s), got {control_dt} "
-            f"({control_dt / physics_dt:.6g} physics steps)",
-        )
+    """The time grid (:mod:`tandem.sim.common.timing`) and the task's phases on it (the
+    schema declares each value's range); returns the physics steps per control period.
+    Its logs' memory and the wall-clock budget bound the samples (:func:`_check_size`)."""
+    substeps = check_scenario_grid(s.duration, s.control_dt, physics_dt=s.physics_dt, capped=False)
     p = s.path
-    approach = _positive(p.approach_time, "path.approach_time")
-    close = _positive(p.close_time, "path.close_time")
-    if close < approach:
+    if p.close_time < p.approach_time:
         raise bad_key(
-            "path.close_time", f"must be ≥ path.approach_time ({approach} s), got {close}"
+            "path.close_time",
+            f"must be ≥ path.approach_time ({p.approach_time} s), got {p.close_time}",
         )
-    identify = _positive(p.identify_time, "path.identify_time")
-    if close + identify >= duration:
+    _check_phase(
+        s, "path.approach_time", p.approach_time, 1, "the approach takes a control period at least"
+    )
+    # the load is read in the hold's second half: three control periods of it hold two
+    # readings whatever the rounding of the times
+    _check_phase(
+        s,
+        "path.identify_time",
+        p.identify_time,
+        6,
+        "the load is read in the hold's second half, twice at least",
+    )
+    if p.close_time + p.identify_time >= s.duration:
         raise bad_key(
             "path.identify_time",
-            f"the carry would start at {close + identify:g} s, after the run ends ({duration:g} s)",
+            f"the carry would start at {p.close_time + p.identify_time:g} s, after the run "
+            f"ends ({s.duration:g} s)",
         )
-    _positive(p.approach_height, "path.approach_height", allow_zero=True)
-    if len(p.durations) != len(p.displacements) or not p.durations:
+    if len(p.durations) != len(p.displacements):
         raise bad_key(
             "path.durations",
             f"must give one duration per displacement ({len(p.displacements)}), got "
             f"{len(p.durations)}",
         )
     for i, value in enumerate(p.durations):
-        _positive(value, f"path.durations[{i}]")
-    for i, displacement in enumerate(p.displacements):
-        _vector(displacement, 3, f"path.displacements[{i}]")
+        _check_phase(
+            s,
+            f"path.durations[{i}]",
+            value,
+            1,
+            "a segment of the path takes a control period at least",
+        )
     return substeps
+
+
+def _check_phase(s: MujocoScenario, key: str, value: float, periods: int, reason: str) -> None:
+    """A phase of the task, ``key`` [s], spans at least ``periods`` control periods. The
+    phase's key is named when no control_dt could do (it is shorter than that many
+    physics steps), else ``control_dt``."""
+    if value >= periods * s.control_dt * (1.0 - 1e-9):
+        return
+    if value < periods * s.physics_dt:
+        steps = f"{periods} physics step{'s' if periods > 1 else ''}"
+        raise bad_key(
+            key,
+            f"must be at least {steps} ({periods * s.physics_dt:g} s), got {value:g}: {reason}",
+        )
+    raise bad_key(
+        "control_dt",
+        f"must be at most {key}{f' / {periods}' if periods > 1 else ''} "
+        f"({value / periods:g} s), got {s.control_dt:g}: {reason}",
+    )
 
 
 def _object(s: MujocoScenario) -> ObjectBody:
     o = s.object
-    size = _vector(o.size, 3 if o.shape == "box" else 2, "object.size")  # see the schema
-    for i, value in enumerate(size):
-        _positive(float(value), f"object.size[{i}]")
-    mass = _positive(o.mass, "object.mass")
+    count = 3 if o.shape == "box" else 2
+    if len(o.size) != count:
+        raise bad_key(
+            "object.size", f"must have {count} numbers for a {o.shape}, got {len(o.size)}"
+        )
+    size, mass = np.asarray(o.size, dtype=float), o.mass
     if o.inertia is None:
         inertia = default_inertia(o.shape, size.tolist(), mass)
     else:
-        inertia = _vector(o.inertia, 3, "object.inertia")
-        for i, value in enumerate(inertia):
-            _positive(float(value), f"object.inertia[{i}]")
+        inertia = np.asarray(o.inertia, dtype=float)
         for i in range(3):
             others = inertia[(i + 1) % 3] + inertia[(i + 2) % 3]
             if inertia[i] > others * (1.0 + 1e-12):
@@ -151,7 +162,7 @@ def _object(s: MujocoScenario) -> ObjectBody:
             mesh = Path(s.source) / mesh
         if not mesh.is_file():
             raise bad_key("object.mesh", f"no such mesh file: {mesh}")
-    position = _vector(o.position, 3, "object.position")
+    position = np.asarray(o.position, dtype=float)
     return ObjectBody(
         o.shape, size, mass, inertia, position, np.eye(3), None if mesh is None else str(mesh)
     )
@@ -182,9 +193,8 @@ def _arm(s: MujocoScenario, k: int) -> ArmModel:
     entry = s.arms[k]
     base = np.eye(4)
     base[:3, :3] = rotation_exp(np.array([0.0, 0.0, entry.yaw]))
-    base[:3, 3] = _vector(entry.base, 3, f"arms[{k}].base")
-    armature = _positive(entry.armature, f"arms[{k}].armature", allow_zero=True)
-    damping = _positive(entry.damping, f"arms[{k}].damping", allow_zero=True)
+    base[:3, 3] = entry.base
+    armature, damping = entry.armature, entry.damping
     with keyed(f"arms[{k}].model"):
         if entry.model in READY:
             if entry.ee_frame is not None:
@@ -215,10 +225,7 @@ def _ready(s: MujocoScenario, k: int, arm: ArmModel) -> FloatArray:
 def _grasps(s: MujocoScenario, arms: list[ArmModel], body: ObjectBody) -> list[Grasp]:
     sensor = s.sensor
     compliance = Compliance(
-        _positive(sensor.stiffness, "sensor.stiffness"),
-        _positive(sensor.torsional_stiffness, "sensor.torsional_stiffness"),
-        _positive(sensor.damping, "sensor.damping", allow_zero=True),
-        _positive(sensor.torsional_damping, "sensor.torsional_damping", allow_zero=True),
+        sensor.stiffness, sensor.torsional_stiffness, sensor.damping, sensor.torsional_damping
     )
     limit = max_stable_timestep(compliance)
     if s.physics_dt > limit:
@@ -235,7 +242,7 @@ def _grasps(s: MujocoScenario, arms: list[ArmModel], body: ObjectBody) -> list[G
     grasps = []
     for k, arm in enumerate(arms):
         entry = s.arms[k]
-        point = _vector(entry.grasp, 3, f"arms[{k}].grasp")
+        point = np.asarray(entry.grasp, dtype=float)
         if not _inside(body.shape, body.size, point):
             raise bad_key(
                 f"arms[{k}].grasp",
@@ -244,7 +251,7 @@ def _grasps(s: MujocoScenario, arms: list[ArmModel], body: ObjectBody) -> list[G
         if entry.grasp_rpy is None:
             rotation = body.rotation_world.T @ arm.ee_pose(_ready(s, k, arm))[:3, :3]
         else:
-            rpy = _vector(entry.grasp_rpy, 3, f"arms[{k}].grasp_rpy")
+            rpy = entry.grasp_rpy
             rotation = (
                 rotation_exp(np.array([0.0, 0.0, rpy[2]]))
                 @ rotation_exp(np.array([0.0, rpy[1], 0.0]))
@@ -287,19 +294,14 @@ def _plan(s: MujocoScenario, grasps: list[Grasp], body: ObjectBody) -> CarryPlan
         approach_time=p.approach_time,
         close_time=p.close_time,
         identify_time=p.identify_time,
-        internal_wrench=_vector(s.load.internal_wrench, 6, "load.internal_wrench"),
+        internal_wrench=np.asarray(s.load.internal_wrench, dtype=float),
     )
 
 
 def _gains(s: MujocoScenario) -> CarryGains:
     lead = s.leader
-    for name in ("kp", "kp_rot", "kv", "kv_rot"):
-        _positive(getattr(lead, name), f"leader.{name}")
-    kf = s.follower.kf
-    if not (math.isfinite(kf) and kf > -1.0):
-        raise bad_key(
-            "follower.kf", f"must be > -1 (eq 14 weighs the follower by (1 + k_f)⁻¹), got {kf}"
-        )
+    with keyed("follower.kf"):  # the one k_f rule (no opt-in here: the carry needs eq 14)
+        kf = scalar_kf(s.follower.kf, "follower.kf", unproven=None)
     return CarryGains(
         lead.kp,
         lead.kp_rot,

@@ -8,7 +8,6 @@ states.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -23,9 +22,8 @@ from tandem.control.gains import damping_matrix, follower_gain, gain_matrix
 from tandem.errors import ScenarioError, TandemError
 from tandem.scenario.base import bad_key, keyed, keyed_urdf
 from tandem.scenario.paper import MODELS, Scenario
-from tandem.sim.common.budget import check_budget, refuse_extreme_numbers
-from tandem.sim.common.timing import MAX_SAMPLES, check_grid, whole_multiple
-from tandem.stability.certificate import certificate_tolerance
+from tandem.sim.common.budget import check_budget
+from tandem.sim.common.timing import MAX_SAMPLES, check_scenario_grid, on_grid
 
 if TYPE_CHECKING:
     from tandem.sim.common.joint import JointArm
@@ -98,38 +96,14 @@ def _robot_dof(scenario: Scenario) -> int:
 
 
 def _check_times(scenario: Scenario) -> None:
-    with keyed("duration"):
-        _checks.positive(scenario.duration, "duration")
-    with keyed("control_dt"):
-        _, dt = check_grid(scenario.duration, scenario.control_dt)
-    with keyed("wall_budget"):
-        _checks.positive(scenario.wall_budget, "wall_budget")
-    if scenario.duration / dt > MAX_SAMPLES:
-        raise bad_key(
-            "control_dt", f"gives more than {MAX_SAMPLES} samples; use a larger control_dt"
-        )
-    with keyed("sensor_delay"):
-        delay = _checks.positive(scenario.sensor_delay, "sensor_delay", allow_zero=True)
+    """The time grid (:mod:`tandem.sim.common.timing`) and the delay on it; the schema
+    declares each value's range."""
+    check_scenario_grid(scenario.duration, scenario.control_dt)
+    delay = scenario.sensor_delay
     if delay and not scenario.discrete:
         raise bad_key("sensor_delay", "needs the discrete loop: set discrete = true")
-    if delay and whole_multiple(delay, dt) is None:
-        raise bad_key("sensor_delay", f"must be a multiple of control_dt ({dt} s), got {delay}")
-    for name in ("rtol", "atol"):
-        with keyed(f"solver.{name}"):
-            value = _checks.positive(getattr(scenario.solver, name), f"solver.{name}")
-        if value > 1e-3:
-            raise bad_key(
-                f"solver.{name}",
-                f"must be ≤ 1e-3, got {value}: a looser integration makes V's monotonicity "
-                "meaningless",
-            )
-    if scenario.solver.rtol < 1e-13:
-        raise bad_key(
-            "solver.rtol", f"must be ≥ 1e-13 (the integrator's limit), got {scenario.solver.rtol}"
-        )
-    for name in ("rtol", "atol", "position_tol", "force_tol", "settle_fraction"):
-        with keyed(f"certificate.{name}"):
-            certificate_tolerance(name, getattr(scenario.certificate, name), prefix="certificate.")
+    if delay:
+        on_grid("sensor_delay", delay, scenario.control_dt, "control_dt")
 
 
 def _unknown_model(model: str) -> ScenarioError:
@@ -147,8 +121,6 @@ def _dof(scenario: Scenario) -> int:
     if scenario.is_point:
         if arms.dof is None:
             raise bad_key("arms.dof", 'missing: model = "point" needs the task dimension, 1..6')
-        if not 1 <= arms.dof <= 6:
-            raise bad_key("arms.dof", f"must be between 1 and 6, got {arms.dof}")
         for name in ("leader_base", "follower_base", "axes", "ee_frame", "locked_joints"):
             if getattr(arms, name) is not None:
                 raise bad_key(
@@ -182,16 +154,13 @@ def _team(scenario: Scenario, dof: int, follower_mass: FloatArray | None) -> Tea
     if fol.damping is not None:
         with keyed("follower.damping"):
             damping_matrix(fol.damping, dof, "follower.damping")
-    with keyed("arms.null_damping"):
-        null = _checks.positive(scenario.arms.null_damping, "arms.null_damping", allow_zero=True)
+    null = scenario.arms.null_damping
     with keyed("sensor.stiffness"):
         gain_matrix(sens.stiffness, dof, "sensor.stiffness")
     if isinstance(sens.length, list):
         length: float | FloatArray = _required_vec(sens.length, dof, "sensor.length")
-    elif math.isfinite(sens.length):
-        length = float(sens.length)
     else:
-        raise bad_key("sensor.length", f"must be finite, got {sens.length}")
+        length = float(sens.length)
     leader = Leader(lead.kp, lead.kv, target, null_damping=null)
     with keyed("follower.damping"):
         follower = Follower(kf, desired, fol.damping, null_damping=null, unproven=fol.unproven)
@@ -203,7 +172,6 @@ def _team(scenario: Scenario, dof: int, follower_mass: FloatArray | None) -> Tea
 
 
 def _build(scenario: Scenario) -> Setup:
-    refuse_extreme_numbers(scenario)
     _check_times(scenario)
     dof = _dof(scenario)
     build = _build_point if scenario.is_point else _build_arms

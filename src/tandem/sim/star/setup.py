@@ -25,15 +25,9 @@ from tandem.control.object_team import AXES, ObjectTeam
 from tandem.scenario.base import bad_key, keyed
 from tandem.scenario.paper import MODELS, TeamScenario
 from tandem.sim.common import budget as paper_budget
-from tandem.sim.common.budget import (
-    SMALL_LOG_BYTES,
-    Rate,
-    bytes_per_sample,
-    refuse_extreme_numbers,
-)
-from tandem.sim.common.timing import check_grid
+from tandem.sim.common.budget import SMALL_LOG_BYTES, Rate, bytes_per_sample
+from tandem.sim.common.timing import check_scenario_grid
 from tandem.sim.star.loop import ObjectBody
-from tandem.stability.certificate import certificate_tolerance
 
 __all__ = ["ImbalanceWarning", "StarSetup", "build_star"]
 
@@ -85,20 +79,9 @@ def _vector(value: ArrayLike, size: int, key: str) -> FloatArray:
 
 
 def _check_times(scenario: TeamScenario) -> None:
-    with keyed("duration"):
-        _checks.positive(scenario.duration, "duration")
-    with keyed("control_dt"):
-        check_grid(scenario.duration, scenario.control_dt)
-    with keyed("wall_budget"):
-        _checks.positive(scenario.wall_budget, "wall_budget")
-    for name in ("rtol", "atol"):
-        with keyed(f"solver.{name}"):
-            value = _checks.positive(getattr(scenario.solver, name), f"solver.{name}")
-        if value > 1e-3:
-            raise bad_key(f"solver.{name}", f"must be ≤ 1e-3, got {value}")
-    for name in ("rtol", "atol", "position_tol", "force_tol", "settle_fraction"):
-        with keyed(f"certificate.{name}"):
-            certificate_tolerance(name, getattr(scenario.certificate, name), prefix="certificate.")
+    """The time grid (:mod:`tandem.sim.common.timing`); the schema declares each value's
+    range."""
+    check_scenario_grid(scenario.duration, scenario.control_dt)
 
 
 def _roles(scenario: TeamScenario) -> int:
@@ -148,8 +131,6 @@ def _axes(scenario: TeamScenario) -> tuple[str, ...]:
     if point:
         if scenario.dof is None:
             raise bad_key("dof", "missing: point models need the task dimension, 1..6")
-        if not 1 <= scenario.dof <= 6:
-            raise bad_key("dof", f"must be between 1 and 6, got {scenario.dof}")
         return AXES[: scenario.dof]
     if all(arm.model == "planar2" for arm in scenario.arms):
         return ("x", "z")
@@ -161,11 +142,8 @@ def _object(
 ) -> tuple[ObjectBody, FloatArray, FloatArray, FloatArray]:
     """The object's model, its initial state, the grasp offsets (N, 3) and m̂ g (n,)."""
     obj, n = scenario.object, len(axes)
-    with keyed("object.mass"):
-        mass = _checks.positive(obj.mass, "object.mass")
-    size = _vector(obj.size, 3, "object.size")
-    if (size <= 0).any():
-        raise bad_key("object.size", f"must be positive extents [m], got {obj.size}")
+    mass = obj.mass
+    size = np.asarray(obj.size, dtype=float)
     if obj.inertia is None:
         a, b, c = size
         inertia = np.diag([b * b + c * c, a * a + c * c, a * a + b * b]) * mass / 12.0
@@ -177,9 +155,9 @@ def _object(
     full[:3, :3] = mass * np.eye(3)
     full[3:, 3:] = inertia
     rows = [AXES.index(a) for a in axes]
-    gravity = _vector(obj.gravity, 3, "object.gravity")
+    gravity = np.asarray(obj.gravity, dtype=float)
     arms = [scenario.arms[k] for k in order]
-    offsets = np.array([_vector(scenario.arms[k].grasp, 3, f"arms[{k}].grasp") for k in order])
+    offsets = np.array([scenario.arms[k].grasp for k in order], dtype=float)
     for k, offset in zip(order, offsets, strict=True):
         if (np.abs(offset) > 0.5 * size * (1.0 + 1e-9)).any():
             raise bad_key(
@@ -188,8 +166,6 @@ def _object(
                 "about its centre of mass)",
             )
     believed = mass if scenario.load.mass is None else scenario.load.mass
-    with keyed("load.mass"):
-        _checks.positive(believed, "load.mass")
     weight = np.concatenate([gravity, np.zeros(3)])[rows]
     rest = np.zeros((len(arms), n))
     for i, axis in enumerate(axes):
@@ -290,7 +266,6 @@ def _check_time(
 
 
 def _build(scenario: TeamScenario) -> StarSetup:
-    refuse_extreme_numbers(scenario)
     _check_times(scenario)
     lead = _roles(scenario)
     axes = _axes(scenario)
