@@ -249,3 +249,28 @@ def test_console_script_distribute_dev_zero_is_one_line() -> None:
     )
     assert done.returncode == 2 and done.stdout == ""
     assert done.stderr.count("\n") == 1 and done.stderr.startswith("error: /dev/zero")
+
+
+def test_the_limits_page_names_the_readers_and_sweeps_limits() -> None:
+    from tandem import _files
+    from tandem.cli import distribute
+    from tandem.sweep import engine, spec, store
+
+    page = (ROOT / "docs" / "limits.md").read_text()
+    pairs = {
+        "MAX_DEPTH": (_files.MAX_DEPTH, 64, "64 levels"),
+        "MAX_DIGITS": (_files.MAX_DIGITS, 100, "100 in a row"),
+        "MAX_INTEGER": (_files.MAX_INTEGER, 2**64, "2**64"),
+        "MAX_PROBLEM_BYTES": (distribute.MAX_PROBLEM_BYTES, 1 << 20, "1 MiB"),
+        "MAX_RECORD_BYTES": (store.MAX_RECORD_BYTES, 1 << 20, "1 MiB"),
+        "MAX_AXIS_POINTS": (spec.MAX_AXIS_POINTS, 100_000, "100,000"),
+        "MAX_RUNS": (spec.MAX_RUNS, 10**10, "10¹⁰"),
+        "WINDOW": (engine.WINDOW, 4, "4 chunks per worker"),
+        "OVERSUBSCRIBE": (engine.OVERSUBSCRIBE, 4, "4 per core"),
+        "MAX_HANDSHAKE_BYTES": (engine.MAX_HANDSHAKE_BYTES, 1 << 20, "1 MiB"),
+        "HANDSHAKE_TIMEOUT": (engine.HANDSHAKE_TIMEOUT, 2.0, "2 s"),
+    }
+    for name, (value, written, text) in pairs.items():
+        assert name in page and text in page, name
+        assert value == written, f"{name} changed: update docs/limits.md"
+    assert distribute.MAX_MAGNITUDE == 1e30
