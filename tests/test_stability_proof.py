@@ -73,7 +73,7 @@ def test_dropping_a_premise_breaks_the_proof(premises, failing, fails_in_1d):
 
 
 def test_residual_of_missing_skew_symmetry_is_the_coriolis_term():
-    report = derive(Premises(skew_symmetry=False), dimensions=())
+    report = derive(Premises(skew_symmetry=False), dimensions=(), tracking=False)
     residual = {step.key: step.residual for step in report.steps}["eq20"]
     assert "H1" in residual and "Ḋ1" in residual
     assert "H2" in residual and "Ḋ2" in residual
@@ -100,7 +100,9 @@ def test_extensions_that_keep_the_proof(premises):
 
 
 def test_follower_damping_appears_in_eq20():
-    report = prove(verbose=False, premises=Premises(follower_damping=True), dimensions=())
+    report = prove(
+        verbose=False, premises=Premises(follower_damping=True), dimensions=(), tracking=False
+    )
     eq20 = {step.key: step for step in report.steps}["eq20"].expression
     assert "ė2ᵀ·c·ė2" in eq20 and "kf + 1" in eq20
 
