@@ -17,12 +17,16 @@ ROOT = Path(__file__).resolve().parents[1]
 RUNS = {
     "paper": ("point1d.toml", ["duration=2.0"]),
     "star": ("three_point_arms.toml", ["duration=0.5"]),
-    "mujoco": ("beam_carry.toml", ["duration=3.5", "video=false"]),
 }
 
 
-@pytest.fixture(scope="module", params=sorted(RUNS))
+@pytest.fixture(scope="module", params=sorted([*RUNS, "mujoco"]))
 def folder(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    if request.param == "mujoco":  # the session's `tandem demo` folder (tests/conftest.py):
+        # scenarios/beam_carry.toml through the writer of `tandem simulate`, run once
+        result, out = request.getfixturevalue("demo_run")
+        assert result.exit_code in (0, 1), result.output
+        return out
     name, sets = RUNS[request.param]
     out = tmp_path_factory.mktemp(request.param) / "run"
     args = ["simulate", str(ROOT / "scenarios" / name), "--out", str(out), "-q"]
@@ -87,3 +91,23 @@ def test_a_run_file_must_have_a_plain_name() -> None:
     for name in ("../scene.xml", "summary.json", "", "a/b.xml"):
         with pytest.raises(ResultsError, match="plain file name"):
             Results({"t": [0.0]}, {}, files={name: "<mujoco/>"})
+
+
+def test_per_arm_stacks_each_arms_signal_in_code_order(folder: Path) -> None:
+    results = Results.load(folder)
+    for name in ("F", "q", "tau", "shares", "theta"):
+        try:
+            stacked = results.per_arm(name)
+        except KeyError:
+            continue
+        for arm in range(stacked.shape[1]):
+            column = (
+                results.signals[name][:, arm]
+                if name == "shares"
+                else results.signals.get(
+                    f"{name}{arm + 1}", results.signals.get(f"{name}_{arm + 1}")
+                )
+            )
+            np.testing.assert_array_equal(stacked[:, arm], column)
+    with pytest.raises(KeyError, match="no arm has the signal"):
+        results.per_arm("no_such_signal")

@@ -93,6 +93,8 @@ __all__ = [
 
 CSV_DIGITS = 10
 """Significant digits of the numbers in ``timeseries.csv``."""
+ARM_VECTORS = ("shares",)
+"""Signals that are one column per arm already, from arm 0 (see :meth:`Results.per_arm`)."""
 EXACT_PREFIXES = ("tau",)
 """Signals written with 17 digits (exactly): the joint torques, the input a replay of
 the run through ``scene.xml`` needs bit for bit."""
@@ -285,6 +287,24 @@ class Results:
                 f"{[name for name, array in self.signals.items() if array.ndim == 2]}"
             )
         return self.signals[prefix]
+
+    def per_arm(self, name: str) -> FloatArray:
+        """Signal ``name`` of every arm, stacked as ``(samples, arms, ...)`` with the arms
+        in code order (0 = the leader, as everywhere in code).
+
+        The CSV names each arm's signal from 1, as the paper numbers the arms (``F1``,
+        ``tau2``; ``theta_1``, ``V_spring3`` in an N-arm run); a share vector is already
+        one signal over the arms (``shares``: columns ``shares_0, shares_1, …``). This reads
+        either form. Raises KeyError when no arm has the signal."""
+        if name in ARM_VECTORS and self.has(name):
+            return self.signals[name]
+        for form in ("{}{}", "{}_{}"):
+            arms = []
+            while form.format(name, len(arms) + 1) in self.signals:
+                arms.append(self.signals[form.format(name, len(arms) + 1)])
+            if arms:
+                return np.stack(arms, axis=1)
+        raise KeyError(f"no arm has the signal {name!r}; the signals are {list(self.signals)}")
 
     # --- files ---------------------------------------------------------------------------
 
