@@ -1,16 +1,28 @@
-"""The 1 kHz hot paths of the mujoco engine. Prints one JSON object.
+"""The 1 kHz hot paths of the mujoco engine, and how well each shipped carry tracks its
+plan. Prints one JSON object.
 
 * ``controller_step_us``: the carry controller's step for two 7-DOF Pandas (both arms'
-  dynamics, θ* of eq 37, both control laws, V), timed inside a real beam-carry run, over
-  the carry phase: P50, P99, P99.9 and the maximum [µs];
+  dynamics, θ* of eq 37, both control laws with their feed-forward, V), timed inside a
+  real beam-carry run, over the carry phase: P50, P99, P99.9 and the maximum [µs];
 * ``realtime_factor``: the beam carry (physics, control, monitoring and logging; no
   video), simulated seconds per wall-clock second (median of ``repeats`` runs);
+* ``loop_over_mj_step``: the beam carry's loop wall time per control step over the time
+  of plain ``mj_step`` on the same scene, replaying the run's logged torques and grasp
+  switches (median of the runs) [-];
 * ``optimal_theta_internal_us``: eq 37 with an internal wrench F_i and eq 29 offsets for
   one 7-DOF pair, median µs per call;
 * ``three_arm_step_us``: the same step for three Pandas carrying the triangular plate
-  (the simplex shares instead of θ*), P50, P99, P99.9, max [µs].
+  (the simplex shares instead of θ*), P50, P99, P99.9, max [µs];
+* ``tracking``: per shipped MuJoCo scenario (``scenarios/beam_carry.toml``,
+  ``asymmetric_carry.toml``, ``three_arm_plate.toml``), the worst tracking figures over
+  the carry after the settling window at each phase switch
+  (:func:`tandem.sim.mujoco.tracking.carry_tracking`: the follower wrench error, the true
+  internal wrench against the planned one, the object's path error, the largest F_d
+  change between two control steps, each with where and when), the goals it misses, and
+  the step's P50 and the loop's ratio to ``mj_step`` on that scene.
 
-Run: ``python benchmarks/loop.py`` (``TANDEM_BENCH_REPEATS`` runs of the carry, default 3).
+Run: ``python benchmarks/loop.py`` (``TANDEM_BENCH_REPEATS`` runs of the beam carry for
+the timings, default 3).
 """
 
 from __future__ import annotations
@@ -21,21 +33,76 @@ import platform
 import statistics
 import time
 from pathlib import Path
+from typing import Any
 
+import mujoco
 import numpy as np
 
 from tandem.load import optimal_theta
-from tandem.sim import load_scenario
-from tandem.sim.mujoco.run import run_carry
+from tandem.scenario.read import read_scenario, read_scenario_file
+from tandem.sim.mujoco.loop import CarryLog, run_loop
+from tandem.sim.mujoco.plant import Plant
+from tandem.sim.mujoco.setup import CarrySetup, build_setup
+from tandem.sim.mujoco.tracking import carry_tracking
 
 ROOT = Path(__file__).resolve().parents[1]
+SCENARIOS = ("beam_carry", "asymmetric_carry", "three_arm_plate")
 GOALS = {
-    "three_arm_step_p50_us": 45.0,
-    "controller_step_p50_us": 30.0,
+    "controller_step_p50_us": 15.0,
     "controller_step_p999_us": 80.0,
+    "three_arm_step_p50_us": 45.0,
     "optimal_theta_internal_us": 1.0,
     "realtime_factor": 10.0,
+    "loop_over_mj_step": 2.0,
+    "follower_force_error": "max(1 N, 5 % of the follower's share)",
+    "follower_moment_error_Nm": 0.1,
+    "internal_wrench_force_error_N": 1.0,
+    "internal_wrench_moment_error_Nm": 0.1,
+    "path_error_m": 2e-3,
+    "desired_force_jump_N": 0.05,
+    "desired_moment_jump_Nm": 0.005,
 }
+
+
+def _setup(name: str) -> CarrySetup:
+    text, folder = read_scenario_file(ROOT / "scenarios" / f"{name}.toml")
+    scenario = read_scenario(text, source=folder, filename=f"{name}.toml")
+    scenario = scenario.model_copy(update={"video": False})
+    return build_setup(scenario)  # type: ignore[arg-type]
+
+
+def _run(setup: CarrySetup) -> CarryLog:
+    """The scenario's loop, as ``tandem simulate`` runs it (no video)."""
+    s = setup.scenario
+    return run_loop(
+        Plant(setup.scene), setup.controller(), duration=s.duration, control_dt=s.control_dt,
+        substeps=setup.substeps, weight_scale=s.object.mass * 9.81, wall_budget=s.wall_budget,
+    )  # fmt: skip
+
+
+def _mj_step_us(setup: CarrySetup, log: CarryLog) -> float:
+    """Plain ``mj_step`` per control step [µs]: the run's torques and grasp switches
+    replayed on a fresh ``MjData`` of the same scene, only the steps timed."""
+    scene = setup.scene
+    model = scene.model
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, model.key("initial").id)
+    torques = np.concatenate(log.tau, axis=1)
+    actuators = np.concatenate(scene.actuator_arm)
+    closed = False
+    clock = time.perf_counter
+    total = 0.0
+    for row in range(log.steps - 1):
+        if not closed and log.grasp_closed[row] > 0.5:
+            for index in scene.grasp_eq:
+                data.eq_active[index] = 1
+            data.eq_active[scene.fixture_eq] = 0
+            closed = True
+        data.ctrl[actuators] = torques[row]
+        tick = clock()
+        mujoco.mj_step(model, data, nstep=setup.substeps)
+        total += clock() - tick
+    return 1e6 * total / max(log.steps - 1, 1)
 
 
 def _theta_us(calls: int = 20000) -> float:
@@ -60,11 +127,9 @@ def _theta_us(calls: int = 20000) -> float:
     return statistics.median(medians)
 
 
-def _carry_steps(name: str) -> tuple[np.ndarray, dict[str, object]]:
-    scenario = load_scenario(ROOT / "scenarios" / f"{name}.toml")
-    run = run_carry(scenario.model_copy(update={"video": False}))
-    carry = np.array([p == "carry" for p in run.log.phase])
-    return run.log.controller_us[carry], run.summary
+def _carry_us(log: CarryLog) -> np.ndarray:
+    carry = np.array([p == "carry" for p in log.phase])
+    return log.controller_us[carry]
 
 
 def _percentiles(us: np.ndarray) -> dict[str, float]:
@@ -72,37 +137,50 @@ def _percentiles(us: np.ndarray) -> dict[str, float]:
     return {"p50": p50, "p99": p99, "p999": p999, "max": float(us.max()), "steps": int(us.size)}
 
 
+def _tracking(name: str) -> dict[str, Any]:
+    """One run of a shipped scenario: its tracking figures, misses and speed."""
+    setup = _setup(name)
+    log = _run(setup)
+    summary, failures = carry_tracking(log, setup.plan)
+    mj_us = _mj_step_us(setup, log)
+    loop_us = 1e6 * log.wall_time / max(log.steps, 1)
+    return {
+        "arms": [a.model for a in setup.scenario.arms],
+        **summary,
+        "failures": failures,
+        "controller_step_p50_us": float(np.median(_carry_us(log))),
+        "loop_step_us": loop_us,
+        "mj_step_us": mj_us,
+        "loop_over_mj_step": loop_us / mj_us,
+        "incomplete": log.incomplete,
+    }
+
+
 def main() -> None:
     repeats = int(os.environ.get("TANDEM_BENCH_REPEATS", "3"))
-    text = (ROOT / "scenarios" / "beam_carry.toml").read_text()
-    scenario_path = ROOT / "scenarios" / "beam_carry.toml"
-    del text
-    factors, steps = [], []
+    beam = _setup("beam_carry")
+    factors, steps, ratios = [], [], []
     for _ in range(repeats):
-        scenario = load_scenario(scenario_path)
-        scenario = scenario.model_copy(update={"video": False})
-        run = run_carry(scenario)
-        carry = np.array([p == "carry" for p in run.log.phase])
-        steps.append(run.log.controller_us[carry])
-        factors.append(run.summary["realtime_factor"])
+        log = _run(beam)
+        steps.append(_carry_us(log))
+        factors.append(float(log.t[-1] / log.wall_time))
+        ratios.append(1e6 * log.wall_time / log.steps / _mj_step_us(beam, log))
     best = min(range(repeats), key=lambda i: float(np.median(steps[i])))
     us = steps[best]
-    p50, p99, p999 = (float(np.percentile(us, p)) for p in (50, 99, 99.9))
     out = {
         "machine": {"cpus": os.cpu_count(), "python": platform.python_version()},
         "controller_step_us": {
-            "p50": p50,
-            "p99": p99,
-            "p999": p999,
-            "max": float(us.max()),
-            "steps": int(us.size),
+            **_percentiles(us),
             "run": "the carry phase of the least loaded run",
         },
         "controller_step_p50_all_runs_us": [float(np.median(s)) for s in steps],
         "realtime_factor": statistics.median(factors),
         "realtime_factor_runs": factors,
+        "loop_over_mj_step": statistics.median(ratios),
+        "loop_over_mj_step_runs": ratios,
         "optimal_theta_internal_us": _theta_us(),
-        "three_arm_step_us": _percentiles(_carry_steps("three_arm_plate")[0]),
+        "three_arm_step_us": _percentiles(_carry_us(_run(_setup("three_arm_plate")))),
+        "tracking": {name: _tracking(name) for name in SCENARIOS},
         "load_average": os.getloadavg(),
         "goals": GOALS,
     }

@@ -240,8 +240,8 @@ static double quadratic(const double *m, const double *x, Py_ssize_t n) {
  * extra (N×6, or NULL): added to each F_d,k after the split (the blend of the phase
  * switch, CarryController._blend), not to the energies' split.
  * prm (22): [kp (6), kv (6), ks_inv (6), kf, 1/k_s, 1/k_r, m̂]; ref (15): [the leader's
- * grasp target position (3), the object's velocity (3), the leader's grasp rotation,
- * world (9)]; out (5): [E(θ), E(1/N), V, |e1 position|, the worst follower force error]. */
+ * grasp target position (3), its velocity (3), the leader's grasp rotation, world (9),
+ * its angular velocity (3)]; out (5): [E(θ), E(1/N), V, |e1 position|, the worst follower force error]. */
 static void law_core(Py_ssize_t count, const double *shares, double *const *jac,
                      double *const *bias, double *const *grav, double *const *mass,
                      double *const *qd, const Py_ssize_t *n, const double *pose1,
@@ -296,7 +296,7 @@ static void law_core(Py_ssize_t count, const double *shares, double *const *jac,
         twist[r] = s;
     }
     for (int i = 0; i < 6; i++)
-        u[i] = kp[i] * e1[i] - kv[i] * (twist[i] - (i < 3 ? ref[3 + i] : 0.0)) - desired[i];
+        u[i] = kp[i] * e1[i] - kv[i] * (twist[i] - (i < 3 ? ref[3 + i] : ref[12 + i])) - desired[i];
     jt_times(jac[0], (int)n[0], u, tau[0]);
     for (Py_ssize_t i = 0; i < n[0]; i++) tau[0][i] += grav[0][i];
     /* the followers: eq 4 on their own sensors */

@@ -15,9 +15,11 @@
  *   [45 : 45 + 8K] segments: start [s], duration [s], start point (3), displacement (3);
  *   the last waypoint (3), where the path holds; per arm, two positioning targets of 18
  *   (the approach and the hold): R_start (9), p_start (3), displacement (3) and the
- *   rotation vector log(R_end R_startᵀ) (3); the tracking block (4 + 6N): [feed-forward
- *   on (0/1), blend on (0/1), the blend's start t0 [s], its duration T [s]], then the
- *   blend's offset Δ_k (N × 6) [N, N m]; then each arm's chain (tandem.robots.chain);
+ *   rotation vector log(R_end R_startᵀ) (3); the tracking block (18 + 6N): [feed-forward
+ *   on (0/1), blend on (0/1), the blend's start t0 [s], its duration T [s], the leader's
+ *   pose blend duration T_p [s], 0], the pose offset δ (6) [m, rad], the followers'
+ *   damping k_d (6) [N s/m, N m s/rad], then the wrench blend's offset Δ_k (N × 6)
+ *   [N, N m]; then each arm's chain (tandem.robots.chain);
  *   then each arm's joint damping d_k (n_k) [N m s/rad] (for the feed-forward).
  * carry_step's out (float64): torques (Σ n_k), wrenches (N,6), desired (N,6), load (6),
  *   offsets (N,3), shares (N), scalars (5): E(θ), E(1/N), V, |e1 position|, the worst
@@ -25,6 +27,22 @@
  */
 
 #define STEP_FIXED 45
+
+/* (s, ds/dτ, d²s/dτ²) of the minimum-jerk profile at τ (clamped), as control.path.min_jerk. */
+static void min_jerk3(double tau, double *out) {
+    if (tau <= 0.0) {
+        out[0] = out[1] = out[2] = 0.0;
+        return;
+    }
+    if (tau >= 1.0) {
+        out[0] = 1.0, out[1] = out[2] = 0.0;
+        return;
+    }
+    double t2 = tau * tau, t3 = t2 * tau;
+    out[0] = t3 * (10.0 - 15.0 * tau + 6.0 * t2);
+    out[1] = 30.0 * t2 * (1.0 - 2.0 * tau + t2);
+    out[2] = 60.0 * tau * (1.0 - 3.0 * tau + 2.0 * t2);
+}
 
 /* The path's position, velocity and acceleration at t, as control.path.MinJerkPath.at. */
 static void path_at(const double *seg, int segments, double t, double *p, double *v,
@@ -131,12 +149,12 @@ static int team_take(Buffers *b, PyObject *params, PyObject *const *state, Team 
     Py_ssize_t count = (Py_ssize_t)prm[0];
     int segments = (int)prm[1];
     Py_ssize_t at = STEP_FIXED + 8 * (Py_ssize_t)segments + 3;
-    if (count < 2 || count > MAX_ARMS || segments < 1 || at + 42 * count + 4 > size) return 0;
+    if (count < 2 || count > MAX_ARMS || segments < 1 || at + 42 * count + 18 > size) return 0;
     team->count = count, team->segments = segments, team->prm = prm;
     team->targets = prm + at, team->total = 0;
     at += 36 * count;
     team->tracking = prm + at;
-    at += 4 + 6 * count;
+    at += 18 + 6 * count;
     const double *chain[MAX_ARMS];
     for (Py_ssize_t k = 0; k < count; k++) {
         chain[k] = prm + at;
@@ -204,7 +222,7 @@ static void cholesky_solve(const double *l, int n, double *x) {
 #define FEEDFORWARD_DAMPING 1e-9
 
 /* The reference's feed-forward through one arm's model (control.carry.feedforward):
- *   τ += Jᵀ Λ a + (C q̇ + G − G) + d ⊙ q̇,   Λ = (J D⁻¹ Jᵀ + λ² I)⁻¹,   a = [a_ref (3); 0 (3)],
+ *   τ += Jᵀ Λ a + (C q̇ + G − G) + d ⊙ q̇,   Λ = (J D⁻¹ Jᵀ + λ² I)⁻¹,   a (6) = [a; α],
  * λ² = FEEDFORWARD_DAMPING · tr(J D⁻¹ Jᵀ) / 6. Only C q̇ is added when D or Λ⁻¹ is not
  * positive definite (not met on a sane arm). */
 static void feedforward_core(const double *mass, const double *jac, const double *bias,
@@ -229,7 +247,7 @@ static void feedforward_core(const double *mass, const double *jac, const double
     for (int r = 0; r < 6; r++) trace += lam[7 * r];
     for (int r = 0; r < 6; r++) lam[7 * r] += FEEDFORWARD_DAMPING * trace / 6.0;
     if (!cholesky_lower(lam, 6)) return;
-    for (int r = 0; r < 6; r++) y[r] = r < 3 ? accel[r] : 0.0;
+    for (int r = 0; r < 6; r++) y[r] = accel[r];
     cholesky_solve(lam, 6, y);
     for (int r = 0; r < 6; r++)
         for (int i = 0; i < n; i++) tau[i] += jac[r * n + i] * y[r];
@@ -265,7 +283,7 @@ static PyObject *carry_step(PyObject *self, PyObject *const *args, Py_ssize_t na
                            *shares = offsets + 3 * count, *scalars = shares + count;
     for (Py_ssize_t k = 0, offset = 0; k < count; offset += tm.n[k], k++) tau[k] = out + offset;
     /* the sensors, the load at the path's acceleration, the grasp points */
-    double position[3], velocity[3], accel[3], prep[6], ref[15];
+    double position[3], velocity[3], accel[3], prep[6], ref[18];
     path_at(prm + STEP_FIXED, tm.segments, t, position, velocity, accel);
     prep[0] = prm[23], prep[1] = accel[0], prep[2] = accel[1], prep[3] = accel[2];
     prep[4] = prm[21], prep[5] = prm[22];
@@ -301,32 +319,76 @@ static PyObject *carry_step(PyObject *self, PyObject *const *args, Py_ssize_t na
         release_all(&b);
         Py_RETURN_NONE;
     }
-    for (int i = 0; i < 3; i++) {
-        ref[i] = position[i] + prm[33 + i];
-        ref[3 + i] = velocity[i];
-    }
-    memcpy(ref + 6, prm + 36, 9 * sizeof(double));
-    /* the blend of the phase switch: F_d,k += (1 − s) Δ_k, s the min-jerk phase of t */
+    /* the blends of the phase switch (CarryController._blend_offset, _pose_offset):
+     * F_d,k += (1 − s) Δ_k, and the leader's target moves by (1 − s_p) δ, s and s_p the
+     * min-jerk phases of (t − t0)/T and (t − t0)/T_p */
     const double *track = tm.tracking;
-    double extra[MAX_ARMS * 6];
+    double extra[MAX_ARMS * 6], offset[6] = {0, 0, 0, 0, 0, 0}, rate[6] = {0, 0, 0, 0, 0, 0};
+    double deflection[MAX_ARMS * 6] = {0}; /* −[ḟ/k_s; ṅ/k_r] of the blend of each F_d,k */
+    double pose_accel[6] = {0, 0, 0, 0, 0, 0};
     int blend = track[1] != 0.0;
     if (blend) {
-        double tau_b = track[3] > 0.0 ? (t - track[2]) / track[3] : 1.0, s = 1.0;
-        if (tau_b <= 0.0) s = 0.0;
-        else if (tau_b < 1.0) {
-            double t2 = tau_b * tau_b, t3 = t2 * tau_b;
-            s = t3 * (10.0 - 15.0 * tau_b + 6.0 * t2);
+        double mj[3];
+        min_jerk3(track[3] > 0.0 ? (t - track[2]) / track[3] : 1.0, mj);
+        for (Py_ssize_t i = 0; i < 6 * count; i++) extra[i] = (1.0 - mj[0]) * track[18 + i];
+        if (track[3] > 0.0)
+            for (Py_ssize_t i = 0; i < 6 * count; i++)
+                deflection[i] = (mj[1] / track[3]) * track[18 + i] * (i % 6 < 3 ? prm[21] : prm[22]);
+        if (track[4] > 0.0) {
+            double T = track[4];
+            min_jerk3((t - track[2]) / T, mj);
+            for (int i = 0; i < 6; i++) {
+                offset[i] = (1.0 - mj[0]) * track[6 + i];
+                rate[i] = -(mj[1] / T) * track[6 + i];
+            }
+            for (int i = 0; i < 6; i++) pose_accel[i] = -(mj[2] / (T * T)) * track[6 + i];
         }
-        for (Py_ssize_t i = 0; i < 6 * count; i++) extra[i] = (1.0 - s) * track[4 + i];
+    }
+    for (int i = 0; i < 3; i++) {
+        ref[i] = position[i] + prm[33 + i] + offset[i];
+        ref[3 + i] = velocity[i] + rate[i] + deflection[i];
+        ref[15 + i] = rate[3 + i] + deflection[3 + i];
+    }
+    if (blend && track[4] > 0.0) { /* exp((1 − s_p) δ_r) R_grasp */
+        double rot[9];
+        rotation_exp3(offset + 3, rot);
+        for (int i = 0; i < 3; i++)
+            for (int j = 0; j < 3; j++)
+                ref[6 + 3 * i + j] = rot[3 * i] * prm[36 + j] + rot[3 * i + 1] * prm[39 + j] +
+                                     rot[3 * i + 2] * prm[42 + j];
+    } else {
+        memcpy(ref + 6, prm + 36, 9 * sizeof(double));
     }
     law_core(count, shares, tm.jac, tm.bias, tm.grav, tm.mass, tm.qd, tm.n, tm.pose[0], wrenches,
              load, offsets, internal, prm + 2, ref, blend ? extra : NULL, tau, desired, scalars);
     const double *damping[MAX_ARMS];
     for (Py_ssize_t k = 0, at = 0; k < count; at += tm.n[k], k++) damping[k] = tm.damping + at;
+    if (track[0] != 0.0) /* each follower's damping on its twist less the reference's */
+        for (Py_ssize_t k = 1; k < count; k++) {
+            double r[3], w[3], u[6];
+            for (int i = 0; i < 3; i++) r[i] = offsets[3 * k + i] - offsets[i];
+            cross3c(rate + 3, r, w);
+            for (int i = 0; i < 6; i++) {
+                double v = 0.0, ref_v = (i < 3 ? velocity[i] + rate[i] + w[i] : rate[i]) +
+                                        deflection[6 * k + i];
+                for (Py_ssize_t j = 0; j < tm.n[k]; j++) v += tm.jac[k][i * tm.n[k] + j] * tm.qd[k][j];
+                u[i] = -track[12 + i] * (v - ref_v);
+            }
+            double add[MAX_CHAIN];
+            jt_times(tm.jac[k], (int)tm.n[k], u, add);
+            for (Py_ssize_t j = 0; j < tm.n[k]; j++) tau[k][j] += add[j];
+        }
     if (track[0] != 0.0) /* the reference's acceleration through each arm's model */
-        for (Py_ssize_t k = 0; k < count; k++)
+        for (Py_ssize_t k = 0; k < count; k++) {
+            /* [a + α_p + α × r_k; α] at grasp k, r_k from the leader's grasp */
+            double r[3], w[3], ref_a[6];
+            for (int i = 0; i < 3; i++) r[i] = offsets[3 * k + i] - offsets[i];
+            cross3c(pose_accel + 3, r, w);
+            for (int i = 0; i < 3; i++)
+                ref_a[i] = accel[i] + pose_accel[i] + w[i], ref_a[3 + i] = pose_accel[3 + i];
             feedforward_core(tm.mass[k], tm.jac[k], tm.bias[k], tm.grav[k], tm.qd[k], damping[k],
-                             tm.n[k], accel, tau[k]);
+                             tm.n[k], ref_a, tau[k]);
+        }
     release_all(&b);
     if (!all_finite(out, out_size)) Py_RETURN_NONE;
     Py_RETURN_TRUE;

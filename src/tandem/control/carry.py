@@ -31,9 +31,15 @@ and 4 exactly):
   shows as a force error;
 * a smooth blend of ``F_d`` at the switch from the identification hold to the split: at
   the carry's first step t0 the arms hold what they read, ``F_h``, and the split asks
-  ``F_s(t0)``; their gap's internal part ``Δ = (I − W⁺W)(F_h − F_s(t0))`` (null(W), so
-  that Σ W_k F_d,k = F̂_o still holds) is faded out, ``F_d = F_s(t) + (1 − s(τ)) Δ`` with
-  the minimum-jerk phase s of ``τ = (t − t0)/T``, and T as short as the blend rates allow.
+  ``F_s(t0)``; their gap ``Δ = F_h − F_s(t0)`` (mostly internal, in null(W): the rest is
+  the estimate's error against the load the sensors carried at rest) is faded out,
+  ``F_d = F_s(t) + (1 − s(τ)) Δ`` with the minimum-jerk phase s of ``τ = (t − t0)/T``,
+  and T as short as the blend rates allow; the leader's target likewise starts at its
+  end-effector's pose and joins the path's target in ``blend_pose_time``;
+* each follower's damping on its end-effector twist less the reference's,
+  ``−J_kᵀ k_d (ẋ_k − ẋ_ref,k)`` (the paper engine's follower damping, on the tracking
+  error): it damps the object's swing on the leader's compliant wrist, which the pure
+  force loop of eq 4 leaves undamped.
 
 F̂_o = m̂ (g − a_ref) is the object's inertial wrench on the path; the path does not
 rotate the object (ω = ω̇ = 0), so its rotational part ``I ω̇ + ω × I ω`` is zero.
@@ -65,7 +71,6 @@ from tandem.control.path import (
 )
 from tandem.control.wrist import sensor_grasp, shift_wrench
 from tandem.errors import GainError
-from tandem.load.grasp import geometry
 from tandem.load.pair import pair_basis, pair_energy
 from tandem.load.shares import optimal_shares
 from tandem.load.theta import optimal_theta
@@ -82,16 +87,17 @@ def feedforward(
     terms: ControlTerms, acceleration: FloatArray, damping: FloatArray, qd: FloatArray
 ) -> FloatArray:
     """The torques [N m] that move an arm's end-effector along a reference: eq 2's
-    task-space model ``Λ ẍ + μ`` mapped through Jᵀ, with ``ẍ = [a_ref; 0]``, and the
-    model's joint damping.
+    task-space model ``Λ ẍ + μ`` mapped through Jᵀ, with ``ẍ`` the reference's
+    acceleration, and the model's joint damping.
 
-    ``τ_ff = Jᵀ Λ [a_ref; 0] + C q̇ + d ⊙ q̇``, ``Λ = (J D⁻¹ Jᵀ + λ² I)⁻¹`` (for a redundant arm the
+    ``τ_ff = Jᵀ Λ ẍ_ref + C q̇ + d ⊙ q̇``, ``Λ = (J D⁻¹ Jᵀ + λ² I)⁻¹`` (for a redundant arm the
     dynamically consistent inverse's Λ, :mod:`tandem.robots.opspace`; J̇ q̇ is left out:
     second order in the speed), with ``λ² = FEEDFORWARD_DAMPING · tr(J D⁻¹ Jᵀ)/6``.
 
     Args:
         terms: the arm's ``D``, ``C q̇ + G``, ``G`` and J (6×n, world-aligned).
-        acceleration: the reference acceleration of the end-effector's origin [m/s²] (3).
+        acceleration: the end-effector's reference acceleration ``[a; α]`` [m/s², rad/s²]
+            (6), world-aligned at its origin.
         damping: the arm's viscous joint damping ``d`` (n) [N m s/rad].
         qd: the joint velocities (n) [rad/s].
     """
@@ -101,7 +107,7 @@ def feedforward(
         x = np.linalg.solve(terms.mass, jac.T)  # D⁻¹ Jᵀ
         inverse = jac @ x
         inverse[np.diag_indices(6)] += FEEDFORWARD_DAMPING * float(np.trace(inverse)) / 6.0
-        y = np.linalg.solve(inverse, np.r_[acceleration, 0.0, 0.0, 0.0])
+        y = np.linalg.solve(inverse, acceleration)
     except np.linalg.LinAlgError:
         return tau
     return tau + jac.T @ y
@@ -189,10 +195,14 @@ class CarryController:
             else None
         )
         """The carry phase in one C call (None: the step's own path)."""
+        self._follower_damping = np.r_[
+            np.full(3, gains.follower_damping), np.full(3, gains.follower_damping_rot)
+        ]
         if self._fused is not None:
-            self._fused.set_feedforward(gains.feedforward)
-        self._blend: tuple[float, float, FloatArray] | None = None
-        """The phase switch's blend ``(t0 [s], T [s], Δ (N, 6))``, once the carry started."""
+            self._fused.set_feedforward(gains.feedforward, self._follower_damping)
+        self._blend: tuple[float, float, FloatArray, float, FloatArray] | None = None
+        """The phase switch's blends ``(t0 [s], T [s], Δ (N, 6), T_p [s], δ (6))``, once
+        the carry started."""
 
     # --- estimates ---------------------------------------------------------------------
 
@@ -248,31 +258,69 @@ class CarryController:
         self._closed = self._closed or close
         reading_window = plan.close_time + 0.5 * plan.identify_time <= t < plan.carry_time
         if phase == "carry" and self._blend is None and self.gains.feedforward:
-            self._start_blend(t, self._command(t, phase, close, False, joint_states, readings))
+            first = self._command(t, phase, close, False, joint_states, readings)
+            self._start_blend(t, first, joint_states)
         return self._command(t, phase, close, reading_window, joint_states, readings)
 
-    def _start_blend(self, t: float, first: CarryCommand) -> None:
+    def _start_blend(
+        self, t: float, first: CarryCommand, joint_states: Sequence[tuple[FloatArray, FloatArray]]
+    ) -> None:
         """The blend from what the arms held to the split (see the module docstring), from
         the carry's first command without it: Δ, and T from the blend rates."""
         count = self.count
-        gap = (first.wrenches - first.desired_wrenches).reshape(-1)
-        delta = (geometry(first.offsets).projector @ gap).reshape(count, 6)
+        delta = first.wrenches - first.desired_wrenches
         forces = np.linalg.norm(delta[:, :3], axis=1) / self.gains.blend_force_rate
         moments = np.linalg.norm(delta[:, 3:], axis=1) / self.gains.blend_moment_rate
         duration = 1.875 * float(max(forces.max(), moments.max()))  # max ds/dτ = 15/8
         if not (np.isfinite(delta).all() and math.isfinite(duration)):
             delta, duration = np.zeros((count, 6)), 0.0
-        self._blend = (t, duration, delta)
+        # the leader's target starts where its end-effector is (its pose error is zero at
+        # t0) and joins the path's target in T_p: δ = its pose less the path's target
+        held = first.desired_wrenches[0] + delta[0]
+        pose = self.arms[0].ee_pose(joint_states[0][0])  # type: ignore[attr-defined]
+        position, _, _ = self.plan.path.at(t)
+        offset = np.empty(6)
+        target = position + self._grasp_offset_world - held[:3] * self._ks_lin_inv
+        offset[:3] = pose[:3, 3] - target
+        offset[3:] = rotation_log(
+            rotation_exp(held[3:] * self._kr_inv) @ pose[:3, :3] @ self._grasp_rotation_world.T
+        )
+        pose_time = self.gains.blend_pose_time
+        if not np.isfinite(offset).all():
+            offset[:] = 0.0
+        self._blend = (t, duration, delta, pose_time, offset)
         if self._fused is not None:
-            self._fused.set_blend(t, duration, delta)
+            self._fused.set_blend(t, duration, delta, pose_time, offset)
 
     def _blend_offset(self, t: float) -> FloatArray | None:
         """``(1 − s) Δ`` (N, 6) at ``t`` [s], or None without a blend."""
         if self._blend is None:
             return None
-        start, duration, delta = self._blend
+        start, duration, delta = self._blend[:3]
         s = min_jerk((t - start) / duration)[0] if duration > 0.0 else 1.0
         return (1.0 - s) * delta
+
+    def _blend_rate(self, t: float) -> FloatArray:
+        """``d/dt (1 − s) Δ`` (N, 6) at ``t`` [s] (zero without a blend): how fast the blend
+        moves F_d, and so each sensor's deflection ``k_s⁻¹ f``, ``k_r⁻¹ n``."""
+        if self._blend is None or not self._blend[1] > 0.0:
+            return np.zeros((self.count, 6))
+        start, duration, delta = self._blend[:3]
+        return -(min_jerk((t - start) / duration)[1] / duration) * delta
+
+    def _deflection_rate(self, rate: FloatArray) -> FloatArray:
+        """The end-effector's twist relative to its gripper (6) when F_k changes at
+        ``rate`` (6): ``−[k_s⁻¹ ḟ; k_r⁻¹ ṅ]``."""
+        return -np.r_[rate[:3] * self._ks_lin_inv, rate[3:] * self._kr_inv]
+
+    def _pose_offset(self, t: float) -> tuple[FloatArray, FloatArray, FloatArray] | None:
+        """The leader's target offset ``(1 − s_p) δ`` (6) at ``t`` [s], its rate (6) and
+        its acceleration (6), or None without a blend."""
+        if self._blend is None or not self._blend[3] > 0.0:
+            return None
+        start, _, _, duration, offset = self._blend
+        s, ds, dds = min_jerk((t - start) / duration)
+        return (1.0 - s) * offset, -(ds / duration) * offset, -(dds / duration**2) * offset
 
     def _command(
         self,
@@ -408,12 +456,17 @@ class CarryController:
         c1, c2 = lead.bias - jt1[:, 1], follow.bias - jt2[:, 1]
         energy = pair_energy(c1, jt1[:, 0], c2, jt2[:, 0], theta)
         energy_even = pair_energy(c1, jt1[:, 0], c2, jt2[:, 0], 0.5)
-        u1, e1 = self._leader(lead, qds[0], position, velocity, desired[0])
+        pose_blend = self._pose_offset(t)
+        deflection = [self._deflection_rate(r) for r in self._blend_rate(t)]
+        u1, e1 = self._leader(lead, qds[0], position, velocity, desired[0], pose_blend)
+        if pose_blend is not None or self._blend is not None:
+            u1 += self._kv * deflection[0]  # the target moves with the sensor's deflection
         u2 = gains.kf * (wrenches[1] - desired[1]) - desired[1]  # eq 4, feed-forward −F_d,2
         ef = wrenches - desired
         torques = [lead.jacobian.T @ u1 + lead.gravity, follow.jacobian.T @ u2 + follow.gravity]
         if gains.feedforward:
-            torques = self._feedforward(torques, dyns, qds, acceleration)
+            self._damp(torques, dyns, qds, velocity, pose_blend, offsets, deflection)
+            torques = self._feedforward(torques, dyns, qds, acceleration, pose_blend, offsets)
         return CarryCommand(
             torques=torques,
             close_grasp=False,
@@ -466,13 +519,18 @@ class CarryController:
         energy_even = sum(
             float(np.sum((d.bias - a / count) ** 2)) for d, a in zip(dyns, loads, strict=True)
         )
-        u1, e1 = self._leader(dyns[0], qds[0], position, velocity, desired[0])
+        pose_blend = self._pose_offset(t)
+        deflection = [self._deflection_rate(r) for r in self._blend_rate(t)]
+        u1, e1 = self._leader(dyns[0], qds[0], position, velocity, desired[0], pose_blend)
+        if pose_blend is not None or self._blend is not None:
+            u1 += self._kv * deflection[0]  # the target moves with the sensor's deflection
         torques = [dyns[0].jacobian.T @ u1 + dyns[0].gravity]
         for k in range(1, count):
             u = gains.kf * (wrenches[k] - desired[k]) - desired[k]  # eq 4
             torques.append(dyns[k].jacobian.T @ u + dyns[k].gravity)
         if gains.feedforward:
-            torques = self._feedforward(torques, dyns, qds, acceleration)
+            self._damp(torques, dyns, qds, velocity, pose_blend, offsets, deflection)
+            torques = self._feedforward(torques, dyns, qds, acceleration, pose_blend, offsets)
         ef = wrenches - desired
         return CarryCommand(
             torques=torques,
@@ -498,29 +556,76 @@ class CarryController:
         position: FloatArray,
         velocity: FloatArray,
         desired: FloatArray,
+        pose_blend: tuple[FloatArray, FloatArray, FloatArray] | None = None,
     ) -> tuple[FloatArray, FloatArray]:
         """Eq 3's task wrench with its feed-forward −F_d,1, and the pose error e1.
 
         The leader places the object: its end-effector target is the grasp target on the
         path less the deflection its sensor will have under F_d,1 (eq 16's k_s⁻¹ F_d, in
-        6-D); the path does not rotate the object.
+        6-D); the path does not rotate the object. ``pose_blend`` (the offset, its rate
+        and acceleration of :meth:`_pose_offset`) moves the target from where the leader
+        held at the carry's start onto the path.
         """
         target = np.empty((4, 4))
-        target[:3, 3] = position + self._grasp_offset_world - desired[:3] * self._ks_lin_inv
-        target[:3, :3] = rotation_exp(desired[3:] * -self._kr_inv) @ self._grasp_rotation_world
         twist_target = np.zeros(6)
         twist_target[:3] = velocity
+        target[:3, 3] = position + self._grasp_offset_world - desired[:3] * self._ks_lin_inv
+        grasp_rotation = self._grasp_rotation_world
+        if pose_blend is not None:
+            offset, rate, _ = pose_blend
+            target[:3, 3] += offset[:3]
+            grasp_rotation = rotation_exp(offset[3:]) @ grasp_rotation
+            twist_target += rate
+        target[:3, :3] = rotation_exp(desired[3:] * -self._kr_inv) @ grasp_rotation
         u, error = self._pd(dyn, qd, target, twist_target)
         return u - desired, error
 
+    def _damp(
+        self,
+        torques: list,
+        dyns: list,
+        qds: list,
+        velocity: FloatArray,
+        pose_blend: tuple[FloatArray, FloatArray, FloatArray] | None,
+        offsets: FloatArray,
+        deflection: list[FloatArray],
+    ) -> None:
+        """Each follower's damping ``−J_kᵀ k_d (J_k q̇_k − ẋ_ref,k)`` added to its torques;
+        ``ẋ_ref,k`` the object's reference twist at grasp k (the path's velocity, and the
+        pose blend's rate about the leader's grasp) and the twist of the deflection that
+        the blend of F_d,k asks of its sensor (:meth:`_deflection_rate`)."""
+        rate = pose_blend[1] if pose_blend is not None else self._zero6
+        for k in range(1, self.count):
+            reference = deflection[k].copy()
+            reference[:3] += velocity + rate[:3] + np.cross(rate[3:], offsets[k] - offsets[0])
+            reference[3:] += rate[3:]
+            jacobian = dyns[k].jacobian
+            torques[k] -= jacobian.T @ (self._follower_damping * (jacobian @ qds[k] - reference))
+
     def _feedforward(
-        self, torques: list, dyns: list, qds: list, acceleration: FloatArray
+        self,
+        torques: list,
+        dyns: list,
+        qds: list,
+        acceleration: FloatArray,
+        pose_blend: tuple[FloatArray, FloatArray, FloatArray] | None,
+        offsets: FloatArray,
     ) -> list[FloatArray]:
-        """Each arm's torques plus :func:`feedforward` along the object's path."""
-        return [
-            tau + feedforward(d, acceleration, damping, qd)
-            for tau, d, damping, qd in zip(torques, dyns, self._damping, qds, strict=True)
-        ]
+        """Each arm's torques plus :func:`feedforward` along the object's reference: the
+        path's acceleration and, during the pose blend, its rotation ``α`` about the
+        leader's grasp (``α × r_k`` at grasp k; the centripetal term is second order)."""
+        out = []
+        for k, (tau, d, damping, qd) in enumerate(
+            zip(torques, dyns, self._damping, qds, strict=True)
+        ):
+            reference = np.zeros(6)
+            reference[:3] = acceleration
+            if pose_blend is not None:
+                alpha = pose_blend[2]
+                reference[:3] += alpha[:3] + np.cross(alpha[3:], offsets[k] - offsets[0])
+                reference[3:] = alpha[3:]
+            out.append(tau + feedforward(d, reference, damping, qd))
+        return out
 
     def _lyapunov(self, dyns: list, qds: list, e1: FloatArray, ef: FloatArray) -> float:
         """V of eq 14 with the object (a star of sensors, docs/mujoco.md) [J].

@@ -39,6 +39,11 @@ class CarryGains:
             and 4 exactly.
         blend_force_rate, blend_moment_rate: the fastest the blend changes ``F_d`` [N/s],
             [N m/s] (its duration follows from the gap it closes).
+        follower_damping, follower_damping_rot: each follower's damping ``k_d`` on its
+            end-effector twist less the reference's [N s/m], [N m s/rad] (with
+            ``feedforward``; the paper engine's follower damping, on the tracking error).
+        blend_pose_time: how long the leader's target takes from where the leader held
+            at the carry's start to the path's target [s] (0: no pose blend).
     """
 
     kp: float
@@ -51,6 +56,9 @@ class CarryGains:
     feedforward: bool = True
     blend_force_rate: float = 30.0
     blend_moment_rate: float = 3.0
+    blend_pose_time: float = 0.2
+    follower_damping: float = 150.0
+    follower_damping_rot: float = 3.0
 
     def __post_init__(self) -> None:
         for name in (
@@ -60,6 +68,10 @@ class CarryGains:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0.0):
                 raise GainError(f"{name} must be a finite number > 0, got {value}")
+        for name in ("blend_pose_time", "follower_damping", "follower_damping_rot"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0.0):
+                raise GainError(f"{name} must be a finite number ≥ 0, got {value}")
         follower_gain(self.kf, 1, "kf", unproven=False)
 
 

@@ -97,12 +97,12 @@ class CarryStep:
             for a, (_, end) in zip(targets, approach, strict=True)
         ]
         count = len(chains)
-        tracking = np.zeros(4 + 6 * count)  # [feed-forward, blend, t0, T], Δ (N, 6)
+        tracking = np.zeros(18 + 6 * count)  # [feed-forward, blend, t0, T, T_p, 0], δ, k_d, Δ
         if damping is None:
             damping = [np.zeros(int(c[0])) for c in chains]
         self._params = np.concatenate([fixed, *targets, tracking, *chains, *damping])
         at = _FIXED + 8 * segments + 3 + 36 * count
-        self._tracking = self._params[at : at + 4 + 6 * count]
+        self._tracking = self._params[at : at + 18 + 6 * count]
         self.sizes = tuple(int(c[0]) for c in chains)
         self._out_size = sum(self.sizes) + 12 * count + 6 + 3 * count + count + _SCALARS
         self._position_size = sum(self.sizes) + 22 * count + 8
@@ -117,20 +117,33 @@ class CarryStep:
         self._params[_MASS] = mass
         self._params[_COM] = com_leader
 
-    def set_feedforward(self, on: bool) -> None:
-        """Whether the torques get the reference's feed-forward through each arm's model
-        (:func:`tandem.control.carry.feedforward`)."""
+    def set_feedforward(self, on: bool, damping: FloatArray | None = None) -> None:
+        """Whether the torques get the tracking terms: the reference's feed-forward through
+        each arm's model (:func:`tandem.control.carry.feedforward`) and the followers'
+        damping ``k_d`` (6) [N s/m, N m s/rad] on their twist less the reference's."""
         self._tracking[0] = float(on)
+        self._tracking[12:18] = 0.0 if damping is None else damping
 
-    def set_blend(self, start: float, duration: float, offset: FloatArray | None) -> None:
-        """The blend of the phase switch: ``F_d,k`` gets ``(1 − s) Δ_k``, s the min-jerk
-        phase of ``(t − start) / duration`` (see ``CarryController._blend``); ``offset``
-        Δ (N, 6) [N, N m], None for no blend."""
+    def set_blend(
+        self,
+        start: float,
+        duration: float,
+        offset: FloatArray | None,
+        pose_time: float = 0.0,
+        pose_offset: FloatArray | None = None,
+    ) -> None:
+        """The blends of the phase switch (``CarryController._start_blend``): ``F_d,k``
+        gets ``(1 − s) Δ_k``, s the min-jerk phase of ``(t − start) / duration``, and the
+        leader's target ``(1 − s_p) δ``, s_p that of ``(t − start) / pose_time``.
+        ``offset`` Δ (N, 6) [N, N m] (None: no blend), ``pose_offset`` δ (6) [m, rad]."""
+        track = self._tracking
         if offset is None:
-            self._tracking[1:] = 0.0
+            track[1:12] = 0.0
+            track[18:] = 0.0
             return
-        self._tracking[1:4] = (1.0, start, duration)
-        self._tracking[4:] = np.asarray(offset, dtype=float).reshape(-1)
+        track[1:6] = (1.0, start, duration, pose_time if pose_offset is not None else 0.0, 0.0)
+        track[6:12] = 0.0 if pose_offset is None else pose_offset
+        track[18:] = np.asarray(offset, dtype=float).reshape(-1)
 
     def __call__(
         self,

@@ -73,6 +73,8 @@ class LoadHold:
         """m̂ and ĉ from the readings (see the module docstring)."""
         from tandem.load import identify_load
 
+        if not self.readings:  # a step at the carry's time with no identification hold before
+            raise UnidentifiableLoadError("no readings of the load: the carry came before its hold")
         wrenches, poses = np.array(self.readings), np.array(self.poses)
         up_leader = poses[-1][:3, :3].T @ -GRAVITY_WORLD / 9.81  # gravity's axis, leader frame
         try:
