@@ -299,7 +299,7 @@ class Results:
         if name in ARM_VECTORS and self.has(name):
             return self.signals[name]
         for form in ("{}{}", "{}_{}"):
-            arms = []
+            arms: list[FloatArray] = []
             while form.format(name, len(arms) + 1) in self.signals:
                 arms.append(self.signals[form.format(name, len(arms) + 1)])
             if arms:
