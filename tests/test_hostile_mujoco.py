@@ -128,6 +128,11 @@ def test_a_control_period_too_long_for_the_hold_names_control_dt(tmp_path: Path)
     assert "path.identify_time" in line
 
 
+def test_a_physics_step_of_1e_300_names_physics_dt(tmp_path: Path) -> None:
+    line = _refused(_edit("physics_dt = 0.001", "physics_dt = 1e-300"), "physics_dt", tmp_path)
+    assert "physics steps per control period" in line
+
+
 def test_a_sensor_stiffness_of_1e_300_names_it(tmp_path: Path) -> None:
     line = _refused(
         _edit("stiffness = 5000.0  ", "stiffness = 1e-300  "), "sensor.stiffness", tmp_path

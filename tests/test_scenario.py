@@ -321,11 +321,15 @@ def _in_arm(text: str, k: int, old: str, new: str) -> str:
 
 RANGE_CASES = {
     "duration-inf": (edited(POINT, "", "duration", "inf"), "duration", "must be finite"),
-    "duration-negative": (edited(POINT, "", "duration", "-1.0"), "duration", "must be > 0 s"),
+    "duration-negative": (
+        edited(POINT, "", "duration", "-1.0"),
+        "duration",
+        "must be positive, got -1.0",
+    ),
     "delay-negative": (
         edited(POINT, "", "sensor_delay", "-0.001"),
         "sensor_delay",
-        "must be ≥ 0 s",
+        "must be ≥ 0, got -0.001",
     ),
     "kp-nan": (edited(POINT, "leader", "kp", "nan"), "leader.kp", "must be finite"),
     "matrix-entry-inf": (
@@ -341,7 +345,7 @@ RANGE_CASES = {
     "null-damping-negative": (
         edited(DEMO, "arms", "null_damping", "-1.0"),
         "arms.null_damping",
-        "must be ≥ 0 N m s/rad",
+        "must be ≥ 0, got -1.0",
     ),
     "base-two-numbers": (
         edited(DEMO, "arms", "leader_base", "[0.0, 0.0]"),
@@ -366,7 +370,7 @@ RANGE_CASES = {
     "star-size-negative": (
         STAR.replace("size = [0.6, 0.6, 0.1]", "size = [-0.6, 0.6, 0.1]"),
         "object.size[0]",
-        "must be > 0 m",
+        "must be positive, got -0.6",
     ),
     "star-yaw-nan": (
         _in_arm(STAR, 1, "stiffness = ", "yaw = nan\nstiffness = "),
@@ -377,7 +381,7 @@ RANGE_CASES = {
     "mujoco-armature": (
         _in_arm(BEAM, 0, "yaw = 0.0", "yaw = 0.0\narmature = -0.1"),
         "arms[0].armature",
-        "must be ≥ 0 kg m²",
+        "must be ≥ 0, got -0.1",
     ),
     "mujoco-wrench-length": (
         BEAM + "\n[load]\ninternal_wrench = [1.0, 2.0]\n",

@@ -108,7 +108,11 @@ def _from_pydantic(exc: ValidationError, root: type[BaseModel]) -> ScenarioError
         extra = None if info is None else info.json_schema_extra
         why = extra.get("why") if isinstance(extra, dict) else None
         reason = f": {why}" if why else ""
-        message = f"must be {sign} {float(ctx[name]):g}{unit}, got {got!r:.60}{reason}"
+        bound = float(ctx[name])
+        if bound == 0.0 and name in ("gt", "ge"):  # the old words: no unit for a 0
+            message = f"must be {'positive' if name == 'gt' else '≥ 0'}, got {got!r:.60}{reason}"
+        else:
+            message = f"must be {sign} {bound:g}{unit}, got {got!r:.60}{reason}"
         return ScenarioError(f"{key}: {message}", key=key)
     if error["type"] in ("literal_error",) or expected is None:
         msg = str(error["msg"])

@@ -354,6 +354,13 @@ def _check_size(s: MujocoScenario, arms: list[ArmModel], substeps: int) -> None:
     if problem is not None:
         raise bad_key("duration", f"{problem}; shorten the run or lengthen control_dt")
     seconds = rows * STEP_SECONDS_ESTIMATE * max(1, substeps / 2)
+    if seconds > 2.0 * s.wall_budget and rows * STEP_SECONDS_ESTIMATE <= 2.0 * s.wall_budget:
+        raise bad_key(  # the physics steps take the time, not the control steps
+            "physics_dt",
+            f"gives {substeps:.3g} physics steps per control period: the run would take about "
+            f"{seconds:.3g} s, more than twice its wall-clock budget of {s.wall_budget:g} s; "
+            "use a larger physics_dt",
+        )
     if seconds > 2.0 * s.wall_budget:
         raise bad_key(
             "wall_budget",
