@@ -60,6 +60,7 @@ import numpy as np
 
 from tandem._checks import FloatArray
 from tandem._native import kernel
+from tandem.control.carry_checks import check_controller, check_step, fused_command, step_time
 from tandem.control.carry_plan import CarryCommand, CarryGains, CarryPlan
 from tandem.control.carry_step import CarryStep
 from tandem.control.identification import GRAVITY_WORLD, LoadHold
@@ -70,7 +71,6 @@ from tandem.control.path import (
     rotation_log,
 )
 from tandem.control.wrist import sensor_grasp, shift_wrench
-from tandem.errors import GainError
 from tandem.load.pair import pair_basis, pair_energy
 from tandem.load.shares import optimal_shares
 from tandem.load.theta import optimal_theta
@@ -134,10 +134,7 @@ class CarryController:
         gains: CarryGains,
         start_poses: Sequence[FloatArray],
     ) -> None:
-        if len(arms) < 2:
-            raise GainError(
-                f"a carry needs a leader and at least one follower, got {len(arms)} arms"
-            )
+        check_controller(arms, plan, gains, start_poses)  # checked here, trusted in step
         self.arms = tuple(arms)
         self.plan = plan
         self.gains = gains
@@ -246,6 +243,7 @@ class CarryController:
         readings: Sequence[FloatArray],
     ) -> CarryCommand:
         """The torques for the next control period, from encoders and wrist sensors."""
+        t = t if isinstance(t, float) and math.isfinite(t) else step_time(t)
         plan = self.plan
         if t >= plan.carry_time and not self._id.done:
             self._id.finish()  # the carry starts: the load's estimate from the readings
@@ -334,13 +332,14 @@ class CarryController:
         """The step's command in ``phase`` (see :meth:`step`)."""
         plan = self.plan
         if self.use_kernels and self._fused is not None:
-            command = self._fused.command(
-                t, phase, self._id if reading_window else None, self.plan.approach_time,
+            command = fused_command(
+                self._fused, t, phase, self._id if reading_window else None, plan.approach_time,
                 joint_states, readings,
             )  # fmt: skip
             if command is not None:
                 command.close_grasp = close
                 return command
+        check_step(self.arms, joint_states, readings)  # the C step took no input it refuses
         dyns = [self._terms(k, q, qd) for k, (q, qd) in enumerate(joint_states)]
         qds = [qd for _, qd in joint_states]
         wrenches, grasps = self._sense(

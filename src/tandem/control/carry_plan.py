@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from tandem._checks import FloatArray
+from tandem.control.carry_checks import check_gain_fields
 from tandem.control.gains import follower_gain
 from tandem.control.path import MinJerkPath
 from tandem.errors import GainError
@@ -61,6 +62,7 @@ class CarryGains:
     follower_damping_rot: float = 3.0
 
     def __post_init__(self) -> None:
+        check_gain_fields(self)  # real numbers (a string, an array, a complex: GainError)
         for name in (
             "kp", "kp_rot", "kv", "kv_rot", "stiffness", "torsional_stiffness",
             "blend_force_rate", "blend_moment_rate",
