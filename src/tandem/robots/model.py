@@ -24,6 +24,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from tandem import _checks
 from tandem._native import kernel
+from tandem._stderr import captured_stderr
 from tandem.errors import InputError, ModelError, UnknownFrameError
 from tandem.robots import _urdf
 from tandem.robots._model_checks import (
@@ -69,9 +70,13 @@ class ArmModel:
         self.base_world = base_world.copy()
         self.locked_joints = dict(locked_joints)
         try:
-            model = pin.buildModelFromXML(prepared.xml)
+            with captured_stderr() as parser:  # urdfdom's own "Error:" lines
+                model = pin.buildModelFromXML(prepared.xml)
         except (ValueError, RuntimeError) as exc:
             raise ModelError(f"Pinocchio cannot read the URDF of {name!r}: {exc}") from exc
+        errors = [line[6:].strip() for line in parser.lines if line.startswith("Error:")]
+        if errors:  # urdfdom skipped an element it could not parse: refuse the model
+            raise ModelError(f"the URDF of {name!r} is malformed: {'; '.join(errors[:2])}")
         if model.nv == 0:
             raise ModelError(
                 f"the model {name!r} has no moving joint (all are fixed or locked); an arm "

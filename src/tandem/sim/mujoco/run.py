@@ -30,6 +30,7 @@ from tandem._checks import FloatArray
 from tandem.results import SCENE_FILE, Recording, Results
 from tandem.scenario.mujoco import MujocoScenario
 from tandem.sim.mujoco.loop import CarryLog, run_loop
+from tandem.sim.mujoco.messages import mujoco_messages
 from tandem.sim.mujoco.plant import Plant
 from tandem.sim.mujoco.setup import CarrySetup, build_setup
 
@@ -130,17 +131,18 @@ def run_carry_setup(
     controller = setup.controller()
     weight = scenario.object.mass * 9.81
     frame_every = max(1, round(1.0 / (fps * scenario.control_dt))) if scenario.video else 0
-    log = run_loop(
-        plant,
-        controller,
-        duration=scenario.duration,
-        control_dt=scenario.control_dt,
-        substeps=setup.substeps,
-        weight_scale=weight,
-        wall_budget=scenario.wall_budget,
-        frame_every=frame_every,
-        progress=progress,
-    )
+    with mujoco_messages():  # counted in the plant, not printed nor logged to a file
+        log = run_loop(
+            plant,
+            controller,
+            duration=scenario.duration,
+            control_dt=scenario.control_dt,
+            substeps=setup.substeps,
+            weight_scale=weight,
+            wall_budget=scenario.wall_budget,
+            frame_every=frame_every,
+            progress=progress,
+        )
     scene_xml = setup.scene.xml
     summary = _summary(setup, log, controller.mass_estimate)
     summary["com_estimate_object"] = [float(c) for c in controller.com_estimate]
