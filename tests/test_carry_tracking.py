@@ -105,6 +105,7 @@ def test_without_the_tracking_terms_the_laws_are_eqs_3_and_4(
         states, readings = _state(beam, rng)
         command = controller.step(t, states, readings)
         assert controller._blend is None
+        assert np.array_equal(command.held, command.desired_wrenches)
         expected = _eqs_3_and_4(controller, t, states, command)
         for tau, ref in zip(command.torques, expected, strict=True):
             assert tau == pytest.approx(ref, rel=1e-7, abs=1e-7)
@@ -154,6 +155,7 @@ def test_the_fused_step_equals_the_numpy_path_during_the_blends(
         states, readings = _state(asymmetric, rng)
         a, b = fast.step(t, states, readings), slow.step(t, states, readings)
         assert a.desired_wrenches == pytest.approx(b.desired_wrenches, rel=1e-10, abs=1e-10)
+        assert a.held == pytest.approx(b.held, rel=1e-10, abs=1e-10)
         for name in ("lyapunov", "position_error", "force_error", "energy"):
             assert getattr(a, name) == pytest.approx(getattr(b, name), rel=1e-9, abs=1e-12)
         for x, y in zip(a.torques, b.torques, strict=True):
@@ -163,8 +165,9 @@ def test_the_fused_step_equals_the_numpy_path_during_the_blends(
 
 
 def test_the_blend_starts_from_what_the_arms_held(beam: object) -> None:
-    """At the carry's first step F_d is what the sensors read; it reaches the split after
-    T, changing at most at the blend rates."""
+    """At the carry's first step the arms are asked to hold what the sensors read, while
+    F_d is eq 31's split; the held wrenches reach the split after T, changing at most at
+    the blend rates."""
     rng = np.random.default_rng(5)
     controller = _controller(beam)
     controller.use_kernels = False
@@ -172,7 +175,8 @@ def test_the_blend_starts_from_what_the_arms_held(beam: object) -> None:
     t0 = controller.plan.carry_time
     states, readings = _state(beam, rng)
     first = controller.step(t0, states, readings)
-    assert first.desired_wrenches == pytest.approx(first.wrenches, abs=1e-9)
+    assert first.held == pytest.approx(first.wrenches, abs=1e-9)
+    assert not np.allclose(first.desired_wrenches, first.wrenches, atol=1e-3)
     start, duration, delta, _, _ = controller._blend  # type: ignore[misc]
     peak = 1.875 * np.linalg.norm(delta[:, 3:], axis=1).max() / duration
     assert peak <= controller.gains.blend_moment_rate * (1.0 + 1e-9)

@@ -237,8 +237,9 @@ static double quadratic(const double *m, const double *x, Py_ssize_t n) {
  *   arm 2, none for N > 2), E(θ) = Σ|B_k − J_kᵀF_d,k|² and at θ_k = 1/N (eqs 32–33), the
  *   leader's eq 3 with its feed-forward on its grasp target less its sensor's deflection,
  *   each follower's eq 4, and V of eq 14 with the object.
- * extra (N×6, or NULL): added to each F_d,k after the split (the blend of the phase
- * switch, CarryController._blend), not to the energies' split.
+ * extra (N×6, or NULL): added to each F_d,k of the split into held (N×6), the wrench each
+ * arm is asked to hold (the blend of the phase switch, CarryController._blend_offset): the
+ * laws, V and the force error take held; desired and the energies the split.
  * prm (22): [kp (6), kv (6), ks_inv (6), kf, 1/k_s, 1/k_r, m̂]; ref (15): [the leader's
  * grasp target position (3), its velocity (3), the leader's grasp rotation, world (9),
  * its angular velocity (3)]; out (5): [E(θ), E(1/N), V, |e1 position|, the worst follower force error]. */
@@ -247,7 +248,8 @@ static void law_core(Py_ssize_t count, const double *shares, double *const *jac,
                      double *const *qd, const Py_ssize_t *n, const double *pose1,
                      const double *wr, const double *load, const double *off,
                      const double *fi, const double *prm, const double *ref,
-                     const double *extra, double *const *tau, double *desired, double *out) {
+                     const double *extra, double *const *tau, double *desired, double *held,
+                     double *out) {
     const double *kp = prm, *kv = prm + 6, *ks_inv = prm + 12;
     double kf = prm[18], ks_lin_inv = prm[19], kr_inv = prm[20], obj_mass = prm[21];
     /* eq 31 with eq 29: the internal wrenches (two arms: F_i and −W_2⁻¹ W_1 F_i) */
@@ -263,9 +265,10 @@ static void law_core(Py_ssize_t count, const double *shares, double *const *jac,
         double moved[6], a[64], c[64];
         cross3c(off + 3 * k, load, tmp); /* W_k⁻¹ F_o: the load at grasp k */
         for (int i = 0; i < 3; i++) moved[i] = load[i], moved[3 + i] = load[3 + i] - tmp[i];
-        for (int i = 0; i < 6; i++)
-            desired[6 * k + i] = shares[k] * moved[i] + internal[k][i] +
-                                 (extra ? extra[6 * k + i] : 0.0);
+        for (int i = 0; i < 6; i++) {
+            desired[6 * k + i] = shares[k] * moved[i] + internal[k][i];
+            held[6 * k + i] = desired[6 * k + i] + (extra ? extra[6 * k + i] : 0.0);
+        }
         jt_times(jac[k], (int)n[k], moved, a);
         jt_times(jac[k], (int)n[k], internal[k], c);
         for (Py_ssize_t i = 0; i < n[k]; i++) {
@@ -276,8 +279,8 @@ static void law_core(Py_ssize_t count, const double *shares, double *const *jac,
     /* the leader: eq 3 on its grasp target less its sensor's deflection under F_d,1 */
     double target[3], rvec[3], rdef[9], rt[9], rel[9], e1[6], twist[6], u[6];
     for (int i = 0; i < 3; i++) {
-        target[i] = ref[i] - desired[i] * ks_lin_inv;
-        rvec[i] = -desired[3 + i] * kr_inv;
+        target[i] = ref[i] - held[i] * ks_lin_inv;
+        rvec[i] = -held[3 + i] * kr_inv;
     }
     rotation_exp3(rvec, rdef);
     for (int i = 0; i < 3; i++)
@@ -296,7 +299,7 @@ static void law_core(Py_ssize_t count, const double *shares, double *const *jac,
         twist[r] = s;
     }
     for (int i = 0; i < 6; i++)
-        u[i] = kp[i] * e1[i] - kv[i] * (twist[i] - (i < 3 ? ref[3 + i] : ref[12 + i])) - desired[i];
+        u[i] = kp[i] * e1[i] - kv[i] * (twist[i] - (i < 3 ? ref[3 + i] : ref[12 + i])) - held[i];
     jt_times(jac[0], (int)n[0], u, tau[0]);
     for (Py_ssize_t i = 0; i < n[0]; i++) tau[0][i] += grav[0][i];
     /* the followers: eq 4 on their own sensors */
@@ -304,8 +307,8 @@ static void law_core(Py_ssize_t count, const double *shares, double *const *jac,
     for (Py_ssize_t k = 1; k < count; k++) {
         double ferr = 0.0;
         for (int i = 0; i < 6; i++) {
-            double e = wr[6 * k + i] - desired[6 * k + i];
-            u[i] = kf * e - desired[6 * k + i];
+            double e = wr[6 * k + i] - held[6 * k + i];
+            u[i] = kf * e - held[6 * k + i];
             if (i < 3) ferr += e * e;
         }
         if (sqrt(ferr) > worst) worst = sqrt(ferr);
@@ -321,7 +324,7 @@ static void law_core(Py_ssize_t count, const double *shares, double *const *jac,
     }
     for (Py_ssize_t k = 0; k < count; k++)
         for (int i = 0; i < 6; i++) {
-            double e = wr[6 * k + i] - desired[6 * k + i];
+            double e = wr[6 * k + i] - held[6 * k + i];
             springs += e * e * ks_inv[i];
         }
     double v2 = twist[0] * twist[0] + twist[1] * twist[1] + twist[2] * twist[2];

@@ -23,7 +23,7 @@
  *   then each arm's joint damping d_k (n_k) [N m s/rad] (for the feed-forward).
  * carry_step's out (float64): torques (Σ n_k), wrenches (N,6), desired (N,6), load (6),
  *   offsets (N,3), shares (N), scalars (5): E(θ), E(1/N), V, |e1 position|, the worst
- *   force error.
+ *   force error; then held (N,6), the wrenches the arms hold (desired plus the blend).
  */
 
 #define STEP_FIXED 45
@@ -271,7 +271,7 @@ static PyObject *carry_step(PyObject *self, PyObject *const *args, Py_ssize_t na
     Team tm;
     int ok = team_take(&b, args[0], args + 2, &tm);
     Py_ssize_t count = ok ? tm.count : 0;
-    Py_ssize_t out_size = tm.total + 6 * count + 6 * count + 6 + 3 * count + count + 5;
+    Py_ssize_t out_size = tm.total + 6 * count + 6 * count + 6 + 3 * count + count + 5 + 6 * count;
     double *out = ok ? take(&b, args[5], 1, 1, out_size, -1) : NULL;
     if (!out) {
         release_all(&b);
@@ -280,7 +280,8 @@ static PyObject *carry_step(PyObject *self, PyObject *const *args, Py_ssize_t na
     const double *prm = tm.prm;
     double *tau[MAX_ARMS], *wrenches = out + tm.total, *desired = wrenches + 6 * count,
                            *load = desired + 6 * count, *offsets = load + 6,
-                           *shares = offsets + 3 * count, *scalars = shares + count;
+                           *shares = offsets + 3 * count, *scalars = shares + count,
+                           *held = scalars + 5;
     for (Py_ssize_t k = 0, offset = 0; k < count; offset += tm.n[k], k++) tau[k] = out + offset;
     /* the sensors, the load at the path's acceleration, the grasp points */
     double position[3], velocity[3], accel[3], prep[6], ref[18];
@@ -360,7 +361,8 @@ static PyObject *carry_step(PyObject *self, PyObject *const *args, Py_ssize_t na
         memcpy(ref + 6, prm + 36, 9 * sizeof(double));
     }
     law_core(count, shares, tm.jac, tm.bias, tm.grav, tm.mass, tm.qd, tm.n, tm.pose[0], wrenches,
-             load, offsets, internal, prm + 2, ref, blend ? extra : NULL, tau, desired, scalars);
+             load, offsets, internal, prm + 2, ref, blend ? extra : NULL, tau, desired, held,
+             scalars);
     const double *damping[MAX_ARMS];
     for (Py_ssize_t k = 0, at = 0; k < count; at += tm.n[k], k++) damping[k] = tm.damping + at;
     if (track[0] != 0.0) /* each follower's damping on its twist less the reference's */

@@ -266,7 +266,7 @@ class CarryController:
         """The blend from what the arms held to the split (see the module docstring), from
         the carry's first command without it: Δ, and T from the blend rates."""
         count = self.count
-        delta = first.wrenches - first.desired_wrenches
+        delta = first.wrenches - first.desired_wrenches  # the first command has no blend
         forces = np.linalg.norm(delta[:, :3], axis=1) / self.gains.blend_force_rate
         moments = np.linalg.norm(delta[:, 3:], axis=1) / self.gains.blend_moment_rate
         duration = 1.875 * float(max(forces.max(), moments.max()))  # max ds/dτ = 15/8
@@ -447,8 +447,7 @@ class CarryController:
         desired[0] = theta * moved[0] + internal
         desired[1] = (1.0 - theta) * moved[1] + internal2
         blend = self._blend_offset(t)
-        if blend is not None:
-            desired += blend
+        held = desired if blend is None else desired + blend  # what the arms are asked to hold
         # eqs 32–33 at θ* and at ½: τ_k(θ) = c_k − θ_k a_k, a_k = J_kᵀ W_k⁻¹ F_o
         jt1 = lead.jacobian.T @ np.stack((moved[0], internal), axis=1)
         jt2 = follow.jacobian.T @ np.stack((moved[1], internal2), axis=1)
@@ -457,11 +456,11 @@ class CarryController:
         energy_even = pair_energy(c1, jt1[:, 0], c2, jt2[:, 0], 0.5)
         pose_blend = self._pose_offset(t)
         deflection = [self._deflection_rate(r) for r in self._blend_rate(t)]
-        u1, e1 = self._leader(lead, qds[0], position, velocity, desired[0], pose_blend)
+        u1, e1 = self._leader(lead, qds[0], position, velocity, held[0], pose_blend)
         if pose_blend is not None or self._blend is not None:
             u1 += self._kv * deflection[0]  # the target moves with the sensor's deflection
-        u2 = gains.kf * (wrenches[1] - desired[1]) - desired[1]  # eq 4, feed-forward −F_d,2
-        ef = wrenches - desired
+        u2 = gains.kf * (wrenches[1] - held[1]) - held[1]  # eq 4, feed-forward −F_d,2
+        ef = wrenches - held
         torques = [lead.jacobian.T @ u1 + lead.gravity, follow.jacobian.T @ u2 + follow.gravity]
         if gains.feedforward:
             self._damp(torques, dyns, qds, velocity, pose_blend, offsets, deflection)
@@ -481,6 +480,7 @@ class CarryController:
             wrenches=wrenches,
             offsets=offsets,
             shares=np.array((theta, 1.0 - theta)),
+            held_wrenches=None if blend is None else held,
         )
 
     def _carry_team(
@@ -508,8 +508,7 @@ class CarryController:
         moved[:, 3:] = load[3:] - np.cross(offsets, load[:3])
         desired = shares[:, None] * moved
         blend = self._blend_offset(t)
-        if blend is not None:
-            desired += blend
+        held = desired if blend is None else desired + blend  # what the arms are asked to hold
         loads = [d.jacobian.T @ m for d, m in zip(dyns, moved, strict=True)]
         energy = sum(
             float(np.sum((d.bias - s * a) ** 2))
@@ -520,17 +519,17 @@ class CarryController:
         )
         pose_blend = self._pose_offset(t)
         deflection = [self._deflection_rate(r) for r in self._blend_rate(t)]
-        u1, e1 = self._leader(dyns[0], qds[0], position, velocity, desired[0], pose_blend)
+        u1, e1 = self._leader(dyns[0], qds[0], position, velocity, held[0], pose_blend)
         if pose_blend is not None or self._blend is not None:
             u1 += self._kv * deflection[0]  # the target moves with the sensor's deflection
         torques = [dyns[0].jacobian.T @ u1 + dyns[0].gravity]
         for k in range(1, count):
-            u = gains.kf * (wrenches[k] - desired[k]) - desired[k]  # eq 4
+            u = gains.kf * (wrenches[k] - held[k]) - held[k]  # eq 4
             torques.append(dyns[k].jacobian.T @ u + dyns[k].gravity)
         if gains.feedforward:
             self._damp(torques, dyns, qds, velocity, pose_blend, offsets, deflection)
             torques = self._feedforward(torques, dyns, qds, acceleration, pose_blend, offsets)
-        ef = wrenches - desired
+        ef = wrenches - held
         return CarryCommand(
             torques=torques,
             close_grasp=False,
@@ -546,6 +545,7 @@ class CarryController:
             wrenches=wrenches,
             offsets=offsets,
             shares=shares,
+            held_wrenches=None if blend is None else held,
         )
 
     def _leader(

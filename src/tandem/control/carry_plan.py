@@ -132,6 +132,14 @@ class CarryCommand:
     wrenches: FloatArray  # (2, 6) F_k as the controller read them
     offsets: FloatArray  # (N, 3) grasp points relative to the estimated COM, world [m]
     shares: FloatArray  # (N,) θ_k, each arm's share of F̂_o (θ*, 1 − θ* for two arms)
+    held_wrenches: FloatArray | None = None
+    """(N, 6) the wrenches the arms are asked to hold [N, N m]: ``desired_wrenches`` (eq 31)
+    plus the blend of the phase switch; None: ``desired_wrenches`` themselves."""
+
+    @property
+    def held(self) -> FloatArray:
+        """:attr:`held_wrenches`, or ``desired_wrenches`` where there is no blend."""
+        return self.desired_wrenches if self.held_wrenches is None else self.held_wrenches
 
     @classmethod
     def positioning(

@@ -35,7 +35,7 @@ _SCALARS = 5  # E(θ), E(1/N), V, |e1 position|, the worst force error
 class StepResult:
     """One step's outputs: views of the one array the kernel wrote."""
 
-    __slots__ = ("desired", "load", "offsets", "scalars", "shares", "torques", "wrenches")
+    __slots__ = ("desired", "held", "load", "offsets", "scalars", "shares", "torques", "wrenches")
 
     def __init__(self, flat: FloatArray, sizes: Sequence[int]) -> None:
         count = len(sizes)
@@ -48,6 +48,8 @@ class StepResult:
         at += 6 + 3 * count
         self.shares = flat[at : at + count]
         self.scalars = flat[at + count : at + count + _SCALARS].tolist()
+        at += count + _SCALARS
+        self.held = flat[at : at + 6 * count].reshape(count, 6)
 
 
 class CarryStep:
@@ -104,7 +106,7 @@ class CarryStep:
         at = _FIXED + 8 * segments + 3 + 36 * count
         self._tracking = self._params[at : at + 18 + 6 * count]
         self.sizes = tuple(int(c[0]) for c in chains)
-        self._out_size = sum(self.sizes) + 12 * count + 6 + 3 * count + count + _SCALARS
+        self._out_size = sum(self.sizes) + 18 * count + 6 + 3 * count + count + _SCALARS
         self._position_size = sum(self.sizes) + 22 * count + 8
 
     @classmethod
@@ -184,7 +186,7 @@ class CarryStep:
             return CarryCommand(
                 fused.torques, False, "carry", float(fused.shares[0]), fused.desired,
                 fused.load, energy, energy_even, lyapunov, position_error, force_error,
-                fused.wrenches, fused.offsets, fused.shares,
+                fused.wrenches, fused.offsets, fused.shares, fused.held,
             )  # fmt: skip
         if phase == "approach":
             s, ds, _ = min_jerk(t / approach_time)

@@ -41,7 +41,8 @@ class CarryLog:
     qd: list[FloatArray]
     tau: list[FloatArray]
     wrench: list[FloatArray]  # per arm (T, 6): F_k as the controller read it
-    desired: list[FloatArray]  # per arm (T, 6): F_d,k
+    desired: list[FloatArray]  # per arm (T, 6): F_d,k (eq 31's split)
+    held: list[FloatArray]  # per arm (T, 6): what arm k is asked to hold (F_d,k + the blend)
     load: FloatArray  # (T, 6) F̂_o
     offsets: list[FloatArray]  # per arm (T, 3): r_k, its grasp point from the estimated COM
     shares: FloatArray  # (T, N): θ_k, each arm's share of F̂_o
@@ -61,7 +62,7 @@ class CarryLog:
     true_weld_wrench: list[FloatArray]  # per arm (T, 6), privileged: the grasp weld's wrench
     true_grasp_point: list[FloatArray]  # per arm (T, 3), privileged: the grasp point [m]
     true_internal_wrench: list[FloatArray]  # per arm (T, 6), privileged: null(W) part of F_k
-    true_internal_desired: list[FloatArray]  # per arm (T, 6): null(W) part of F_d,k (true W)
+    true_internal_held: list[FloatArray]  # per arm (T, 6): null(W) part of the held (true W)
     steps: int
     incomplete: bool
     stop_reason: str | None
@@ -174,6 +175,7 @@ class _Table:
         widths = [("q", n) for n in sizes] + [("qd", n) for n in sizes]
         widths += [("tau", n) for n in sizes]
         widths += [("wrench", 6 * count), ("desired", 6 * count), ("offsets", 3 * count)]
+        widths += [("held", 6 * count)]
         widths += [("shares", count), ("scalars", len(_SCALARS)), ("load", 6), ("object", 3)]
         widths += [("closed", 1), ("us", 1)]
         self.blocks: dict[str, list[slice]] = {}
@@ -203,7 +205,7 @@ class _Table:
             [
                 *(q for q, _ in states), *(qd for _, qd in states), *command.torques,
                 command.wrenches.reshape(-1), command.desired_wrenches.reshape(-1),
-                command.offsets.reshape(-1), command.shares,
+                command.offsets.reshape(-1), command.held.reshape(-1), command.shares,
                 (command.theta, command.energy, command.energy_even, command.lyapunov,
                  command.position_error, command.force_error),
                 command.load_wrench, true_object_position, (float(closed), elapsed_us),
@@ -234,7 +236,8 @@ class _Table:
         truth = block("true").reshape(used, count, 15)
         points = truth[:, :, 12:15]
         internal = internal_part(truth[:, :, :6], points)
-        internal_desired = internal_part(desired, points)
+        held = block("held").reshape(used, count, 6)
+        internal_held = internal_part(held, points)
         return CarryLog(
             t=control_dt * np.arange(used, dtype=np.float64),
             q=[block("q", k) for k in range(count)],
@@ -242,6 +245,7 @@ class _Table:
             tau=[block("tau", k) for k in range(count)],
             wrench=[wrenches[:, k] for k in range(count)],
             desired=[desired[:, k] for k in range(count)],
+            held=[held[:, k] for k in range(count)],
             load=load,
             offsets=[offsets[:, k] for k in range(count)],
             shares=block("shares"),
@@ -259,7 +263,7 @@ class _Table:
             true_weld_wrench=[truth[:, k, 6:12] for k in range(count)],
             true_grasp_point=[points[:, k] for k in range(count)],
             true_internal_wrench=[internal[:, k] for k in range(count)],
-            true_internal_desired=[internal_desired[:, k] for k in range(count)],
+            true_internal_held=[internal_held[:, k] for k in range(count)],
             steps=used,
             incomplete=incomplete,
             stop_reason=stop_reason,

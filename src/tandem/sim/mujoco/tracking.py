@@ -8,13 +8,15 @@ except a settling window after each phase switch (the carry's start, when the sp
 takes over from the identification hold, and the start of the final hold, when the path
 ends):
 
-* the follower wrench error ``F_k − F_d,k`` of each follower k (force [N], moment [N m]),
-  with ``F_k`` the true grasp wrench during that control period;
-* the internal-wrench error: the part of ``F − F_d`` (all grasps) in the null space of the
+* the follower wrench error ``F_k − F_h,k`` of each follower k (force [N], moment [N m]),
+  with ``F_k`` the true grasp wrench during that control period and ``F_h,k`` the wrench
+  it is asked to hold (``CarryLog.held``: eq 31's ``F_d,k``, plus the blend of the phase
+  switch while it lasts);
+* the internal-wrench error: the part of ``F − F_h`` (all grasps) in the null space of the
   grasp matrix W of eq 29, per grasp (force [N], moment [N m]): the true internal wrench
   against the planned one;
 * the object's path error: its true centre of mass against the planned path [m];
-* the jump of ``F_d,k`` between two control steps, per arm (force [N], moment [N m]),
+* the jump of ``F_h,k`` between two control steps, per arm (force [N], moment [N m]),
   over the whole carry (no settling window): at the carry's first step, against the
   wrench the arm's sensor read at the hold's last step (what the arm held).
 
@@ -109,11 +111,11 @@ def carry_tracking(
     for switch in switches:
         counted &= ~((t >= switch - 1e-12) & (t < switch + tol.settle - 1e-12))
     true = np.stack(log.true_grasp_wrench, axis=1)  # (T, N, 6)
-    desired = np.stack(log.desired, axis=1)
+    desired = np.stack(log.held, axis=1)
     follower_force, follower_moment = _norms(true - desired)
     follower_force[:, 0] = follower_moment[:, 0] = 0.0  # the leader is position-controlled
     internal_error = np.stack(log.true_internal_wrench, axis=1) - np.stack(
-        log.true_internal_desired, axis=1
+        log.true_internal_held, axis=1
     )
     internal_force, internal_moment = _norms(internal_error)
     planned = np.array([plan.path.at(float(s))[0] for s in t]) if carry.any() else np.zeros((0, 3))
