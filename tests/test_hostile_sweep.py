@@ -386,3 +386,27 @@ def test_a_huge_mujoco_sweep_is_refused_from_an_estimate_not_a_run(
         run_sweep(spec, tmp_path / "out", workers=1)
     assert info.value.seconds > 200_000 * 0.1  # a carry of seconds at 60 µs a step
     assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize(
+    "change, problem",
+    [
+        ({"summary": {"V0": "big"}}, "V0 is not a number"),
+        ({"summary": {"passed": [True]}}, "not a scalar"),
+        ({"status": "fine"}, "status"),
+        ({"key": 7}, "key"),
+        ({"convergence_time": "soon"}, "convergence_time"),
+        ({"failures": None}, "failures"),
+    ],
+)
+def test_each_field_of_a_record_is_checked(change: dict[str, Any], problem: str) -> None:
+    from tandem.sweep.store import _record
+
+    good = {
+        "key": "0123456789abcdef", "point": {"leader.kp": 50.0}, "status": "ok",
+        "summary": {"passed": True, "V0": 1.0, "engine": "paper"}, "failures": [],
+        "convergence_time": None, "error": None,
+    }  # fmt: skip
+    assert _record(json.dumps(good).encode() + b"\n") == (good, "")
+    record, said = _record(json.dumps({**good, **change}).encode() + b"\n")
+    assert record is None and problem in said

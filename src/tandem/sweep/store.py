@@ -168,6 +168,7 @@ _FIELDS: dict[str, tuple[type | tuple[type, ...], str]] = {
     "error": ((str, type(None)), "a string or null"),
 }
 _STATUSES = ("ok", "invalid", "failed")
+_NUMBERS = ("V0", "V_final")
 
 
 def _record(line: bytes) -> tuple[dict[str, Any] | None, str]:
@@ -188,8 +189,13 @@ def _record(line: bytes) -> tuple[dict[str, Any] | None, str]:
             return None, f"its {name} is not {form}"
     if record["status"] not in _STATUSES:
         return None, f"its status is not {_FIELDS['status'][1]}"
-    if not all(v is None or isinstance(v, bool | int | float) for v in record["summary"].values()):
-        return None, "its summary holds a value that is not a number, a boolean or null"
+    summary = record["summary"]
+    if not all(v is None or isinstance(v, bool | int | float | str) for v in summary.values()):
+        return None, "its summary holds a value that is not a scalar"
+    for name in _NUMBERS:  # what the maps compare
+        value = summary.get(name)
+        if value is not None and (isinstance(value, bool) or not isinstance(value, int | float)):
+            return None, f"its summary's {name} is not a number"
     return record, ""
 
 
