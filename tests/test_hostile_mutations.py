@@ -83,11 +83,9 @@ HOSTILE = st.one_of(
 )
 
 
-@st.composite
-def mutations(draw: st.DrawFn) -> tuple[str, dict[str, Any], str]:
-    """A base file's data, mutated once, and what was done (for the failure message)."""
-    name = draw(st.sampled_from(BASES))
-    data = _base(name)
+def _mutate(draw: st.DrawFn, data: dict[str, Any]) -> str:
+    """Mutate ``data`` once in place: a hostile value, a scaled number, deep nesting, a
+    long list, a missing or an extra key. Returns what was done."""
     path = draw(st.sampled_from(_paths(data)))
     parent, last = _parent(data, path), path[-1]
     kind = draw(st.sampled_from(["value", "scale", "nest", "grow", "drop", "extra"]))
@@ -109,7 +107,15 @@ def mutations(draw: st.DrawFn) -> tuple[str, dict[str, Any], str]:
     else:
         table = parent if isinstance(parent, dict) else data
         table[draw(st.sampled_from(["bogus", "kp", "wall_budget", "duration"]))] = draw(HOSTILE)
-    return name, data, f"{kind} at {'.'.join(map(str, path))} of {name}"
+    return f"{kind} at {'.'.join(map(str, path))}"
+
+
+@st.composite
+def mutations(draw: st.DrawFn) -> tuple[str, dict[str, Any], str]:
+    """A base file's data, mutated once, and what was done (for the failure message)."""
+    name = draw(st.sampled_from(BASES))
+    data = _base(name)
+    return name, data, f"{_mutate(draw, data)} of {name}"
 
 
 @settings(
@@ -144,3 +150,130 @@ def test_a_mutated_scenario_exits_cleanly_and_leaves_no_false_results(
     assert (result.exit_code == 0) == (summary["passed"] is True), what
     if summary.get("incomplete") or summary.get("diverged"):
         assert summary["passed"] is False and summary.get("stop_reason"), what
+
+
+# --- MuJoCo files, sweep files and problem files -------------------------------------------
+
+MUJOCO_BASE = "beam_carry.toml"
+"""The MuJoCo base: the beam carry, cut to 3.5 s without video, with the same budget."""
+
+
+def _mujoco_base() -> dict[str, Any]:
+    data = tomllib.loads((SCENARIOS / MUJOCO_BASE).read_text(encoding="utf-8"))
+    data["duration"], data["video"], data["wall_budget"] = 3.5, False, BUDGET
+    return data
+
+
+def _sweep_base() -> dict[str, Any]:
+    """A 2 × 2 sweep over the 1-D point model (no placement map): four short runs."""
+    data = _base("point1d.toml")
+    data["sweep"] = {
+        "batch": 2,
+        "grid": {
+            "leader.kp": {"start": 50.0, "stop": 100.0, "num": 2},
+            "follower.kf": {"start": 0.0, "stop": 1.0, "num": 2},
+        },
+    }
+    return data
+
+
+PROBLEM = {
+    "robots": ["panda", "panda"],
+    "q": [[0.0, -0.4, 0.0, -2.0, 0.0, 1.6, 0.8]] * 2,
+    "wrench": [0.0, 0.0, -98.1, 0.0, 0.0, 0.0],
+    "internal": [1.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+}
+"""A load-distribution instance (``tandem distribute``)."""
+
+
+@st.composite
+def mutated(draw: st.DrawFn, base: Any) -> tuple[dict[str, Any], str]:
+    """``base()``'s data mutated once (:func:`_mutate`), and what was done."""
+    data = base()
+    return data, _mutate(draw, data)
+
+
+def _clean(result: Any, what: str) -> str:
+    """The checks every command's outcome must pass: an exit of 0, 1 or 2, no traceback,
+    no warning, and a refusal that is one line."""
+    output: str = result.output
+    assert result.exit_code in (0, 1, 2), f"{what}: exit {result.exit_code}\n{output}"
+    assert "Traceback" not in output, f"{what}:\n{output}"
+    assert not re.search(r"\w+Warning:", output), f"{what}:\n{output}"
+    if result.exit_code == 2:
+        errors = [line for line in output.strip().splitlines() if not line.startswith("note:")]
+        assert len(errors) == 1 and errors[0].startswith("error: "), f"{what}:\n{output}"
+    return output
+
+
+def _written(data: dict[str, Any], folder: Path, name: str) -> Path | None:
+    path = folder / name
+    try:
+        path.write_text(toml_text(copy.deepcopy(data)), encoding="utf-8")
+    except (TypeError, ValueError):  # not representable in TOML (the writer refuses it)
+        return None
+    return path
+
+
+@settings(
+    max_examples=6, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
+@given(mutation=mutated(_mujoco_base))
+def test_a_mutated_mujoco_file_exits_cleanly_and_leaves_no_false_results(
+    mutation: tuple[dict[str, Any], str], tmp_path_factory: Any
+) -> None:
+    data, what = mutation
+    folder = tmp_path_factory.mktemp("mujoco")
+    scenario = _written(data, folder, "s.toml")
+    if scenario is None:
+        return
+    out = folder / "out"
+    args = ["simulate", str(scenario), "--out", str(out)]
+    result = runner.invoke(app, args)
+    _clean(result, f"{what} of {MUJOCO_BASE}")
+    if result.exit_code == 2:
+        assert not (out / SUMMARY_FILE).exists(), what
+    elif is_complete(out):
+        summary = json.loads((out / SUMMARY_FILE).read_text(encoding="utf-8"))
+        assert (result.exit_code == 0) == (summary["passed"] is True), what
+    else:
+        assert result.exit_code == 1 and not (out / SUMMARY_FILE).exists(), what
+
+
+@settings(
+    max_examples=6, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
+@given(mutation=mutated(_sweep_base))
+def test_a_mutated_sweep_file_exits_cleanly(
+    mutation: tuple[dict[str, Any], str], tmp_path_factory: Any
+) -> None:
+    data, what = mutation
+    folder = tmp_path_factory.mktemp("sweep")
+    path = _written(data, folder, "sweep.toml")
+    if path is None:
+        return
+    args = ["sweep", str(path), "--out", str(folder / "out"), "--workers", "1", "--yes"]
+    _clean(runner.invoke(app, args), f"{what} of the sweep file")
+
+
+@settings(max_examples=40, deadline=None)
+@given(mutation=mutated(lambda: copy.deepcopy(PROBLEM)))
+def test_a_mutated_problem_file_exits_cleanly(mutation: tuple[dict[str, Any], str]) -> None:
+    data, what = mutation
+    try:
+        text = json.dumps(data, allow_nan=True)
+    except (TypeError, ValueError):
+        return
+    result = runner.invoke(app, ["distribute", "-", "--json"], input=text)
+    output = _clean(result, f"{what} of the problem")
+    if result.exit_code == 0:
+        assert all(math.isfinite(x) for x in _numbers(json.loads(output))), what
+
+
+def _numbers(value: Any) -> list[float]:
+    if isinstance(value, bool) or value is None or isinstance(value, str):
+        return []
+    if isinstance(value, int | float):
+        return [float(value)]
+    items = value.values() if isinstance(value, dict) else value
+    return [x for item in items for x in _numbers(item)]
