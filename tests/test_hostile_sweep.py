@@ -324,6 +324,7 @@ def test_tampered_records_are_run_again_and_said_so(tmp_path: Path, client: Any)
     assert "line 1: not UTF-8" in notes[0]
     third = run_sweep(spec, out, client=client, on_note=notes.append)
     assert third["computed"] == 0 and third["resumed"] == 6  # the runs done again are found
+    assert third["bad_records"] == 1  # the keyless line; the others have sound records now
 
 
 def test_records_that_are_a_folder_are_one_line(tmp_path: Path, client: Any) -> None:

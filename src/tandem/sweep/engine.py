@@ -291,7 +291,8 @@ def run_sweep(
         more = f" and {len(bad) - 3} more" if len(bad) > 3 else ""
         on_note(
             f"{store.folder / RECORDS}: {len(bad)} bad record{'s' if len(bad) != 1 else ''} "
-            f"({'; '.join(bad[:3])}{more}); their runs were done again"
+            f"({'; '.join(bad[:3])}{more}); skipped, and each run without a sound record "
+            "was done again"
         )
     from tandem.sweep.report import finish
 

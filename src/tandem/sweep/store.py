@@ -44,7 +44,8 @@ class Store:
         manifest = self.folder / MANIFEST
         self._records = self.folder / RECORDS
         self.bad: list[str] = []
-        """What :meth:`done` found wrong in ``records.jsonl`` (``line N: …``), one each."""
+        """What :meth:`done` found wrong in ``records.jsonl`` (``line N: …``), one each,
+    leaving out a bad line whose run has a sound record further on."""
         if self.folder.exists() and not self.folder.is_dir():
             raise OutputConflictError(f"--out {self.folder}: is a file, not a folder")
         if manifest.is_file():
@@ -87,6 +88,7 @@ class Store:
         starts a fresh line. The file is read line by line, never whole.
         """
         out: dict[str, dict[str, Any]] = {}
+        bad: list[tuple[str, str | None]] = []  # (what is wrong, the line's key if any)
         self.bad = []
         if not self._records.is_file():
             return out
@@ -98,7 +100,7 @@ class Store:
                 if not line.endswith(b"\n"):
                     if len(line) <= MAX_RECORD_BYTES:
                         break  # a torn last line
-                    self.bad.append(f"line {number}: longer than {MAX_RECORD_BYTES >> 20} MiB")
+                    bad.append((f"line {number}: longer than {MAX_RECORD_BYTES >> 20} MiB", None))
                     while line and not line.endswith(b"\n"):  # skip to its end
                         line = handle.readline(MAX_RECORD_BYTES + 1)
                     if not line:
@@ -108,12 +110,13 @@ class Store:
                 good = handle.tell()
                 record, problem = _record(line)
                 if record is None:
-                    self.bad.append(f"line {number}: {problem}")
+                    bad.append((f"line {number}: {problem}", _key_of(line)))
                 else:
                     out[record["key"]] = record
         if good < self._records.stat().st_size:
             with self._records.open("r+b") as handle:
                 handle.truncate(good)
+        self.bad = [what for what, key in bad if key is None or key not in out]  # not redone
         return out
 
     def append(self, records: Iterable[dict[str, Any]]) -> None:
@@ -197,6 +200,15 @@ def _record(line: bytes) -> tuple[dict[str, Any] | None, str]:
         if value is not None and (isinstance(value, bool) or not isinstance(value, int | float)):
             return None, f"its summary's {name} is not a number"
     return record, ""
+
+
+def _key_of(line: bytes) -> str | None:
+    """The run key of a line that is no sound record, when it has one."""
+    try:
+        key = json.loads(line.decode("utf-8")).get("key")
+    except (ValueError, RecursionError, AttributeError):
+        return None
+    return key if isinstance(key, str) else None
 
 
 def _cell(value: object) -> str:
