@@ -24,7 +24,7 @@ import numpy as np
 
 from tandem._checks import FloatArray
 from tandem.control.carry import CarryCommand, CarryController
-from tandem.sim.mujoco.plant import Plant
+from tandem.sim.mujoco.plant import RAW_WIDTH, Plant, grasp_truth
 
 __all__ = ["CarryLog", "internal_part", "run_loop"]
 
@@ -145,10 +145,10 @@ def run_loop(
                 break
             if step == rows - 1:
                 plant.forward()  # no period follows: the truth of the state reached
-                plant.true_grasps(table.truth(step))
+                plant.true_grasps_raw(table.truth(step))
                 break
             plant.step(command.torques, substeps)
-            plant.true_grasps(table.truth(step))
+            plant.true_grasps_raw(table.truth(step))
             if plant.unstable():
                 reason = (
                     f"diverged at t = {t + control_dt:.4g} s: MuJoCo met a non-finite or huge "
@@ -184,12 +184,12 @@ class _Table:
             self.blocks.setdefault(name, []).append(slice(at, at + width))
             at += width
         self._controller_width = at
-        self.blocks["true"] = [slice(at, at + 15 * count)]  # Plant.true_grasps' (N, 15)
-        self.data = np.full((rows, at + 15 * count), np.nan)
-        self._truth = self.data[:, at:].reshape(rows, count, 15)
+        self.blocks["true"] = [slice(at, at + RAW_WIDTH * count)]  # Plant.true_grasps_raw's
+        self.data = np.full((rows, at + RAW_WIDTH * count), np.nan)
+        self._truth = self.data[:, at:].reshape(rows, count, RAW_WIDTH)
 
     def truth(self, step: int) -> FloatArray:
-        """The row's privileged block, (N, 15), for :meth:`Plant.true_grasps` to fill."""
+        """The row's privileged block, (N, 18), for :meth:`Plant.true_grasps_raw`."""
         return self._truth[step]
 
     def record(
@@ -233,7 +233,7 @@ class _Table:
         desired = block("desired").reshape(used, count, 6)
         offsets = block("offsets").reshape(used, count, 3)
         scalars, load, step_us = block("scalars"), block("load"), block("us")[:, 0]
-        truth = block("true").reshape(used, count, 15)
+        truth = grasp_truth(block("true").reshape(used, count, RAW_WIDTH))
         points = truth[:, :, 12:15]
         internal = internal_part(truth[:, :, :6], points)
         held = block("held").reshape(used, count, 6)

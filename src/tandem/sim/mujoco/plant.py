@@ -27,7 +27,30 @@ import numpy as np
 from tandem._checks import FloatArray
 from tandem.sim.mujoco.scene import Scene
 
-__all__ = ["Plant"]
+__all__ = ["RAW_WIDTH", "Plant", "grasp_truth"]
+
+RAW_WIDTH = 18
+"""Numbers per grasp of :meth:`Plant.true_grasps_raw`: the handle's ``cfrc_ext`` (6),
+``cfrc_int`` (6), ``xpos`` (3) and its tree's ``subtree_com`` (3)."""
+
+
+def grasp_truth(raw: FloatArray) -> FloatArray:
+    """:meth:`Plant.true_grasps`' (…, N, 15) from :meth:`Plant.true_grasps_raw`'s rows
+    (…, N, 18): the true grasp wrench (``−cfrc_int`` of the handle, which has no child
+    body: the weld's wrench less the handle's own inertial and gravity wrench), the true
+    weld wrench (``cfrc_ext``), each moved from the tree's centre of mass to the grasp
+    point and turned into ``[force, torque]``, and the grasp point. MuJoCo's ``cfrc_*``
+    are ``[torque, force]`` about ``subtree_com[root]``."""
+    ext, internal = raw[..., 0:6], raw[..., 6:12]
+    points, com = raw[..., 12:15], raw[..., 15:18]
+    arm = com - points  # from the grasp point to the centre the torques are about
+    out = np.empty((*raw.shape[:-1], 15))
+    for source, at, sign in ((internal, 0, -1.0), (ext, 6, 1.0)):
+        force = sign * source[..., 3:]
+        out[..., at : at + 3] = force
+        out[..., at + 3 : at + 6] = sign * source[..., :3] + np.cross(arm, force)
+    out[..., 12:15] = points
+    return out
 
 
 def _as_slice(index: np.ndarray) -> slice | np.ndarray:
@@ -81,6 +104,12 @@ class Plant:
         self._qpos, self._qvel = self.data.qpos, self.data.qvel
         self._handles = np.array(scene.handle_body, dtype=np.intp)
         self._handle_roots = np.asarray(self.model.body_rootid[self._handles], dtype=np.intp)
+        d = self.data
+        self._raw_rows = [  # views of MuJoCo's own rows, in true_grasps_raw's order
+            row
+            for h, root in zip(self._handles.tolist(), self._handle_roots.tolist(), strict=True)
+            for row in (d.cfrc_ext[h], d.cfrc_int[h], d.xpos[h], d.subtree_com[root])
+        ]
 
     @property
     def time(self) -> float:
@@ -156,7 +185,7 @@ class Plant:
     def true_grasps(self, out: FloatArray) -> None:
         """The grasps' true wrenches and points, from MuJoCo's constraint forces: privileged.
 
-        Writes ``out`` (N, 15), per arm k:
+        Writes ``out`` (N, 15), per arm k (:func:`grasp_truth` of :meth:`true_grasps_raw`):
 
         * ``[0:6]`` the *true grasp wrench*: what the object, its gripper included, exerts
           on end-effector k, world-aligned at the grasp point [N, N m] (DESIGN's ``F_k``:
@@ -170,19 +199,17 @@ class Plant:
           turned into a body wrench; zero while the weld is off);
         * ``[12:15]`` the grasp point, the handle's origin in the world [m].
 
-        MuJoCo's ``cfrc_*`` are ``[torque, force]`` about the kinematic tree's centre of
-        mass ``subtree_com[root]``; the moment is moved to the grasp point here. Call it
-        after :meth:`step`: the values are those of the last physics step's start (see
-        the module docstring).
+        Call it after :meth:`step`: the values are those of the last physics step's start
+        (see the module docstring).
         """
-        d, handles = self.data, self._handles
-        points = d.xpos[handles]
-        arm = d.subtree_com[self._handle_roots] - points  # from the grasp point to the centre
-        for source, at in ((d.cfrc_ext[handles], 6), (-d.cfrc_int[handles], 0)):
-            force = source[:, 3:]
-            out[:, at : at + 3] = force
-            out[:, at + 3 : at + 6] = source[:, :3] + np.cross(arm, force)
-        out[:, 12:15] = points
+        raw = np.empty((len(self._handles), RAW_WIDTH))
+        self.true_grasps_raw(raw)
+        out[...] = grasp_truth(raw)
+
+    def true_grasps_raw(self, out: FloatArray) -> None:
+        """MuJoCo's own rows behind :meth:`true_grasps`, copied into ``out`` (N, 18) for
+        :func:`grasp_truth` (a few copies: the loop calls it every control period)."""
+        np.concatenate(self._raw_rows, out=out.reshape(-1))
 
     def forward(self) -> None:
         """Recompute the derived quantities (sensors, constraint forces) at the current
