@@ -51,3 +51,22 @@ def test_a_sweep_files_bad_base_is_still_one_line(tmp_path: Path) -> None:
 )
 def test_numbers_read_plainly(value: object, unit: str, text: str) -> None:
     assert quantity(value, unit) == text
+
+
+def test_verify_lists_every_case_of_the_proof() -> None:
+    import json
+
+    result = CliRunner().invoke(app, ["verify", "--json"])
+    assert result.exit_code == 0, result.output
+    steps = json.loads(result.output)["proof"]["steps"]
+    cases = list(dict.fromkeys(step["case"] for step in steps))
+    assert cases == [
+        "two arms, at rest", "N-arm object, at rest", "two arms, tracking",
+        "N-arm object, tracking",
+    ]  # fmt: skip
+    assert all(step["holds"] for step in steps)
+    text = CliRunner().invoke(app, ["verify"]).output
+    for case in cases:
+        assert f"symbolic proof, {case} (" in text
+    assert text.count("  ✓ ") == len(steps)
+    assert text.rstrip().endswith("PASSED: the proof holds")

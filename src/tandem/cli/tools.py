@@ -77,8 +77,9 @@ def verify(
     as_json: Json = False,
     quiet: Quiet = False,
 ) -> None:
-    """Run the symbolic proof (eq 14 → 15 → 20, sympy) and, with FILE, the scenario's
-    numerical certificate; print each step. Exit 0 when every step holds, 1 otherwise."""
+    """Run the symbolic proof (eq 14 → 15 → 20, sympy: two arms and the N-arm object, at
+    rest and tracking a moving reference) and, with FILE, the scenario's numerical
+    certificate; print each step. Exit 0 when every step holds, 1 otherwise."""
     from tandem.present.report import certificate_steps
     from tandem.results import verdict_of
     from tandem.stability import derive
@@ -87,9 +88,11 @@ def verify(
     with status:
         report = derive(verbose=False)
     steps = [
-        {"step": f"{s.equation}: {s.claim}", "holds": s.holds, "residual": s.residual}
-        for s in report.steps
-    ]
+        {"case": section.title, "step": f"{s.equation}: {s.claim}", "holds": s.holds,
+         "residual": s.residual}
+        for section in report.sections
+        for s in section.steps
+    ]  # fmt: skip
     out: dict[str, Any] = {"proof": {"holds": report.holds, "steps": steps}}
     ok = report.holds
     if file is not None:
@@ -105,16 +108,20 @@ def verify(
     if as_json:
         emit({**out, "exit_code": code})
         raise typer.Exit(code)
-    typer.echo(f"symbolic proof ({', '.join(report.derivations)}):")
-    for step in steps:
-        typer.echo(f"  {'✓' if step['holds'] else '✗'} {step['step']}")
+    for section in report.sections:
+        typer.echo(f"symbolic proof, {section.title} ({', '.join(section.derivations)}):")
+        for step in section.steps:
+            typer.echo(f"  {'✓' if step.holds else '✗'} {step.equation}: {step.claim}")
     if "certificate" in out:
         cert = out["certificate"]
         typer.echo(f"numerical certificate of {file}:")
         for check in cert["steps"]:
             typer.echo(f"  {'✓' if check['holds'] else '✗'} {check['step']}: {check['detail']}")
-    what = "the proof" + (" and the certificate" if file is not None else "")
-    typer.echo(f"{'PASSED' if ok else 'FAILED'}: {what} {'hold' if ok else 'do not all hold'}")
+    if file is None:
+        what = "the proof " + ("holds" if ok else "does not hold")
+    else:
+        what = "the proof and the certificate " + ("hold" if ok else "do not all hold")
+    typer.echo(f"{'PASSED' if ok else 'FAILED'}: {what}")
     raise typer.Exit(code)
 
 
