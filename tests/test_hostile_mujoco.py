@@ -6,16 +6,23 @@ reading any scenario; the time-grid and k_f rules have one home each."""
 
 from __future__ import annotations
 
+import copy
 import math
 import re
+import tomllib
 import warnings
 from pathlib import Path
+from typing import Any
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from typer.testing import CliRunner
 
 from tandem.cli import app
 from tandem.errors import GainError, InputError, ModelError, ScenarioError
+from tandem.scenario import MujocoScenario
+from tandem.scenario.overrides import toml_text
 from tandem.scenario.read import read_scenario
 from tandem.sim import parse_scenario
 from tandem.sim.common.timing import MAX_SAMPLES, check_grid, sample_times, whole_multiple
@@ -232,5 +239,44 @@ def test_the_time_grid_rules_have_one_home() -> None:
 
 def test_a_valid_carry_is_still_built() -> None:
     scenario = parse_scenario(BEAM)
+    assert isinstance(scenario, MujocoScenario)
     assert scenario.arms[1].yaw == pytest.approx(math.pi)
     assert scenario.path.durations == [2.0, 4.0]
+
+
+# --- any value at any numeric key of a carry --------------------------------------------
+
+_BEAM_DATA = tomllib.loads(BEAM)
+
+
+def _numeric_paths(value: object, prefix: tuple[object, ...] = ()) -> list[tuple[object, ...]]:
+    if isinstance(value, dict):
+        return [p for k, v in value.items() for p in _numeric_paths(v, (*prefix, k))]
+    if isinstance(value, list):
+        return [p for i, v in enumerate(value) for p in _numeric_paths(v, (*prefix, i))]
+    return [prefix] if isinstance(value, int | float) and not isinstance(value, bool) else []
+
+
+@settings(max_examples=15, deadline=None)
+@given(
+    path=st.sampled_from(_numeric_paths(_BEAM_DATA)),
+    value=st.one_of(
+        st.sampled_from([0.0, -1.0, math.nan, math.inf, -math.inf]),
+        st.integers(-320, 308).map(lambda e: 10.0**e),
+        st.integers(-308, 308).map(lambda e: -(10.0**e)),
+    ),
+)
+def test_any_value_at_a_numeric_key_is_accepted_or_refused_in_one_line(
+    path: tuple[object, ...], value: float
+) -> None:
+    data = copy.deepcopy(_BEAM_DATA)
+    node: Any = data
+    for part in path[:-1]:
+        node = node[part]
+    node[path[-1]] = value
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        try:
+            parse_scenario(toml_text(data))
+        except ScenarioError as exc:
+            assert "\n" not in str(exc) and exc.key is not None, str(exc)

@@ -431,7 +431,7 @@ def test_the_annotated_types_hold_in_any_section() -> None:
         extents: Annotated[Positive3, "doc"] = Field(default_factory=lambda: [1.0] * 3)
 
     Probe(positive=1, nonnegative=0, angle=-MAX_ANGLE, point=[1, 2, 3])  # ints are numbers
-    for bad in [
+    bads: list[dict[str, object]] = [
         {"finite": float("nan")},
         {"finite": float("inf")},
         {"positive": 0.0},
@@ -444,9 +444,10 @@ def test_the_annotated_types_hold_in_any_section() -> None:
         {"extents": [1.0, 0.0, 1.0]},
         {"positive": True},
         {"finite": "1.0"},
-    ]:
+    ]
+    for bad in bads:
         with pytest.raises(ValidationError):
-            Probe(**bad)
+            Probe.model_validate(bad)
 
 
 def test_the_float_range_walk_is_part_of_the_schema() -> None:

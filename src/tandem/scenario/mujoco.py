@@ -1,7 +1,9 @@
 """Scenario files for the ``mujoco`` engine: two real arms carry a real object.
 
-The schema only (validated data, no engine objects); :mod:`tandem.sim.mujoco.setup`
-builds the run from it. Every key, with its unit::
+The schema only (validated data, no engine objects; each value's shape and range is
+declared on its field, :mod:`tandem.scenario.base`); :mod:`tandem.sim.mujoco.setup`
+builds the run from it and checks what needs more than one value or a built model.
+Every key, with its unit::
 
     engine = "mujoco"
     duration = 12.0             # [s]

@@ -1,8 +1,9 @@
 """The ``paper`` engine's scenario schema: one run of the leader/follower loop, in TOML.
 
-The validated data only: :mod:`tandem.scenario` reads the file, and
+The validated data only: each value's shape and range is declared on its field
+(:mod:`tandem.scenario.base`), :mod:`tandem.scenario` reads the file, and
 :mod:`tandem.sim.paper.setup` checks it for consistency (dimensions, definiteness, the
-follower gain's rules) while building the run. Every problem is a
+follower gain's rules, the time grid) while building the run. Every problem is a
 :class:`~tandem.errors.ScenarioError` whose ``key`` is the dotted name of the bad key,
 e.g. ``leader.kp``. The format::
 
