@@ -44,24 +44,24 @@ class ProgressBar:
 
     def __call__(self, t: float) -> None:
         """Report the simulated time ``t`` [s]."""
-        if not self.enabled:
-            return
-        if self._progress is None:
-            if time.perf_counter() - self._start < SHOW_AFTER:
-                return
-            self._open()
-        self._progress.update(self._task, completed=min(float(t), self.duration))
+        if self._ready():
+            self._progress.update(self._task, completed=min(float(t), self.duration))
 
     def phase(self, what: str) -> None:
         """Say what the run does after its loop (``"figures"``, ``"video"``, ...): the bar
         then reads "label: what" (shown under the same rules as the time)."""
+        if self._ready():
+            self._progress.update(self._task, description=f"{self.label}: {what}")
+
+    def _ready(self) -> bool:
+        """Whether the bar is shown, opening it once the run has taken long enough."""
         if not self.enabled:
-            return
+            return False
         if self._progress is None:
             if time.perf_counter() - self._start < SHOW_AFTER:
-                return
+                return False
             self._open()
-        self._progress.update(self._task, description=f"{self.label}: {what}")
+        return True
 
     def _open(self) -> None:
         from rich.console import Console
