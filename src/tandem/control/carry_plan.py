@@ -58,8 +58,8 @@ class CarryGains:
     blend_force_rate: float = 30.0
     blend_moment_rate: float = 3.0
     blend_pose_time: float = 0.2
-    follower_damping: float = 150.0
-    follower_damping_rot: float = 3.0
+    follower_damping: float = 300.0
+    follower_damping_rot: float = 4.0
 
     def __post_init__(self) -> None:
         check_gain_fields(self)  # real numbers (a string, an array, a complex: GainError)
