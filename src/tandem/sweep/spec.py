@@ -43,6 +43,8 @@ from tandem.errors import InputError, ScenarioError, TandemError
 from tandem.scenario import Scenario, read_scenario
 from tandem.scenario.read import MAX_SCENARIO_BYTES, schema_of
 from tandem.sim import build, parse_scenario
+from tandem.sweep.axes import MAX_AXIS_POINTS, Axis, grid_axis, random_axis
+from tandem.sweep.axes import bad as _bad
 
 __all__ = [
     "MAX_AXIS_POINTS",
@@ -61,8 +63,6 @@ __all__ = [
 ]
 
 MAX_SAMPLES = 10_000_000
-MAX_AXIS_POINTS = 100_000
-"""The most values of one ``{ start, stop, num }`` grid axis (checked before they are made)."""
 MAX_RUNS = 10_000_000_000
 """The most runs of a sweep (the grid's size times the samples), checked axis by axis as
 they are read: 1e10 runs of a millisecond take 4 months on a thousand cores."""
@@ -98,25 +98,6 @@ class TooManyRunsError(SweepError, ValueError):
         super().__init__(message)
         self.runs = runs
         self.seconds = seconds
-
-
-@dataclass(frozen=True)
-class Axis:
-    """One swept key: listed grid values, or a random distribution (``low``..``high``)."""
-
-    key: str
-    values: tuple[TomlValue, ...] = ()
-    low: float = math.nan
-    high: float = math.nan
-    log: bool = False
-
-    @property
-    def random(self) -> bool:
-        return not self.values
-
-
-def _bad(key: str, message: str) -> ScenarioError:
-    return ScenarioError(f"{key}: {message}", key=key)
 
 
 def _parts(key: str) -> list[tuple[str, int | None]]:
@@ -183,76 +164,6 @@ def _set(data: dict[str, Any], key: str, value: TomlValue) -> None:
             node[name][index] = value
             return
         node = node[name][index]
-
-
-def _number(value: object, label: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-        raise _bad(label, f"must be a finite number, got {value!r:.60}")
-    return float(value)
-
-
-def _span(low: float, high: float, label: str, first: str, last: str) -> None:
-    """The axis's width is a float (±1.7e308 each way is not: its width overflows)."""
-    if not math.isfinite(high - low):
-        raise _bad(
-            label,
-            f"{last} − {first} overflows float64 ({low:g} to {high:g}); give an axis at "
-            "most 1.7e308 wide",
-        )
-
-
-def _grid_axis(key: str, spec: object, label: str) -> Axis:
-    if isinstance(spec, list):
-        values = tuple(spec)
-    elif isinstance(spec, dict):
-        unknown = set(spec) - {"start", "stop", "num", "log"}
-        if unknown or not {"start", "stop", "num"} <= set(spec):
-            raise _bad(label, "must be a list of values or { start, stop, num[, log] }")
-        start, stop = (
-            _number(spec["start"], label + ".start"),
-            _number(spec["stop"], label + ".stop"),
-        )
-        num = spec["num"]
-        if isinstance(num, bool) or not isinstance(num, int) or not 0 <= num <= MAX_AXIS_POINTS:
-            raise _bad(
-                label + ".num", f"must be a whole number in 1..{MAX_AXIS_POINTS:,}, got {num!r:.60}"
-            )
-        _span(start, stop, label, "start", "stop")
-        log = spec.get("log", False)
-        if not isinstance(log, bool):
-            raise _bad(label + ".log", "must be true or false")
-        if log and (start <= 0 or stop <= 0):
-            raise _bad(label, "a log-spaced axis needs start > 0 and stop > 0")
-        points = np.geomspace(start, stop, num) if log else np.linspace(start, stop, num)
-        values = tuple(float(v) for v in points)
-    else:
-        raise _bad(label, f"must be a list of values or {{ start, stop, num }}, got {spec!r:.60}")
-    if not values:
-        raise _bad(label, "is an empty grid: give at least one value")
-    return Axis(key, values)
-
-
-def _random_axis(key: str, spec: object, label: str) -> Axis:
-    if (
-        not isinstance(spec, dict)
-        or set(spec) - {"low", "high", "log"}
-        or not {
-            "low",
-            "high",
-        }
-        <= set(spec)
-    ):
-        raise _bad(label, "must be { low, high[, log] }")
-    low, high = _number(spec["low"], label + ".low"), _number(spec["high"], label + ".high")
-    log = spec.get("log", False)
-    if not isinstance(log, bool):
-        raise _bad(label + ".log", "must be true or false")
-    if not low < high:
-        raise _bad(label, f"needs low < high, got {low} and {high}")
-    _span(low, high, label, "low", "high")
-    if log and low <= 0:
-        raise _bad(label, "a log-uniform axis needs low > 0")
-    return Axis(key, (), low, high, log)
 
 
 def _canonical(value: object) -> str:
@@ -444,7 +355,7 @@ def parse_sweep(
     runs = max(1, samples)
     for key, spec in grid_table.items():
         _check_key(key, "sweep.grid", root, data)
-        grid.append(_grid_axis(key, spec, f"sweep.grid.{key}"))
+        grid.append(grid_axis(key, spec, f"sweep.grid.{key}"))
         runs *= len(grid[-1].values)
         if runs > MAX_RUNS:
             raise _bad(
@@ -455,7 +366,7 @@ def parse_sweep(
     random = []
     for key, spec in random_table.items():
         _check_key(key, "sweep.random", root, data)
-        random.append(_random_axis(key, spec, f"sweep.random.{key}"))
+        random.append(random_axis(key, spec, f"sweep.random.{key}"))
     if random and samples < 1:
         raise _bad("sweep.random.samples", "missing or 0: how many random draws to make")
     keys = [a.key for a in grid + random]
