@@ -39,7 +39,7 @@ from tandem.errors import (
     ShapeError,
     TandemError,
 )
-from tandem.results import Results
+from tandem.results import Recording, Results
 from tandem.sim.common.timing import MAX_SAMPLES
 from tandem.stability import limits
 
@@ -149,6 +149,17 @@ def _results_round_trip(t: Any, x1: Any, summary: Any, folder: Path) -> None:
     assert loaded.summary == results.summary, "the summary did not read back"
     for name, array in results.signals.items():
         assert np.array_equal(loaded.signals[name], array, equal_nan=True), name
+
+
+def _results_options(stride: Any, digits: Any, fps: Any, folder: Path) -> Any:
+    """Results' own options: a recording's frame rate, a stride, the CSV's digits, then
+    the folder read back."""
+    recording = Recording(object(), [np.zeros(3)], fps)
+    results = Results.from_signals(
+        {"t": np.linspace(0, 1, 5), "x1": np.ones((5, 2))}, {"passed": True}, recording=recording
+    )
+    results.every(stride).save(folder, digits=digits)
+    return Results.load(folder).signals
 
 
 # name -> (function, valid keyword arguments)
@@ -334,6 +345,7 @@ CASES: dict[str, tuple[Callable[..., Any], dict[str, Any]]] = {
             "summary": {"passed": True, "V0": 1.0},
         },
     ),
+    "results_options": (_results_options, {"stride": 2, "digits": 10, "fps": 30.0}),
 }
 
 HOSTILE: list[Any] = [

@@ -8,8 +8,10 @@ never a RecursionError, MemoryError, UnicodeDecodeError or a NumPy warning.
 from __future__ import annotations
 
 import json
+import math
 import os
 import warnings
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -17,7 +19,7 @@ import numpy as np
 import pytest
 
 from tandem.errors import ResultsError, TandemError
-from tandem.results import INCOMPLETE_FILE, SUMMARY_FILE, TIMESERIES_FILE, Results
+from tandem.results import INCOMPLETE_FILE, SUMMARY_FILE, TIMESERIES_FILE, Recording, Results
 from tandem.results.reading import MAX_SUMMARY_DEPTH, MAX_TIMESERIES_BYTES
 
 SUMMARY = {"passed": True, "failures": [], "V0": 1.0}
@@ -137,3 +139,82 @@ def test_a_loaded_summary_that_fits_no_model_is_a_results_error_on_typed_access(
     assert loaded.summary == summary
     with pytest.raises(ResultsError, match=r"scenario\.engine"):
         loaded.typed_summary  # noqa: B018
+
+
+# --- Results' own arguments: each violation the probe found ---------------------------------
+
+T5 = np.linspace(0.0, 1.0, 5)
+
+
+def _results() -> Results:
+    return Results.from_signals({"t": T5, "x1": np.ones((5, 2))}, SUMMARY)
+
+
+def _one_line_results_error(call: Callable[[], Any], *names: str) -> None:
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(ResultsError) as info:
+            call()
+    message = str(info.value)
+    assert message and "\n" not in message, message
+    assert all(name in message for name in names), message
+
+
+@pytest.mark.parametrize("digits", [1j, "x", None, True, [], np.ones(3), 0, 18, 2.5, math.nan])
+def test_digits_that_are_no_whole_number_in_1_to_17_are_refused(
+    tmp_path: Path, digits: Any
+) -> None:
+    _one_line_results_error(lambda: _results().write(tmp_path, digits=digits), "digits")
+    _one_line_results_error(lambda: _results().save(tmp_path / "s", digits=digits), "digits")
+    assert not (tmp_path / "s").exists() and not list(tmp_path.glob(".s.*"))
+
+
+@pytest.mark.parametrize("stride", [2**63, 10**30, 6, 5])
+def test_a_stride_beyond_the_samples_keeps_the_first_and_the_last(stride: int) -> None:
+    thinned = _results().every(stride)
+    assert thinned.t.tolist() == [0.0, 1.0]
+
+
+@pytest.mark.parametrize("directory", [None, 1.0, object(), "", b"x", ["x"]])
+def test_a_folder_that_is_no_path_is_refused(directory: Any) -> None:
+    _one_line_results_error(lambda: _results().save(directory), "directory")
+    _one_line_results_error(lambda: Results.load(directory), "directory")
+    _one_line_results_error(lambda: _results().write(directory), "directory")
+
+
+@pytest.mark.parametrize("name", [None, 1.0, 5, ("x",), object()])
+def test_a_name_that_is_no_string_is_a_key_error(name: Any) -> None:
+    with pytest.raises(KeyError):
+        _results()[name]
+    assert not _results().has(name)
+    with pytest.raises(KeyError):
+        _results().vector(name)
+
+
+@pytest.mark.parametrize("value", [math.nan, 1j, "x", None, True, np.ones(3), object(), [1.0]])
+def test_columns_signals_and_files_that_are_no_mapping_are_refused(value: Any) -> None:
+    if value is not None:
+        _one_line_results_error(lambda: Results(value), "columns")
+        _one_line_results_error(lambda: Results.from_signals(value), "signals")
+        _one_line_results_error(lambda: Results.from_signals({"t": T5}, files=value), "files")
+    recording: Any = "x" if value is None else value
+    _one_line_results_error(
+        lambda: Results.from_signals({"t": T5}, recording=recording), "recording"
+    )
+
+
+@pytest.mark.parametrize("fps", [math.nan, math.inf, 0, -1.0, "x", None, True, 1j, np.ones(2)])
+def test_a_recording_with_a_bad_frame_rate_is_refused(fps: Any) -> None:
+    _one_line_results_error(lambda: Recording(object(), [np.zeros(3)], fps), "fps")
+
+
+def test_a_recording_without_a_model_or_frames_is_refused() -> None:
+    _one_line_results_error(lambda: Recording(None, [np.zeros(3)], 30.0), "model")
+    frames: Any = "frames"
+    _one_line_results_error(lambda: Recording(object(), frames, 30.0), "frames")
+
+
+def test_a_million_columns_are_checked_in_linear_time() -> None:
+    # two signals writing the same CSV columns were found with list.count: quadratic
+    signals = {"t": [0.0], **{f"s{k}": [0.0] for k in range(200_000)}}
+    assert len(Results.from_signals(signals).signals) == 200_001

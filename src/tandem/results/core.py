@@ -44,6 +44,7 @@ from numpy.typing import ArrayLike
 
 from tandem._checks import FloatArray, shown
 from tandem.errors import ResultsError
+from tandem.results.arguments import as_folder, as_mapping, check_recording, digit_count
 from tandem.results.columns import (
     check_label,
     checked_files,
@@ -133,6 +134,9 @@ class Recording:
     frames: Sequence[FloatArray]
     fps: float
 
+    def __post_init__(self) -> None:
+        check_recording(self.model, self.frames, self.fps)
+
 
 class Results:
     """The results of one run: labelled arrays per signal, and a summary.
@@ -172,7 +176,7 @@ class Results:
     ) -> None:
         signals: dict[str, ArrayLike] = {}
         grouped: set[str] = set()
-        for name in columns:
+        for name in as_mapping(columns, "columns"):
             check_label(name)
             if name in grouped:
                 continue
@@ -211,7 +215,7 @@ class Results:
         files: Mapping[str, str] | None,
         recording: Recording | None,
     ) -> None:
-        if "t" not in signals:
+        if "t" not in as_mapping(signals, "signals"):
             raise ResultsError("results need a time signal 't'")
         arrays = {"t": column(signals["t"], "t")}
         for name, value in signals.items():
@@ -219,7 +223,7 @@ class Results:
                 arrays[name] = signal(value, name, arrays["t"].shape[0])
         labels = {name: labels_of(name, array) for name, array in arrays.items()}
         flat = [label for names in labels.values() for label in names]
-        repeated = sorted({label for label in flat if flat.count(label) > 1})
+        repeated = sorted(label for label, n in Counter(flat).items() if n > 1)
         if repeated:
             raise ResultsError(f"two signals would write the same CSV columns {repeated}")
         for label in flat:
@@ -228,7 +232,9 @@ class Results:
             raise ResultsError(f"summary must be a mapping (a dict), got {shown(summary, 60)}")
         self.signals, self.labels = arrays, labels
         self.summary = json_value(dict(summary or {}))
-        self.files = checked_files(files)
+        self.files = checked_files(None if files is None else as_mapping(files, "files"))
+        if recording is not None and not isinstance(recording, Recording):
+            raise ResultsError(f"recording must be a Recording, got {shown(recording, 60)}")
         self.recording = recording
 
     def __repr__(self) -> str:
@@ -267,6 +273,8 @@ class Results:
     def __getitem__(self, name: str) -> FloatArray:
         """A signal (``results["V"]``, ``results["x1"]`` (T, n)) or one CSV column
         (``results["x1_0"]``)."""
+        if not isinstance(name, str):
+            raise KeyError(f"a signal's or column's name is a string, got {shown(name, 60)}")
         if name in self.signals:
             return self.signals[name]
         prefix, index = split_label(name)
@@ -277,7 +285,7 @@ class Results:
 
     def has(self, prefix: str) -> bool:
         """Whether the vector signal ``prefix`` (e.g. ``"q1"``) is there."""
-        return prefix in self.signals and self.signals[prefix].ndim == 2
+        return isinstance(prefix, str) and prefix in self.signals and self.signals[prefix].ndim == 2
 
     def vector(self, prefix: str) -> FloatArray:
         """The vector signal ``prefix`` as a (samples, n) array."""
@@ -315,9 +323,7 @@ class Results:
         Numbers get ``digits`` significant digits (at most 17, which is exact), except the
         signals of :data:`EXACT_PREFIXES` (the joint torques), which are always exact.
         """
-        if not 1 <= digits <= 17:
-            raise ResultsError(f"digits must be 1 to 17, got {digits}")
-        folder = Path(directory)
+        digits, folder = digit_count(digits), as_folder(directory)
         columns = self.columns
         table = np.column_stack(list(columns.values())) if columns else np.zeros((0, 0))
         formats = [
@@ -355,14 +361,15 @@ class Results:
                 self.summary["video"] = self.write_video(folder).name
             self.write(folder, digits=digits)
 
-        return write_atomically(directory, writer)
+        digit_count(digits)
+        return write_atomically(as_folder(directory), writer)
 
     def every(self, stride: int) -> Results:
         """These results with every ``stride``-th sample (the last one always kept), for a
         smaller ``timeseries.csv``; the summary is the full run's."""
         if isinstance(stride, bool) or not isinstance(stride, int) or stride < 1:
             raise ResultsError(f"stride must be a whole number ≥ 1, got {shown(stride)}")
-        rows = np.arange(0, self.t.shape[0], stride)
+        rows = np.arange(0, self.t.shape[0], min(stride, self.t.shape[0] or 1))
         if self.t.shape[0] and rows[-1] != self.t.shape[0] - 1:
             rows = np.append(rows, self.t.shape[0] - 1)
         return Results.from_signals(
@@ -377,7 +384,7 @@ class Results:
         """Read the results of a folder that :meth:`save` or ``tandem simulate`` wrote (with
         its ``scene.xml``, if any). Raises :class:`ResultsError`, also for a folder marked
         incomplete (a run that failed or was interrupted while it was written)."""
-        folder = Path(directory)
+        folder = as_folder(directory)
         if (folder / INCOMPLETE_FILE).exists():
             raise ResultsError(
                 f"{folder} is marked incomplete ({INCOMPLETE_FILE}): its run did not finish"
@@ -422,7 +429,7 @@ class Results:
 
         if directory is None:
             return figures.figures(self)
-        return figures.save_figures(self, directory)
+        return figures.save_figures(self, as_folder(directory))
 
     def write_video(self, directory: str | Path, *, deadline: float = math.inf) -> Path:
         """Render :attr:`recording` into ``directory`` (``video.mp4``, or ``video.gif``
