@@ -257,7 +257,8 @@ def run_sweep(
         SchedulerError: the scheduler cannot be reached, or is no dask scheduler.
         SweepError: runs are missing at the end (should not happen).
     """
-    count = worker_count(workers, oversubscribe=oversubscribe, note=on_note)
+    local = client is None and scheduler is None  # workers started here
+    count = worker_count(workers, oversubscribe=oversubscribe, note=on_note if local else None)
     if spec.count > CONFIRM_RUNS and not yes:
         seconds = estimate_seconds(spec, count)
         raise TooManyRunsError(
@@ -272,12 +273,11 @@ def run_sweep(
     start = time.perf_counter()
     import dask
 
-    with dask.config.set(LOCAL_CLUSTER_CONFIG if client is None and scheduler is None else {}):
+    with dask.config.set(LOCAL_CLUSTER_CONFIG if local else {}):
         own_client, cluster = (client, None) if client is not None else _connect(scheduler, count)
         try:
             compute_start = time.perf_counter()
-            given = client is not None or scheduler is not None
-            threads = sum(own_client.nthreads().values()) if given else count
+            threads = count if local else sum(own_client.nthreads().values())
             window = WINDOW * max(1, threads)
             computed = _compute(spec, store, own_client, plan, window, on_records)
             compute_time = time.perf_counter() - compute_start
