@@ -32,6 +32,7 @@ from hypothesis import strategies as st
 import tandem
 from tandem import control, load, robots, sim, stability
 from tandem._checks import MAX_DIMENSION
+from tandem.control.carry_plan import CarryGains
 from tandem.errors import (
     InputError,
     ModelNotFoundError,
@@ -346,6 +347,20 @@ CASES: dict[str, tuple[Callable[..., Any], dict[str, Any]]] = {
         },
     ),
     "results_options": (_results_options, {"stride": 2, "digits": 10, "fps": 30.0}),
+    # --- tandem.control.carry ----------------------------------------------------------
+    "carry_gains": (
+        CarryGains,
+        {
+            "kp": 2000.0,
+            "kp_rot": 100.0,
+            "kv": 200.0,
+            "kv_rot": 10.0,
+            "kf": 0.5,
+            "stiffness": 5000.0,
+            "torsional_stiffness": 100.0,
+            "blend_force_rate": 30.0,
+        },
+    ),
 }
 
 HOSTILE: list[Any] = [
