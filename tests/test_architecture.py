@@ -12,6 +12,7 @@
 from __future__ import annotations
 
 import ast
+import functools
 import re
 from pathlib import Path
 
@@ -42,6 +43,7 @@ EXTENSIONS = {"tandem._kernels"}
 """Compiled modules (C): leaves of the graph."""
 
 
+@functools.cache
 def _modules() -> dict[str, Path]:
     out = {}
     for path in PACKAGE.rglob("*.py"):
@@ -89,6 +91,7 @@ def _imports(path: Path, modules: dict[str, Path]) -> set[str]:
     return {t for name in names if (t := _target(name, modules)) is not None}
 
 
+@functools.cache
 def _graph() -> dict[str, set[str]]:
     modules = _modules()
     return {name: _imports(path, modules) - {name} for name, path in modules.items()}
