@@ -110,6 +110,7 @@ def _run(name: str, overrides: list[str]) -> Results:
         ("point1d", ["duration=2.0"], PaperSummary),
         ("unproven_kf", ["duration=1.0"], PaperSummary),  # nothing certified
         ("three_point_arms", ["duration=0.5"], TeamSummary),
+        ("three_point_arms", ["duration=0.2", "arms[1].kf=-1.5", "unproven=true"], TeamSummary),
         ("beam_carry", ["duration=3.5", "video=false"], MujocoSummary),
     ],
 )
