@@ -411,3 +411,28 @@ def test_each_field_of_a_record_is_checked(change: dict[str, Any], problem: str)
     assert _record(json.dumps(good).encode() + b"\n") == (good, "")
     record, said = _record(json.dumps({**good, **change}).encode() + b"\n")
     assert record is None and problem in said
+
+
+@pytest.mark.parametrize(
+    "line, key",
+    [
+        ("follower_x = { start = 0.8, stop = 1.2, num = 1000000000 }", "follower_x.num"),
+        ("follower_x = { start = -1.7e308, stop = 1.7e308, num = 3 }", "follower_x"),
+        ("object_mass = 1e308", "object_mass"),
+        ("internal = [1e308, 0.0, 0.0, 0.0, 0.0, 0.0]", "internal"),
+        ("follower_x = { start = 0.8, stop = 1.2, num = 3, log = true }", "follower_x"),
+    ],
+)
+def test_a_hostile_placement_table_is_refused_before_the_runs(line: str, key: str) -> None:
+    axes = {
+        "follower_x": "follower_x = { start = 0.8, stop = 1.2, num = 3 }",
+        "follower_y": "follower_y = { start = -0.3, stop = 0.3, num = 3 }",
+    }
+    name = line.split(" ")[0]
+    rows = [line, *(text for axis, text in axes.items() if axis != name)]
+    table = "[sweep.placement]\n" + "\n".join(rows)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(ScenarioError) as info:
+            parse_sweep(_sweep(GRID + table))
+    assert info.value.key == f"sweep.placement.{key}"

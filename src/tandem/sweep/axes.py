@@ -15,7 +15,7 @@ import numpy as np
 from tandem._data import TomlValue
 from tandem.errors import ScenarioError
 
-__all__ = ["MAX_AXIS_POINTS", "Axis", "bad", "grid_axis", "random_axis"]
+__all__ = ["MAX_AXIS_POINTS", "Axis", "bad", "grid_axis", "random_axis", "spaced"]
 
 MAX_AXIS_POINTS = 100_000
 """The most values of one ``{ start, stop, num }`` grid axis (checked before they are made)."""
@@ -57,30 +57,37 @@ def _span(low: float, high: float, label: str, first: str, last: str) -> None:
         )
 
 
+def spaced(
+    spec: dict[str, object], label: str, *, most: int = MAX_AXIS_POINTS, log_ok: bool = True
+) -> tuple[float, ...]:
+    """The values of ``{ start, stop, num[, log] }``: ``num`` (at most ``most``) evenly
+    or log-spaced, each checked before any is made."""
+    allowed = {"start", "stop", "num", "log"} if log_ok else {"start", "stop", "num"}
+    if set(spec) - allowed or not {"start", "stop", "num"} <= set(spec):
+        form = "{ start, stop, num[, log] }" if log_ok else "{ start, stop, num }"
+        raise bad(label, f"must be a list of values or {form}" if log_ok else f"must be {form}")
+    start, stop = (
+        _number(spec["start"], label + ".start"),
+        _number(spec["stop"], label + ".stop"),
+    )
+    num = spec["num"]
+    if isinstance(num, bool) or not isinstance(num, int) or not 0 <= num <= most:
+        raise bad(label + ".num", f"must be a whole number in 1..{most:,}, got {num!r:.60}")
+    _span(start, stop, label, "start", "stop")
+    log = spec.get("log", False)
+    if not isinstance(log, bool):
+        raise bad(label + ".log", "must be true or false")
+    if log and (start <= 0 or stop <= 0):
+        raise bad(label, "a log-spaced axis needs start > 0 and stop > 0")
+    points = np.geomspace(start, stop, num) if log else np.linspace(start, stop, num)
+    return tuple(float(v) for v in points)
+
+
 def grid_axis(key: str, spec: object, label: str) -> Axis:
     if isinstance(spec, list):
         values = tuple(spec)
     elif isinstance(spec, dict):
-        unknown = set(spec) - {"start", "stop", "num", "log"}
-        if unknown or not {"start", "stop", "num"} <= set(spec):
-            raise bad(label, "must be a list of values or { start, stop, num[, log] }")
-        start, stop = (
-            _number(spec["start"], label + ".start"),
-            _number(spec["stop"], label + ".stop"),
-        )
-        num = spec["num"]
-        if isinstance(num, bool) or not isinstance(num, int) or not 0 <= num <= MAX_AXIS_POINTS:
-            raise bad(
-                label + ".num", f"must be a whole number in 1..{MAX_AXIS_POINTS:,}, got {num!r:.60}"
-            )
-        _span(start, stop, label, "start", "stop")
-        log = spec.get("log", False)
-        if not isinstance(log, bool):
-            raise bad(label + ".log", "must be true or false")
-        if log and (start <= 0 or stop <= 0):
-            raise bad(label, "a log-spaced axis needs start > 0 and stop > 0")
-        points = np.geomspace(start, stop, num) if log else np.linspace(start, stop, num)
-        values = tuple(float(v) for v in points)
+        values = spaced(spec, label)
     else:
         raise bad(label, f"must be a list of values or {{ start, stop, num }}, got {spec!r:.60}")
     if not values:

@@ -29,11 +29,17 @@ from tandem._checks import FloatArray
 from tandem.errors import InputError, ScenarioError
 from tandem.load import optimal_theta
 from tandem.load.split import joint_torques, split
+from tandem.sweep.axes import spaced
 
 if TYPE_CHECKING:
     from tandem.robots import ArmModel
 
-__all__ = ["PlacementMap", "placement_map"]
+__all__ = ["MAX_PLACEMENT_POINTS", "MAX_VALUE", "PlacementMap", "placement_map", "read_placement"]
+
+MAX_PLACEMENT_POINTS = 1000
+"""The most follower positions along one axis (each is an inverse-kinematics solve)."""
+MAX_VALUE = 1e30
+"""The largest magnitude of the table's numbers: the torques square products of them."""
 
 GRAVITY = np.array([0.0, 0.0, -9.81])  # [m/s²]
 _FACING = np.diag([-1.0, -1.0, 1.0])  # the follower turned π about z (tandem.sim.common.joint)
@@ -60,12 +66,12 @@ class PlacementMap:
 def _axis(table: dict[str, Any], name: str) -> FloatArray:
     spec = table.get(name)
     key = f"sweep.placement.{name}"
-    if not isinstance(spec, dict) or not {"start", "stop", "num"} <= set(spec):
+    if not isinstance(spec, dict):
         raise ScenarioError(f"{key}: must be {{ start, stop, num }} [m]", key=key)
-    num = spec["num"]
-    if isinstance(num, bool) or not isinstance(num, int) or num < 1:
+    values = spaced(spec, key, most=MAX_PLACEMENT_POINTS, log_ok=False)
+    if not values:
         raise ScenarioError(f"{key}.num: is an empty grid: give num ≥ 1", key=key + ".num")
-    return np.linspace(float(spec["start"]), float(spec["stop"]), num)
+    return np.array(values)
 
 
 def _vector(
@@ -76,8 +82,11 @@ def _vector(
         value = np.asarray(table.get(name, default), dtype=float)
     except (TypeError, ValueError):
         value = np.empty(0)
-    if value.shape != shape or not np.isfinite(value).all():
-        raise ScenarioError(f"{key}: must be finite numbers of shape {shape}", key=key)
+    if value.shape != shape or not np.isfinite(value).all() or np.abs(value).max() > MAX_VALUE:
+        raise ScenarioError(
+            f"{key}: must be finite numbers of shape {shape}, at most {MAX_VALUE:g} in magnitude",
+            key=key,
+        )
     return value
 
 
@@ -91,14 +100,25 @@ def _reach(arm: ArmModel, target: FloatArray, seeds: list[FloatArray | None]) ->
     return None
 
 
-def placement_map(table: dict[str, Any]) -> PlacementMap:
-    """The map of a ``[sweep.placement]`` table (see the module docstring).
+@dataclass(frozen=True)
+class _Table:
+    model: str
+    mass: float
+    grasps: FloatArray
+    leader_base: FloatArray
+    internal: FloatArray | None
+    xs: FloatArray
+    ys: FloatArray
+
+
+def read_placement(table: dict[str, Any]) -> _Table:
+    """The ``[sweep.placement]`` table checked (no inverse kinematics yet): what
+    :func:`~tandem.sweep.spec.parse_sweep` runs, so that a bad table is refused before
+    the sweep's runs, not at its end.
 
     Raises:
         ScenarioError: a bad key of the table (its ``key`` names it).
     """
-    from tandem.robots import load
-
     allowed = {
         "model",
         "object_mass",
@@ -112,18 +132,36 @@ def placement_map(table: dict[str, Any]) -> PlacementMap:
         if name not in allowed:
             key = f"sweep.placement.{name}"
             raise ScenarioError(f"{key}: unknown key; valid: {', '.join(sorted(allowed))}", key=key)
-    model = str(table.get("model", "panda"))
     mass = table.get("object_mass", 5.0)
-    if isinstance(mass, bool) or not isinstance(mass, int | float) or not mass > 0:
+    if isinstance(mass, bool) or not isinstance(mass, int | float) or not 0 < mass <= MAX_VALUE:
         raise ScenarioError(
-            "sweep.placement.object_mass: must be > 0 [kg]", key="sweep.placement.object_mass"
+            f"sweep.placement.object_mass: must be > 0 and ≤ {MAX_VALUE:g} [kg]",
+            key="sweep.placement.object_mass",
         )
-    grasps = _vector(table, "grasps", (2, 3), [[0.5, -0.15, 0.4], [0.5, 0.15, 0.4]])
-    leader_base = _vector(table, "leader_base", (3,), [0.0, 0.0, 0.0])
-    internal = None if "internal" not in table else _vector(table, "internal", (6,), None)
-    xs, ys = _axis(table, "follower_x"), _axis(table, "follower_y")
+    return _Table(
+        model=str(table.get("model", "panda")),
+        mass=float(mass),
+        grasps=_vector(table, "grasps", (2, 3), [[0.5, -0.15, 0.4], [0.5, 0.15, 0.4]]),
+        leader_base=_vector(table, "leader_base", (3,), [0.0, 0.0, 0.0]),
+        internal=None if "internal" not in table else _vector(table, "internal", (6,), None),
+        xs=_axis(table, "follower_x"),
+        ys=_axis(table, "follower_y"),
+    )
+
+
+def placement_map(table: dict[str, Any]) -> PlacementMap:
+    """The map of a ``[sweep.placement]`` table (see the module docstring).
+
+    Raises:
+        ScenarioError: a bad key of the table (its ``key`` names it).
+    """
+    from tandem.robots import load
+
+    read = read_placement(table)
+    mass, grasps, leader_base, internal = read.mass, read.grasps, read.leader_base, read.internal
+    xs, ys = read.xs, read.ys
     try:
-        arm = load(model)
+        arm = load(read.model)
     except Exception as exc:  # the catalogue's own error says which names exist
         raise ScenarioError(f"sweep.placement.model: {exc}", key="sweep.placement.model") from None
     rng = np.random.default_rng(0)

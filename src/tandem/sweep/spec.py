@@ -376,6 +376,10 @@ def parse_sweep(
         raise _bad("sweep.grid", "is an empty grid: sweep at least one key")
     if placement is not None and not isinstance(placement, dict):
         raise _bad("sweep.placement", "must be a table")
+    if placement is not None:
+        from tandem.sweep.placement import read_placement
+
+        read_placement(placement)  # refused now, not after the runs
     return SweepSpec(
         base=data,
         grid=tuple(grid),
