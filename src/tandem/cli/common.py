@@ -80,9 +80,11 @@ def log_stride(log_dt: float | None, control_dt: float, duration: float) -> int:
     """
     if log_dt is None:
         return 1
-    fine = math.isfinite(log_dt) and control_dt <= log_dt <= duration
-    stride = round(log_dt / control_dt) if fine else 0
-    if not (fine and abs(stride * control_dt - log_dt) <= 1e-9 * max(1.0, log_dt)):
+    from tandem.sim.common.timing import whole_multiple  # the time grid's one rule
+
+    inside = math.isfinite(log_dt) and control_dt <= log_dt <= duration
+    stride = whole_multiple(log_dt, control_dt) if inside else None
+    if not stride:
         raise fail(
             f"--log-dt {log_dt:g}: must be a whole multiple of the scenario's control_dt "
             f"({control_dt:g} s) from {control_dt:g} s to its duration ({duration:g} s), "
