@@ -274,3 +274,10 @@ def test_the_limits_page_names_the_readers_and_sweeps_limits() -> None:
         assert name in page and text in page, name
         assert value == written, f"{name} changed: update docs/limits.md"
     assert distribute.MAX_MAGNITUDE == 1e30
+
+
+def test_a_date_in_a_problem_file_names_its_key(tmp_path: Path) -> None:
+    path = tmp_path / "p.toml"
+    path.write_text('robots = ["panda", 1979-05-27]\nwrench = [0.0, 0.0, 1.0, 0.0, 0.0, 0.0]\n')
+    with pytest.raises(InputError, match=r"robots\[1\]: a TOML date"):
+        read_instance(str(path))

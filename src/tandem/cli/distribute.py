@@ -64,7 +64,8 @@ def read_instance(source: str) -> dict[str, Any]:
     """
     name = "<stdin>" if source == "-" else source
     text = read_text(source, limit=MAX_PROBLEM_BYTES, what="file")
-    return parse(text, name=name, kind="json" if text.lstrip().startswith("{") else "toml")
+    kind = "json" if text.lstrip().startswith("{") else "toml"
+    return parse(text, name=name, kind=kind, dates=False)
 
 
 def _array(data: dict[str, Any], key: str, ndim: int) -> np.ndarray:
