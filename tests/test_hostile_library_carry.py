@@ -228,6 +228,20 @@ def test_a_hostile_reading_or_joint_state_is_named_in_every_phase(
     assert named in _refused(InputError, controller.step, TIMES[phase], **args)
 
 
+@pytest.mark.parametrize("kernels", [True, False], ids=["kernels", "numpy"])
+@pytest.mark.parametrize("phase", sorted(TIMES))
+def test_lists_of_numbers_are_taken_as_readings_and_joint_states(
+    setup: Any, phase: str, kernels: bool
+) -> None:
+    args = _step_args(setup)
+    states: Any = [([float(x) for x in q], [0] * q.size) for q, _ in args["joint_states"]]
+    readings: Any = [[0, 0, -9.81, 0, 0, 0] for _ in states]
+    lists = _controller(setup, phase, kernels and AVAILABLE).step(TIMES[phase], states, readings)
+    arrays = _controller(setup, phase, kernels and AVAILABLE).step(TIMES[phase], **args)
+    for a, b in zip(lists.torques, arrays.torques, strict=True):
+        assert np.allclose(a, b, rtol=1e-10, atol=1e-9)
+
+
 def test_a_carry_step_without_an_identification_hold_is_an_input_error(setup: Any) -> None:
     controller = _controller(setup, "approach")  # no hold, no assumed load
     _refused(UnidentifiableLoadError, controller.step, TIMES["carry"], **_step_args(setup))

@@ -339,7 +339,7 @@ class CarryController:
             if command is not None:
                 command.close_grasp = close
                 return command
-        check_step(self.arms, joint_states, readings)  # the C step took no input it refuses
+        joint_states, readings = check_step(self.arms, joint_states, readings)  # as arrays
         dyns = [self._terms(k, q, qd) for k, (q, qd) in enumerate(joint_states)]
         qds = [qd for _, qd in joint_states]
         wrenches, grasps = self._sense(

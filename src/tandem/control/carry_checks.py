@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from tandem._checks import matrix, pose, positive, shown, vector
+from tandem._checks import FloatArray, matrix, pose, positive, shown, vector
 from tandem.errors import GainError, InputError, ShapeError
 from tandem.robots.model import ArmModel
 
@@ -130,47 +130,59 @@ def step_time(t: object) -> float:
     return float(t)  # type: ignore[arg-type]
 
 
-def check_step(arms: Sequence[Any], joint_states: Sequence[Any], readings: Sequence[Any]) -> None:
+def check_step(
+    arms: Sequence[Any], joint_states: Sequence[Any], readings: Sequence[Any]
+) -> tuple[Sequence[Any], Sequence[Any]]:
     """One step's joint states ``(q, q̇)`` per arm (nv each) and wrist readings (6 each):
-    one per arm, finite, and within :data:`MAX_READING`. A few array operations when all
-    is well; otherwise :func:`_diagnose` raises ShapeError or InputError naming the entry
-    (``readings[1]``, ``joint_states[0].qd``)."""
+    one per arm, finite, and within :data:`MAX_READING`; returned as they are when they are
+    float arrays (a few array operations), else as checked float arrays (lists, integers).
+
+    Raises:
+        ShapeError, InputError: naming the entry (``readings[1]``, ``joint_states[0].qd``).
+    """
     try:
         arrays = [*(s[0] for s in joint_states), *(s[1] for s in joint_states), *readings]
         expected = [(arm.nv,) for arm in arms] * 2 + [(6,)] * len(arms)
         if [a.shape for a in arrays] == expected and len(joint_states) == len(arms):
             values = np.concatenate(arrays)
             if values.dtype.kind == "f" and np.abs(values).max() <= MAX_READING:
-                return
+                return joint_states, readings
     except (TypeError, ValueError, IndexError, AttributeError):
         pass
-    _diagnose(arms, joint_states, readings)  # lists, integers: taken once checked one by one
+    return _checked(arms, joint_states, readings)
 
 
-def _diagnose(arms: Sequence[Any], joint_states: Sequence[Any], readings: Sequence[Any]) -> None:
-    """Raise the one-line error that names what is wrong with a step's arguments (none:
-    they are good, if not float arrays)."""
+def _checked(
+    arms: Sequence[Any], joint_states: Sequence[Any], readings: Sequence[Any]
+) -> tuple[list[tuple[FloatArray, FloatArray]], list[FloatArray]]:
+    """The step's arguments checked one by one, as float arrays; the first problem is
+    raised, naming its entry."""
     count = len(arms)
     for name, values in (("joint_states", joint_states), ("readings", readings)):
         if isinstance(values, str | bytes) or not isinstance(values, Sequence | np.ndarray):
             raise ShapeError(f"{name} must be one entry per arm ({count}), got {shown(values, 60)}")
         if len(values) != count:
             raise ShapeError(f"{name} must be one entry per arm ({count}), got {len(values)}")
+    states, sensed = [], []
     for k, arm in enumerate(arms):
         state = joint_states[k]
         if not isinstance(state, Sequence | np.ndarray) or len(state) != 2:
             raise ShapeError(f"joint_states[{k}] must be a pair (q, qd), got {shown(state, 60)}")
-        for part, value, size in (("q", state[0], arm.nv), ("qd", state[1], arm.nv)):
-            _bounded(
-                vector(value, int(size), f"joint_states[{k}].{part}"), f"joint_states[{k}].{part}"
-            )
-        _bounded(vector(readings[k], 6, f"readings[{k}]"), f"readings[{k}]")
+        q, qd = (
+            _bounded(vector(value, int(arm.nv), f"joint_states[{k}].{part}"), part, k)
+            for part, value in (("q", state[0]), ("qd", state[1]))
+        )
+        states.append((q, qd))
+        sensed.append(_bounded(vector(readings[k], 6, f"readings[{k}]"), "", k))
+    return states, sensed
 
 
-def _bounded(values: np.ndarray, name: str) -> None:
+def _bounded(values: FloatArray, part: str, k: int) -> FloatArray:
     largest = float(np.abs(values).max())
     if not largest <= MAX_READING:
+        name = f"joint_states[{k}].{part}" if part else f"readings[{k}]"
         raise InputError(f"{name} holds {largest:.3g}, beyond the {MAX_READING:g} a step takes")
+    return values
 
 
 def fused_command(fused: Any, *args: Any) -> Any:
