@@ -108,6 +108,7 @@ def run_loop(
     frames: list[FloatArray] = []
     limit = MAX_WRENCH_FACTOR * max(weight_scale, 10.0)
     monitor = _Bounds(sizes, limit)
+    bounded = table.bounded()  # the row's joint speeds, torques and wrist forces
     clock = time.perf_counter
     start = clock()
     reason: str | None = None
@@ -133,7 +134,7 @@ def run_loop(
                 progress(t)
             if frame_every and step % frame_every == 0:
                 frames.append(plant.data.qpos.copy())
-            if not monitor.within(states, command.torques, command.wrenches):
+            if not monitor.within(table.data[step], bounded):
                 reason = _diverged(states, command.wrenches, command.torques, limit)
             if reason is not None:
                 reason = f"diverged at t = {t:.4g} s: {reason}"
@@ -187,6 +188,14 @@ class _Table:
         self.blocks["true"] = [slice(at, at + RAW_WIDTH * count)]  # Plant.true_grasps_raw's
         self.data = np.full((rows, at + RAW_WIDTH * count), np.nan)
         self._truth = self.data[:, at:].reshape(rows, count, RAW_WIDTH)
+
+    def bounded(self) -> np.ndarray:
+        """The columns of a row that :class:`_Bounds` tests: every arm's joint speeds,
+        then torques, then each arm's wrist force (the first three of its wrench)."""
+        wrench = self.blocks["wrench"][0].start
+        columns = [np.arange(b.start, b.stop) for b in self.blocks["qd"] + self.blocks["tau"]]
+        columns += [wrench + 6 * k + np.arange(3) for k in range(len(self.sizes))]
+        return np.concatenate(columns)
 
     def truth(self, step: int) -> FloatArray:
         """The row's privileged block, (N, 18), for :meth:`Plant.true_grasps_raw`."""
@@ -318,19 +327,16 @@ class _Bounds:
         limits.append(np.full(3 * count, force_limit))
         self._limits = np.concatenate(limits)
         self._values = np.empty_like(self._limits)
+        self._ok = np.empty(self._limits.shape, dtype=bool)
 
-    def within(
-        self,
-        states: list[tuple[FloatArray, FloatArray]],
-        torques: list[FloatArray],
-        wrenches: FloatArray,
-    ) -> bool:
+    def within(self, row: FloatArray, columns: np.ndarray) -> bool:
+        """The test on a recorded row of the log: ``columns`` are the row's joint speeds,
+        torques and wrist forces, in the order of the limits."""
         values = self._values
-        np.concatenate(
-            [*(qd for _, qd in states), *torques, wrenches[:, :3].reshape(-1)], out=values
-        )
+        np.take(row, columns, out=values)
         np.abs(values, out=values)
-        return bool((values <= self._limits).all())
+        np.less_equal(values, self._limits, out=self._ok)
+        return bool(self._ok.all())
 
 
 def _diverged(

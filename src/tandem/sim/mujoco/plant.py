@@ -100,6 +100,8 @@ class Plant:
         self._effort_high = np.concatenate([limits[ids, 1] for ids in joint_ids])
         ends = np.cumsum([0] + [len(ids) for ids in joint_ids]).tolist()
         self._arm_parts = [slice(a, b) for a, b in itertools.pairwise(ends)]
+        self._actuators = _as_slice(np.concatenate(scene.actuator_arm))  # in the arms' order
+        self._flat_ctrl = np.empty(ends[-1])
         self._sensordata = self.data.sensordata
         self._qpos, self._qvel = self.data.qpos, self.data.qvel
         self._handles = np.array(scene.handle_body, dtype=np.intp)
@@ -151,8 +153,8 @@ class Plant:
     def step(self, torques: list[FloatArray], substeps: int) -> None:
         """Hold the joint torques [N m] (within the effort limits, see :meth:`applied`)
         for ``substeps`` physics steps."""
-        for act, tau in zip(self.scene.actuator_arm, torques, strict=True):
-            self._ctrl[act] = tau
+        np.concatenate(torques, out=self._flat_ctrl)
+        self._ctrl[self._actuators] = self._flat_ctrl
         self._mj.mj_step(self.model, self.data, nstep=substeps)
 
     def unstable(self) -> bool:
