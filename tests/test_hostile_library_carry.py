@@ -242,6 +242,25 @@ def test_lists_of_numbers_are_taken_as_readings_and_joint_states(
         assert np.allclose(a, b, rtol=1e-10, atol=1e-9)
 
 
+@pytest.mark.parametrize(
+    ("mass", "com", "named"),
+    [
+        (math.nan, [0.3, 0, 0], "mass"),
+        ("2", [0.3, 0, 0], "mass"),
+        (-1.0, [0.3, 0, 0], "mass"),
+        (1e300, [0.3, 0, 0], "mass"),
+        (2.0, [0.3, math.inf, 0], "com_leader"),
+        (2.0, [0.3, 0], "com_leader"),
+        (2.0, "x", "com_leader"),
+        (2.0, [1e300, 0, 0], "com_leader"),
+    ],
+)
+def test_an_assumed_load_is_checked(setup: Any, mass: Any, com: Any, named: str) -> None:
+    controller = _controller(setup, "approach")
+    assert named in _refused(InputError, controller.assume_load, mass, com)
+    assert controller.mass_estimate == 0.0  # unchanged
+
+
 def test_a_carry_step_without_an_identification_hold_is_an_input_error(setup: Any) -> None:
     controller = _controller(setup, "approach")  # no hold, no assumed load
     _refused(UnidentifiableLoadError, controller.step, TIMES["carry"], **_step_args(setup))

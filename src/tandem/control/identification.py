@@ -13,12 +13,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from tandem._checks import FloatArray
-from tandem.errors import UnidentifiableLoadError
+from tandem._checks import FloatArray, positive, vector
+from tandem.errors import InputError, UnidentifiableLoadError
 
 __all__ = ["GRAVITY_WORLD", "LoadHold"]
 
 GRAVITY_WORLD = np.array([0.0, 0.0, -9.81])  # [m/s²]
+MAX_MASS = 1e30
+"""The largest load mass [kg] (and centre-of-mass offset [m]) a hold takes as known."""
 
 
 @dataclass
@@ -62,8 +64,11 @@ class LoadHold:
 
     def assume(self, mass: float, com_leader: FloatArray) -> None:
         """Take a known load instead of identifying it (m̂ [kg], ĉ in the leader frame)."""
-        self.mass = float(mass)
-        self.com_leader = np.array(com_leader, dtype=float)
+        checked = positive(mass, "mass [kg]", allow_zero=True)
+        com = vector(com_leader, 3, "com_leader [m]")
+        if not (checked <= MAX_MASS and np.abs(com).max() <= MAX_MASS):
+            raise InputError(f"mass, com_leader must be at most {MAX_MASS:g} kg, m in size")
+        self.mass, self.com_leader = checked, com
         self.com_object = (
             self.leader_in_object[:3, :3] @ self.com_leader + self.leader_in_object[:3, 3]
         )
