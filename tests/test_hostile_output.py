@@ -130,3 +130,32 @@ def test_an_unstable_carry_writes_no_log_file(
     summary = run_scenario(scenario).summary
     assert summary["incomplete"] and "diverged" in str(summary["stop_reason"])
     assert not (tmp_path / "MUJOCO_LOG.TXT").exists()
+
+
+def test_a_bad_arm_mesh_is_named_under_that_arms_model(tmp_path: Path) -> None:
+    """MuJoCo names the mesh it cannot read; the scene's compile error then names the arm
+    whose URDF holds it, not the object."""
+    import re as regex
+
+    from tandem.robots import load
+    from tandem.scenario.overrides import apply_overrides, toml_text
+    from tandem.scenario.read import read_scenario
+    from tandem.sim.mujoco.setup import _scene_key
+
+    panda = load("panda")
+    meshes = regex.findall(r'filename="([^"]+\.stl)"', panda.urdf_xml)
+    bad = tmp_path / "bad.stl"
+    bad.write_text("solid x\nnot an stl\n")
+    xml = panda.urdf_xml.replace(meshes[3], str(bad))
+    with pytest.raises(ValueError) as caught:
+        mujoco.MjModel.from_xml_string(xml)
+    message = str(caught.value)
+    assert str(bad) in message
+    import tomllib
+
+    data = tomllib.loads((ROOT / "scenarios" / "beam_carry.toml").read_text())
+    scenario = read_scenario(toml_text(apply_overrides(data, ["video=false"])))
+    assert _scene_key(message, scenario, [panda, panda]) == "object"  # no arm holds bad.stl
+    fake = type("Arm", (), {"urdf_xml": xml})()
+    assert _scene_key(message, scenario, [panda, fake]) == "arms[1].model"  # type: ignore[list-item]
+    assert _scene_key("Error: cannot read 'beam.stl'", scenario, [panda, panda]) == "object"

@@ -8,6 +8,7 @@ found before a run).
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -18,6 +19,7 @@ from tandem._resources import fits_in_memory
 from tandem.control.carry import CarryController, CarryGains, CarryPlan
 from tandem.control.gains import scalar_kf
 from tandem.control.path import MinJerkPath, rotation_exp, waypoints_from
+from tandem.errors import TandemError
 from tandem.robots.kinematics import pose_inverse_kinematics
 from tandem.robots.model import ArmModel
 from tandem.scenario.base import bad_key, keyed, keyed_urdf
@@ -380,6 +382,21 @@ def build_setup(s: MujocoScenario) -> CarrySetup:
     grasps = _grasps(s, arms, body)
     plan = _plan(s, grasps, body)
     start_q, grasp_q = _configurations(s, arms, plan)
-    with keyed("object"):
+    try:
         scene = build_scene(arms, grasps, body, physics_dt=s.physics_dt, initial_q=start_q)
+    except (TandemError, ValueError) as exc:
+        with keyed(_scene_key(str(exc), s, arms)):  # the one line, under the right key
+            raise exc from None
     return CarrySetup(s, scene, tuple(start_q), tuple(grasp_q), plan, gains, substeps)
+
+
+def _scene_key(message: str, s: MujocoScenario, arms: list[ArmModel]) -> str:
+    """The key that a failure to compile the scene names: MuJoCo names the file it could
+    not read, so a bad mesh of arm k's URDF is ``arms[k].model`` and the object's mesh
+    ``object.mesh``; anything else is the object's."""
+    for k, arm in enumerate(arms):
+        if any(name in message for name in re.findall(r'filename="([^"]+)"', arm.urdf_xml)):
+            return f"arms[{k}].model"
+    if s.object.mesh is not None and Path(s.object.mesh).name in message:
+        return "object.mesh"
+    return "object"
