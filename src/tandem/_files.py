@@ -26,8 +26,10 @@ from typing import Any, Literal
 
 from tandem.errors import InputError, ScenarioError
 
-__all__ = ["MAX_DEPTH", "MAX_DIGITS", "MAX_INTEGER", "parse", "read_text"]
+__all__ = ["MAX_DEPTH", "MAX_DIGITS", "MAX_INTEGER", "MAX_TEXT_BYTES", "parse", "read_text"]
 
+MAX_TEXT_BYTES = 1 << 20
+"""The largest sweep or problem file read (1 MiB, as a scenario file): a page of keys."""
 MAX_DEPTH = 64
 """The deepest nesting of tables and arrays read (a scenario uses 3 or 4 levels)."""
 MAX_DIGITS = 100

@@ -24,7 +24,7 @@ from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
-from tandem._files import parse
+from tandem._files import MAX_TEXT_BYTES, parse, read_text
 from tandem.cli.common import (
     EXIT_BAD_INPUT,
     EXIT_FAILED,
@@ -316,12 +316,18 @@ def sweep(
 ) -> None:
     """Run a parameter sweep on dask: runs.csv, the maps and summary.json into --out
     (exit 2 on a bad file, --out or scheduler; see docs/sweep.md)."""
-    from tandem.sweep import SweepError, load_sweep, run_sweep
+    try:  # the file's own caps first, before the sweep's (slower) imports
+        text = read_text(file, limit=MAX_TEXT_BYTES, what="sweep file", error=ScenarioError)
+        parse(text, name=str(file), kind="toml", error=ScenarioError, dates=False)
+    except ScenarioError as exc:
+        raise _fail(str(exc), EXIT_BAD_FILE) from None
+    from tandem.sweep import SweepError, parse_sweep, run_sweep
 
     try:
         summary = run_sweep(
-            load_sweep(file), out, scheduler=scheduler, workers=workers,
-            oversubscribe=oversubscribe, yes=yes, on_note=_note,
+            parse_sweep(text, source=file.parent, filename=str(file)), out,
+            scheduler=scheduler, workers=workers, oversubscribe=oversubscribe, yes=yes,
+            on_note=_note,
         )  # fmt: skip
     except (ScenarioError, SweepError) as exc:
         code = EXIT_FAILED if type(exc) is SweepError else EXIT_BAD_FILE

@@ -24,13 +24,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from tandem._checks import ROUNDOFF
-from tandem._files import parse, read_text
+from tandem._files import MAX_TEXT_BYTES, parse, read_text
 from tandem.errors import InputError
 
 if TYPE_CHECKING:
@@ -38,7 +38,7 @@ if TYPE_CHECKING:
 
 __all__ = ["KEYS", "MAX_MAGNITUDE", "MAX_PROBLEM_BYTES", "read_instance", "solve_instance"]
 
-MAX_PROBLEM_BYTES = 1 << 20
+MAX_PROBLEM_BYTES = MAX_TEXT_BYTES
 """The largest problem file read (1 MiB; two 7-joint arms' terms take 2 KiB)."""
 MAX_MAGNITUDE = 1e30
 """The largest magnitude of a number of the problem: torques are products of two of them
@@ -64,7 +64,7 @@ def read_instance(source: str) -> dict[str, Any]:
     """
     name = "<stdin>" if source == "-" else source
     text = read_text(source, limit=MAX_PROBLEM_BYTES, what="file")
-    kind = "json" if text.lstrip().startswith("{") else "toml"
+    kind: Literal["toml", "json"] = "json" if text.lstrip().startswith("{") else "toml"
     return parse(text, name=name, kind=kind, dates=False)
 
 

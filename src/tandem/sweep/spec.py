@@ -38,10 +38,10 @@ import numpy as np
 from pydantic import BaseModel, ValidationError
 
 from tandem._data import TomlValue
-from tandem._files import parse, read_text
+from tandem._files import MAX_TEXT_BYTES, parse, read_text
 from tandem.errors import InputError, ScenarioError, TandemError
 from tandem.scenario import Scenario, read_scenario
-from tandem.scenario.read import MAX_SCENARIO_BYTES, schema_of
+from tandem.scenario.read import schema_of
 from tandem.sim import build, parse_scenario
 from tandem.sweep.axes import MAX_AXIS_POINTS, Axis, grid_axis, random_axis
 from tandem.sweep.axes import bad as _bad
@@ -395,5 +395,5 @@ def parse_sweep(
 def load_sweep(path: str | Path) -> SweepSpec:
     """Read and parse a sweep file (:func:`parse_sweep`). Raises ScenarioError."""
     file = Path(path)
-    text = read_text(file, limit=MAX_SCENARIO_BYTES, what="sweep file", error=ScenarioError)
+    text = read_text(file, limit=MAX_TEXT_BYTES, what="sweep file", error=ScenarioError)
     return parse_sweep(text, source=file.parent, filename=str(file))
