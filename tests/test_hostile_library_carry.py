@@ -334,3 +334,45 @@ def test_one_hostile_entry_is_refused_naming_it_or_gives_finite_torques(
                 f"{part}[{arm}][{entry}] = {value}: {type(exc).__name__}: {exc}"
             ) from exc
     assert all(np.isfinite(tau).all() for tau in command.torques), (part, arm, entry, value)
+
+
+# --- still open: the feed-forward's public function ---------------------------------------
+
+
+@pytest.fixture(scope="module")
+def terms(setup: Any) -> Any:
+    arm = setup.scene.arms[0]
+    return arm.control_terms(setup.grasp_q[0], np.zeros(arm.nv))
+
+
+FEEDFORWARD = [
+    ("terms", "x"),
+    ("acceleration", np.full(6, math.nan)),
+    ("acceleration", np.zeros(3)),
+    ("acceleration", np.full(6, 1e308)),
+    ("damping", "x"),
+    ("qd", np.zeros(6)),
+    ("qd", np.full(7, math.inf)),
+]
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="control/carry.py: feedforward(), public, checks nothing (the step would call an "
+    "unchecked private twin)",
+)
+@pytest.mark.parametrize(
+    ("arg", "value"), FEEDFORWARD, ids=[f"{a}={v!r:.20}" for a, v in FEEDFORWARD]
+)
+def test_feedforward_refuses_a_hostile_argument(terms: Any, arg: str, value: Any) -> None:
+    from tandem.control.carry import feedforward
+
+    args = {"terms": terms, "acceleration": np.zeros(6), "damping": np.zeros(7), "qd": np.zeros(7)}
+    _refused(InputError, feedforward, **(args | {arg: value}))
+
+
+def test_feedforward_as_written_gives_finite_torques(terms: Any) -> None:
+    from tandem.control.carry import feedforward
+
+    tau = feedforward(terms, np.r_[0.0, 0.0, 1.0, 0.0, 0.0, 0.0], np.zeros(7), np.zeros(7))
+    assert tau.shape == (7,) and np.isfinite(tau).all()
