@@ -154,3 +154,44 @@ def test_sigterm_leaves_no_temporary_folder_and_no_child(tmp_path: Path) -> None
     assert sorted(p.name for p in tmp_path.iterdir()) == ["killed"]
     time.sleep(0.5)
     assert _tandem_processes(str(tmp_path)) == []
+
+
+TETRAHEDRON = """v 0 0 0
+v 0.1 0 0
+v 0 0.1 0
+v 0 0 0.1
+f 1 3 2
+f 1 2 4
+f 1 4 3
+f 2 3 4
+"""
+"""A mesh file (Wavefront OBJ, which MuJoCo reads): a tetrahedron of 0.1 m."""
+
+
+def test_scene_xml_names_its_mesh_so_it_loads_from_any_folder(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A mesh named relative to the scenario's folder is written into scene.xml as an
+    absolute path: plain MuJoCo compiles the saved scene from another folder."""
+    import tomllib
+
+    import mujoco
+
+    from tandem.scenario.overrides import apply_overrides, toml_text
+    from tandem.sim import build, load_scenario
+
+    folder = tmp_path / "cell"
+    folder.mkdir()
+    (folder / "shape.obj").write_text(TETRAHEDRON)
+    data = tomllib.loads((SCENARIOS / "beam_carry.toml").read_text())
+    data = apply_overrides(data, ['object.mesh="shape.obj"', "video=false"])
+    (folder / "s.toml").write_text(toml_text(data))
+    monkeypatch.chdir(tmp_path)
+    setup = build(load_scenario(Path("cell") / "s.toml"))  # a relative file, a relative mesh
+    xml = setup.scene.xml
+    assert str(folder / "shape.obj") in xml
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    monkeypatch.chdir(elsewhere)
+    model = mujoco.MjModel.from_xml_string(xml)
+    assert model.nmesh >= 1

@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterator
 from contextlib import contextmanager
+from pathlib import Path
 from typing import Annotated, Any
 
 from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, model_validator
@@ -100,6 +101,16 @@ class ScenarioFile(Section):
     def source(self) -> str | None:
         """The folder relative paths (URDF, mesh) are resolved against (None: the cwd)."""
         return self._source
+
+    def file_path(self, name: str) -> Path:
+        """The file a scenario names (a URDF, a mesh), as an absolute path: ``~``
+        expanded, and a relative name taken from the scenario's folder (:attr:`source`;
+        the working folder for text read without one). Absolute, so that what a run
+        writes (``scene.xml``) names the same file from any folder."""
+        path = Path(name).expanduser()
+        if not path.is_absolute():
+            path = Path(self._source if self._source is not None else Path.cwd()) / path
+        return path.absolute()
 
     @model_validator(mode="after")
     def _in_float_range(self) -> ScenarioFile:

@@ -159,9 +159,7 @@ def _object(s: MujocoScenario) -> ObjectBody:
                 )
     mesh = None
     if o.mesh is not None:
-        mesh = Path(o.mesh).expanduser()
-        if not mesh.is_absolute() and s.source is not None:
-            mesh = Path(s.source) / mesh
+        mesh = s.file_path(o.mesh)
         if not mesh.is_file():
             raise bad_key("object.mesh", f"no such mesh file: {mesh}")
     position = np.asarray(o.position, dtype=float)
@@ -202,9 +200,7 @@ def _arm(s: MujocoScenario, k: int) -> ArmModel:
             if entry.ee_frame is not None:
                 raise bad_key(f"arms[{k}].ee_frame", "only applies to a URDF path")
             return robots.load(entry.model, base=base, armature=armature, damping=damping)
-        path = Path(entry.model).expanduser()
-        if not path.is_absolute() and s.source is not None:
-            path = Path(s.source) / path
+        path = s.file_path(entry.model)
         if not path.is_file():
             raise bad_key(
                 f"arms[{k}].model",

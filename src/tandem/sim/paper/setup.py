@@ -9,7 +9,6 @@ states.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -247,9 +246,7 @@ def _load_arm(scenario: Scenario, base: FloatArray) -> Any:
                 key = "arms.ee_frame" if arms.ee_frame is not None else "arms.locked_joints"
                 raise bad_key(key, f"only applies to a URDF path, not model = {arms.model!r}")
             return robots.load(arms.model, base=base)
-        path = Path(arms.model).expanduser()
-        if not path.is_absolute() and scenario.source is not None:
-            path = Path(scenario.source) / path
+        path = scenario.file_path(arms.model)
         if not path.is_file():
             raise _unknown_model(arms.model)
         if arms.ee_frame is None:

@@ -4,7 +4,6 @@ where each starts (at its grasp point unless told otherwise). Part of
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -38,9 +37,7 @@ def _load(scenario: TeamScenario, arm: TeamArmSection, key: str, base: FloatArra
             if arm.ee_frame is not None or arm.locked_joints is not None:
                 raise bad_key(f"{key}.ee_frame", "only applies to a URDF path")
             return robots.load(arm.model, base=base)
-        path = Path(arm.model).expanduser()
-        if not path.is_absolute() and scenario.source is not None:
-            path = Path(scenario.source) / path
+        path = scenario.file_path(arm.model)
         if not path.is_file():
             raise bad_key(f"{key}.model", f"no such URDF file: {arm.model}")
         if arm.ee_frame is None:
