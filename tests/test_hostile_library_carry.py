@@ -376,3 +376,16 @@ def test_feedforward_as_written_gives_finite_torques(terms: Any) -> None:
 
     tau = feedforward(terms, np.r_[0.0, 0.0, 1.0, 0.0, 0.0, 0.0], np.zeros(7), np.zeros(7))
     assert tau.shape == (7,) and np.isfinite(tau).all()
+
+
+def test_docs_limits_names_the_carry_limits_with_their_values() -> None:
+    from tandem.control import carry_checks, identification
+
+    page = (ROOT / "docs" / "limits.md").read_text()
+    for name, value, written, text in [
+        ("MAX_READING", carry_checks.MAX_READING, 1e150, "≤ 1e150"),
+        ("MAX_CARRY_ARMS", carry_checks.MAX_CARRY_ARMS, 64, "2 to 64 arms"),
+        ("MAX_MASS", identification.MAX_MASS, 1e30, "1e30 kg"),
+    ]:
+        assert f"`{name}`" in page and text in page, name
+        assert value == written, f"{name} changed: update docs/limits.md"

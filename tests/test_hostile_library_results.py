@@ -218,3 +218,16 @@ def test_a_million_columns_are_checked_in_linear_time() -> None:
     # two signals writing the same CSV columns were found with list.count: quadratic
     signals = {"t": [0.0], **{f"s{k}": [0.0] for k in range(200_000)}}
     assert len(Results.from_signals(signals).signals) == 200_001
+
+
+def test_docs_limits_names_the_caps_with_their_values() -> None:
+    from tandem.results import reading
+
+    page = (Path(__file__).resolve().parents[1] / "docs" / "limits.md").read_text()
+    for name, value, written, text in [
+        ("MAX_SUMMARY_BYTES", reading.MAX_SUMMARY_BYTES, 64 << 20, "64 MiB"),
+        ("MAX_TIMESERIES_BYTES", reading.MAX_TIMESERIES_BYTES, 2 << 30, "2 GiB"),
+        ("MAX_SUMMARY_DEPTH", reading.MAX_SUMMARY_DEPTH, 32, "32 levels"),
+    ]:
+        assert f"`{name}`" in page and text in page, name
+        assert value == written, f"{name} changed: update docs/limits.md"
