@@ -290,6 +290,22 @@ def test_cli_scheduler_at_an_http_server_is_one_line(tmp_path: Path) -> None:
     path.write_text(_sweep(GRID))
     line = _one_line(["sweep", str(path), "--out", str(tmp_path / "out"), "--scheduler", address])
     assert "--scheduler" in line
+    assert not (tmp_path / "out").exists()  # refused before anything was written
+
+
+def test_a_scheduler_that_fails_after_the_probe_leaves_no_folder(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from tandem.sweep import engine
+
+    def unreachable(scheduler: str | None, workers: int) -> None:
+        raise SchedulerError("--scheduler tcp://x:1: cannot reach a dask scheduler")
+
+    monkeypatch.setattr(engine, "_probe", lambda scheduler: None)
+    monkeypatch.setattr(engine, "_connect", unreachable)
+    with pytest.raises(SchedulerError):
+        run_sweep(parse_sweep(_sweep(GRID)), tmp_path / "out", scheduler="tcp://x:1")
+    assert not (tmp_path / "out").exists()
 
 
 # --- records tampered with ----------------------------------------------------------------

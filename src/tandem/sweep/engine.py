@@ -127,7 +127,6 @@ def _connect(scheduler: str | None, workers: int) -> tuple[Client, LocalCluster 
             silence_logs=40,
         )
         return Client(cluster), cluster
-    _probe(scheduler)
     try:
         client = Client(scheduler, timeout=SCHEDULER_TIMEOUT)
     except Exception as exc:  # whatever dask makes of a peer that is no scheduler
@@ -268,13 +267,23 @@ def run_sweep(
             runs=spec.count,
             seconds=seconds,
         )
+    if scheduler is not None and client is None:
+        _probe(scheduler)  # before anything is written
+    fresh = not Path(out).exists()
     store = Store(out, spec)
     plan = _Plan(spec, store.done())
     start = time.perf_counter()
     import dask
 
     with dask.config.set(LOCAL_CLUSTER_CONFIG if local else {}):
-        own_client, cluster = (client, None) if client is not None else _connect(scheduler, count)
+        try:
+            own_client, cluster = (
+                (client, None) if client is not None else _connect(scheduler, count)
+            )
+        except BaseException:
+            if fresh:
+                store.discard()  # refused before any run: no folder left behind
+            raise
         try:
             compute_start = time.perf_counter()
             threads = count if local else sum(own_client.nthreads().values())

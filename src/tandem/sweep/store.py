@@ -11,6 +11,7 @@ that is no sound record: the sweep says how many). ``runs.csv`` and
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import io
 import json
@@ -118,6 +119,15 @@ class Store:
                 handle.truncate(good)
         self.bad = [what for what, key in bad if key is None or key not in out]  # not redone
         return out
+
+    def discard(self) -> None:
+        """Remove the folder this store made, while it holds no record (only the
+        manifest): a sweep refused before its first run leaves nothing behind."""
+        if self._records.exists():
+            return
+        (self.folder / MANIFEST).unlink(missing_ok=True)
+        with contextlib.suppress(OSError):  # something else is in it now: leave it
+            self.folder.rmdir()
 
     def append(self, records: Iterable[dict[str, Any]]) -> None:
         """Append records and flush them to disk (one line each)."""
