@@ -452,3 +452,11 @@ def test_a_hostile_placement_table_is_refused_before_the_runs(line: str, key: st
         with pytest.raises(ScenarioError) as info:
             parse_sweep(_sweep(GRID + table))
     assert info.value.key == f"sweep.placement.{key}"
+
+
+def test_an_out_folder_that_cannot_be_made_is_one_line(tmp_path: Path) -> None:
+    (tmp_path / "file").write_text("mine")
+    path = tmp_path / "sweep.toml"
+    path.write_text(_sweep(GRID))
+    line = _one_line(["sweep", str(path), "--out", str(tmp_path / "file" / "out")])
+    assert "--out" in line and "cannot be used" in line

@@ -42,11 +42,21 @@ class Store:
     def __init__(self, out: str | Path, spec: SweepSpec) -> None:
         self.folder = Path(out)
         self.spec = spec
-        manifest = self.folder / MANIFEST
         self._records = self.folder / RECORDS
         self.bad: list[str] = []
         """What :meth:`done` found wrong in ``records.jsonl`` (``line N: …``), one each,
-    leaving out a bad line whose run has a sound record further on."""
+        leaving out a bad line whose run has a sound record further on."""
+        try:
+            self._open()
+        except OSError as exc:  # not a folder on the way, no permission, a full disk
+            raise OutputConflictError(
+                f"--out {self.folder}: cannot be used ({exc.strerror or exc}); give a folder "
+                "you can write"
+            ) from None
+
+    def _open(self) -> None:
+        """Check ``--out`` (see the module docstring) and write the manifest of a new one."""
+        spec, manifest = self.spec, self.folder / MANIFEST
         if self.folder.exists() and not self.folder.is_dir():
             raise OutputConflictError(f"--out {self.folder}: is a file, not a folder")
         if manifest.is_file():
