@@ -76,6 +76,32 @@ def test_a_fifo_is_read_up_to_the_cap(tmp_path: Path) -> None:
     writer.join(timeout=5)
 
 
+def test_a_fifo_nobody_writes_to_is_refused(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from tandem import _files
+
+    monkeypatch.setattr(_files, "FIFO_SECONDS", 0.2)
+    fifo = tmp_path / "silent"
+    os.mkfifo(fifo)
+    with pytest.raises(InputError, match="a FIFO that nobody wrote to"):
+        read_text(fifo, limit=1024, what="problem file")
+
+
+def test_a_fifo_that_is_written_is_read(tmp_path: Path) -> None:
+    fifo = tmp_path / "fed"
+    os.mkfifo(fifo)
+
+    def write() -> None:
+        with fifo.open("w") as handle:
+            handle.write("a = 1\n")
+
+    writer = threading.Thread(target=write, daemon=True)
+    writer.start()
+    assert read_text(fifo, limit=1024, what="problem file") == "a = 1\n"
+    writer.join(timeout=5)
+
+
 @pytest.mark.parametrize("kind", ["toml", "json"])
 @pytest.mark.parametrize("depth", [MAX_DEPTH + 1, 50_000, 100_000])
 def test_deep_nesting_is_refused_without_recursion(kind: str, depth: int) -> None:

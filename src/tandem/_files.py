@@ -18,18 +18,31 @@ from __future__ import annotations
 
 import datetime
 import json
+import os
 import re
+import select
+import stat
 import sys
 import tomllib
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, BinaryIO, Literal
 
 from tandem.errors import InputError, ScenarioError
 
-__all__ = ["MAX_DEPTH", "MAX_DIGITS", "MAX_INTEGER", "MAX_TEXT_BYTES", "parse", "read_text"]
+__all__ = [
+    "FIFO_SECONDS",
+    "MAX_DEPTH",
+    "MAX_DIGITS",
+    "MAX_INTEGER",
+    "MAX_TEXT_BYTES",
+    "parse",
+    "read_text",
+]
 
 MAX_TEXT_BYTES = 1 << 20
 """The largest sweep or problem file read (1 MiB, as a scenario file): a page of keys."""
+FIFO_SECONDS = 5.0
+"""[s] how long a FIFO is waited for before it is refused as one nobody writes to."""
 MAX_DEPTH = 64
 """The deepest nesting of tables and arrays read (a scenario uses 3 or 4 levels)."""
 MAX_DIGITS = 100
@@ -64,7 +77,7 @@ def read_text(
         if str(path) == "-":
             data = sys.stdin.buffer.read(limit + 1)
         else:
-            with Path(path).open("rb") as handle:
+            with _opened(Path(path), name, what, error) as handle:
                 data = handle.read(limit + 1)
         if len(data) > limit:
             raise error(
@@ -80,6 +93,23 @@ def read_text(
         raise error(f"{name}: not UTF-8 text (byte {exc.start}), so no {what}") from None
     except OSError as exc:
         raise error(f"{name}: cannot read the {what}: {exc.strerror or exc}") from None
+
+
+def _opened(path: Path, name: str, what: str, error: type[InputError]) -> BinaryIO:
+    """``path`` open for reading; a FIFO (or pipe) only once it has something to read,
+    within :data:`FIFO_SECONDS` (opening one blocks until a writer comes, which may be
+    never)."""
+    fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK)
+    try:
+        if stat.S_ISFIFO(os.fstat(fd).st_mode):
+            ready, _, _ = select.select([fd], [], [], FIFO_SECONDS)
+            if not ready:
+                raise error(f"{name}: a FIFO that nobody wrote to within {FIFO_SECONDS:g} s")
+        os.set_blocking(fd, True)
+        return os.fdopen(fd, "rb")
+    except BaseException:
+        os.close(fd)
+        raise
 
 
 def _size(limit: int) -> str:
