@@ -13,7 +13,8 @@ and peak resident memory (``wait4``'s ``ru_maxrss``) are measured. ``tandem simu
 ``tandem sweep``: ``/dev/zero``, a 2 GiB (sparse) file, an axis of ``num = 10**9``,
 ``[sweep.random]`` over ±1.7e308, a TOML date, nesting 50,000 deep, ``--workers 0``,
 ``--scheduler`` at a local HTTP server. ``tandem distribute``: ``/dev/zero``, nesting
-100,000 deep (TOML and JSON), a 5000-digit integer, a wrench of 1e308, no file. Click's
+100,000 deep (TOML and JSON), a 5000-digit integer, a wrench of 1e308, a FIFO nobody
+writes to, no file. Click's
 own usage errors: ``tandem bench --duration 1``, ``tandem frobnicate``.
 
 Goals: every one exits 2 with one line, in ≤ 10 s and ≤ 1 GB. Run:
@@ -104,6 +105,8 @@ def _cases(folder: Path) -> dict[str, tuple[list[str], dict[str, str]]]:
     for name, (kind, text) in problems.items():
         files[name] = folder / f"{name}.{kind}"
         files[name].write_text(text, encoding="utf-8")
+    fifo = folder / "silent.fifo"
+    os.mkfifo(fifo)  # nobody writes to it
     big = folder / "sweep_2gib.toml"
     with big.open("wb") as handle:
         handle.truncate(2 << 30)  # sparse: nothing on disk
@@ -125,6 +128,7 @@ def _cases(folder: Path) -> dict[str, tuple[list[str], dict[str, str]]]:
             "sweep_workers_0": ([*grid, "--workers", "0"], {}),
             "sweep_scheduler_http": ([*grid, "--scheduler", _http_server()], {}),
             "distribute_dev_zero": (["distribute", "/dev/zero"], {}),
+            "distribute_silent_fifo": (["distribute", str(fifo)], {}),
             "distribute_no_file": (["distribute"], {}),
             "bench_duration_1": (["bench", "--duration", "1"], {}),
             "frobnicate": (["frobnicate"], {}),
