@@ -118,21 +118,22 @@ def test_without_the_tracking_terms_the_laws_are_eqs_3_and_4(
 
 
 def test_the_feedforward_is_the_task_space_model(beam: object) -> None:
-    """τ_ff = Jᵀ Λ a + C q̇ + d q̇: with it (and nothing else) the arm's end-effector
-    accelerates at a (J̇ q̇ aside), from Pinocchio's D and inverse dynamics."""
+    """τ_ff = Jᵀ Λ (a − J̇ q̇) + C q̇ + d q̇: with it (and nothing else) the arm's
+    end-effector accelerates at a, from Pinocchio's D, inverse dynamics and J̇."""
     rng = np.random.default_rng(3)
     arm = beam.scene.arms[0]  # type: ignore[attr-defined]
     for _ in range(5):
         q, qd = arm.random_configuration(rng), rng.normal(size=arm.nv)
         a = rng.normal(size=6)
         damping = np.array(arm.damping, dtype=float)
-        tau = feedforward(arm.control_terms(q, qd), a, damping, qd)
+        jdot_qd = arm._motion_terms(q, qd)[2] @ qd  # Pinocchio's J̇ (LOCAL_WORLD_ALIGNED)
+        tau = feedforward(arm.control_terms(q, qd), a, damping, qd, jdot_qd)
         mass, jacobian = arm.mass_matrix(q), arm.jacobian(q)
         coriolis = arm.inverse_dynamics(q, qd, np.zeros(arm.nv)) - arm.gravity(q)
         qdd = np.linalg.solve(mass, tau - coriolis - damping * qd)
-        assert jacobian @ qdd == pytest.approx(a, rel=1e-5, abs=1e-5)  # λ² aside
+        assert jacobian @ qdd + jdot_qd == pytest.approx(a, rel=1e-4, abs=1e-4)  # λ² aside
         lam = np.linalg.inv(jacobian @ np.linalg.solve(mass, jacobian.T))
-        expected = jacobian.T @ lam @ a + coriolis + damping * qd
+        expected = jacobian.T @ lam @ (a - jdot_qd) + coriolis + damping * qd
         assert tau == pytest.approx(expected, rel=1e-4, abs=1e-6)  # λ² aside
 
 

@@ -134,6 +134,7 @@ typedef struct {
     const double *prm, *targets, *tracking, *damping;
     double *q[MAX_ARMS], *qd[MAX_ARMS], *reading[MAX_ARMS];
     double *mass[MAX_ARMS], *bias[MAX_ARMS], *grav[MAX_ARMS], *jac[MAX_ARMS], *pose[MAX_ARMS];
+    double jdot_qd[MAX_ARMS][6]; /* J̇ q̇ of each end-effector (the feed-forward's) */
 } Team;
 
 /* Work arrays for the terms: D, C q̇ + G, G, J, pose of each arm (the GIL serialises calls). */
@@ -176,7 +177,7 @@ static int team_take(Buffers *b, PyObject *params, PyObject *const *state, Team 
         team->grav[k] = team->bias[k] + m, team->jac[k] = team->grav[k] + m;
         team->pose[k] = team->jac[k] + 6 * m;
         chain_compute(chain[k], (int)m, team->q[k], team->qd[k], team->mass[k], team->bias[k],
-                      team->grav[k], team->jac[k], team->pose[k], NULL, NULL, NULL);
+                      team->grav[k], team->jac[k], team->pose[k], NULL, team->jdot_qd[k], NULL);
     }
     return 1;
 }
@@ -382,12 +383,13 @@ static PyObject *carry_step(PyObject *self, PyObject *const *args, Py_ssize_t na
         }
     if (track[0] != 0.0) /* the reference's acceleration through each arm's model */
         for (Py_ssize_t k = 0; k < count; k++) {
-            /* [a + α_p + α × r_k; α] at grasp k, r_k from the leader's grasp */
+            /* [a + α_p + α × r_k; α] at grasp k (r_k from the leader's grasp), less J̇ q̇ */
             double r[3], w[3], ref_a[6];
             for (int i = 0; i < 3; i++) r[i] = offsets[3 * k + i] - offsets[i];
             cross3c(pose_accel + 3, r, w);
             for (int i = 0; i < 3; i++)
                 ref_a[i] = accel[i] + pose_accel[i] + w[i], ref_a[3 + i] = pose_accel[3 + i];
+            for (int i = 0; i < 6; i++) ref_a[i] -= tm.jdot_qd[k][i];
             feedforward_core(tm.mass[k], tm.jac[k], tm.bias[k], tm.grav[k], tm.qd[k], damping[k],
                              tm.n[k], ref_a, tau[k]);
         }

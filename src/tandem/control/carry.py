@@ -84,15 +84,20 @@ against a singular J; the same number as in the C kernel)."""
 
 
 def feedforward(
-    terms: ControlTerms, acceleration: FloatArray, damping: FloatArray, qd: FloatArray
+    terms: ControlTerms,
+    acceleration: FloatArray,
+    damping: FloatArray,
+    qd: FloatArray,
+    jacobian_dot_qd: FloatArray | None = None,
 ) -> FloatArray:
     """The torques [N m] that move an arm's end-effector along a reference: eq 2's
     task-space model ``Λ ẍ + μ`` mapped through Jᵀ, with ``ẍ`` the reference's
     acceleration, and the model's joint damping.
 
-    ``τ_ff = Jᵀ Λ ẍ_ref + C q̇ + d ⊙ q̇``, ``Λ = (J D⁻¹ Jᵀ + λ² I)⁻¹`` (for a redundant arm the
-    dynamically consistent inverse's Λ, :mod:`tandem.robots.opspace`; J̇ q̇ is left out:
-    second order in the speed), with ``λ² = FEEDFORWARD_DAMPING · tr(J D⁻¹ Jᵀ)/6``.
+    ``τ_ff = Jᵀ Λ (ẍ_ref − J̇ q̇) + C q̇ + d ⊙ q̇``, ``Λ = (J D⁻¹ Jᵀ + λ² I)⁻¹`` (for a
+    redundant arm the dynamically consistent inverse's Λ, :mod:`tandem.robots.opspace`),
+    with ``λ² = FEEDFORWARD_DAMPING · tr(J D⁻¹ Jᵀ)/6``: with it alone the end-effector
+    accelerates at ``J q̈ + J̇ q̇ = ẍ_ref``.
 
     Args:
         terms: the arm's ``D``, ``C q̇ + G``, ``G`` and J (6×n, world-aligned).
@@ -100,6 +105,7 @@ def feedforward(
             (6), world-aligned at its origin.
         damping: the arm's viscous joint damping ``d`` (n) [N m s/rad].
         qd: the joint velocities (n) [rad/s].
+        jacobian_dot_qd: ``J̇ q̇`` (6) [m/s², rad/s²] (None: left out).
     """
     jac = terms.jacobian
     tau = (terms.bias - terms.gravity) + damping * qd
@@ -107,7 +113,8 @@ def feedforward(
         x = np.linalg.solve(terms.mass, jac.T)  # D⁻¹ Jᵀ
         inverse = jac @ x
         inverse[np.diag_indices(6)] += FEEDFORWARD_DAMPING * float(np.trace(inverse)) / 6.0
-        y = np.linalg.solve(inverse, acceleration)
+        wanted = acceleration if jacobian_dot_qd is None else acceleration - jacobian_dot_qd
+        y = np.linalg.solve(inverse, wanted)
     except np.linalg.LinAlgError:
         return tau
     return tau + jac.T @ y
@@ -197,6 +204,7 @@ class CarryController:
         ]
         if self._fused is not None:
             self._fused.set_feedforward(gains.feedforward, self._follower_damping)
+        self._qs: list[FloatArray] = []  # the step's joint angles (the NumPy path's J̇ q̇)
         self._blend: tuple[float, float, FloatArray, float, FloatArray] | None = None
         """The phase switch's blends ``(t0 [s], T [s], Δ (N, 6), T_p [s], δ (6))``, once
         the carry started."""
@@ -342,6 +350,7 @@ class CarryController:
         joint_states, readings = check_step(self.arms, joint_states, readings)  # as arrays
         dyns = [self._terms(k, q, qd) for k, (q, qd) in enumerate(joint_states)]
         qds = [qd for _, qd in joint_states]
+        self._qs = [q for q, _ in joint_states]  # for the feed-forward's J̇ q̇
         wrenches, grasps = self._sense(
             dyns, readings, grasps=reading_window or t >= plan.carry_time
         )
@@ -623,7 +632,9 @@ class CarryController:
                 alpha = pose_blend[2]
                 reference[:3] += alpha[:3] + np.cross(alpha[3:], offsets[k] - offsets[0])
                 reference[3:] = alpha[3:]
-            out.append(tau + feedforward(d, reference, damping, qd))
+            arm = self.arms[k]
+            jdot_qd = arm.dynamics(self._qs[k], qd).jacobian_dot_qd  # type: ignore[attr-defined]
+            out.append(tau + feedforward(d, reference, damping, qd, jdot_qd))
         return out
 
     def _lyapunov(self, dyns: list, qds: list, e1: FloatArray, ef: FloatArray) -> float:

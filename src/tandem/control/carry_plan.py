@@ -58,7 +58,7 @@ class CarryGains:
     blend_force_rate: float = 30.0
     blend_moment_rate: float = 4.0
     blend_pose_time: float = 0.2
-    follower_damping: float = 300.0
+    follower_damping: float = 200.0
     follower_damping_rot: float = 4.0
 
     def __post_init__(self) -> None:
