@@ -336,8 +336,10 @@ def test_tampered_records_are_run_again_and_said_so(tmp_path: Path, client: Any)
     again = run_sweep(spec, out, client=client, on_note=notes.append)
     assert again["computed"] == 5 and again["resumed"] == 1 and again["bad_records"] == 5
     assert again["ok"] == 6 and again["missing"] == 0
-    assert len(notes) == 1 and "5 bad records" in notes[0] and "done again" in notes[0]
-    assert "line 1: not UTF-8" in notes[0]
+    assert len(notes) == 2 and "done again" in notes[0] and "done again" in notes[1]
+    assert "4 bad records" in notes[0] and "line 1: not UTF-8" in notes[0]  # read back
+    assert "1 bad record " in notes[1] and "not the plan's" in notes[1]  # met in the plan
+    notes.clear()
     third = run_sweep(spec, out, client=client, on_note=notes.append)
     assert third["computed"] == 0 and third["resumed"] == 6  # the runs done again are found
     assert third["bad_records"] == 1  # the keyless line; the others have sound records now

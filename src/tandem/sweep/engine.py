@@ -272,6 +272,7 @@ def run_sweep(
     fresh = not Path(out).exists()
     store = Store(out, spec)
     plan = _Plan(spec, store.done())
+    _say_bad(store, store.bad, "are done again", on_note)  # before the runs
     start = time.perf_counter()
     import dask
 
@@ -295,14 +296,7 @@ def run_sweep(
                 own_client.close()
                 if cluster is not None:
                     cluster.close()
-    bad = store.bad + plan.off_plan
-    if bad and on_note is not None:
-        more = f" and {len(bad) - 3} more" if len(bad) > 3 else ""
-        on_note(
-            f"{store.folder / RECORDS}: {len(bad)} bad record{'s' if len(bad) != 1 else ''} "
-            f"({'; '.join(bad[:3])}{more}); skipped, and each run without a sound record "
-            "was done again"
-        )
+    _say_bad(store, plan.off_plan, "were done again", on_note)
     from tandem.sweep.report import finish
 
     return finish(
@@ -313,7 +307,18 @@ def run_sweep(
         computed=computed,
         resumed=plan.resumed,
         times=(start, compute_time),
-        bad_records=len(bad),
+        bad_records=len(store.bad) + len(plan.off_plan),
+    )
+
+
+def _say_bad(store: Store, bad: list[str], done: str, note: Callable[[str], None] | None) -> None:
+    """One note for the bad records found (``line 5: …``, ``run KEY: …``), if any."""
+    if not bad or note is None:
+        return
+    more = f" and {len(bad) - 3} more" if len(bad) > 3 else ""
+    note(
+        f"{store.folder / RECORDS}: {len(bad)} bad record{'s' if len(bad) != 1 else ''} "
+        f"({'; '.join(bad[:3])}{more}); skipped, and the runs without a sound record {done}"
     )
 
 
