@@ -122,14 +122,15 @@ SCENE_CASES: list[tuple[str, Callable[[Any], dict[str, Any]]]] = [
 ]  # fmt: skip
 
 
-@pytest.mark.xfail(strict=True, reason=SCENE)
 @pytest.mark.parametrize(("label", "change"), SCENE_CASES, ids=[c[0] for c in SCENE_CASES])
 def test_build_scene_refuses_a_hostile_argument(
     short: Any, label: str, change: Callable[[Any], dict[str, Any]]
 ) -> None:
+    """A hostile Grasp, Compliance or ObjectBody is refused where it is made (its
+    ``__post_init__``), so making the arguments is part of the call."""
     _, setup = short
-    args: dict[str, Any] = {**_scene_args(setup), "geometry": False, **change(setup)}
-    _contract(lambda: build_scene(**args))
+    base: dict[str, Any] = {**_scene_args(setup), "geometry": False}
+    _contract(lambda: build_scene(**{**base, **change(setup)}))
 
 
 def test_build_scene_as_written_is_valid(short: Any) -> None:

@@ -27,16 +27,19 @@ arms, the object and the floor never collide (a carrying study, not a grasping o
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Literal
+from pathlib import Path
+from typing import TYPE_CHECKING, Literal, TypeVar, get_args
 
 import numpy as np
+from numpy.typing import ArrayLike
 
-from tandem._checks import FloatArray
-from tandem.errors import InputError
+from tandem._checks import FloatArray, flag, matrix, pose, positive, read_only, shown, vector
+from tandem.errors import InputError, ShapeError
 from tandem.robots.mjcf import EE_SITE, mat_to_quat, mujoco_spec
 from tandem.robots.model import ArmModel
+from tandem.scenario.base import magnitude_problem
 from tandem.sim.mujoco.cameras import decorate
 
 if TYPE_CHECKING:
@@ -60,7 +63,30 @@ HANDLE_INERTIA = 1e-3
 STABILITY_MARGIN = 0.5
 """The largest ω·dt the semi-implicit integrator is allowed for a compliance mode."""
 
+_T = TypeVar("_T")
 Shape = Literal["box", "cylinder", "triangle"]
+SIZE_ENTRIES = {"box": 3, "cylinder": 2, "triangle": 2}
+"""The numbers of ``ObjectBody.size`` per shape."""
+
+
+def _rotation(value: ArrayLike, name: str) -> FloatArray:
+    """A 3×3 rotation matrix (finite, orthonormal, right-handed), read-only."""
+    rotation = matrix(value, 3, 3, name)
+    transform = np.eye(4)
+    transform[:3, :3] = rotation
+    pose(transform, name)
+    return read_only(rotation)
+
+
+def _in_float_range(owner: str, fields: dict[str, object]) -> None:
+    """Raise an InputError naming ``owner.<field>`` for a number outside the float range
+    tandem computes in (the scenario files' rule, :func:`magnitude_problem`)."""
+    edge = magnitude_problem(
+        {k: v.tolist() if isinstance(v, np.ndarray) else v for k, v in fields.items()}
+    )
+    if edge is not None:
+        key, message = edge
+        raise InputError(f"{owner}.{key}: {message}")
 
 
 @dataclass(frozen=True)
@@ -79,6 +105,12 @@ class Compliance:
     damping: float
     torsional_damping: float
 
+    def __post_init__(self) -> None:
+        for name in ("stiffness", "torsional_stiffness", "damping", "torsional_damping"):
+            value = positive(getattr(self, name), f"Compliance.{name}", allow_zero="damp" in name)
+            object.__setattr__(self, name, value)
+        _in_float_range("Compliance", vars(self))
+
 
 @dataclass(frozen=True)
 class Grasp:
@@ -93,6 +125,18 @@ class Grasp:
     offset_object: FloatArray
     rotation_object: FloatArray
     compliance: Compliance
+
+    def __post_init__(self) -> None:
+        offset = read_only(vector(self.offset_object, 3, "Grasp.offset_object"))
+        object.__setattr__(self, "offset_object", offset)
+        object.__setattr__(
+            self, "rotation_object", _rotation(self.rotation_object, "Grasp.rotation_object")
+        )
+        if not isinstance(self.compliance, Compliance):
+            raise InputError(
+                f"Grasp.compliance must be a Compliance, got {shown(self.compliance, 60)}"
+            )
+        _in_float_range("Grasp", {"offset_object": offset})
 
 
 @dataclass(frozen=True)
@@ -117,6 +161,35 @@ class ObjectBody:
     position_world: FloatArray
     rotation_world: FloatArray
     mesh: str | None = None  # a mesh file drawn instead of the shape (no physics)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.shape, str) or self.shape not in SIZE_ENTRIES:
+            raise InputError(
+                f"ObjectBody.shape must be one of {', '.join(get_args(Shape))}, "
+                f"got {shown(self.shape, 60)}"
+            )
+        size = vector(self.size, SIZE_ENTRIES[self.shape], f"ObjectBody.size (a {self.shape})")
+        for i, value in enumerate(size):
+            positive(value, f"ObjectBody.size[{i}]")
+        inertia = vector(self.inertia, 3, "ObjectBody.inertia")
+        for i, value in enumerate(inertia):
+            positive(value, f"ObjectBody.inertia[{i}]")
+        checked = {
+            "size": read_only(size),
+            "mass": positive(self.mass, "ObjectBody.mass"),
+            "inertia": read_only(inertia),
+            "position_world": read_only(
+                vector(self.position_world, 3, "ObjectBody.position_world")
+            ),
+            "rotation_world": _rotation(self.rotation_world, "ObjectBody.rotation_world"),
+        }
+        _in_float_range("ObjectBody", checked)
+        for name, value in checked.items():
+            object.__setattr__(self, name, value)
+        if self.mesh is not None and not (isinstance(self.mesh, str) and Path(self.mesh).is_file()):
+            raise InputError(
+                f"ObjectBody.mesh must be None or a mesh file, got {shown(self.mesh, 60)}"
+            )
 
 
 @dataclass(frozen=True)
@@ -363,8 +436,15 @@ def build_scene(
     """
     import mujoco
 
+    arms, grasps = _items(arms, ArmModel, "arms"), _items(grasps, Grasp, "grasps")
     if len(arms) != len(grasps):
         raise InputError(f"one grasp per arm: {len(arms)} arms, {len(grasps)} grasps")
+    if not isinstance(body, ObjectBody):
+        raise InputError(f"body must be an ObjectBody, got {shown(body, 60)}")
+    physics_dt = positive(physics_dt, "physics_dt")
+    geometry = flag(geometry, "geometry")
+    if initial_q is not None:
+        initial_q = _joint_vectors(initial_q, arms)
     spec = mujoco.MjSpec()
     spec.modelname = "tandem"
     spec.option.timestep = physics_dt
@@ -398,7 +478,7 @@ def build_scene(
     world_pose[:3, :3], world_pose[:3, 3] = body.rotation_world, body.position_world
     _weld(spec, "fixture", "world", "object", world_pose, timeconst, True)
     decorate(spec, body.position_world, [arm.base_world[:3, 3] for arm in arms])
-    compiled = spec.compile()
+    compiled = _compiled(spec.compile)
     qpos = np.array(compiled.qpos0, dtype=float)
     if initial_q is not None:
         for k, (arm, q) in enumerate(zip(arms, initial_q, strict=True)):
@@ -406,8 +486,45 @@ def build_scene(
                 qpos[compiled.joint(f"arm{k}/{name}").qposadr[0]] = value
     spec.add_key(name="initial", time=0.0, qpos=qpos, qvel=np.zeros(compiled.nv))
     xml = str(spec.to_xml())
-    model = mujoco.MjModel.from_xml_string(xml)
+    model = _compiled(lambda: mujoco.MjModel.from_xml_string(xml))
     return _index(model, xml, arms, grasps, body, physics_dt)
+
+
+def _items(value: object, kind: type[_T], name: str) -> tuple[_T, ...]:
+    """``value`` as a tuple of ``kind`` (a list or tuple of them), else an InputError."""
+    if not isinstance(value, Sequence) or isinstance(value, str | bytes):
+        raise InputError(f"{name} must be a sequence of {kind.__name__}, got {shown(value, 60)}")
+    for k, item in enumerate(value):
+        if not isinstance(item, kind):
+            article = "an" if kind.__name__[0] in "AEIOU" else "a"
+            raise InputError(
+                f"{name}[{k}] must be {article} {kind.__name__}, got {shown(item, 60)}"
+            )
+    return tuple(value)
+
+
+def _joint_vectors(initial_q: object, arms: Sequence[ArmModel]) -> list[FloatArray]:
+    """One finite joint vector per arm, of its joints' length."""
+    if isinstance(initial_q, str | bytes) or not isinstance(initial_q, Sequence | np.ndarray):
+        raise ShapeError(f"initial_q must be one joint vector per arm, got {shown(initial_q, 60)}")
+    if len(initial_q) != len(arms):
+        raise ShapeError(
+            f"initial_q must be one joint vector per arm ({len(arms)}), got {len(initial_q)}"
+        )
+    return [
+        vector(q, len(arm.joint_names), f"initial_q[{k}]")
+        for k, (arm, q) in enumerate(zip(arms, initial_q, strict=True))
+    ]
+
+
+def _compiled(compile_: Callable[[], _T]) -> _T:
+    """MuJoCo's compile of the scene, its error (a mesh file it cannot read, named in the
+    message) one line of an InputError."""
+    try:
+        return compile_()
+    except ValueError as exc:
+        lines = [line.strip() for line in str(exc).splitlines() if line.strip()]
+        raise InputError(f"MuJoCo cannot compile the scene: {'; '.join(lines)}") from None
 
 
 def _index(
