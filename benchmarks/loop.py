@@ -59,8 +59,8 @@ GOALS = {
     "internal_wrench_force_error_N": 1.0,
     "internal_wrench_moment_error_Nm": 0.1,
     "path_error_m": 2e-3,
-    "desired_force_jump_N": 0.05,
-    "desired_moment_jump_Nm": 0.005,
+    "held_force_jump_N": 0.05,
+    "held_moment_jump_Nm": 0.005,
 }
 
 

@@ -259,4 +259,4 @@ def test_the_beam_carry_meets_the_tracking_goals(beam: object) -> None:
     assert failures == [], failures
     assert summary["tracking_passed"] is True
     assert summary["max_path_error"] <= 2e-3
-    assert summary["max_desired_moment_jump"] <= TrackingTolerances().jump_moment
+    assert summary["max_held_moment_jump"] <= TrackingTolerances().jump_moment

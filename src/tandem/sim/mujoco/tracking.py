@@ -104,15 +104,14 @@ def carry_tracking(
     """
     tol = tolerances if tolerances is not None else TrackingTolerances()
     t = log.t
-    count = len(log.q)
     carry = np.array([p == "carry" for p in log.phase], dtype=bool)
     switches = [plan.carry_time, plan.path.end_time]
     counted = carry.copy()
     for switch in switches:
         counted &= ~((t >= switch - 1e-12) & (t < switch + tol.settle - 1e-12))
     true = np.stack(log.true_grasp_wrench, axis=1)  # (T, N, 6)
-    desired = np.stack(log.held, axis=1)
-    follower_force, follower_moment = _norms(true - desired)
+    held = np.stack(log.held, axis=1)
+    follower_force, follower_moment = _norms(true - held)
     follower_force[:, 0] = follower_moment[:, 0] = 0.0  # the leader is position-controlled
     internal_error = np.stack(log.true_internal_wrench, axis=1) - np.stack(
         log.true_internal_held, axis=1
@@ -123,14 +122,14 @@ def carry_tracking(
     if carry.any():
         path_error = np.linalg.norm(log.true_object_position - planned, axis=1)
     # F_d's step-to-step change in the carry; at its first step, against what was read
-    previous = np.empty_like(desired)
-    previous[1:] = desired[:-1]
-    previous[0] = desired[0]
+    previous = np.empty_like(held)
+    previous[1:] = held[:-1]
+    previous[0] = held[0]
     starts = carry & ~np.r_[False, carry[:-1]]
     read = np.stack(log.wrench, axis=1)
     for row in np.flatnonzero(starts):
-        previous[row] = read[row - 1] if row > 0 else desired[row]
-    jump_force, jump_moment = _norms(desired - previous)
+        previous[row] = read[row - 1] if row > 0 else held[row]
+    jump_force, jump_moment = _norms(held - previous)
 
     summary: dict[str, Any] = {"tracking_settle_time": tol.settle}
     failures: list[str] = []
@@ -139,7 +138,7 @@ def carry_tracking(
             summary.setdefault(key, None)
         return summary, ["no carry to track"]
     last = int(np.flatnonzero(carry)[-1])
-    shares = np.linalg.norm(desired[last, :, :3], axis=1)
+    shares = np.linalg.norm(held[last, :, :3], axis=1)
     force_tol = np.maximum(tol.follower_force, tol.follower_force_fraction * shares)
     ratio = follower_force / force_tol[None, :]
     ratio_worst = _worst(ratio, counted, t)
@@ -181,11 +180,10 @@ def carry_tracking(
             f"object path error in the carry {1e3 * value:.3g} mm > {1e3 * tol.path:g} mm "
             f"(t = {when:.4g} s)"
         )
-    put("max_desired_force_jump", jump_force, carry, tol.jump_force, "N",
-        "F_d jump between two control steps")  # fmt: skip
-    put("max_desired_moment_jump", jump_moment, carry, tol.jump_moment, "N m",
-        "F_d moment jump between two control steps")  # fmt: skip
-    del count
+    put("max_held_force_jump", jump_force, carry, tol.jump_force, "N",
+        "held wrench's (F_d with its blend) force jump between two control steps")  # fmt: skip
+    put("max_held_moment_jump", jump_moment, carry, tol.jump_moment, "N m",
+        "held wrench's (F_d with its blend) moment jump between two control steps")  # fmt: skip
     summary["tracking_passed"] = not failures
     return summary, failures
 
@@ -198,8 +196,8 @@ SUMMARY_KEYS = (
     "max_internal_wrench_force_error_arm", "max_internal_wrench_moment_error",
     "max_internal_wrench_moment_error_t", "max_internal_wrench_moment_error_arm",
     "max_path_error", "max_path_error_t",
-    "max_desired_force_jump", "max_desired_force_jump_t", "max_desired_force_jump_arm",
-    "max_desired_moment_jump", "max_desired_moment_jump_t", "max_desired_moment_jump_arm",
+    "max_held_force_jump", "max_held_force_jump_t", "max_held_force_jump_arm",
+    "max_held_moment_jump", "max_held_moment_jump_t", "max_held_moment_jump_arm",
     "tracking_passed",
 )  # fmt: skip
 """The summary keys :func:`carry_tracking` adds (besides ``tracking_settle_time``)."""
