@@ -1,14 +1,13 @@
 """The library's error contract for the MuJoCo engine's public pieces.
 
-``tandem.sim.mujoco.run.run_carry``, ``carry_results``, ``tandem.sim.mujoco.Plant`` and
-``build_scene`` are called with one argument made hostile. Each call must return a
-result whose numbers are finite, or raise a :class:`tandem.errors.TandemError` with a
-one-line message (a ``ValueError`` for a bad value), never an AttributeError,
-TypeError, ZeroDivisionError, LinAlgError, MuJoCo's own ValueError, or a warning.
-
-The cases marked ``xfail(strict=True)`` are the violations still open in
-``src/tandem/sim/mujoco`` (where each belongs is in the reason); a fix makes them pass,
-and strict turns that into a failure until the mark is removed.
+``tandem.sim.mujoco.run.run_carry``, ``run_carry_setup``, ``carry_results``,
+``save_carry``, ``tandem.sim.mujoco.Plant`` and ``build_scene`` are called with one
+argument made hostile. Each call must return a result whose numbers are finite, or raise
+a :class:`tandem.errors.TandemError` with a one-line message (a ``ValueError`` for a bad
+value), never an AttributeError, TypeError, ZeroDivisionError, LinAlgError, MuJoCo's own
+ValueError, or a warning. The checks run where the objects are made (``build_scene`` and
+the ``Grasp``, ``Compliance``, ``ObjectBody`` dataclasses, ``Plant(scene)``, the top of
+each run function), never in the 1 kHz loop.
 """
 
 from __future__ import annotations
@@ -29,15 +28,11 @@ from tandem.errors import TandemError
 from tandem.scenario.overrides import apply_overrides, toml_text
 from tandem.sim import load_scenario, parse_scenario
 from tandem.sim.mujoco import Plant, build_scene
-from tandem.sim.mujoco.run import carry_results, run_carry
+from tandem.sim.mujoco.run import carry_results, run_carry, run_carry_setup, save_carry
 from tandem.sim.mujoco.setup import build_setup
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = ROOT / "scenarios"
-
-SCENE = "sim/mujoco/scene.py: build_scene and the Grasp, Compliance, ObjectBody dataclasses"
-RUN = "sim/mujoco/run.py: run_carry, carry_results check their arguments first"
-PLANT = "sim/mujoco/plant.py: Plant(scene) checks it is given a Scene"
 
 
 @pytest.fixture(scope="module")
@@ -141,13 +136,11 @@ def test_build_scene_as_written_is_valid(short: Any) -> None:
 HOSTILE_OBJECTS = ["x", None, 1.0]
 
 
-@pytest.mark.xfail(strict=True, reason=PLANT)
 @pytest.mark.parametrize("value", [*HOSTILE_OBJECTS, "setup"], ids=repr)
 def test_a_plant_of_something_that_is_no_scene_is_refused(short: Any, value: Any) -> None:
     _contract(lambda: Plant(short[1] if value == "setup" else value))
 
 
-@pytest.mark.xfail(strict=True, reason=RUN)
 @pytest.mark.parametrize("value", [*HOSTILE_OBJECTS, "setup", "paper"], ids=repr)
 def test_run_carry_of_something_that_is_no_mujoco_scenario_is_refused(
     short: Any, value: Any
@@ -158,19 +151,29 @@ def test_run_carry_of_something_that_is_no_mujoco_scenario_is_refused(
     _contract(lambda: run_carry(given))
 
 
-@pytest.mark.xfail(strict=True, reason=RUN)
-@pytest.mark.parametrize("fps", [math.nan, 0.0, "x", None, 1j], ids=repr)
+@pytest.mark.parametrize("fps", [math.nan, 0.0, "x", None, 1j, 5e-324, 1e300], ids=repr)
 def test_run_carry_refuses_a_frame_rate_that_is_no_positive_number(short: Any, fps: Any) -> None:
     scenario = short[0].model_copy(update={"video": True})
     _contract(lambda: run_carry(scenario, fps=fps))
 
 
-@pytest.mark.xfail(strict=True, reason=RUN)
 def test_run_carry_refuses_a_progress_that_is_not_callable(short: Any) -> None:
     _contract(lambda: run_carry(short[0], progress="x"))  # type: ignore[arg-type]
 
 
-@pytest.mark.xfail(strict=True, reason=RUN)
 @pytest.mark.parametrize("value", [*HOSTILE_OBJECTS, "setup"], ids=repr)
 def test_carry_results_of_something_that_is_no_run_is_refused(short: Any, value: Any) -> None:
     _contract(lambda: carry_results(short[1] if value == "setup" else value))
+
+
+@pytest.mark.parametrize("value", [*HOSTILE_OBJECTS, "scenario"], ids=repr)
+def test_run_carry_setup_of_something_that_is_no_setup_is_refused(short: Any, value: Any) -> None:
+    _contract(lambda: run_carry_setup(short[0] if value == "scenario" else value))
+
+
+@pytest.mark.parametrize("value", [*HOSTILE_OBJECTS, "setup"], ids=repr)
+def test_save_carry_of_something_that_is_no_run_is_refused(
+    short: Any, value: Any, tmp_path: Path
+) -> None:
+    _contract(lambda: save_carry(short[1] if value == "setup" else value, tmp_path / "out"))
+    assert not (tmp_path / "out").exists()

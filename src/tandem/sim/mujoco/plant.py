@@ -71,6 +71,11 @@ class Plant:
     def __init__(self, scene: Scene) -> None:
         import mujoco
 
+        if not isinstance(scene, Scene):  # checked once here, trusted in step()
+            from tandem._checks import shown
+            from tandem.errors import InputError
+
+            raise InputError(f"scene must be a Scene (build_scene's), got {shown(scene, 60)}")
         self._mj = mujoco
         self.scene = scene
         self.model = scene.model

@@ -26,8 +26,10 @@ from typing import Any
 
 import numpy as np
 
-from tandem._checks import FloatArray
+from tandem._checks import FloatArray, flag, positive, shown
+from tandem.errors import InputError
 from tandem.results import SCENE_FILE, Recording, Results
+from tandem.scenario.base import MAX_MAGNITUDE, MIN_MAGNITUDE
 from tandem.scenario.mujoco import MujocoScenario
 from tandem.sim.mujoco.loop import CarryLog, run_loop
 from tandem.sim.mujoco.messages import mujoco_messages
@@ -114,7 +116,32 @@ def run_carry(
     progress: Callable[[float], None] | None = None,
 ) -> CarryRun:
     """Build and run a ``mujoco`` scenario (:func:`run_carry_setup`)."""
+    _given(scenario, MujocoScenario, "scenario", 'engine = "mujoco"')
+    _run_options(fps, progress)  # before the setup is built: it takes seconds
     return run_carry_setup(build_setup(scenario), fps=fps, progress=progress)
+
+
+def _given(value: object, kind: type, name: str, source: str) -> None:
+    """An InputError naming ``name`` unless ``value`` is a ``kind`` (what ``source``
+    makes)."""
+    if not isinstance(value, kind):
+        raise InputError(f"{name} must be a {kind.__name__} ({source}), got {shown(value, 60)}")
+
+
+def _run_options(fps: object, progress: object) -> float:
+    """``fps`` checked (a number in the float range tandem computes in), and ``progress``
+    None or callable."""
+    rate = positive(fps, "fps")  # type: ignore[arg-type]
+    if not MIN_MAGNITUDE <= rate <= MAX_MAGNITUDE:
+        raise InputError(
+            f"fps must be between {MIN_MAGNITUDE:g} and {MAX_MAGNITUDE:g} frames per second, "
+            f"got {rate:g}"
+        )
+    if progress is not None and not callable(progress):
+        raise InputError(
+            f"progress must be None or a function of the simulated time, got {shown(progress, 60)}"
+        )
+    return rate
 
 
 def run_carry_setup(
@@ -126,6 +153,8 @@ def run_carry_setup(
     """Run a built ``mujoco`` setup (the monitors observe; they never steer; ``progress``
     is called with the simulated time [s] every 100 control steps). Video frames (the
     ``qpos`` at ``fps``) are kept when the scenario's ``video`` is on."""
+    _given(setup, CarrySetup, "setup", "build_setup's")
+    fps = _run_options(fps, progress)
     scenario = setup.scenario
     plant = Plant(setup.scene)
     controller = setup.controller()
@@ -241,6 +270,7 @@ def _summary(setup: CarrySetup, log: CarryLog, mass_estimate: float) -> dict[str
 def carry_results(run: CarryRun) -> Results:
     """The run as :class:`~tandem.results.Results`: the columns of the module docstring,
     the summary, ``scene.xml`` as a file and, when frames were kept, the recording."""
+    _given(run, CarryRun, "run", "run_carry's")
     recording = None
     if run.frames:
         recording = Recording(run.setup.scene.model, run.frames, 1.0 / run.frame_dt)
@@ -251,6 +281,7 @@ def save_carry(run: CarryRun, directory: str | Path, *, video: bool = True) -> P
     """Write the run into ``directory`` atomically: ``scene.xml``, the figures, the video,
     ``timeseries.csv`` and, last, ``summary.json`` (:meth:`Results.save`). Returns the
     folder."""
+    video = flag(video, "video")
     results = carry_results(run)
     folder = results.save(directory, figures=True, video=video)
     if "video" in results.summary:
