@@ -67,8 +67,14 @@ _fail, _emit = fail, emit
 def _scenario(file: Path | None, text: str | None, sets: list[str]) -> tuple[Any, str, str]:
     """The checked scenario's setup (:func:`tandem.sim.build`), its text as run (after
     ``--set``) and its name for messages."""
+    if file is not None:  # the file's own caps first, before the (slower) imports
+        try:
+            text = read_text(file, limit=MAX_TEXT_BYTES, what="scenario file", error=ScenarioError)
+            parse(text, name=str(file), kind="toml", error=ScenarioError)
+        except ScenarioError as exc:
+            raise _fail(str(exc), EXIT_BAD_INPUT) from None
     from tandem.scenario.overrides import apply_overrides, parse_override, toml_text
-    from tandem.scenario.read import read_scenario, read_scenario_file
+    from tandem.scenario.read import read_scenario
     from tandem.sim import build
 
     def checked(text: str, *, source: Path | None, filename: str) -> Any:
@@ -78,7 +84,7 @@ def _scenario(file: Path | None, text: str | None, sets: list[str]) -> tuple[Any
     name = "the demo" if file is None else str(file)
     try:
         if file is not None:
-            text, folder = read_scenario_file(file)
+            folder = file.parent  # the text was read above
         assert text is not None
         text = _without_sweep(text, name)
         if not sets:
