@@ -31,6 +31,7 @@ from tandem.errors import ResultsError
 
 __all__ = [
     "KINDS",
+    "ModelErrorInfo",
     "MujocoScenarioInfo",
     "MujocoSummary",
     "PaperScenarioInfo",
@@ -181,6 +182,23 @@ class TeamSummary(_Certified):
     share_rate_max_power: Number = _optional("largest share-rate power", "W")
 
 
+class ModelErrorInfo(_Model):
+    """``model_error``: how the controller's model differed from the plant, and what was
+    drawn (per arm, leader first), so that the controller's model can be rebuilt."""
+
+    seed: int = _key("the draw's seed", "–")
+    link_mass: float = _key("each link's mass (and inertia) off by this fraction", "–")
+    link_com: float = _key("each centre of mass moved by this fraction of its offset", "–")
+    armature: float = _key("each joint's armature off by this fraction", "–")
+    joint_viscous: float = _key("the plant's extra viscous joint friction", "N m s/rad")
+    joint_coulomb: float = _key("the plant's Coulomb joint friction", "N m")
+    mass_factors: list[dict[str, float]] = _key("per arm, each link's mass factor", "–")
+    com_shifts: list[dict[str, list[float]]] = _key(
+        "per arm, each link's centre-of-mass shift in its link frame", "m"
+    )
+    armature_factors: list[list[float]] = _key("per arm, each joint's armature factor", "–")
+
+
 class MujocoSummary(Summary):
     """A MuJoCo carry's summary."""
 
@@ -208,6 +226,7 @@ class MujocoSummary(Summary):
     grasp_time: float = _key("when the grasp closed", "s")
     carry_start: float = _key("when the carry began", "s")
     hold_start: float = _key("when the final hold begins", "s")
+    model_error: ModelErrorInfo = _key("the controller's model against the plant")
     video: str | None = _optional("the video's file name")
 
 

@@ -59,6 +59,15 @@ Every key, with its unit::
     close_time = 2.0            # [s] the grippers close, the fixture lets go
     identify_time = 1.0         # [s] both arms hold still: the load is identified
     approach_height = 0.15      # [m] the arms start this far above their grasps
+
+    [model_error]               # optional: the controller's model is not the plant
+    seed = 0                    # the draw of the errors below (logged in the summary)
+    link_mass = 0.0             # each link's mass (and inertia) × (1 ± this), sign drawn
+    link_com = 0.0              # each link's centre of mass moved by this × its distance
+                                # from the link's origin, in a drawn direction
+    armature = 0.0              # each joint's armature × (1 ± this), sign drawn
+    joint_viscous = 0.0         # [N m s/rad] viscous friction of the plant's joints only
+    joint_coulomb = 0.0         # [N m] Coulomb friction of the plant's joints only
 """
 
 from __future__ import annotations
@@ -162,6 +171,27 @@ class PathSection(Section):
     approach_height: Annotated[NonNegative, field("a number [m]")] = 0.15
 
 
+Fraction = Annotated[float, Field(ge=0.0, le=0.9, allow_inf_nan=False)]
+"""A relative error of a model parameter, from 0 to 0.9 (90 %)."""
+
+
+class ModelErrorSection(Section):
+    """``[model_error]``: how the controller's model differs from the plant (all 0: the
+    controller's model is the plant's, as it is without the table)."""
+
+    seed: Annotated[int, Field(ge=0, le=2**63 - 1), field("a whole number ≥ 0")] = 0
+    link_mass: Annotated[Fraction, field("a fraction from 0 to 0.9")] = 0.0
+    link_com: Annotated[Fraction, field("a fraction from 0 to 0.9")] = 0.0
+    armature: Annotated[Fraction, field("a fraction from 0 to 0.9")] = 0.0
+    joint_viscous: Annotated[NonNegative, field("a number [N m s/rad]")] = 0.0
+    joint_coulomb: Annotated[NonNegative, field("a number [N m]")] = 0.0
+
+    @property
+    def in_model(self) -> bool:
+        """Whether the controller's model is off (mass, centre of mass or armature)."""
+        return bool(self.link_mass or self.link_com or self.armature)
+
+
 class MujocoScenario(ScenarioFile):
     """A parsed ``engine = "mujoco"`` scenario (see the module docstring for the keys)."""
 
@@ -180,6 +210,7 @@ class MujocoScenario(ScenarioFile):
     follower: FollowerSection = FollowerSection()
     load: LoadSection = LoadSection()
     path: PathSection
+    model_error: ModelErrorSection = ModelErrorSection()
 
     @property
     def is_point(self) -> bool:

@@ -264,6 +264,7 @@ def _summary(setup: CarrySetup, log: CarryLog, mass_estimate: float) -> dict[str
         "carry_start": plan.carry_time,
         "hold_start": plan.path.end_time,
         "physics_substeps": setup.substeps,
+        "model_error": _model_error(setup),
     }
 
 
@@ -287,3 +288,16 @@ def save_carry(run: CarryRun, directory: str | Path, *, video: bool = True) -> P
     if "video" in results.summary:
         run.summary["video"] = results.summary["video"]
     return folder
+
+
+def _model_error(setup: CarrySetup) -> dict[str, Any]:
+    """The ``model_error`` table of the summary: the scenario's fractions and frictions,
+    and what was drawn per arm (empty lists when the controller's model is the plant's)."""
+    error = setup.scenario.model_error
+    drawn = setup.inertia_errors
+    return {
+        **error.model_dump(),
+        "mass_factors": [dict(d.mass_factor) for d in drawn],
+        "com_shifts": [{k: list(v) for k, v in d.com_shift.items()} for d in drawn],
+        "armature_factors": [list(d.armature_factor) for d in drawn],
+    }

@@ -420,6 +420,7 @@ def build_scene(
     physics_dt: float,
     initial_q: Sequence[FloatArray] | None = None,
     geometry: bool = True,
+    joint_friction: tuple[float, float] = (0.0, 0.0),
 ) -> Scene:
     """Compile the scene (see the module docstring).
 
@@ -433,6 +434,9 @@ def build_scene(
         body: the object, at its initial pose.
         physics_dt: the physics step [s].
         geometry: keep the arms' collision meshes (for rendering; never for contacts).
+        joint_friction: the plant's own joint friction, beyond the models': viscous
+            [N m s/rad] (added to each joint's damping) and Coulomb [N m] (MuJoCo's
+            ``frictionloss``).
     """
     import mujoco
 
@@ -457,7 +461,14 @@ def build_scene(
         spec.attach(
             mujoco_spec(arm, geometry=geometry), prefix=f"arm{k}/", frame=spec.worldbody.add_frame()
         )
+        viscous, coulomb = joint_friction
         for joint in arm.joint_names:
+            if viscous or coulomb:
+                dof = spec.joint(f"arm{k}/{joint}")
+                damping = np.array(dof.damping, dtype=float, ndmin=1)
+                damping[0] += viscous  # the linear coefficient (MuJoCo 4 keeps more)
+                dof.damping = damping if damping.size > 1 else float(damping[0])
+                dof.frictionloss = coulomb
             spec.add_actuator(
                 name=f"arm{k}/{joint}",
                 target=f"arm{k}/{joint}",

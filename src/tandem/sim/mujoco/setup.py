@@ -22,6 +22,7 @@ from tandem.control.path import MinJerkPath, rotation_exp, waypoints_from
 from tandem.errors import TandemError
 from tandem.robots.kinematics import pose_inverse_kinematics
 from tandem.robots.model import ArmModel
+from tandem.robots.perturb import InertiaErrors, with_inertia_errors
 from tandem.scenario.base import bad_key, keyed, keyed_urdf
 from tandem.scenario.mujoco import MujocoScenario
 from tandem.sim.common.timing import check_scenario_grid
@@ -55,6 +56,10 @@ class CarrySetup:
         grasp_q: per arm, its joint angles at the grasp [rad].
         plan, gains: the controller's task and gains.
         substeps: physics steps per control period.
+        controller_arms: the arm models the controller computes with: the plant's own
+            (``scene.arms``), or, with ``[model_error]``, copies with wrong inertial
+            parameters (:func:`tandem.robots.perturb.with_inertia_errors`).
+        inertia_errors: what ``[model_error]`` drew per arm (empty without it).
     """
 
     scenario: MujocoScenario
@@ -64,10 +69,12 @@ class CarrySetup:
     plan: CarryPlan
     gains: CarryGains
     substeps: int
+    controller_arms: tuple[ArmModel, ...]
+    inertia_errors: tuple[InertiaErrors, ...] = ()
 
     def controller(self) -> CarryController:
         """A fresh controller (it keeps the identification's state)."""
-        arms = self.scene.arms
+        arms = self.controller_arms
         starts = [arm.ee_pose(q) for arm, q in zip(arms, self.start_q, strict=True)]
         return CarryController(arms, self.plan, self.gains, starts)
 
@@ -378,12 +385,37 @@ def build_setup(s: MujocoScenario) -> CarrySetup:
     grasps = _grasps(s, arms, body)
     plan = _plan(s, grasps, body)
     start_q, grasp_q = _configurations(s, arms, plan)
+    error = s.model_error
     try:
-        scene = build_scene(arms, grasps, body, physics_dt=s.physics_dt, initial_q=start_q)
+        scene = build_scene(
+            arms, grasps, body, physics_dt=s.physics_dt, initial_q=start_q,
+            joint_friction=(error.joint_viscous, error.joint_coulomb),
+        )  # fmt: skip
     except (TandemError, ValueError) as exc:
         with keyed(_scene_key(str(exc), s, arms)):  # the one line, under the right key
             raise exc from None
-    return CarrySetup(s, scene, tuple(start_q), tuple(grasp_q), plan, gains, substeps)
+    controller_arms, drawn = _controller_arms(s, arms)
+    return CarrySetup(
+        s, scene, tuple(start_q), tuple(grasp_q), plan, gains, substeps, controller_arms, drawn
+    )
+
+
+def _controller_arms(
+    s: MujocoScenario, arms: list[ArmModel]
+) -> tuple[tuple[ArmModel, ...], tuple[InertiaErrors, ...]]:
+    """The models the controller computes with: the plant's, or, with ``[model_error]``,
+    each arm's with wrong inertial parameters, drawn arm by arm from its ``seed``."""
+    error = s.model_error
+    if not error.in_model:
+        return tuple(arms), ()
+    rng = np.random.default_rng(error.seed)
+    drawn = [
+        with_inertia_errors(
+            arm, mass=error.link_mass, com=error.link_com, armature=error.armature, rng=rng
+        )
+        for arm in arms
+    ]
+    return tuple(model for model, _ in drawn), tuple(errors for _, errors in drawn)
 
 
 def _scene_key(message: str, s: MujocoScenario, arms: list[ArmModel]) -> str:
