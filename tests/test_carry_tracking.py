@@ -23,7 +23,7 @@ from tandem._so3 import rotation_exp, rotation_log
 from tandem.control.carry import CarryController, feedforward
 from tandem.load.grasp import grasp_matrix, internal_basis
 from tandem.scenario.read import read_scenario, read_scenario_file
-from tandem.sim.mujoco.loop import internal_part, run_loop
+from tandem.sim.mujoco.loop import CarryLog, internal_part, run_loop
 from tandem.sim.mujoco.plant import Plant
 from tandem.sim.mujoco.setup import build_setup
 from tandem.sim.mujoco.tracking import TrackingTolerances, carry_tracking
@@ -260,3 +260,49 @@ def test_the_beam_carry_meets_the_tracking_goals(beam: object) -> None:
     assert summary["tracking_passed"] is True
     assert summary["max_path_error"] <= 2e-3
     assert summary["max_held_moment_jump"] <= TrackingTolerances().jump_moment
+
+
+def _synthetic_log(steps: int, dt: float, carry_from: int) -> CarryLog:
+    """A two-arm CarryLog at rest on its path: every figure zero until a test moves one."""
+    t = dt * np.arange(steps)
+    zeros6 = [np.zeros((steps, 6)) for _ in range(2)]
+    fields: dict[str, object] = {f.name: None for f in dataclasses.fields(CarryLog)}
+    fields.update(
+        t=t, q=[np.zeros((steps, 7))] * 2, phase=["identify"] * carry_from
+        + ["carry"] * (steps - carry_from), wrench=[z.copy() for z in zeros6],
+        held=[z.copy() for z in zeros6], true_grasp_wrench=[z.copy() for z in zeros6],
+        true_internal_wrench=[z.copy() for z in zeros6],
+        true_internal_held=[z.copy() for z in zeros6],
+        true_object_position=np.zeros((steps, 3)),
+    )  # fmt: skip
+    return CarryLog(**fields)  # type: ignore[arg-type]
+
+
+def test_carry_tracking_reports_the_worst_after_the_settling_windows() -> None:
+    from tandem.control.carry_plan import CarryPlan
+    from tandem.control.path import MinJerkPath
+
+    dt, carry_from = 1e-3, 1000
+    path = MinJerkPath.through([[0.0, 0.0, 0.0], [0.0, 0.0, 0.0]], [1.0], start_time=1.0)
+    plan = CarryPlan(
+        (np.zeros(3), np.zeros(3)), (np.eye(3), np.eye(3)), np.eye(4), path, 0.5, 0.5, 0.5,
+        np.zeros(6),
+    )  # fmt: skip
+    log = _synthetic_log(3000, dt, carry_from)
+    log.true_grasp_wrench[1][1200, 2] = 50.0  # inside the carry start's window: not counted
+    log.true_grasp_wrench[1][1700, 4] = 0.3  # counted: a follower moment error
+    log.true_grasp_wrench[1][2100, 0] = 9.0  # inside the final hold's window (t = 2.0 s)
+    log.true_object_position[2600] = (0.0, 0.003, 0.0)  # a 3 mm path error
+    log.wrench[0][carry_from - 1, 3] = 0.02  # what the leader read before the switch
+    summary, failures = carry_tracking(log, plan)
+    assert summary["max_follower_force_error"] == pytest.approx(0.0)
+    assert summary["max_follower_moment_error"] == pytest.approx(0.3)
+    assert summary["max_follower_moment_error_t"] == pytest.approx(1.7)
+    assert summary["max_follower_moment_error_arm"] == 1
+    assert summary["max_path_error"] == pytest.approx(3e-3)
+    assert summary["max_path_error_t"] == pytest.approx(2.6)
+    assert summary["max_held_moment_jump"] == pytest.approx(0.02)  # the switch's own jump
+    assert summary["max_held_moment_jump_t"] == pytest.approx(1.0)
+    assert summary["tracking_passed"] is False
+    assert len(failures) == 3  # the follower moment, the path, the held moment's jump
+    assert any("path error" in f and "t = 2.6 s" in f for f in failures)
