@@ -195,7 +195,7 @@ class Plant:
         Writes ``out`` (N, 15), per arm k (:func:`grasp_truth` of :meth:`true_grasps_raw`):
 
         * ``[0:6]`` the *true grasp wrench*: what the object, its gripper included, exerts
-          on end-effector k, world-aligned at the grasp point [N, N m] (DESIGN's ``F_k``:
+          on end-effector k, world-aligned at the grasp point [N, N m] (the convention's ``F_k``:
           what an ideal sensor without latency would read). It is the weld's wrench below
           plus the gripper's own weight and inertia, ``m_h (g − a_h)`` and
           ``−(I_h ω̇_h + ω_h × I_h ω_h)``: the gripper (the handle) belongs to the object
