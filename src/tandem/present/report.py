@@ -14,7 +14,7 @@ import html
 import json
 import math
 import tomllib
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -166,12 +166,16 @@ def _value(value: object) -> str:
     return json.dumps(value, ensure_ascii=False)
 
 
-def _table(rows: list[tuple[str, str]], head: tuple[str, str]) -> str:
+def _table(rows: Sequence[Sequence[str]], head: Sequence[str]) -> str:
+    """An HTML table: the first column a key (code), the others text."""
     body = "".join(
-        f"<tr><th scope=row><code>{html.escape(k)}</code></th><td>{html.escape(v)}</td></tr>"
-        for k, v in rows
+        f"<tr><th scope=row><code>{html.escape(row[0])}</code></th>"
+        + "".join(f"<td>{html.escape(cell)}</td>" for cell in row[1:])
+        + "</tr>"
+        for row in rows
     )
-    return f"<table><tr><th>{head[0]}</th><th>{head[1]}</th></tr>{body}</table>"
+    heads = "".join(f"<th>{html.escape(h)}</th>" for h in head)
+    return f"<table><tr>{heads}</tr>{body}</table>"
 
 
 def _data_url(path: Path, mime: str) -> str:
@@ -194,10 +198,16 @@ pre{background:#f5f5f7;padding:.8em;overflow:auto}
 
 
 def report_html(
-    folder: str | Path, summary: Mapping[str, Any], scenario_text: str, *, verdict: str
+    folder: str | Path,
+    summary: Mapping[str, Any],
+    scenario_text: str,
+    *,
+    verdict: str,
+    units: Mapping[str, str] | None = None,
 ) -> str:
     """The page for the results in ``folder`` (its figures and video are embedded), under
-    the run's ``verdict`` (:func:`tandem.results.verdict_of`)."""
+    the run's ``verdict`` (:func:`tandem.results.verdict_of`), each summary key with its
+    unit from ``units`` (:attr:`tandem.results.Results.units`)."""
     base = Path(folder)
     info = summary.get("scenario") or {}
     title = str(info.get("name") or info.get("description") or "tandem run")
@@ -247,10 +257,14 @@ def report_html(
         f"<details><summary>scenario.toml</summary><pre>{html.escape(scenario_text)}</pre>"
         "</details>"
     )
-    rows = [(k, _value(v)) for k, v in dotted_items(dict(summary))]
+    unit = units or {}
+    summary_rows = [
+        (k, _value(v), unit.get(k, unit.get(k.split("[")[0], "")))
+        for k, v in dotted_items(dict(summary))
+    ]
     parts.append(
         "<h2>Summary</h2><p>Every key is explained in tandem's docs/summary.md.</p>"
-        + _table(rows, ("summary.json key", "value"))
+        + _table(summary_rows, ("summary.json key", "value", "unit"))
     )
     return (
         '<!doctype html><html lang="en"><head><meta charset="utf-8">'
@@ -264,6 +278,6 @@ def write_report(folder: str | Path, results: Results, scenario_text: str, *, ve
     """Write ``report.html`` of ``results`` into ``folder`` (after its figures and video,
     which it embeds); returns its path."""
     path = Path(folder) / REPORT_FILE
-    page = report_html(folder, results.summary, scenario_text, verdict=verdict)
+    page = report_html(folder, results.summary, scenario_text, verdict=verdict, units=results.units)
     path.write_text(page, encoding="utf-8")
     return path

@@ -71,7 +71,8 @@ from tandem.results.reading import (
     one_line,
     opened,
 )
-from tandem.results.summary import Summary, parse_summary
+from tandem.results.summary import Summary, model_for, parse_summary
+from tandem.results.summary import units as summary_units
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -253,6 +254,15 @@ class Results:
         """:attr:`summary` validated as its engine's model (:mod:`tandem.results.summary`:
         a field per key of docs/summary.md, with its unit). Raises ResultsError."""
         return parse_summary(self.summary)
+
+    @property
+    def units(self) -> dict[str, str]:
+        """Each summary key (nested ones dotted) → its unit, from its engine's typed model
+        ('' for what is not a number; empty for a summary of no engine)."""
+        try:
+            return summary_units(model_for(self.summary))
+        except ResultsError:
+            return {}
 
     @property
     def t(self) -> FloatArray:

@@ -43,6 +43,7 @@ __all__ = [
     "model_for",
     "parse_summary",
     "unit_of",
+    "units",
 ]
 
 Number = float | None
@@ -242,6 +243,20 @@ def unit_of(model: type[BaseModel], name: str) -> str:
     """The unit of the field ``name`` of ``model`` ('' for what is not a number)."""
     extra = model.model_fields[name].json_schema_extra
     return str(extra.get("unit", "")) if isinstance(extra, dict) else ""
+
+
+def units(model: type[BaseModel], prefix: str = "") -> dict[str, str]:
+    """Every key of ``model`` (a nested model's dotted: ``scenario.duration``) → its unit
+    ('' for what is not a number)."""
+    out: dict[str, str] = {}
+    for name, info in model.model_fields.items():
+        key = f"{prefix}{name}"
+        kind = info.annotation
+        if isinstance(kind, type) and issubclass(kind, BaseModel):
+            out.update(units(kind, key + "."))
+        else:
+            out[key] = unit_of(model, name)
+    return out
 
 
 def model_for(summary: Mapping[str, Any]) -> type[Summary]:
