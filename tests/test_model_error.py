@@ -161,3 +161,15 @@ def test_a_bad_model_error_key_is_one_line_naming_it(tmp_path: Path, key: str, v
     assert result.exit_code == 2, result.output
     lines = result.output.strip().splitlines()
     assert len(lines) == 1 and f"model_error.{key}" in lines[0], result.output
+
+
+@pytest.mark.parametrize("friction", [(-0.1, 0.0), (0.0, float("nan")), ("x", 0.0), (1.0,)])
+def test_build_scene_refuses_a_bad_joint_friction(friction: tuple[object, ...]) -> None:
+    from tandem.sim.mujoco.scene import build_scene
+
+    scene = _carry().scene
+    with pytest.raises(InputError, match="joint_friction"):
+        build_scene(
+            scene.arms, scene.grasps, scene.body, physics_dt=0.001,
+            joint_friction=friction,  # type: ignore[arg-type]
+        )  # fmt: skip

@@ -447,6 +447,8 @@ def build_scene(
         raise InputError(f"body must be an ObjectBody, got {shown(body, 60)}")
     physics_dt = positive(physics_dt, "physics_dt")
     geometry = flag(geometry, "geometry")
+    friction = vector(joint_friction, 2, "joint_friction")
+    viscous, coulomb = (positive(float(f), "joint_friction", allow_zero=True) for f in friction)
     if initial_q is not None:
         initial_q = _joint_vectors(initial_q, arms)
     spec = mujoco.MjSpec()
@@ -461,7 +463,6 @@ def build_scene(
         spec.attach(
             mujoco_spec(arm, geometry=geometry), prefix=f"arm{k}/", frame=spec.worldbody.add_frame()
         )
-        viscous, coulomb = joint_friction
         for joint in arm.joint_names:
             if viscous or coulomb:
                 dof = spec.joint(f"arm{k}/{joint}")
