@@ -118,8 +118,9 @@ def test_without_the_tracking_terms_the_laws_are_eqs_3_and_4(
 
 
 def test_the_feedforward_is_the_task_space_model(beam: object) -> None:
-    """τ_ff = Jᵀ Λ (a − J̇ q̇) + C q̇ + d q̇: with it (and nothing else) the arm's
-    end-effector accelerates at a, from Pinocchio's D, inverse dynamics and J̇."""
+    """τ_ff = Jᵀ Λ (a − J̇ q̇ + J D⁻¹ d q̇) + C q̇: with it (and nothing else) the arm's
+    end-effector accelerates at a, from Pinocchio's D, inverse dynamics and J̇; the
+    joint damping is made up for in the task space only."""
     rng = np.random.default_rng(3)
     arm = beam.scene.arms[0]  # type: ignore[attr-defined]
     for _ in range(5):
@@ -133,7 +134,8 @@ def test_the_feedforward_is_the_task_space_model(beam: object) -> None:
         qdd = np.linalg.solve(mass, tau - coriolis - damping * qd)
         assert jacobian @ qdd + jdot_qd == pytest.approx(a, rel=1e-4, abs=1e-4)  # λ² aside
         lam = np.linalg.inv(jacobian @ np.linalg.solve(mass, jacobian.T))
-        expected = jacobian.T @ lam @ (a - jdot_qd) + coriolis + damping * qd
+        inverse_qd = np.linalg.solve(mass, damping * qd)
+        expected = jacobian.T @ lam @ (a - jdot_qd + jacobian @ inverse_qd) + coriolis
         assert tau == pytest.approx(expected, rel=1e-4, abs=1e-6)  # λ² aside
 
 

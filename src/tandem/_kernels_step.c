@@ -223,7 +223,8 @@ static void cholesky_solve(const double *l, int n, double *x) {
 #define FEEDFORWARD_DAMPING 1e-9
 
 /* The reference's feed-forward through one arm's model (control.carry.feedforward):
- *   τ += Jᵀ Λ a + (C q̇ + G − G) + d ⊙ q̇,   Λ = (J D⁻¹ Jᵀ + λ² I)⁻¹,   a (6) = [a; α],
+ *   τ += Jᵀ Λ (a + J D⁻¹ (d ⊙ q̇)) + (C q̇ + G − G),   Λ = (J D⁻¹ Jᵀ + λ² I)⁻¹,
+ *   a (6) = [a; α] less J̇ q̇ (the caller's),
  * λ² = FEEDFORWARD_DAMPING · tr(J D⁻¹ Jᵀ) / 6. Only C q̇ is added when D or Λ⁻¹ is not
  * positive definite (not met on a sane arm). */
 static void feedforward_core(const double *mass, const double *jac, const double *bias,
@@ -231,7 +232,7 @@ static void feedforward_core(const double *mass, const double *jac, const double
                              Py_ssize_t size, const double *accel, double *tau) {
     int n = (int)size;
     double chol[MAX_CHAIN * MAX_CHAIN], x[6][MAX_CHAIN], lam[36], y[6];
-    for (Py_ssize_t i = 0; i < size; i++) tau[i] += (bias[i] - grav[i]) + damping[i] * qd[i];
+    for (Py_ssize_t i = 0; i < size; i++) tau[i] += bias[i] - grav[i];
     memcpy(chol, mass, (size_t)(n * n) * sizeof(double));
     if (!cholesky_lower(chol, n)) return;
     for (int r = 0; r < 6; r++) {
@@ -248,7 +249,11 @@ static void feedforward_core(const double *mass, const double *jac, const double
     for (int r = 0; r < 6; r++) trace += lam[7 * r];
     for (int r = 0; r < 6; r++) lam[7 * r] += FEEDFORWARD_DAMPING * trace / 6.0;
     if (!cholesky_lower(lam, 6)) return;
-    for (int r = 0; r < 6; r++) y[r] = accel[r];
+    for (int r = 0; r < 6; r++) { /* the joint damping made up for in the task space */
+        double v = 0.0;
+        for (int i = 0; i < n; i++) v += x[r][i] * damping[i] * qd[i];
+        y[r] = accel[r] + v;
+    }
     cholesky_solve(lam, 6, y);
     for (int r = 0; r < 6; r++)
         for (int i = 0; i < n; i++) tau[i] += jac[r * n + i] * y[r];

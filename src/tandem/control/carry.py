@@ -94,10 +94,12 @@ def feedforward(
     task-space model ``Λ ẍ + μ`` mapped through Jᵀ, with ``ẍ`` the reference's
     acceleration, and the model's joint damping.
 
-    ``τ_ff = Jᵀ Λ (ẍ_ref − J̇ q̇) + C q̇ + d ⊙ q̇``, ``Λ = (J D⁻¹ Jᵀ + λ² I)⁻¹`` (for a
-    redundant arm the dynamically consistent inverse's Λ, :mod:`tandem.robots.opspace`),
-    with ``λ² = FEEDFORWARD_DAMPING · tr(J D⁻¹ Jᵀ)/6``: with it alone the end-effector
-    accelerates at ``J q̈ + J̇ q̇ = ẍ_ref``.
+    ``τ_ff = Jᵀ Λ (ẍ_ref − J̇ q̇ + J D⁻¹ (d ⊙ q̇)) + C q̇``, ``Λ = (J D⁻¹ Jᵀ + λ² I)⁻¹``
+    (for a redundant arm the dynamically consistent inverse's Λ,
+    :mod:`tandem.robots.opspace`), with ``λ² = FEEDFORWARD_DAMPING · tr(J D⁻¹ Jᵀ)/6``:
+    with it alone the end-effector accelerates at ``J q̈ + J̇ q̇ = ẍ_ref``. The joint
+    damping is made up for in the task space only: a redundant arm's self-motion keeps
+    the plant's damping (cancelling it there would leave the null space undamped).
 
     Args:
         terms: the arm's ``D``, ``C q̇ + G``, ``G`` and J (6×n, world-aligned).
@@ -108,12 +110,14 @@ def feedforward(
         jacobian_dot_qd: ``J̇ q̇`` (6) [m/s², rad/s²] (None: left out).
     """
     jac = terms.jacobian
-    tau = (terms.bias - terms.gravity) + damping * qd
+    tau = terms.bias - terms.gravity
     try:
         x = np.linalg.solve(terms.mass, jac.T)  # D⁻¹ Jᵀ
         inverse = jac @ x
         inverse[np.diag_indices(6)] += FEEDFORWARD_DAMPING * float(np.trace(inverse)) / 6.0
-        wanted = acceleration if jacobian_dot_qd is None else acceleration - jacobian_dot_qd
+        wanted = acceleration + x.T @ (damping * qd)  # J D⁻¹ (d ⊙ q̇)
+        if jacobian_dot_qd is not None:
+            wanted = wanted - jacobian_dot_qd
         y = np.linalg.solve(inverse, wanted)
     except np.linalg.LinAlgError:
         return tau
