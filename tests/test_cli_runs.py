@@ -70,3 +70,30 @@ def test_verify_lists_every_case_of_the_proof() -> None:
         assert f"symbolic proof, {case} (" in text
     assert text.count("  ✓ ") == len(steps)
     assert text.rstrip().endswith("PASSED: the proof holds")
+
+
+def test_a_sweep_leaves_dasks_config_whole(tmp_path: Path) -> None:
+    """The sweep sets its cluster settings for its own run only: in a fresh process whose
+    first sweep it is, distributed's defaults are still in dask's config after it."""
+    import subprocess
+    import sys
+
+    base = (
+        (ROOT / "scenarios" / "point1d.toml")
+        .read_text()
+        .replace("duration = 10.0", "duration = 0.5")
+    )
+    sweep = (
+        base + '\n[sweep]\n[sweep.grid]\n"leader.kp" = { start = 50.0, stop = 100.0, num = 2 }\n'
+    )
+    path = tmp_path / "sweep.toml"
+    path.write_text(sweep)
+    code = (
+        "from typer.testing import CliRunner; from tandem.cli import app; import dask; "
+        f"r = CliRunner().invoke(app, ['sweep', {str(path)!r}, '--out', {str(tmp_path / 'o')!r}, "
+        "'--workers', '1', '--yes']); assert r.exit_code in (0, 1), r.output; "
+        "print(dask.config.get('distributed.comm.timeouts.connect'))"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip()  # the default is there

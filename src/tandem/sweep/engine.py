@@ -275,7 +275,10 @@ def run_sweep(
     _say_bad(store, store.bad, "are done again", on_note)  # before the runs
     start = time.perf_counter()
     import dask
+    import distributed  # noqa: F401  (its defaults enter dask's config on import)
 
+    # set only once distributed's defaults are in dask's config: set() restores what it
+    # changed on exit, and a "distributed" table that it made would go whole, defaults too
     with dask.config.set(LOCAL_CLUSTER_CONFIG if local else {}):
         try:
             own_client, cluster = (
