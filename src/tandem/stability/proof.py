@@ -28,6 +28,7 @@ not autonomous, so LaSalle does not apply as it stands.
 
 from __future__ import annotations
 
+import functools
 import time as _time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
@@ -377,6 +378,21 @@ def derive(
     sizes = tuple(count(n, "dimensions", 1, 6) for n in dimensions)
     if not sizes and not general:
         raise InputError("nothing to derive: give dimensions or general=True")
+    report = _derived(chosen, sizes, general, star, tracking)
+    if verbose:
+        echo(report.text())
+    return report
+
+
+@functools.lru_cache(maxsize=16)
+def _derived(
+    chosen: Premises,
+    sizes: tuple[int, ...],
+    general: bool,
+    star: StarPremises | bool,
+    tracking: TrackingPremises | bool,
+) -> ProofReport:
+    """:func:`derive`'s report, kept per question (symbolic, deterministic, frozen)."""
     start = _time.perf_counter()
     names: list[str] = ["general n"] if general else []
     explicit = {}
@@ -403,8 +419,6 @@ def derive(
         star=star_report,
         tracking=tracking_report,
     )
-    if verbose:
-        echo(report.text())
     return report
 
 
