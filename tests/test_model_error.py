@@ -89,7 +89,7 @@ def test_the_plant_keeps_the_truth_and_friction_and_the_summary_rebuilds_the_mod
     """The saved scene holds the plant's joint friction and the true inertias; the
     controller's model, rebuilt independently from the URDF and the summary's draws,
     is the one it computes with."""
-    from tandem.sim.mujoco.run import _model_error
+    from tandem.sim.mujoco.verdict import _model_error
 
     setup = _carry(
         "model_error.link_mass=0.1", "model_error.armature=0.2", "model_error.seed=7",

@@ -26,11 +26,9 @@ from tandem.sim.mujoco.run import run_carry, save_carry
 
 ROOT = Path(__file__).resolve().parents[1]
 BEAM = (ROOT / "scenarios" / "beam_carry.toml").read_text()
-SHORT = (
-    BEAM.replace("duration = 12.0", "duration = 7.0")
-    .replace("durations = [2.0, 4.0]", "durations = [1.0, 1.5]")
-    .replace("video = true", "video = false")
-)
+SHORT = BEAM.replace("duration = 12.0", "duration = 10.0").replace("video = true", "video = false")
+"""The beam carry at its own path speed with a shorter final hold (the carry's tracking
+tolerances are per control step: a path run faster asks F_d to change faster)."""
 runner = CliRunner()
 
 
@@ -158,9 +156,7 @@ def test_theta_and_energies_agree_with_a_dense_scan(carried: tuple[object, Path]
 def test_asymmetric_carry_saves_energy() -> None:
     """A Panda and a UR5, the COM near the UR5: θ* far from ½ and a large saving."""
     text = (ROOT / "scenarios" / "asymmetric_carry.toml").read_text()
-    text = text.replace("durations = [2.0, 4.0]", "durations = [1.0, 2.0]").replace(
-        "duration = 12.0", "duration = 8.0"
-    )
+    text = text.replace("duration = 12.0", "duration = 10.0")  # its path, a shorter hold
     summary = run_carry(parse_scenario(text.replace("video = true", "video = false"))).summary
     assert summary["passed"], summary["failures"]
     assert summary["theta_final"] < 0.2
@@ -170,11 +166,9 @@ def test_asymmetric_carry_saves_energy() -> None:
 
 @pytest.mark.slow
 def test_three_pandas_carry_a_triangular_plate() -> None:
-    """Issue 8 in MuJoCo: one leader, two followers on the simplex shares, the certificate on."""
+    """Three arms in MuJoCo: one leader, two followers on the simplex shares, the
+    certificate and the tracking in motion on."""
     text = (ROOT / "scenarios" / "three_arm_plate.toml").read_text()
-    text = text.replace("durations = [2.0, 3.0]", "durations = [1.0, 1.5]").replace(
-        "duration = 10.0", "duration = 7.0"
-    )
     run = run_carry(parse_scenario(text.replace("video = true", "video = false")))
     summary = run.summary
     assert summary["passed"], summary["failures"]
@@ -284,7 +278,9 @@ def test_a_blow_up_stops_with_one_line_and_keeps_the_log() -> None:
 
 
 def test_the_wall_clock_budget_stops_a_run() -> None:
-    text = SHORT.replace("video = false", "video = false\nwall_budget = 0.25")
+    text = SHORT.replace(
+        "video = false", "video = false\nwall_budget = 0.31"
+    )  # < the run, > half its estimate
     summary = run_carry(parse_scenario(text)).summary
     assert summary["incomplete"] and not summary["passed"]
     assert "wall-clock budget" in summary["stop_reason"]

@@ -48,6 +48,24 @@ Every key, with its unit::
 
     [follower]
     kf = 0.5                    # eq 4's force gain, > −1
+    damping = 200.0             # [N s/m] on each follower's twist less the reference's
+    torsional_damping = 4.0     # [N m s/rad] (not in the paper: it damps the swing)
+
+    [feedforward]               # optional: what the carry adds to eqs 3, 4 in motion
+    enabled = true              # false: the laws are eqs 3 and 4 exactly
+    blend_force_rate = 30.0     # [N/s] F_d's blend from the hold's reading to the split
+    blend_moment_rate = 4.0     # [N m/s]
+    blend_pose_time = 0.2       # [s] the leader's target joins the path from its hold
+
+    [tracking]                  # optional: the verdict's tolerances in motion
+    settle_time = 0.5           # [s] not counted after the carry's start and the hold's
+    follower_force = 1.0        # [N] and follower_force_fraction = 0.05 of its share
+    follower_moment = 0.1       # [N m]
+    internal_force = 1.0        # [N] true internal wrench against the plan, per grasp
+    internal_moment = 0.1       # [N m]
+    path = 0.002                # [m] the object's centre of mass against its path
+    jump_force = 0.05           # [N] the held wrench's change in one control step
+    jump_moment = 0.005         # [N m]
 
     [load]
     internal_wrench = [0, 0, 0, 0, 0, 0]  # F_i [N, N m], arm 1's, at its grasp (eq 31)
@@ -144,9 +162,39 @@ class LeaderSection(Section):
 
 
 class FollowerSection(Section):
-    """``[follower]``: eq 4's gain."""
+    """``[follower]``: eq 4's gain, and the followers' damping on their twist relative to
+    the reference (not in the paper: it damps the object's swing while it moves). A key
+    left out takes the carry controller's own default (:class:`~tandem.control.CarryGains`)."""
 
     kf: Annotated[Finite, field("a number > -1")] = 0.5
+    damping: Annotated[NonNegative | None, field("a number [N s/m]")] = None
+    torsional_damping: Annotated[NonNegative | None, field("a number [N m s/rad]")] = None
+
+
+class FeedforwardSection(Section):
+    """``[feedforward]``: what the carry adds to eqs 3 and 4 while the object moves (off:
+    the laws are eqs 3 and 4 exactly). A key left out takes the carry controller's own
+    default (:class:`~tandem.control.CarryGains`)."""
+
+    enabled: Annotated[bool | None, field("true or false")] = None
+    blend_force_rate: Annotated[Positive | None, field("a number [N/s]")] = None
+    blend_moment_rate: Annotated[Positive | None, field("a number [N m/s]")] = None
+    blend_pose_time: Annotated[NonNegative | None, field("a number [s]")] = None
+
+
+class TrackingSection(Section):
+    """``[tracking]``: the carry's tolerances in motion, which its verdict requires at
+    every control step of the carry after ``settle_time`` at each phase switch."""
+
+    settle_time: Annotated[NonNegative, field("a number [s]")] = 0.5
+    follower_force: Annotated[NonNegative, field("a number [N]")] = 1.0
+    follower_force_fraction: Annotated[NonNegative, field("a number [-]")] = 0.05
+    follower_moment: Annotated[NonNegative, field("a number [N m]")] = 0.1
+    internal_force: Annotated[NonNegative, field("a number [N]")] = 1.0
+    internal_moment: Annotated[NonNegative, field("a number [N m]")] = 0.1
+    path: Annotated[NonNegative, field("a number [m]")] = 2e-3
+    jump_force: Annotated[NonNegative, field("a number [N]")] = 0.05
+    jump_moment: Annotated[NonNegative, field("a number [N m]")] = 0.005
 
 
 class LoadSection(Section):
@@ -211,6 +259,8 @@ class MujocoScenario(ScenarioFile):
     load: LoadSection = LoadSection()
     path: PathSection
     model_error: ModelErrorSection = ModelErrorSection()
+    feedforward: FeedforwardSection = FeedforwardSection()
+    tracking: TrackingSection = TrackingSection()
 
     @property
     def is_point(self) -> bool:

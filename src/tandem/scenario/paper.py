@@ -57,6 +57,7 @@ from typing import Annotated, Any, Literal
 
 from pydantic import Field
 
+from tandem._bounds import CERTIFICATE_BOUNDS
 from tandem.scenario.base import (
     Angle,
     Finite,
@@ -70,7 +71,6 @@ from tandem.scenario.base import (
     Vector3,
     field,
 )
-from tandem.stability.certificate import CERTIFICATE_BOUNDS
 
 __all__ = ["MODELS", "Scenario", "TeamScenario", "paper_schema"]
 

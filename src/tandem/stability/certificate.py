@@ -10,13 +10,12 @@ principle, is in the :class:`Certificate` docstring and in ``docs/stability.md``
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from dataclasses import asdict, dataclass
-from types import MappingProxyType
 
 import numpy as np
 from numpy.typing import ArrayLike
 
+from tandem._bounds import CERTIFICATE_BOUNDS
 from tandem._checks import (
     FloatArray,
     as_array,
@@ -31,21 +30,6 @@ from tandem.stability.vdot import numeric_vdot
 
 __all__ = ["CERTIFICATE_BOUNDS", "Certificate", "certificate_tolerance", "certify"]
 
-#: The loosest tolerance :func:`certify` (and a scenario's ``[certificate]`` table)
-#: accepts, by name. Looser ones would let a run whose V rose, or whose errors did not
-#: converge, pass: ``rtol`` [-] and ``atol`` [J, and W for the predicted V̇] bound the
-#: rise of V, ``energy_rtol`` [-] the energy left at the end, ``position_tol`` [m] and
-#: ``force_tol`` [N] the final errors. ``settle_fraction`` [-] is a fraction (≤ 1).
-CERTIFICATE_BOUNDS: Mapping[str, float] = MappingProxyType(
-    {
-        "rtol": 1e-2,
-        "atol": 1e-3,
-        "energy_rtol": 0.5,
-        "position_tol": 1.0,
-        "force_tol": 1e3,
-        "settle_fraction": 1.0,
-    }
-)
 _ZERO_ALLOWED = frozenset({"rtol", "atol"})
 
 

@@ -7,8 +7,15 @@ control period); ``F{a}_j`` (the wrist wrench ``F_k`` as the controller read it)
 estimated centre of mass, world [m]: eq 29's offsets); ``Fo_j`` (the estimated load
 ``F̂_o``); ``theta``,
 ``energy`` and ``energy_even`` (``Σ_k |B_k − J_kᵀ F_k|²`` of eqs 32–33 at θ* and at ½);
-``V``; ``position_error``, ``force_error``; ``grasp_closed``; and the privileged
-``obj_x, obj_y, obj_z`` (the object's true centre of mass).
+``V``; ``position_error``, ``force_error``; ``grasp_closed``; ``Fh{a}_j`` (the wrench
+arm a is asked to hold: ``Fd`` plus the blend at the switch to the carry); and the
+privileged (the plant's own, never the controller's) ``obj_x, obj_y, obj_z`` (the
+object's true centre of mass), ``true_F{a}_j`` (the wrench the object, gripper included,
+exerts on end-effector a, world-aligned at the grasp point, from MuJoCo's constraint
+force on the grasp weld), ``true_weld{a}_j`` (that weld's own wrench), ``true_p{a}_j``
+(the grasp point, world [m]), ``true_Fi{a}_j`` and ``true_Fih{a}_j`` (the part of the
+true and of the held wrenches in the null space of the true grasp matrix W of eq 29: the
+object's internal wrench, true and planned).
 
 Replaying: load ``scene.xml``, reset to its keyframe ``initial``, and for each row set
 ``ctrl`` to the row's ``tau1_*, tau2_*`` (actuators in that order), set the grasps to
@@ -19,12 +26,9 @@ when it is 1: the state in force during that control period), and take
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
-
-import numpy as np
 
 from tandem._checks import FloatArray, flag, positive, shown
 from tandem.errors import InputError
@@ -35,6 +39,7 @@ from tandem.sim.mujoco.loop import CarryLog, run_loop
 from tandem.sim.mujoco.messages import mujoco_messages
 from tandem.sim.mujoco.plant import Plant
 from tandem.sim.mujoco.setup import CarrySetup, build_setup
+from tandem.sim.mujoco.verdict import carry_summary
 
 __all__ = [
     "CarryRun",
@@ -44,14 +49,6 @@ __all__ = [
     "run_carry_setup",
     "save_carry",
 ]
-
-SETTLE_FRACTION = 0.1  # the last 10 % of the hold after the path is "settled"
-V_RISE_RTOL = 0.05
-"""How far V may climb back above its running minimum during the final hold, relative to
-V at the start of the hold. V here is computed from the sensor readings, which carry the
-sensors' damping and the grippers' inertia; F_d follows θ*(q); and a load estimate that
-is off by δm leaves the load-balance work ẋ_oᵀ(w − Σ F_d) of the N-arm derivation: so V is
-exact only at rest, and the check allows this much (the summary reports the rise)."""
 
 
 class CarryRun:
@@ -90,6 +87,17 @@ def carry_columns(log: CarryLog) -> dict[str, FloatArray]:
             columns[f"Fd{a + 1}_{j}"] = log.desired[a][:, j]
         for j in range(3):
             columns[f"r{a + 1}_{j}"] = log.offsets[a][:, j]
+    for a in arms:  # what each arm is asked to hold, and the plant's truth (privileged)
+        for prefix, values in (
+            ("Fh", log.held[a]),
+            ("true_F", log.true_grasp_wrench[a]),
+            ("true_weld", log.true_weld_wrench[a]),
+            ("true_p", log.true_grasp_point[a]),
+            ("true_Fi", log.true_internal_wrench[a]),
+            ("true_Fih", log.true_internal_held[a]),
+        ):
+            for j in range(values.shape[1]):
+                columns[f"{prefix}{a + 1}_{j}"] = values[:, j]
     for j in range(6):
         columns[f"Fo_{j}"] = log.load[:, j]
     for a in arms:
@@ -173,99 +181,9 @@ def run_carry_setup(
             progress=progress,
         )
     scene_xml = setup.scene.xml
-    summary = _summary(setup, log, controller.mass_estimate)
+    summary = carry_summary(setup, log, controller.mass_estimate)
     summary["com_estimate_object"] = [float(c) for c in controller.com_estimate]
     return CarryRun(setup, log, scene_xml, log.frames, frame_every * scenario.control_dt, summary)
-
-
-def _finite(value: float) -> float | None:
-    return float(value) if math.isfinite(value) else None
-
-
-def _summary(setup: CarrySetup, log: CarryLog, mass_estimate: float) -> dict[str, Any]:
-    s = setup.scenario
-    plan = setup.plan
-    carry = np.array([p == "carry" for p in log.phase])
-    hold = carry & (log.t >= plan.path.end_time)
-    settled = hold & (
-        log.t >= log.t[-1] - SETTLE_FRACTION * max(log.t[-1] - plan.path.end_time, 0.0)
-    )
-    target = plan.path.waypoints[-1]
-    final_error = float(np.linalg.norm(log.true_object_position[-1] - target))
-    ratio = log.energy[carry] / log.energy_even[carry] if carry.any() else np.array([math.nan])
-    max_ratio = float(np.max(ratio)) if carry.any() else math.nan
-    total_ratio = (
-        float(log.energy[carry].sum() / log.energy_even[carry].sum()) if carry.any() else math.nan
-    )
-    weight = -s.object.mass * 9.81
-    static = settled if settled.any() else hold
-    balance = float(np.mean(sum(w[static, 2] for w in log.wrench))) if static.any() else math.nan
-    force_error = float(np.max(log.force_error[settled])) if settled.any() else math.nan
-    internal = log.true_internal_force[carry] if carry.any() else np.full((1, 3), np.nan)
-    internal_error = float(np.max(np.linalg.norm(internal - plan.internal_wrench[:3], axis=1)))
-    v_hold = log.lyapunov[hold]
-    climb = float((v_hold - np.minimum.accumulate(v_hold)).max()) if v_hold.size else math.nan
-    v0 = float(v_hold[0]) if v_hold.size else math.nan
-    v_ok = bool(v_hold.size > 1 and climb <= V_RISE_RTOL * v0 + 1e-12)
-    failures: list[str] = []
-    if log.incomplete:
-        failures.append(log.stop_reason or "the run stopped early")
-    if not final_error < 5e-3:
-        failures.append(f"final object error {final_error:.3g} m ≥ 5 mm")
-    if not force_error < 1.0:
-        failures.append(f"force error after settling {force_error:.3g} N ≥ 1 N")
-    if not v_ok:
-        failures.append(
-            f"V rose by {climb:.3g} J during the final hold (allowed: {V_RISE_RTOL:g} V0)"
-            if v_hold.size > 1
-            else "no final hold to certify"
-        )
-    if carry.any() and not max_ratio <= 1.0 + 1e-9:
-        failures.append("the optimal split cost more than the even one at some step")
-    wall = log.wall_time
-    return {
-        "passed": not failures,
-        "incomplete": log.incomplete,
-        "stop_reason": log.stop_reason,
-        "failures": failures,
-        "scenario": {
-            "name": s.name,
-            "description": s.description,
-            "engine": s.engine,
-            "models": [a.model for a in s.arms],
-            "duration": s.duration,
-            "control_dt": s.control_dt,
-        },
-        "physics_dt": s.physics_dt,
-        "control_dt": s.control_dt,
-        "t_end": float(log.t[-1]),
-        "wall_time": wall,
-        "realtime_factor": float(log.t[-1] / wall) if wall > 0 else None,
-        "controller_step_mean_us": 1e6 * log.controller_time / max(log.steps, 1),
-        "true_object_mass": s.object.mass,
-        "mass_estimate": mass_estimate,
-        "mass_error_fraction": abs(mass_estimate - s.object.mass) / s.object.mass,
-        "com_estimate_object": None,
-        "final_object_error": final_error,
-        "final_force_error": _finite(force_error),
-        "max_internal_force_error": _finite(internal_error),
-        "static_sensor_sum_z": _finite(balance),
-        "weight_z": weight,
-        "sensor_balance_error_fraction": _finite(abs(balance - weight) / abs(weight)),
-        "energy_ratio_optimal_vs_even": _finite(total_ratio),
-        "max_energy_ratio_step": _finite(max_ratio),
-        "theta_final": _finite(float(log.theta[-1])),
-        "shares_final": [float(x) for x in log.shares[-1]],
-        "V0": _finite(v0),
-        "V_final": _finite(float(v_hold[-1])) if v_hold.size else None,
-        "V_nonincreasing_in_hold": v_ok,
-        "max_V_rise_in_hold": _finite(climb),
-        "grasp_time": plan.close_time,
-        "carry_start": plan.carry_time,
-        "hold_start": plan.path.end_time,
-        "physics_substeps": setup.substeps,
-        "model_error": _model_error(setup),
-    }
 
 
 def carry_results(run: CarryRun) -> Results:
@@ -288,16 +206,3 @@ def save_carry(run: CarryRun, directory: str | Path, *, video: bool = True) -> P
     if "video" in results.summary:
         run.summary["video"] = results.summary["video"]
     return folder
-
-
-def _model_error(setup: CarrySetup) -> dict[str, Any]:
-    """The ``model_error`` table of the summary: the scenario's fractions and frictions,
-    and what was drawn per arm (empty lists when the controller's model is the plant's)."""
-    error = setup.scenario.model_error
-    drawn = setup.inertia_errors
-    return {
-        **error.model_dump(),
-        "mass_factors": [dict(d.mass_factor) for d in drawn],
-        "com_shifts": [{k: list(v) for k, v in d.com_shift.items()} for d in drawn],
-        "armature_factors": [list(d.armature_factor) for d in drawn],
-    }

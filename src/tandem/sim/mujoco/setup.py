@@ -11,6 +11,7 @@ import math
 import re
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -307,6 +308,14 @@ def _gains(s: MujocoScenario) -> CarryGains:
     lead = s.leader
     with keyed("follower.kf"):  # the one k_f rule (no opt-in here: the carry needs eq 14)
         kf = scalar_kf(s.follower.kf, "follower.kf", unproven=None)
+    given: dict[str, Any] = {
+        "feedforward": s.feedforward.enabled,
+        "blend_force_rate": s.feedforward.blend_force_rate,
+        "blend_moment_rate": s.feedforward.blend_moment_rate,
+        "blend_pose_time": s.feedforward.blend_pose_time,
+        "follower_damping": s.follower.damping,
+        "follower_damping_rot": s.follower.torsional_damping,
+    }  # a key left out takes CarryGains' own default
     return CarryGains(
         lead.kp,
         lead.kp_rot,
@@ -315,6 +324,7 @@ def _gains(s: MujocoScenario) -> CarryGains:
         kf,
         s.sensor.stiffness,
         s.sensor.torsional_stiffness,
+        **{name: value for name, value in given.items() if value is not None},
     )
 
 

@@ -35,18 +35,23 @@ import numpy as np
 
 from tandem._checks import FloatArray
 from tandem.control.carry_plan import CarryPlan
+from tandem.scenario.mujoco import TrackingSection
 from tandem.sim.mujoco.loop import CarryLog
 
 __all__ = ["SETTLE_TIME", "TrackingTolerances", "carry_tracking"]
 
-SETTLE_TIME = 0.5
+SETTLE_TIME = TrackingSection().settle_time
 """[s] the settling window after each phase switch (the carry's start, the final hold's
 start) in which the wrench and path figures are not counted (the F_d jumps always are)."""
 
 
+_DEFAULT = TrackingSection()
+"""The tolerances' one home is the scenario's ``[tracking]`` table and its defaults."""
+
+
 @dataclass(frozen=True)
 class TrackingTolerances:
-    """The carry's tracking tolerances (the goals' defaults).
+    """The carry's tracking tolerances (defaults: the scenario's ``[tracking]`` table's).
 
     Attributes:
         follower_force: the follower force error's floor [N]; a follower's tolerance is
@@ -60,15 +65,15 @@ class TrackingTolerances:
         settle: the settling window after each phase switch [s].
     """
 
-    follower_force: float = 1.0
-    follower_force_fraction: float = 0.05
-    follower_moment: float = 0.1
-    internal_force: float = 1.0
-    internal_moment: float = 0.1
-    path: float = 2e-3
-    jump_force: float = 0.05
-    jump_moment: float = 0.005
-    settle: float = SETTLE_TIME
+    follower_force: float = _DEFAULT.follower_force
+    follower_force_fraction: float = _DEFAULT.follower_force_fraction
+    follower_moment: float = _DEFAULT.follower_moment
+    internal_force: float = _DEFAULT.internal_force
+    internal_moment: float = _DEFAULT.internal_moment
+    path: float = _DEFAULT.path
+    jump_force: float = _DEFAULT.jump_force
+    jump_moment: float = _DEFAULT.jump_moment
+    settle: float = _DEFAULT.settle_time
 
 
 def _norms(values: FloatArray) -> tuple[FloatArray, FloatArray]:
