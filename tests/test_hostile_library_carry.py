@@ -356,11 +356,6 @@ FEEDFORWARD = [
 ]
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="control/carry.py: feedforward(), public, checks nothing (the step would call an "
-    "unchecked private twin)",
-)
 @pytest.mark.parametrize(
     ("arg", "value"), FEEDFORWARD, ids=[f"{a}={v!r:.20}" for a, v in FEEDFORWARD]
 )

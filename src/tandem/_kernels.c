@@ -85,6 +85,7 @@ static Py_ssize_t extent(Buffers *b, int i, int axis) { return b->views[i].shape
 #include "_kernels_load.c"
 #include "_kernels_carry.c"
 #include "_kernels_chain.c"
+#include "_kernels_feedforward.c"
 #include "_kernels_step.c"
 
 static PyMethodDef methods[] = {

@@ -21,28 +21,8 @@ the split asks of it. The split is eq 31 with eq 37's θ* at every step::
     F_d,2 = (1 − θ*) W_2⁻¹ F̂_o − W_2⁻¹ W_1 F_i
 
 With ``CarryGains.feedforward`` (the default) the laws get what the motion needs on top of
-eqs 3 and 4, each term named, so that the paper's structure stays visible (False: eqs 3
-and 4 exactly):
-
-* the reference's acceleration through each arm's task-space model (eq 2, in Khatib's
-  dynamically consistent form for a redundant arm): ``τ_k += J_kᵀ Λ_k a_ref + C_k q̇_k``
-  (:func:`feedforward`), so that the closed follower loop reads
-  ``Λ2 (ẍ2 − a_ref) + … = (1 + k_f)(F_2 − F_d,2)``: the follower's own inertia no longer
-  shows as a force error;
-* a smooth blend of ``F_d`` at the switch from the identification hold to the split: at
-  the carry's first step t0 the arms hold what they read, ``F_h``, and the split asks
-  ``F_s(t0)``; their gap ``Δ = F_h − F_s(t0)`` (mostly internal, in null(W): the rest is
-  the estimate's error against the load the sensors carried at rest) is faded out,
-  ``F_d = F_s(t) + (1 − s(τ)) Δ`` with the minimum-jerk phase s of ``τ = (t − t0)/T``,
-  and T as short as the blend rates allow; the leader's target likewise starts at its
-  end-effector's pose and joins the path's target in ``blend_pose_time``;
-* each follower's damping on its end-effector twist less the reference's,
-  ``−J_kᵀ k_d (ẋ_k − ẋ_ref,k)`` (the paper engine's follower damping, on the tracking
-  error): it damps the object's swing on the leader's compliant wrist, which the pure
-  force loop of eq 4 leaves undamped.
-
-F̂_o = m̂ (g − a_ref) is the object's inertial wrench on the path; the path does not
-rotate the object (ω = ω̇ = 0), so its rotational part ``I ω̇ + ω × I ω`` is zero.
+eqs 3 and 4, each term named (:mod:`tandem.control.carry_motion`); False: eqs 3 and 4
+exactly.
 
 The run has three phases: *approach* (both arms position-controlled into the grasp
 poses, no load), *identify* (the grippers close, both arms hold still, and the load's
@@ -61,6 +41,7 @@ import numpy as np
 from tandem._checks import FloatArray
 from tandem._native import kernel
 from tandem.control.carry_checks import check_controller, check_step, fused_command, step_time
+from tandem.control.carry_motion import CarryMotion, feedforward
 from tandem.control.carry_plan import CarryCommand, CarryGains, CarryPlan
 from tandem.control.carry_step import CarryStep
 from tandem.control.identification import GRAVITY_WORLD, LoadHold
@@ -78,57 +59,11 @@ from tandem.robots.terms import ControlTerms
 
 __all__ = ["CarryCommand", "CarryController", "CarryGains", "CarryPlan", "feedforward"]
 
-FEEDFORWARD_DAMPING = 1e-9
-"""λ² of the feed-forward's Λ, relative to the mean eigenvalue of J D⁻¹ Jᵀ (a guard
-against a singular J; the same number as in the C kernel)."""
-
-
-def feedforward(
-    terms: ControlTerms,
-    acceleration: FloatArray,
-    damping: FloatArray,
-    qd: FloatArray,
-    jacobian_dot_qd: FloatArray | None = None,
-) -> FloatArray:
-    """The torques [N m] that move an arm's end-effector along a reference: eq 2's
-    task-space model ``Λ ẍ + μ`` mapped through Jᵀ, with ``ẍ`` the reference's
-    acceleration, and the model's joint damping.
-
-    ``τ_ff = Jᵀ Λ (ẍ_ref − J̇ q̇ + J D⁻¹ (d ⊙ q̇)) + C q̇``, ``Λ = (J D⁻¹ Jᵀ + λ² I)⁻¹``
-    (for a redundant arm the dynamically consistent inverse's Λ,
-    :mod:`tandem.robots.opspace`), with ``λ² = FEEDFORWARD_DAMPING · tr(J D⁻¹ Jᵀ)/6``:
-    with it alone the end-effector accelerates at ``J q̈ + J̇ q̇ = ẍ_ref``. The joint
-    damping is made up for in the task space only: a redundant arm's self-motion keeps
-    the plant's damping (cancelling it there would leave the null space undamped).
-
-    Args:
-        terms: the arm's ``D``, ``C q̇ + G``, ``G`` and J (6×n, world-aligned).
-        acceleration: the end-effector's reference acceleration ``[a; α]`` [m/s², rad/s²]
-            (6), world-aligned at its origin.
-        damping: the arm's viscous joint damping ``d`` (n) [N m s/rad].
-        qd: the joint velocities (n) [rad/s].
-        jacobian_dot_qd: ``J̇ q̇`` (6) [m/s², rad/s²] (None: left out).
-    """
-    jac = terms.jacobian
-    tau = terms.bias - terms.gravity
-    try:
-        x = np.linalg.solve(terms.mass, jac.T)  # D⁻¹ Jᵀ
-        inverse = jac @ x
-        inverse[np.diag_indices(6)] += FEEDFORWARD_DAMPING * float(np.trace(inverse)) / 6.0
-        wanted = acceleration + x.T @ (damping * qd)  # J D⁻¹ (d ⊙ q̇)
-        if jacobian_dot_qd is not None:
-            wanted = wanted - jacobian_dot_qd
-        y = np.linalg.solve(inverse, wanted)
-    except np.linalg.LinAlgError:
-        return tau
-    return tau + jac.T @ y
-
-
 _pose_pd = kernel("pose_pd")
 _team_prepare = kernel("team_prepare")
 
 
-class CarryController:
+class CarryController(CarryMotion):
     """The two-arm carry controller (see the module docstring).
 
     Args:
@@ -188,32 +123,19 @@ class CarryController:
         self._chains = tuple(
             getattr(arm, "chain_terms", lambda: None)() for arm in arms
         )  # the one-pass C kernels of each arm's terms (None: Pinocchio's calls)
-        self._fused = (
-            CarryStep(
-                [c.params for c in self._chains],  # type: ignore[union-attr]
-                self._law_params,
-                plan.internal_wrench,
-                self._grasp_offset_world,
-                self._grasp_rotation_world,
-                plan.path,
-                list(zip(self.start_poses, self.grasp_start, strict=True)),
-                self._damping,
-            )
-            if CarryStep.available() and all(c is not None for c in self._chains)
-            else None
-        )
-        """The carry phase in one C call (None: the step's own path)."""
         self._follower_damping = np.r_[
             np.full(3, gains.follower_damping), np.full(3, gains.follower_damping_rot)
         ]
-        if self._fused is not None:
-            self._fused.set_feedforward(gains.feedforward, self._follower_damping)
+        self._fused = CarryStep.of_team(
+            self._chains, self._law_params, plan, (self._grasp_offset_world,
+            self._grasp_rotation_world), list(zip(self.start_poses, self.grasp_start,
+            strict=True)), self._damping, gains.feedforward, self._follower_damping,
+        )  # fmt: skip
+        """The carry phase in one C call (None: the step's own path)."""
         self._qs: list[FloatArray] = []  # the step's joint angles (the NumPy path's J̇ q̇)
         self._blend: tuple[float, float, FloatArray, float, FloatArray] | None = None
         """The phase switch's blends ``(t0 [s], T [s], Δ (N, 6), T_p [s], δ (6))``, once
         the carry started."""
-
-    # --- estimates ---------------------------------------------------------------------
 
     @property
     def mass_estimate(self) -> float:
@@ -271,66 +193,6 @@ class CarryController:
             first = self._command(t, phase, close, False, joint_states, readings)
             self._start_blend(t, first, joint_states)
         return self._command(t, phase, close, reading_window, joint_states, readings)
-
-    def _start_blend(
-        self, t: float, first: CarryCommand, joint_states: Sequence[tuple[FloatArray, FloatArray]]
-    ) -> None:
-        """The blend from what the arms held to the split (see the module docstring), from
-        the carry's first command without it: Δ, and T from the blend rates."""
-        count = self.count
-        delta = first.wrenches - first.desired_wrenches  # the first command has no blend
-        forces = np.linalg.norm(delta[:, :3], axis=1) / self.gains.blend_force_rate
-        moments = np.linalg.norm(delta[:, 3:], axis=1) / self.gains.blend_moment_rate
-        duration = 1.875 * float(max(forces.max(), moments.max()))  # max ds/dτ = 15/8
-        if not (np.isfinite(delta).all() and math.isfinite(duration)):
-            delta, duration = np.zeros((count, 6)), 0.0
-        # the leader's target starts where its end-effector is (its pose error is zero at
-        # t0) and joins the path's target in T_p: δ = its pose less the path's target
-        held = first.desired_wrenches[0] + delta[0]
-        pose = self.arms[0].ee_pose(joint_states[0][0])  # type: ignore[attr-defined]
-        position, _, _ = self.plan.path.at(t)
-        offset = np.empty(6)
-        target = position + self._grasp_offset_world - held[:3] * self._ks_lin_inv
-        offset[:3] = pose[:3, 3] - target
-        offset[3:] = rotation_log(
-            rotation_exp(held[3:] * self._kr_inv) @ pose[:3, :3] @ self._grasp_rotation_world.T
-        )
-        pose_time = self.gains.blend_pose_time
-        if not np.isfinite(offset).all():
-            offset[:] = 0.0
-        self._blend = (t, duration, delta, pose_time, offset)
-        if self._fused is not None:
-            self._fused.set_blend(t, duration, delta, pose_time, offset)
-
-    def _blend_offset(self, t: float) -> FloatArray | None:
-        """``(1 − s) Δ`` (N, 6) at ``t`` [s], or None without a blend."""
-        if self._blend is None:
-            return None
-        start, duration, delta = self._blend[:3]
-        s = min_jerk((t - start) / duration)[0] if duration > 0.0 else 1.0
-        return (1.0 - s) * delta
-
-    def _blend_rate(self, t: float) -> FloatArray:
-        """``d/dt (1 − s) Δ`` (N, 6) at ``t`` [s] (zero without a blend): how fast the blend
-        moves F_d, and so each sensor's deflection ``k_s⁻¹ f``, ``k_r⁻¹ n``."""
-        if self._blend is None or not self._blend[1] > 0.0:
-            return np.zeros((self.count, 6))
-        start, duration, delta = self._blend[:3]
-        return -(min_jerk((t - start) / duration)[1] / duration) * delta
-
-    def _deflection_rate(self, rate: FloatArray) -> FloatArray:
-        """The end-effector's twist relative to its gripper (6) when F_k changes at
-        ``rate`` (6): ``−[k_s⁻¹ ḟ; k_r⁻¹ ṅ]``."""
-        return -np.r_[rate[:3] * self._ks_lin_inv, rate[3:] * self._kr_inv]
-
-    def _pose_offset(self, t: float) -> tuple[FloatArray, FloatArray, FloatArray] | None:
-        """The leader's target offset ``(1 − s_p) δ`` (6) at ``t`` [s], its rate (6) and
-        its acceleration (6), or None without a blend."""
-        if self._blend is None or not self._blend[3] > 0.0:
-            return None
-        start, _, _, duration, offset = self._blend
-        s, ds, dds = min_jerk((t - start) / duration)
-        return (1.0 - s) * offset, -(ds / duration) * offset, -(dds / duration**2) * offset
 
     def _command(
         self,
@@ -398,7 +260,7 @@ class CarryController:
             terms = chain(q, qd)
             if terms is not None:
                 return ControlTerms(*terms)
-        return self.arms[k].control_terms(q, qd)  # type: ignore[attr-defined]
+        return self.arms[k].control_terms(q, qd)
 
     def _sense(
         self, dyns: list, readings: Sequence[FloatArray], *, grasps: bool
@@ -591,73 +453,6 @@ class CarryController:
         target[:3, :3] = rotation_exp(desired[3:] * -self._kr_inv) @ grasp_rotation
         u, error = self._pd(dyn, qd, target, twist_target)
         return u - desired, error
-
-    def _damp(
-        self,
-        torques: list,
-        dyns: list,
-        qds: list,
-        velocity: FloatArray,
-        pose_blend: tuple[FloatArray, FloatArray, FloatArray] | None,
-        offsets: FloatArray,
-        deflection: list[FloatArray],
-    ) -> None:
-        """Each follower's damping ``−J_kᵀ k_d (J_k q̇_k − ẋ_ref,k)`` added to its torques;
-        ``ẋ_ref,k`` the object's reference twist at grasp k (the path's velocity, and the
-        pose blend's rate about the leader's grasp) and the twist of the deflection that
-        the blend of F_d,k asks of its sensor (:meth:`_deflection_rate`)."""
-        rate = pose_blend[1] if pose_blend is not None else self._zero6
-        for k in range(1, self.count):
-            reference = deflection[k].copy()
-            reference[:3] += velocity + rate[:3] + np.cross(rate[3:], offsets[k] - offsets[0])
-            reference[3:] += rate[3:]
-            jacobian = dyns[k].jacobian
-            torques[k] -= jacobian.T @ (self._follower_damping * (jacobian @ qds[k] - reference))
-
-    def _feedforward(
-        self,
-        torques: list,
-        dyns: list,
-        qds: list,
-        acceleration: FloatArray,
-        pose_blend: tuple[FloatArray, FloatArray, FloatArray] | None,
-        offsets: FloatArray,
-    ) -> list[FloatArray]:
-        """Each arm's torques plus :func:`feedforward` along the object's reference: the
-        path's acceleration and, during the pose blend, its rotation ``α`` about the
-        leader's grasp (``α × r_k`` at grasp k; the centripetal term is second order)."""
-        out = []
-        for k, (tau, d, damping, qd) in enumerate(
-            zip(torques, dyns, self._damping, qds, strict=True)
-        ):
-            reference = np.zeros(6)
-            reference[:3] = acceleration
-            if pose_blend is not None:
-                alpha = pose_blend[2]
-                reference[:3] += alpha[:3] + np.cross(alpha[3:], offsets[k] - offsets[0])
-                reference[3:] = alpha[3:]
-            arm = self.arms[k]
-            jdot_qd = arm.dynamics(self._qs[k], qd).jacobian_dot_qd  # type: ignore[attr-defined]
-            out.append(tau + feedforward(d, reference, damping, qd, jdot_qd))
-        return out
-
-    def _lyapunov(self, dyns: list, qds: list, e1: FloatArray, ef: FloatArray) -> float:
-        """V of eq 14 with the object (a star of sensors, docs/mujoco.md) [J].
-
-        ``½ q̇1ᵀD1q̇1 + ½ e1ᵀK_p e1 + (1 + k_f)⁻¹ ½ q̇2ᵀD2q̇2 + Σ_k ½ e_f,kᵀ K_s⁻¹ e_f,k
-        + ½ m̂ |v̂_o|²``, with ``e_f,k = F_k − F_d,k`` from the readings and the object's
-        velocity estimated by the leader's end-effector velocity.
-        """
-        qd1 = qds[0]
-        velocity = dyns[0].jacobian[:3] @ qd1
-        followers = sum(float(qd @ (d.mass @ qd)) for d, qd in zip(dyns[1:], qds[1:], strict=True))
-        return 0.5 * (
-            float(qd1 @ (dyns[0].mass @ qd1))
-            + float(e1 @ (self._kp * e1))
-            + followers / (1.0 + self.gains.kf)
-            + float(np.sum(ef * ef * self._ks_inv))
-            + self._id.mass * float(velocity @ velocity)
-        )
 
 
 def _norm3(v: FloatArray) -> float:

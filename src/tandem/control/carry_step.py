@@ -12,6 +12,7 @@ tests hold it to the NumPy path.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -108,6 +109,32 @@ class CarryStep:
         self.sizes = tuple(int(c[0]) for c in chains)
         self._out_size = sum(self.sizes) + 18 * count + 6 + 3 * count + count + _SCALARS
         self._position_size = sum(self.sizes) + 22 * count + 8
+
+    @classmethod
+    def of_team(
+        cls,
+        chains: Sequence[Any],
+        law: FloatArray,
+        plan: Any,
+        leader_grasp: tuple[FloatArray, FloatArray],
+        poses: Sequence[tuple[FloatArray, FloatArray]],
+        damping: Sequence[FloatArray],
+        feedforward: bool,
+        follower_damping: FloatArray,
+    ) -> CarryStep | None:
+        """The fused step of a team whose every arm has its chain terms (``chains``: each
+        arm's :class:`~tandem.robots.chain.ChainTerms`, or None), with its feed-forward set;
+        None when the kernels are not built or an arm has no chain terms. ``plan`` is the
+        :class:`~tandem.control.carry_plan.CarryPlan`, ``leader_grasp`` the leader's grasp
+        offset and rotation in world axes, the rest as for the constructor."""
+        if not (cls.available() and all(c is not None for c in chains)):
+            return None
+        step = cls(
+            [c.params for c in chains], law, plan.internal_wrench, leader_grasp[0],
+            leader_grasp[1], plan.path, list(poses), list(damping),
+        )  # fmt: skip
+        step.set_feedforward(feedforward, follower_damping)
+        return step
 
     @classmethod
     def available(cls) -> bool:

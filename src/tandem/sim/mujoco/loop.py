@@ -156,8 +156,7 @@ def run_loop(
                     "position, velocity or acceleration (a physics step too large for the "
                     "stiffness?)"
                 )
-                step += 1
-                break
+                break  # the state reached is MuJoCo's reset, not a row of the log
     finally:
         gc.unfreeze()
     used = step + 1
