@@ -21,8 +21,8 @@ if not os.environ.get("DISPLAY"):
 
 @pytest.fixture(scope="session")
 def demo_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Any, Path]:
-    """``tandem demo --out DIR`` once for the session (the MuJoCo beam carry of
-    scenarios/beam_carry.toml, with its video and report.html): the CliRunner result and
+    """``tandem demo --out DIR`` once for the session (the MuJoCo carry of
+    scenarios/offset_beam_carry.toml, with its video and report.html): the CliRunner result and
     DIR. Tests must only read the folder; a test about a fresh run makes its own."""
     from typer.testing import CliRunner
 

@@ -136,7 +136,7 @@ def test_demo_runs_and_reports(demo_run: tuple[Any, Path]) -> None:
 
 
 def test_packaged_demo_is_the_repository_demo() -> None:
-    assert demo_scenario_text() == (ROOT / "scenarios" / "beam_carry.toml").read_text()
+    assert demo_scenario_text() == (ROOT / "scenarios" / "offset_beam_carry.toml").read_text()
 
 
 def test_console_script_entry_point(tmp_path: Path) -> None:

@@ -2,7 +2,7 @@
 
 Commands (docs/cli.md has them all, with examples):
 
-* ``tandem demo`` runs the beam carry into ``./tandem-demo/``;
+* ``tandem demo`` runs the off-centre beam carry into ``./tandem-demo/``;
 * ``tandem simulate FILE --out DIR [--set key=value ...]`` runs a scenario file;
 * ``tandem sweep FILE --out DIR`` runs a parameter sweep (docs/sweep.md);
 * ``tandem distribute FILE|-`` solves one load-distribution instance (eq 31, 37);
@@ -267,7 +267,8 @@ def demo(
     as_json: Json = False,
     quiet: Quiet = False,
 ) -> None:
-    """Run the demo: two Pandas carry a beam in MuJoCo (about 15 s). It writes the results,
+    """Run the demo: two Pandas carry a beam held off-centre in MuJoCo (about 15 s), where
+    the optimal split saves joint-torque energy. It writes the results,
     figures, video and report.html into --out, a folder git ignores."""
     try:
         text = demo_scenario_text()

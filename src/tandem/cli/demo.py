@@ -8,7 +8,8 @@ __all__ = ["demo_scenario_text"]
 
 
 def demo_scenario_text() -> str:
-    """The text of the demo scenario, the beam carry (shipped in the package as
-    ``tandem/_demo/beam_carry.toml``)."""
-    resource = importlib.resources.files("tandem") / "_demo" / "beam_carry.toml"
+    """The text of the demo scenario (shipped in the package as
+    ``tandem/_demo/offset_beam_carry.toml``, the same as
+    ``scenarios/offset_beam_carry.toml``: a beam held off-centre)."""
+    resource = importlib.resources.files("tandem") / "_demo" / "offset_beam_carry.toml"
     return resource.read_text(encoding="utf-8")

@@ -179,7 +179,7 @@ def bench(
     data = apply_overrides(
         tomllib.loads(demo_scenario_text()), ["video=false", f"duration={float(duration)!r}"]
     )
-    scenario = read_scenario(toml_text(data), filename="beam_carry.toml")
+    scenario = read_scenario(toml_text(data), filename="offset_beam_carry.toml")
     assert isinstance(scenario, MujocoScenario)  # the demo file is a MuJoCo carry
     with ProgressBar(duration, "bench", enabled=not (quiet or as_json)) as bar:
         run = run_carry_setup(build_setup(scenario), progress=bar)

@@ -2,14 +2,15 @@
 
 They take the run's columns (as :func:`tandem.sim.mujoco.run.carry_columns` writes them)
 and compute no physics. Each ``plot_carry_*`` function draws on an ``Axes`` (a new
-figure when ``ax`` is None) and returns it; :func:`save_carry_figures` writes them all.
+figure when ``ax`` is None) and returns it; :func:`carry_figures` draws them all
+(:meth:`tandem.results.Results.plot` writes them).
 The grasp closing (``grasp_closed``) is marked on every time axis.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
-from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -31,12 +32,11 @@ __all__ = [
     "plot_carry_lyapunov",
     "plot_carry_object",
     "plot_carry_theta",
-    "save_carry_figures",
 ]
 
 Columns = Mapping[str, FloatArray]
 CARRY_FIGURES = ("object", "forces", "energy", "lyapunov", "errors")
-"""The PNG files :func:`save_carry_figures` writes into ``figures/``."""
+"""The figures of a carry (``figures/<name>.png`` in a results folder)."""
 
 
 def _mark_grasp(ax: Axes, columns: Columns) -> None:
@@ -85,9 +85,13 @@ def _arm_count(columns: Columns) -> int:
     return max(count, 2)
 
 
-def plot_carry_energy(columns: Columns, ax: Axes | None = None) -> Axes:
+def plot_carry_energy(
+    columns: Columns, ax: Axes | None = None, *, energy_ratio: float | None = None
+) -> Axes:
     """Σ_k |τ_k|² of eqs 32–33 at the optimal shares (θ* of eq 37 for two arms, the
-    simplex optimum for N) and at the even split θ_k = 1/N [N² m²]."""
+    simplex optimum for N) and at the even split θ_k = 1/N [N² m²]; with the run's
+    ``energy_ratio`` (summary ``energy_ratio_optimal_vs_even``) the saving is written on
+    the figure."""
     ax = axes_or_new(ax)
     t = columns["t"]
     count = _arm_count(columns)
@@ -96,6 +100,14 @@ def plot_carry_energy(columns: Columns, ax: Axes | None = None) -> Axes:
     ax.plot(t, columns["energy"], "-", lw=2.0, label=optimal)
     ax.plot(t, columns["energy_even"], "--", lw=1.4, label=even)
     _mark_grasp(ax, columns)
+    if energy_ratio is not None and math.isfinite(energy_ratio):
+        ax.text(
+            0.35, 0.45,
+            f"over the carry the optimal split needs {energy_ratio:.3g}\nof the even "
+            f"split's energy: {100.0 * (1.0 - energy_ratio):.1f} % less",
+            transform=ax.transAxes, va="top", fontsize="small",
+            bbox={"boxstyle": "round", "facecolor": "white", "alpha": 0.8},
+        )  # fmt: skip
     return _finish(ax, "Σ|τ|² [N² m²]", "joint-torque energy of the load split (eqs 32–33)")
 
 
@@ -149,13 +161,20 @@ def plot_carry_errors(columns: Columns, ax: Axes | None = None) -> Axes:
     return _finish(ax, "error [m] / [N] (log scale)", "tracking errors", log=True)
 
 
-def carry_figures(columns: Columns, *, headless: bool | None = None) -> dict[str, Figure]:
-    """The figures of :data:`CARRY_FIGURES`, by name, from a carry's columns."""
+def carry_figures(
+    columns: Columns, *, headless: bool | None = None, energy_ratio: float | None = None
+) -> dict[str, Figure]:
+    """The figures of :data:`CARRY_FIGURES`, by name, from a carry's columns (and its
+    summary's ``energy_ratio_optimal_vs_even``, said on the energy figure)."""
     plt = _mpl.pyplot(headless=headless)
+
+    def energy(columns: Columns, ax: Axes) -> Axes:
+        return plot_carry_energy(columns, ax, energy_ratio=energy_ratio)
+
     drawings = {
         "object": (plot_carry_object,),
         "forces": (plot_carry_forces,),
-        "energy": (plot_carry_energy, plot_carry_theta),
+        "energy": (energy, plot_carry_theta),
         "lyapunov": (plot_carry_lyapunov,),
         "errors": (plot_carry_errors,),
     }
@@ -169,18 +188,3 @@ def carry_figures(columns: Columns, *, headless: bool | None = None) -> dict[str
             draw(columns, ax)
         out[name] = fig
     return out
-
-
-def save_carry_figures(columns: Columns, folder: Path) -> list[Path]:
-    """Write the figures of :data:`CARRY_FIGURES` as ``folder/figures/<name>.png``
-    (a results folder's figures live in its ``figures/`` subfolder)."""
-    plt = _mpl.pyplot(headless=True)
-    target = Path(folder) / "figures"
-    target.mkdir(parents=True, exist_ok=True)
-    paths = []
-    for name, fig in carry_figures(columns, headless=True).items():
-        path = target / f"{name}.png"
-        fig.savefig(path, dpi=100)
-        plt.close(fig)
-        paths.append(path)
-    return paths

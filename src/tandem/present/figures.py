@@ -31,7 +31,9 @@ def figures(results: Results, *, headless: bool | None = None) -> dict[str, Figu
     """The run's figures by name (matplotlib Figures). Raises ResultsError for results
     that are neither a carry nor a ``paper`` run."""
     if "grasp_closed" in results.signals:
-        return carry_figures(results.columns, headless=headless)
+        ratio = results.summary.get("energy_ratio_optimal_vs_even")
+        saving = float(ratio) if isinstance(ratio, int | float) else None
+        return carry_figures(results.columns, headless=headless, energy_ratio=saving)
     if "V_pred" in results.signals:
         out = paper_figures(results, headless=headless)
         out.update(team_figures(results, headless=headless))
