@@ -20,10 +20,10 @@ commands are not written out here: they are read off the engine's own right-hand
 (``tandem.sim.paper.loop``: the controllers of ``tandem.control``, the bodies of
 ``tandem.sim.common.point``) by evaluating it at the unit states, and a check at a random state
 confirms that it is affine. The trajectory then goes through the same V, predicted V̇
-(``tandem.sim.common.energy``) and certificate (:func:`tandem.stability.certify`, through
-:func:`tandem.sim.paper.run.run_summary`) as ``tandem simulate``; the summaries agree to the reference
-integrator's tolerance (``tests/test_sweep_batch.py`` checks both against scipy's
-``solve_ivp``).
+(``tandem.sim.common.energy``) and certificate (:func:`tandem.stability.certify`,
+through :func:`tandem.sim.paper.run.run_summary`) as ``tandem simulate``; the summaries
+agree to the reference integrator's tolerance (``tests/test_sweep_batch.py`` checks both
+against scipy's ``solve_ivp``).
 
 A delayed force reading (``sensor_delay`` = lag·dt) is stepped one period at a time:
 the reading at sample k is F_c at sample k − lag (F_c(0) before the start), as in the
