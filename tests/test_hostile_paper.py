@@ -18,6 +18,7 @@ from hypothesis import strategies as st
 from tandem import _resources
 from tandem.errors import ScenarioError
 from tandem.runs import verdict_of
+from tandem.scenario.read import read_scenario
 from tandem.sim import build, parse_scenario, run_scenario, run_setup
 from tandem.sim.common import budget as paper_budget
 from tandem.sim.paper.loop import Solver, simulate
@@ -235,11 +236,11 @@ def test_any_magnitude_is_refused_in_one_line_or_runs_without_warnings(
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         try:
-            scenario = parse_scenario(text)
+            setup = build(read_scenario(text))  # checked and built once, as the CLI does
         except ScenarioError as exc:
             assert "\n" not in str(exc) and exc.key is not None
             return
-        results = run_scenario(scenario)
+        results = run_setup(setup)
     assert np.isfinite(results.summary["t_end"])
 
 
