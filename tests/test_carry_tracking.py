@@ -308,3 +308,20 @@ def test_carry_tracking_reports_the_worst_after_the_settling_windows() -> None:
     assert summary["tracking_passed"] is False
     assert len(failures) == 3  # the follower moment, the path, the held moment's jump
     assert any("path error" in f and "t = 2.6 s" in f for f in failures)
+
+
+def test_a_carry_inside_its_settling_window_is_not_tracked_and_says_so() -> None:
+    """A run that ends 0.2 s into its carry (the settling window is 0.5 s) has no step to
+    track: its figures are null and its verdict says why, never an exception."""
+    import tomllib
+
+    from tandem.scenario.overrides import apply_overrides, toml_text
+    from tandem.scenario.read import read_scenario
+    from tandem.sim import run_scenario
+
+    data = tomllib.loads((ROOT / "scenarios" / "beam_carry.toml").read_text())
+    scenario = read_scenario(toml_text(apply_overrides(data, ["video=false", "duration=3.2"])))
+    summary = run_scenario(scenario).summary
+    assert summary["max_follower_force_error"] is None and summary["tracking_passed"] is None
+    assert any("settling window" in failure for failure in summary["failures"])
+    assert summary["passed"] is False

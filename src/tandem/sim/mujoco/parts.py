@@ -24,6 +24,7 @@ __all__ = [
     "HANDLE_INERTIA",
     "HANDLE_MASS",
     "SIZE_ENTRIES",
+    "STABILITY_MARGIN",
     "Compliance",
     "Grasp",
     "ObjectBody",

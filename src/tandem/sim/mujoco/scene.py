@@ -40,6 +40,7 @@ from tandem.sim.mujoco.cameras import decorate
 from tandem.sim.mujoco.parts import (
     HANDLE_INERTIA,
     HANDLE_MASS,
+    STABILITY_MARGIN,
     Compliance,
     Grasp,
     ObjectBody,
@@ -57,6 +58,7 @@ if TYPE_CHECKING:
 __all__ = [
     "HANDLE_INERTIA",
     "HANDLE_MASS",
+    "STABILITY_MARGIN",
     "Compliance",
     "Grasp",
     "ObjectBody",

@@ -138,10 +138,17 @@ def carry_tracking(
 
     summary: dict[str, Any] = {"tracking_settle_time": tol.settle}
     failures: list[str] = []
-    if not carry.any():
+    if not counted.any():  # no carry, or one that ended inside its settling window
         for key in SUMMARY_KEYS:
             summary.setdefault(key, None)
-        return summary, ["no carry to track"]
+        what = (
+            "no carry to track"
+            if not carry.any()
+            else (
+                f"the carry ended within its settling window ({tol.settle:g} s): nothing to track"
+            )
+        )
+        return summary, [what]
     last = int(np.flatnonzero(carry)[-1])
     shares = np.linalg.norm(held[last, :, :3], axis=1)
     force_tol = np.maximum(tol.follower_force, tol.follower_force_fraction * shares)
