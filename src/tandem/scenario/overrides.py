@@ -4,7 +4,7 @@ A key is the dotted name the scenario's error messages use: ``leader.kp``, ``dur
 ``arms[1].model`` (an entry of an array of tables, counted from 0). A value is read as a
 TOML value (``200``, ``[0.1, 0.0]``, ``true``, ``"ur5"``); anything that is not valid
 TOML is taken as a bare string (``arms[1].model=ur5``). The overridden scenario is then
-validated exactly as a file is (:func:`tandem.scenario.parse_scenario`), so an unknown key
+validated exactly as a file is (:func:`tandem.scenario.read_scenario`), so an unknown key
 gets its "did you mean" and a bad value its one line naming the key; those messages are
 prefixed with the ``--set`` they came from.
 
