@@ -325,3 +325,26 @@ def test_a_carry_inside_its_settling_window_is_not_tracked_and_says_so() -> None
     assert summary["max_follower_force_error"] is None and summary["tracking_passed"] is None
     assert any("settling window" in failure for failure in summary["failures"])
     assert summary["passed"] is False
+
+
+def test_the_scenarios_tables_reach_the_controller_and_the_verdict() -> None:
+    """``[feedforward]`` and ``[follower]`` damping reach CarryGains (a key left out is the
+    controller's default), ``[tracking]`` the verdict's tolerances."""
+    import dataclasses
+    import tomllib
+
+    from tandem.control.carry_plan import CarryGains
+    from tandem.scenario.overrides import apply_overrides, toml_text
+    from tandem.scenario.read import read_scenario
+    from tandem.sim import build
+    from tandem.sim.mujoco.verdict import tolerances
+
+    data = tomllib.loads((ROOT / "scenarios" / "beam_carry.toml").read_text())
+    sets = ["feedforward.enabled=false", "follower.damping=12.5", "tracking.path=0.01"]
+    scenario = read_scenario(toml_text(apply_overrides(data, ["video=false", *sets])))
+    gains = build(scenario).gains
+    defaults = {f.name: f.default for f in dataclasses.fields(CarryGains)}
+    assert gains.feedforward is False and gains.follower_damping == 12.5
+    assert gains.follower_damping_rot == defaults["follower_damping_rot"]
+    assert gains.blend_force_rate == defaults["blend_force_rate"]
+    assert tolerances(scenario).path == 0.01 and tolerances(scenario).settle == 0.5

@@ -124,18 +124,9 @@ def carry_summary(setup: CarrySetup, log: CarryLog, mass_estimate: float) -> dic
 
 def tolerances(s: MujocoScenario) -> TrackingTolerances:
     """The carry's tracking tolerances, from the scenario's ``[tracking]`` table."""
-    t = s.tracking
-    return TrackingTolerances(
-        follower_force=t.follower_force,
-        follower_force_fraction=t.follower_force_fraction,
-        follower_moment=t.follower_moment,
-        internal_force=t.internal_force,
-        internal_moment=t.internal_moment,
-        path=t.path,
-        jump_force=t.jump_force,
-        jump_moment=t.jump_moment,
-        settle=t.settle_time,
-    )
+    values = s.tracking.model_dump()
+    values["settle"] = values.pop("settle_time")
+    return TrackingTolerances(**values)
 
 
 def _model_error(setup: CarrySetup) -> dict[str, Any]:
