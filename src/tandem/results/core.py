@@ -59,9 +59,6 @@ from tandem.results.folder import (
     SCENE_FILE,
     SUMMARY_FILE,
     TIMESERIES_FILE,
-    is_complete,
-    mark_incomplete,
-    unwritable,
     write_atomically,
 )
 from tandem.results.reading import (
@@ -77,21 +74,7 @@ from tandem.results.summary import units as summary_units
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-__all__ = [
-    "CSV_DIGITS",
-    "FIGURES_DIR",
-    "INCOMPLETE_FILE",
-    "SCENE_FILE",
-    "SUMMARY_FILE",
-    "TIMESERIES_FILE",
-    "Recording",
-    "Results",
-    "is_complete",
-    "json_value",
-    "mark_incomplete",
-    "unwritable",
-    "write_atomically",
-]
+__all__ = ["CSV_DIGITS", "EXACT_PREFIXES", "Recording", "Results", "json_value"]
 
 CSV_DIGITS = 10
 """Significant digits of the numbers in ``timeseries.csv``."""
