@@ -104,6 +104,26 @@ class Explicit:
         return bool(self.cleared(expr) == 0)
 
 
+def follower_gain_terms(
+    premises: Premises, ex: Explicit, size: int, d2: sp.Matrix
+) -> tuple[sp.Matrix, sp.Matrix]:
+    """The follower's closed-loop gain ``1 + k_f`` and V's weight ``(1 + k_f)⁻¹`` on its
+    kinetic term (eqs 13, 14), for a scalar k_f, a matrix one, or a metric P (with the
+    follower's inertia D2)."""
+    kf = sp.Symbol("kf")
+    if premises.follower_gain == "scalar":
+        gain = (kf + 1) * sp.eye(size)
+        weight = sp.eye(size) * ex.inverse(sp.Matrix([[kf + 1]]), "kf")[0, 0]
+    elif premises.follower_gain == "matrix":
+        gain = sp.eye(size) + ex.constant("kf", "general")
+        weight = ex.inverse(gain, "K")
+    else:
+        metric = ex.constant("P", "symmetric")
+        gain = d2 * ex.inverse(metric, "P")
+        weight = metric * ex.inverse(d2, "D2c")
+    return gain, weight
+
+
 def explicit_derivation(premises: Premises, size: int) -> dict[str, bool]:
     """Run the derivation for one explicit dimension. Returns, per step, whether it holds."""
     ex = Explicit(premises, size)
@@ -126,17 +146,7 @@ def explicit_derivation(premises: Premises, size: int) -> dict[str, bool]:
     else:
         h1 = ex.varying("H1", "general")
         h2 = zero if premises.constant_follower_inertia else ex.varying("H2", "general")
-    kf = sp.Symbol("kf")
-    if premises.follower_gain == "scalar":
-        gain = (kf + 1) * sp.eye(size)
-        weight = sp.eye(size) * ex.inverse(sp.Matrix([[kf + 1]]), "kf")[0, 0]
-    elif premises.follower_gain == "matrix":
-        gain = sp.eye(size) + ex.constant("kf", "general")
-        weight = ex.inverse(gain, "K")
-    else:
-        metric = ex.constant("P", "symmetric")
-        gain = d2 * ex.inverse(metric, "P")
-        weight = metric * ex.inverse(d2, "D2c")
+    gain, weight = follower_gain_terms(premises, ex, size, d2)
     # eq 18, or an independent signal when eqs 18–19 are not assumed
     ef = ks * (e2 - e1) if premises.force_relation else ex.vector("ef")
     e1d, e2d, efd = e1.diff(t), e2.diff(t), ef.diff(t)

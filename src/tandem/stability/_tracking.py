@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import sympy as sp
 
-from tandem.stability._explicit import Explicit, zero_entries
+from tandem.stability._explicit import Explicit, follower_gain_terms, zero_entries
 from tandem.stability._general import Algebra, pretty, two_arms
 from tandem.stability.premises import Premises, TrackingPremises
 
@@ -153,17 +153,7 @@ def tracking_explicit(premises: Premises, tracking: TrackingPremises, size: int)
     else:
         h1 = ex.varying("H1", "general")
         h2 = zero if constant_d2 else ex.varying("H2", "general")
-    kf = sp.Symbol("kf")
-    if premises.follower_gain == "scalar":
-        gain = (kf + 1) * sp.eye(size)
-        weight = sp.eye(size) * ex.inverse(sp.Matrix([[kf + 1]]), "kf")[0, 0]
-    elif premises.follower_gain == "matrix":
-        gain = sp.eye(size) + ex.constant("kf", "general")
-        weight = ex.inverse(gain, "K")
-    else:
-        metric = ex.constant("P", "symmetric")
-        gain = d2 * ex.inverse(metric, "P")
-        weight = metric * ex.inverse(d2, "D2c")
+    gain, weight = follower_gain_terms(premises, ex, size, d2)
     length = sp.Matrix([sp.Symbol(f"L_{i}") for i in range(size)])
     x1, x2 = e1 + r1, e2 + r2
     if premises.force_relation:
