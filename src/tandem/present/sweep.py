@@ -20,8 +20,14 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
     from tandem.sweep.placement import PlacementMap
+    from tandem.sweep.success import SuccessMap
 
-__all__ = ["plot_convergence_map", "plot_placement_map", "plot_stability_map"]
+__all__ = [
+    "plot_convergence_map",
+    "plot_placement_map",
+    "plot_stability_map",
+    "plot_success_map",
+]
 
 
 def _axis_scale(ax: Axes, values: FloatArray, axis: str) -> None:
@@ -149,4 +155,82 @@ def plot_placement_map(found: PlacementMap, path: Path) -> None:
     fig.suptitle(
         "two arms' placement" + (" (with F_i)" if found.internal else "") + "; grey: out of reach"
     )
+    _save(fig, path)
+
+
+_KIND_MARKERS = (
+    ("x", True), ("X", True), ("s", True), ("P", True), ("v", True), ("<", False),
+    ("*", True), ("o", True), ("^", True), ("D", False), (">", False), ("o", False),
+    ("s", False), ("d", True), ("h", False),
+)  # fmt: skip
+"""Each failure kind's marker and whether it is filled, in the order of the map's kinds."""
+
+
+def _kind_style(kind: int) -> dict[str, Any]:
+    """The marker of failure kind ``kind`` (an index into the map's kinds)."""
+    marker, filled = _KIND_MARKERS[kind % len(_KIND_MARKERS)]
+    return {
+        "marker": marker,
+        "markerfacecolor": "black" if filled else "none",
+        "markeredgecolor": "black",
+        "markersize": 6.5,
+        "markeredgewidth": 0.9,
+        "linestyle": "none",
+    }
+
+
+def plot_success_map(found: SuccessMap, path: Path) -> None:
+    """The success map (``SuccessMap`` of :mod:`tandem.sweep.success`): one panel per value
+    of its panel key, a cell per (x, y) value with ``passed/runs`` written on it, coloured by
+    the cell's worst tracking figure over its tolerance (log scale, red beyond 1, grey: no
+    figure), and marked with the cell's failure kind (legend: runs with each kind)."""
+    from matplotlib.colors import TwoSlopeNorm
+    from matplotlib.lines import Line2D
+
+    plt = _mpl.pyplot(headless=True)
+    count = len(found.panels)
+    fig, axes = plt.subplots(
+        1, count, figsize=(1.2 + 3.1 * count, 4.4), layout="constrained", squeeze=False
+    )
+    decades = 1.5  # the colour scale: 10^-1.5 .. 10^1.5 of the tolerance
+    norm = TwoSlopeNorm(vmin=-decades, vcenter=0.0, vmax=decades)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        shown = np.clip(np.log10(found.worst_ratio), -decades, decades)
+    mesh = None
+    for p, ax in enumerate(axes[0]):
+        ax.set_facecolor("0.8")
+        cells = np.ma.masked_invalid(shown[p])
+        grid = (np.arange(found.x.size), np.arange(found.y.size))
+        mesh = ax.pcolormesh(*grid, cells, shading="nearest", cmap="RdYlGn_r", norm=norm)
+        for i, j in zip(*np.nonzero(found.runs[p]), strict=True):
+            text = f"{found.passed[p, i, j]}/{found.runs[p, i, j]}"
+            ax.text(j, i + 0.22, text, ha="center", va="center", fontsize=7)
+            if found.kind[p, i, j] >= 0:
+                ax.plot([j], [i - 0.15], **_kind_style(int(found.kind[p, i, j])))
+        ax.set_xticks(range(found.x.size), [f"{v:g}" for v in found.x])
+        ax.set_yticks(range(found.y.size), [f"{v:g}" for v in found.y])
+        ax.set_xlabel(found.x_key)
+        if p == 0:
+            ax.set_ylabel(found.y_key)
+        if found.panel_key is not None:
+            ax.set_title(f"{found.panel_key} = {found.panels[p]:g}", fontsize=9)
+    if mesh is not None:
+        ticks = [-1.5, -1.0, -0.5, 0.0, 0.5, 1.0, 1.5]
+        bar = fig.colorbar(mesh, ax=axes[0].tolist(), ticks=ticks, shrink=0.9)
+        bar.set_ticklabels([f"{10**t:.2g}" for t in ticks])
+        bar.set_label("worst tracking figure / its tolerance")
+    shown_kinds = sorted(set(found.kind[found.kind >= 0].tolist()))
+    names = [found.kinds[i] for i in shown_kinds]
+    handles = [
+        Line2D([], [], label=f"{name} ({found.kind_counts[name]} runs)", **_kind_style(i))
+        for i, name in zip(shown_kinds, names, strict=True)
+    ]
+    if handles:
+        title = "a cell's most common failure (runs with it in the whole sweep)"
+        fig.legend(
+            handles=handles, loc="outside lower center", ncol=min(4, len(handles)),
+            fontsize=8, title=title, title_fontsize=8,
+        )  # fmt: skip
+    total, ok = int(found.runs.sum()), int(found.passed.sum())
+    fig.suptitle(f"carries passed per cell (passed/runs; {ok} of {total} in all)", fontsize=10)
     _save(fig, path)

@@ -10,7 +10,10 @@ The maps' numbers are computed here (plots never compute physics); the figures a
   *converged* (the certificate's convergence checks), stayed *bounded* (V ended below
   V0 without diverging), or *grew*; with the analytic delay margin τ*(k_s) of
   :func:`tandem.stability.limits.delay_margin` for the base scenario's 1-D point model;
-- θ* and the energy saving over two arms' placements (``[sweep.placement]``).
+- θ* and the energy saving over two arms' placements (``[sweep.placement]``);
+- the success map of a MuJoCo sweep (:mod:`tandem.sweep.success`): passed / runs per
+  cell of its first two grid axes (panels: the third), the worst tracking figure over its
+  tolerance as a colour, and the failure kind.
 """
 
 from __future__ import annotations
@@ -31,6 +34,7 @@ __all__ = ["MARKS", "delay_margin_curve", "finish", "grid_map", "run_marks"]
 CONVERGENCE_FIGURE = "map_convergence_kp_kf.png"
 STABILITY_FIGURE = "map_stability_delay_ks.png"
 PLACEMENT_FIGURE = "map_placement_theta.png"
+SUCCESS_FIGURE = "map_success.png"
 CONVERGED, BOUNDED, GREW = 0.0, 1.0, 2.0
 
 
@@ -163,6 +167,13 @@ def _maps(spec: SweepSpec, store: Store, records: list[dict[str, Any]]) -> list[
         found = placement_map(spec.placement)
         path = store.folder / PLACEMENT_FIGURE
         plots_sweep.plot_placement_map(found, path)
+        figures.append(path.name)
+    from tandem.sweep.success import success_map
+
+    success = success_map(spec, ok)
+    if success is not None:
+        path = store.folder / SUCCESS_FIGURE
+        plots_sweep.plot_success_map(success, path)
         figures.append(path.name)
     return figures
 
