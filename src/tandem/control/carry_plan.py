@@ -135,6 +135,9 @@ class CarryCommand:
     held_wrenches: FloatArray | None = None
     """(N, 6) the wrenches the arms are asked to hold [N, N m]: ``desired_wrenches`` (eq 31)
     plus the blend of the phase switch; None: ``desired_wrenches`` themselves."""
+    grip: FloatArray | None = None
+    """(N,) friction grasps: each gripper's grip command [N] (negative: held open); None
+    for weld grasps."""
 
     @property
     def held(self) -> FloatArray:

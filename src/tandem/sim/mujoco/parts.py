@@ -1,6 +1,8 @@
 """What a MuJoCo scene is made of, checked where it is built: the wrist compliance, the
-grasps, the object (shape, size, mass, inertia, pose) and the compiled scene itself, and
-the shapes' inertias. :mod:`tandem.sim.mujoco.scene` assembles them into one model."""
+grasps (a weld, or friction pads: :class:`Pads`), the object (shape, size, mass, inertia,
+pose) and the compiled scene itself, and the shapes' inertias.
+:mod:`tandem.sim.mujoco.scene` assembles them into one model (the pads' bodies, joints,
+grip actuator and contact pairs come from :mod:`tandem.sim.mujoco.pads`)."""
 
 from __future__ import annotations
 
@@ -28,6 +30,7 @@ __all__ = [
     "Compliance",
     "Grasp",
     "ObjectBody",
+    "Pads",
     "Scene",
     "default_inertia",
     "max_stable_timestep",
@@ -91,6 +94,48 @@ class Compliance:
 
 
 @dataclass(frozen=True)
+class Pads:
+    """A friction grasp: two pads on a parallel gripper squeeze the object's two faces
+    normal to its y axis, with a grip force the controller commands.
+
+    Attributes:
+        friction: the pads' sliding friction coefficient μ (> 0, at most 10).
+        grip: ``G`` [N] (> 0), the force the gripper's actuator presses each pad on the
+            object with (the pads' normal forces sum to 2 G).
+        pad_size: the side of each square pad [m] (> 0).
+        torsional_friction: MuJoCo's torsional friction coefficient [m] (≥ 0; used with
+            ``condim`` 4 and 6).
+        condim: MuJoCo's contact dimensionality: 3 (point friction), 4 (with torsional
+            friction) or 6 (with rolling friction too).
+        cone: MuJoCo's friction cone, ``"elliptic"`` or ``"pyramidal"``.
+    """
+
+    friction: float
+    grip: float
+    pad_size: float = 0.02
+    torsional_friction: float = 0.001
+    condim: int = 4
+    cone: str = "elliptic"
+
+    def __post_init__(self) -> None:
+        mu = positive(self.friction, "Pads.friction")
+        if mu > 10.0:
+            raise InputError(f"Pads.friction must be at most 10, got {mu:g}")
+        object.__setattr__(self, "friction", mu)
+        object.__setattr__(self, "grip", positive(self.grip, "Pads.grip"))
+        object.__setattr__(self, "pad_size", positive(self.pad_size, "Pads.pad_size"))
+        torsion = positive(self.torsional_friction, "Pads.torsional_friction", allow_zero=True)
+        object.__setattr__(self, "torsional_friction", torsion)
+        if type(self.condim) is not int or self.condim not in (3, 4, 6):
+            raise InputError(f"Pads.condim must be 3, 4 or 6, got {shown(self.condim, 60)}")
+        if self.cone not in ("elliptic", "pyramidal"):
+            raise InputError(
+                f'Pads.cone must be "elliptic" or "pyramidal", got {shown(self.cone, 60)}'
+            )
+        _in_float_range("Pads", {"grip": self.grip, "pad_size": self.pad_size})
+
+
+@dataclass(frozen=True)
 class Grasp:
     """Where arm k holds the object.
 
@@ -98,11 +143,13 @@ class Grasp:
         offset_object: the grasp point in the object frame [m].
         rotation_object: the end-effector frame's orientation in the object frame (3×3).
         compliance: the wrist sensor between the end-effector and the object.
+        pads: None for a weld grasp (rigid once closed), else the friction pads.
     """
 
     offset_object: FloatArray
     rotation_object: FloatArray
     compliance: Compliance
+    pads: Pads | None = None
 
     def __post_init__(self) -> None:
         offset = read_only(vector(self.offset_object, 3, "Grasp.offset_object"))
@@ -114,6 +161,8 @@ class Grasp:
             raise InputError(
                 f"Grasp.compliance must be a Compliance, got {shown(self.compliance, 60)}"
             )
+        if self.pads is not None and not isinstance(self.pads, Pads):
+            raise InputError(f"Grasp.pads must be None or Pads, got {shown(self.pads, 60)}")
         _in_float_range("Grasp", {"offset_object": offset})
 
 
@@ -183,10 +232,15 @@ class Scene:
         qpos_arm, dof_arm: per arm, the ``qpos`` and ``qvel`` addresses of its joints.
         actuator_arm: per arm, the actuator indices of its joints.
         sensor_arm: per arm, the ``sensordata`` addresses of ``[force(3), torque(3)]``.
-        grasp_eq: per arm, the index of its grasp weld; ``fixture_eq`` the fixture's.
+        grasp_eq: per arm, the index of its grasp weld (friction grasps have none:
+            empty); ``fixture_eq`` the fixture's.
         object_body: the object's body index; ``qpos_object``/``dof_object`` its free joint.
         handle_body: per arm, the handle's body index.
         physics_dt: the physics time step [s].
+        pad_geoms: per arm (friction grasps), its two pads' geom indices; empty for welds.
+        pad_bodies: per arm (friction grasps), its two pads' body indices.
+        grip_actuator: per arm (friction grasps), the grip actuator's index.
+        object_geom: the object's geom index.
     """
 
     model: MjModel
@@ -205,6 +259,15 @@ class Scene:
     dof_object: int
     handle_body: tuple[int, ...]
     physics_dt: float
+    pad_geoms: tuple[tuple[int, int], ...] = ()
+    pad_bodies: tuple[tuple[int, int], ...] = ()
+    grip_actuator: tuple[int, ...] = ()
+    object_geom: int = -1
+
+    @property
+    def friction(self) -> bool:
+        """Whether the grasps are friction grasps (pads) rather than welds."""
+        return bool(self.pad_geoms)
 
 
 def max_stable_timestep(compliance: Compliance) -> float:

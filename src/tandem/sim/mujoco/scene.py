@@ -23,6 +23,11 @@ handles', and its inertia likewise: the rigid assembly has exactly the scenario'
 inertia. Until the grasp closes a weld ``fixture`` holds the object in the world (the
 object waits in a fixture that lets go when the grippers close). Contacts are off: the
 arms, the object and the floor never collide (a carrying study, not a grasping one).
+
+Friction grasps (each :class:`Grasp` with ``pads``) replace the grasp welds by two pads
+per gripper, a grip motor and explicit contact pairs, the scene's only contacts
+(:mod:`tandem.sim.mujoco.pads`); the gripper (handle and pads) then belongs to the arm's
+side of the contacts, and the object body carries the scenario's mass less the grippers'.
 """
 
 from __future__ import annotations
@@ -37,6 +42,7 @@ from tandem.errors import InputError, ShapeError
 from tandem.robots.mjcf import EE_SITE, mat_to_quat, mujoco_spec
 from tandem.robots.model import ArmModel
 from tandem.sim.mujoco.cameras import decorate
+from tandem.sim.mujoco.pads import PAD_MASS, add_pads, set_contact_options
 from tandem.sim.mujoco.parts import (
     HANDLE_INERTIA,
     HANDLE_MASS,
@@ -73,17 +79,18 @@ def _object_core(body: ObjectBody, grasps: Sequence[Grasp]) -> tuple[float, Floa
     """Mass, centre of mass (object frame) and inertia about it of the object without its
     grippers, so that with them it has the scenario's mass, centre of mass at the object
     origin, and the scenario's inertia plus each gripper's own ``HANDLE_INERTIA``."""
-    handles = HANDLE_MASS * len(grasps)
+    gripper = HANDLE_MASS + (2.0 * PAD_MASS if grasps[0].pads is not None else 0.0)
+    handles = gripper * len(grasps)
     mass = body.mass - handles
     if mass <= 0.0:
         raise InputError(
             f"object.mass: must exceed the {len(grasps)} grippers' {handles} kg, got {body.mass}"
         )
     offsets = np.array([g.offset_object for g in grasps])
-    com = -HANDLE_MASS * offsets.sum(axis=0) / mass
+    com = -gripper * offsets.sum(axis=0) / mass
     inertia = np.diag(body.inertia).astype(float)
     for r in offsets:  # the grippers' share, about the object origin (parallel axes)
-        inertia -= HANDLE_MASS * (float(r @ r) * np.eye(3) - np.outer(r, r))
+        inertia -= gripper * (float(r @ r) * np.eye(3) - np.outer(r, r))
     inertia -= mass * (float(com @ com) * np.eye(3) - np.outer(com, com))  # to the core's COM
     if np.linalg.eigvalsh(inertia).min() <= 0.0:
         raise InputError(
@@ -276,11 +283,19 @@ def build_scene(
         geom.contype, geom.conaffinity = 0, 0
     _add_object(spec, body, grasps)
     timeconst = 2.0 * physics_dt
+    friction = grasps[0].pads is not None
+    if any((g.pads is not None) != friction for g in grasps):
+        raise InputError("grasps: every grasp must be a weld, or every grasp friction pads")
     for k, grasp in enumerate(grasps):
+        if friction:
+            add_pads(spec, k, grasp, body, timeconst)
+            continue
         pose = np.eye(4)  # the object in the handle (= grasp) frame
         pose[:3, :3] = grasp.rotation_object.T
         pose[:3, 3] = -grasp.rotation_object.T @ grasp.offset_object
         _weld(spec, f"arm{k}/grasp", f"arm{k}/tandem_handle", "object", pose, timeconst, False)
+    if friction:
+        set_contact_options(spec, grasps[0].pads.cone)  # type: ignore[union-attr]
     world_pose = np.eye(4)
     world_pose[:3, :3], world_pose[:3, 3] = body.rotation_world, body.position_world
     _weld(spec, "fixture", "world", "object", world_pose, timeconst, True)
@@ -353,7 +368,13 @@ def _index(
         torque = m.sensor(f"arm{k}/torque")
         sensors.append(np.r_[np.arange(3) + int(force.adr[0]), np.arange(3) + int(torque.adr[0])])
         handles.append(int(m.body(f"arm{k}/tandem_handle").id))
-        welds.append(int(m.equality(f"arm{k}/grasp").id))
+        if grasps[k].pads is None:
+            welds.append(int(m.equality(f"arm{k}/grasp").id))
+    pads = [
+        tuple(f"arm{k}/tandem_pad{j}" for j in range(2))
+        for k, g in enumerate(grasps)
+        if g.pads is not None
+    ]
     free = m.joint("object")
     return Scene(
         model=model,
@@ -372,4 +393,8 @@ def _index(
         dof_object=int(free.dofadr[0]),
         handle_body=tuple(handles),
         physics_dt=float(physics_dt),
+        pad_geoms=tuple((m.geom(a).id, m.geom(b).id) for a, b in pads),
+        pad_bodies=tuple((m.body(a).id, m.body(b).id) for a, b in pads),
+        grip_actuator=tuple(m.actuator(f"arm{k}/tandem_grip").id for k in range(len(pads))),
+        object_geom=int(m.geom("object").id),
     )

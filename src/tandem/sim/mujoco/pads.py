@@ -1,0 +1,272 @@
+"""Friction grasps in MuJoCo: two pads per gripper, a commanded grip, contacts, slip.
+
+A friction grasp (:class:`~tandem.sim.mujoco.parts.Pads`) gives arm k's gripper (the
+handle ``arm{k}/tandem_handle``) two pads instead of the grasp weld:
+
+* bodies ``arm{k}/tandem_pad0`` and ``arm{k}/tandem_pad1``, children of the handle, their
+  frames aligned with the object's axes, outside the object's two faces normal to its y
+  axis (pad0 on the +y face, pad1 on the −y face), each with a box geom of the same name
+  (``pad_size`` square, :data:`PAD_THICKNESS` thick, :data:`PAD_MASS` each) that starts
+  :data:`PAD_GAP` from its face;
+* slide joints ``arm{k}/tandem_pad0`` and ``arm{k}/tandem_pad1`` (0 open, positive
+  closing, range ``[0, PAD_GAP + PAD_TRAVEL]``), coupled by a joint equality
+  ``arm{k}/tandem_pads`` (``q_pad0 = q_pad1``: a parallel gripper's linkage, which also
+  carries the net force along the closing axis to the handle);
+* a fixed tendon ``arm{k}/tandem_grip`` (``q_pad0 + q_pad1``) driven by a motor of the
+  same name, gear 1: its ``ctrl`` is the grip ``G`` [N] that presses *each* pad on the
+  object (the pads' normal forces sum to 2 G; a negative ``ctrl`` holds them open on
+  their stops);
+* explicit contact pairs ``arm{k}/tandem_contact0`` and ``arm{k}/tandem_contact1``
+  (pad j with the object's geom ``object``), the only contacts in the scene: ``condim``
+  3, 4 or 6, ``friction = [μ, μ, torsional_friction, 1e-4, 1e-4]``,
+  ``solref = [2 physics_dt, 1]`` (the welds' time constant, the shortest MuJoCo
+  integrates stably), ``solimp = [0.99, 0.999, 0.001, 0.5, 2]``.
+
+With friction grasps the scene's options set the friction cone (``cone``, elliptic by
+default) and :data:`NOSLIP_ITERATIONS` of MuJoCo's no-slip solver, which removes the
+creep that soft friction constraints otherwise allow inside the cone (a held 1 kg bar
+creeps millimetres per second without it); weld scenes keep MuJoCo's defaults.
+
+Measured here (privileged, :func:`contact_wrench`, :class:`SlipMeter`): the wrench the
+object exerts on each gripper through its pads, from ``mj_contactForce``, and the pads'
+slip on the object.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from tandem._checks import FloatArray
+from tandem.errors import InputError
+from tandem.robots.mjcf import mat_to_quat
+
+if TYPE_CHECKING:
+    from mujoco import MjData, MjModel, MjSpec
+
+    from tandem.sim.mujoco.parts import Grasp, ObjectBody, Pads
+
+__all__ = [
+    "NOSLIP_ITERATIONS",
+    "OPEN_FORCE",
+    "PAD_GAP",
+    "PAD_MASS",
+    "PAD_THICKNESS",
+    "PAD_TRAVEL",
+    "PAD_WIDTH",
+    "SOLIMP",
+    "SlipMeter",
+    "add_pads",
+    "check_pads",
+    "contact_wrench",
+    "pad_corners",
+    "set_contact_options",
+]
+
+PAD_MASS = 0.02
+"""[kg] each pad."""
+PAD_THICKNESS = 0.005
+"""[m] each pad's thickness along the closing axis."""
+PAD_GAP = 0.002
+"""[m] between each open pad and its face of the object."""
+PAD_TRAVEL = 0.004
+"""[m] how far a pad may close past the face (its stop, should the object be lost)."""
+OPEN_FORCE = 1.0
+"""[N] the opening force the grip motor holds the pads open with before the grasp closes."""
+NOSLIP_ITERATIONS = 10
+"""MuJoCo's ``noslip_iterations`` in scenes with friction grasps."""
+SOLIMP = (0.99, 0.999, 0.001, 0.5, 2.0)
+"""The pads' contact impedance (MuJoCo's ``solimp``)."""
+PAD_WIDTH = 8
+"""Numbers per grasp of :meth:`Plant.true_pads`: the contact wrench (6), the slip [m] and
+the pads' total normal force [N]."""
+_PAD_INERTIA = 2e-6  # [kg m²] about each axis
+_SIDES = (1.0, -1.0)  # pad0 on the object's +y face, pad1 on its −y face
+
+
+def check_pads(pads: Pads, grasp: Grasp, body: ObjectBody, k: int) -> None:
+    """Refuse pads that cannot hold this object here: the object must be a box, thicker
+    along y than the pads' travel, and the pad must fit on its face at the grasp point."""
+    if body.shape != "box" or body.mesh is not None:
+        raise InputError(
+            f"grasp.kind: friction grasps squeeze a box's y faces; the object is a {body.shape}"
+            + (" drawn as a mesh" if body.mesh is not None else "")
+        )
+    half = 0.5 * np.asarray(body.size, dtype=float)
+    if half[1] <= PAD_TRAVEL:
+        raise InputError(
+            f"object.size: a friction grasp needs the box thicker than {2 * PAD_TRAVEL:g} m "
+            f"along y, got {body.size[1]:g} m"
+        )
+    point = grasp.offset_object
+    for axis, name in ((0, "x"), (2, "z")):
+        if abs(point[axis]) + 0.5 * pads.pad_size > half[axis] * (1.0 + 1e-12):
+            raise InputError(
+                f"grasp.pad_size: a {pads.pad_size:g} m pad at arms[{k}].grasp does not fit on "
+                f"the object's face (it crosses the edge along {name})"
+            )
+
+
+def pad_corners(pads: Pads, side: float) -> FloatArray:
+    """The four corners (4, 3) of a pad's contact face, in the pad's frame [m]."""
+    a = 0.5 * pads.pad_size
+    face = -side * 0.5 * PAD_THICKNESS
+    return np.array([[x, face, z] for x in (-a, a) for z in (-a, a)])
+
+
+def add_pads(spec: MjSpec, k: int, grasp: Grasp, body: ObjectBody, timeconst: float) -> None:
+    """Add arm k's pads, their joints, coupling, grip motor and contact pairs (see the
+    module docstring) to ``spec``, whose handle ``arm{k}/tandem_handle`` exists."""
+    import mujoco
+
+    pads = grasp.pads
+    assert pads is not None
+    check_pads(pads, grasp, body, k)
+    handle = spec.body(f"arm{k}/tandem_handle")
+    to_handle = grasp.rotation_object.T  # object axes in the handle frame
+    half_y = 0.5 * float(body.size[1])
+    joints = []
+    for j, side in enumerate(_SIDES):
+        centre = grasp.offset_object.copy()
+        centre[1] = side * (half_y + PAD_GAP + 0.5 * PAD_THICKNESS)
+        name = f"arm{k}/tandem_pad{j}"
+        pad = handle.add_body(
+            name=name,
+            pos=to_handle @ (centre - grasp.offset_object),
+            quat=mat_to_quat(to_handle),
+            mass=PAD_MASS,
+            inertia=[_PAD_INERTIA] * 3,
+        )
+        pad.explicitinertial = True
+        pad.ipos, pad.iquat = np.zeros(3), np.array([1.0, 0.0, 0.0, 0.0])
+        pad.add_joint(
+            name=name,
+            type=mujoco.mjtJoint.mjJNT_SLIDE,
+            axis=[0.0, -side, 0.0],
+            range=[0.0, PAD_GAP + PAD_TRAVEL],
+            limited=mujoco.mjtLimited.mjLIMITED_TRUE,
+        )
+        geom = pad.add_geom(
+            name=name,
+            type=mujoco.mjtGeom.mjGEOM_BOX,
+            size=[0.5 * pads.pad_size, 0.5 * PAD_THICKNESS, 0.5 * pads.pad_size],
+            rgba=[0.15, 0.5, 0.8, 1.0],
+            mass=0.0,
+        )
+        geom.contype, geom.conaffinity = 0, 0
+        joints.append(name)
+        pair = spec.add_pair(name=f"arm{k}/tandem_contact{j}", geomname1=name, geomname2="object")
+        pair.condim = pads.condim
+        pair.friction = [pads.friction, pads.friction, pads.torsional_friction, 1e-4, 1e-4]
+        pair.solref = [timeconst, 1.0]
+        pair.solimp = list(SOLIMP)
+    link = spec.add_equality(
+        name=f"arm{k}/tandem_pads",
+        type=mujoco.mjtEq.mjEQ_JOINT,
+        name1=joints[0],
+        name2=joints[1],
+    )
+    link.data = np.array([0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    link.solref = [timeconst, 1.0]
+    tendon = spec.add_tendon(name=f"arm{k}/tandem_grip")
+    for joint in joints:
+        tendon.wrap_joint(joint, 1.0)
+    spec.add_actuator(
+        name=f"arm{k}/tandem_grip",
+        target=f"arm{k}/tandem_grip",
+        trntype=mujoco.mjtTrn.mjTRN_TENDON,
+        gear=[1.0, 0, 0, 0, 0, 0],
+    )
+
+
+def set_contact_options(spec: MjSpec, cone: str) -> None:
+    """The friction cone and the no-slip solver of a scene with friction grasps."""
+    import mujoco
+
+    spec.option.cone = (
+        mujoco.mjtCone.mjCONE_ELLIPTIC if cone == "elliptic" else mujoco.mjtCone.mjCONE_PYRAMIDAL
+    )
+    spec.option.noslip_iterations = NOSLIP_ITERATIONS
+
+
+def contact_wrench(
+    model: MjModel,
+    data: MjData,
+    pad_geoms: tuple[int, int],
+    object_geom: int,
+    point: FloatArray,
+    scratch: FloatArray,
+) -> tuple[FloatArray, float]:
+    """The wrench the object exerts on a gripper through its two pads, world-aligned at
+    ``point`` (the grasp point) [N, N m], and the pads' total normal force [N].
+
+    Sums ``mj_contactForce`` over the contacts between the pads and the object (MuJoCo
+    gives each contact's force in its contact frame, normal first, as geom1 pushes
+    geom2; the pads are geom1 of their pairs), turned into the world by the contact
+    frame, negated (the object on the pad, not the pad on the object) and moved from each
+    contact point to ``point``. ``scratch`` is a (6,) work array.
+    """
+    import mujoco
+
+    wrench = np.zeros(6)
+    normal = 0.0
+    contacts = data.contact
+    for i in range(data.ncon):
+        geoms = contacts.geom[i]
+        if geoms[0] in pad_geoms and geoms[1] == object_geom:
+            sign = -1.0
+        elif geoms[1] in pad_geoms and geoms[0] == object_geom:
+            sign = 1.0
+        else:
+            continue
+        mujoco.mj_contactForce(model, data, i, scratch)
+        frame = contacts.frame[i].reshape(3, 3)  # rows: normal, tangent 1, tangent 2
+        force = sign * (frame.T @ scratch[:3])
+        wrench[:3] += force
+        wrench[3:] += sign * (frame.T @ scratch[3:]) + np.cross(contacts.pos[i] - point, force)
+        normal += float(scratch[0])
+    return wrench, normal
+
+
+class SlipMeter:
+    """The pads' slip on the object since the grasp closed, per arm [m] (privileged).
+
+    A pad's slip is the largest displacement of one of its face's four corners in the
+    object's frame, within the face's plane (the object's x–z plane: the normal part is
+    the contact's compression, not slip), since the first control period after the grasp
+    closed in which both of that arm's pads touch the object; an arm's slip is its pads'
+    larger one (0 until then).
+    """
+
+    def __init__(self, grasps: tuple[Grasp, ...], pad_bodies: tuple[tuple[int, int], ...]):
+        self._bodies = pad_bodies
+        self._corners = [
+            [pad_corners(g.pads, side) for side in _SIDES] for g in grasps if g.pads is not None
+        ]
+        self._reference: list[list[FloatArray] | None] = [None] * len(pad_bodies)
+
+    def _in_object(self, data: MjData, k: int, object_body: int) -> list[FloatArray]:
+        rotation = data.xmat[object_body].reshape(3, 3)
+        origin = data.xpos[object_body]
+        out = []
+        for body, corners in zip(self._bodies[k], self._corners[k], strict=True):
+            world = data.xpos[body] + corners @ data.xmat[body].reshape(3, 3).T
+            out.append((world - origin) @ rotation)
+        return out
+
+    def slip(self, data: MjData, k: int, object_body: int, touching: bool) -> float:
+        """Arm k's slip [m] at the data's state (``touching``: both its pads in contact,
+        which starts the measurement the first time it holds)."""
+        reference = self._reference[k]
+        if reference is None:
+            if not touching:
+                return 0.0
+            self._reference[k] = self._in_object(data, k, object_body)
+            return 0.0
+        worst = 0.0
+        for now, then in zip(self._in_object(data, k, object_body), reference, strict=True):
+            moved = now - then
+            moved[:, 1] = 0.0  # within the face's plane
+            worst = max(worst, float(np.sqrt((moved * moved).sum(axis=1)).max()))
+        return worst
