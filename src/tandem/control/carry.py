@@ -48,7 +48,6 @@ from tandem.control.identification import GRAVITY_WORLD, LoadHold
 from tandem.control.path import (
     interpolate_pose,
     min_jerk,
-    rotation_exp,
     rotation_log,
 )
 from tandem.control.wrist import sensor_grasp, shift_wrench
@@ -440,17 +439,7 @@ class CarryController(CarryMotion):
         and acceleration of :meth:`_pose_offset`) moves the target from where the leader
         held at the carry's start onto the path.
         """
-        target = np.empty((4, 4))
-        twist_target = np.zeros(6)
-        twist_target[:3] = velocity
-        target[:3, 3] = position + self._grasp_offset_world - desired[:3] * self._ks_lin_inv
-        grasp_rotation = self._grasp_rotation_world
-        if pose_blend is not None:
-            offset, rate, _ = pose_blend
-            target[:3, 3] += offset[:3]
-            grasp_rotation = rotation_exp(offset[3:]) @ grasp_rotation
-            twist_target += rate
-        target[:3, :3] = rotation_exp(desired[3:] * -self._kr_inv) @ grasp_rotation
+        target, twist_target = self._leader_target(position, velocity, desired, pose_blend)
         u, error = self._pd(dyn, qd, target, twist_target)
         return u - desired, error
 

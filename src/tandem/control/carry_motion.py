@@ -30,11 +30,12 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 
 from tandem._checks import FloatArray, vector
+from tandem._so3 import cross3
 from tandem.control.carry_plan import CarryCommand, CarryGains, CarryPlan
 from tandem.control.path import min_jerk, rotation_exp, rotation_log
 from tandem.errors import InputError
@@ -43,7 +44,13 @@ from tandem.robots.terms import ControlTerms
 if TYPE_CHECKING:
     from tandem.control.carry_step import CarryStep
 
-__all__ = ["FEEDFORWARD_DAMPING", "CarryMotion", "feedforward", "feedforward_torques"]
+__all__ = [
+    "FEEDFORWARD_DAMPING",
+    "CarryMotion",
+    "LawReferences",
+    "feedforward",
+    "feedforward_torques",
+]
 
 FEEDFORWARD_DAMPING = 1e-9
 """λ² of the feed-forward's Λ, relative to the mean eigenvalue of J D⁻¹ Jᵀ (a guard
@@ -114,6 +121,28 @@ def feedforward(
         if not np.abs(value).max(initial=0.0) <= 1e30:
             raise InputError(f"{name} must hold numbers of at most 1e30, got {value}")
     return feedforward_torques(terms, acceleration, damping, qd, jdot)
+
+
+class LawReferences(NamedTuple):
+    """What the carry's laws track at one instant (:meth:`CarryMotion.references`)."""
+
+    leader_target: FloatArray
+    """The leader's end-effector target pose (4×4): the grasp on the path less its sensor's
+    deflection under F_h,1 (eq 16's k_s⁻¹ F_d in 6-D), with the pose blend."""
+    twists: FloatArray
+    """(N, 6) each arm's reference twist [m/s, rad/s], the one its damping acts about."""
+    accelerations: FloatArray
+    """(N, 6) each arm's reference acceleration that the feed-forward uses [m/s², rad/s²]
+    (zero without ``feedforward``)."""
+    object_velocity: FloatArray
+    """(3) the object's reference velocity at the leader's grasp [m/s]: the path's and
+    the pose blend's (the reference twist at a point x is ``v + ω × (x − p_1)``)."""
+    object_rotation: FloatArray
+    """(3) the object's reference angular velocity ω [rad/s] (the pose blend's; else 0)."""
+    object_acceleration: FloatArray
+    """(6) the object's reference ``[a; α]`` at the leader's grasp [m/s², rad/s²]."""
+    blend_rates: FloatArray
+    """(N, 6) the blend's rate of F_h [N/s, N m/s] (zero without a blend)."""
 
 
 class CarryMotion:
@@ -212,11 +241,8 @@ class CarryMotion:
         ``ẋ_ref,k`` the object's reference twist at grasp k (the path's velocity, and the
         pose blend's rate about the leader's grasp) and the twist of the deflection that
         the blend of F_d,k asks of its sensor (:meth:`_deflection_rate`)."""
-        rate = pose_blend[1] if pose_blend is not None else self._zero6
         for k in range(1, self.count):
-            reference = deflection[k].copy()
-            reference[:3] += velocity + rate[:3] + np.cross(rate[3:], offsets[k] - offsets[0])
-            reference[3:] += rate[3:]
+            reference = self._follower_twist(k, velocity, pose_blend, offsets, deflection)
             jacobian = dyns[k].jacobian
             torques[k] -= jacobian.T @ (self._follower_damping * (jacobian @ qds[k] - reference))
 
@@ -236,16 +262,95 @@ class CarryMotion:
         for k, (tau, d, damping, qd) in enumerate(
             zip(torques, dyns, self._damping, qds, strict=True)
         ):
-            reference = np.zeros(6)
-            reference[:3] = acceleration
-            if pose_blend is not None:
-                alpha = pose_blend[2]
-                reference[:3] += alpha[:3] + np.cross(alpha[3:], offsets[k] - offsets[0])
-                reference[3:] = alpha[3:]
+            reference = self._reference_acceleration(k, acceleration, pose_blend, offsets)
             arm = self.arms[k]
             jdot_qd = arm.dynamics(self._qs[k], qd).jacobian_dot_qd
             out.append(tau + feedforward_torques(d, reference, damping, qd, jdot_qd))
         return out
+
+    def _follower_twist(
+        self,
+        k: int,
+        velocity: FloatArray,
+        pose_blend: tuple[FloatArray, FloatArray, FloatArray] | None,
+        offsets: FloatArray,
+        deflection: list[FloatArray],
+    ) -> FloatArray:
+        """Follower k's reference twist ``ẋ_ref,k`` (6) [m/s, rad/s] (see :meth:`_damp`)."""
+        rate = pose_blend[1] if pose_blend is not None else self._zero6
+        reference = deflection[k].copy()
+        reference[:3] += velocity + rate[:3] + cross3(rate[3:], offsets[k] - offsets[0])
+        reference[3:] += rate[3:]
+        return reference
+
+    def _reference_acceleration(
+        self,
+        k: int,
+        acceleration: FloatArray,
+        pose_blend: tuple[FloatArray, FloatArray, FloatArray] | None,
+        offsets: FloatArray,
+    ) -> FloatArray:
+        """Arm k's reference acceleration ``[a; α]`` (6) [m/s², rad/s²] that the
+        feed-forward moves it with (see :meth:`_feedforward`)."""
+        reference = np.zeros(6)
+        reference[:3] = acceleration
+        if pose_blend is not None:
+            alpha = pose_blend[2]
+            reference[:3] += alpha[:3] + cross3(alpha[3:], offsets[k] - offsets[0])
+            reference[3:] = alpha[3:]
+        return reference
+
+    def _leader_target(
+        self,
+        position: FloatArray,
+        velocity: FloatArray,
+        desired: FloatArray,
+        pose_blend: tuple[FloatArray, FloatArray, FloatArray] | None,
+    ) -> tuple[FloatArray, FloatArray]:
+        """The leader's end-effector target pose (4×4) and the twist its damping acts
+        about (6), without the sensor deflection's rate (see ``CarryController._leader``)."""
+        target = np.empty((4, 4))
+        twist_target = np.zeros(6)
+        twist_target[:3] = velocity
+        target[:3, 3] = position + self._grasp_offset_world - desired[:3] * self._ks_lin_inv
+        grasp_rotation = self._grasp_rotation_world
+        if pose_blend is not None:
+            offset, rate, _ = pose_blend
+            target[:3, 3] += offset[:3]
+            grasp_rotation = rotation_exp(offset[3:]) @ grasp_rotation
+            twist_target += rate
+        target[:3, :3] = rotation_exp(desired[3:] * -self._kr_inv) @ grasp_rotation
+        return target, twist_target
+
+    def references(self, t: float, held: FloatArray, offsets: FloatArray) -> LawReferences:
+        """What the laws track at ``t`` [s] of the carry, for a monitor (the tracking V
+        of :mod:`tandem.sim.mujoco.certificate`): computed as the step computes them,
+        from the plan, the blends of the phase switch (set at the carry's first step)
+        and the logged held wrenches ``held`` (N, 6) and grasp offsets ``offsets``
+        (N, 3) [m]. Not a law: nothing here changes the controller's state."""
+        position, velocity, acceleration = self.plan.path.at(t)
+        pose_blend = self._pose_offset(t) if self.gains.feedforward else None
+        rates = self._blend_rate(t) if self.gains.feedforward else np.zeros((self.count, 6))
+        deflection = [self._deflection_rate(r) for r in rates]
+        target, leader_twist = self._leader_target(position, velocity, held[0], pose_blend)
+        twists = np.empty((self.count, 6))
+        twists[0] = leader_twist
+        if self._blend is not None:
+            twists[0] += deflection[0]  # the target moves with the sensor's deflection
+        accelerations = np.zeros((self.count, 6))
+        for k in range(self.count):
+            if k > 0:
+                twists[k] = self._follower_twist(k, velocity, pose_blend, offsets, deflection)
+            if self.gains.feedforward:
+                accelerations[k] = self._reference_acceleration(
+                    k, acceleration, pose_blend, offsets
+                )
+        rate = pose_blend[1] if pose_blend is not None else self._zero6
+        alpha = pose_blend[2] if pose_blend is not None else self._zero6
+        return LawReferences(
+            target, twists, accelerations, velocity + rate[:3], rate[3:].copy(),
+            np.r_[acceleration + alpha[:3], alpha[3:]], rates,
+        )  # fmt: skip
 
     # --- the monitor's V (not a law) ---------------------------------------------------
 

@@ -254,7 +254,17 @@ class MujocoSummary(Summary):
     max_held_moment_jump: Number = _key("largest change of a held moment in one step", "N m")
     max_held_moment_jump_t: Number = _key("when", "s")
     max_held_moment_jump_arm: int | None = _key("which arm", "–")
+    max_Vdot_excess: Number = _key("worst measured V̇ − its bound − allowance", "W")  # noqa: N815
+    max_Vdot_excess_t: Number = _key("when", "s")  # noqa: N815
+    max_Vdot_excess_phase: str | None = _key("path or hold", "–")  # noqa: N815
+    max_Vdot_excess_measured: Number = _key("the measured V̇ there", "W")  # noqa: N815
+    max_Vdot_excess_bound: Number = _key("the certificate's bound there", "W")  # noqa: N815
+    max_Vdot_excess_allowance: Number = _key("the numerical allowance there", "W")  # noqa: N815
+    Vdot_within_certificate: bool | None = _key("V̇ within its bound at every step")
+    Vdot_certificate_failure: str | None = _key("why not, in one sentence")
+    max_tracking_V: Number = _key("the tracking V's largest value", "J")  # noqa: N815
     video: str | None = _optional("the video's file name")
+    friction: FrictionInfo | None = _optional("friction grasps: slip and margins")
 
 
 KINDS: dict[str, type[Summary]] = {

@@ -38,7 +38,7 @@ from tandem.control.carry_plan import CarryPlan
 from tandem.scenario.mujoco import TrackingSection
 from tandem.sim.mujoco.loop import CarryLog
 
-__all__ = ["SETTLE_TIME", "TrackingTolerances", "carry_tracking"]
+__all__ = ["SETTLE_TIME", "TrackingTolerances", "carry_tracking", "counted_rows"]
 
 SETTLE_TIME = TrackingSection().settle_time
 """[s] the settling window after each phase switch (the carry's start, the final hold's
@@ -92,6 +92,17 @@ def _worst(values: FloatArray, mask: FloatArray, t: FloatArray) -> tuple[float, 
     return float(values[row, arm]), float(t[row]), int(arm)
 
 
+def counted_rows(log: CarryLog, plan: CarryPlan, settle: float) -> tuple[FloatArray, FloatArray]:
+    """The carry's rows (T,) and those counted (T,): the carry less ``settle`` [s] after
+    each phase switch (the carry's start, the final hold's start)."""
+    t = log.t
+    carry = np.array([p == "carry" for p in log.phase], dtype=bool)
+    counted = carry.copy()
+    for switch in (plan.carry_time, plan.path.end_time):
+        counted &= ~((t >= switch - 1e-12) & (t < switch + settle - 1e-12))
+    return carry, counted
+
+
 def carry_tracking(
     log: CarryLog, plan: CarryPlan, tolerances: TrackingTolerances | None = None
 ) -> tuple[dict[str, Any], list[str]]:
@@ -109,11 +120,7 @@ def carry_tracking(
     """
     tol = tolerances if tolerances is not None else TrackingTolerances()
     t = log.t
-    carry = np.array([p == "carry" for p in log.phase], dtype=bool)
-    switches = [plan.carry_time, plan.path.end_time]
-    counted = carry.copy()
-    for switch in switches:
-        counted &= ~((t >= switch - 1e-12) & (t < switch + tol.settle - 1e-12))
+    carry, counted = counted_rows(log, plan, tol.settle)
     true = np.stack(log.true_grasp_wrench, axis=1)  # (T, N, 6)
     held = np.stack(log.held, axis=1)
     follower_force, follower_moment = _norms(true - held)

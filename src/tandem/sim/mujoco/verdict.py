@@ -8,10 +8,13 @@ from typing import Any
 
 import numpy as np
 
+from tandem._checks import FloatArray
+from tandem.control.carry_motion import CarryMotion
 from tandem.scenario.mujoco import MujocoScenario
+from tandem.sim.mujoco.certificate import VDOT_KEYS, certificate_summary, tracking_energy
 from tandem.sim.mujoco.loop import CarryLog
 from tandem.sim.mujoco.setup import CarrySetup
-from tandem.sim.mujoco.tracking import TrackingTolerances, carry_tracking
+from tandem.sim.mujoco.tracking import TrackingTolerances, carry_tracking, counted_rows
 
 __all__ = ["SETTLE_FRACTION", "V_RISE_RTOL", "carry_summary", "tolerances"]
 
@@ -28,12 +31,23 @@ def _finite(value: float) -> float | None:
     return float(value) if math.isfinite(value) else None
 
 
-def carry_summary(setup: CarrySetup, log: CarryLog, mass_estimate: float) -> dict[str, Any]:
+def carry_summary(
+    setup: CarrySetup,
+    log: CarryLog,
+    mass_estimate: float,
+    controller: CarryMotion | None = None,
+    columns: dict[str, FloatArray] | None = None,
+) -> dict[str, Any]:
     """The run's summary (docs/summary.md, the ``mujoco`` rows) and its verdict:
     ``passed`` requires a complete run, the object within 5 mm of its target at the end,
     the force error after settling below 1 N, V non-increasing in the final hold, the
-    optimal split never dearer than the even one, and the carry's tracking in motion
-    within the scenario's ``[tracking]`` tolerances (:mod:`tandem.sim.mujoco.tracking`)."""
+    optimal split never dearer than the even one, the carry's tracking in motion
+    within the scenario's ``[tracking]`` tolerances (:mod:`tandem.sim.mujoco.tracking`).
+    The measured V̇ against its certificate at every counted step of the carry
+    (:mod:`tandem.sim.mujoco.certificate`, from ``controller``'s references; without them
+    it is not made and says so) is reported (``max_Vdot_excess``, ``Vdot_within_certificate``,
+    ``Vdot_certificate_failure``) but not yet required. ``columns``, when given, gets the
+    certificate's CSV columns."""
     s = setup.scenario
     plan = setup.plan
     carry = np.array([p == "carry" for p in log.phase])
@@ -73,8 +87,13 @@ def carry_summary(setup: CarrySetup, log: CarryLog, mass_estimate: float) -> dic
         )
     if carry.any() and not max_ratio <= 1.0 + 1e-9:
         failures.append("the optimal split cost more than the even one at some step")
-    tracking, missed = carry_tracking(log, plan, tolerances(s))
+    tolerance = tolerances(s)
+    tracking, missed = carry_tracking(log, plan, tolerance)
     failures += missed
+    certificate, broken = _certificate(setup, log, controller, tolerance.settle, columns)
+    # reported, not yet part of ``passed``: on the shipped carries the measured V̇ still
+    # exceeds the bound by a few µW during the switch's blend (docs/mujoco.md)
+    certificate["Vdot_certificate_failure"] = broken[0] if broken else None
     wall = log.wall_time
     return {
         "passed": not failures,
@@ -119,7 +138,26 @@ def carry_summary(setup: CarrySetup, log: CarryLog, mass_estimate: float) -> dic
         "physics_substeps": setup.substeps,
         "model_error": _model_error(setup),
         **tracking,
+        **certificate,
     }
+
+
+def _certificate(
+    setup: CarrySetup,
+    log: CarryLog,
+    controller: CarryMotion | None,
+    settle: float,
+    columns: dict[str, FloatArray] | None,
+) -> tuple[dict[str, Any], list[str]]:
+    """The certificate's summary keys and failures (:mod:`tandem.sim.mujoco.certificate`)."""
+    if controller is None or not any(p == "carry" for p in log.phase):
+        why = "no controller's references" if controller is None else "no carry"
+        return dict.fromkeys(VDOT_KEYS), [f"V̇ not checked along the carry: {why}"]
+    energy = tracking_energy(setup, log, controller)
+    if columns is not None:
+        columns.update(energy.columns())
+    _, counted = counted_rows(log, setup.plan, settle)
+    return certificate_summary(energy, log.t, counted, setup.plan.path.end_time)
 
 
 def tolerances(s: MujocoScenario) -> TrackingTolerances:
