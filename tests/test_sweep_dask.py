@@ -97,6 +97,26 @@ def test_sweep_through_scheduler(cluster: tuple[str, Any], tmp_path: Path) -> No
     assert len(keys) == len(set(keys)) == 24
 
 
+def test_mujoco_sweep_through_scheduler(cluster: tuple[str, Any], tmp_path: Path) -> None:
+    """Four MuJoCo carries of scenarios/robustness_beam.toml on the `dask worker`s."""
+    from test_robustness_sweep import _small
+
+    address, _ = cluster
+    grid = '"object.mass" = [1.0, 3.0]\n"model_error.link_mass" = [0.0, 0.01]\n'
+    spec = _small("[sweep.grid]\n" + grid)
+    out = tmp_path / "out"
+    summary = run_sweep(spec, out, scheduler=address)
+    assert summary["runs"] == summary["ok"] == summary["recorded"] == 4
+    keys = _keys(out)
+    assert len(keys) == len(set(keys)) == 4
+    records = [json.loads(line) for line in (out / RECORDS).read_text().splitlines()]
+    for record in records:  # each is the carry of its point
+        mass = record["point"]["object.mass"]
+        assert record["summary"]["true_object_mass"] == mass
+        assert record["summary"]["mass_estimate"] == pytest.approx(mass, rel=0.02)
+    assert summary["figures"] == ["map_success.png"]
+
+
 def test_worker_killed_mid_sweep(
     cluster: tuple[str, list[subprocess.Popen[bytes]]], tmp_path: Path
 ) -> None:
