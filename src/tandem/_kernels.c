@@ -20,10 +20,15 @@
  *   chain_dynamics   -> tandem.robots.chain    (eq 1's terms of a serial chain in one pass)
  *   carry_step,
  *   position_step    -> tandem.control.carry_step (one whole step: the above chained)
+ *   loop_open,
+ *   loop_block       -> tandem.sim.mujoco.fastloop (many control steps with MuJoCo's
+ *                       mj_step between them, MuJoCo found at run time)
  */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
+#include <float.h>
 #include <math.h>
+#include <stdio.h>
 #include <string.h>
 
 #define MAX_TASK 6
@@ -87,6 +92,7 @@ static Py_ssize_t extent(Buffers *b, int i, int axis) { return b->views[i].shape
 #include "_kernels_chain.c"
 #include "_kernels_feedforward.c"
 #include "_kernels_step.c"
+#include "_kernels_loop.c"
 
 static PyMethodDef methods[] = {
     {"bias_terms", bias_terms, METH_VARARGS, "C q̇ + G and J̇ q̇."},
@@ -101,6 +107,8 @@ static PyMethodDef methods[] = {
     {"chain_dynamics", (PyCFunction)(void (*)(void))chain_dynamics, METH_FASTCALL, "chain_terms with C and J̇ q̇."},
     {"carry_step", (PyCFunction)(void (*)(void))carry_step, METH_FASTCALL, "One whole carry step of N arms."},
     {"position_step", (PyCFunction)(void (*)(void))position_step, METH_FASTCALL, "One positioning step of N arms."},
+    {"loop_open", (PyCFunction)(void (*)(void))loop_open, METH_FASTCALL, "Find MuJoCo's mj_step in its shared library."},
+    {"loop_block", (PyCFunction)(void (*)(void))loop_block, METH_FASTCALL, "Run the MuJoCo carry loop's control steps up to an event."},
     {NULL, NULL, 0, NULL},
 };
 

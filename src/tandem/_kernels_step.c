@@ -129,9 +129,9 @@ static void simplex_core(Py_ssize_t count, const double *alpha, const double *be
 
 /* One team's inputs and eq 1's terms at the step's state. */
 typedef struct {
-    Py_ssize_t count, n[MAX_ARMS], total;
+    Py_ssize_t count, n[MAX_ARMS], total, size;
     int segments;
-    const double *prm, *targets, *tracking, *damping;
+    const double *prm, *targets, *tracking, *damping, *chain[MAX_ARMS];
     double *q[MAX_ARMS], *qd[MAX_ARMS], *reading[MAX_ARMS];
     double *mass[MAX_ARMS], *bias[MAX_ARMS], *grav[MAX_ARMS], *jac[MAX_ARMS], *pose[MAX_ARMS];
     double jdot_qd[MAX_ARMS][6]; /* J̇ q̇ of each end-effector (the feed-forward's) */
@@ -140,26 +140,21 @@ typedef struct {
 /* Work arrays for the terms: D, C q̇ + G, G, J, pose of each arm (the GIL serialises calls). */
 static double team_work[MAX_ARMS][MAX_CHAIN * MAX_CHAIN + 8 * MAX_CHAIN + 16];
 
-/* Read the params' layout, take the state's buffers (args: qs, qds, readings) and compute
- * each arm's terms. Returns 1, or 0 when a layout does not fit (buffers taken are in b). */
-static int team_take(Buffers *b, PyObject *params, PyObject *const *state, Team *team) {
-    double *prm = take(b, params, 0, 1, -1, -1);
-    if (!prm) return 0;
-    Py_ssize_t size = extent(b, 0, 0);
+/* Read the params' layout (size numbers at prm) into team: 1, or 0 when it does not fit. */
+static int team_layout(const double *prm, Py_ssize_t size, Team *team) {
     if (size <= STEP_FIXED) return 0;
     Py_ssize_t count = (Py_ssize_t)prm[0];
     int segments = (int)prm[1];
     Py_ssize_t at = STEP_FIXED + 8 * (Py_ssize_t)segments + 3;
     if (count < 2 || count > MAX_ARMS || segments < 1 || at + 42 * count + 18 > size) return 0;
-    team->count = count, team->segments = segments, team->prm = prm;
+    team->count = count, team->segments = segments, team->prm = prm, team->size = size;
     team->targets = prm + at, team->total = 0;
     at += 36 * count;
     team->tracking = prm + at;
     at += 18 + 6 * count;
-    const double *chain[MAX_ARMS];
     for (Py_ssize_t k = 0; k < count; k++) {
-        chain[k] = prm + at;
-        Py_ssize_t n = chain_length(chain[k], size - at);
+        team->chain[k] = prm + at;
+        Py_ssize_t n = chain_length(team->chain[k], size - at);
         if (!n) return 0;
         team->n[k] = n;
         at += CHAIN_HEADER + CHAIN_JOINT * n;
@@ -167,20 +162,40 @@ static int team_take(Buffers *b, PyObject *params, PyObject *const *state, Team 
     }
     team->damping = prm + at; /* each arm's joint damping d (n_k), after the chains */
     at += team->total;
-    if (at != size || !take_each(b, state[0], count, 0, 1, -1, team->n, team->q) ||
-        !take_each(b, state[1], count, 0, 1, -1, team->n, team->qd) ||
-        !take_each(b, state[2], count, 0, 1, 6, NULL, team->reading))
-        return 0;
     for (Py_ssize_t k = 0; k < count; k++) {
         Py_ssize_t m = team->n[k];
         team->mass[k] = team_work[k], team->bias[k] = team->mass[k] + m * m;
         team->grav[k] = team->bias[k] + m, team->jac[k] = team->grav[k] + m;
         team->pose[k] = team->jac[k] + 6 * m;
-        chain_compute(chain[k], (int)m, team->q[k], team->qd[k], team->mass[k], team->bias[k],
-                      team->grav[k], team->jac[k], team->pose[k], NULL, team->jdot_qd[k], NULL);
     }
+    return at == size;
+}
+
+/* Each arm's terms of eq 1 at the state team->q, team->qd. */
+static void team_terms(Team *team) {
+    for (Py_ssize_t k = 0; k < team->count; k++)
+        chain_compute(team->chain[k], (int)team->n[k], team->q[k], team->qd[k], team->mass[k],
+                      team->bias[k], team->grav[k], team->jac[k], team->pose[k], NULL,
+                      team->jdot_qd[k], NULL);
+}
+
+/* Read the params' layout, take the state's buffers (args: qs, qds, readings) and compute
+ * each arm's terms. Returns 1, or 0 when a layout does not fit (buffers taken are in b). */
+static int team_take(Buffers *b, PyObject *params, PyObject *const *state, Team *team) {
+    double *prm = take(b, params, 0, 1, -1, -1);
+    if (!prm || !team_layout(prm, extent(b, 0, 0), team)) return 0;
+    Py_ssize_t count = team->count;
+    if (!take_each(b, state[0], count, 0, 1, -1, team->n, team->q) ||
+        !take_each(b, state[1], count, 0, 1, -1, team->n, team->qd) ||
+        !take_each(b, state[2], count, 0, 1, 6, NULL, team->reading))
+        return 0;
+    team_terms(team);
     return 1;
 }
+
+/* The sizes of carry_step's and position_step's outputs. */
+static Py_ssize_t carry_out_size(const Team *tm) { return tm->total + 22 * tm->count + 11; }
+static Py_ssize_t position_out_size(const Team *tm) { return tm->total + 22 * tm->count + 8; }
 
 /* Whether every entry of out is finite (else the caller takes the NumPy path). */
 static int all_finite(const double *out, Py_ssize_t size) {
@@ -189,42 +204,22 @@ static int all_finite(const double *out, Py_ssize_t size) {
     return 1;
 }
 
-/* carry_step(params, t, qs (N-tuple), qds (N-tuple), readings (N-tuple), out) -> True or
- * None. None: an input without the layout above, a non-finite term, or a case the Python
- * path decides (a two-arm load that counts as zero): the caller then takes
- * CarryController's own path. */
-static PyObject *carry_step(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
-    if (nargs != 6) {
-        PyErr_SetString(PyExc_TypeError, "carry_step takes 6 arguments");
-        return NULL;
-    }
-    double t = PyFloat_AsDouble(args[1]);
-    if (t == -1.0 && PyErr_Occurred()) {
-        PyErr_Clear();
-        Py_RETURN_NONE;
-    }
-    Buffers b = {.count = 0};
-    Team tm;
-    int ok = team_take(&b, args[0], args + 2, &tm);
-    Py_ssize_t count = ok ? tm.count : 0;
-    Py_ssize_t out_size = tm.total + 6 * count + 6 * count + 6 + 3 * count + count + 5 + 6 * count;
-    double *out = ok ? take(&b, args[5], 1, 1, out_size, -1) : NULL;
-    if (!out) {
-        release_all(&b);
-        Py_RETURN_NONE;
-    }
-    const double *prm = tm.prm;
-    double *tau[MAX_ARMS], *wrenches = out + tm.total, *desired = wrenches + 6 * count,
+/* The carry step at t of a team whose terms are in (team_terms): writes out (the layout
+ * of carry_step's); 1, or 0 for a case the Python path decides. */
+static int carry_core(Team *tm, double t, double *out) {
+    Py_ssize_t count = tm->count;
+    const double *prm = tm->prm;
+    double *tau[MAX_ARMS], *wrenches = out + tm->total, *desired = wrenches + 6 * count,
                            *load = desired + 6 * count, *offsets = load + 6,
                            *shares = offsets + 3 * count, *scalars = shares + count,
                            *held = scalars + 5;
-    for (Py_ssize_t k = 0, offset = 0; k < count; offset += tm.n[k], k++) tau[k] = out + offset;
+    for (Py_ssize_t k = 0, offset = 0; k < count; offset += tm->n[k], k++) tau[k] = out + offset;
     /* the sensors, the load at the path's acceleration, the grasp points */
     double position[3], velocity[3], accel[3], prep[6], ref[18];
-    path_at(prm + STEP_FIXED, tm.segments, t, position, velocity, accel);
+    path_at(prm + STEP_FIXED, tm->segments, t, position, velocity, accel);
     prep[0] = prm[23], prep[1] = accel[0], prep[2] = accel[1], prep[3] = accel[2];
     prep[4] = prm[21], prep[5] = prm[22];
-    prepare_core(count, tm.pose, tm.reading, prm + 24, prep, wrenches, load, offsets, NULL);
+    prepare_core(count, tm->pose, tm->reading, prm + 24, prep, wrenches, load, offsets, NULL);
     /* the shares: θ* of eq 37 for two arms, the simplex optimum for N */
     const double *internal = prm + 27;
     static const double zero6[6] = {0, 0, 0, 0, 0, 0};
@@ -233,8 +228,8 @@ static PyObject *carry_step(PyObject *self, PyObject *const *args, Py_ssize_t na
         Loads ld;
         Arm arms[2];
         for (int k = 0; k < 2; k++)
-            arms[k] = (Arm){(const char *)tm.bias[k], (const char *)tm.jac[k], tm.n[k],
-                            sizeof(double), tm.n[k] * (Py_ssize_t)sizeof(double), sizeof(double)};
+            arms[k] = (Arm){(const char *)tm->bias[k], (const char *)tm->jac[k], tm->n[k],
+                            sizeof(double), tm->n[k] * (Py_ssize_t)sizeof(double), sizeof(double)};
         double num, den, cc;
         shares_ok = loads(load, internal, offsets, offsets + 3, &ld) &&
                     theta_instance(&arms[0], &arms[1], &ld, &num, &den, &cc) &&
@@ -246,20 +241,17 @@ static PyObject *carry_step(PyObject *self, PyObject *const *args, Py_ssize_t na
         }
     } else {
         double moved[MAX_ARMS * 6], alpha[MAX_ARMS], beta[MAX_ARMS];
-        terms_core(count, tm.jac, tm.bias, tm.n, load, offsets, moved, alpha, beta);
+        terms_core(count, tm->jac, tm->bias, tm->n, load, offsets, moved, alpha, beta);
         for (Py_ssize_t k = 0; k < count; k++)
             if (!isfinite(alpha[k]) || !isfinite(beta[k])) shares_ok = 0;
         if (shares_ok) simplex_core(count, alpha, beta, shares);
         internal = zero6;
     }
-    if (!shares_ok) {
-        release_all(&b);
-        Py_RETURN_NONE;
-    }
+    if (!shares_ok) return 0;
     /* the blends of the phase switch (CarryController._blend_offset, _pose_offset):
      * F_d,k += (1 − s) Δ_k, and the leader's target moves by (1 − s_p) δ, s and s_p the
      * min-jerk phases of (t − t0)/T and (t − t0)/T_p */
-    const double *track = tm.tracking;
+    const double *track = tm->tracking;
     double extra[MAX_ARMS * 6], offset[6] = {0, 0, 0, 0, 0, 0}, rate[6] = {0, 0, 0, 0, 0, 0};
     double deflection[MAX_ARMS * 6] = {0}; /* −[ḟ/k_s; ṅ/k_r] of the blend of each F_d,k */
     double pose_accel[6] = {0, 0, 0, 0, 0, 0};
@@ -296,11 +288,11 @@ static PyObject *carry_step(PyObject *self, PyObject *const *args, Py_ssize_t na
     } else {
         memcpy(ref + 6, prm + 36, 9 * sizeof(double));
     }
-    law_core(count, shares, tm.jac, tm.bias, tm.grav, tm.mass, tm.qd, tm.n, tm.pose[0], wrenches,
+    law_core(count, shares, tm->jac, tm->bias, tm->grav, tm->mass, tm->qd, tm->n, tm->pose[0], wrenches,
              load, offsets, internal, prm + 2, ref, blend ? extra : NULL, tau, desired, held,
              scalars);
     const double *damping[MAX_ARMS];
-    for (Py_ssize_t k = 0, at = 0; k < count; at += tm.n[k], k++) damping[k] = tm.damping + at;
+    for (Py_ssize_t k = 0, at = 0; k < count; at += tm->n[k], k++) damping[k] = tm->damping + at;
     if (track[0] != 0.0) /* each follower's damping on its twist less the reference's */
         for (Py_ssize_t k = 1; k < count; k++) {
             double r[3], w[3], u[6];
@@ -309,12 +301,12 @@ static PyObject *carry_step(PyObject *self, PyObject *const *args, Py_ssize_t na
             for (int i = 0; i < 6; i++) {
                 double v = 0.0, ref_v = (i < 3 ? velocity[i] + rate[i] + w[i] : rate[i]) +
                                         deflection[6 * k + i];
-                for (Py_ssize_t j = 0; j < tm.n[k]; j++) v += tm.jac[k][i * tm.n[k] + j] * tm.qd[k][j];
+                for (Py_ssize_t j = 0; j < tm->n[k]; j++) v += tm->jac[k][i * tm->n[k] + j] * tm->qd[k][j];
                 u[i] = -track[12 + i] * (v - ref_v);
             }
             double add[MAX_CHAIN];
-            jt_times(tm.jac[k], (int)tm.n[k], u, add);
-            for (Py_ssize_t j = 0; j < tm.n[k]; j++) tau[k][j] += add[j];
+            jt_times(tm->jac[k], (int)tm->n[k], u, add);
+            for (Py_ssize_t j = 0; j < tm->n[k]; j++) tau[k][j] += add[j];
         }
     if (track[0] != 0.0) /* the reference's acceleration through each arm's model */
         for (Py_ssize_t k = 0; k < count; k++) {
@@ -324,13 +316,77 @@ static PyObject *carry_step(PyObject *self, PyObject *const *args, Py_ssize_t na
             cross3c(pose_accel + 3, r, w);
             for (int i = 0; i < 3; i++)
                 ref_a[i] = accel[i] + pose_accel[i] + w[i], ref_a[3 + i] = pose_accel[3 + i];
-            for (int i = 0; i < 6; i++) ref_a[i] -= tm.jdot_qd[k][i];
-            feedforward_core(tm.mass[k], tm.jac[k], tm.bias[k], tm.grav[k], tm.qd[k], damping[k],
-                             tm.n[k], ref_a, tau[k]);
+            for (int i = 0; i < 6; i++) ref_a[i] -= tm->jdot_qd[k][i];
+            feedforward_core(tm->mass[k], tm->jac[k], tm->bias[k], tm->grav[k], tm->qd[k], damping[k],
+                             tm->n[k], ref_a, tau[k]);
         }
+    return all_finite(out, carry_out_size(tm));
+}
+
+/* carry_step(params, t, qs (N-tuple), qds (N-tuple), readings (N-tuple), out) -> True or
+ * None. None: an input without the layout above, a non-finite term, or a case the Python
+ * path decides (a two-arm load that counts as zero): the caller then takes
+ * CarryController's own path. */
+static PyObject *carry_step(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
+    if (nargs != 6) {
+        PyErr_SetString(PyExc_TypeError, "carry_step takes 6 arguments");
+        return NULL;
+    }
+    double t = PyFloat_AsDouble(args[1]);
+    if (t == -1.0 && PyErr_Occurred()) {
+        PyErr_Clear();
+        Py_RETURN_NONE;
+    }
+    Buffers b = {.count = 0};
+    Team tm;
+    int ok = team_take(&b, args[0], args + 2, &tm);
+    double *out = ok ? take(&b, args[5], 1, 1, carry_out_size(&tm), -1) : NULL;
+    ok = out != NULL && carry_core(&tm, t, out);
     release_all(&b);
-    if (!all_finite(out, out_size)) Py_RETURN_NONE;
+    if (!ok) Py_RETURN_NONE;
     Py_RETURN_TRUE;
+}
+
+/* The positioning step of a team whose terms are in (team_terms): writes out (the
+ * layout of position_step's); 1, or 0 for a non-finite output. */
+static int position_core(Team *tm, long which, double s, double rate, double *out) {
+    Py_ssize_t count = tm->count;
+    const double *prm = tm->prm;
+    double *wrenches = out + tm->total, *grasps = wrenches + 6 * count;
+    double *total = grasps + 16 * count, *scalars = total + 6;
+    double prep[6] = {0.0, 0.0, 0.0, 0.0, prm[21], prm[22]}, load[6], offsets[3 * MAX_ARMS];
+    static const double zero3[3] = {0, 0, 0};
+    prepare_core(count, tm->pose, tm->reading, zero3, prep, wrenches, load, offsets, grasps);
+    double energy = 0.0, position_error = 0.0;
+    for (Py_ssize_t k = 0, offset = 0; k < count; offset += tm->n[k], k++) {
+        const double *tg = tm->targets + 36 * k + 18 * which;
+        double target[16], twist[6], vec[3], rot[9], err[6];
+        for (int i = 0; i < 3; i++) vec[i] = s * tg[15 + i];
+        rotation_exp3(vec, rot);
+        for (int i = 0; i < 3; i++) {
+            for (int j = 0; j < 3; j++)
+                target[4 * i + j] =
+                    rot[3 * i] * tg[j] + rot[3 * i + 1] * tg[3 + j] + rot[3 * i + 2] * tg[6 + j];
+            target[4 * i + 3] = tg[9 + i] + s * tg[12 + i];
+            twist[i] = rate * tg[12 + i], twist[3 + i] = rate * tg[15 + i];
+        }
+        target[12] = target[13] = target[14] = 0.0, target[15] = 1.0;
+        pose_pd_core(tm->jac[k], tm->grav[k], tm->pose[k], tm->qd[k], target, twist, prm + 2, tm->n[k],
+                     out + offset, err);
+        if (k == 0) position_error = sqrt(err[0] * err[0] + err[1] * err[1] + err[2] * err[2]);
+        for (Py_ssize_t i = 0; i < tm->n[k]; i++) energy += tm->bias[k][i] * tm->bias[k][i];
+    }
+    /* the readings summed at the leader's grasp (control.wrist.shift_wrench) */
+    for (int i = 0; i < 6; i++) total[i] = wrenches[i];
+    for (Py_ssize_t k = 1; k < count; k++) {
+        double d[3], m[3];
+        for (int i = 0; i < 3; i++) d[i] = grasps[16 * k + 4 * i + 3] - grasps[4 * i + 3];
+        cross3c(d, wrenches + 6 * k, m);
+        for (int i = 0; i < 3; i++)
+            total[i] += wrenches[6 * k + i], total[3 + i] += wrenches[6 * k + 3 + i] + m[i];
+    }
+    scalars[0] = energy, scalars[1] = position_error;
+    return all_finite(out, position_out_size(tm));
 }
 
 /* position_step(params, which (0: approach, 1: hold), s, rate, qs, qds, readings, out)
@@ -354,48 +410,9 @@ static PyObject *position_step(PyObject *self, PyObject *const *args, Py_ssize_t
     Buffers b = {.count = 0};
     Team tm;
     int ok = (which == 0 || which == 1) && team_take(&b, args[0], args + 4, &tm);
-    Py_ssize_t count = ok ? tm.count : 0, out_size = tm.total + 22 * count + 8;
-    double *out = ok ? take(&b, args[7], 1, 1, out_size, -1) : NULL;
-    if (!out) {
-        release_all(&b);
-        Py_RETURN_NONE;
-    }
-    const double *prm = tm.prm;
-    double *wrenches = out + tm.total, *grasps = wrenches + 6 * count;
-    double *total = grasps + 16 * count, *scalars = total + 6;
-    double prep[6] = {0.0, 0.0, 0.0, 0.0, prm[21], prm[22]}, load[6], offsets[3 * MAX_ARMS];
-    static const double zero3[3] = {0, 0, 0};
-    prepare_core(count, tm.pose, tm.reading, zero3, prep, wrenches, load, offsets, grasps);
-    double energy = 0.0, position_error = 0.0;
-    for (Py_ssize_t k = 0, offset = 0; k < count; offset += tm.n[k], k++) {
-        const double *tg = tm.targets + 36 * k + 18 * which;
-        double target[16], twist[6], vec[3], rot[9], err[6];
-        for (int i = 0; i < 3; i++) vec[i] = s * tg[15 + i];
-        rotation_exp3(vec, rot);
-        for (int i = 0; i < 3; i++) {
-            for (int j = 0; j < 3; j++)
-                target[4 * i + j] =
-                    rot[3 * i] * tg[j] + rot[3 * i + 1] * tg[3 + j] + rot[3 * i + 2] * tg[6 + j];
-            target[4 * i + 3] = tg[9 + i] + s * tg[12 + i];
-            twist[i] = rate * tg[12 + i], twist[3 + i] = rate * tg[15 + i];
-        }
-        target[12] = target[13] = target[14] = 0.0, target[15] = 1.0;
-        pose_pd_core(tm.jac[k], tm.grav[k], tm.pose[k], tm.qd[k], target, twist, prm + 2, tm.n[k],
-                     out + offset, err);
-        if (k == 0) position_error = sqrt(err[0] * err[0] + err[1] * err[1] + err[2] * err[2]);
-        for (Py_ssize_t i = 0; i < tm.n[k]; i++) energy += tm.bias[k][i] * tm.bias[k][i];
-    }
-    /* the readings summed at the leader's grasp (control.wrist.shift_wrench) */
-    for (int i = 0; i < 6; i++) total[i] = wrenches[i];
-    for (Py_ssize_t k = 1; k < count; k++) {
-        double d[3], m[3];
-        for (int i = 0; i < 3; i++) d[i] = grasps[16 * k + 4 * i + 3] - grasps[4 * i + 3];
-        cross3c(d, wrenches + 6 * k, m);
-        for (int i = 0; i < 3; i++)
-            total[i] += wrenches[6 * k + i], total[3 + i] += wrenches[6 * k + 3 + i] + m[i];
-    }
-    scalars[0] = energy, scalars[1] = position_error;
+    double *out = ok ? take(&b, args[7], 1, 1, position_out_size(&tm), -1) : NULL;
+    ok = out != NULL && position_core(&tm, which, s, rate, out);
     release_all(&b);
-    if (!all_finite(out, out_size)) Py_RETURN_NONE;
+    if (!ok) Py_RETURN_NONE;
     Py_RETURN_TRUE;
 }

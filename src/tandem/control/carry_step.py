@@ -22,7 +22,7 @@ from tandem.control.carry_plan import CarryCommand
 from tandem.control.identification import LoadHold
 from tandem.control.path import MinJerkPath, min_jerk, rotation_log
 
-__all__ = ["CarryStep", "PositionResult", "StepResult"]
+__all__ = ["CarryStep", "PositionResult", "StepResult", "loop_entry"]
 
 _carry_step = kernel("carry_step")
 _position_step = kernel("position_step")
@@ -135,6 +135,12 @@ class CarryStep:
         )  # fmt: skip
         step.set_feedforward(feedforward, follower_damping)
         return step
+
+    @property
+    def params(self) -> FloatArray:
+        """The kernels' parameter array (the layout of ``_kernels_step.c``), which
+        :meth:`set_load`, :meth:`set_feedforward` and :meth:`set_blend` update in place."""
+        return self._params
 
     @classmethod
     def available(cls) -> bool:
@@ -280,3 +286,20 @@ def _target(start: FloatArray, end: FloatArray) -> FloatArray:
     out[12:15] = end[:3, 3] - start[:3, 3]
     out[15:] = rotation_log(end[:3, :3] @ start[:3, :3].T)
     return out
+
+
+def loop_entry(controller: Any) -> tuple[CarryStep, LoadHold] | None:
+    """A :class:`~tandem.control.carry.CarryController`'s trusted entry for the MuJoCo
+    loop's C path (:mod:`tandem.sim.mujoco.fastloop`): its fused step, whose parameters
+    that path reads (the controller's own steps set them), and its identification's hold,
+    which gets the readings of the steps that path ran. None when the controller's step
+    has no fused path (the kernels off, an arm without its chain terms) or a stage that
+    path lacks (a wrist filter, friction grasps' grip)."""
+    fused = controller._fused
+    if not controller.use_kernels or fused is None:
+        return None
+    if getattr(controller, "wrist_filter", None) is not None:
+        return None
+    if getattr(controller, "split", None) is not None:
+        return None
+    return fused, controller._id

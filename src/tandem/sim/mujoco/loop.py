@@ -18,18 +18,16 @@ import gc
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from tandem._checks import FloatArray
 from tandem.control.carry import CarryCommand, CarryController
+from tandem.sim.mujoco.bounds import MAX_JOINT_SPEED, MAX_WRENCH_FACTOR, Bounds, diverged
 from tandem.sim.mujoco.plant import RAW_WIDTH, Plant, grasp_truth
 
-__all__ = ["CarryLog", "internal_part", "run_loop"]
-
-MAX_JOINT_SPEED = 50.0  # [rad/s]: far above any arm's rating
-MAX_WRENCH_FACTOR = 100.0  # a sensor reading above this many times the load's weight
+__all__ = ["MAX_JOINT_SPEED", "MAX_WRENCH_FACTOR", "CarryLog", "internal_part", "run_loop"]
 
 
 @dataclass
@@ -101,69 +99,121 @@ def run_loop(
         progress: called with the simulated time [s] every 100 steps (an observer).
     """
     rows = round(duration / control_dt) + 1
-    arms = range(len(plant.scene.arms))
     sizes = [int(a.nv) for a in plant.scene.arms]
     table = _Table(sizes, rows)
-    phases: list[str] = []
-    frames: list[FloatArray] = []
     limit = MAX_WRENCH_FACTOR * max(weight_scale, 10.0)
-    monitor = _Bounds(sizes, limit)
-    bounded = table.bounded()  # the row's joint speeds, torques and wrist forces
-    clock = time.perf_counter
-    start = clock()
-    reason: str | None = None
-    step = 0
+    run = _Run(
+        plant, controller, table, Bounds(sizes, limit), table.bounded(), rows, control_dt,
+        substeps, limit, wall_budget, frame_every, progress,
+    )  # fmt: skip
+    from tandem.sim.mujoco import fastloop  # the C path (fastloop imports nothing of this)
+
+    fast = fastloop.FastLoop.of(run)
+    run.start = run.clock()
     # the objects made so far are left out of the collector's scans while the loop runs,
     # so that a full collection does not stall a control step for milliseconds
     gc.freeze()
     try:
-        for step in range(rows):
-            t = step * control_dt
-            states = [plant.joint_state(k) for k in arms]
-            readings = [plant.sensor_reading(k) for k in arms]
-            tick = clock()
-            command = controller.step(t, states, readings)
-            elapsed_us = 1e6 * (clock() - tick)  # the controller's step (not the motors')
-            command.torques = plant.applied(command.torques)
-            if command.close_grasp:
-                plant.close_grasp()
-            table.record(step, states, command, plant.grasp_closed, plant.true_object_position(),
-                         elapsed_us)  # fmt: skip
-            phases.append(command.phase)
-            if progress is not None and step % 100 == 0:
-                progress(t)
-            if frame_every and step % frame_every == 0:
-                frames.append(plant.data.qpos.copy())
-            if not monitor.within(table.data[step], bounded):
-                reason = _diverged(states, command.wrenches, command.torques, limit)
-            if reason is not None:
-                reason = f"diverged at t = {t:.4g} s: {reason}"
-                break
-            if clock() - start > wall_budget:
-                reason = (
-                    f"stopped at t = {t:.4g} s: the wall-clock budget of {wall_budget:g} s ran out"
-                )
-                break
-            if step == rows - 1:
-                plant.forward()  # no period follows: the truth of the state reached
-                plant.true_grasps_raw(table.truth(step))
-                break
-            plant.step(command.torques, substeps)
-            plant.true_grasps_raw(table.truth(step))
-            if plant.unstable():
-                reason = (
-                    f"diverged at t = {t + control_dt:.4g} s: MuJoCo met a non-finite or huge "
-                    "position, velocity or acceleration (a physics step too large for the "
-                    "stiffness?)"
-                )
-                break  # the state reached is MuJoCo's reset, not a row of the log
+        used, reason = fast.run(_reference_step) if fast else _reference_loop(run)
     finally:
         gc.unfreeze()
-    used = step + 1
     return table.log(
-        used, control_dt, phases[:used], frames,
-        incomplete=reason is not None, stop_reason=reason, wall_time=clock() - start,
+        used, control_dt, run.phases[:used], run.frames,
+        incomplete=reason is not None, stop_reason=reason, wall_time=run.clock() - run.start,
     )  # fmt: skip
+
+
+@dataclass
+class _Run:
+    """One run's loop state: what the reference step and the C path share."""
+
+    plant: Plant
+    controller: CarryController
+    table: _Table
+    monitor: Bounds
+    bounded: np.ndarray
+    rows: int
+    control_dt: float
+    substeps: int
+    limit: float
+    wall_budget: float
+    frame_every: int
+    progress: Callable[[float], None] | None
+    phases: list[str] = field(default_factory=list)
+    frames: list[FloatArray] = field(default_factory=list)
+    clock: Callable[[], float] = time.perf_counter
+    start: float = 0.0  # the loop's start on ``clock`` [s]
+
+    def diverged_at(self, step: int) -> str:
+        """The stop reason of a recorded row that failed the bounds (:func:`diverged`)."""
+        row, blocks = self.table.data[step], self.table.blocks
+        states = [(row[q], row[qd]) for q, qd in zip(blocks["q"], blocks["qd"], strict=True)]
+        wrenches = row[blocks["wrench"][0]].reshape(-1, 6)
+        found = diverged(states, wrenches, [row[tau] for tau in blocks["tau"]], self.limit)
+        return f"diverged at t = {step * self.control_dt:.4g} s: {found}"
+
+    def out_of_time(self, step: int) -> str:
+        return (
+            f"stopped at t = {step * self.control_dt:.4g} s: the wall-clock budget of "
+            f"{self.wall_budget:g} s ran out"
+        )
+
+    def unstable(self, step: int) -> str:
+        return (
+            f"diverged at t = {(step + 1) * self.control_dt:.4g} s: MuJoCo met a non-finite "
+            "or huge position, velocity or acceleration (a physics step too large for the "
+            "stiffness?)"
+        )
+
+
+def _reference_loop(run: _Run) -> tuple[int, str | None]:
+    """The loop in Python, one :func:`_reference_step` per control step: the reference
+    that the C path (:mod:`tandem.sim.mujoco.fastloop`) is held to. Returns the rows
+    used and the stop reason."""
+    step = 0
+    for step in range(run.rows):
+        stop, reason = _reference_step(run, step)
+        if stop:
+            break
+    return step + 1, reason
+
+
+def _reference_step(run: _Run, step: int) -> tuple[bool, str | None]:
+    """Control step ``step``: read, control, log, check, then hold the torques for the
+    physics steps. Returns whether the run stops there, and why (None: it ended)."""
+    plant, table, clock = run.plant, run.table, run.clock
+    t = step * run.control_dt
+    arms = range(len(table.sizes))
+    states = [plant.joint_state(k) for k in arms]
+    readings = [plant.sensor_reading(k) for k in arms]
+    tick = clock()
+    command = run.controller.step(t, states, readings)
+    elapsed_us = 1e6 * (clock() - tick)  # the controller's step (not the motors')
+    command.torques = plant.applied(command.torques)
+    if command.close_grasp:
+        plant.close_grasp()
+    table.record(step, states, command, plant.grasp_closed, plant.true_object_position(),
+                 elapsed_us)  # fmt: skip
+    run.phases.append(command.phase)
+    if run.progress is not None and step % 100 == 0:
+        run.progress(t)
+    if run.frame_every and step % run.frame_every == 0:
+        run.frames.append(plant.data.qpos.copy())
+    if not run.monitor.within(table.data[step], run.bounded):
+        reason = diverged(states, command.wrenches, command.torques, run.limit)
+        if reason is not None:
+            return True, f"diverged at t = {t:.4g} s: {reason}"
+    if clock() - run.start > run.wall_budget:
+        return True, run.out_of_time(step)
+    if step == run.rows - 1:
+        plant.forward()  # no period follows: the truth of the state reached
+        plant.true_grasps_raw(table.truth(step))
+        return True, None
+    plant.step(command.torques, run.substeps)
+    plant.true_grasps_raw(table.truth(step))
+    if plant.unstable():
+        return True, run.unstable(step)  # the state reached is MuJoCo's reset, not a row
+    return False, None
 
 
 class _Table:
@@ -189,7 +239,7 @@ class _Table:
         self._truth = self.data[:, at:].reshape(rows, count, RAW_WIDTH)
 
     def bounded(self) -> np.ndarray:
-        """The columns of a row that :class:`_Bounds` tests: every arm's joint speeds,
+        """The columns of a row that :class:`Bounds` tests: every arm's joint speeds,
         then torques, then each arm's wrist force (the first three of its wrench)."""
         wrench = self.blocks["wrench"][0].start
         columns = [np.arange(b.start, b.stop) for b in self.blocks["qd"] + self.blocks["tau"]]
@@ -312,48 +362,3 @@ def internal_part(wrenches: FloatArray, points: FloatArray) -> FloatArray:
         gram = np.einsum("tij,tkj->tik", w, w)
         out[good] = f - np.einsum("tji,tj->ti", w, np.linalg.solve(gram, total[..., None])[..., 0])
     return out.reshape(rows, count, 6)
-
-
-class _Bounds:
-    """One vectorised test of the step's joint speeds, torques and wrist forces against
-    their limits (NaN fails it); :func:`_diverged` says what crossed, when one did."""
-
-    def __init__(self, sizes: list[int], force_limit: float) -> None:
-        count = len(sizes)
-        huge = np.finfo(np.float64).max  # a torque need only be finite
-        limits = [np.full(n, MAX_JOINT_SPEED) for n in sizes]
-        limits += [np.full(n, huge) for n in sizes]
-        limits.append(np.full(3 * count, force_limit))
-        self._limits = np.concatenate(limits)
-        self._values = np.empty_like(self._limits)
-        self._ok = np.empty(self._limits.shape, dtype=bool)
-
-    def within(self, row: FloatArray, columns: np.ndarray) -> bool:
-        """The test on a recorded row of the log: ``columns`` are the row's joint speeds,
-        torques and wrist forces, in the order of the limits."""
-        values = self._values
-        np.take(row, columns, out=values)
-        np.abs(values, out=values)
-        np.less_equal(values, self._limits, out=self._ok)
-        return bool(self._ok.all())
-
-
-def _diverged(
-    states: list[tuple[FloatArray, FloatArray]],
-    wrenches: FloatArray,
-    torques: list[FloatArray],
-    limit: float,
-) -> str | None:
-    """What blew up, or None. A NaN fails every comparison, so ``not x <= limit`` is
-    true for it too."""
-    for k, tau in enumerate(torques):
-        if not np.isfinite(tau).all():
-            return f"the controller commanded a non-finite torque to arm {k}"
-    for k, (_, qd) in enumerate(states):
-        speed = float(np.abs(qd).max())
-        if not speed <= MAX_JOINT_SPEED:
-            return f"arm {k}'s joint speed reached {speed:.3g} rad/s (limit {MAX_JOINT_SPEED:g})"
-    magnitude = float(np.abs(wrenches[:, :3]).max())
-    if not magnitude <= limit:
-        return f"a wrist force reached {magnitude:.3g} N (limit {limit:.3g} N)"
-    return None

@@ -105,6 +105,8 @@ class Plant:
         self._effort_high = np.concatenate([limits[ids, 1] for ids in joint_ids])
         ends = np.cumsum([0] + [len(ids) for ids in joint_ids]).tolist()
         self._arm_parts = [slice(a, b) for a, b in itertools.pairwise(ends)]
+        self.effort_limits = (self._effort_low, self._effort_high)
+        """Every joint's effort range, all arms in order [N m] (±inf: none)."""
         self._actuators = _as_slice(np.concatenate(scene.actuator_arm))  # in the arms' order
         self._flat_ctrl = np.empty(ends[-1])
         self._sensordata = self.data.sensordata
@@ -161,6 +163,21 @@ class Plant:
         np.concatenate(torques, out=self._flat_ctrl)
         self._ctrl[self._actuators] = self._flat_ctrl
         self._mj.mj_step(self.model, self.data, nstep=substeps)
+
+    def fast_path_supported(self) -> bool:
+        """Whether the loop's C path (:mod:`tandem.sim.mujoco.fastloop`) may stand in for
+        this plant's stages: it implements the ideal plant only (the encoders and wrist
+        sensors read as MuJoCo has them, the torques clipped to the effort limits and held
+        for the substeps, weld grasps). A stage that changes :meth:`joint_state`,
+        :meth:`sensor_reading`, :meth:`applied`, :meth:`step`, :meth:`close_grasp` or
+        :attr:`grasp_closed` must make this False: the loop then runs its reference
+        step in Python."""
+        return True
+
+    @property
+    def bad_state_warnings(self) -> tuple[int, ...]:
+        """MuJoCo's warning indices that :meth:`unstable` reads."""
+        return self._bad_state
 
     def unstable(self) -> bool:
         """MuJoCo's own verdict: a non-finite or huge position, velocity or acceleration

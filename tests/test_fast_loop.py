@@ -1,0 +1,258 @@
+"""The MuJoCo loop's C path (``tandem.sim.mujoco.fastloop``) against the reference loop.
+
+The reference is the loop in Python, one ``loop._reference_step`` per control step
+(``TANDEM_REFERENCE_LOOP=1``). On random short carries (the object's mass, the grasps,
+the path, Pandas and a UR5, two and three arms, control periods of one to three physics
+steps) the C path must log the same rows (every CarryLog array to 1e-12, the phases, the
+frames, the progress calls), and stop for the same reason at the same step when a bound
+is crossed, the wall-clock budget runs out or MuJoCo finds the state unstable; a plant
+or controller stage that the C path does not implement, or a MuJoCo library without a
+symbol it needs, runs the reference instead.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import re
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from tandem.sim import parse_scenario
+from tandem.sim.mujoco import fastloop, loop
+from tandem.sim.mujoco.loop import CarryLog, run_loop
+from tandem.sim.mujoco.plant import Plant
+from tandem.sim.mujoco.setup import CarrySetup, build_setup
+
+ROOT = Path(__file__).resolve().parents[1]
+SHIPPED = {
+    name: (ROOT / "scenarios" / f"{name}.toml").read_text()
+    for name in ("beam_carry", "asymmetric_carry", "three_arm_plate")
+}
+TIMINGS = {"controller_time", "controller_us", "wall_time"}  # the clock's, not the run's
+
+pytestmark = pytest.mark.skipif(
+    fastloop.unavailable() is not None, reason=f"no C path: {fastloop.unavailable()}"
+)
+
+
+def _set(text: str, key: str, value: str) -> str:
+    """The scenario text with the first ``key = …`` line's value replaced."""
+    new, count = re.subn(rf"(?m)^{key} = [^#\n]*", f"{key} = {value}", text, count=1)
+    assert count == 1, key
+    return new
+
+
+def _short(
+    name: str,
+    mass: float,
+    grasp_scale: float,
+    lift: float,
+    side: float,
+    grid: tuple[float, float],
+    ur5: bool = False,
+) -> str:
+    """A shipped carry made short: 0.3 s approach, 0.2 s hold, a 0.4 s path, 1.1 s run."""
+    text = SHIPPED[name].replace("video = true", "video = false")
+    control_dt, physics_dt = grid
+    for key, value in (
+        ("duration", "1.1"), ("control_dt", repr(control_dt)), ("physics_dt", repr(physics_dt)),
+        ("mass", repr(mass)), ("approach_time", "0.3"), ("close_time", "0.35"),
+        ("identify_time", "0.2"), ("durations", "[0.2, 0.2]"),
+        ("displacements", f"[[0.0, 0.0, {lift!r}], [0.0, {side!r}, {lift!r}]]"),
+    ):  # fmt: skip
+        text = _set(text, key, value)
+
+    def scaled(match: re.Match[str]) -> str:
+        values = [grasp_scale * float(v) for v in match.group(1).split(",")]
+        return "grasp = [" + ", ".join(repr(v) for v in values) + "]"
+
+    text = re.sub(r"grasp = \[([^\]]*)\]", scaled, text)
+    if ur5:  # the follower of a beam carry is a UR5
+        text = text.replace('model = "panda"\nbase = [1.2', 'model = "ur5"\nbase = [1.2')
+    return text
+
+
+def _run(setup: CarrySetup, reference: bool, **options: Any) -> tuple[CarryLog, list[float]]:
+    """One loop of the setup, by the reference or the C path; its log and progress calls."""
+    s = setup.scenario
+    calls: list[float] = []
+    monkey = pytest.MonkeyPatch()
+    monkey.setenv("TANDEM_REFERENCE_LOOP", "1" if reference else "0")
+    try:
+        log = run_loop(
+            Plant(setup.scene), setup.controller(), duration=s.duration,
+            control_dt=s.control_dt, substeps=setup.substeps,
+            weight_scale=s.object.mass * 9.81, progress=calls.append, **options,
+        )  # fmt: skip
+    finally:
+        monkey.undo()
+    return log, calls
+
+
+def _assert_same(a: CarryLog, b: CarryLog) -> None:
+    """Every field of two logs the same (arrays to 1e-12 [their units], NaN where NaN)."""
+    for f in dataclasses.fields(CarryLog):
+        if f.name in TIMINGS:
+            continue
+        x, y = getattr(a, f.name), getattr(b, f.name)
+        if isinstance(x, list) and x and isinstance(x[0], np.ndarray):
+            assert len(x) == len(y), f.name
+            for u, v in zip(x, y, strict=True):
+                np.testing.assert_allclose(v, u, rtol=0, atol=1e-12, err_msg=f.name)
+        elif isinstance(x, np.ndarray):
+            np.testing.assert_allclose(y, x, rtol=0, atol=1e-12, err_msg=f.name)
+        else:
+            assert x == y, f.name
+    assert np.isfinite(b.controller_us).all() and (b.controller_us > 0).all()
+
+
+@st.composite
+def carries(draw: st.DrawFn) -> str:
+    name = draw(st.sampled_from(sorted(SHIPPED)))
+    grid = draw(st.sampled_from([(0.001, 0.001), (0.002, 0.001), (0.001, 0.0005), (0.003, 0.001)]))
+    return _short(
+        name,
+        mass=draw(st.floats(0.5, 6.0)),
+        grasp_scale=draw(st.floats(0.7, 1.0)),
+        lift=draw(st.floats(0.0, 0.08)),
+        side=draw(st.floats(-0.08, 0.08)),
+        grid=grid,
+        ur5=name == "beam_carry" and draw(st.booleans()),
+    )
+
+
+@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(text=carries())
+def test_the_c_path_logs_what_the_reference_logs(text: str) -> None:
+    setup = build_setup(parse_scenario(text))  # type: ignore[arg-type]
+    reference, reference_calls = _run(setup, True, frame_every=7)
+    fast, fast_calls = _run(setup, False, frame_every=7)
+    _assert_same(reference, fast)
+    assert fast_calls == reference_calls
+    assert set(reference.phase) >= {"approach", "identify"}
+
+
+@pytest.fixture(scope="module")
+def beam() -> CarrySetup:
+    text = _short("beam_carry", 2.0, 1.0, 0.05, 0.05, (0.001, 0.001))
+    return build_setup(parse_scenario(text))  # type: ignore[arg-type]
+
+
+def test_the_c_path_runs_and_the_switch_turns_it_off(
+    beam: CarrySetup, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The C path is taken for the ideal plant (and gives the whole carry), not with
+    TANDEM_REFERENCE_LOOP=1."""
+    blocks: list[tuple[int, int]] = []
+    original = fastloop.FastLoop._block
+
+    def counted(self: fastloop.FastLoop, first: int, stop: int) -> Any:
+        blocks.append((first, stop))
+        return original(self, first, stop)
+
+    monkeypatch.setattr(fastloop.FastLoop, "_block", counted)
+    fast, _ = _run(beam, False)
+    assert sum(stop - first for first, stop in blocks) >= fast.steps - 3
+    blocks.clear()
+    reference, _ = _run(beam, True)
+    assert not blocks
+    _assert_same(reference, fast)
+
+
+def test_a_crossed_bound_stops_both_at_the_same_step(
+    beam: CarrySetup, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A wrist-force limit below the load's weight: both stop when the grasp takes it."""
+    monkeypatch.setattr(loop, "MAX_WRENCH_FACTOR", 0.05)
+    reference, _ = _run(beam, True)
+    fast, _ = _run(beam, False)
+    assert reference.incomplete and "wrist force" in str(reference.stop_reason)
+    _assert_same(reference, fast)
+
+
+def test_a_spent_wall_budget_stops_both_at_once(beam: CarrySetup) -> None:
+    reference, _ = _run(beam, True, wall_budget=0.0)
+    fast, _ = _run(beam, False, wall_budget=0.0)
+    assert reference.steps == fast.steps == 1
+    assert "wall-clock budget" in str(fast.stop_reason)
+    _assert_same(reference, fast)
+
+
+def test_a_budget_that_runs_out_mid_run_stops_the_c_path_there(beam: CarrySetup) -> None:
+    s = beam.scenario
+    log, _ = _run(beam, False, wall_budget=0.02)
+    assert log.incomplete and "wall-clock budget of 0.02 s" in str(log.stop_reason)
+    assert 1 <= log.steps < round(s.duration / s.control_dt) + 1
+    assert math.isclose(log.t[-1], (log.steps - 1) * s.control_dt)
+
+
+def test_an_unstable_state_stops_both_after_the_same_step(
+    beam: CarrySetup, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A huge object velocity (not a bounded quantity): MuJoCo resets the state in the
+    first physics step and counts a warning; both paths stop there, saying so."""
+    original = Plant.__init__
+
+    def kicked(self: Plant, *args: Any, **kwargs: Any) -> None:
+        original(self, *args, **kwargs)
+        dof = self.scene.dof_object
+        self.data.qvel[dof : dof + 3] = 1e12
+
+    monkeypatch.setattr(Plant, "__init__", kicked)
+    reference, _ = _run(beam, True)
+    fast, _ = _run(beam, False)
+    assert reference.steps == 1 and "MuJoCo met a non-finite" in str(reference.stop_reason)
+    _assert_same(reference, fast)
+
+
+def test_a_non_ideal_plant_runs_the_reference(
+    beam: CarrySetup, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    called: list[int] = []
+    monkeypatch.setattr(Plant, "fast_path_supported", lambda self: False)
+    monkeypatch.setattr(fastloop.FastLoop, "_block", lambda *a: called.append(1))
+    log, _ = _run(beam, False)
+    assert not called and not log.incomplete
+
+
+def test_a_plant_stage_overridden_runs_the_reference(
+    beam: CarrySetup, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    class Noisy(Plant):
+        def sensor_reading(self, k: int) -> Any:
+            return super().sensor_reading(k) + 0.01
+
+    made = fastloop.FastLoop.of
+    seen: list[object] = []
+    monkeypatch.setattr(fastloop.FastLoop, "of", lambda run: seen.append(made(run)))
+    s = beam.scenario
+    run_loop(
+        Noisy(beam.scene), beam.controller(), duration=0.01, control_dt=s.control_dt,
+        substeps=beam.substeps, weight_scale=s.object.mass * 9.81,
+    )  # fmt: skip
+    assert seen == [None]
+
+
+def test_a_library_without_a_symbol_runs_the_reference(
+    beam: CarrySetup, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setattr(fastloop, "_opened", "libmujoco.so has no mj_step")
+    assert fastloop.unavailable() == "libmujoco.so has no mj_step"
+    reference, _ = _run(beam, True)
+    fallback, _ = _run(beam, False)
+    _assert_same(reference, fallback)
+
+
+def test_a_missing_library_is_named(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    from tandem._native import kernel
+
+    opener = kernel("loop_open")
+    assert opener is not None
+    answer = opener(str(tmp_path / "libmujoco.so.0"))
+    assert isinstance(answer, str) and "libmujoco.so.0" in answer
