@@ -106,7 +106,7 @@ def friction_log(
             summary[f"{name}_arm"] = arm
         else:
             summary.update({name: None, f"{name}_t": None, f"{name}_arm": None})
-    carrying: np.ndarray = np.isfinite(margins).all(axis=1)
+    carrying = np.asarray(np.isfinite(margins).all(axis=1), dtype=bool)
     solved = np.asarray(split.solved[:steps], dtype=bool)
     fallback = carrying[: solved.size] & ~solved
     summary["fallback_steps"] = int(fallback.sum()) if split.constrained else 0

@@ -283,18 +283,18 @@ def build_scene(
         geom.contype, geom.conaffinity = 0, 0
     _add_object(spec, body, grasps)
     timeconst = 2.0 * physics_dt
-    friction = grasps[0].pads is not None
-    if any((g.pads is not None) != friction for g in grasps):
+    by_pads = grasps[0].pads is not None
+    if any((g.pads is not None) != by_pads for g in grasps):
         raise InputError("grasps: every grasp must be a weld, or every grasp friction pads")
     for k, grasp in enumerate(grasps):
-        if friction:
+        if by_pads:
             add_pads(spec, k, grasp, body, timeconst)
             continue
         pose = np.eye(4)  # the object in the handle (= grasp) frame
         pose[:3, :3] = grasp.rotation_object.T
         pose[:3, 3] = -grasp.rotation_object.T @ grasp.offset_object
         _weld(spec, f"arm{k}/grasp", f"arm{k}/tandem_handle", "object", pose, timeconst, False)
-    if friction:
+    if by_pads:
         set_contact_options(spec, grasps[0].pads.cone)  # type: ignore[union-attr]
     world_pose = np.eye(4)
     world_pose[:3, :3], world_pose[:3, 3] = body.rotation_world, body.position_world

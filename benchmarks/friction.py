@@ -1,0 +1,124 @@
+"""Friction grasps: the shipped cell under both splits, and what the constrained split
+costs. Prints one JSON object.
+
+* ``runs``: ``scenarios/friction_beam_carry.toml`` (μ = 0.5, 30 N on each pad, a 2 kg
+  beam) under ``[load] distribution = "paper"`` (eq 31/37 at F_i = 0) and
+  ``"constrained"``: per arm the worst slip of its pads on the beam [mm] and the least
+  friction margin planned over the carry, the carry steps the QP had no solution, and the
+  controller step over the carry, P50 and P99 [µs] (timed inside the run);
+* ``constrained_split_us``: the constrained split alone (the QP built and solved by
+  :meth:`~tandem.control.carry_split.CarrySplit.distribute`) on 500 of the run's carry
+  states, P50 and P99 [µs];
+* ``goal``: the constrained controller step's P50 goal [µs] and whether it is met.
+
+Run: ``python benchmarks/friction.py [--figure docs/figures/friction_slip.png]`` (the
+figure: both runs' slip and planned margins, :func:`tandem.present.slip.compare_slip_figure`).
+"""
+
+from __future__ import annotations
+
+import json
+import platform
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from tandem.scenario.read import read_scenario, read_scenario_file
+from tandem.sim.mujoco.run import CarryRun, run_carry_setup
+from tandem.sim.mujoco.setup import build_setup
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENARIO = ROOT / "scenarios" / "friction_beam_carry.toml"
+GOAL_P50_US = 30.0
+
+
+def run(distribution: str) -> CarryRun:
+    text, folder = read_scenario_file(SCENARIO)
+    text = text.replace('distribution = "constrained"', f'distribution = "{distribution}"')
+    text = text.replace("video = true", "video = false")
+    return run_carry_setup(build_setup(read_scenario(text, source=folder)))
+
+
+def figures(carry: CarryRun) -> dict[str, Any]:
+    columns, carrying = carry.columns, np.array(carry.log.phase) == "carry"
+    step_us = carry.log.controller_us[carrying]
+    arms = range(1, len(carry.setup.scene.arms) + 1)
+    return {
+        "max_slip_mm": [round(1e3 * float(np.nanmax(columns[f"true_slip{a}"])), 4) for a in arms],
+        "min_friction_margin": [
+            round(float(np.nanmin(columns[f"friction_margin{a}"][carrying])), 4) for a in arms
+        ],
+        "fallback_steps": carry.summary["friction"]["fallback_steps"],
+        "controller_step_us": {
+            "p50": round(float(np.percentile(step_us, 50)), 1),
+            "p99": round(float(np.percentile(step_us, 99)), 1),
+        },
+        "stop_reason": carry.log.stop_reason,
+    }
+
+
+def split_alone(carry: CarryRun, count: int = 500) -> dict[str, float]:
+    """The constrained split's own time on logged carry states."""
+    from tandem.control.carry_split import CarrySplit
+
+    setup, columns = carry.setup, carry.columns
+    arms = setup.controller_arms
+    split = CarrySplit(setup.pinch, "constrained", [a.effort_limit for a in arms])  # type: ignore[arg-type]
+    rows = np.flatnonzero(np.array(carry.log.phase) == "carry")
+    rows = rows[np.linspace(0, rows.size - 1, count).astype(int)]
+    times = []
+    for row in rows:
+        terms = []
+        for k, arm in enumerate(arms):
+            n = int(arm.nv)
+            q = np.array([columns[f"q{k + 1}_{i}"][row] for i in range(n)])
+            qd = np.array([columns[f"qd{k + 1}_{i}"][row] for i in range(n)])
+            terms.append(arm.control_terms(q, qd))
+        load = np.array([columns[f"Fo_{j}"][row] for j in range(6)])
+        offsets = np.array([[columns[f"r{k}_{j}"][row] for j in range(3)] for k in (1, 2)])
+        biases = tuple(t.bias for t in terms)
+        jacobians = tuple(t.jacobian for t in terms)
+        tick = time.perf_counter()
+        split.distribute(biases, jacobians, load, offsets)
+        times.append(1e6 * (time.perf_counter() - tick))
+    return {
+        "p50": round(float(np.percentile(times, 50)), 1),
+        "p99": round(float(np.percentile(times, 99)), 1),
+    }
+
+
+def main(argv: list[str]) -> None:
+    runs = {name: run(name) for name in ("paper", "constrained")}
+    out: dict[str, Any] = {
+        "python": platform.python_version(),
+        "runs": {name: figures(carry) for name, carry in runs.items()},
+        "constrained_split_us": split_alone(runs["constrained"]),
+    }
+    p50 = out["runs"]["constrained"]["controller_step_us"]["p50"]
+    out["goal"] = {"constrained_controller_step_p50_us": GOAL_P50_US, "met": p50 <= GOAL_P50_US}
+    if "--figure" in argv:
+        from tandem import _mpl
+        from tandem.present.slip import compare_slip_figure
+
+        path = Path(argv[argv.index("--figure") + 1])
+        margin = runs["constrained"].setup.scenario.load.friction_margin
+        fig = compare_slip_figure(
+            [
+                ("paper's split (eq 31/37, F_i = 0)", runs["paper"].columns),
+                ("constrained split", runs["constrained"].columns),
+            ],
+            required=margin,
+            title="friction_beam_carry: μ = 0.5, 30 N on each pad, a 2 kg beam",
+            headless=True,
+        )
+        fig.savefig(path, dpi=110)
+        _mpl.pyplot(headless=True).close(fig)
+        out["figure"] = str(path)
+    print(json.dumps(out, indent=2))
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])

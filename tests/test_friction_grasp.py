@@ -1,0 +1,343 @@
+"""Friction grasps: the pads' contact wrench, slip, the constrained split's margins, the
+replay of scene.xml, and the [grasp] keys' refusals."""
+
+from __future__ import annotations
+
+import math
+import re
+from pathlib import Path
+from typing import Any
+
+import mujoco
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from tandem.control.carry_split import CarrySplit, PinchGrasps, friction_margins
+from tandem.errors import ScenarioError
+from tandem.load import solve_distribution
+from tandem.scenario.read import read_scenario
+from tandem.sim.mujoco.pads import SlipMeter, add_pads, contact_wrench, set_contact_options
+from tandem.sim.mujoco.parts import Compliance, Grasp, ObjectBody, Pads
+from tandem.sim.mujoco.run import run_carry_setup
+from tandem.sim.mujoco.setup import build_setup
+
+ROOT = Path(__file__).resolve().parents[1]
+SHIPPED = (ROOT / "scenarios" / "friction_beam_carry.toml").read_text()
+SHORT = {  # the shipped cell, with its phases shortened
+    "duration = 12.0": "duration = 1.6",
+    "video = true": "video = false",
+    "durations = [2.0, 4.0]": "durations = [0.4, 0.4]",
+    "approach_time = 1.5": "approach_time = 0.2\napproach_height = 0.02",
+    "close_time = 2.0": "close_time = 0.3",
+    "identify_time = 1.0": "identify_time = 0.3",
+}
+
+
+def _text(distribution: str = "constrained", **more: str) -> str:
+    text = SHIPPED
+    for old, new in {**SHORT, **more}.items():
+        assert old in text, old
+        text = text.replace(old, new)
+    return text.replace('distribution = "constrained"', f'distribution = "{distribution}"')
+
+
+def _setup(text: str) -> Any:
+    return build_setup(read_scenario(text, source=ROOT / "scenarios"))
+
+
+@pytest.fixture(scope="module")
+def constrained_run() -> Any:
+    return run_carry_setup(_setup(_text("constrained")))
+
+
+# --- the plant -----------------------------------------------------------------------
+
+
+def _efc_wrench(model: Any, data: Any, pads: tuple[int, int], obj: int, point: Any) -> Any:
+    """The object's wrench on a gripper from MuJoCo's constraint rows: ``J_efcᵀ efc_force``
+    over the rows of the pads' contacts, read on the object's free joint, moved to
+    ``point`` and negated."""
+    rows = np.zeros(data.nefc)
+    for i in range(data.ncon):
+        contact = data.contact[i]
+        if obj in contact.geom and (contact.geom[0] in pads or contact.geom[1] in pads):
+            count = contact.dim if model.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC else (
+                2 * (contact.dim - 1)
+            )  # fmt: skip
+            at = contact.efc_address
+            rows[at : at + max(count, 1)] = data.efc_force[at : at + max(count, 1)]
+    generalized = np.zeros(model.nv)
+    mujoco.mj_mulJacTVec(model, data, generalized, rows)
+    body = model.geom_bodyid[obj]
+    dof = model.jnt_dofadr[model.body_jntadr[body]]
+    force = generalized[dof : dof + 3]
+    torque = data.xmat[body].reshape(3, 3) @ generalized[dof + 3 : dof + 6]
+    return -np.r_[force, torque + np.cross(data.xpos[body] - point, force)]
+
+
+def test_the_pads_contact_wrench_matches_the_constraint_forces(constrained_run: Any) -> None:
+    setup = constrained_run.setup
+    scene = setup.scene
+    model = scene.model
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, model.key("initial").id)
+    columns = constrained_run.columns
+    substeps = setup.substeps
+    tau = np.column_stack([columns[f"tau{a}_{i}"] for a in (1, 2) for i in range(7)])
+    grip = np.column_stack([columns["grip1"], columns["grip2"]])
+    actuators = np.concatenate(scene.actuator_arm)
+    checked = 0
+    scratch = np.zeros(6)
+    for row in range(len(columns["t"]) - 1):
+        data.ctrl[actuators] = tau[row]
+        data.ctrl[list(scene.grip_actuator)] = grip[row]
+        data.eq_active[scene.fixture_eq] = 0 if columns["grasp_closed"][row] else 1
+        mujoco.mj_step(model, data, nstep=substeps)
+        if row % 97 or data.ncon == 0:
+            continue
+        for k, pads in enumerate(scene.pad_geoms):
+            point = data.xpos[scene.handle_body[k]]
+            wrench, normal = contact_wrench(model, data, pads, scene.object_geom, point, scratch)
+            expected = _efc_wrench(model, data, pads, scene.object_geom, point)
+            assert np.allclose(wrench, expected, atol=1e-6 * (1 + np.abs(expected).max()))
+            assert normal > 0.0
+            checked += 1
+    assert checked >= 10
+
+
+def _bar_scene(mu: float, grip: float, mass: float) -> tuple[Any, Any, Any]:
+    """A fixed gripper holding a free box by its pads (the scene's own pads), gravity
+    along the faces."""
+    spec = mujoco.MjSpec()
+    spec.option.timestep = 0.001
+    spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    spec.worldbody.add_body(name="arm0/tandem_handle", pos=[0, 0, 1], mass=0.1, inertia=[1e-3] * 3)
+    body = ObjectBody(
+        "box",
+        np.array([0.3, 0.05, 0.05]),
+        mass,
+        np.ones(3) * 0.01,
+        np.array([0, 0, 1.0]),
+        np.eye(3),
+    )
+    obj = spec.worldbody.add_body(name="object", pos=[0, 0, 1])
+    obj.add_freejoint(name="object")
+    geom = obj.add_geom(name="object", type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.15, 0.025, 0.025])
+    geom.mass = mass
+    geom.contype = geom.conaffinity = 0
+    grasp = Grasp(np.zeros(3), np.eye(3), Compliance(1e3, 10, 1, 0.1), Pads(mu, grip))
+    add_pads(spec, 0, grasp, body, 0.002)
+    set_contact_options(spec, "elliptic")
+    model = spec.compile()
+    return model, mujoco.MjData(model), grasp
+
+
+def _slip_after(mu: float, grip: float, mass: float, seconds: float) -> float:
+    model, data, grasp = _bar_scene(mu, grip, mass)
+    data.ctrl[model.actuator("arm0/tandem_grip").id] = grip
+    pads = (model.body("arm0/tandem_pad0").id, model.body("arm0/tandem_pad1").id)
+    meter = SlipMeter((grasp,), (pads,))
+    obj = model.body("object").id
+    slip = 0.0
+    for step in range(round(seconds / 0.001)):
+        mujoco.mj_step(model, data)
+        slip = meter.slip(data, 0, obj, touching=step >= 50)  # the pads closed by then
+    return slip
+
+
+@settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    mu=st.floats(0.3, 1.0),
+    grip=st.floats(10.0, 40.0),
+    mass=st.floats(0.2, 1.0),
+)
+def test_slip_is_nil_well_inside_the_cone_and_grows_past_it(
+    mu: float, grip: float, mass: float
+) -> None:
+    capacity = 2.0 * mu * grip  # [N] the pads' friction budget against the weight
+    weight = mass * 9.81
+    inside = _slip_after(mu, grip, min(mass, 0.5 * capacity / 9.81), 0.6)
+    assert inside < 1e-4
+    outside = _slip_after(mu, grip, max(weight, 1.5 * capacity) / 9.81, 0.4)
+    assert outside > 5e-3  # the bar slides out under its weight
+
+
+# --- the controller ----------------------------------------------------------------------
+
+
+def test_the_constrained_split_keeps_every_planned_margin(constrained_run: Any) -> None:
+    columns = constrained_run.columns
+    carrying = np.array(constrained_run.log.phase) == "carry"
+    assert carrying.sum() > 500
+    margin = constrained_run.setup.scenario.load.friction_margin
+    for a in (1, 2):
+        planned = columns[f"friction_margin{a}"][carrying]
+        assert np.isfinite(planned).all()
+        assert planned.min() >= margin - 1e-7
+    assert constrained_run.summary["friction"]["fallback_steps"] == 0
+
+
+def _rebuilt_margins(columns: dict[str, Any], mu: float, pad: float, a: int) -> Any:
+    """The margin of the module docstring of carry_split, written out here: closing axis
+    n = world y (the object is world-aligned), tangents t1 = n × e_x / |n × e_x| = −z,
+    t2 = n × t1 = −x."""
+    f = np.column_stack([columns[f"Fd{a}_{j}"] for j in range(3)])
+    m = np.column_stack([columns[f"Fd{a}_{j}"] for j in range(3, 6)])
+    grip = columns[f"grip{a}"]
+    normal = np.abs(f[:, 1]) / (2 * grip)
+    friction = (np.hypot(f[:, 0], f[:, 2]) + np.abs(m[:, 1]) / (pad / 2)) / (2 * mu * grip)
+    tip = np.maximum(np.abs(m[:, 0]), np.abs(m[:, 2])) / (grip * pad)
+    return 1 - np.maximum(np.maximum(normal, friction), tip)
+
+
+def test_the_logged_margins_are_rebuilt_from_the_logged_wrenches(constrained_run: Any) -> None:
+    columns = constrained_run.columns
+    g = constrained_run.setup.scenario.grasp
+    carrying = np.isfinite(columns["friction_margin1"])
+    for a in (1, 2):
+        rebuilt = _rebuilt_margins(columns, g.friction, g.pad_size, a)
+        assert np.allclose(rebuilt[carrying], columns[f"friction_margin{a}"][carrying], atol=1e-9)
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    st.lists(st.floats(-30, 30), min_size=12, max_size=12),
+    st.floats(0.1, 2.0),
+    st.floats(1.0, 80.0),
+)
+def test_friction_margins_are_one_minus_the_worst_usage(
+    values: list[float], mu: float, grip: float
+) -> None:
+    wrenches = np.array(values).reshape(1, 2, 6)
+    normals = np.array([[0.0, 1.0, 0.0], [0.0, 1.0, 0.0]])
+    got = friction_margins(wrenches, normals, mu, grip, 0.02)[0]
+    columns = {f"Fd{a}_{j}": wrenches[:, a - 1, j] for a in (1, 2) for j in range(6)}
+    columns |= {"grip1": np.array([grip]), "grip2": np.array([grip])}
+    for a in (1, 2):
+        assert math.isclose(got[a - 1], _rebuilt_margins(columns, mu, 0.02, a)[0], abs_tol=1e-12)
+
+
+def test_the_fast_qp_is_the_librarys(constrained_run: Any) -> None:
+    rng = np.random.default_rng(3)
+    grasps = PinchGrasps(0.5, 30.0, 0.02, np.tile([0.0, 1.0, 0.0], (2, 1)))
+    split = CarrySplit(grasps, "constrained", [np.full(7, 87.0)] * 2)
+    for _ in range(10):
+        biases = [rng.normal(size=7) * 3 for _ in range(2)]
+        jacobians = [rng.normal(size=(6, 7)) for _ in range(2)]
+        load = np.r_[rng.normal(size=2), 19.6, np.zeros(3)]
+        offsets = np.array([[-0.27, 0, 0], [0.27, 0, 0]]) + rng.normal(size=(2, 3)) * 0.01
+        found = split.distribute(biases, jacobians, load, offsets)
+        assert found is not None
+        reference = solve_distribution(split.problem(biases, jacobians, load, offsets))
+        assert np.allclose(found[0], reference.wrenches, atol=1e-6)
+        assert math.isclose(found[1], reference.energy, rel_tol=1e-6)
+        margins = friction_margins(found[0], grasps.normals, 0.5, 30.0, 0.02)
+        assert margins.min() >= grasps.margin - 1e-7
+
+
+# --- the replay ----------------------------------------------------------------------
+
+
+def test_scene_xml_and_the_logged_commands_replay_the_run(constrained_run: Any) -> None:
+    model = mujoco.MjModel.from_xml_string(constrained_run.scene_xml)
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, model.key("initial").id)
+    columns = constrained_run.columns
+    arms = [
+        f"arm{k}/{j}" for k in range(2) for j in constrained_run.setup.scene.arms[k].joint_names
+    ]
+    motors = [model.actuator(name).id for name in arms]
+    grips = [model.actuator(f"arm{k}/tandem_grip").id for k in range(2)]
+    qpos = [model.joint(name).qposadr[0] for name in arms]
+    fixture = model.equality("fixture").id
+    tau = np.column_stack([columns[f"tau{a}_{i}"] for a in (1, 2) for i in range(7)])
+    q = np.column_stack([columns[f"q{a}_{i}"] for a in (1, 2) for i in range(7)])
+    rows = len(columns["t"])
+    for row in range(rows - 1):
+        data.ctrl[motors] = tau[row]
+        data.ctrl[grips] = [columns["grip1"][row], columns["grip2"][row]]
+        data.eq_active[fixture] = 0 if columns["grasp_closed"][row] else 1
+        mujoco.mj_step(model, data, nstep=constrained_run.setup.substeps)
+        assert np.allclose(data.qpos[qpos], q[row + 1], atol=1e-9), row
+    obj = np.array([columns["obj_x"][-1], columns["obj_y"][-1], columns["obj_z"][-1]])
+    assert np.allclose(data.xpos[model.body("object").id], obj, atol=1e-9)
+
+
+# --- the keys ------------------------------------------------------------------------
+
+
+def _refused(text: str, key: str) -> str:
+    with pytest.raises(ScenarioError) as info:
+        _setup(text)
+    message = str(info.value)
+    assert "\n" not in message and key in message, message
+    return message
+
+
+def _grasp(line: str, value: str) -> str:
+    return re.sub(rf"^{line} = .*$", f"{line} = {value}", _text(), count=1, flags=re.M)
+
+
+def test_an_unknown_grasp_kind_is_refused() -> None:
+    _refused(_grasp("kind", '"suction"'), "grasp.kind")
+
+
+def test_a_friction_coefficient_of_zero_is_refused() -> None:
+    _refused(_grasp("friction", "0.0"), "grasp.friction")
+
+
+def test_a_friction_coefficient_above_ten_is_refused() -> None:
+    _refused(_grasp("friction", "11.0"), "grasp.friction")
+
+
+def test_a_grip_of_zero_is_refused() -> None:
+    _refused(_grasp("grip", "0.0"), "grasp.grip")
+
+
+def test_a_pad_larger_than_the_range_is_refused() -> None:
+    _refused(_grasp("pad_size", "0.5"), "grasp.pad_size")
+
+
+def test_a_pad_that_does_not_fit_on_the_face_is_refused() -> None:
+    _refused(_grasp("pad_size", "0.08"), "grasp.pad_size")
+
+
+def test_a_condim_of_five_is_refused() -> None:
+    _refused(_text().replace("pad_size = 0.02", "pad_size = 0.02\ncondim = 5"), "grasp.condim")
+
+
+def test_an_unknown_cone_is_refused() -> None:
+    _refused(_text().replace("pad_size = 0.02", 'pad_size = 0.02\ncone = "square"'), "grasp.cone")
+
+
+def test_an_unknown_distribution_is_refused() -> None:
+    _refused(_text("both"), "load.distribution")
+
+
+def test_a_friction_margin_of_one_is_refused() -> None:
+    _refused(
+        _text().replace("friction_margin = 0.2", "friction_margin = 1.0"), "load.friction_margin"
+    )
+
+
+def test_a_constrained_split_without_friction_grasps_is_refused() -> None:
+    message = _refused(_grasp("kind", '"weld"'), "load.distribution")
+    assert "friction" in message
+
+
+def test_a_friction_grasp_of_a_cylinder_is_refused() -> None:
+    text = (
+        _text()
+        .replace('shape = "box"', 'shape = "cylinder"')
+        .replace("size = [0.6, 0.05, 0.05]", "size = [0.03, 0.6]")
+    )
+    _refused(text, "grasp.kind")
+
+
+def test_the_weld_default_builds_no_pads() -> None:
+    text = _text("paper").replace('kind = "friction"', "")  # the default kind: weld
+    setup = _setup(text)
+    assert not setup.scene.friction and setup.pinch is None
+    assert "tandem_pad" not in setup.scene.xml and "noslip" not in setup.scene.xml
