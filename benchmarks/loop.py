@@ -1,28 +1,35 @@
 """The 1 kHz hot paths of the mujoco engine, and how well each shipped carry tracks its
 plan. Prints one JSON object.
 
+Every shipped MuJoCo scenario (``scenarios/beam_carry.toml``, ``asymmetric_carry.toml``,
+``three_arm_plate.toml``) runs ``TANDEM_BENCH_REPEATS`` times (default 3) as
+``tandem simulate`` runs it (no video); each figure below is taken over all those runs of
+one scenario, so that a figure at the top and the same figure of ``beam_carry`` under
+``tracking`` are one number (no run is picked as the least loaded one):
+
 * ``controller_step_us``: the carry controller's step for two 7-DOF Pandas (both arms'
-  dynamics, θ* of eq 37, both control laws with their feed-forward, V), timed inside a
-  real beam-carry run, over the carry phase: P50, P99, P99.9 and the maximum [µs];
+  dynamics, θ* of eq 37, both control laws with their feed-forward, V) as the beam carry's
+  loop ran it, over the carry phase of every run pooled: P50, P99, P99.9 and the maximum
+  [µs]. On the loop's C path (:mod:`tandem.sim.mujoco.fastloop`) that is the fused C step
+  alone; ``reference_loop`` gives the same figures of one run of the Python reference loop
+  (``TANDEM_REFERENCE_LOOP=1``), where the step is the public ``CarryController.step``;
 * ``realtime_factor``: the beam carry (physics, control, monitoring and logging; no
-  video), simulated seconds per wall-clock second (median of ``repeats`` runs);
+  video), simulated seconds per wall-clock second (median over the runs);
 * ``loop_over_mj_step``: the beam carry's loop wall time per control step over the time
-  of plain ``mj_step`` on the same scene, replaying the run's logged torques and grasp
-  switches (median of the runs) [-];
+  of plain ``mj_step`` on the same scene, replaying that run's logged torques and grasp
+  switches right after it (median over the runs) [-];
 * ``optimal_theta_internal_us``: eq 37 with an internal wrench F_i and eq 29 offsets for
   one 7-DOF pair, median µs per call;
 * ``three_arm_step_us``: the same step for three Pandas carrying the triangular plate
   (the simplex shares instead of θ*), P50, P99, P99.9, max [µs];
-* ``tracking``: per shipped MuJoCo scenario (``scenarios/beam_carry.toml``,
-  ``asymmetric_carry.toml``, ``three_arm_plate.toml``), the worst tracking figures over
-  the carry after the settling window at each phase switch
-  (:func:`tandem.sim.mujoco.tracking.carry_tracking`: the follower wrench error, the true
-  internal wrench against the planned one, the object's path error, the largest F_d
-  change between two control steps, each with where and when), the goals it misses, and
-  the step's P50 and the loop's ratio to ``mj_step`` on that scene.
+* ``tracking``: per scenario, the worst tracking figures over the carry after the
+  settling window at each phase switch (:func:`tandem.sim.mujoco.tracking.carry_tracking`:
+  the follower wrench error, the true internal wrench against the planned one, the
+  object's path error, the largest F_d change between two control steps, each with where
+  and when; from its first run, the runs being the same), the goals it misses, and the
+  step's P50 and the loop's ratio to ``mj_step`` over its runs.
 
-Run: ``python benchmarks/loop.py`` (``TANDEM_BENCH_REPEATS`` runs of the beam carry for
-the timings, default 3).
+Run: ``python benchmarks/loop.py`` (``TANDEM_BENCH_REPEATS=1`` for one run of each).
 """
 
 from __future__ import annotations
@@ -40,6 +47,7 @@ import numpy as np
 
 from tandem.load import optimal_theta
 from tandem.scenario.read import read_scenario, read_scenario_file
+from tandem.sim.mujoco import fastloop
 from tandem.sim.mujoco.loop import CarryLog, run_loop
 from tandem.sim.mujoco.plant import Plant
 from tandem.sim.mujoco.setup import CarrySetup, build_setup
@@ -137,50 +145,67 @@ def _percentiles(us: np.ndarray) -> dict[str, float]:
     return {"p50": p50, "p99": p99, "p999": p999, "max": float(us.max()), "steps": int(us.size)}
 
 
-def _tracking(name: str) -> dict[str, Any]:
-    """One run of a shipped scenario: its tracking figures, misses and speed."""
+def _scenario(name: str, repeats: int) -> dict[str, Any]:
+    """``repeats`` runs of a shipped scenario: its tracking figures (first run), misses,
+    and the speed over all runs."""
     setup = _setup(name)
-    log = _run(setup)
-    summary, failures = carry_tracking(log, setup.plan)
-    mj_us = _mj_step_us(setup, log)
-    loop_us = 1e6 * log.wall_time / max(log.steps, 1)
+    logs, ratios, loop_us, mj_us = [], [], [], []
+    for _ in range(repeats):
+        log = _run(setup)
+        logs.append(log)
+        mj_us.append(_mj_step_us(setup, log))
+        loop_us.append(1e6 * log.wall_time / max(log.steps, 1))
+        ratios.append(loop_us[-1] / mj_us[-1])
+    summary, failures = carry_tracking(logs[0], setup.plan)
+    steps = np.concatenate([_carry_us(log) for log in logs])
     return {
         "arms": [a.model for a in setup.scenario.arms],
         **summary,
         "failures": failures,
-        "controller_step_p50_us": float(np.median(_carry_us(log))),
-        "loop_step_us": loop_us,
-        "mj_step_us": mj_us,
-        "loop_over_mj_step": loop_us / mj_us,
-        "incomplete": log.incomplete,
+        "controller_step_us": _percentiles(steps),
+        "controller_step_p50_us": float(np.median(steps)),
+        "controller_step_p50_runs_us": [float(np.median(_carry_us(log))) for log in logs],
+        "loop_step_us": statistics.median(loop_us),
+        "mj_step_us": statistics.median(mj_us),
+        "loop_over_mj_step": statistics.median(ratios),
+        "loop_over_mj_step_runs": ratios,
+        "realtime_factor": statistics.median(float(log.t[-1] / log.wall_time) for log in logs),
+        "incomplete": any(log.incomplete for log in logs),
+    }
+
+
+def _reference(name: str) -> dict[str, Any]:
+    """One run of the Python reference loop: its controller step and loop ratio."""
+    setup = _setup(name)
+    os.environ["TANDEM_REFERENCE_LOOP"] = "1"
+    try:
+        log = _run(setup)
+    finally:
+        del os.environ["TANDEM_REFERENCE_LOOP"]
+    mj_us = _mj_step_us(setup, log)
+    return {
+        "controller_step_us": _percentiles(_carry_us(log)),
+        "loop_over_mj_step": 1e6 * log.wall_time / max(log.steps, 1) / mj_us,
     }
 
 
 def main() -> None:
     repeats = int(os.environ.get("TANDEM_BENCH_REPEATS", "3"))
-    beam = _setup("beam_carry")
-    factors, steps, ratios = [], [], []
-    for _ in range(repeats):
-        log = _run(beam)
-        steps.append(_carry_us(log))
-        factors.append(float(log.t[-1] / log.wall_time))
-        ratios.append(1e6 * log.wall_time / log.steps / _mj_step_us(beam, log))
-    best = min(range(repeats), key=lambda i: float(np.median(steps[i])))
-    us = steps[best]
+    tracking = {name: _scenario(name, repeats) for name in SCENARIOS}
+    beam, plate = tracking["beam_carry"], tracking["three_arm_plate"]
     out = {
         "machine": {"cpus": os.cpu_count(), "python": platform.python_version()},
-        "controller_step_us": {
-            **_percentiles(us),
-            "run": "the carry phase of the least loaded run",
-        },
-        "controller_step_p50_all_runs_us": [float(np.median(s)) for s in steps],
-        "realtime_factor": statistics.median(factors),
-        "realtime_factor_runs": factors,
-        "loop_over_mj_step": statistics.median(ratios),
-        "loop_over_mj_step_runs": ratios,
+        "repeats": repeats,
+        "fast_loop": fastloop.unavailable() or "on",
+        "controller_step_us": beam["controller_step_us"],
+        "controller_step_p50_all_runs_us": beam["controller_step_p50_runs_us"],
+        "realtime_factor": beam["realtime_factor"],
+        "loop_over_mj_step": beam["loop_over_mj_step"],
+        "loop_over_mj_step_runs": beam["loop_over_mj_step_runs"],
+        "reference_loop": _reference("beam_carry"),
         "optimal_theta_internal_us": _theta_us(),
-        "three_arm_step_us": _percentiles(_carry_us(_run(_setup("three_arm_plate")))),
-        "tracking": {name: _tracking(name) for name in SCENARIOS},
+        "three_arm_step_us": plate["controller_step_us"],
+        "tracking": tracking,
         "load_average": os.getloadavg(),
         "goals": GOALS,
     }
