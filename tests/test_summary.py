@@ -34,7 +34,7 @@ from tandem.sim import parse_scenario, run_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = ROOT / "scenarios"
-PRESENT = {"always", "certified", "folder", "video"}
+PRESENT = {"always", "certified", "folder", "video", "friction"}
 
 
 def _cells(line: str) -> list[str]:

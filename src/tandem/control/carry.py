@@ -43,6 +43,7 @@ from tandem._native import kernel
 from tandem.control.carry_checks import check_controller, check_step, fused_command, step_time
 from tandem.control.carry_motion import CarryMotion, feedforward
 from tandem.control.carry_plan import CarryCommand, CarryGains, CarryPlan
+from tandem.control.carry_split import CarrySplit
 from tandem.control.carry_step import CarryStep
 from tandem.control.identification import GRAVITY_WORLD, LoadHold
 from tandem.control.path import (
@@ -135,6 +136,11 @@ class CarryController(CarryMotion):
         self._blend: tuple[float, float, FloatArray, float, FloatArray] | None = None
         """The phase switch's blends ``(t0 [s], T [s], Δ (N, 6), T_p [s], δ (6))``, once
         the carry started."""
+        self.split: CarrySplit | None = None  # friction grasps (:meth:`use_split`)
+
+    def use_split(self, split: CarrySplit) -> None:
+        """Grasp by friction (a constrained ``split`` decides F_d: on the NumPy path)."""
+        self.split, self._fused = split, None if split.constrained else self._fused
 
     @property
     def mass_estimate(self) -> float:
@@ -191,7 +197,10 @@ class CarryController(CarryMotion):
         if phase == "carry" and self._blend is None and self.gains.feedforward:
             first = self._command(t, phase, close, False, joint_states, readings)
             self._start_blend(t, first, joint_states)
-        return self._command(t, phase, close, reading_window, joint_states, readings)
+        command = self._command(t, phase, close, reading_window, joint_states, readings)
+        if self.split is not None:  # friction grasps: the grip, and the margins planned
+            self.split.annotate(command, self._closed)
+        return command
 
     def _command(
         self,
@@ -328,6 +337,9 @@ class CarryController(CarryMotion):
         c1, c2 = lead.bias - jt1[:, 1], follow.bias - jt2[:, 1]
         energy = pair_energy(c1, jt1[:, 0], c2, jt2[:, 0], theta)
         energy_even = pair_energy(c1, jt1[:, 0], c2, jt2[:, 0], 0.5)
+        if self.split is not None and self.split.constrained:  # the friction cones' split
+            desired, energy = self.split.constrain(desired, energy, dyns, load, offsets)
+            held = desired if blend is None else desired + blend
         pose_blend = self._pose_offset(t)
         deflection = [self._deflection_rate(r) for r in self._blend_rate(t)]
         u1, e1 = self._leader(lead, qds[0], position, velocity, held[0], pose_blend)

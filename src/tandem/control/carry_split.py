@@ -38,6 +38,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import daqp
 import numpy as np
@@ -223,6 +224,25 @@ class CarrySplit:
         count = self.grasps.normals.shape[0]
         value = self.grasps.grip if closed else -self.grasps.open_force
         return np.full(count, value)
+
+    def annotate(self, command: Any, closed: bool) -> None:
+        """A control step's command (a :class:`~tandem.control.carry_plan.CarryCommand`)
+        gets its grip, and the step is logged (:meth:`record`)."""
+        command.grip = self.grip_command(closed)
+        carrying = command.phase == "carry"
+        self.record(command.desired_wrenches if carrying else None, command.grip)
+
+    def constrain(
+        self, desired: FloatArray, energy: float, dyns: Sequence[Any], load: FloatArray,
+        offsets: FloatArray,
+    ) -> tuple[FloatArray, float]:  # fmt: skip
+        """The constrained split (:meth:`distribute`) from the arms' terms ``dyns`` (their
+        ``bias`` and ``jacobian``), or ``(desired, energy)``, the paper's, where the QP has
+        no solution."""
+        found = self.distribute(
+            (dyns[0].bias, dyns[1].bias), (dyns[0].jacobian, dyns[1].jacobian), load, offsets
+        )
+        return (desired, energy) if found is None else found
 
     def record(self, desired: FloatArray | None, grip: FloatArray) -> None:
         """Log one control step: the margins of its desired wrenches (None: not carrying),

@@ -1,6 +1,7 @@
 """The figures of any run's :class:`~tandem.results.Results`, chosen by what it holds.
 
-A MuJoCo carry (its ``grasp_closed`` signal) gets :mod:`tandem.present.carry`'s figures;
+A MuJoCo carry (its ``grasp_closed`` signal) gets :mod:`tandem.present.carry`'s figures
+(and, with friction grasps, :mod:`tandem.present.slip`'s);
 a ``paper`` run (``V_pred``, the certificate's bound) gets :mod:`tandem.present.plots`'s,
 plus :mod:`tandem.present.team`'s when it has N arms. Results with neither have no
 figures: :func:`figures` says which signals it looked for.
@@ -15,6 +16,7 @@ from tandem import _mpl
 from tandem.errors import ResultsError
 from tandem.present.carry import carry_figures
 from tandem.present.plots import paper_figures
+from tandem.present.slip import slip_figure
 from tandem.present.team import team_figures
 
 if TYPE_CHECKING:
@@ -33,7 +35,10 @@ def figures(results: Results, *, headless: bool | None = None) -> dict[str, Figu
     if "grasp_closed" in results.signals:
         ratio = results.summary.get("energy_ratio_optimal_vs_even")
         saving = float(ratio) if isinstance(ratio, int | float) else None
-        return carry_figures(results.columns, headless=headless, energy_ratio=saving)
+        out = carry_figures(results.columns, headless=headless, energy_ratio=saving)
+        if "true_slip1" in results.signals:  # friction grasps: the slip and the margins
+            out["slip"] = slip_figure(results.columns, headless=headless)
+        return out
     if "V_pred" in results.signals:
         out = paper_figures(results, headless=headless)
         out.update(team_figures(results, headless=headless))

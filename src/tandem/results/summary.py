@@ -200,6 +200,25 @@ class ModelErrorInfo(_Model):
     armature_factors: list[list[float]] = _key("per arm, each joint's armature factor", "–")
 
 
+class FrictionInfo(_Model):
+    """``friction``: a friction grasp's figures (``[grasp] kind = "friction"``)."""
+
+    distribution: str = _key('the split: "paper" or "constrained"')
+    friction: float = _key("the pads' friction coefficient μ", "–")
+    grip: float = _key("the grip on each pad", "N")
+    required_margin: Number = _key("the least margin the constrained split keeps", "–")
+    max_slip: Number = _key("worst slip of a gripper's pads on the object (privileged)", "m")
+    max_slip_t: Number = _key("when", "s")
+    max_slip_arm: int | None = _key("which arm (0: the leader)", "–")
+    max_slip_rate: Number = _key("worst |slip rate|", "m/s")
+    max_slip_rate_t: Number = _key("when", "s")
+    max_slip_rate_arm: int | None = _key("which arm", "–")
+    min_friction_margin: Number = _key("least friction margin planned in the carry", "–")
+    min_friction_margin_t: Number = _key("when", "s")
+    min_friction_margin_arm: int | None = _key("at which grasp", "–")
+    fallback_steps: int = _key("carry steps the constrained QP had no solution", "–")
+
+
 class MujocoSummary(Summary):
     """A MuJoCo carry's summary."""
 

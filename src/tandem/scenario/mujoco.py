@@ -69,6 +69,20 @@ Every key, with its unit::
 
     [load]
     internal_wrench = [0, 0, 0, 0, 0, 0]  # F_i [N, N m], arm 1's, at its grasp (eq 31)
+    distribution = "paper"      # "paper": eq 31/37 with the fixed F_i; "constrained":
+                                # the energy-optimal split inside the friction cones and
+                                # the torque limits (two arms, friction grasps only)
+    friction_margin = 0.2       # [-] 0 to 0.9: the least margin the constrained split keeps
+
+    [grasp]                     # optional: how the grippers hold (tandem.sim.mujoco.pads)
+    kind = "weld"               # "weld" (rigid once closed) or "friction" (two pads per
+                                # gripper squeeze the box's y faces; box objects only)
+    friction = 0.5              # μ, 0.01 to 10 (friction grasps)
+    grip = 20.0                 # [N] 0.1 to 1e4: the force on each pad (sum 2 grip)
+    pad_size = 0.02             # [m] 1e-3 to 0.2: each square pad's side
+    torsional_friction = 0.001  # [m] 0 to 0.1: MuJoCo's torsional coefficient
+    condim = 4                  # MuJoCo's contact dimension: 3, 4 or 6
+    cone = "elliptic"           # MuJoCo's friction cone: "elliptic" or "pyramidal"
 
     [path]                      # the object's COM, after the grasp
     displacements = [[0, 0, 0.2], [0, 0.3, 0.2]]  # cumulative from the start [m]
@@ -198,9 +212,38 @@ class TrackingSection(Section):
 
 
 class LoadSection(Section):
-    """``[load]``: the internal wrench of eq 31."""
+    """``[load]``: the internal wrench of eq 31, and which split the carry takes."""
 
     internal_wrench: Annotated[Vector6, field("a list of 6 numbers [N, N m]")] = [0.0] * 6
+    distribution: Annotated[Literal["paper", "constrained"], field('"paper" or "constrained"')] = (
+        "paper"
+    )
+    friction_margin: Annotated[
+        float, Field(ge=0.0, le=0.9, allow_inf_nan=False), field("a number from 0 to 0.9")
+    ] = 0.2
+
+
+class GraspSection(Section):
+    """``[grasp]``: a weld, or friction pads with a commanded grip
+    (:class:`~tandem.sim.mujoco.parts.Pads`; the keys but ``kind`` apply to friction)."""
+
+    kind: Annotated[Literal["weld", "friction"], field('"weld" or "friction"')] = "weld"
+    friction: Annotated[
+        float, Field(ge=0.01, le=10.0, allow_inf_nan=False), field("a number from 0.01 to 10")
+    ] = 0.5
+    grip: Annotated[
+        float, Field(ge=0.1, le=1e4, allow_inf_nan=False), field("a number from 0.1 to 1e4 [N]")
+    ] = 20.0
+    pad_size: Annotated[
+        float, Field(ge=1e-3, le=0.2, allow_inf_nan=False), field("a number from 1e-3 to 0.2 [m]")
+    ] = 0.02
+    torsional_friction: Annotated[
+        float, Field(ge=0.0, le=0.1, allow_inf_nan=False), field("a number from 0 to 0.1 [m]")
+    ] = 0.001
+    condim: Annotated[Literal[3, 4, 6], field("3, 4 or 6")] = 4
+    cone: Annotated[Literal["elliptic", "pyramidal"], field('"elliptic" or "pyramidal"')] = (
+        "elliptic"
+    )
 
 
 class PathSection(Section):
@@ -261,6 +304,7 @@ class MujocoScenario(ScenarioFile):
     model_error: ModelErrorSection = ModelErrorSection()
     feedforward: FeedforwardSection = FeedforwardSection()
     tracking: TrackingSection = TrackingSection()
+    grasp: GraspSection = GraspSection()
 
     @property
     def is_point(self) -> bool:

@@ -192,6 +192,8 @@ def _reference_step(run: _Run, step: int) -> tuple[bool, str | None]:
     command.torques = plant.applied(command.torques)
     if command.close_grasp:
         plant.close_grasp()
+    if command.grip is not None:  # friction grasps: the grip the controller commands
+        plant.set_grip(command.grip)
     table.record(step, states, command, plant.grasp_closed, plant.true_object_position(),
                  elapsed_us)  # fmt: skip
     run.phases.append(command.phase)

@@ -25,6 +25,7 @@ import itertools
 import numpy as np
 
 from tandem._checks import FloatArray
+from tandem.sim.mujoco.pads import PAD_WIDTH, SlipMeter, contact_wrench
 from tandem.sim.mujoco.scene import Scene
 
 __all__ = ["RAW_WIDTH", "Plant", "grasp_truth"]
@@ -51,6 +52,13 @@ def grasp_truth(raw: FloatArray) -> FloatArray:
         out[..., at + 3 : at + 6] = sign * source[..., :3] + np.cross(arm, force)
     out[..., 12:15] = points
     return out
+
+
+def _touching(data: object, pad_geoms: tuple[int, int], object_geom: int) -> bool:
+    """Whether both pads touch the object (a contact of each with it)."""
+    geoms = data.contact.geom[: data.ncon]  # type: ignore[attr-defined]
+    pads = geoms[(geoms == object_geom).any(axis=1)]
+    return all((pads == g).any() for g in pad_geoms)
 
 
 def _as_slice(index: np.ndarray) -> slice | np.ndarray:
@@ -114,6 +122,12 @@ class Plant:
         self._handles = np.array(scene.handle_body, dtype=np.intp)
         self._handle_roots = np.asarray(self.model.body_rootid[self._handles], dtype=np.intp)
         d = self.data
+        self._closed = False  # friction grasps (no weld to read it from)
+        self._grip = np.array(scene.grip_actuator, dtype=np.intp)
+        self._slip = SlipMeter(scene.grasps, scene.pad_bodies) if scene.friction else None
+        self._scratch = np.zeros(6)
+        self.pad_log: list[FloatArray] = []
+        """Friction grasps: :meth:`true_pads`' rows, one per :meth:`true_grasps_raw` call."""
         self._raw_rows = [  # views of MuJoCo's own rows, in true_grasps_raw's order
             row
             for h, root in zip(self._handles.tolist(), self._handle_roots.tolist(), strict=True)
@@ -138,15 +152,24 @@ class Plant:
         return self._sensordata[self._sensor_arm[k]].copy()
 
     def close_grasp(self) -> None:
-        """The grippers close (the grasp welds turn on) and the fixture lets go."""
+        """The grippers close (the grasp welds turn on; friction grasps: the pads squeeze
+        with the commanded grip, :meth:`set_grip`) and the fixture lets go."""
         eq_active = self.data.eq_active
         for index in self.scene.grasp_eq:
             eq_active[index] = 1
         eq_active[self.scene.fixture_eq] = 0
+        self._closed = True
 
     @property
     def grasp_closed(self) -> bool:
+        if self._slip is not None:
+            return self._closed
         return bool(self.data.eq_active[self.scene.grasp_eq[0]])
+
+    def set_grip(self, grip: FloatArray) -> None:
+        """Friction grasps: each gripper's grip command [N] (``ctrl`` of its motor
+        ``arm{k}/tandem_grip``; negative holds the pads open), held until changed."""
+        self._ctrl[self._grip] = grip
 
     def applied(self, torques: list[FloatArray]) -> list[FloatArray]:
         """The torques [N m] the arms' motors apply for a command (one array per arm):
@@ -171,8 +194,8 @@ class Plant:
         for the substeps, weld grasps). A stage that changes :meth:`joint_state`,
         :meth:`sensor_reading`, :meth:`applied`, :meth:`step`, :meth:`close_grasp` or
         :attr:`grasp_closed` must make this False: the loop then runs its reference
-        step in Python."""
-        return True
+        step in Python. Today: no friction grasps."""
+        return self._slip is None
 
     @property
     def bad_state_warnings(self) -> tuple[int, ...]:
@@ -232,8 +255,43 @@ class Plant:
 
     def true_grasps_raw(self, out: FloatArray) -> None:
         """MuJoCo's own rows behind :meth:`true_grasps`, copied into ``out`` (N, 18) for
-        :func:`grasp_truth` (a few copies: the loop calls it every control period)."""
-        np.concatenate(self._raw_rows, out=out.reshape(-1))
+        :func:`grasp_truth` (a few copies: the loop calls it every control period).
+
+        Friction grasps have no weld: the rows are written so that :func:`grasp_truth`
+        gives the pads' contact wrench (:meth:`true_pads`) as the true grasp wrench and a
+        zero weld wrench, and each call appends :meth:`true_pads`' row to
+        :attr:`pad_log` (the loop calls it once per control step)."""
+        if self._slip is None:
+            np.concatenate(self._raw_rows, out=out.reshape(-1))
+            return
+        pads = np.empty((len(self._handles), PAD_WIDTH))
+        self.true_pads(pads)
+        self.pad_log.append(pads)
+        out[:, 0:6] = 0.0
+        out[:, 6:9] = -pads[:, 3:6]  # −cfrc_int's [torque, force] about the grasp point
+        out[:, 9:12] = -pads[:, 0:3]
+        out[:, 12:15] = self.data.xpos[self._handles]
+        out[:, 15:18] = out[:, 12:15]
+
+    def true_pads(self, out: FloatArray) -> None:
+        """Friction grasps: per arm k, ``out[k]`` (:data:`~tandem.sim.mujoco.pads.PAD_WIDTH`)
+        gets the wrench the object exerts on end-effector k through its pads,
+        world-aligned at the grasp point (the handle's origin) [N, N m]
+        (:func:`~tandem.sim.mujoco.pads.contact_wrench`: ``mj_contactForce`` summed), the
+        pads' slip on the object since the grasp closed [m]
+        (:class:`~tandem.sim.mujoco.pads.SlipMeter`), and the pads' total normal force
+        [N]: privileged. Call it after :meth:`step`: the contact forces are those of the
+        last physics step's start, the slip that of the state reached."""
+        assert self._slip is not None
+        scene, model, data = self.scene, self.model, self.data
+        for k, (geoms, handle) in enumerate(zip(scene.pad_geoms, scene.handle_body, strict=True)):
+            wrench, normal = contact_wrench(
+                model, data, geoms, scene.object_geom, data.xpos[handle], self._scratch
+            )
+            touching = self._closed and _touching(data, geoms, scene.object_geom)
+            out[k, :6] = wrench
+            out[k, 6] = self._slip.slip(data, k, scene.object_body, touching)
+            out[k, 7] = normal
 
     def forward(self) -> None:
         """Recompute the derived quantities (sensors, constraint forces) at the current

@@ -35,6 +35,7 @@ from tandem.errors import InputError
 from tandem.results import SCENE_FILE, Recording, Results
 from tandem.scenario.base import MAX_MAGNITUDE, MIN_MAGNITUDE
 from tandem.scenario.mujoco import MujocoScenario
+from tandem.sim.mujoco.grasping import friction_log
 from tandem.sim.mujoco.loop import CarryLog, run_loop
 from tandem.sim.mujoco.messages import mujoco_messages
 from tandem.sim.mujoco.plant import Plant
@@ -183,7 +184,14 @@ def run_carry_setup(
     scene_xml = setup.scene.xml
     summary = carry_summary(setup, log, controller.mass_estimate)
     summary["com_estimate_object"] = [float(c) for c in controller.com_estimate]
-    return CarryRun(setup, log, scene_xml, log.frames, frame_every * scenario.control_dt, summary)
+    extra: dict[str, FloatArray] = {}
+    if controller.split is not None:  # friction grasps: grip, margins, slip
+        extra, summary["friction"] = friction_log(
+            plant.pad_log, controller.split, log.steps, scenario.control_dt
+        )
+    run = CarryRun(setup, log, scene_xml, log.frames, frame_every * scenario.control_dt, summary)
+    run.columns.update(extra)
+    return run
 
 
 def carry_results(run: CarryRun) -> Results:

@@ -18,6 +18,7 @@ import numpy as np
 from tandem._checks import FloatArray
 from tandem._resources import fits_in_memory
 from tandem.control.carry import CarryController, CarryGains, CarryPlan
+from tandem.control.carry_split import CarrySplit, PinchGrasps
 from tandem.control.gains import scalar_kf
 from tandem.control.path import MinJerkPath, rotation_exp, waypoints_from
 from tandem.errors import TandemError
@@ -27,6 +28,7 @@ from tandem.robots.perturb import InertiaErrors, with_inertia_errors
 from tandem.scenario.base import bad_key, keyed, keyed_urdf
 from tandem.scenario.mujoco import MujocoScenario
 from tandem.sim.common.timing import check_scenario_grid
+from tandem.sim.mujoco.grasping import grasp_pads, pinch_grasps
 from tandem.sim.mujoco.scene import (
     Compliance,
     Grasp,
@@ -72,12 +74,18 @@ class CarrySetup:
     substeps: int
     controller_arms: tuple[ArmModel, ...]
     inertia_errors: tuple[InertiaErrors, ...] = ()
+    pinch: PinchGrasps | None = None
+    """Friction grasps: the pinch grasps the controller plans with (None: welds)."""
 
     def controller(self) -> CarryController:
         """A fresh controller (it keeps the identification's state)."""
         arms = self.controller_arms
         starts = [arm.ee_pose(q) for arm, q in zip(arms, self.start_q, strict=True)]
-        return CarryController(arms, self.plan, self.gains, starts)
+        controller = CarryController(arms, self.plan, self.gains, starts)
+        if self.pinch is not None:  # friction grasps: the grip, margins and split
+            limits = [arm.effort_limit for arm in arms]
+            controller.use_split(CarrySplit(self.pinch, self.scenario.load.distribution, limits))
+        return controller
 
 
 def _check_times(s: MujocoScenario) -> int:
@@ -263,7 +271,7 @@ def _grasps(s: MujocoScenario, arms: list[ArmModel], body: ObjectBody) -> list[G
                 @ rotation_exp(np.array([0.0, rpy[1], 0.0]))
                 @ rotation_exp(np.array([rpy[0], 0.0, 0.0]))
             )
-        grasps.append(Grasp(point, rotation, compliance))
+        grasps.append(Grasp(point, rotation, compliance, grasp_pads(s)))
     return grasps
 
 
@@ -393,6 +401,7 @@ def build_setup(s: MujocoScenario) -> CarrySetup:
     arms = [_arm(s, k) for k in range(len(s.arms))]
     _check_size(s, arms, substeps)
     grasps = _grasps(s, arms, body)
+    pinch = pinch_grasps(s, grasps, body)
     plan = _plan(s, grasps, body)
     start_q, grasp_q = _configurations(s, arms, plan)
     error = s.model_error
@@ -406,8 +415,9 @@ def build_setup(s: MujocoScenario) -> CarrySetup:
             raise exc from None
     controller_arms, drawn = _controller_arms(s, arms)
     return CarrySetup(
-        s, scene, tuple(start_q), tuple(grasp_q), plan, gains, substeps, controller_arms, drawn
-    )
+        s, scene, tuple(start_q), tuple(grasp_q), plan, gains, substeps, controller_arms, drawn,
+        pinch,
+    )  # fmt: skip
 
 
 def _controller_arms(
