@@ -23,6 +23,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from tandem.control.carry_step import loop_entry
 from tandem.sim import parse_scenario
 from tandem.sim.mujoco import fastloop, loop
 from tandem.sim.mujoco.loop import CarryLog, run_loop
@@ -256,3 +257,50 @@ def test_a_missing_library_is_named(monkeypatch: pytest.MonkeyPatch, tmp_path: P
     assert opener is not None
     answer = opener(str(tmp_path / "libmujoco.so.0"))
     assert isinstance(answer, str) and "libmujoco.so.0" in answer
+
+
+# --- the fused step's outputs: reused only when nobody holds them -----------------------
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    plan=st.lists(
+        st.tuples(st.sampled_from(["carry", "approach", "identify"]), st.booleans(),
+                  st.floats(0.5, 2.0)),
+        min_size=1, max_size=12,
+    )
+)  # fmt: skip
+def test_a_command_kept_by_the_caller_never_changes(
+    beam: CarrySetup, plan: list[tuple[str, bool, float]]
+) -> None:
+    """Commands (and views of their arrays) that a caller keeps stay as they were while
+    the fused step runs on with other inputs; the ones it drops may be written again."""
+    controller = beam.controller()
+    entry = loop_entry(controller)
+    assert entry is not None
+    fused = entry[0]
+    fused.set_load(beam.scenario.object.mass, np.zeros(3))
+    plant = Plant(beam.scene)
+    states = [plant.joint_state(k) for k in range(2)]
+    readings = [plant.sensor_reading(k) for k in range(2)]
+    kept: list[tuple[Any, list[np.ndarray]]] = []
+    for phase, keep, scale in plan:
+        command = fused.command(
+            0.7 if phase != "carry" else 4.0, phase, None, 0.3, states,
+            [scale * r for r in readings],
+        )  # fmt: skip
+        assert command is not None
+        arrays = [*command.torques, command.wrenches, command.desired_wrenches,
+                  command.held, command.offsets, command.shares, command.load_wrench]  # fmt: skip
+        if keep:
+            kept.append((command, [a.copy() for a in arrays]))
+        elif phase == "carry":
+            kept.append((command.torques[1][2:5], [command.torques[1][2:5].copy()]))
+        for held, copies in kept:
+            now = (
+                [held] if isinstance(held, np.ndarray)
+                else [*held.torques, held.wrenches, held.desired_wrenches, held.held,
+                      held.offsets, held.shares, held.load_wrench]
+            )  # fmt: skip
+            for a, b in zip(now, copies, strict=True):
+                np.testing.assert_array_equal(a, b)

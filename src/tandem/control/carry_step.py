@@ -11,6 +11,7 @@ tests hold it to the NumPy path.
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Sequence
 from typing import Any
 
@@ -33,13 +34,48 @@ _COM = slice(24, 27)
 _SCALARS = 5  # E(θ), E(1/N), V, |e1 position|, the worst force error
 
 
-class StepResult:
+RING = 3
+"""How many output arrays, with their views, a fused step keeps for reuse: a step's
+outputs go into one whose arrays nobody else holds any more (:class:`_Ring`)."""
+
+
+class _Reusable:
+    """Outputs of a kernel, views of one array, that a later step may write again once
+    no one else holds any of them: :meth:`free` tells from the arrays' reference counts
+    (a caller's command, a view or a buffer of any of them counts), against their counts
+    when only this object held them."""
+
+    _arrays: tuple[FloatArray, ...]
+    _counts: tuple[int, ...]
+
+    def _hold(self, *arrays: FloatArray) -> None:
+        self._arrays = arrays
+        self._counts = ()
+
+    def settle(self) -> None:
+        """Take the counts of now as those of free arrays (call it once made, before any
+        one else can hold them)."""
+        self._counts = _references(self._arrays)
+
+    def free(self) -> bool:
+        return _references(self._arrays) == self._counts
+
+
+def _references(arrays: tuple[FloatArray, ...]) -> tuple[int, ...]:
+    return tuple([sys.getrefcount(a) for a in arrays])
+
+
+class StepResult(_Reusable):
     """One step's outputs: views of the one array the kernel wrote."""
 
-    __slots__ = ("desired", "held", "load", "offsets", "scalars", "shares", "torques", "wrenches")
+    __slots__ = (
+        "_arrays", "_counts", "desired", "flat", "held", "load", "offsets", "scalars",
+        "shares", "torques", "wrenches",
+    )  # fmt: skip
 
     def __init__(self, flat: FloatArray, sizes: Sequence[int]) -> None:
         count = len(sizes)
+        self.flat = flat
         self.torques, at = _torques(flat, sizes)
         self.wrenches = flat[at : at + 6 * count].reshape(count, 6)
         self.desired = flat[at + 6 * count : at + 12 * count].reshape(count, 6)
@@ -48,9 +84,35 @@ class StepResult:
         self.offsets = flat[at + 6 : at + 6 + 3 * count].reshape(count, 3)
         at += 6 + 3 * count
         self.shares = flat[at : at + count]
-        self.scalars = flat[at + count : at + count + _SCALARS].tolist()
+        self.scalars = flat[at + count : at + count + _SCALARS]
         at += count + _SCALARS
         self.held = flat[at : at + 6 * count].reshape(count, 6)
+        self._hold(flat, *self.torques, self.wrenches, self.desired, self.load, self.offsets,
+                   self.shares, self.scalars, self.held)  # fmt: skip
+
+
+class _Ring:
+    """A few kernel outputs kept for reuse (see :data:`RING`): :meth:`next` gives one
+    that nobody else holds, or a new one."""
+
+    def __init__(self, make: Any) -> None:
+        self._make = make
+        self._kept: list[Any] = []
+        self._turn = 0
+
+    def next(self) -> Any:
+        kept = self._kept
+        for _ in range(len(kept)):
+            self._turn = (self._turn + 1) % len(kept)
+            # held by the list alone (and getrefcount's argument), and its arrays free
+            if sys.getrefcount(kept[self._turn]) == 2 and kept[self._turn].free():
+                return kept[self._turn]
+        made = self._make()
+        made.settle()
+        if len(kept) < RING:
+            kept.append(made)
+            self._turn = len(kept) - 1
+        return made
 
 
 class CarryStep:
@@ -109,6 +171,8 @@ class CarryStep:
         self.sizes = tuple(int(c[0]) for c in chains)
         self._out_size = sum(self.sizes) + 18 * count + 6 + 3 * count + count + _SCALARS
         self._position_size = sum(self.sizes) + 22 * count + 8
+        self._steps = _Ring(lambda: StepResult(np.empty(self._out_size), self.sizes))
+        self._positions = _Ring(lambda: PositionResult(np.empty(self._position_size), self.sizes))
 
     @classmethod
     def of_team(
@@ -189,10 +253,10 @@ class CarryStep:
     ) -> StepResult | None:
         """The step at ``t`` [s] from the encoders and the wrist sensors, or None when the
         kernel leaves the case to the NumPy path."""
-        out = np.empty(self._out_size)
-        if _carry_step(self._params, t, qs, qds, readings, out) is None:  # type: ignore[misc]
+        result: StepResult = self._steps.next()
+        if _carry_step(self._params, t, qs, qds, readings, result.flat) is None:  # type: ignore[misc]
             return None
-        return StepResult(out, self.sizes)
+        return result
 
     def command(
         self,
@@ -208,16 +272,16 @@ class CarryStep:
         the case to :class:`~tandem.control.carry.CarryController`'s NumPy path. During
         the identification's reading window, ``readings_to`` gets the step's readings
         summed at the leader's grasp."""
-        qs = tuple(q for q, _ in joint_states)
-        qds = tuple(qd for _, qd in joint_states)
+        qs = tuple([q for q, _ in joint_states])
+        qds = tuple([qd for _, qd in joint_states])
         readings = tuple(readings)
         if phase == "carry":
             fused = self(t, qs, qds, readings)
             if fused is None:
                 return None
-            energy, energy_even, lyapunov, position_error, force_error = fused.scalars
+            energy, energy_even, lyapunov, position_error, force_error = fused.scalars.tolist()
             return CarryCommand(
-                fused.torques, False, "carry", float(fused.shares[0]), fused.desired,
+                list(fused.torques), False, "carry", float(fused.shares[0]), fused.desired,
                 fused.load, energy, energy_even, lyapunov, position_error, force_error,
                 fused.wrenches, fused.offsets, fused.shares, fused.held,
             )  # fmt: skip
@@ -230,8 +294,9 @@ class CarryStep:
             return None
         if readings_to is not None:
             readings_to.add(result.total, result.grasps[0])
+        energy, position_error = result.scalars.tolist()
         return CarryCommand.positioning(
-            result.torques, False, phase, result.energy, result.position_error, result.wrenches
+            list(result.torques), False, phase, energy, position_error, result.wrenches
         )
 
     def position(
@@ -246,26 +311,29 @@ class CarryStep:
         """The positioning step before the carry: every arm's PD to its approach target at
         phase ``s`` with rate ``ṡ`` [1/s] (``hold``: to its grasp, at rest), or None when
         the kernel leaves the case to the NumPy path."""
-        out = np.empty(self._position_size)
-        if _position_step(self._params, int(hold), s, rate, qs, qds, readings, out) is None:  # type: ignore[misc]
+        result: PositionResult = self._positions.next()
+        if _position_step(self._params, int(hold), s, rate, qs, qds, readings, result.flat) is None:  # type: ignore[misc]
             return None
-        return PositionResult(out, self.sizes)
+        return result
 
 
-class PositionResult:
+class PositionResult(_Reusable):
     """One positioning step's outputs: views of the one array the kernel wrote."""
 
-    __slots__ = ("energy", "grasps", "position_error", "torques", "total", "wrenches")
+    __slots__ = ("_arrays", "_counts", "flat", "grasps", "scalars", "torques", "total", "wrenches")
 
     def __init__(self, flat: FloatArray, sizes: Sequence[int]) -> None:
         count = len(sizes)
+        self.flat = flat
         self.torques, at = _torques(flat, sizes)
         self.wrenches = flat[at : at + 6 * count].reshape(count, 6)
         self.grasps = flat[at + 6 * count : at + 22 * count].reshape(count, 4, 4)
         at += 22 * count
         self.total = flat[at : at + 6]
         """The wrenches summed at the leader's grasp [N, N m]."""
-        self.energy, self.position_error = flat[at + 6 : at + 8].tolist()
+        self.scalars = flat[at + 6 : at + 8]
+        """``[Σ_k |B_k|², |e_1 position|]`` [N² m², m]."""
+        self._hold(flat, *self.torques, self.wrenches, self.grasps, self.total, self.scalars)
 
 
 def _torques(flat: FloatArray, sizes: Sequence[int]) -> tuple[list[FloatArray], int]:
