@@ -5,6 +5,17 @@ gives the mass and the centre of mass. The hold has one orientation, so the cent
 mass along gravity is not observable: it is taken at the object origin's height (its
 nominal), and only the horizontal components are estimated; when even those are not,
 ĉ is the origin and m̂ the force balance along gravity.
+
+What the estimate depends on: the wrist readings (the springs between the flanges and the
+object) and the leader's grasp pose, from the joint angles through the kinematics. The
+controller's dynamic model (link masses, centres of mass, armature) is not among them: a
+wrong model changes the joint torques, hence where the arms settle and how hard they
+squeeze the object, but at rest the readings summed at one grasp are the weight of what
+lies beyond the sensors, and the squeeze is an internal wrench (eq 31's F_i), which
+cancels in that sum. Only motion in the reading window (the second half of the hold)
+enters, as ``m a``: with the links' masses 10 % off, m̂ is within 0.1 % of the mass after
+a 1 s hold and 1e-4 after 2.4 s; a hold of 0.3 s or less, with or without a model error,
+leaves the object settling and m̂ off by up to 5 % for 5–8 kg.
 """
 
 from __future__ import annotations
