@@ -338,8 +338,7 @@ class CarryController(CarryMotion):
         energy = pair_energy(c1, jt1[:, 0], c2, jt2[:, 0], theta)
         energy_even = pair_energy(c1, jt1[:, 0], c2, jt2[:, 0], 0.5)
         if self.split is not None and self.split.constrained:  # the friction cones' split
-            desired, energy = self.split.constrain(desired, energy, dyns, load, offsets)
-            held = desired if blend is None else desired + blend
+            desired, energy, held = self.split.cones(desired, energy, blend, dyns, load, offsets)
         pose_blend = self._pose_offset(t)
         deflection = [self._deflection_rate(r) for r in self._blend_rate(t)]
         u1, e1 = self._leader(lead, qds[0], position, velocity, held[0], pose_blend)

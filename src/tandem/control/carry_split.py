@@ -232,17 +232,19 @@ class CarrySplit:
         carrying = command.phase == "carry"
         self.record(command.desired_wrenches if carrying else None, command.grip)
 
-    def constrain(
-        self, desired: FloatArray, energy: float, dyns: Sequence[Any], load: FloatArray,
-        offsets: FloatArray,
-    ) -> tuple[FloatArray, float]:  # fmt: skip
+    def cones(
+        self, desired: FloatArray, energy: float, blend: FloatArray | None, dyns: Sequence[Any],
+        load: FloatArray, offsets: FloatArray,
+    ) -> tuple[FloatArray, float, FloatArray]:  # fmt: skip
         """The constrained split (:meth:`distribute`) from the arms' terms ``dyns`` (their
         ``bias`` and ``jacobian``), or ``(desired, energy)``, the paper's, where the QP has
-        no solution."""
+        no solution; and the wrenches held, with the phase switch's ``blend`` (None: none)."""
         found = self.distribute(
             (dyns[0].bias, dyns[1].bias), (dyns[0].jacobian, dyns[1].jacobian), load, offsets
         )
-        return (desired, energy) if found is None else found
+        if found is not None:
+            desired, energy = found
+        return desired, energy, desired if blend is None else desired + blend
 
     def record(self, desired: FloatArray | None, grip: FloatArray) -> None:
         """Log one control step: the margins of its desired wrenches (None: not carrying),
