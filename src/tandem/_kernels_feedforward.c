@@ -19,13 +19,18 @@ static int cholesky_lower(double *a, int n) {
     return 1;
 }
 
-/* x = (L Lᵀ)⁻¹ x for the factor of cholesky_lower. */
-static void cholesky_solve(const double *l, int n, double *x) {
+/* x = L⁻¹ x for the factor of cholesky_lower. */
+static void cholesky_forward(const double *l, int n, double *x) {
     for (int i = 0; i < n; i++) {
         double v = x[i];
         for (int k = 0; k < i; k++) v -= l[i * n + k] * x[k];
         x[i] = v / l[i * n + i];
     }
+}
+
+/* x = (L Lᵀ)⁻¹ x for the factor of cholesky_lower. */
+static void cholesky_solve(const double *l, int n, double *x) {
+    cholesky_forward(l, n, x);
     for (int i = n - 1; i >= 0; i--) {
         double v = x[i];
         for (int k = i + 1; k < n; k++) v -= l[k * n + i] * x[k];
@@ -44,27 +49,30 @@ static void feedforward_core(const double *mass, const double *jac, const double
                              const double *grav, const double *qd, const double *damping,
                              Py_ssize_t size, const double *accel, double *tau) {
     int n = (int)size;
-    double chol[MAX_CHAIN * MAX_CHAIN], x[6][MAX_CHAIN], lam[36], y[6];
+    double chol[MAX_CHAIN * MAX_CHAIN], z[6][MAX_CHAIN], w[MAX_CHAIN], lam[36], y[6];
     for (Py_ssize_t i = 0; i < size; i++) tau[i] += bias[i] - grav[i];
     memcpy(chol, mass, (size_t)(n * n) * sizeof(double));
     if (!cholesky_lower(chol, n)) return;
+    /* with D = L Lᵀ and Z = L⁻¹ Jᵀ: J D⁻¹ Jᵀ = Zᵀ Z and J D⁻¹ (d ⊙ q̇) = Zᵀ L⁻¹ (d ⊙ q̇) */
     for (int r = 0; r < 6; r++) {
-        for (int i = 0; i < n; i++) x[r][i] = jac[r * n + i];
-        cholesky_solve(chol, n, x[r]); /* D⁻¹ J_rᵀ */
+        for (int i = 0; i < n; i++) z[r][i] = jac[r * n + i];
+        cholesky_forward(chol, n, z[r]);
     }
+    for (int i = 0; i < n; i++) w[i] = damping[i] * qd[i];
+    cholesky_forward(chol, n, w);
     double trace = 0.0;
     for (int r = 0; r < 6; r++)
-        for (int c = 0; c < 6; c++) {
+        for (int c = r; c < 6; c++) {
             double v = 0.0;
-            for (int i = 0; i < n; i++) v += jac[r * n + i] * x[c][i];
-            lam[6 * r + c] = v;
+            for (int i = 0; i < n; i++) v += z[r][i] * z[c][i];
+            lam[6 * r + c] = lam[6 * c + r] = v;
         }
     for (int r = 0; r < 6; r++) trace += lam[7 * r];
     for (int r = 0; r < 6; r++) lam[7 * r] += FEEDFORWARD_DAMPING * trace / 6.0;
     if (!cholesky_lower(lam, 6)) return;
     for (int r = 0; r < 6; r++) { /* the joint damping made up for in the task space */
         double v = 0.0;
-        for (int i = 0; i < n; i++) v += x[r][i] * damping[i] * qd[i];
+        for (int i = 0; i < n; i++) v += z[r][i] * w[i];
         y[r] = accel[r] + v;
     }
     cholesky_solve(lam, 6, y);
