@@ -47,7 +47,6 @@ import numpy as np
 
 from tandem.load import optimal_theta
 from tandem.scenario.read import read_scenario, read_scenario_file
-from tandem.sim.mujoco import fastloop
 from tandem.sim.mujoco.loop import CarryLog, run_loop
 from tandem.sim.mujoco.plant import Plant
 from tandem.sim.mujoco.setup import CarrySetup, build_setup
@@ -174,6 +173,15 @@ def _scenario(name: str, repeats: int) -> dict[str, Any]:
     }
 
 
+def _fast_loop() -> str:
+    """Whether the loop's C path runs here ("on"), else why not (a tree without it too)."""
+    try:
+        from tandem.sim.mujoco import fastloop
+    except ImportError:
+        return "not in this tree"
+    return fastloop.unavailable() or "on"
+
+
 def _reference(name: str) -> dict[str, Any]:
     """One run of the Python reference loop: its controller step and loop ratio."""
     setup = _setup(name)
@@ -196,7 +204,7 @@ def main() -> None:
     out = {
         "machine": {"cpus": os.cpu_count(), "python": platform.python_version()},
         "repeats": repeats,
-        "fast_loop": fastloop.unavailable() or "on",
+        "fast_loop": _fast_loop(),
         "controller_step_us": beam["controller_step_us"],
         "controller_step_p50_all_runs_us": beam["controller_step_p50_runs_us"],
         "realtime_factor": beam["realtime_factor"],
