@@ -183,7 +183,7 @@ class CarryController(CarryMotion):
     ) -> CarryCommand:
         """The torques for the next control period, from encoders and wrist sensors."""
         t = t if isinstance(t, float) and math.isfinite(t) else step_time(t)
-        plan = self.plan
+        plan, readings = self.plan, self._filtered(t, readings)  # the wrist filter's, if any
         if t >= plan.carry_time and not self._id.done:
             self._id.finish()  # the carry starts: the load's estimate from the readings
             self._use_estimate()

@@ -38,6 +38,7 @@ from tandem._checks import FloatArray, vector
 from tandem._so3 import cross3
 from tandem.control.carry_plan import CarryCommand, CarryGains, CarryPlan
 from tandem.control.path import min_jerk, rotation_exp, rotation_log
+from tandem.control.wrist_filter import WristFilter
 from tandem.errors import InputError
 from tandem.robots.terms import ControlTerms
 
@@ -166,6 +167,13 @@ class CarryMotion:
     _kp: FloatArray
     _ks_inv: FloatArray
     _id: Any
+    wrist_filter: WristFilter | None = None
+    """What the readings go through before the laws see them (a low-pass and a bias
+    estimate, :mod:`tandem.control.wrist_filter`; None: nothing)."""
+
+    def _filtered(self, t: float, readings: Sequence[FloatArray]) -> Sequence[FloatArray]:
+        """The readings the laws use at ``t`` [s] (:attr:`wrist_filter`'s, when set)."""
+        return readings if self.wrist_filter is None else self.wrist_filter.apply(t, readings)
 
     def _start_blend(
         self, t: float, first: CarryCommand, joint_states: Sequence[tuple[FloatArray, FloatArray]]

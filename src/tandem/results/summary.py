@@ -31,12 +31,14 @@ from tandem.errors import ResultsError
 
 __all__ = [
     "KINDS",
+    "ActuatorInfo",
     "ModelErrorInfo",
     "MujocoScenarioInfo",
     "MujocoSummary",
     "PaperScenarioInfo",
     "PaperSummary",
     "ScenarioInfo",
+    "SensorInfo",
     "Summary",
     "TeamScenarioInfo",
     "TeamSummary",
@@ -200,6 +202,44 @@ class ModelErrorInfo(_Model):
     armature_factors: list[list[float]] = _key("per arm, each joint's armature factor", "–")
 
 
+class SensorInfo(_Model):
+    """``sensor``: the wrist sensors as they were (``[sensor]``, docs/mujoco.md), what the
+    controller did about them, and the delays they add to the force loop."""
+
+    noise_force: float = _key("white noise per force axis", "N")
+    noise_moment: float = _key("white noise per moment axis", "N m")
+    bias: list[float] = _key("the constant offset, sensor frame", "N, N m")
+    drift_force: float = _key("the bias's random walk per force axis", "N/√s")
+    drift_moment: float = _key("the bias's random walk per moment axis", "N m/√s")
+    latency: int = _key("the reading's age", "physics steps")
+    saturation_force: Number = _key("the range per force axis (null: none)", "N")
+    saturation_moment: Number = _key("the range per moment axis (null: none)", "N m")
+    seed: int = _key("the noise's and drift's draw", "–")
+    filter_cutoff: Number = _key("the controller's low-pass cutoff (null: none)", "Hz")
+    bias_estimate_time: float = _key("the bias window before the grasp (0: none)", "s")
+    latency_delay: float = _key("latency × physics_dt", "s")
+    filter_delay: float = _key("the filter's delay of a slow signal", "s")
+    sensor_delay: float = _key("their sum: the force loop's sensor delay", "s")
+    delay_margin: Number = _key("τ* of the carry reduced to 1-D (null: none)", "s")
+    within_delay_margin: bool = _key("sensor_delay < delay_margin")
+    bias_estimate: list[list[float]] | None = _key("per wrist, the bias subtracted", "N, N m")
+    bias_estimate_samples: int = _key("the readings the bias estimate averaged", "–")
+
+
+class ActuatorInfo(_Model):
+    """``actuators``: the motors' limits and what happened at them, per arm."""
+
+    torque_rate_limit: Number = _key("the torque-rate limit (null: none)", "N m/s")
+    effort_saturated_steps: list[int] = _key("per arm, steps a command passed its effort", "–")
+    effort_saturated_fraction: list[float] = _key("per arm, that as a fraction of the steps", "–")
+    rate_saturated_steps: list[int] = _key("per arm, steps the rate limit cut", "–")
+    rate_saturated_fraction: list[float] = _key("per arm, that as a fraction of the steps", "–")
+    max_effort_excess: list[Number] = _key("per arm, worst command beyond its effort", "N m")
+    max_effort_excess_t: list[Number] = _key("when", "s")
+    max_rate_excess: list[Number] = _key("per arm, worst command rate beyond the limit", "N m/s")
+    max_rate_excess_t: list[Number] = _key("when", "s")
+
+
 class FrictionInfo(_Model):
     """``friction``: a friction grasp's figures (``[grasp] kind = "friction"``)."""
 
@@ -249,6 +289,8 @@ class MujocoSummary(Summary):
     carry_start: float = _key("when the carry began", "s")
     hold_start: float = _key("when the final hold begins", "s")
     model_error: ModelErrorInfo = _key("the controller's model against the plant")
+    sensor: SensorInfo = _key("the wrist sensors as they were")
+    actuators: ActuatorInfo = _key("the motors' limits and what happened at them")
     tracking_settle_time: float = _key("not counted after the carry's start and the hold's", "s")
     tracking_passed: bool | None = _key("every tracking figure within its tolerance")
     max_follower_force_error: Number = _key("worst |true − held| force of a follower", "N")

@@ -39,6 +39,25 @@ Every key, with its unit::
     torsional_stiffness = 100.0 # k_r [N m/rad]
     damping = 20.0              # [N s/m]
     torsional_damping = 0.5     # [N m s/rad]
+                                # the sensor as it is (tandem.sim.mujoco.sensors; all off
+                                # by default, the reading MuJoCo's own, one step old):
+    noise_force = 0.0           # [N rms] white noise per force axis
+    noise_moment = 0.0          # [N m rms] per moment axis
+    bias = [0, 0, 0, 0, 0, 0]   # [N, N m] a constant offset, sensor frame
+    drift_force = 0.0           # [N/√s] the bias's random walk per force axis
+    drift_moment = 0.0          # [N m/√s] per moment axis
+    latency = 1                 # [physics steps] the reading's age, whole, 1 to 1000
+                                # (1: MuJoCo's own, the state before the last step)
+    saturation_force = 1e3      # optional [N] the range per force axis (default: none)
+    saturation_moment = 1e2     # optional [N m] per moment axis (default: none)
+    seed = 0                    # the noise's and drift's draw
+                                # the controller's side (tandem.control.wrist_filter):
+    filter_cutoff = 50.0        # optional [Hz] a first-order low-pass (default: none)
+    bias_estimate_time = 0.0    # [s] average this long before path.close_time, subtract
+                                # after (less the gripper's own weight); 0: no estimate
+
+    [actuators]                 # optional: the motors as a real arm's
+    torque_rate_limit = 1000.0  # optional [N m/s] per joint (the Panda's; default: none)
 
     [leader]                    # eq 3 (also the PD of both arms while positioning)
     kp = 2000.0                 # [N/m]
@@ -127,6 +146,16 @@ Size = Annotated[list[Positive], Field(min_length=2, max_length=3)]
 """An object's extents: 3 for a box, 2 for a cylinder or a triangle (the engine matches
 them to the shape)."""
 
+Reading = Annotated[float, Field(ge=0.0, le=1e6, allow_inf_nan=False)]
+"""A sensor's noise or drift intensity, from 0 (off) to 1e6 (far beyond any sensor)."""
+Range = Annotated[float, Field(ge=1e-6, le=1e6, allow_inf_nan=False)]
+"""A sensor's saturation range or a motor's rate limit, from 1e-6 to 1e6."""
+Bias = Annotated[
+    list[Annotated[float, Field(ge=-1e6, le=1e6, allow_inf_nan=False)]],
+    Field(min_length=6, max_length=6),
+]
+"""A sensor's constant offset, 6 numbers from −1e6 to 1e6 [N, N m]."""
+
 
 class ObjectSection(Section):
     """``[object]``: the carried body."""
@@ -158,12 +187,44 @@ class MujocoArm(Section):
 
 
 class SensorSection(Section):
-    """``[sensor]``: each wrist's compliance."""
+    """``[sensor]``: each wrist's compliance, the sensor as it is (noise, bias, drift,
+    latency, saturation: :mod:`tandem.sim.mujoco.sensors`; all off by default) and what
+    the controller does about it (:mod:`tandem.control.wrist_filter`)."""
 
     stiffness: Annotated[Positive, field("a number [N/m]")] = 5000.0
     torsional_stiffness: Annotated[Positive, field("a number [N m/rad]")] = 100.0
     damping: Annotated[NonNegative, field("a number [N s/m]")] = 20.0
     torsional_damping: Annotated[NonNegative, field("a number [N m s/rad]")] = 0.5
+    noise_force: Annotated[Reading, field("a number from 0 to 1e6 [N rms]")] = 0.0
+    noise_moment: Annotated[Reading, field("a number from 0 to 1e6 [N m rms]")] = 0.0
+    bias: Annotated[Bias, field("a list of 6 numbers from -1e6 to 1e6 [N, N m]")] = [0.0] * 6
+    drift_force: Annotated[Reading, field("a number from 0 to 1e6 [N/√s]")] = 0.0
+    drift_moment: Annotated[Reading, field("a number from 0 to 1e6 [N m/√s]")] = 0.0
+    latency: Annotated[
+        int, Field(ge=1, le=1000), field("a whole number of physics steps from 1 to 1000")
+    ] = 1
+    saturation_force: Annotated[Range | None, field("a number from 1e-6 to 1e6 [N]")] = None
+    saturation_moment: Annotated[Range | None, field("a number from 1e-6 to 1e6 [N m]")] = None
+    seed: Annotated[int, Field(ge=0, le=2**63 - 1), field("a whole number ≥ 0")] = 0
+    filter_cutoff: Annotated[Positive | None, field("a number > 0 [Hz]")] = None
+    bias_estimate_time: Annotated[NonNegative, field("a number ≥ 0 [s]")] = 0.0
+
+    @property
+    def ideal(self) -> bool:
+        """Whether the reading is MuJoCo's own (no noise, bias, drift, extra latency nor
+        saturation)."""
+        return not (
+            self.noise_force or self.noise_moment or any(self.bias) or self.drift_force
+            or self.drift_moment or self.latency != 1 or self.saturation_force is not None
+            or self.saturation_moment is not None
+        )  # fmt: skip
+
+
+class ActuatorSection(Section):
+    """``[actuators]``: the motors' torque-rate limit (:mod:`tandem.sim.mujoco.actuators`;
+    the effort limits are always the arm model's)."""
+
+    torque_rate_limit: Annotated[Range | None, field("a number from 1e-6 to 1e6 [N m/s]")] = None
 
 
 class LeaderSection(Section):
@@ -305,6 +366,7 @@ class MujocoScenario(ScenarioFile):
     feedforward: FeedforwardSection = FeedforwardSection()
     tracking: TrackingSection = TrackingSection()
     grasp: GraspSection = GraspSection()
+    actuators: ActuatorSection = ActuatorSection()
 
     @property
     def is_point(self) -> bool:

@@ -68,6 +68,11 @@ class CarryLog:
     controller_time: float
     controller_us: FloatArray  # (T,) each control step's controller time [µs]
     frames: list[FloatArray]  # full qpos every frame_every control steps (for the video)
+    commanded: list[FloatArray] = field(default_factory=list)  # per arm (T, n): τ commanded
+    readings: list[FloatArray] = field(default_factory=list)  # per arm (T, 6): as measured
+    true_readings: list[FloatArray] = field(default_factory=list)  # per arm (T, 6): ideal
+    sensor_error: list[FloatArray] = field(default_factory=list)  # per arm (T, 6): added
+    filtered: list[FloatArray] = field(default_factory=list)  # per arm (T, 6): the laws'
 
 
 _SCALARS = ("theta", "energy", "energy_even", "lyapunov", "position_error", "force_error")
@@ -100,7 +105,8 @@ def run_loop(
     """
     rows = round(duration / control_dt) + 1
     sizes = [int(a.nv) for a in plant.scene.arms]
-    table = _Table(sizes, rows)
+    wrist = getattr(controller, "wrist_filter", None)  # the controller's, when it has one
+    table = _Table(sizes, rows, plant.sensors is not None, wrist is not None)
     limit = MAX_WRENCH_FACTOR * max(weight_scale, 10.0)
     run = _Run(
         plant, controller, table, Bounds(sizes, limit), table.bounded(), rows, control_dt,
@@ -189,6 +195,8 @@ def _reference_step(run: _Run, step: int) -> tuple[bool, str | None]:
     tick = clock()
     command = run.controller.step(t, states, readings)
     elapsed_us = 1e6 * (clock() - tick)  # the controller's step (not the motors')
+    wrist = getattr(run.controller, "wrist_filter", None)  # a controller without one: None
+    table.record_sensors(step, command.torques, readings, plant, wrist)
     command.torques = plant.applied(command.torques)
     if command.close_grasp:
         plant.close_grasp()
@@ -222,7 +230,7 @@ class _Table:
     """The log as one table, a row per control step (one copy per step into it), read
     back as :class:`CarryLog`'s arrays at the end. Rows not reached stay NaN."""
 
-    def __init__(self, sizes: list[int], rows: int) -> None:
+    def __init__(self, sizes: list[int], rows: int, sensors: bool, wrist: bool) -> None:
         self.sizes, count = sizes, len(sizes)
         widths = [("q", n) for n in sizes] + [("qd", n) for n in sizes]
         widths += [("tau", n) for n in sizes]
@@ -230,15 +238,24 @@ class _Table:
         widths += [("held", 6 * count)]
         widths += [("shares", count), ("scalars", len(_SCALARS)), ("load", 6), ("object", 3)]
         widths += [("closed", 1), ("us", 1)]
+        controller_blocks = len(widths)
+        widths += [("true", RAW_WIDTH * count)]  # Plant.true_grasps_raw's
+        widths += [("tau_cmd", n) for n in sizes]  # record_sensors' blocks
+        if sensors:  # the sensors as they are: measured, ideal, and what was added
+            widths += [("reading", 6 * count), ("true_reading", 6 * count)]
+            widths += [("sensor_error", 6 * count)]
+        if wrist:
+            widths += [("filtered", 6 * count)]
         self.blocks: dict[str, list[slice]] = {}
         at = 0
-        for name, width in widths:
+        for index, (name, width) in enumerate(widths):
+            if index == controller_blocks:
+                self._controller_width = at
             self.blocks.setdefault(name, []).append(slice(at, at + width))
             at += width
-        self._controller_width = at
-        self.blocks["true"] = [slice(at, at + RAW_WIDTH * count)]  # Plant.true_grasps_raw's
-        self.data = np.full((rows, at + RAW_WIDTH * count), np.nan)
-        self._truth = self.data[:, at:].reshape(rows, count, RAW_WIDTH)
+        self.data = np.full((rows, at), np.nan)
+        truth = self.blocks["true"][0]
+        self._truth = self.data[:, truth].reshape(rows, count, RAW_WIDTH)
 
     def bounded(self) -> np.ndarray:
         """The columns of a row that :class:`Bounds` tests: every arm's joint speeds,
@@ -247,6 +264,27 @@ class _Table:
         columns = [np.arange(b.start, b.stop) for b in self.blocks["qd"] + self.blocks["tau"]]
         columns += [wrench + 6 * k + np.arange(3) for k in range(len(self.sizes))]
         return np.concatenate(columns)
+
+    def record_sensors(
+        self,
+        step: int,
+        commanded: list[FloatArray],
+        readings: list[FloatArray],
+        plant: Plant,
+        wrist: object,
+    ) -> None:
+        """The row's commanded torques and, when the sensors or the controller's wrist
+        filter are on, the readings as measured, ideal, the error added and filtered."""
+        row, blocks = self.data[step], self.blocks
+        for k, tau in enumerate(commanded):
+            row[blocks["tau_cmd"][k]] = tau
+        if "reading" in blocks:
+            row[blocks["reading"][0]] = np.concatenate(readings)
+            row[blocks["true_reading"][0]] = plant.true_readings().reshape(-1)
+            assert plant.sensors is not None
+            row[blocks["sensor_error"][0]] = plant.sensors.added.reshape(-1)
+        if "filtered" in blocks:
+            row[blocks["filtered"][0]] = wrist.last.reshape(-1)  # type: ignore[attr-defined]
 
     def truth(self, step: int) -> FloatArray:
         """The row's privileged block, (N, 18), for :meth:`Plant.true_grasps_raw`."""
@@ -298,6 +336,13 @@ class _Table:
         internal = internal_part(truth[:, :, :6], points)
         held = block("held").reshape(used, count, 6)
         internal_held = internal_part(held, points)
+
+        def per_arm(name: str) -> list[FloatArray]:  # a (T, 6 N) block, arm by arm
+            if name not in blocks:
+                return []
+            values = block(name).reshape(used, count, 6)
+            return [values[:, k] for k in range(count)]
+
         return CarryLog(
             t=control_dt * np.arange(used, dtype=np.float64),
             q=[block("q", k) for k in range(count)],
@@ -331,6 +376,11 @@ class _Table:
             controller_time=float(np.nansum(step_us)) * 1e-6,
             controller_us=step_us,
             frames=frames,
+            commanded=[_where_recorded(block("tau_cmd", k), block("tau", k)) for k in range(count)],
+            readings=per_arm("reading"),
+            true_readings=per_arm("true_reading"),
+            sensor_error=per_arm("sensor_error"),
+            filtered=per_arm("filtered"),
         )
 
 
@@ -364,3 +414,9 @@ def internal_part(wrenches: FloatArray, points: FloatArray) -> FloatArray:
         gram = np.einsum("tij,tkj->tik", w, w)
         out[good] = f - np.einsum("tji,tj->ti", w, np.linalg.solve(gram, total[..., None])[..., 0])
     return out.reshape(rows, count, 6)
+
+
+def _where_recorded(commanded: FloatArray, applied: FloatArray) -> FloatArray:
+    """The commanded torques, the applied ones in the rows that did not record them (a
+    path that applies no limit beyond the effort clip and keeps only what it applied)."""
+    return np.where(np.isnan(commanded), applied, commanded)

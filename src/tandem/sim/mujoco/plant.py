@@ -16,6 +16,12 @@ saw: a reading taken at control step k describes step k − 1 (one physics step 
 latency, as a real sensor's filter has). :meth:`Plant.true_grasps`, called right after
 the step of period k, gives the wrenches *during* period k (its last physics step), the
 ones that the torques of period k produced.
+
+Imperfect sensors and motors (off by default): with a
+:class:`~tandem.sim.mujoco.sensors.WristSensors` the readings carry noise, bias, drift,
+a latency beyond MuJoCo's one physics step and saturation; with a torque-rate limit the
+applied torques follow :class:`~tandem.sim.mujoco.actuators.TorqueLimits`.
+:attr:`Plant.imperfect` says whether either is on.
 """
 
 from __future__ import annotations
@@ -25,8 +31,10 @@ import itertools
 import numpy as np
 
 from tandem._checks import FloatArray
+from tandem.sim.mujoco.actuators import TorqueLimits
 from tandem.sim.mujoco.pads import PAD_WIDTH, SlipMeter, contact_wrench
 from tandem.sim.mujoco.scene import Scene
+from tandem.sim.mujoco.sensors import WristSensors
 
 __all__ = ["RAW_WIDTH", "Plant", "grasp_truth"]
 
@@ -74,9 +82,19 @@ class Plant:
 
     Args:
         scene: the compiled scene; the run starts from its keyframe ``initial``.
+        sensors: the wrist sensors as they are (None: MuJoCo's ideal values, one physics
+            step old).
+        torque_rate_limit: the motors' torque-rate limit [N m/s] (None: none), over
+            control periods of ``control_dt`` [s].
     """
 
-    def __init__(self, scene: Scene) -> None:
+    def __init__(
+        self,
+        scene: Scene,
+        sensors: WristSensors | None = None,
+        torque_rate_limit: float | None = None,
+        control_dt: float = 0.0,
+    ) -> None:
         import mujoco
 
         if not isinstance(scene, Scene):  # checked once here, trusted in step()
@@ -115,6 +133,15 @@ class Plant:
         self._arm_parts = [slice(a, b) for a, b in itertools.pairwise(ends)]
         self.effort_limits = (self._effort_low, self._effort_high)
         """Every joint's effort range, all arms in order [N m] (±inf: none)."""
+        self._limits = None
+        if torque_rate_limit is not None:
+            self._limits = TorqueLimits(
+                self._effort_low, self._effort_high, torque_rate_limit, control_dt
+            )
+        self.sensors = sensors
+        self._control_steps = 0  # control periods stepped (the sensors' draw index)
+        self._read_at = -1  # the control step of the readings in self._measured
+        self._measured = np.zeros((len(scene.sensor_arm), 6))
         self._actuators = _as_slice(np.concatenate(scene.actuator_arm))  # in the arms' order
         self._flat_ctrl = np.empty(ends[-1])
         self._sensordata = self.data.sensordata
@@ -133,6 +160,14 @@ class Plant:
             for h, root in zip(self._handles.tolist(), self._handle_roots.tolist(), strict=True)
             for row in (d.cfrc_ext[h], d.cfrc_int[h], d.xpos[h], d.subtree_com[root])
         ]
+        if sensors is not None and sensors.latency > 1:  # the history before t = 0
+            sensors.record(self.true_readings())
+
+    @property
+    def imperfect(self) -> bool:
+        """Whether the sensors or the motors are not ideal (a stage of
+        :mod:`~tandem.sim.mujoco.sensors` or :mod:`~tandem.sim.mujoco.actuators` is on)."""
+        return self.sensors is not None or self._limits is not None
 
     @property
     def time(self) -> float:
@@ -148,8 +183,22 @@ class Plant:
 
         MuJoCo's force/torque sensor reports what the flange applies to the handle (the
         gripper side); the wrench the object exerts on the end-effector is its negative.
+        With :attr:`sensors`, the reading as that sensor gives it
+        (:mod:`tandem.sim.mujoco.sensors`), the same for every call within a period.
         """
-        return self._sensordata[self._sensor_arm[k]].copy()
+        if self.sensors is None:
+            return self._sensordata[self._sensor_arm[k]].copy()
+        if self._read_at != self._control_steps:
+            self._measured = self.sensors.measured(
+                self._control_steps, self.sensors.delayed(self.true_readings())
+            )
+            self._read_at = self._control_steps
+        return self._measured[k].copy()
+
+    def true_readings(self) -> FloatArray:
+        """Every wrist's ideal reading now (N, 6), MuJoCo's own values (one physics step
+        old): privileged when the sensors are not ideal."""
+        return np.stack([self._sensordata[index] for index in self._sensor_arm])
 
     def close_grasp(self) -> None:
         """The grippers close (the grasp welds turn on; friction grasps: the pads squeeze
@@ -174,8 +223,12 @@ class Plant:
     def applied(self, torques: list[FloatArray]) -> list[FloatArray]:
         """The torques [N m] the arms' motors apply for a command (one array per arm):
         clipped to the joints' effort limits (the URDF's, which MuJoCo enforces as
-        actuator force ranges)."""
+        actuator force ranges) and, with a torque-rate limit, to it
+        (:class:`~tandem.sim.mujoco.actuators.TorqueLimits`)."""
         flat = np.concatenate(torques)
+        if self._limits is not None:
+            self._limits.apply(flat)
+            return [flat[part] for part in self._arm_parts]
         np.maximum(flat, self._effort_low, out=flat)
         np.minimum(flat, self._effort_high, out=flat)
         return [flat[part] for part in self._arm_parts]
@@ -185,7 +238,14 @@ class Plant:
         for ``substeps`` physics steps."""
         np.concatenate(torques, out=self._flat_ctrl)
         self._ctrl[self._actuators] = self._flat_ctrl
-        self._mj.mj_step(self.model, self.data, nstep=substeps)
+        self._control_steps += 1
+        sensors = self.sensors
+        if sensors is None or sensors.latency == 1:
+            self._mj.mj_step(self.model, self.data, nstep=substeps)
+            return
+        for _ in range(substeps):  # the latency's ring holds every physics step's values
+            self._mj.mj_step(self.model, self.data)
+            sensors.record(self.true_readings())
 
     def fast_path_supported(self) -> bool:
         """Whether the loop's C path (:mod:`tandem.sim.mujoco.fastloop`) may stand in for
@@ -194,8 +254,8 @@ class Plant:
         for the substeps, weld grasps). A stage that changes :meth:`joint_state`,
         :meth:`sensor_reading`, :meth:`applied`, :meth:`step`, :meth:`close_grasp` or
         :attr:`grasp_closed` must make this False: the loop then runs its reference
-        step in Python. Today: no friction grasps."""
-        return self._slip is None
+        step in Python. Today: neither :attr:`imperfect` nor friction grasps."""
+        return not self.imperfect and self._slip is None
 
     @property
     def bad_state_warnings(self) -> tuple[int, ...]:

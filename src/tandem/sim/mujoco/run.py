@@ -30,15 +30,19 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from tandem._checks import FloatArray, flag, positive, shown
 from tandem.errors import InputError
 from tandem.results import SCENE_FILE, Recording, Results
 from tandem.scenario.base import MAX_MAGNITUDE, MIN_MAGNITUDE
 from tandem.scenario.mujoco import MujocoScenario
+from tandem.sim.mujoco.actuators import saturation
 from tandem.sim.mujoco.grasping import friction_log
 from tandem.sim.mujoco.loop import CarryLog, run_loop
 from tandem.sim.mujoco.messages import mujoco_messages
 from tandem.sim.mujoco.plant import Plant
+from tandem.sim.mujoco.sensors import plant_sensors, sensor_summary
 from tandem.sim.mujoco.setup import CarrySetup, build_setup
 from tandem.sim.mujoco.verdict import carry_summary
 
@@ -99,6 +103,15 @@ def carry_columns(log: CarryLog) -> dict[str, FloatArray]:
         ):
             for j in range(values.shape[1]):
                 columns[f"{prefix}{a + 1}_{j}"] = values[:, j]
+    optional = (
+        ("tau_cmd", log.commanded if _differs(log) else []), ("reading", log.readings),
+        ("true_reading", log.true_readings), ("true_sensor_error", log.sensor_error),
+        ("reading_filtered", log.filtered),
+    )  # fmt: skip
+    for a in arms:  # the sensors as they are and the motors at their limits, when on
+        for prefix, blocks in optional:
+            for j in range(blocks[a].shape[1] if blocks else 0):
+                columns[f"{prefix}{a + 1}_{j}"] = blocks[a][:, j]
     for j in range(6):
         columns[f"Fo_{j}"] = log.load[:, j]
     for a in arms:
@@ -116,6 +129,15 @@ def carry_columns(log: CarryLog) -> dict[str, FloatArray]:
         obj_z=log.true_object_position[:, 2],
     )
     return columns
+
+
+def _differs(log: CarryLog) -> bool:
+    """Whether a commanded torque differs from the applied one at some step (an effort or
+    rate limit cut it): then ``tau_cmd{a}_i`` are columns too."""
+    return any(
+        not np.array_equal(c, a, equal_nan=True)
+        for c, a in zip(log.commanded, log.tau, strict=True)
+    )
 
 
 def run_carry(
@@ -165,7 +187,9 @@ def run_carry_setup(
     _given(setup, CarrySetup, "setup", "build_setup's")
     fps = _run_options(fps, progress)
     scenario = setup.scenario
-    plant = Plant(setup.scene)
+    rate_limit = scenario.actuators.torque_rate_limit
+    sensors = plant_sensors(scenario, len(setup.scene.arms))
+    plant = Plant(setup.scene, sensors, rate_limit, scenario.control_dt)
     controller = setup.controller()
     weight = scenario.object.mass * 9.81
     frame_every = max(1, round(1.0 / (fps * scenario.control_dt))) if scenario.video else 0
@@ -184,6 +208,16 @@ def run_carry_setup(
     scene_xml = setup.scene.xml
     summary = carry_summary(setup, log, controller.mass_estimate)
     summary["com_estimate_object"] = [float(c) for c in controller.com_estimate]
+    summary["actuators"] = saturation(
+        log.t, log.commanded, log.tau, plant.effort_limits, rate_limit, scenario.control_dt
+    )
+    summary["sensor"] = sensor_summary(setup, controller.wrist_filter)
+    if not summary["sensor"]["within_delay_margin"]:  # limit (b) of docs/stability.md
+        summary["failures"].append(
+            f"the force reading's delay {summary['sensor']['sensor_delay']:.3g} s reaches the "
+            f"delay margin {summary['sensor']['delay_margin']:.3g} s (the carry reduced to 1-D)"
+        )
+        summary["passed"] = False
     extra: dict[str, FloatArray] = {}
     if controller.split is not None:  # friction grasps: grip, margins, slip
         extra, summary["friction"] = friction_log(

@@ -38,6 +38,7 @@ from tandem.sim.mujoco.scene import (
     default_inertia,
     max_stable_timestep,
 )
+from tandem.sim.mujoco.sensors import check_sensor, controller_filter
 
 __all__ = ["READY", "CarrySetup", "build_setup"]
 
@@ -78,10 +79,12 @@ class CarrySetup:
     """Friction grasps: the pinch grasps the controller plans with (None: welds)."""
 
     def controller(self) -> CarryController:
-        """A fresh controller (it keeps the identification's state)."""
+        """A fresh controller (it keeps the identification's state), with the wrist
+        filter and bias estimate of the ``[sensor]`` table when it asks for them."""
         arms = self.controller_arms
         starts = [arm.ee_pose(q) for arm, q in zip(arms, self.start_q, strict=True)]
         controller = CarryController(arms, self.plan, self.gains, starts)
+        controller.wrist_filter = controller_filter(self.scenario, self.plan, len(arms))
         if self.pinch is not None:  # friction grasps: the grip, margins and split
             limits = [arm.effort_limit for arm in arms]
             controller.use_split(CarrySplit(self.pinch, self.scenario.load.distribution, limits))
@@ -395,6 +398,7 @@ def _check_size(s: MujocoScenario, arms: list[ArmModel], substeps: int) -> None:
 def build_setup(s: MujocoScenario) -> CarrySetup:
     """The checked setup of a scenario; every problem a ScenarioError naming its key."""
     substeps = _check_times(s)
+    check_sensor(s)
     _check_arms(s)
     body = _object(s)
     gains = _gains(s)
