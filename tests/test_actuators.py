@@ -81,6 +81,31 @@ def test_the_saturation_figures_count_what_the_limits_did(
     assert np.array_equal(applied[same], np.clip(commanded[same], -PANDA_HIGH, PANDA_HIGH))
 
 
+@settings(max_examples=40, deadline=None)
+@given(sequence=commands, seed=st.integers(0, 999))
+def test_a_step_not_logged_counts_as_saturated_at_the_limit(
+    sequence: list[list[float]], seed: int
+) -> None:
+    """The loop's C path logs the applied torques only: a step whose command is NaN
+    counts as effort-saturated exactly when an applied torque sits at its limit, and the
+    worst excess is that of the logged steps."""
+    commanded = np.array(sequence)
+    applied = np.clip(commanded, -PANDA_HIGH, PANDA_HIGH)
+    hidden = np.random.default_rng(seed).random(len(commanded)) < 0.5
+    logged = commanded.copy()
+    logged[hidden] = np.nan
+    t = 1e-3 * np.arange(len(commanded))
+    table = saturation(t, [logged], [applied], (-PANDA_HIGH, PANDA_HIGH), None, 1e-3)
+    at_limit = (np.abs(applied) >= PANDA_HIGH).any(axis=1)
+    beyond = (np.abs(commanded) > PANDA_HIGH).any(axis=1)
+    assert table["effort_saturated_steps"] == [
+        int((beyond & ~hidden).sum() + (at_limit & hidden).sum())
+    ]
+    excess = (np.abs(commanded) - PANDA_HIGH).max(axis=1)
+    shown = excess[~hidden & beyond]
+    assert table["max_effort_excess"] == [float(shown.max()) if shown.size else None]
+
+
 def test_without_a_rate_limit_only_the_effort_clip_acts() -> None:
     setup = build_setup(parse_scenario(BEAM.replace("duration = 12.0", "duration = 3.2")))
     plant = Plant(setup.scene)

@@ -87,6 +87,9 @@ def saturation(
     (``rate_saturated_steps``, ``rate_saturated_fraction``); the worst excess of a
     command over its effort limit (``max_effort_excess`` [N m], ``..._t`` [s], null when
     none), and of a command's rate over ρ (``max_rate_excess`` [N m/s], ``..._t``).
+    A step whose command is NaN (not logged: the loop's C path, which runs the ideal
+    plant only, keeps the applied torques) counts as effort-saturated when a joint's
+    applied torque sits at its limit; the worst excess is over the logged steps.
     """
     low_all, high_all = limits
     table: dict[str, Any] = {"torque_rate_limit": rate_limit}
@@ -104,26 +107,37 @@ def saturation(
         low, high = low_all[at : at + n], high_all[at : at + n]
         at += n
         rows = max(len(command), 1)
-        effort = np.maximum(command - high, low - command).max(axis=1, initial=-math.inf)
-        _worst(columns, "effort", effort, t, rows)
+        logged = np.isfinite(command).all(axis=1)
+        effort = np.full(len(command), -math.inf)
+        beyond = np.maximum(command - high, low - command)[logged]
+        effort[logged] = beyond.max(axis=1, initial=-math.inf)
+        # a step whose command was not logged (the loop's C path): at the limit is saturated
+        at_limit = ~logged & ((done >= high) | (done <= low)).any(axis=1)
+        _worst(columns, "effort", effort, t, rows, at_limit)
         if rate_limit is None or len(command) < 2:
             rate = np.full(len(command), -math.inf)
         else:  # the change the command asked for, against the torque held before it
             wanted = np.clip(command[1:], low, high) - done[:-1]
             rate = np.r_[-math.inf, (np.abs(wanted) / control_dt - rate_limit).max(axis=1)]
-        _worst(columns, "rate", rate, t, rows)
+        _worst(columns, "rate", rate, t, rows, np.zeros(len(command), dtype=bool))
     return {**table, **columns}
 
 
 def _worst(
-    columns: dict[str, list[Any]], name: str, excess: FloatArray, t: FloatArray, rows: int
+    columns: dict[str, list[Any]],
+    name: str,
+    excess: FloatArray,
+    t: FloatArray,
+    rows: int,
+    unlogged: np.ndarray,
 ) -> None:
-    """Append one arm's count, fraction, worst excess and its time for ``name``."""
+    """Append one arm's count, fraction, worst excess and its time for ``name``
+    (``unlogged``: the steps counted as saturated whose excess is not known)."""
     over = excess > 0.0
-    count = int(np.count_nonzero(over))
+    count = int(np.count_nonzero(over | unlogged))
     columns[f"{name}_saturated_steps"].append(count)
     columns[f"{name}_saturated_fraction"].append(count / rows)
-    if count:
+    if over.any():
         worst = int(np.argmax(excess))
         columns[f"max_{name}_excess"].append(float(excess[worst]))
         columns[f"max_{name}_excess_t"].append(float(t[worst]))

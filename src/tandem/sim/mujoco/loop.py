@@ -376,7 +376,7 @@ class _Table:
             controller_time=float(np.nansum(step_us)) * 1e-6,
             controller_us=step_us,
             frames=frames,
-            commanded=[_where_recorded(block("tau_cmd", k), block("tau", k)) for k in range(count)],
+            commanded=[block("tau_cmd", k) for k in range(count)],  # NaN: not logged
             readings=per_arm("reading"),
             true_readings=per_arm("true_reading"),
             sensor_error=per_arm("sensor_error"),
@@ -414,9 +414,3 @@ def internal_part(wrenches: FloatArray, points: FloatArray) -> FloatArray:
         gram = np.einsum("tij,tkj->tik", w, w)
         out[good] = f - np.einsum("tji,tj->ti", w, np.linalg.solve(gram, total[..., None])[..., 0])
     return out.reshape(rows, count, 6)
-
-
-def _where_recorded(commanded: FloatArray, applied: FloatArray) -> FloatArray:
-    """The commanded torques, the applied ones in the rows that did not record them (a
-    path that applies no limit beyond the effort clip and keeps only what it applied)."""
-    return np.where(np.isnan(commanded), applied, commanded)

@@ -132,11 +132,11 @@ def carry_columns(log: CarryLog) -> dict[str, FloatArray]:
 
 
 def _differs(log: CarryLog) -> bool:
-    """Whether a commanded torque differs from the applied one at some step (an effort or
-    rate limit cut it): then ``tau_cmd{a}_i`` are columns too."""
+    """Whether a logged command differs from the applied torque at some step (an effort or
+    rate limit cut it): then ``tau_cmd{a}_i`` are columns too (NaN where the loop's C path
+    ran: it logs the applied torques only)."""
     return any(
-        not np.array_equal(c, a, equal_nan=True)
-        for c, a in zip(log.commanded, log.tau, strict=True)
+        bool(np.any(np.isfinite(c) & (c != a))) for c, a in zip(log.commanded, log.tau, strict=True)
     )
 
 
