@@ -304,3 +304,45 @@ def test_a_command_kept_by_the_caller_never_changes(
             )  # fmt: skip
             for a, b in zip(now, copies, strict=True):
                 np.testing.assert_array_equal(a, b)
+
+
+class _InterruptedError(Exception):
+    pass
+
+
+def test_a_signal_stops_the_c_path_mid_block(
+    beam: CarrySetup, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The C path lets signal handlers run between its steps (every 100): a handler's
+    exception, raised 10 ms into the carry's long block, ends the run there, as it would
+    end the reference loop, not at the block's end."""
+    import signal
+
+    def handler(signum: int, frame: object) -> None:
+        raise _InterruptedError
+
+    tables: list[np.ndarray] = []
+    original = fastloop.FastLoop._block
+
+    def timed(self: fastloop.FastLoop, first: int, stop: int) -> Any:
+        if first * self.state.control_dt > self.carry_time:  # the carry's one block
+            tables.append(self.state.table.data)
+            signal.setitimer(signal.ITIMER_REAL, 0.01)
+        return original(self, first, stop)
+
+    monkeypatch.setattr(fastloop.FastLoop, "_block", timed)
+    monkeypatch.setenv("TANDEM_REFERENCE_LOOP", "0")
+    s = beam.scenario
+    previous = signal.signal(signal.SIGALRM, handler)
+    try:
+        with pytest.raises(_InterruptedError):
+            run_loop(
+                Plant(beam.scene), beam.controller(), duration=5.0, control_dt=s.control_dt,
+                substeps=beam.substeps, weight_scale=s.object.mass * 9.81,
+            )  # fmt: skip
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0.0)
+        signal.signal(signal.SIGALRM, previous)
+    (table,) = tables
+    written = int(np.isfinite(table[:, 0]).sum())
+    assert written < len(table) - 1000  # stopped well before the block's 4,450 steps ran

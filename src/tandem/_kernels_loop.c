@@ -340,6 +340,14 @@ static PyObject *loop_block(PyObject *self, PyObject *const *args, Py_ssize_t na
             event = 4;
             break;
         }
+        if (step % 100 == 99) { /* between two steps, as the interpreter would: other */
+            Py_BEGIN_ALLOW_THREADS /* threads run, and a signal (Ctrl-C) is raised */
+            Py_END_ALLOW_THREADS
+            if (PyErr_CheckSignals() != 0) {
+                release_all(&b);
+                return NULL;
+            }
+        }
     }
     release_all(&b);
     return loop_result(event >= 2 ? step + 1 : step, event);
