@@ -50,8 +50,9 @@ def _records(out: Path) -> list[dict[str, Any]]:
     return [json.loads(line) for line in (out / RECORDS).read_text().splitlines()]
 
 
-def test_shipped_sweep_is_500_short_carries() -> None:
-    spec = load_sweep(SHIPPED)
+@pytest.mark.parametrize("name", ["robustness_beam.toml", "robustness_friction.toml"])
+def test_shipped_sweep_is_500_short_carries(name: str) -> None:
+    spec = load_sweep(SHIPPED.parent / name)
     assert spec.count >= 500
     assert spec.base["engine"] == "mujoco" and spec.base["video"] is False
     assert spec.base["duration"] <= 5.0  # a short carry: under a second of CPU
