@@ -80,19 +80,22 @@ def _short(
 
 
 def _run(setup: CarrySetup, reference: bool, **options: Any) -> tuple[CarryLog, list[float]]:
-    """One loop of the setup, by the reference or the C path; its log and progress calls."""
+    """One loop of the setup, by the reference or the C path; its log and progress calls
+    (and, last, the controller's load estimate after the run)."""
     s = setup.scenario
     calls: list[float] = []
     monkey = pytest.MonkeyPatch()
     monkey.setenv("TANDEM_REFERENCE_LOOP", "1" if reference else "0")
+    controller = setup.controller()
     try:
         log = run_loop(
-            Plant(setup.scene), setup.controller(), duration=s.duration,
+            Plant(setup.scene), controller, duration=s.duration,
             control_dt=s.control_dt, substeps=setup.substeps,
             weight_scale=s.object.mass * 9.81, progress=calls.append, **options,
         )  # fmt: skip
     finally:
         monkey.undo()
+    calls += [controller.mass_estimate, *controller.com_estimate.tolist()]
     return log, calls
 
 
