@@ -24,7 +24,9 @@ The identification's readings that the C steps kept are handed to the controller
 each call, in step order, before the carry's first step uses them. The log is the
 reference's row for row (the same numbers: the same kernels, the same MuJoCo calls),
 except ``controller_us``: here it is the time of the fused step alone, without the
-Python call around it.
+Python call around it. The progress observer is called from C at the same steps, at the
+same point of the step, as the reference calls it; every 100 steps the C path lets other
+threads and the signal handlers run, as the interpreter would between Python steps.
 
 When it runs: the C kernels are built, MuJoCo's shared library has ``mj_step`` and the
 thread-local log-handler hook (found at run time with ``dlopen``, nothing linked at
