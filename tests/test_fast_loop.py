@@ -349,3 +349,32 @@ def test_a_signal_stops_the_c_path_mid_block(
     (table,) = tables
     written = int(np.isfinite(table[:, 0]).sum())
     assert written < len(table) - 1000  # stopped well before the block's 4,450 steps ran
+
+
+def test_a_mujoco_error_is_raised_as_the_bindings_raise_it(
+    beam: CarrySetup, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """An error inside ``mj_step`` (here: an integrator MuJoCo does not know) leaves the
+    C path as ``mujoco.FatalError`` with MuJoCo's message, as it leaves the reference."""
+    import mujoco
+
+    original = Plant.__init__
+
+    def broken(self: Plant, *args: Any, **kwargs: Any) -> None:
+        original(self, *args, **kwargs)
+        self.model.opt.integrator = 99
+
+    monkeypatch.setattr(Plant, "__init__", broken)
+    integrator = int(beam.scene.model.opt.integrator)
+    messages = []
+    try:
+        for reference in (True, False):
+            with pytest.raises(mujoco.FatalError) as raised:
+                _run(beam, reference)
+            messages.append(str(raised.value))
+    finally:
+        beam.scene.model.opt.integrator = integrator  # the module's scene, as it was
+    assert messages[0] == messages[1] == "mj_step: invalid integrator"
+    monkeypatch.undo()
+    log, _ = _run(beam, False)  # and the next run goes on as before
+    assert not log.incomplete

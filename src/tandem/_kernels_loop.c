@@ -65,10 +65,12 @@ static jmp_buf loop_jump;
 static char loop_message[1024];
 static log_handler_fn loop_forward = NULL;
 
-/* MuJoCo's log message as far as it is read here: its level (3: error) and subject. */
+/* MuJoCo's log message (mjLogMessage of mjtype.h) as far as it is read here: its level
+ * (3: error), subject and function. */
 typedef struct {
     int level, topic;
     char subject[1024];
+    const char *body, *func;
 } LoopLogMessage;
 
 /* The log handler while MuJoCo runs inside loop_block: an error's text is kept and the
@@ -79,7 +81,10 @@ static void loop_on_log(const void *message) {
         if (loop_forward != NULL) loop_forward(message);
         return;
     }
-    snprintf(loop_message, sizeof loop_message, "%s", msg->subject);
+    if (msg->func != NULL) /* the text the bindings give their FatalError */
+        snprintf(loop_message, sizeof loop_message, "%s: %s", msg->func, msg->subject);
+    else
+        snprintf(loop_message, sizeof loop_message, "%s", msg->subject);
     longjmp(loop_jump, 1);
 }
 
