@@ -79,14 +79,19 @@ def _short(
     return text
 
 
-def _run(setup: CarrySetup, reference: bool, **options: Any) -> tuple[CarryLog, list[float]]:
+def _run(
+    setup: CarrySetup, reference: bool, load: float | None = None, **options: Any
+) -> tuple[CarryLog, list[float]]:
     """One loop of the setup, by the reference or the C path; its log and progress calls
-    (and, last, the controller's load estimate after the run)."""
+    (and, last, the controller's load estimate after the run). ``load``: the controller
+    assumes this mass [kg] (at the leader's grasp) instead of identifying it."""
     s = setup.scenario
     calls: list[float] = []
     monkey = pytest.MonkeyPatch()
     monkey.setenv("TANDEM_REFERENCE_LOOP", "1" if reference else "0")
     controller = setup.controller()
+    if load is not None:
+        controller.assume_load(load, np.zeros(3))
     try:
         log = run_loop(
             Plant(setup.scene), controller, duration=s.duration,
@@ -166,6 +171,27 @@ def test_the_c_path_runs_and_the_switch_turns_it_off(
     blocks.clear()
     reference, _ = _run(beam, True)
     assert not blocks
+    _assert_same(reference, fast)
+
+
+def test_steps_the_fused_step_declines_run_the_controllers_own_path(
+    beam: CarrySetup, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A load that counts as zero (m̂ = 0) is the NumPy path's case: the C path hands each
+    carry step back to the reference step, and the log is the reference's."""
+    blocks: list[tuple[int, int]] = []
+    original = fastloop.FastLoop._block
+
+    def counted(self: fastloop.FastLoop, first: int, stop: int) -> Any:
+        result = original(self, first, stop)
+        blocks.append((first, result[1]))
+        return result
+
+    monkeypatch.setattr(fastloop.FastLoop, "_block", counted)
+    fast, _ = _run(beam, False, load=0.0)
+    declined = [first for first, event in blocks if event == 1]
+    assert len(declined) > 100  # the carry's steps, one block each
+    reference, _ = _run(beam, True, load=0.0)
     _assert_same(reference, fast)
 
 
