@@ -223,10 +223,11 @@ def test_a_budget_that_runs_out_mid_run_stops_the_c_path_there(beam: CarrySetup)
 
 
 def test_an_unstable_state_stops_both_after_the_same_step(
-    beam: CarrySetup, monkeypatch: pytest.MonkeyPatch
+    beam: CarrySetup, monkeypatch: pytest.MonkeyPatch, tmp_path: Path
 ) -> None:
     """A huge object velocity (not a bounded quantity): MuJoCo resets the state in the
     first physics step and counts a warning; both paths stop there, saying so."""
+    monkeypatch.chdir(tmp_path)  # MuJoCo writes MUJOCO_LOG.TXT where it runs
     original = Plant.__init__
 
     def kicked(self: Plant, *args: Any, **kwargs: Any) -> None:
@@ -378,11 +379,13 @@ def test_a_signal_stops_the_c_path_mid_block(
 
 
 def test_a_mujoco_error_is_raised_as_the_bindings_raise_it(
-    beam: CarrySetup, monkeypatch: pytest.MonkeyPatch
+    beam: CarrySetup, monkeypatch: pytest.MonkeyPatch, tmp_path: Path
 ) -> None:
     """An error inside ``mj_step`` (here: an integrator MuJoCo does not know) leaves the
     C path as ``mujoco.FatalError`` with MuJoCo's message, as it leaves the reference."""
     import mujoco
+
+    monkeypatch.chdir(tmp_path)  # MuJoCo writes MUJOCO_LOG.TXT where it runs
 
     original = Plant.__init__
 
