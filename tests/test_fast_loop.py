@@ -407,3 +407,21 @@ def test_a_mujoco_error_is_raised_as_the_bindings_raise_it(
     monkeypatch.undo()
     log, _ = _run(beam, False)  # and the next run goes on as before
     assert not log.incomplete
+
+
+def test_a_library_without_mj_step_is_named_and_changes_nothing(beam: CarrySetup) -> None:
+    """``loop_open`` on a library that is not MuJoCo's (the C maths library) names the
+    missing symbol and keeps the MuJoCo it found before: the next run's C path works."""
+    import ctypes.util
+
+    from tandem._native import kernel
+
+    name = ctypes.util.find_library("m")
+    if name is None:
+        pytest.skip("no C maths library to open")
+    opener = kernel("loop_open")
+    assert opener is not None
+    assert opener(name) == f"{name} has no mj_step"
+    reference, _ = _run(beam, True)
+    fast, _ = _run(beam, False)
+    _assert_same(reference, fast)
