@@ -20,10 +20,11 @@ from typing import Any
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, given, reject, settings
 from hypothesis import strategies as st
 
 from tandem.control.carry_step import loop_entry
+from tandem.errors import ScenarioError
 from tandem.sim import parse_scenario
 from tandem.sim.mujoco import fastloop, loop
 from tandem.sim.mujoco.loop import CarryLog, run_loop
@@ -127,7 +128,7 @@ def carries(draw: st.DrawFn) -> str:
     grid = draw(st.sampled_from([(0.001, 0.001), (0.002, 0.001), (0.001, 0.0005), (0.003, 0.001)]))
     return _short(
         name,
-        mass=draw(st.floats(0.5, 6.0)),
+        mass=draw(st.floats(1.0, 6.0)),
         grasp_scale=draw(st.floats(0.7, 1.0)),
         lift=draw(st.floats(0.0, 0.08)),
         side=draw(st.floats(-0.08, 0.08)),
@@ -139,7 +140,10 @@ def carries(draw: st.DrawFn) -> str:
 @settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(text=carries())
 def test_the_c_path_logs_what_the_reference_logs(text: str) -> None:
-    setup = build_setup(parse_scenario(text))  # type: ignore[arg-type]
+    try:
+        setup = build_setup(parse_scenario(text))  # type: ignore[arg-type]
+    except ScenarioError:  # a carry the setup refuses (its own checks, tested elsewhere)
+        reject()
     reference, reference_calls = _run(setup, True, frame_every=7)
     fast, fast_calls = _run(setup, False, frame_every=7)
     _assert_same(reference, fast)

@@ -26,10 +26,10 @@
  *     3  the wall budget ran out after step next − 1 (its row written, no physics step);
  *     4  MuJoCo found the state unstable after step next − 1's physics step;
  *     5  MuJoCo raised an error in step next − 1's physics step (message: its text).
- * layout (float64), laid out by fastloop._layout: [0] N, [1] control_dt [s], [2] substeps,
+ * layout (float64), laid out by fastloop.FastLoop: [0] N, [1] control_dt [s], [2] substeps,
  *   [3] close_time, [4] carry_time, [5] the reading window's start [s], [6] approach_time,
- *   [7] the wrist force limit [N], [8] the wall budget [s], [9] the loop's start on the
- *   monotonic clock [s], [10] frame_every, [11] the grasp closed (0/1), [12] the table's
+ *   [7] the wrist force limit [N], [8] the wall budget [s], [9] what is left of it when
+ *   the call starts [s] (the call's own clock counts from there), [10] frame_every, [11] the grasp closed (0/1), [12] the table's
  *   width, [13] the object body, [14] its first dof, then the table's column starts
  *   (15 .. 15 + 16: q, qd, tau, wrench, desired, offsets, held, shares, scalars, load,
  *   object, closed, us, true, twist, tau_cmd; −1 for a block the table lacks), then per
@@ -243,7 +243,7 @@ static PyObject *loop_block(PyObject *self, PyObject *const *args, Py_ssize_t na
         return NULL;
     }
     double dt = lay[1], close_time = lay[3], carry_time = lay[4], window = lay[5];
-    double approach_time = lay[6], force_limit = lay[7], budget = lay[8], start = lay[9];
+    double approach_time = lay[6], force_limit = lay[7], budget = lay[9], start = loop_clock();
     long substeps = (long)lay[2], frame_every = (long)lay[10];
     Py_ssize_t col[LOOP_COLUMNS], object = 3 * (Py_ssize_t)lay[13];
     for (int i = 0; i < LOOP_COLUMNS; i++) col[i] = (Py_ssize_t)lay[LOOP_HEADER + i];

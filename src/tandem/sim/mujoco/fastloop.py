@@ -183,7 +183,7 @@ class FastLoop:
         """``loop_block`` over steps first … stop − 1, then what its rows owe Python: the
         phases, the identification's readings and the frames."""
         run = self.state
-        self.layout[9] = run.start
+        self.layout[9] = run.wall_budget - (run.clock() - run.start)  # the budget left
         self.layout[11] = float(run.plant.grasp_closed)
         assert _loop_block is not None  # FastLoop.of checked it
         next_step, event, message = _loop_block(
