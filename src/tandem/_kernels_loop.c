@@ -132,7 +132,11 @@ static int loop_physics(const void *model, void *data, long substeps) {
 
 static double loop_clock(void) {
     struct timespec ts;
+#ifdef _WIN32 /* no C path there (loop_open says so); this keeps the kernels building */
+    timespec_get(&ts, TIME_UTC);
+#else
     clock_gettime(CLOCK_MONOTONIC, &ts);
+#endif
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
