@@ -5,11 +5,23 @@ costs. Prints one JSON object.
   beam) under ``[load] distribution = "paper"`` (eq 31/37 at F_i = 0) and
   ``"constrained"``: per arm the worst slip of its pads on the beam [mm] and the least
   friction margin planned over the carry, the carry steps the QP had no solution, and the
-  controller step over the carry, P50 and P99 [µs] (timed inside the run);
+  controller step over the carry, P50 and P99 [µs] (timed inside the run; the
+  constrained split runs in the fused C step, its QP built in C, warm-started from the
+  last active set, DAQP when that fails);
 * ``constrained_split_us``: the constrained split alone (the QP built and solved by
   :meth:`~tandem.control.carry_split.CarrySplit.distribute`) on 500 of the run's carry
   states, P50 and P99 [µs];
-* ``goal``: the constrained controller step's P50 goal [µs] and whether it is met.
+* ``weld_controller_step_us``: the same cell with welded grasps and the paper's split, in
+  the same Python reference loop (the friction runs' loop), P50 and P99 [µs], and
+  ``constrained_over_weld_p50``, the ratio of the P50s measured in this one process (the
+  VM's load moves every figure; ``load_average`` says how loaded it was);
+* ``replayed_controller_step_us``: per split (and welded), the controller alone on one
+  run's recorded inputs, stepped back to back without the physics between its steps (in
+  the loop the contacts' physics and the slip monitor run between two controller steps
+  and leave the caches cold), P50 and P99 over the carry's first 1.5 s [µs], and
+  ``replayed_constrained_over_weld_p50``;
+* ``goal``: the constrained controller step's P50 goal [µs] and whether it is met (in the
+  loop).
 
 Run: ``python benchmarks/friction.py [--figure docs/figures/friction_slip.png]`` (the
 figure: both runs' slip and planned margins, :func:`tandem.present.slip.compare_slip_figure`).
@@ -18,6 +30,7 @@ figure: both runs' slip and planned margins, :func:`tandem.present.slip.compare_
 from __future__ import annotations
 
 import json
+import os
 import platform
 import sys
 import time
@@ -36,15 +49,33 @@ GOAL_P50_US = 30.0
 
 
 def run(distribution: str) -> CarryRun:
+    """The shipped cell with this split ("weld": welded grasps and the paper's split, in
+    the Python reference loop as the friction runs are)."""
     text, folder = read_scenario_file(SCENARIO)
+    if distribution == "weld":
+        text = text.replace('kind = "friction"', 'kind = "weld"')
+        text = text.replace('distribution = "constrained"', 'distribution = "paper"')
     text = text.replace('distribution = "constrained"', f'distribution = "{distribution}"')
     text = text.replace("video = true", "video = false")
-    return run_carry_setup(build_setup(read_scenario(text, source=folder)))
+    setup = build_setup(read_scenario(text, source=folder))
+    os.environ["TANDEM_REFERENCE_LOOP"] = "1"  # the loop every friction run takes
+    try:
+        return run_carry_setup(setup)
+    finally:
+        del os.environ["TANDEM_REFERENCE_LOOP"]
+
+
+def step_us(carry: CarryRun) -> dict[str, float]:
+    """The controller step over the carry, P50 and P99 [µs]."""
+    times = carry.log.controller_us[np.array(carry.log.phase) == "carry"]
+    return {
+        "p50": round(float(np.percentile(times, 50)), 1),
+        "p99": round(float(np.percentile(times, 99)), 1),
+    }
 
 
 def figures(carry: CarryRun) -> dict[str, Any]:
     columns, carrying = carry.columns, np.array(carry.log.phase) == "carry"
-    step_us = carry.log.controller_us[carrying]
     arms = range(1, len(carry.setup.scene.arms) + 1)
     return {
         "max_slip_mm": [round(1e3 * float(np.nanmax(columns[f"true_slip{a}"])), 4) for a in arms],
@@ -52,11 +83,38 @@ def figures(carry: CarryRun) -> dict[str, Any]:
             round(float(np.nanmin(columns[f"friction_margin{a}"][carrying])), 4) for a in arms
         ],
         "fallback_steps": carry.summary["friction"]["fallback_steps"],
-        "controller_step_us": {
-            "p50": round(float(np.percentile(step_us, 50)), 1),
-            "p99": round(float(np.percentile(step_us, 99)), 1),
-        },
+        "controller_step_us": step_us(carry),
         "stop_reason": carry.log.stop_reason,
+    }
+
+
+def replayed(setup: Any, steps: int) -> dict[str, float]:
+    """The controller alone: a run's encoder and sensor inputs recorded (its plant driven
+    by one controller), then a fresh controller stepped on them back to back, without the
+    physics between its steps; P50 and P99 over the carry [µs]."""
+    from tandem.sim.mujoco.plant import Plant
+
+    plant, driver, inputs = Plant(setup.scene), setup.controller(), []
+    for step in range(steps):
+        t = step * setup.scenario.control_dt
+        states = [plant.joint_state(k) for k in range(2)]
+        readings = [plant.sensor_reading(k) for k in range(2)]
+        inputs.append((t, states, readings))
+        command = driver.step(t, states, readings)
+        if command.close_grasp:
+            plant.close_grasp()
+        if command.grip is not None:
+            plant.set_grip(command.grip)
+        plant.step(plant.applied(command.torques), setup.substeps)
+    fresh, times = setup.controller(), []
+    for t, states, readings in inputs:
+        tick = time.perf_counter()
+        fresh.step(t, states, readings)
+        times.append(1e6 * (time.perf_counter() - tick))
+    carry = np.array(times)[round(setup.plan.carry_time / setup.scenario.control_dt) :]
+    return {
+        "p50": round(float(np.percentile(carry, 50)), 1),
+        "p99": round(float(np.percentile(carry, 99)), 1),
     }
 
 
@@ -91,13 +149,25 @@ def split_alone(carry: CarryRun, count: int = 500) -> dict[str, float]:
 
 
 def main(argv: list[str]) -> None:
+    weld = run("weld")
     runs = {name: run(name) for name in ("paper", "constrained")}
     out: dict[str, Any] = {
         "python": platform.python_version(),
+        "load_average": [round(x, 2) for x in os.getloadavg()],
         "runs": {name: figures(carry) for name, carry in runs.items()},
+        "weld_controller_step_us": step_us(weld),
         "constrained_split_us": split_alone(runs["constrained"]),
     }
+    steps = 4500  # through the carry's first 1.5 s
+    out["replayed_controller_step_us"] = {
+        name: replayed(carry.setup, steps) for name, carry in (("weld", weld), *runs.items())
+    }
     p50 = out["runs"]["constrained"]["controller_step_us"]["p50"]
+    out["constrained_over_weld_p50"] = round(p50 / out["weld_controller_step_us"]["p50"], 2)
+    replay = out["replayed_controller_step_us"]
+    out["replayed_constrained_over_weld_p50"] = round(
+        replay["constrained"]["p50"] / replay["weld"]["p50"], 2
+    )
     out["goal"] = {"constrained_controller_step_p50_us": GOAL_P50_US, "met": p50 <= GOAL_P50_US}
     if "--figure" in argv:
         from tandem import _mpl

@@ -237,6 +237,70 @@ def test_the_fast_qp_is_the_librarys(constrained_run: Any) -> None:
         assert margins.min() >= grasps.margin - 1e-7
 
 
+@settings(max_examples=10, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.floats(0.2, 1.0), st.floats(5.0, 60.0))
+def test_the_c_split_and_its_warm_start_are_the_numpy_split(
+    seed: int, mu: float, grip: float
+) -> None:
+    """Along a drifting sequence of problems (the warm start reuses the last active set),
+    the C build is the NumPy build solved by DAQP."""
+    rng = np.random.default_rng(seed)
+    grasps = PinchGrasps(mu, grip, 0.02, np.tile([0.0, 1.0, 0.0], (2, 1)), margin=0.2)
+    fast = CarrySplit(grasps, "constrained", [np.full(7, 87.0)] * 2)
+    plain = CarrySplit(grasps, "constrained", [np.full(7, 87.0)] * 2)
+    plain._kernel = None  # the NumPy build, DAQP every step
+    biases = [rng.normal(size=7) * 3 for _ in range(2)]
+    jacobians = [rng.normal(size=(6, 7)) for _ in range(2)]
+    load = np.r_[rng.normal(size=2), 19.6, np.zeros(3)]
+    offsets = np.array([[-0.27, 0, 0], [0.27, 0, 0]])
+    for _ in range(30):
+        for b, j in zip(biases, jacobians, strict=True):
+            b += rng.normal(size=7) * 0.05
+            j += rng.normal(size=(6, 7)) * 0.005
+        got, expected = (
+            s.distribute(biases, jacobians, load, offsets) for s in (fast, plain)
+        )  # fmt: skip
+        assert (got is None) == (expected is None)
+        if got is not None and expected is not None:
+            assert np.allclose(got[0], expected[0], atol=1e-6 * (1 + np.abs(expected[0]).max()))
+            assert math.isclose(got[1], expected[1], rel_tol=1e-6, abs_tol=1e-9)
+            assert np.allclose(
+                fast.internal, plain.internal, atol=1e-6 * (1 + np.abs(got[0]).max())
+            )
+
+
+def test_the_fused_constrained_step_is_the_numpy_one() -> None:
+    """The controller's fused C step with the constrained split and its NumPy path give the
+    same commands on the same readings (the plant driven by the fused one)."""
+    from tandem.sim.mujoco.plant import Plant
+
+    setup = _setup(_text("constrained"))
+    plant = Plant(setup.scene)
+    fused, numpy_path = setup.controller(), setup.controller()
+    numpy_path.use_kernels = False
+    assert type(fused._fused).__name__ == "ConstrainedStep"
+    compared = 0
+    for step in range(round(1.2 / 0.001)):
+        t = step * 0.001
+        states = [plant.joint_state(k) for k in range(2)]
+        readings = [plant.sensor_reading(k) for k in range(2)]
+        command, reference = fused.step(t, states, readings), numpy_path.step(t, states, readings)
+        if command.phase == "carry":
+            for a, b in zip(command.torques, reference.torques, strict=True):
+                assert np.allclose(a, b, atol=1e-8)
+            assert np.allclose(command.desired_wrenches, reference.desired_wrenches, atol=1e-9)
+            assert command.theta == reference.theta == 0.5
+            assert math.isclose(command.energy, reference.energy, rel_tol=1e-9)
+            assert math.isclose(command.energy_even, reference.energy_even, rel_tol=1e-9)
+            compared += 1
+        if command.close_grasp:
+            plant.close_grasp()
+        plant.set_grip(command.grip)
+        plant.step(plant.applied(command.torques), setup.substeps)
+    assert compared > 400
+    assert all(fused.split.solved[-compared:])
+
+
 # --- the replay ----------------------------------------------------------------------
 
 

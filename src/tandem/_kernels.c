@@ -23,6 +23,8 @@
  *   loop_open,
  *   loop_block       -> tandem.sim.mujoco.fastloop (many control steps with MuJoCo's
  *                       mj_step between them, MuJoCo found at run time)
+ *   pinch_split,
+ *   pinch_step       -> tandem.control.carry_split (the friction grasps' constrained split)
  */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
@@ -93,6 +95,7 @@ static Py_ssize_t extent(Buffers *b, int i, int axis) { return b->views[i].shape
 #include "_kernels_feedforward.c"
 #include "_kernels_step.c"
 #include "_kernels_loop.c"
+#include "_kernels_pinch.c"
 
 static PyMethodDef methods[] = {
     {"bias_terms", bias_terms, METH_VARARGS, "C q̇ + G and J̇ q̇."},
@@ -109,6 +112,8 @@ static PyMethodDef methods[] = {
     {"position_step", (PyCFunction)(void (*)(void))position_step, METH_FASTCALL, "One positioning step of N arms."},
     {"loop_open", (PyCFunction)(void (*)(void))loop_open, METH_FASTCALL, "Find MuJoCo's mj_step in its shared library."},
     {"loop_block", (PyCFunction)(void (*)(void))loop_block, METH_FASTCALL, "Run the MuJoCo carry loop's control steps up to an event."},
+    {"pinch_split", (PyCFunction)(void (*)(void))pinch_split, METH_FASTCALL, "The friction grasps' constrained split: its QP, and the last active set's optimum."},
+    {"pinch_step", (PyCFunction)(void (*)(void))pinch_step, METH_FASTCALL, "pinch_split at a carry step's own state, terms and load."},
     {NULL, NULL, 0, NULL},
 };
 

@@ -231,13 +231,18 @@ static int carry_core(Team *tm, double t, double *out) {
             arms[k] = (Arm){(const char *)tm->bias[k], (const char *)tm->jac[k], tm->n[k],
                             sizeof(double), tm->n[k] * (Py_ssize_t)sizeof(double), sizeof(double)};
         double num, den, cc;
-        shares_ok = loads(load, internal, offsets, offsets + 3, &ld) &&
-                    theta_instance(&arms[0], &arms[1], &ld, &num, &den, &cc) &&
-                    den > ZERO_RATIO * cc && isfinite(num / den);
-        if (shares_ok) {
-            double theta = num / den;
-            theta = theta < 0.0 ? 0.0 : (theta > 1.0 ? 1.0 : theta);
-            shares[0] = theta, shares[1] = 1.0 - theta;
+        if (tm->tracking[5] != 0.0) { /* a split given for this step (CarryStep.set_split):
+                                       * eq 31 at θ = ½ with the parameters' F_i */
+            shares[0] = shares[1] = 0.5;
+        } else {
+            shares_ok = loads(load, internal, offsets, offsets + 3, &ld) &&
+                        theta_instance(&arms[0], &arms[1], &ld, &num, &den, &cc) &&
+                        den > ZERO_RATIO * cc && isfinite(num / den);
+            if (shares_ok) {
+                double theta = num / den;
+                theta = theta < 0.0 ? 0.0 : (theta > 1.0 ? 1.0 : theta);
+                shares[0] = theta, shares[1] = 1.0 - theta;
+            }
         }
     } else {
         double moved[MAX_ARMS * 6], alpha[MAX_ARMS], beta[MAX_ARMS];

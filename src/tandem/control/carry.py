@@ -139,8 +139,8 @@ class CarryController(CarryMotion):
         self.split: CarrySplit | None = None  # friction grasps (:meth:`use_split`)
 
     def use_split(self, split: CarrySplit) -> None:
-        """Grasp by friction (a constrained ``split`` decides F_d: on the NumPy path)."""
-        self.split, self._fused = split, None if split.constrained else self._fused
+        """Grasp by friction (a constrained ``split`` decides F_d at every carry step)."""
+        self.split, self._fused = split, split.fused(self._fused, self)
 
     @property
     def mass_estimate(self) -> float:
@@ -198,9 +198,7 @@ class CarryController(CarryMotion):
             first = self._command(t, phase, close, False, joint_states, readings)
             self._start_blend(t, first, joint_states)
         command = self._command(t, phase, close, reading_window, joint_states, readings)
-        if self.split is not None:  # friction grasps: the grip, and the margins planned
-            self.split.annotate(command, self._closed)
-        return command
+        return command if self.split is None else self.split.annotate(command, self._closed)
 
     def _command(
         self,
@@ -337,8 +335,9 @@ class CarryController(CarryMotion):
         c1, c2 = lead.bias - jt1[:, 1], follow.bias - jt2[:, 1]
         energy = pair_energy(c1, jt1[:, 0], c2, jt2[:, 0], theta)
         energy_even = pair_energy(c1, jt1[:, 0], c2, jt2[:, 0], 0.5)
-        if self.split is not None and self.split.constrained:  # the friction cones' split
-            desired, energy, held = self.split.cones(desired, energy, blend, dyns, load, offsets)
+        found = None if self.split is None else self.split.cones(dyns, load, offsets, blend)
+        if found is not None:  # friction grasps: the constrained split's wrenches
+            desired, energy, held, theta = found
         pose_blend = self._pose_offset(t)
         deflection = [self._deflection_rate(r) for r in self._blend_rate(t)]
         u1, e1 = self._leader(lead, qds[0], position, velocity, held[0], pose_blend)

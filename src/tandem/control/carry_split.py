@@ -1,55 +1,55 @@
-"""The carry's split with friction grasps: the grip, the friction margins, and the
-constrained distribution that keeps every grasp inside its friction cone.
-
-A friction grasp here is a pinch: a parallel gripper presses two pads with a grip ``G``
-[N] each on two opposite faces of the object, closing along the unit axis ``n`` (world).
-Of the wrench ``F = [f, m]`` the object exerts on the end-effector at the grasp point
-(tandem's ``F_k``), with ``f_n = n·f``, ``f_t = f − f_n n``, ``m_n = n·m`` and
-``m_t1, m_t2`` its moment about two tangents ``t1, t2`` (``t1 × t2 = n``), the pads hold
-it while (the planning model, conservative for square pads of side ``a``)::
-
-    normal      u_n = |f_n| / (2 G)                      each pad keeps contact
-    friction    u_f = (|f_t| + |m_n| / ρ) / (2 μ G)       ρ = a / 2, the torsion radius
-    tipping     u_m = max(|m_t1|, |m_t2|) / (G a)        each pad's pressure within its face
-
-and the grasp's **friction margin** is ``1 − max(u_n, u_f, u_m)`` (:func:`friction_margins`):
-1 with no load, 0 on the edge of the cone, negative outside it (the planned wrench would
-slip). The pads' normal forces sum to 2 G whatever ``f_n`` (the gripper's linkage takes the
-difference), so the friction budget is ``2 μ G``.
+"""The carry's split with friction grasps: the grip, the friction margins it planned, and
+the constrained distribution that keeps every grasp inside its friction cone (the pinch
+grasps' model and their margin: :mod:`tandem.control.pinch`).
 
 :class:`CarrySplit` serves the controller: the grip command, the margins of every step's
 desired wrenches, and, with ``distribution = "constrained"``, the desired wrenches
 themselves: the energy-optimal distribution of eq 32–33 (``min Σ|τ_k|²``) subject to
 ``W F = F̂_o`` (eq 28/29), the arms' torque limits, and every grasp's margin at least
-``margin`` (the three rows above at ``1 − margin``, the friction norm replaced by the
+``margin`` (the pinch's usages at ``1 − margin``, the friction norm replaced by the
 inscribed polygon of ``facets`` sides, so the linearisation never allows more than the
-model). It is the QP of :func:`tandem.load.build_distribution` in the coordinates
-``y = F_1 − P_1`` with the pinch's rows added (a push contact's
-:class:`~tandem.load.limits.FrictionCone` bounds the normal force by the grasp's own ``f_n``;
-a pinch's comes from the grip), built without the library's checks for the 1 kHz loop and
-solved by DAQP; :meth:`CarrySplit.problem` gives the same QP as a
+model: :func:`~tandem.control.pinch.pinch_rows`). It is the QP of
+:func:`tandem.load.build_distribution` in the coordinates ``y = F_1 − P_1``
+(``P_k = ½ W_k⁻¹ F̂_o``) with the pinch's rows added (a push contact's
+:class:`~tandem.load.limits.FrictionCone` bounds the normal force by the grasp's own
+``f_n``; a pinch's comes from the grip), built without the library's checks for the 1 kHz
+loop: in C where the kernels are built (``pinch_split``, which first tries the previous
+step's active set and accepts it when its KKT point is feasible with multipliers of the
+right signs: then it is the optimum), else in NumPy, and solved by DAQP otherwise.
+:meth:`CarrySplit.problem` gives the same QP as a
 :class:`~tandem.load.problem.DistributionProblem` (the tests hold the two to each other).
-Where the QP has no solution the step keeps the paper's split (eq 31), and its margin
-says so.
+Where the QP has no solution the step keeps the paper's split (eq 31).
+
+In the loop the split feeds the fused C carry step (:class:`ConstrainedStep`): eq 31 at
+θ = ½ with ``F_i = y``, which is ``F*`` itself, so the laws, energies and V are the fused
+step's (and the NumPy path's, :meth:`CarrySplit.cones`, takes the same split).
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
-from dataclasses import dataclass
 from typing import Any
 
 import daqp
 import numpy as np
 
 from tandem._checks import FloatArray
+from tandem._native import kernel
+from tandem.control.pinch import (
+    PinchGrasps,
+    contact_bases,
+    cross3,
+    friction_margins,
+    margins,
+    pinch_rows,
+)
 from tandem.errors import InputError
 from tandem.load.limits import NO_BOUND
 
 __all__ = [
     "DISTRIBUTIONS",
     "CarrySplit",
+    "ConstrainedStep",
     "PinchGrasps",
     "contact_bases",
     "friction_margins",
@@ -59,131 +59,8 @@ __all__ = [
 DISTRIBUTIONS = ("paper", "constrained")
 """``[load] distribution``: eq 31/37's split with the fixed F_i, or the constrained one."""
 _daqp_solve = daqp.solve
-
-
-@dataclass(frozen=True)
-class PinchGrasps:
-    """Every arm's pinch grasp, as the controller plans with it (see the module docstring).
-
-    Attributes:
-        friction: μ > 0.
-        grip: ``G`` [N] > 0 per pad.
-        pad_size: ``a`` [m] > 0.
-        normals: ``(N, 3)`` each grasp's closing axis ``n_k``, world (normalised here).
-        margin: the least friction margin the constrained split keeps, in [0, 1).
-        facets: sides of the polygon inscribed in the friction norm (4 to 64).
-        open_force: [N] the opening force commanded before the grasp closes.
-    """
-
-    friction: float
-    grip: float
-    pad_size: float
-    normals: FloatArray
-    margin: float = 0.2
-    facets: int = 8
-    open_force: float = 1.0
-
-    def __post_init__(self) -> None:
-        normals = np.array(self.normals, dtype=float, ndmin=2)
-        lengths = np.linalg.norm(normals, axis=1)
-        if normals.shape[1:] != (3,) or not np.all(lengths > 0.0):
-            raise InputError("PinchGrasps.normals must be non-zero 3-vectors, one per arm")
-        object.__setattr__(self, "normals", normals / lengths[:, None])
-        for name in ("friction", "grip", "pad_size"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0.0):
-                raise InputError(f"PinchGrasps.{name} must be a finite number > 0, got {value}")
-        if not 0.0 <= self.margin < 1.0:
-            raise InputError(f"PinchGrasps.margin must be in [0, 1), got {self.margin}")
-        if type(self.facets) is not int or not 4 <= self.facets <= 64:
-            raise InputError(
-                f"PinchGrasps.facets must be a whole number 4 to 64, got {self.facets}"
-            )
-
-
-def _cross(a: FloatArray, b: FloatArray) -> FloatArray:
-    """``a × b`` of two 3-vectors (NumPy's ``cross`` costs microseconds at this size)."""
-    return np.array(
-        (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
-    )
-
-
-def _tangents(normal: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """Two unit tangents ``t1, t2`` with ``t1 × t2 = n``: ``t1 = n × e_x / |n × e_x|``
-    (``e_y`` instead of ``e_x`` when ``|n_x| ≥ 0.9``), ``t2 = n × t1``."""
-    helper = np.array([1.0, 0.0, 0.0]) if abs(normal[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    t1 = _cross(normal, helper)
-    t1 /= math.sqrt(float(t1 @ t1))
-    return t1, _cross(normal, t1)
-
-
-def contact_bases(normals: FloatArray) -> FloatArray:
-    """``(N, 3, 3)``: per grasp the rows ``n, t1, t2`` (:func:`_tangents`)."""
-    normals = np.asarray(normals, dtype=float)
-    return np.stack([np.vstack((n, *_tangents(n))) for n in normals])
-
-
-def _margins(
-    wrenches: FloatArray, bases: FloatArray, friction: float, grip: FloatArray | float,
-    pad_size: float,
-) -> FloatArray:  # fmt: skip
-    """:func:`friction_margins` with the grasps' bases given."""
-    force = np.einsum("nij,...nj->...ni", bases, wrenches[..., :3])
-    moment = np.einsum("nij,...nj->...ni", bases, wrenches[..., 3:])
-    fn, ft = np.abs(force[..., 0]), np.hypot(force[..., 1], force[..., 2])
-    mn, tips = np.abs(moment[..., 0]), np.maximum(np.abs(moment[..., 1]), np.abs(moment[..., 2]))
-    grip = np.asarray(grip, dtype=float)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        usage = np.maximum(
-            np.maximum(fn / (2.0 * grip), (ft + mn / (0.5 * pad_size)) / (2.0 * friction * grip)),
-            tips / (grip * pad_size),
-        )
-    return np.where(np.isnan(usage), -np.inf, 1.0 - usage)
-
-
-def friction_margins(
-    wrenches: FloatArray, normals: FloatArray, friction: float, grip: FloatArray | float,
-    pad_size: float,
-) -> FloatArray:  # fmt: skip
-    """Each grasp's friction margin ``1 − max(u_n, u_f, u_m)`` (the module docstring),
-    with the tangents ``t1, t2`` of :func:`_tangents`.
-
-    Args:
-        wrenches: ``(…, N, 6)`` [N, N m], what the object exerts on each end-effector,
-            world-aligned at the grasp points.
-        normals: ``(N, 3)`` the closing axes, world (unit).
-        friction: μ.
-        grip: ``G`` [N], a number or broadcastable to ``(…, N)`` (≤ 0: no grip, margin
-            −inf under any load).
-        pad_size: ``a`` [m].
-    """
-    wrenches = np.asarray(wrenches, dtype=float)
-    return _margins(wrenches, contact_bases(normals), friction, grip, pad_size)
-
-
-def pinch_rows(grasps: PinchGrasps, k: int) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """``(A, lower, upper)``: grasp k's margin rows on its wrench, ``lower ≤ A F ≤ upper``
-    with ``A`` ``(3 + 2 facets, 6)``: the normal row, the tipping rows, then the friction
-    polygon's faces with the torsion of either sign, each at ``1 − margin``."""
-    n = grasps.normals[k]
-    t1, t2 = _tangents(n)
-    kappa, grip, a = 1.0 - grasps.margin, grasps.grip, grasps.pad_size
-    faces = grasps.facets
-    rows = np.zeros((3 + 2 * faces, 6))
-    rows[0, :3] = n
-    rows[1, 3:], rows[2, 3:] = t1, t2
-    angles = 2.0 * np.pi * np.arange(faces) / faces
-    directions = np.cos(angles)[:, None] * t1 + np.sin(angles)[:, None] * t2
-    for sign, at in ((1.0, 3), (-1.0, 3 + faces)):
-        rows[at : at + faces, :3] = directions
-        rows[at : at + faces, 3:] = sign * n / (0.5 * a)
-    upper = np.empty(rows.shape[0])
-    upper[0] = kappa * 2.0 * grip
-    upper[1:3] = kappa * grip * a
-    upper[3:] = kappa * 2.0 * grasps.friction * grip * math.cos(math.pi / faces)
-    lower = -upper
-    lower[3:] = -NO_BOUND
-    return rows, lower, upper
+_pinch_split = kernel("pinch_split")
+_pinch_step = kernel("pinch_step")
 
 
 class CarrySplit:
@@ -204,59 +81,87 @@ class CarrySplit:
         self.grasps = grasps
         self.constrained = distribution == "constrained"
         self.distribution = distribution
-        self._limits = np.concatenate([np.asarray(t, dtype=float) for t in torque_limits])
+        limits = np.concatenate([np.asarray(t, dtype=float) for t in torque_limits])
+        self._limits = np.minimum(limits, NO_BOUND)  # an unlimited joint: DAQP's "no bound"
         rows = [pinch_rows(grasps, k) for k in range(grasps.normals.shape[0])]
         self._rows = rows
         self._lower_rows = np.concatenate([r[1] for r in rows])
         self._upper_rows = np.concatenate([r[2] for r in rows])
-        self.margins: list[FloatArray] = []
-        """The planned margins of every control step (per arm), NaN before the carry."""
+        self._buffers = _Buffers(rows[0][0], rows[1][0].shape[0], [len(t) for t in torque_limits])
+        self._kernel = (
+            _KernelArrays(rows, self._lower_rows, self._upper_rows, self._limits.size)
+            if _pinch_split is not None and len(rows) == 2
+            else None
+        )  # the C build and warm start (None: the NumPy build)
+        self._desired: list[FloatArray] = []  # every control step's desired wrenches
         self.grips: list[FloatArray] = []
         """The grip commanded at every control step (per arm) [N]."""
         self.solved: list[bool] = []
         """Per step: whether the constrained QP gave the step's desired wrenches."""
-        self._nan = np.full(grasps.normals.shape[0], np.nan)
+        self._nan6 = np.full((grasps.normals.shape[0], 6), np.nan)
         self._solved = False
+        self.internal = np.zeros(6)
+        """The last solved split's ``y = F*_1 − ½ W_1⁻¹ F̂_o`` [N, N m]: eq 31's ``F_i`` at
+        θ = ½."""
         self._bases = contact_bases(grasps.normals)
+        count = grasps.normals.shape[0]
+        self._grips = (np.full(count, -grasps.open_force), np.full(count, grasps.grip))
+        for grip in self._grips:
+            grip.flags.writeable = False
 
     def grip_command(self, closed: bool) -> FloatArray:
-        """Each gripper's grip [N]: ``G`` once the grasp closed, else the opening force."""
-        count = self.grasps.normals.shape[0]
-        value = self.grasps.grip if closed else -self.grasps.open_force
-        return np.full(count, value)
+        """Each gripper's grip [N]: ``G`` once the grasp closed, else the opening force
+        (read-only: the same array every step)."""
+        return self._grips[1] if closed else self._grips[0]
 
-    def annotate(self, command: Any, closed: bool) -> None:
+    def annotate(self, command: Any, closed: bool) -> Any:
         """A control step's command (a :class:`~tandem.control.carry_plan.CarryCommand`)
-        gets its grip, and the step is logged (:meth:`record`)."""
+        with its grip, the step logged (:meth:`record`)."""
         command.grip = self.grip_command(closed)
         carrying = command.phase == "carry"
         self.record(command.desired_wrenches if carrying else None, command.grip)
+        return command
 
     def cones(
-        self, desired: FloatArray, energy: float, blend: FloatArray | None, dyns: Sequence[Any],
-        load: FloatArray, offsets: FloatArray,
-    ) -> tuple[FloatArray, float, FloatArray]:  # fmt: skip
-        """The constrained split (:meth:`distribute`) from the arms' terms ``dyns`` (their
-        ``bias`` and ``jacobian``), or ``(desired, energy)``, the paper's, where the QP has
-        no solution; and the wrenches held, with the phase switch's ``blend`` (None: none)."""
+        self, dyns: Sequence[Any], load: FloatArray, offsets: FloatArray, blend: FloatArray | None
+    ) -> tuple[FloatArray, float, FloatArray, float] | None:
+        """The NumPy path's constrained split (:meth:`distribute`) from the arms' terms
+        ``dyns`` (their ``bias`` and ``jacobian``): the desired wrenches, their energy, the
+        wrenches held (with the phase switch's ``blend``, None: none) and θ = ½ (eq 31's
+        form kept at θ = ½, as the fused step takes it: :meth:`fused`); None where the QP
+        has no solution or the split is the paper's (which then stays)."""
+        if not self.constrained:
+            return None
         found = self.distribute(
             (dyns[0].bias, dyns[1].bias), (dyns[0].jacobian, dyns[1].jacobian), load, offsets
         )
-        if found is not None:
-            desired, energy = found
-        return desired, energy, desired if blend is None else desired + blend
+        if found is None:
+            return None
+        desired, energy = found
+        return desired, energy, desired if blend is None else desired + blend, 0.5
+
+    def fused(self, step: Any, controller: Any) -> Any:
+        """The controller's fused C step (a :class:`~tandem.control.carry_step.CarryStep`)
+        with this split: :class:`ConstrainedStep` for a constrained split, else ``step``."""
+        return ConstrainedStep(step, self, controller) if self.constrained else step
 
     def record(self, desired: FloatArray | None, grip: FloatArray) -> None:
-        """Log one control step: the margins of its desired wrenches (None: not carrying),
-        the grip and whether the constrained QP gave them."""
+        """Log one control step: its desired wrenches (None: not carrying), the grip and
+        whether the constrained QP gave them."""
         solved, self._solved = self._solved, False
-        g = self.grasps
-        if desired is None:
-            self.margins.append(self._nan)
-        else:
-            self.margins.append(_margins(desired, self._bases, g.friction, g.grip, g.pad_size))
+        self._desired.append(self._nan6 if desired is None else desired.copy())
         self.grips.append(grip)
         self.solved.append(solved)
+
+    @property
+    def margins(self) -> FloatArray:
+        """``(T, N)`` the friction margin of every logged step's desired wrenches
+        (:func:`friction_margins` with the grip of the grasps; NaN before the carry)."""
+        g = self.grasps
+        if not self._desired:
+            return np.zeros((0, g.normals.shape[0]))
+        desired = np.stack(self._desired)
+        return margins(desired, self._bases, g.friction, g.grip, g.pad_size)
 
     def _matrices(
         self, biases: Sequence[FloatArray], jacobians: Sequence[FloatArray], load: FloatArray,
@@ -265,34 +170,36 @@ class CarrySplit:
                FloatArray, FloatArray]:  # fmt: skip
         """The QP in ``y = F_1 − P_1``: ``H, g, A, lower, upper``, ``τ = c − G y``, and the
         particular ``P`` (2, 6) with ``F_2 = P_2 − M y``; see the module docstring."""
-        r1, r2 = offsets[0], offsets[1]
-        f_o, m_o = load[:3], load[3:]
-        particular = np.empty((2, 6))
-        particular[:, :3] = 0.5 * f_o  # P_1 = ½ W_1⁻¹ F_o; then F_2 = W_2⁻¹ (F_o − W_1 F_1)
-        particular[0, 3:] = 0.5 * (m_o - _cross(r1, f_o))
-        particular[1, 3:] = 0.5 * (m_o - _cross(r2, f_o))
-        d = r1 - r2
-        cross = np.array([[0.0, -d[2], d[1]], [d[2], 0.0, -d[0]], [-d[1], d[0], 0.0]])
-        shift = np.eye(6)  # M = W_2⁻¹ W_1
-        shift[3:, :3] = cross
+        b = self._buffers
+        r1, r2, f_o, m_o = offsets[0], offsets[1], load[:3], load[3:]
+        particular = b.particular  # P_1 = ½ W_1⁻¹ F_o; then F_2 = W_2⁻¹ (F_o − W_1 F_1)
+        particular[:, :3] = 0.5 * f_o
+        particular[0, 3:] = 0.5 * (m_o - cross3(r1, f_o))
+        particular[1, 3:] = 0.5 * (m_o - cross3(r2, f_o))
+        d = (r1 - r2).tolist()
+        shift = b.shift  # M = W_2⁻¹ W_1: its lower-left block [d]×
+        shift[3, 1], shift[3, 2], shift[4, 0] = -d[2], d[1], d[2]
+        shift[4, 2], shift[5, 0], shift[5, 1] = -d[0], -d[1], d[0]
         j1, j2 = jacobians
-        n1 = j1.shape[1]
-        g_map = np.empty((n1 + j2.shape[1], 6))
+        n1, g_map, constraints = b.n1, b.g_map, b.constraints
         g_map[:n1] = j1.T
-        g_map[n1:] = -(j2.T @ shift)
-        c = np.concatenate((biases[0] - j1.T @ particular[0], biases[1] - j2.T @ particular[1]))
-        (a1, _, _), (a2, _, _) = self._rows
-        constraints = np.vstack((g_map, a1, -(a2 @ shift)))
-        lower = np.concatenate((c - self._limits, self._lower_rows))
-        upper = np.concatenate((c + self._limits, self._upper_rows))
-        at = a1.shape[0]
-        moved = np.concatenate((a1 @ particular[0], a2 @ particular[1]))
-        lower[c.size :] -= moved
-        upper[c.size :] -= moved
-        lower[c.size : c.size + at][self._lower_rows[:at] <= -NO_BOUND] = -NO_BOUND
-        lower[c.size + at :][self._lower_rows[at:] <= -NO_BOUND] = -NO_BOUND
+        np.matmul(j2.T, shift, out=g_map[n1:])
+        np.negative(g_map[n1:], out=g_map[n1:])
+        c = b.c
+        np.subtract(biases[0], particular[0] @ j1, out=c[:n1])
+        np.subtract(biases[1], particular[1] @ j2, out=c[n1:])
+        constraints[: c.size] = g_map
+        np.matmul(self._rows[1][0], shift, out=b.rows2)
+        np.negative(b.rows2, out=constraints[b.at2 :])
+        lower, upper = b.lower, b.upper
+        np.subtract(c, self._limits, out=lower[: c.size])
+        np.add(c, self._limits, out=upper[: c.size])
+        np.matmul(b.rows1, particular[0], out=b.moved[: b.rows1.shape[0]])
+        np.matmul(self._rows[1][0], particular[1], out=b.moved[b.rows1.shape[0] :])
+        np.subtract(self._lower_rows, b.moved, out=lower[c.size :])  # −1e30 rows stay −1e30
+        np.subtract(self._upper_rows, b.moved, out=upper[c.size :])
         hessian = g_map.T @ g_map
-        gradient = -(g_map.T @ c)
+        gradient = -(c @ g_map)
         return hessian, gradient, constraints, lower, upper, c, g_map, particular
 
     def distribute(
@@ -300,18 +207,55 @@ class CarrySplit:
         offsets: FloatArray,
     ) -> tuple[FloatArray, float] | None:  # fmt: skip
         """The constrained desired wrenches ``(2, 6)`` [N, N m] and their energy
-        ``Σ|τ_k|²`` [N² m²], or None where the QP has no solution."""
-        hessian, gradient, constraints, lower, upper, c, g_map, particular = self._matrices(
-            biases, jacobians, load, offsets
-        )
-        y, _, exitflag, _ = _daqp_solve(hessian, gradient, constraints, upper, lower, eps_prox=0)
+        ``Σ|τ_k|²`` [N² m²], or None where the QP has no solution.
+
+        With the C kernels the QP is built in C, which first tries the previous step's
+        active set (its KKT system: accepted when every row holds and every multiplier has
+        its sign, which makes it the optimum of this strictly convex QP); else DAQP solves
+        it and its active set is kept for the next step."""
+        k = self._kernel
+        done = None
+        if k is not None and _pinch_split is not None:
+            done = _pinch_split(
+                (biases[0], biases[1]), (jacobians[0], jacobians[1]), load, offsets, k.rows,
+                k.bounds, self._limits, k.active, *k.qp, k.out,
+            )  # fmt: skip
+        if done is None:
+            return self._solve(self._matrices(biases, jacobians, load, offsets), offsets)
+        return self._finish(bool(done), offsets)
+
+    def _finish(self, done: bool, offsets: FloatArray) -> tuple[FloatArray, float] | None:
+        """The kernel's answer: its optimum when the active set held (``done``), else its
+        QP solved by DAQP."""
+        k = self._kernel
+        assert k is not None
+        if done:
+            self._solved = True
+            self.internal = k.out[13:19]
+            return k.out[:12].reshape(2, 6).copy(), float(k.out[12])
+        a, lo, up, c, g_map, particular, hessian, gradient = k.qp
+        return self._solve((hessian, gradient, a, lo, up, c, g_map, particular), offsets)
+
+    def _solve(
+        self, qp: tuple[FloatArray, ...], offsets: FloatArray
+    ) -> tuple[FloatArray, float] | None:
+        """The QP ``(H, g, A, lower, upper, c, G, P)`` solved by DAQP (its active set kept
+        for the kernel's next warm start)."""
+        hessian, gradient, constraints, lower, upper, c, g_map, particular = qp
+        y, _, exitflag, info = _daqp_solve(hessian, gradient, constraints, upper, lower, eps_prox=0)
         if exitflag <= 0 or not np.isfinite(y).all():
             return None
+        k = self._kernel
+        if k is not None and constraints.shape[0] == k.active.size:  # the next warm start
+            values = constraints @ y
+            at_upper = np.abs(values - upper) <= np.abs(values - lower)
+            k.active[:] = np.where(info["lam"] != 0.0, np.where(at_upper, 1.0, -1.0), 0.0)
         self._solved = True
+        self.internal = y
         desired = particular.copy()
         desired[0] += y
         desired[1, :3] -= y[:3]
-        desired[1, 3:] -= y[3:] + _cross(offsets[0] - offsets[1], y[:3])
+        desired[1, 3:] -= y[3:] + cross3(offsets[0] - offsets[1], y[:3])
         tau = c - g_map @ y
         return desired, float(tau @ tau)
 
@@ -323,9 +267,9 @@ class CarrySplit:
         ``y`` is this split's ``F_1 − P_1``), for :func:`tandem.load.solve_distribution`."""
         from tandem.load.problem import DistributionProblem
 
-        hessian, gradient, constraints, lower, upper, c, g_map, particular = self._matrices(
-            biases, jacobians, load, offsets
-        )
+        hessian, gradient, constraints, lower, upper, c, g_map, particular = (
+            a.copy() for a in self._matrices(biases, jacobians, load, offsets)
+        )  # the step's arrays are reused: the problem keeps its own
         d = offsets[0] - offsets[1]
         basis = np.zeros((12, 6))  # F = P + Z y: F_1 = P_1 + y, F_2 = P_2 − M y
         basis[:6] = np.eye(6)
@@ -341,3 +285,134 @@ class CarrySplit:
             sizes=sizes,
             segments=(("torque", 0, sizes[0]), ("torque", 1, sizes[1]), ("friction", 0, rows)),
         )  # fmt: skip
+
+
+class _KernelArrays:
+    """The arrays of the C kernel ``pinch_split`` (:meth:`CarrySplit.distribute`)."""
+
+    def __init__(
+        self, rows: list[tuple[FloatArray, FloatArray, FloatArray]], lower: FloatArray,
+        upper: FloatArray, joints: int,
+    ) -> None:  # fmt: skip
+        self.rows = np.ascontiguousarray(np.vstack([r[0] for r in rows]))
+        self.bounds = np.ascontiguousarray(np.vstack((lower, upper)))
+        m = joints + self.rows.shape[0]
+        self.active = np.zeros(m)  # the last active set: −1 lower, +1 upper, 0 not
+        self.qp = (
+            np.empty((m, 6)), np.empty(m), np.empty(m), np.empty(joints), np.empty((joints, 6)),
+            np.empty((2, 6)), np.empty((6, 6)), np.empty(6),
+        )  # fmt: skip
+        self.out = np.empty(19)  # F* (2 × 6), Σ|τ|², y = F*_1 − P_1
+
+
+class _Buffers:
+    """The QP's arrays of :meth:`CarrySplit._matrices`, made once and filled every step
+    (grasp 1's rows ``rows1`` are constant)."""
+
+    def __init__(self, rows1: FloatArray, rows2: int, sizes: list[int]) -> None:
+        joints = sum(sizes)
+        self.n1, self.rows1 = sizes[0], rows1
+        self.at2 = joints + rows1.shape[0]
+        self.particular, self.shift = np.empty((2, 6)), np.eye(6)
+        self.g_map, self.c = np.empty((joints, 6)), np.empty(joints)
+        self.constraints = np.empty((self.at2 + rows2, 6))
+        self.constraints[joints : self.at2] = rows1
+        self.rows2, self.moved = np.empty((rows2, 6)), np.empty(rows1.shape[0] + rows2)
+        self.lower, self.upper = np.empty(self.at2 + rows2), np.empty(self.at2 + rows2)
+
+
+class ConstrainedStep:
+    """The fused C carry step with the constrained split: each carry step solves the QP
+    (:meth:`CarrySplit.distribute`) on the arms' terms and the load at that step, then
+    the kernel takes eq 31 at θ = ½ with ``F_i = F*_1 − ½ W_1⁻¹ F̂_o``, which is the
+    split ``F*`` itself (:meth:`~tandem.control.carry_step.CarryStep.set_split`); where
+    the QP has no solution, θ* of eq 37 with the plan's ``F_i``. Everything else is the
+    wrapped step's.
+
+    Args:
+        step: the controller's :class:`~tandem.control.carry_step.CarryStep`.
+        split: the constrained split.
+        controller: the :class:`~tandem.control.carry.CarryController` (its arms' terms,
+            load estimate, path and sensor parameters).
+    """
+
+    def __init__(self, step: Any, split: CarrySplit, controller: Any) -> None:
+        self._step, self._split, self._controller = step, split, controller
+        self._prepare = kernel("team_prepare")
+        self._wrenches, self._load, self._offsets = np.empty((2, 6)), np.empty(6), np.empty((2, 3))
+        self._params = np.empty(6)  # team_prepare's [m̂, a_ref (3), 1/k_s, 1/k_r]
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._step, name)
+
+    def command(
+        self, t: float, phase: str, readings_to: Any, approach_time: float,
+        joint_states: Sequence[tuple[FloatArray, FloatArray]], readings: Sequence[FloatArray],
+    ) -> Any:  # fmt: skip
+        """:meth:`~tandem.control.carry_step.CarryStep.command` with the constrained split
+        in the carry (None: the NumPy path decides the step)."""
+        if phase == "carry":
+            internal = self._in_c(t, joint_states, readings)
+            if internal is None:
+                internal = self._internal(t, joint_states, readings)
+            if internal is None:
+                return None
+            self._step.set_split(internal if internal.size else None)
+        command = self._step.command(t, phase, readings_to, approach_time, joint_states, readings)
+        k = self._split._kernel
+        if phase == "carry" and command is not None and k is not None:
+            # E(½) of eqs 32–33 with the plan's F_i, as the NumPy path logs it (the kernel's
+            # is the split's own at θ = ½): τ = c − G F_i in the QP's coordinates
+            tau = k.qp[3] - k.qp[4] @ self._step.plan_internal
+            command.energy_even = float(tau @ tau)
+        return command
+
+    def _in_c(
+        self, t: float, joint_states: Sequence[tuple[FloatArray, FloatArray]],
+        readings: Sequence[FloatArray],
+    ) -> FloatArray | None:  # fmt: skip
+        """:meth:`_internal` with the terms, the load and the QP's build in C (the kernel
+        ``pinch_step`` at the fused step's parameters), or None where it does not apply."""
+        split = self._split
+        k = split._kernel
+        if _pinch_step is None or k is None or len(joint_states) != 2:
+            return None
+        done = _pinch_step(
+            self._step.params, t, (joint_states[0][0], joint_states[1][0]),
+            (joint_states[0][1], joint_states[1][1]), tuple(readings), self._load, self._offsets,
+            k.rows, k.bounds, split._limits, k.active, *k.qp, k.out,
+        )  # fmt: skip
+        if done is None:
+            return None
+        found = split._finish(bool(done), self._offsets)
+        return np.zeros(0) if found is None else split.internal
+
+    def _internal(
+        self, t: float, joint_states: Sequence[tuple[FloatArray, FloatArray]],
+        readings: Sequence[FloatArray],
+    ) -> FloatArray | None:  # fmt: skip
+        """``F_i`` of the step's constrained split, an empty array where its QP has no
+        solution, or None where the kernels cannot compute the step's terms."""
+        c = self._controller
+        if self._prepare is None or len(joint_states) != 2:
+            return None
+        terms = []  # each arm's (D, C q̇ + G, G, J, pose): its chain kernel's, else its model's
+        for k, (q, qd) in enumerate(joint_states):
+            chain = c._chains[k]
+            found = None if chain is None else chain(q, qd)
+            terms.append(c._terms(k, q, qd) if found is None else found)
+        params = self._params
+        params[:] = c._prepare_params
+        params[1:4] = c.plan.path.at(t)[2]  # the reference acceleration: F̂_o = m̂ (g − a)
+        load, offsets = self._load, self._offsets
+        done = self._prepare(
+            (terms[0][4], terms[1][4]), tuple(readings), c._id.com_leader, params,
+            self._wrenches, load, offsets,
+        )  # fmt: skip
+        if done is None:
+            return None
+        split = self._split
+        found = split.distribute(
+            (terms[0][1], terms[1][1]), (terms[0][3], terms[1][3]), load, offsets
+        )
+        return np.zeros(0) if found is None else split.internal  # F*_1 − ½ W_1⁻¹ F̂_o

@@ -147,6 +147,8 @@ class CarryStep:
         fixed[0], fixed[1] = len(chains), segments
         fixed[_LAW] = law
         fixed[27:33] = internal
+        self.plan_internal = np.array(internal, dtype=float)
+        """The plan's ``F_i`` (6) [N, N m] (eq 31; :meth:`set_split` restores it)."""
         fixed[33:36] = grasp_offset_world
         fixed[36:45] = np.asarray(grasp_rotation_world, dtype=float).reshape(-1)
         start = float(path.start_time)
@@ -162,7 +164,7 @@ class CarryStep:
             for a, (_, end) in zip(targets, approach, strict=True)
         ]
         count = len(chains)
-        tracking = np.zeros(18 + 6 * count)  # [feed-forward, blend, t0, T, T_p, 0], δ, k_d, Δ
+        tracking = np.zeros(18 + 6 * count)  # [feed-forward, blend, t0, T, T_p, split], δ, k_d, Δ
         if damping is None:
             damping = [np.zeros(int(c[0])) for c in chains]
         self._params = np.concatenate([fixed, *targets, tracking, *chains, *damping])
@@ -223,6 +225,13 @@ class CarryStep:
         self._tracking[0] = float(on)
         self._tracking[12:18] = 0.0 if damping is None else damping
 
+    def set_split(self, internal: FloatArray | None) -> None:
+        """The next carry steps' split: eq 31 at θ = ½ with ``internal`` as ``F_i`` (6)
+        [N, N m] (a split decided outside, the friction grasps' constrained one:
+        :mod:`tandem.control.carry_split`), or None: θ* of eq 37 with the plan's ``F_i``."""
+        self._tracking[5] = 0.0 if internal is None else 1.0
+        self._params[27:33] = self.plan_internal if internal is None else internal
+
     def set_blend(
         self,
         start: float,
@@ -237,10 +246,10 @@ class CarryStep:
         ``offset`` Δ (N, 6) [N, N m] (None: no blend), ``pose_offset`` δ (6) [m, rad]."""
         track = self._tracking
         if offset is None:
-            track[1:12] = 0.0
+            track[1:5] = track[6:12] = 0.0  # (track[5] is set_split's)
             track[18:] = 0.0
             return
-        track[1:6] = (1.0, start, duration, pose_time if pose_offset is not None else 0.0, 0.0)
+        track[1:5] = (1.0, start, duration, pose_time if pose_offset is not None else 0.0)
         track[6:12] = 0.0 if pose_offset is None else pose_offset
         track[18:] = np.asarray(offset, dtype=float).reshape(-1)
 

@@ -69,7 +69,7 @@ def friction_log(
     """
     count = split.grasps.normals.shape[0]
 
-    def rows(values: list[FloatArray], width: int) -> FloatArray:
+    def rows(values: list[FloatArray] | FloatArray, width: int) -> FloatArray:
         out = np.full((steps, width), np.nan)
         used = min(steps, len(values))
         if used:
