@@ -368,3 +368,89 @@ def test_the_sensor_delay_is_held_to_the_delay_margin() -> None:
     # with the follower damping (the feed-forward's) the margin is larger
     damped = build_setup(parse_scenario(text.replace("enabled = false", "enabled = true")))
     assert delay_margin_z(damped) > 2.0 * margin
+
+
+# --- the joint-torque offset measured before the grasp ----------------------------------
+
+
+@settings(max_examples=30, deadline=None)
+@given(
+    offsets=st.lists(st.floats(-5.0, 5.0), min_size=14, max_size=14),
+    window=st.floats(0.01, 0.5),
+    seed=st.integers(0, 999),
+)
+def test_the_torque_offset_is_the_mean_excess_over_the_models_gravity(
+    offsets: list[float], window: float, seed: int
+) -> None:
+    from tandem.control.torque_offset import TorqueOffset
+
+    dt, close = 1e-3, 2.0
+    true = [np.array(offsets[:7]), np.array(offsets[7:])]
+    rng = np.random.default_rng(seed)
+    estimate = TorqueOffset(2, close, window)
+
+    def gravity(k: int, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        return np.sin(q) * (k + 1.0)
+
+    for step in range(round(2.5 / dt)):
+        t = step * dt
+        states = [(rng.normal(size=7), np.zeros(7)) for _ in range(2)]
+        laws = [gravity(k, q, qd) + true[k] for k, (q, qd) in enumerate(states)]
+        out = estimate.apply(t, states, [tau.copy() for tau in laws], gravity)
+        if t < close:
+            assert all(np.array_equal(o, tau) for o, tau in zip(out, laws, strict=True))
+        else:
+            assert estimate.offsets is not None
+            for k in range(2):
+                assert np.allclose(out[k] - laws[k], true[k], rtol=0, atol=1e-12)
+    assert abs(estimate.samples - window / dt) <= 1.5
+
+
+def test_a_carry_adds_the_torque_offset_it_measured(tmp_path: Path) -> None:
+    """With a 10 % link-mass error: the offset in the summary is the mean of the logged
+    τ − G(q) over the window (G of the controller's model, recomputed), the C path is
+    off, and from the grasp on the commands are those without it plus the offset (at
+    the first step after the window, where both runs are in the same state)."""
+    from tandem.control.carry_step import loop_entry
+
+    text = SHORT + "\n[model_error]\nlink_mass = 0.1\n[calibration]\ntorque_offset_time = 0.3\n"
+    setup = build_setup(parse_scenario(text))
+    assert loop_entry(setup.controller()) is None
+    run = run_carry_setup(setup)
+    cols, summary = run.columns, run.summary
+    window = (cols["t"] >= 2.0 - 0.3 - 1e-9) & (cols["t"] < 2.0 - 1e-9)
+    table = summary["calibration"]
+    assert table["torque_offset_samples"] == int(window.sum()) == 300
+    for k, arm in enumerate(setup.controller_arms):
+        rows = np.flatnonzero(window)
+        q = np.column_stack([cols[f"q{k + 1}_{i}"] for i in range(7)])
+        qd = np.column_stack([cols[f"qd{k + 1}_{i}"] for i in range(7)])
+        tau = np.column_stack([cols[f"tau{k + 1}_{i}"] for i in range(7)])
+        excess = [tau[r] - arm.control_terms(q[r], qd[r]).gravity for r in rows]
+        assert np.allclose(table["torque_offsets"][k], np.mean(excess, axis=0), atol=1e-8)
+    assert np.abs(np.array(table["torque_offsets"])).max() > 0.1  # the model's error
+    plain = run_carry_setup(build_setup(parse_scenario(text.replace("= 0.3\n", "= 0.0\n"))))
+    assert plain.summary["calibration"]["torque_offsets"] is None
+    at = int(np.flatnonzero(cols["t"] >= 2.0 - 1e-9)[0])  # the grasp closes
+    for k in (1, 2):
+        for i in range(7):
+            same = cols[f"q{k}_{i}"][: at + 1], plain.columns[f"q{k}_{i}"][: at + 1]
+            assert np.array_equal(*same)
+        added = [cols[f"tau{k}_{i}"][at] - plain.columns[f"tau{k}_{i}"][at] for i in range(7)]
+        assert np.allclose(added, table["torque_offsets"][k - 1], rtol=0, atol=1e-12)
+
+
+def test_a_torque_offset_window_into_the_approach_is_refused(tmp_path: Path) -> None:
+    refused(
+        BEAM + "\n[calibration]\ntorque_offset_time = 0.6\n",
+        "calibration.torque_offset_time",
+        tmp_path,
+    )
+
+
+def test_a_negative_torque_offset_window_is_refused(tmp_path: Path) -> None:
+    refused(
+        BEAM + "\n[calibration]\ntorque_offset_time = -1.0\n",
+        "calibration.torque_offset_time",
+        tmp_path,
+    )

@@ -197,7 +197,8 @@ class CarryController(CarryMotion):
         if phase == "carry" and self._blend is None and self.gains.feedforward:
             first = self._command(t, phase, close, False, joint_states, readings)
             self._start_blend(t, first, joint_states)
-        command = self._command(t, phase, close, reading_window, joint_states, readings)
+        command = self._offset(t, joint_states, self._command(
+            t, phase, close, reading_window, joint_states, readings))  # fmt: skip
         return command if self.split is None else self.split.annotate(command, self._closed)
 
     def _command(

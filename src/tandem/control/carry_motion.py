@@ -38,6 +38,7 @@ from tandem._checks import FloatArray, vector
 from tandem._so3 import cross3
 from tandem.control.carry_plan import CarryCommand, CarryGains, CarryPlan
 from tandem.control.path import min_jerk, rotation_exp, rotation_log
+from tandem.control.torque_offset import TorqueOffset
 from tandem.control.wrist_filter import WristFilter
 from tandem.errors import InputError
 from tandem.robots.terms import ControlTerms
@@ -174,6 +175,23 @@ class CarryMotion:
     def _filtered(self, t: float, readings: Sequence[FloatArray]) -> Sequence[FloatArray]:
         """The readings the laws use at ``t`` [s] (:attr:`wrist_filter`'s, when set)."""
         return readings if self.wrist_filter is None else self.wrist_filter.apply(t, readings)
+
+    torque_offset: TorqueOffset | None = None
+    """The joint-torque offset measured at rest before the grasp and added afterwards
+    (:mod:`tandem.control.torque_offset`; None: nothing)."""
+
+    def _offset(
+        self, t: float, joint_states: Sequence[tuple[FloatArray, FloatArray]], command: Any
+    ) -> Any:
+        """``command`` with :attr:`torque_offset`'s offsets on its torques, when set."""
+        if self.torque_offset is not None:
+            gravity = self._terms_gravity
+            command.torques = self.torque_offset.apply(t, joint_states, command.torques, gravity)
+        return command
+
+    def _terms_gravity(self, k: int, q: FloatArray, qd: FloatArray) -> FloatArray:
+        """Arm k's G(q) of the controller's model [N m]."""
+        return np.array(self._terms(k, q, qd).gravity)  # type: ignore[attr-defined]
 
     def _start_blend(
         self, t: float, first: CarryCommand, joint_states: Sequence[tuple[FloatArray, FloatArray]]

@@ -371,11 +371,11 @@ def loop_entry(controller: Any) -> tuple[CarryStep, LoadHold] | None:
     that path reads (the controller's own steps set them), and its identification's hold,
     which gets the readings of the steps that path ran. None when the controller's step
     has no fused path (the kernels off, an arm without its chain terms) or a stage that
-    path lacks (a wrist filter, friction grasps' grip)."""
+    path lacks (a wrist filter, a torque offset, friction grasps' grip)."""
     fused = controller._fused
     if not controller.use_kernels or fused is None:
         return None
-    if getattr(controller, "wrist_filter", None) is not None:
+    if any(getattr(controller, s, None) is not None for s in ("wrist_filter", "torque_offset")):
         return None
     if getattr(controller, "split", None) is not None:
         return None

@@ -32,6 +32,7 @@ from tandem.errors import ResultsError
 __all__ = [
     "KINDS",
     "ActuatorInfo",
+    "CalibrationInfo",
     "ModelErrorInfo",
     "MujocoScenarioInfo",
     "MujocoSummary",
@@ -226,6 +227,14 @@ class SensorInfo(_Model):
     bias_estimate_samples: int = _key("the readings the bias estimate averaged", "–")
 
 
+class CalibrationInfo(_Model):
+    """``calibration``: the joint-torque offset the controller measured before the grasp."""
+
+    torque_offset_time: float = _key("its window before the grasp closed (0: none)", "s")
+    torque_offsets: list[list[float]] | None = _key("per arm, the offset added", "N m")
+    torque_offset_samples: int = _key("the control steps it averaged", "–")
+
+
 class ActuatorInfo(_Model):
     """``actuators``: the motors' limits and what happened at them, per arm."""
 
@@ -291,6 +300,7 @@ class MujocoSummary(Summary):
     model_error: ModelErrorInfo = _key("the controller's model against the plant")
     sensor: SensorInfo = _key("the wrist sensors as they were")
     actuators: ActuatorInfo = _key("the motors' limits and what happened at them")
+    calibration: CalibrationInfo = _key("what the controller measured before the grasp")
     tracking_settle_time: float = _key("not counted after the carry's start and the hold's", "s")
     tracking_passed: bool | None = _key("every tracking figure within its tolerance")
     max_follower_force_error: Number = _key("worst |true − held| force of a follower", "N")

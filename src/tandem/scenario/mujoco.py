@@ -59,6 +59,11 @@ Every key, with its unit::
     [actuators]                 # optional: the motors as a real arm's
     torque_rate_limit = 1000.0  # optional [N m/s] per joint (the Panda's; default: none)
 
+    [calibration]               # optional: what the controller measures before the grasp
+    torque_offset_time = 0.0    # [s] average each arm's τ − G(q) this long before
+                                # path.close_time, add it after (tandem.control.
+                                # torque_offset); 0: off
+
     [leader]                    # eq 3 (also the PD of both arms while positioning)
     kp = 2000.0                 # [N/m]
     kp_rot = 100.0              # [N m/rad]
@@ -220,6 +225,13 @@ class SensorSection(Section):
         )  # fmt: skip
 
 
+class CalibrationSection(Section):
+    """``[calibration]``: the joint-torque offset the controller measures at rest before
+    the grasp closes (:mod:`tandem.control.torque_offset`; 0: off)."""
+
+    torque_offset_time: Annotated[NonNegative, field("a number ≥ 0 [s]")] = 0.0
+
+
 class ActuatorSection(Section):
     """``[actuators]``: the motors' torque-rate limit (:mod:`tandem.sim.mujoco.actuators`;
     the effort limits are always the arm model's)."""
@@ -367,6 +379,7 @@ class MujocoScenario(ScenarioFile):
     tracking: TrackingSection = TrackingSection()
     grasp: GraspSection = GraspSection()
     actuators: ActuatorSection = ActuatorSection()
+    calibration: CalibrationSection = CalibrationSection()
 
     @property
     def is_point(self) -> bool:

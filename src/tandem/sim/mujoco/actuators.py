@@ -112,7 +112,7 @@ def saturation(
         beyond = np.maximum(command - high, low - command)[logged]
         effort[logged] = beyond.max(axis=1, initial=-math.inf)
         # a step whose command was not logged (the loop's C path): at the limit is saturated
-        at_limit = ~logged & ((done >= high) | (done <= low)).any(axis=1)
+        at_limit = np.asarray(~logged & ((done >= high) | (done <= low)).any(axis=1))
         _worst(columns, "effort", effort, t, rows, at_limit)
         if rate_limit is None or len(command) < 2:
             rate = np.full(len(command), -math.inf)

@@ -42,7 +42,7 @@ from tandem.sim.mujoco.grasping import friction_log
 from tandem.sim.mujoco.loop import CarryLog, run_loop
 from tandem.sim.mujoco.messages import mujoco_messages
 from tandem.sim.mujoco.plant import Plant
-from tandem.sim.mujoco.sensors import plant_sensors, sensor_summary
+from tandem.sim.mujoco.sensors import calibration_summary, plant_sensors, sensor_summary
 from tandem.sim.mujoco.setup import CarrySetup, build_setup
 from tandem.sim.mujoco.verdict import carry_summary
 
@@ -212,6 +212,7 @@ def run_carry_setup(
         log.t, log.commanded, log.tau, plant.effort_limits, rate_limit, scenario.control_dt
     )
     summary["sensor"] = sensor_summary(setup, controller.wrist_filter)
+    summary["calibration"] = calibration_summary(scenario, controller.torque_offset)
     if not summary["sensor"]["within_delay_margin"]:  # limit (b) of docs/stability.md
         summary["failures"].append(
             f"the force reading's delay {summary['sensor']['sensor_delay']:.3g} s reaches the "

@@ -44,6 +44,7 @@ import numpy as np
 
 from tandem._checks import FloatArray
 from tandem.control.carry_plan import CarryPlan
+from tandem.control.torque_offset import TorqueOffset
 from tandem.control.wrist_filter import WristFilter, filter_delay, gripper_reading
 from tandem.scenario.base import bad_key
 from tandem.scenario.mujoco import MujocoScenario, SensorSection
@@ -55,8 +56,10 @@ if TYPE_CHECKING:
 __all__ = [
     "SensorModel",
     "WristSensors",
+    "calibration_summary",
     "check_sensor",
     "controller_filter",
+    "controller_offset",
     "delay_margin_z",
     "plant_sensors",
     "sensor_model",
@@ -215,9 +218,10 @@ def plant_sensors(s: MujocoScenario, count: int) -> WristSensors | None:
 
 
 def check_sensor(s: MujocoScenario) -> None:
-    """The ``[sensor]`` keys that need more than their own value: the filter's cutoff
-    below the control rate's Nyquist frequency, the bias window within the rest before
-    the grasp closes (after the approach: the arms hold still)."""
+    """The ``[sensor]`` and ``[calibration]`` keys that need more than their own value:
+    the filter's cutoff below the control rate's Nyquist frequency, the bias and torque
+    offset windows within the rest before the grasp closes (after the approach: the arms
+    hold still)."""
     sensor, p = s.sensor, s.path
     nyquist = 0.5 / s.control_dt
     if sensor.filter_cutoff is not None and not sensor.filter_cutoff < nyquist:
@@ -227,18 +231,30 @@ def check_sensor(s: MujocoScenario) -> None:
             f"{sensor.filter_cutoff:g}",
         )
     rest = p.close_time - p.approach_time
-    if sensor.bias_estimate_time > rest * (1.0 + 1e-12):
-        raise bad_key(
-            "sensor.bias_estimate_time",
-            f"must be at most path.close_time − path.approach_time ({rest:g} s, the arms' rest "
-            f"at the grasp before it closes), got {sensor.bias_estimate_time:g}",
-        )
-    if 0.0 < sensor.bias_estimate_time < s.control_dt:
-        raise bad_key(
-            "sensor.bias_estimate_time",
-            f"must be 0 (off) or at least control_dt ({s.control_dt:g} s: one reading), got "
-            f"{sensor.bias_estimate_time:g}",
-        )
+    windows = (
+        ("sensor.bias_estimate_time", sensor.bias_estimate_time),
+        ("calibration.torque_offset_time", s.calibration.torque_offset_time),
+    )
+    for key, window in windows:
+        if window > rest * (1.0 + 1e-12):
+            raise bad_key(
+                key,
+                f"must be at most path.close_time − path.approach_time ({rest:g} s, the arms' "
+                f"rest at the grasp before it closes), got {window:g}",
+            )
+        if 0.0 < window < s.control_dt:
+            raise bad_key(
+                key,
+                f"must be 0 (off) or at least control_dt ({s.control_dt:g} s: one step), got "
+                f"{window:g}",
+            )
+
+
+def controller_offset(s: MujocoScenario, plan: CarryPlan, count: int) -> TorqueOffset | None:
+    """The controller's :class:`~tandem.control.torque_offset.TorqueOffset` for
+    ``[calibration] torque_offset_time`` (None: off)."""
+    window = s.calibration.torque_offset_time
+    return TorqueOffset(count, plan.close_time, window) if window > 0.0 else None
 
 
 def controller_filter(s: MujocoScenario, plan: CarryPlan, count: int) -> WristFilter | None:
@@ -311,3 +327,14 @@ def delay_margin_z(setup: CarrySetupLike) -> float:
     damping = g.follower_damping if g.feedforward else 0.0
     loop = LinearLoop(masses[0], masses[1], g.kp, g.kv, float(g.kf), g.stiffness, damping)
     return float(delay_margin(loop).delay)
+
+
+def calibration_summary(s: MujocoScenario, offset: TorqueOffset | None) -> dict[str, Any]:
+    """The summary's ``calibration`` table: ``torque_offset_time`` [s], the offsets the
+    controller added per arm [N m] (null without them) and the steps it averaged."""
+    offsets = None if offset is None else offset.offsets
+    return {
+        "torque_offset_time": s.calibration.torque_offset_time,
+        "torque_offsets": None if offsets is None else [[float(x) for x in o] for o in offsets],
+        "torque_offset_samples": 0 if offset is None else offset.samples,
+    }

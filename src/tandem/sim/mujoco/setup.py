@@ -38,7 +38,7 @@ from tandem.sim.mujoco.scene import (
     default_inertia,
     max_stable_timestep,
 )
-from tandem.sim.mujoco.sensors import check_sensor, controller_filter
+from tandem.sim.mujoco.sensors import check_sensor, controller_filter, controller_offset
 
 __all__ = ["READY", "CarrySetup", "build_setup"]
 
@@ -85,6 +85,7 @@ class CarrySetup:
         starts = [arm.ee_pose(q) for arm, q in zip(arms, self.start_q, strict=True)]
         controller = CarryController(arms, self.plan, self.gains, starts)
         controller.wrist_filter = controller_filter(self.scenario, self.plan, len(arms))
+        controller.torque_offset = controller_offset(self.scenario, self.plan, len(arms))
         if self.pinch is not None:  # friction grasps: the grip, margins and split
             limits = [arm.effort_limit for arm in arms]
             controller.use_split(CarrySplit(self.pinch, self.scenario.load.distribution, limits))
