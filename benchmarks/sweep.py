@@ -13,7 +13,10 @@ parts to run, a comma list of ``point``, ``full``, ``theta``, ``mujoco``; defaul
   task) per second, the median of the rounds; a LocalCluster of 1 and one of 2 worker
   processes are started and warmed up first, and each round times the one, then the
   other, so that both see the same load; ``mujoco_speedup_1_to_2`` is the ratio of the
-  medians (and ``mujoco_round_speedups`` each round's).
+  medians (and ``mujoco_round_speedups`` each round's). ``worker_cpu_s_per_carry`` is the
+  workers' CPU seconds per carry and ``worker_core_share`` the CPU each worker got while
+  timed, as a fraction of a core (medians): on a machine whose cores other work also
+  uses, the workers' share, not tandem, bounds the speed-up.
 
 - ``point_runs_per_s_1_worker`` / ``_2_workers``: reduced-model runs of 10 s
   (``scenarios/sweep_gains.toml``'s model) per second through dask, with a LocalCluster
@@ -100,6 +103,13 @@ def _mujoco_spec(runs: int) -> Any:
     return parse_sweep(text[: text.index("[sweep]")] + grid, source=ROBUSTNESS.parent)
 
 
+def _medians(values: dict[int, list[float]]) -> dict[str, float]:
+    return {
+        f"{k}_worker{'s' if k > 1 else ''}": round(statistics.median(v), 3)
+        for k, v in values.items()
+    }
+
+
 def _mujoco_scaling(runs: int, rounds: int) -> dict[str, Any]:
     """MuJoCo carries per second on 1 and on 2 workers, the rounds interleaved."""
     import dask
@@ -107,6 +117,8 @@ def _mujoco_scaling(runs: int, rounds: int) -> dict[str, Any]:
 
     spec = _mujoco_spec(runs)
     rates: dict[int, list[float]] = {1: [], 2: []}
+    cpu_per_run: dict[int, list[float]] = {1: [], 2: []}  # the workers' CPU s per carry
+    share: dict[int, list[float]] = {1: [], 2: []}  # of a core per worker, while timed
     settings = {"threads_per_worker": 1, "processes": True, "host": "127.0.0.1"}
     with (
         dask.config.set(LOCAL_CLUSTER_CONFIG),
@@ -121,10 +133,14 @@ def _mujoco_scaling(runs: int, rounds: int) -> dict[str, Any]:
             client.run(run_chunk, spec, warm)  # imports, the URDF and first calls, untimed
         for _ in range(rounds):
             for workers, client in clients.items():
+                cpu_before = sum(client.run(time.process_time).values())
                 with tempfile.TemporaryDirectory() as folder:
                     summary = run_sweep(spec, Path(folder) / "out", client=client)
                 assert summary["ok"] == summary["computed"] == runs, summary
+                cpu = sum(client.run(time.process_time).values()) - cpu_before
                 rates[workers].append(summary["runs_per_second"])
+                cpu_per_run[workers].append(cpu / runs)
+                share[workers].append(cpu / (summary["compute_time"] * workers))
     one_rate, two_rate = statistics.median(rates[1]), statistics.median(rates[2])
     return {
         "runs": runs,
@@ -134,6 +150,8 @@ def _mujoco_scaling(runs: int, rounds: int) -> dict[str, Any]:
         "mujoco_speedup_1_to_2": round(two_rate / one_rate, 3),
         "mujoco_round_speedups": [round(b / a, 3) for a, b in zip(rates[1], rates[2], strict=True)],
         "mujoco_rates": {f"{k}_worker{'s' if k > 1 else ''}": v for k, v in rates.items()},
+        "worker_cpu_s_per_carry": _medians(cpu_per_run),
+        "worker_core_share": _medians(share),
     }
 
 
