@@ -429,3 +429,15 @@ def test_a_library_without_mj_step_is_named_and_changes_nothing(beam: CarrySetup
     reference, _ = _run(beam, True)
     fast, _ = _run(beam, False)
     _assert_same(reference, fast)
+
+
+@pytest.mark.parametrize("stage", ["wrist_filter", "torque_offset", "split"])
+def test_a_controller_stage_around_the_fused_step_turns_the_c_path_off(
+    beam: CarrySetup, stage: str
+) -> None:
+    """The wrist filter, the torque offset and friction grasps' split act in
+    ``CarryController.step`` around the fused step, which the C path calls alone."""
+    controller = beam.controller()
+    assert loop_entry(controller) is not None
+    setattr(controller, stage, object())
+    assert loop_entry(controller) is None
