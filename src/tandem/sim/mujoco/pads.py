@@ -27,7 +27,7 @@ default) and :data:`NOSLIP_ITERATIONS` of MuJoCo's no-slip solver, which removes
 creep that soft friction constraints otherwise allow inside the cone (a held 1 kg bar
 creeps millimetres per second without it); weld scenes keep MuJoCo's defaults.
 
-Measured here (privileged, :func:`contact_wrench`, :class:`SlipMeter`): the wrench the
+Measured here (privileged, :func:`pad_wrenches`, :class:`SlipMeter`): the wrench the
 object exerts on each gripper through its pads, from ``mj_contactForce``, and the pads'
 slip on the object.
 """
@@ -61,6 +61,7 @@ __all__ = [
     "check_pads",
     "contact_wrench",
     "pad_corners",
+    "pad_wrenches",
     "set_contact_options",
 ]
 
@@ -190,6 +191,66 @@ def set_contact_options(spec: MjSpec, cone: str) -> None:
     spec.option.noslip_iterations = NOSLIP_ITERATIONS
 
 
+def _cross(a: FloatArray, b: FloatArray) -> FloatArray:
+    """Row-wise ``a × b`` of (…, 3) arrays."""
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
+    out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
+    out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+    return out
+
+
+def pad_wrenches(
+    model: MjModel,
+    data: MjData,
+    pad_geoms: tuple[tuple[int, int], ...],
+    object_geom: int,
+    points: FloatArray,
+    scratch: FloatArray,
+) -> tuple[FloatArray, FloatArray, np.ndarray]:
+    """Per gripper k, the wrench the object exerts on it through its pads, world-aligned
+    at ``points[k]`` (its grasp point) [N, N m] (N, 6); the pads' total normal force [N]
+    (N,); and whether both its pads touch the object (N,).
+
+    Sums ``mj_contactForce`` over the contacts between a pad and the object (MuJoCo gives
+    each contact's force in its contact frame, normal first, as geom1 pushes geom2; the
+    pads are geom1 of their pairs), turned into the world by the contact frame, negated
+    (the object on the pad, not the pad on the object) and moved from each contact point
+    to the grasp point. ``scratch`` is a (6,) work array.
+    """
+    import mujoco
+
+    count = len(pad_geoms)
+    wrenches, normals = np.zeros((count, 6)), np.zeros(count)
+    touching = np.zeros(count, dtype=bool)
+    contacts = data.contact  # each attribute read copies every contact's: read once
+    geoms = contacts.geom
+    if geoms.shape[0] == 0:
+        return wrenches, normals, touching
+    pads = np.asarray(pad_geoms, dtype=np.int64)  # (N, 2)
+    other = np.where(geoms[:, 0] == object_geom, geoms[:, 1], geoms[:, 0])
+    with_object = (geoms == object_geom).any(axis=1)
+    match = (other[:, None, None] == pads[None]) & with_object[:, None, None]  # (c, N, 2)
+    ours = np.flatnonzero(match.any(axis=(1, 2)))
+    if ours.size == 0:
+        return wrenches, normals, touching
+    touching[:] = match[ours].any(axis=0).all(axis=1)
+    arm = match[ours].any(axis=2).argmax(axis=1)
+    local = np.empty((ours.size, 6))
+    for row, i in enumerate(ours.tolist()):
+        mujoco.mj_contactForce(model, data, i, scratch)
+        local[row] = scratch
+    frames = contacts.frame[ours].reshape(-1, 3, 3)  # rows: normal, tangent 1, tangent 2
+    signs = np.where(geoms[ours, 0] == object_geom, 1.0, -1.0)[:, None]
+    forces = signs * np.einsum("cji,cj->ci", frames, local[:, :3])
+    moments = signs * np.einsum("cji,cj->ci", frames, local[:, 3:])
+    moments += _cross(contacts.pos[ours] - points[arm], forces)
+    np.add.at(wrenches[:, :3], arm, forces)
+    np.add.at(wrenches[:, 3:], arm, moments)
+    np.add.at(normals, arm, local[:, 0])
+    return wrenches, normals, touching
+
+
 def contact_wrench(
     model: MjModel,
     data: MjData,
@@ -198,35 +259,12 @@ def contact_wrench(
     point: FloatArray,
     scratch: FloatArray,
 ) -> tuple[FloatArray, float]:
-    """The wrench the object exerts on a gripper through its two pads, world-aligned at
-    ``point`` (the grasp point) [N, N m], and the pads' total normal force [N].
-
-    Sums ``mj_contactForce`` over the contacts between the pads and the object (MuJoCo
-    gives each contact's force in its contact frame, normal first, as geom1 pushes
-    geom2; the pads are geom1 of their pairs), turned into the world by the contact
-    frame, negated (the object on the pad, not the pad on the object) and moved from each
-    contact point to ``point``. ``scratch`` is a (6,) work array.
-    """
-    import mujoco
-
-    wrench = np.zeros(6)
-    normal = 0.0
-    contacts = data.contact
-    for i in range(data.ncon):
-        geoms = contacts.geom[i]
-        if geoms[0] in pad_geoms and geoms[1] == object_geom:
-            sign = -1.0
-        elif geoms[1] in pad_geoms and geoms[0] == object_geom:
-            sign = 1.0
-        else:
-            continue
-        mujoco.mj_contactForce(model, data, i, scratch)
-        frame = contacts.frame[i].reshape(3, 3)  # rows: normal, tangent 1, tangent 2
-        force = sign * (frame.T @ scratch[:3])
-        wrench[:3] += force
-        wrench[3:] += sign * (frame.T @ scratch[3:]) + np.cross(contacts.pos[i] - point, force)
-        normal += float(scratch[0])
-    return wrench, normal
+    """One gripper's :func:`pad_wrenches`: its wrench at ``point`` [N, N m] and its pads'
+    total normal force [N]."""
+    wrenches, normals, _ = pad_wrenches(
+        model, data, (pad_geoms,), object_geom, np.asarray(point)[None], scratch
+    )
+    return wrenches[0], float(normals[0])
 
 
 class SlipMeter:
@@ -240,33 +278,33 @@ class SlipMeter:
     """
 
     def __init__(self, grasps: tuple[Grasp, ...], pad_bodies: tuple[tuple[int, int], ...]):
-        self._bodies = pad_bodies
-        self._corners = [
-            [pad_corners(g.pads, side) for side in _SIDES] for g in grasps if g.pads is not None
-        ]
-        self._reference: list[list[FloatArray] | None] = [None] * len(pad_bodies)
+        self._bodies = np.asarray(pad_bodies, dtype=np.int64)  # (N, 2)
+        self._corners = np.array(
+            [[pad_corners(g.pads, side) for side in _SIDES] for g in grasps if g.pads is not None]
+        )  # (N, 2, 4, 3), each pad's frame
+        self._reference = np.full(self._corners.shape, np.nan)
+        self._started = np.zeros(len(pad_bodies), dtype=bool)
 
-    def _in_object(self, data: MjData, k: int, object_body: int) -> list[FloatArray]:
+    def slips(self, data: MjData, object_body: int, touching: FloatArray) -> FloatArray:
+        """Every arm's slip [m] at the data's state (``touching``: per arm, both its pads
+        in contact, which starts its measurement the first time it holds)."""
         rotation = data.xmat[object_body].reshape(3, 3)
-        origin = data.xpos[object_body]
-        out = []
-        for body, corners in zip(self._bodies[k], self._corners[k], strict=True):
-            world = data.xpos[body] + corners @ data.xmat[body].reshape(3, 3).T
-            out.append((world - origin) @ rotation)
-        return out
+        bodies = self._bodies
+        frames = data.xmat[bodies].reshape(*bodies.shape, 3, 3)
+        world = data.xpos[bodies][:, :, None, :] + np.einsum(
+            "npij,npcj->npci", frames, self._corners
+        )
+        now = (world - data.xpos[object_body]) @ rotation  # in the object's frame
+        start = np.asarray(touching, dtype=bool) & ~self._started
+        self._reference[start] = now[start]
+        self._started |= start
+        moved = now - self._reference
+        moved[..., 1] = 0.0  # within the face's plane
+        slip = np.sqrt((moved * moved).sum(axis=-1)).max(axis=(1, 2))
+        return np.where(self._started, slip, 0.0)
 
     def slip(self, data: MjData, k: int, object_body: int, touching: bool) -> float:
-        """Arm k's slip [m] at the data's state (``touching``: both its pads in contact,
-        which starts the measurement the first time it holds)."""
-        reference = self._reference[k]
-        if reference is None:
-            if not touching:
-                return 0.0
-            self._reference[k] = self._in_object(data, k, object_body)
-            return 0.0
-        worst = 0.0
-        for now, then in zip(self._in_object(data, k, object_body), reference, strict=True):
-            moved = now - then
-            moved[:, 1] = 0.0  # within the face's plane
-            worst = max(worst, float(np.sqrt((moved * moved).sum(axis=1)).max()))
-        return worst
+        """Arm k's slip [m] (:meth:`slips`, the other arms not touching)."""
+        flags = np.zeros(self._bodies.shape[0], dtype=bool)
+        flags[k] = touching
+        return float(self.slips(data, object_body, flags)[k])

@@ -32,7 +32,7 @@ import numpy as np
 
 from tandem._checks import FloatArray
 from tandem.sim.mujoco.actuators import TorqueLimits
-from tandem.sim.mujoco.pads import PAD_WIDTH, SlipMeter, contact_wrench
+from tandem.sim.mujoco.pads import PAD_WIDTH, SlipMeter, pad_wrenches
 from tandem.sim.mujoco.scene import Scene
 from tandem.sim.mujoco.sensors import WristSensors
 
@@ -60,13 +60,6 @@ def grasp_truth(raw: FloatArray) -> FloatArray:
         out[..., at + 3 : at + 6] = sign * source[..., :3] + np.cross(arm, force)
     out[..., 12:15] = points
     return out
-
-
-def _touching(data: object, pad_geoms: tuple[int, int], object_geom: int) -> bool:
-    """Whether both pads touch the object (a contact of each with it)."""
-    geoms = data.contact.geom[: data.ncon]  # type: ignore[attr-defined]
-    pads = geoms[(geoms == object_geom).any(axis=1)]
-    return all((pads == g).any() for g in pad_geoms)
 
 
 def _as_slice(index: np.ndarray) -> slice | np.ndarray:
@@ -337,21 +330,22 @@ class Plant:
         """Friction grasps: per arm k, ``out[k]`` (:data:`~tandem.sim.mujoco.pads.PAD_WIDTH`)
         gets the wrench the object exerts on end-effector k through its pads,
         world-aligned at the grasp point (the handle's origin) [N, N m]
-        (:func:`~tandem.sim.mujoco.pads.contact_wrench`: ``mj_contactForce`` summed), the
+        (:func:`~tandem.sim.mujoco.pads.pad_wrenches`: ``mj_contactForce`` summed), the
         pads' slip on the object since the grasp closed [m]
         (:class:`~tandem.sim.mujoco.pads.SlipMeter`), and the pads' total normal force
         [N]: privileged. Call it after :meth:`step`: the contact forces are those of the
         last physics step's start, the slip that of the state reached."""
         assert self._slip is not None
-        scene, model, data = self.scene, self.model, self.data
-        for k, (geoms, handle) in enumerate(zip(scene.pad_geoms, scene.handle_body, strict=True)):
-            wrench, normal = contact_wrench(
-                model, data, geoms, scene.object_geom, data.xpos[handle], self._scratch
-            )
-            touching = self._closed and _touching(data, geoms, scene.object_geom)
-            out[k, :6] = wrench
-            out[k, 6] = self._slip.slip(data, k, scene.object_body, touching)
-            out[k, 7] = normal
+        scene, data = self.scene, self.data
+        points = data.xpos[self._handles]
+        wrenches, normals, touching = pad_wrenches(
+            self.model, data, scene.pad_geoms, scene.object_geom, points, self._scratch
+        )
+        out[:, :6] = wrenches
+        out[:, 6] = self._slip.slips(
+            data, scene.object_body, touching if self._closed else ~touching & touching
+        )
+        out[:, 7] = normals
 
     def forward(self) -> None:
         """Recompute the derived quantities (sensors, constraint forces) at the current
