@@ -382,7 +382,7 @@ def test_the_sensor_delay_is_held_to_the_delay_margin() -> None:
 def test_the_torque_offset_is_the_mean_excess_over_the_models_gravity(
     offsets: list[float], window: float, seed: int
 ) -> None:
-    from tandem.control.torque_offset import TorqueOffset
+    from tandem.control.torque_offset import RAMP_TIME, TorqueOffset
 
     dt, close = 1e-3, 2.0
     true = [np.array(offsets[:7]), np.array(offsets[7:])]
@@ -399,19 +399,22 @@ def test_the_torque_offset_is_the_mean_excess_over_the_models_gravity(
         out = estimate.apply(t, states, [tau.copy() for tau in laws], gravity)
         if t < close:
             assert all(np.array_equal(o, tau) for o, tau in zip(out, laws, strict=True))
-        else:
+        else:  # ramped in from the grasp
             assert estimate.offsets is not None
+            share = min(1.0, (t - close) / RAMP_TIME)
             for k in range(2):
-                assert np.allclose(out[k] - laws[k], true[k], rtol=0, atol=1e-12)
+                assert np.allclose(out[k] - laws[k], share * true[k], rtol=0, atol=1e-12)
     assert abs(estimate.samples - window / dt) <= 1.5
 
 
 def test_a_carry_adds_the_torque_offset_it_measured(tmp_path: Path) -> None:
     """With a 10 % link-mass error: the offset in the summary is the mean of the logged
     τ − G(q) over the window (G of the controller's model, recomputed), the C path is
-    off, and from the grasp on the commands are those without it plus the offset (at
-    the first step after the window, where both runs are in the same state)."""
+    off, and from the grasp on the commands are those without it plus the offset, ramped
+    in (at the grasp's second step, where both runs are still in the same state: a
+    hundredth of it)."""
     from tandem.control.carry_step import loop_entry
+    from tandem.control.torque_offset import RAMP_TIME
 
     text = SHORT + "\n[model_error]\nlink_mass = 0.1\n[calibration]\ntorque_offset_time = 0.3\n"
     setup = build_setup(parse_scenario(text))
@@ -431,13 +434,14 @@ def test_a_carry_adds_the_torque_offset_it_measured(tmp_path: Path) -> None:
     assert np.abs(np.array(table["torque_offsets"])).max() > 0.1  # the model's error
     plain = run_carry_setup(build_setup(parse_scenario(text.replace("= 0.3\n", "= 0.0\n"))))
     assert plain.summary["calibration"]["torque_offsets"] is None
-    at = int(np.flatnonzero(cols["t"] >= 2.0 - 1e-9)[0])  # the grasp closes
+    at = int(np.flatnonzero(cols["t"] >= 2.0 - 1e-9)[0]) + 1  # the grasp's second step
     for k in (1, 2):
         for i in range(7):
             same = cols[f"q{k}_{i}"][: at + 1], plain.columns[f"q{k}_{i}"][: at + 1]
             assert np.array_equal(*same)
         added = [cols[f"tau{k}_{i}"][at] - plain.columns[f"tau{k}_{i}"][at] for i in range(7)]
-        assert np.allclose(added, table["torque_offsets"][k - 1], rtol=0, atol=1e-12)
+        share = 1e-3 / RAMP_TIME
+        assert np.allclose(added, share * np.array(table["torque_offsets"][k - 1]), atol=1e-12)
 
 
 def test_a_torque_offset_window_into_the_approach_is_refused(tmp_path: Path) -> None:

@@ -12,7 +12,9 @@ still at their grasps with only their grippers on. Over the last ``window`` seco
 before ``close_time`` the controller averages, per arm, its command less its model's
 gravity, ``τ − G(q)``: at rest that is the torque the model lacks, ``G_true(q) − G(q)``
 (plus the joints' static friction, whatever part of it holds the arm). From
-``close_time`` on it adds that average to every command.
+``close_time`` on it adds that average to every command, ramped in linearly over
+:data:`RAMP_TIME` (a step of a newton metre in one control period would ask a motor for
+a torque rate of 1000 N m/s at 1 kHz, the Panda's limit).
 
 What it removes: the model's error at the grasp pose (and the friction held there).
 What it cannot: how that error changes away from the pose (the carry's path moves the
@@ -30,7 +32,10 @@ import numpy as np
 
 from tandem._checks import FloatArray
 
-__all__ = ["TorqueOffset"]
+__all__ = ["RAMP_TIME", "TorqueOffset"]
+
+RAMP_TIME = 0.1
+"""[s] the offset's linear ramp from ``close_time``: 0 at it, all of it this long after."""
 
 
 class TorqueOffset:
@@ -61,9 +66,10 @@ class TorqueOffset:
     ) -> list[FloatArray]:
         """The torques [N m] to command at ``t`` [s] for the laws' ``torques``: the same
         (and, in the window, their excess over ``gravity(k, q, q̇)``, the model's G of
-        arm k, averaged) before ``close_time``, those plus the offsets after."""
+        arm k, averaged) before ``close_time``, those plus the offsets (ramped in) after."""
         if self.offsets is not None:
-            return [tau + offset for tau, offset in zip(torques, self.offsets, strict=True)]
+            share = min(1.0, (t - self.close_time) / RAMP_TIME)
+            return [tau + share * o for tau, o in zip(torques, self.offsets, strict=True)]
         if t >= self.close_time:
             if self._sums is None:  # no reading in the window (a run starting after it)
                 self.offsets = [np.zeros_like(tau) for tau in torques]
