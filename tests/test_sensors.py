@@ -458,3 +458,20 @@ def test_a_negative_torque_offset_window_is_refused(tmp_path: Path) -> None:
         "calibration.torque_offset_time",
         tmp_path,
     )
+
+
+def test_the_shipped_imperfect_carry_meets_its_two_goals() -> None:
+    """scenarios/imperfect_beam_carry.toml (README, *The beam carry on an imperfect
+    cell*): the object within 5 mm of its target at the end and the follower's force
+    error in motion at most 2 N, with a 10 % link-mass error, joint friction, noisy and
+    biased sensors; the bias and the torque offset estimated, the delay within τ*."""
+    path = ROOT / "scenarios" / "imperfect_beam_carry.toml"
+    text = path.read_text().replace("video = true", "video = false")
+    summary = run_carry_setup(build_setup(parse_scenario(text))).summary
+    assert not summary["incomplete"]
+    assert summary["final_object_error"] < 5e-3
+    assert summary["max_follower_force_error"] <= 2.0
+    assert abs(summary["mass_estimate"] - 2.0) < 0.01
+    assert summary["sensor"]["within_delay_margin"]
+    estimate = np.array(summary["sensor"]["bias_estimate"])
+    assert np.all(np.abs(estimate[:, :3] - 0.5) < 0.05)  # 0.3 N / √400 and more
