@@ -334,6 +334,8 @@ class MujocoSummary(Summary):
     Vdot_within_certificate: bool | None = _key("V̇ within its bound at every step")
     Vdot_certificate_failure: str | None = _key("why not, in one sentence")
     max_tracking_V: Number = _key("the tracking V's largest value", "J")  # noqa: N815
+    first_Vdot_excess_t: Number = _key("the first step above the certificate", "s")  # noqa: N815
+    first_Vdot_excess_phase: str | None = _key("path or hold", "–")  # noqa: N815
     video: str | None = _optional("the video's file name")
     friction: FrictionInfo | None = _optional("friction grasps: slip and margins")
 

@@ -7,7 +7,7 @@ derivative (eq 14 → eq 20, tracking)::
 
     V = Σ_k w_k ½ ξ_kᵀ M_k ξ_k + ½ e1ᵀ K_p e1 + ½ ė_yᵀ D_o ė_y + Σ_k ½ e_f,kᵀ K_s⁻¹ e_f,k
 
-    V̇ = D + L + R + P + W + A                                              (the bound)
+    V̇ = D + L + R + P + W + A + S                                          (the bound)
 
 with ``w_1 = 1``, ``w_k = (1 + k_f)⁻¹`` for a follower, ``ξ_k = q̇_k − J̄_k ẋ_r,k`` (the
 joint velocity less the reference twist ``ẋ_r,k`` the arm's damping acts about, through
@@ -34,14 +34,22 @@ The bound's terms, each a power [W]:
 * ``A = Σ_k w_k ė_kᵀ Λ_k (a_ff,k − d/dt ẋ_r,k)``: the part of the reference's acceleration
   that the feed-forward does not supply (the sensor deflection's, while the blend moves
   F_h; the whole of it without ``feedforward``), the residual of the proof's
-  ``feed_forward`` premise.
+  ``feed_forward`` premise;
+* ``S = Σ_k≥2 k_f w_k ė_kᵀ (F̃_k − F_k) + Σ_k e_f,kᵀ K_s⁻¹ B_s δ̈_k``: the sensing, eq 4
+  on the reading F̃ (``F``) rather than the true wrench, and the wrist dampers' share of
+  ``ė_f`` (``F_k = K_s δ_k + B_s δ̇_k``, δ̇_k the handle's twist less the end-effector's).
 
-The per-step check, from the logged rows j (times t_j, control period Δt): the measured
-``V̇_j = (V_j+1 − V_j)/Δt`` (the finite difference of the logged V: it measures what the
-plant did, where the analytic V̇ on the logged states would only restate the formula), the
-bound over the step by the trapezoid ``B_j = ½(b_j + b_j+1)``, and the numerical
-allowance :func:`step_allowance`; the excess is ``V̇_j − B_j − allowance_j``, and the
-certificate holds where it is ≤ 0 at every step of the carry after the settling windows.
+The plant is integrated in steps, so each step j → j+1 adds the discretisation's
+first-order terms ``H_j`` (docs/stability.md, *The certificate on a sampled plant*): the
+zero-order hold of the torques, the semi-implicit position update against the leader's
+pose spring, and the wrist wrenches held over each physics step
+(:mod:`tandem.sim.mujoco.certificate_terms`). The per-step check, from the logged rows j
+(times t_j, control period Δt): the measured ``V̇_j = (V_j+1 − V_j)/Δt`` (the finite
+difference of the logged V: it measures what the plant did, where the analytic V̇ on the
+logged states would only restate the formula), the step's bound
+``B_j = ½(b_j + b_j+1) + H_j``, and the numerical allowance :func:`step_allowance`; the
+excess is ``V̇_j − B_j − allowance_j``, and the certificate holds where it is ≤ 0 at every
+step of the carry after the settling windows.
 """
 
 from __future__ import annotations
@@ -53,10 +61,21 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from tandem._checks import FloatArray
-from tandem.control.carry_motion import feedforward_torques
-from tandem.control.identification import GRAVITY_WORLD
-from tandem.control.path import rotation_log
-from tandem.robots.terms import ControlTerms
+from tandem.sim.mujoco.certificate_terms import (
+    ArmRows,
+    at_grasps,
+    damper_work,
+    frozen_work,
+    hold_work,
+    imbalance,
+    model_work,
+    object_twist,
+    rate_on_rows,
+    references_on_rows,
+    rotation_logs,
+    target_power,
+    update_work,
+)
 from tandem.sim.mujoco.parts import HANDLE_INERTIA
 
 if TYPE_CHECKING:
@@ -74,9 +93,12 @@ __all__ = [
     "tracking_energy",
 ]
 
-CERTIFICATE_COLUMNS = ("Vt", "Vt_D", "Vt_L", "Vt_R", "Vt_P", "Vt_W", "Vt_A", "Vt_allow")
+CERTIFICATE_COLUMNS = (
+    "Vt", "Vt_D", "Vt_L", "Vt_R", "Vt_P", "Vt_W", "Vt_A", "Vt_S", "Vt_H", "Vt_allow",
+)  # fmt: skip
 """The ``timeseries.csv`` columns of the certificate (docs/mujoco.md): V [J], the bound's
-terms D, L, R, P, W [W] and the step's allowance [W] (NaN outside the carry)."""
+terms D, L, R, P, W, A, S [W], the step's hold work H [W] and allowance [W] (NaN outside
+the carry)."""
 
 
 @dataclass(frozen=True)
@@ -87,8 +109,10 @@ class TrackingEnergy:
         V: the tracking V [J] (T,).
         terms: V's terms [J]: ``leader`` (kinetic and pose), ``followers``, ``object``,
             ``springs`` (T,) each.
-        dissipation, load_balance, reference, target, model, acceleration: the bound's D,
-            L, R, P, W, A [W].
+        dissipation, load_balance, reference, target, model, acceleration, sensing: the
+            bound's D, L, R, P, W, A, S [W].
+        hold: the zero-order hold's work H of each step [W] (T,): row j holds step
+            j → j+1 (:func:`hold_work`).
         allowance: :func:`step_allowance` of each step [W] (T,): row j holds step j → j+1.
     """
 
@@ -100,59 +124,63 @@ class TrackingEnergy:
     target: FloatArray
     model: FloatArray
     acceleration: FloatArray
+    sensing: FloatArray
+    hold: FloatArray
     allowance: FloatArray
 
     @property
     def bound(self) -> FloatArray:
-        """``b = D + L + R + P + W + A`` at each row [W]."""
+        """``b = D + L + R + P + W + A + S`` at each row [W]."""
         return (
             self.dissipation + self.load_balance + self.reference + self.target + self.model
-            + self.acceleration
+            + self.acceleration + self.sensing
         )  # fmt: skip
 
     def columns(self) -> dict[str, FloatArray]:
         """The certificate's CSV columns (:data:`CERTIFICATE_COLUMNS`)."""
         values = (self.V, self.dissipation, self.load_balance, self.reference, self.target,
-                  self.model, self.acceleration, self.allowance)  # fmt: skip
+                  self.model, self.acceleration, self.sensing, self.hold,
+                  self.allowance)  # fmt: skip
         return dict(zip(CERTIFICATE_COLUMNS, values, strict=True))
 
     def excess(self, t: FloatArray) -> FloatArray:
         """Per step j → j+1 (row j; NaN where either row is outside the carry), the
-        measured V̇ less the trapezoid of the bound and the allowance [W]."""
+        measured V̇ less the step's bound (:meth:`step_bound`), the allowance and the
+        measured V̇'s own rounding, ``4 ε (|V_j| + |V_j+1|)/Δt`` (ε the float's epsilon)
+        [W]."""
         out = np.full(t.shape, np.nan)
-        measured = np.diff(self.V) / np.diff(t)
+        step = np.diff(t)
+        rounding = 4.0 * np.finfo(float).eps * (np.abs(self.V[:-1]) + np.abs(self.V[1:])) / step
+        out[:-1] = np.diff(self.V) / step - self.step_bound()[:-1] - self.allowance[:-1]
+        out[:-1] -= rounding
+        return out
+
+    def step_bound(self) -> FloatArray:
+        """The bound of each step j → j+1 (row j) [W]: the trapezoid ``½(b_j + b_j+1)``
+        plus the hold's work ``H_j``."""
+        out = np.full(self.V.shape, np.nan)
         bound = self.bound
-        out[:-1] = measured - 0.5 * (bound[:-1] + bound[1:]) - self.allowance[:-1]
+        out[:-1] = 0.5 * (bound[:-1] + bound[1:]) + self.hold[:-1]
         return out
 
 
-def step_allowance(vdot: FloatArray, bound: FloatArray, dt: float) -> FloatArray:
-    """The numerical allowance of each step j → j+1 [W], from the step size alone.
+def step_allowance(bound: FloatArray, *first_order: FloatArray) -> FloatArray:
+    """The numerical allowance of each step j → j+1 (row j) [W].
 
-    The controller holds its torques for the control period Δt (zero-order hold) and the
-    samples are Δt apart, so within a step neither V̇ nor the bound is resolved: what the
-    trapezoid ``½(b_j + b_j+1)`` cannot represent is bounded, to first order in Δt, by
-    how much V̇ and the bound change over one step, ``½ (|V̇_j+1 − V̇_j| + |b_j+1 − b_j|)``,
-    with ``V̇_j`` the forward difference of V. It shrinks with Δt on a smooth run; a jolt
-    within a step shows in it, and the check is then as loose as the sampling is coarse.
-    ``dt`` [s] is the control period (the row spacing; it sets the scale of both)."""
+    ``½ |b_j+1 − b_j|``: the bound is sampled at the rows, and within a step it can move
+    anywhere between its two ends (a kink of the path's jerk, a central difference
+    across it), which the trapezoid ``½ (b_j + b_j+1)`` misses by at most half their gap;
+    plus ``Σ_i |d_i,j|`` over the discretisation's first-order terms ``first_order``
+    ((T,) each, row j holding step j → j+1): each is an estimate to first order in the
+    step of a physics error, whose remainder (of the next order in ``h ω``) is allowed up
+    to the estimate's own size."""
     out = np.full(bound.shape, np.nan)
-    if bound.size < 3 or not dt > 0.0:
+    if bound.size < 2:
         return out
-    slope = np.abs(np.diff(vdot))  # |V̇_j+1 − V̇_j| over rows j = 0 … T−3
-    change = np.abs(np.diff(bound))
-    out[:-2] = 0.5 * (slope + change[:-1])
-    out[-2] = 0.5 * change[-1]
+    out[:-1] = 0.5 * np.abs(np.diff(bound))
+    for term in first_order:
+        out[:-1] += np.abs(term[:-1])
     return out
-
-
-def _terms(arm: Any, chain: Any, q: FloatArray, qd: FloatArray) -> ControlTerms:
-    """An arm's ``D, C q̇ + G, G, J`` and pose (fresh arrays) from its C chain or model."""
-    if chain is not None:
-        values = chain(q, qd)
-        if values is not None:
-            return ControlTerms(*(np.array(v, dtype=float) for v in values))
-    return arm.control_terms(q, qd)
 
 
 def tracking_energy(setup: CarrySetup, log: CarryLog, controller: CarryMotion) -> TrackingEnergy:
@@ -167,197 +195,94 @@ def tracking_energy(setup: CarrySetup, log: CarryLog, controller: CarryMotion) -
     t = log.t
     rows = np.flatnonzero([p == "carry" for p in log.phase])
     count = len(log.q)
-    nan = np.full(t.shape, np.nan)
     weights = np.r_[1.0, np.full(count - 1, 1.0 / (1.0 + gains.kf))]
     kp = np.r_[np.full(3, gains.kp), np.full(3, gains.kp_rot)]
     kv = np.r_[np.full(3, gains.kv), np.full(3, gains.kv_rot)]
     ks_inv = np.r_[np.full(3, 1.0 / gains.stiffness), np.full(3, 1.0 / gains.torsional_stiffness)]
     damping = np.r_[np.full(3, gains.follower_damping), np.full(3, gains.follower_damping_rot)]
     damping = damping if gains.feedforward else np.zeros(6)
-    plant_arms = setup.scene.arms
-    model_arms = setup.controller_arms
-    wrong = any(a is not b for a, b in zip(plant_arms, model_arms, strict=True))
-    chains = [arm.chain_terms() for arm in plant_arms]
-    model_chains = [arm.chain_terms() for arm in model_arms] if wrong else chains
+    laws = [kv] + [damping * w for w in weights[1:]]  # D's weight per arm
     held = np.stack(log.held, axis=1)  # (T, N, 6)
     true = np.stack(log.true_grasp_wrench, axis=1)
     points = np.stack(log.true_grasp_point, axis=1)
-    offsets = np.stack(log.offsets, axis=1)
-    mass = s.object.mass
+    refs = references_on_rows(controller, t, rows, held, np.stack(log.offsets, axis=1), count)
+    arms = [ArmRows.of(setup, log, k, rows, refs.twists[:, k]) for k in range(count)]
+    accelerations = [a.task_acceleration(qd, t) for a, qd in zip(arms, log.qd, strict=True)]
+    ee_twists = np.stack([a.error for a in arms], axis=1) + refs.twists  # J_k q̇_k
+    h = s.physics_dt
+    out: dict[str, FloatArray] = {"leader": arms[0].kinetic.copy()}
+    out["followers"] = np.sum([w * a.kinetic for w, a in zip(weights[1:], arms[1:], strict=True)],
+                              axis=0, initial=0.0)  # fmt: skip
+    power: dict[str, FloatArray] = {}
+    power["D"] = -np.sum([np.einsum("ti,i,ti->t", a.error, law, a.error)
+                          for a, law in zip(arms, laws, strict=True)], axis=0)  # fmt: skip
+    e1, targets = np.full((t.size, 6), np.nan), np.full((t.size, 3, 3), np.nan)
+    if rows.size:
+        pose, target = arms[0].pose[rows], refs.leader_target[rows]
+        e1[rows, :3] = target[:, :3, 3] - pose[:, :3, 3]
+        e1[rows, 3:] = rotation_logs(np.einsum("tij,tkj->tik", target[:, :3, :3], pose[:, :3, :3]))
+        targets[rows] = target[:, :3, :3]
+    out["leader"] += 0.5 * np.einsum("ti,i,ti->t", e1, kp, e1)
+    power["W"] = model_work(setup, log, arms, refs, weights, rows)
+    wrench = np.stack(log.wrench, axis=1)
+    power["S"] = np.sum(  # the laws' reading less the truth: eq 4's k_f (F_k − F_h,k) term
+        [gains.kf * weights[k] * np.einsum("ti,ti->t", arms[k].error, wrench[:, k] - true[:, k])
+         for k in range(1, count)], axis=0, initial=0.0,
+    )  # fmt: skip
     body = setup.scene.body
     inertia = body.rotation_world @ np.diag(body.inertia + count * HANDLE_INERTIA)
     inertia = inertia @ body.rotation_world.T  # about the centre of mass, world axes
-    twists = object_twist(t, log.true_object_position, points, rows)
-    out = {name: nan.copy() for name in ("leader", "followers", "object", "springs")}
-    power = {name: nan.copy() for name in ("D", "L", "R", "W", "A")}
-    targets = np.full((t.size, 6), np.nan)  # the leader's target: position, rotation vector
-    target_rotations: list[FloatArray] = []
-    leader_push = np.full((t.size, 6), np.nan)  # K_p e1 (6)
-    leader_twist = np.full((t.size, 6), np.nan)
-    ref_velocity, ref_rotation = np.full((t.size, 3), np.nan), np.full((t.size, 3), np.nan)
-    ref_acceleration = np.full((t.size, 6), np.nan)
-    ref_twists = np.full((t.size, count, 6), np.nan)
-    momenta = np.full((t.size, count, 6), np.nan)  # w_k Λ_k ė_k
-    ff_accelerations = np.full((t.size, count, 6), np.nan)
-    for j in rows:
-        refs = controller.references(float(t[j]), held[j], offsets[j])
-        kinetic = np.zeros(count)
-        dissipation = 0.0
-        work = 0.0
-        for k in range(count):
-            q, qd = log.q[k][j], log.qd[k][j]
-            terms = _terms(plant_arms[k], chains[k], q, qd)
-            jac, m = terms.jacobian, terms.mass
-            x = np.linalg.solve(m, jac.T)  # M⁻¹ Jᵀ
-            error = jac @ qd - refs.twists[k]  # ė_k
-            solved = np.linalg.solve(jac @ x, error)  # Λ ė_k
-            kinetic[k] = 0.5 * float(error @ solved)
-            momenta[j, k] = weights[k] * solved
-            xi = x @ solved  # J̄ ė_k: the joint motion of the task error
-            dissipation -= float(error @ ((kv if k == 0 else damping * weights[k]) * error))
-            if k == 0:
-                pose = terms.ee_pose
-                e1 = np.r_[
-                    refs.leader_target[:3, 3] - pose[:3, 3],
-                    rotation_log(refs.leader_target[:3, :3] @ pose[:3, :3].T),
-                ]
-                leader_push[j] = kp * e1
-                kinetic[0] += 0.5 * float(e1 @ (kp * e1))
-                targets[j, :3] = refs.leader_target[:3, 3]
-                leader_twist[j] = refs.twists[0]
-            if wrong:
-                model = _terms(model_arms[k], model_chains[k], q, qd)
-                acc = refs.accelerations[k] if gains.feedforward else None
-                pair = (model_arms[k], plant_arms[k])
-                work += weights[k] * float(xi @ _model_torque_error(terms, model, acc, q, qd, pair))
-        target_rotations.append(refs.leader_target[:3, :3])
-        out["leader"][j] = kinetic[0]
-        out["followers"][j] = float(kinetic[1:] @ weights[1:])
-        power["D"][j] = dissipation
-        power["W"][j] = work
-        ref_velocity[j], ref_rotation[j] = refs.object_velocity, refs.object_rotation
-        ref_acceleration[j], ref_twists[j] = refs.object_acceleration, refs.twists
-        ff_accelerations[j] = refs.accelerations
-    centre, leader_point = log.true_object_position, points[:, 0]
-    lever = centre - leader_point  # from the leader's grasp to the centre of mass
+    # the handles' spin, seen from the wrists: ω_EE,k + k_r⁻¹ Ṁ_k (the torsional spring's rate)
+    spin = (ee_twists[..., 3:] + ks_inv[3] * rate_on_rows(true[..., 3:], t, rows)).mean(axis=1)
+    twists = object_twist(t, log.true_object_position, points, rows, spin)
+    centre = log.true_object_position
+    lever = centre - points[:, 0]  # from the leader's grasp to the centre of mass
     error_y = twists.copy()  # the object's twist less the reference's at its centre
-    error_y[:, :3] -= ref_velocity + np.cross(ref_rotation, lever)
-    error_y[:, 3:] -= ref_rotation
+    error_y[:, :3] -= refs.object_velocity + np.cross(refs.object_rotation, lever)
+    error_y[:, 3:] -= refs.object_rotation
     out["object"] = 0.5 * (
-        mass * np.einsum("ti,ti->t", error_y[:, :3], error_y[:, :3])
+        s.object.mass * np.einsum("ti,ti->t", error_y[:, :3], error_y[:, :3])
         + np.einsum("ti,ij,tj->t", error_y[:, 3:], inertia, error_y[:, 3:])
     )
-    alpha = ref_acceleration
-    delta = np.empty((t.size, 6))
-    delta[:, :3] = mass * (GRAVITY_WORLD - alpha[:, :3] - np.cross(alpha[:, 3:], lever))
-    delta[:, :3] -= held[:, :, :3].sum(axis=1)
-    delta[:, 3:] = -np.cross(points - centre[:, None], held[:, :, :3]).sum(axis=1)
-    delta[:, 3:] -= held[:, :, 3:].sum(axis=1) + alpha[:, 3:] @ inertia.T
-    power["L"] = np.einsum("ti,ti->t", error_y, delta)
+    power["L"] = np.einsum("ti,ti->t", error_y, imbalance(s.object.mass, inertia, refs, held,
+                                                           points, centre))  # fmt: skip
     ef = true - held
     out["springs"] = 0.5 * np.einsum("tki,i,tki->t", ef, ks_inv, ef)
-    grasp_twist = np.empty_like(held)  # G_kᵀ ẏ_d at the true grasp points
-    grasp_twist[..., :3] = ref_velocity[:, None] + np.cross(
-        ref_rotation[:, None], points - leader_point[:, None]
+    handles = at_grasps(twists, points - centre[:, None])  # the object's twist at each grasp
+    power["S"] += damper_work(setup, ef, ks_inv, handles - ee_twists, t, rows)
+    grasp_twist = at_grasps(  # G_kᵀ ẏ_d at the true grasp points
+        np.c_[refs.object_velocity, refs.object_rotation], points - points[:, :1]
     )
-    grasp_twist[..., 3:] = ref_rotation[:, None]
-    ref_rows = (grasp_twist - ref_twists) / ks_inv
-    held_rate = _rate(held, t, rows)
-    power["R"] = np.einsum("tki,i,tki->t", ef, ks_inv, ref_rows - held_rate)
-    power["A"] = np.einsum("tki,tki->t", momenta, ff_accelerations - _rate(ref_twists, t, rows))
-    target_power = nan.copy()
-    if rows.size > 1:
-        target_power[rows] = _target_power(t[rows], targets[rows, :3], target_rotations,
-                                           leader_push[rows], leader_twist[rows])  # fmt: skip
-    value = out["leader"] + out["followers"] + out["object"] + out["springs"]
-    bound = power["D"] + power["L"] + power["R"] + target_power + power["W"] + power["A"]
-    vdot = np.full(t.shape, np.nan)
-    vdot[:-1] = np.diff(value) / np.diff(t) if t.size > 1 else vdot[:-1]
-    dt = s.control_dt
-    allowance = step_allowance(vdot[:-1], bound, dt) if t.size > 1 else nan.copy()
-    return TrackingEnergy(
-        V=value,
-        terms=out,
-        dissipation=power["D"],
-        load_balance=power["L"],
-        reference=power["R"],
-        target=target_power,
-        model=power["W"],
-        acceleration=power["A"],
-        allowance=allowance,
+    ref_rows = (grasp_twist - refs.twists) / ks_inv
+    power["R"] = np.einsum("tki,i,tki->t", ef, ks_inv, ref_rows - rate_on_rows(held, t, rows))
+    momenta = np.stack([w * a.momentum for w, a in zip(weights, arms, strict=True)], axis=1)
+    power["A"] = np.einsum(
+        "tki,tki->t", momenta, refs.accelerations - rate_on_rows(refs.twists, t, rows)
     )
-
-
-def _rate(values: FloatArray, t: FloatArray, rows: np.ndarray) -> FloatArray:
-    """The time derivative of ``values`` (T, …) on the carry's rows (central differences
-    inside, one-sided at the ends), NaN elsewhere."""
-    out = np.full(values.shape, np.nan)
+    power["P"] = np.full(t.shape, np.nan)
     if rows.size > 1:
-        out[rows] = np.gradient(values[rows], t[rows], axis=0)
-    return out
-
-
-def object_twist(
-    t: FloatArray, centre: FloatArray, points: FloatArray, rows: np.ndarray
-) -> FloatArray:
-    """The object's twist ``[v; ω]`` at its centre of mass (T, 6) [m/s, rad/s] on the
-    carry's rows, from the logged true positions alone (``obj_*``, ``true_p{a}_*``):
-    ``v`` by central differences of the centre, ``ω`` the least-squares (minimum-norm)
-    solution of ``ṙ_k = ω × r_k`` over the grasps' levers ``r_k = p_k − c`` (the grippers
-    are welded to the object). Two grasps leave the spin about the line through them
-    unseen; its share of V is the object's inertia about that line (a beam's smallest)."""
-    out = np.full((t.size, 6), np.nan)
-    if rows.size < 2:
-        return out
-    levers = points[rows] - centre[rows, None, :]  # (R, N, 3)
-    out[rows, :3] = np.gradient(centre[rows], t[rows], axis=0)
-    lever_rates = np.gradient(levers, t[rows], axis=0)
-    # Σ_k [r_k]×ᵀ [r_k]× ω = Σ_k r_k × ṙ_k  (from ṙ = ω × r)
-    gram = np.einsum("rk,ij->rij", np.einsum("rki,rki->rk", levers, levers), np.eye(3))
-    gram -= np.einsum("rki,rkj->rij", levers, levers)
-    moment = np.cross(levers, lever_rates).sum(axis=1)
-    inverse = np.linalg.pinv(gram, rcond=1e-6, hermitian=True)
-    out[rows, 3:] = np.einsum("rij,rj->ri", inverse, moment)
-    return out
-
-
-def _target_power(
-    t: FloatArray,
-    positions: FloatArray,
-    rotations: list[FloatArray],
-    push: FloatArray,
-    twist: FloatArray,
-) -> FloatArray:
-    """P = (K_p e1)ᵀ (ẋ1d − ẋ_r,1) [W] on consecutive rows: the target's own twist ẋ1d by
-    central differences of its poses (``log(R_j+1 R_j−1ᵀ)`` for the rotation)."""
-    rate = np.empty((t.size, 6))
-    rate[:, :3] = np.gradient(positions, t, axis=0)
-    for i in range(t.size):
-        before, after = max(i - 1, 0), min(i + 1, t.size - 1)
-        rate[i, 3:] = rotation_log(rotations[after] @ rotations[before].T) / (t[after] - t[before])
-    return np.einsum("ti,ti->t", push, rate - twist)
-
-
-def _model_torque_error(
-    plant: ControlTerms,
-    model: ControlTerms,
-    acceleration: FloatArray | None,
-    q: FloatArray,
-    qd: FloatArray,
-    arms: tuple[Any, Any],
-) -> FloatArray:
-    """Δτ_k: an arm's gravity compensation and feed-forward (``acceleration``, None
-    without it) as the controller's model ``arms[0]`` gives them, less the same with the
-    plant's ``arms[1]`` [N m] (the laws' Jᵀ terms agree: the kinematics are exact)."""
-    tau = model.gravity - plant.gravity
-    if acceleration is not None:
-        jdot = arms[1].dynamics(q, qd).jacobian_dot_qd
-        tau = tau + feedforward_torques(
-            model, acceleration, np.array(arms[0].damping, dtype=float), qd, jdot
-        ) - feedforward_torques(
-            plant, acceleration, np.array(arms[1].damping, dtype=float), qd, jdot
+        power["P"][rows] = target_power(
+            t[rows], refs.leader_target[rows, :3, 3], targets[rows], kp * e1[rows],
+            refs.twists[rows, 0],
         )  # fmt: skip
-    return tau
+    steps = (  # the discretisation's first-order terms of each step
+        hold_work(t, log.tau, arms, weights),
+        update_work(t, kp * e1, accelerations[0], h),
+        frozen_work(t, weights[None, :, None] * (ee_twists - refs.twists) - (handles - grasp_twist),
+                     true, h),
+    )  # fmt: skip
+    value = out["leader"] + out["followers"] + out["object"] + out["springs"]
+    bound = np.sum([power[k] for k in ("D", "L", "R", "P", "W", "A", "S")], axis=0)
+    offset = np.sum(  # D's first-order sensitivity to the integrator's velocity offset
+        [h * np.abs(np.einsum("ti,i,ti->t", a.error, law, acc))
+         for a, law, acc in zip(arms, laws, accelerations, strict=True)], axis=0,
+    )  # fmt: skip
+    return TrackingEnergy(
+        V=value, terms=out, dissipation=power["D"], load_balance=power["L"],
+        reference=power["R"], target=power["P"], model=power["W"], acceleration=power["A"],
+        sensing=power["S"], hold=np.sum(steps, axis=0),
+        allowance=step_allowance(bound, *steps, offset),
+    )  # fmt: skip
 
 
 def certificate_summary(
@@ -365,7 +290,9 @@ def certificate_summary(
 ) -> tuple[dict[str, Any], list[str]]:
     """The summary keys of the certificate in motion and its failure, if any: the worst
     excess of the measured V̇ over its bound [W] on the counted steps (both rows counted),
-    when and in which phase (``"path"`` before the path ends, ``"hold"`` after)."""
+    when and in which phase (``"path"`` before the path ends, ``"hold"`` after), and the
+    first counted step whose excess is positive (null when none is): where a carry left
+    its certificate, which the worst excess of a diverging run comes long after."""
     excess = energy.excess(t)
     mask = np.asarray(counted, dtype=bool).copy()
     mask[:-1] &= counted[1:]
@@ -376,25 +303,30 @@ def certificate_summary(
     picked = np.where(mask, excess, -np.inf)
     picked = np.where(np.isnan(picked), np.inf, picked)
     j = int(np.argmax(picked))
-    phase = "path" if t[j] < path_end else "hold"
+    phase = _phase(float(t[j]), path_end)
     value = float(excess[j])
+    above = np.flatnonzero(picked > 0.0)
+    first = float(t[above[0]]) if above.size else None
     measured = (energy.V[j + 1] - energy.V[j]) / (t[j + 1] - t[j])
     summary.update(
         max_Vdot_excess=_finite(value),
         max_Vdot_excess_t=float(t[j]),
         max_Vdot_excess_phase=phase,
         max_Vdot_excess_measured=_finite(float(measured)),
-        max_Vdot_excess_bound=_finite(float(0.5 * (energy.bound[j] + energy.bound[j + 1]))),
+        max_Vdot_excess_bound=_finite(float(energy.step_bound()[j])),
         max_Vdot_excess_allowance=_finite(float(energy.allowance[j])),
         Vdot_within_certificate=bool(value <= 0.0),
         max_tracking_V=_finite(float(np.nanmax(energy.V[mask]))),
+        first_Vdot_excess_t=first,
+        first_Vdot_excess_phase=None if first is None else _phase(first, path_end),
     )
     failures = []
-    if not value <= 0.0:
+    if first is not None:
         failures.append(
-            f"V̇ above its certificate in the carry by {value:.3g} W (measured {measured:.3g} W, "
-            f"bound {summary['max_Vdot_excess_bound']:.3g} W, allowance "
-            f"{summary['max_Vdot_excess_allowance']:.3g} W; t = {t[j]:.4g} s, {phase})"
+            f"V̇ above its certificate in the carry from t = {first:.4g} s "
+            f"({summary['first_Vdot_excess_phase']}), by at most {value:.3g} W (measured "
+            f"{measured:.3g} W, bound {energy.step_bound()[j]:.3g} W, allowance "
+            f"{energy.allowance[j]:.3g} W; t = {t[j]:.4g} s, {phase})"
         )
     return summary, failures
 
@@ -402,9 +334,14 @@ def certificate_summary(
 VDOT_KEYS = (
     "max_Vdot_excess", "max_Vdot_excess_t", "max_Vdot_excess_phase", "max_Vdot_excess_measured",
     "max_Vdot_excess_bound", "max_Vdot_excess_allowance", "Vdot_within_certificate",
-    "max_tracking_V",
+    "max_tracking_V", "first_Vdot_excess_t", "first_Vdot_excess_phase",
 )  # fmt: skip
 """The summary keys :func:`certificate_summary` adds."""
+
+
+def _phase(t: float, path_end: float) -> str:
+    """``"path"`` before the path's end [s], ``"hold"`` after."""
+    return "path" if t < path_end else "hold"
 
 
 def _finite(value: float) -> float | None:

@@ -206,7 +206,8 @@ def run_carry_setup(
             progress=progress,
         )
     scene_xml = setup.scene.xml
-    summary = carry_summary(setup, log, controller.mass_estimate)
+    certificate: dict[str, FloatArray] = {}  # the V̇ check's columns
+    summary = carry_summary(setup, log, controller.mass_estimate, controller, certificate)
     summary["com_estimate_object"] = [float(c) for c in controller.com_estimate]
     summary["actuators"] = saturation(
         log.t, log.commanded, log.tau, plant.effort_limits, rate_limit, scenario.control_dt
@@ -226,6 +227,7 @@ def run_carry_setup(
         )
     run = CarryRun(setup, log, scene_xml, log.frames, frame_every * scenario.control_dt, summary)
     run.columns.update(extra)
+    run.columns.update(certificate)
     return run
 
 

@@ -42,11 +42,14 @@ def carry_summary(
     ``passed`` requires a complete run, the object within 5 mm of its target at the end,
     the force error after settling below 1 N, V non-increasing in the final hold, the
     optimal split never dearer than the even one, the carry's tracking in motion
-    within the scenario's ``[tracking]`` tolerances (:mod:`tandem.sim.mujoco.tracking`).
-    The measured V̇ against its certificate at every counted step of the carry
-    (:mod:`tandem.sim.mujoco.certificate`, from ``controller``'s references; without them
-    it is not made and says so) is reported (``max_Vdot_excess``, ``Vdot_within_certificate``,
-    ``Vdot_certificate_failure``) but not yet required. ``columns``, when given, gets the
+    within the scenario's ``[tracking]`` tolerances (:mod:`tandem.sim.mujoco.tracking`),
+    and the measured V̇ within its certificate at every counted step of the carry
+    (:mod:`tandem.sim.mujoco.certificate`, from ``controller``'s references:
+    ``max_Vdot_excess``, ``Vdot_within_certificate``, ``Vdot_certificate_failure``).
+    Without the controller's references the check cannot be made, and ``passed`` fails
+    saying so; friction grasps, whose grippers are not welded to the object, are outside
+    the certificate's V (``Vdot_within_certificate`` null, the reason in
+    ``Vdot_certificate_failure``, not a failure). ``columns``, when given, gets the
     certificate's CSV columns."""
     s = setup.scenario
     plan = setup.plan
@@ -91,9 +94,9 @@ def carry_summary(
     tracking, missed = carry_tracking(log, plan, tolerance)
     failures += missed
     certificate, broken = _certificate(setup, log, controller, tolerance.settle, columns)
-    # reported, not yet part of ``passed``: on the shipped carries the measured V̇ still
-    # exceeds the bound by a few µW during the switch's blend (docs/mujoco.md)
     certificate["Vdot_certificate_failure"] = broken[0] if broken else None
+    if certificate["Vdot_within_certificate"] is not None or controller is None:
+        failures += broken
     wall = log.wall_time
     return {
         "passed": not failures,
@@ -150,8 +153,13 @@ def _certificate(
     columns: dict[str, FloatArray] | None,
 ) -> tuple[dict[str, Any], list[str]]:
     """The certificate's summary keys and failures (:mod:`tandem.sim.mujoco.certificate`)."""
-    if controller is None or not any(p == "carry" for p in log.phase):
-        why = "no controller's references" if controller is None else "no carry"
+    friction = any(g.pads is not None for g in setup.scene.grasps)
+    if controller is None or friction or not any(p == "carry" for p in log.phase):
+        why = (
+            "no controller's references" if controller is None
+            else "friction grasps (the certificate's V welds the grippers to the object)"
+            if friction else "no carry"
+        )  # fmt: skip
         return dict.fromkeys(VDOT_KEYS), [f"V̇ not checked along the carry: {why}"]
     energy = tracking_energy(setup, log, controller)
     if columns is not None:

@@ -1,0 +1,364 @@
+"""The terms of the tracking certificate along a MuJoCo carry, on every row at once: the
+controller's references, each arm's task-space errors and kinetic terms, the object's
+twist, the bound's power terms and the discretisation's first-order terms of each step
+(:mod:`tandem.sim.mujoco.certificate` puts them together; docs/stability.md derives
+them). Privileged: everything here is the plant's truth, for a monitor."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, NamedTuple
+
+import numpy as np
+
+from tandem._checks import FloatArray
+from tandem.control.carry_motion import feedforward_torques
+from tandem.control.carry_references import references_many
+from tandem.control.identification import GRAVITY_WORLD
+from tandem.control.path import rotation_log
+from tandem.robots.terms import ControlTerms
+
+if TYPE_CHECKING:
+    from tandem.control.carry_motion import CarryMotion
+    from tandem.sim.mujoco.loop import CarryLog
+    from tandem.sim.mujoco.setup import CarrySetup
+
+__all__ = [
+    "ArmRows",
+    "References",
+    "arm_terms",
+    "at_grasps",
+    "damper_work",
+    "frozen_work",
+    "hold_work",
+    "imbalance",
+    "model_torque_error",
+    "model_work",
+    "object_twist",
+    "rate_on_rows",
+    "references_on_rows",
+    "rotation_logs",
+    "target_power",
+    "update_work",
+]
+
+
+def arm_terms(arm: Any, chain: Any, q: FloatArray, qd: FloatArray) -> ControlTerms:
+    """An arm's ``D, C q̇ + G, G, J`` and pose (fresh arrays) from its C chain or model."""
+    if chain is not None:
+        values = chain(q, qd)
+        if values is not None:
+            return ControlTerms(*(np.array(v, dtype=float) for v in values))
+    return arm.control_terms(q, qd)
+
+
+def at_grasps(twist: FloatArray, levers: FloatArray) -> FloatArray:
+    """A rigid body's twist (T, 6) moved to points at ``levers`` (T, N, 3) from where it
+    is given: ``[v + ω × r; ω]`` (T, N, 6)."""
+    out = np.empty((*levers.shape[:2], 6))
+    out[..., :3] = twist[:, None, :3] + np.cross(twist[:, None, 3:], levers)
+    out[..., 3:] = twist[:, None, 3:]
+    return out
+
+
+def imbalance(
+    mass: float,
+    inertia: FloatArray,
+    refs: References,
+    held: FloatArray,
+    points: FloatArray,
+    centre: FloatArray,
+) -> FloatArray:
+    """δ of L (T, 6): ``[m (g − a_d) − Σ_k F_h,k; −Σ_k ((p_k − c) × F_h,k + M_h,k) − I α_d]``
+    at the object's centre, with the reference's acceleration at it."""
+    alpha = refs.object_acceleration
+    lever = centre - points[:, 0]
+    delta = np.empty((centre.shape[0], 6))
+    delta[:, :3] = mass * (GRAVITY_WORLD - alpha[:, :3] - np.cross(alpha[:, 3:], lever))
+    delta[:, :3] -= held[:, :, :3].sum(axis=1)
+    delta[:, 3:] = -np.cross(points - centre[:, None], held[:, :, :3]).sum(axis=1)
+    delta[:, 3:] -= held[:, :, 3:].sum(axis=1) + alpha[:, 3:] @ inertia.T
+    return delta
+
+
+def update_work(t: FloatArray, push: FloatArray, acceleration: FloatArray, h: float) -> FloatArray:
+    """Q_j [W] of each step j → j+1 (row j): the semi-implicit integrator's position update.
+
+    MuJoCo moves a position by ``h v_n+1`` in a physics step of ``h`` [s] (the velocity at
+    the step's end), where the trapezoid of the bound assumes the step's mean velocity:
+    the leader's end-effector advances by ``½ h² J_1 q̈_1`` more than the trapezoid says,
+    against the pose spring's force ``K_p e1`` (``push``, (T, 6)), so the step's mean V̇ is
+    the trapezoid plus ``−½ h (K_p ē1)ᵀ J_1 q̈_1`` to first order in h, ``acceleration``
+    the step's ``J_1 q̈_1`` (T, 6). Its mean over a control period of several physics
+    steps is the same expression."""
+    out = np.full(t.shape, np.nan)
+    if t.size > 1:
+        mean = 0.5 * (push[:-1] + push[1:])
+        out[:-1] = -0.5 * h * np.einsum("ti,ti->t", mean, acceleration[:-1])
+    return out
+
+
+def frozen_work(t: FloatArray, errors: FloatArray, true: FloatArray, h: float) -> FloatArray:
+    """F_j [W] of each step j → j+1 (row j): the wrist wrenches held over a physics step.
+
+    The integrator applies each grasp's wrench ``F_k`` as it is at the start of a physics
+    step of ``h`` [s]; the trapezoid takes it as moving with the step. The wrench works on
+    arm k's weighted error ``w_k ė_k`` and, reacting, on the object's error at the grasp
+    (``errors`` = ``w_k ė_k − ė_y,k``, (T, N, 6)), so the step's mean V̇ is the trapezoid
+    plus ``−½ h Σ_k (w_k ė_k − ė_y,k)ᵀ Ḟ_k`` to first order in h (``true`` (T, N, 6) the
+    true wrenches, Ḟ_k their step's difference)."""
+    out = np.full(t.shape, np.nan)
+    if t.size > 1:
+        rate = np.diff(true, axis=0) / np.diff(t)[:, None, None]
+        mean = 0.5 * (errors[:-1] + errors[1:])
+        out[:-1] = -0.5 * h * np.einsum("tki,tki->t", mean, rate)
+    return out
+
+
+def damper_work(
+    setup: CarrySetup,
+    ef: FloatArray,
+    ks_inv: FloatArray,
+    relative: FloatArray,
+    t: FloatArray,
+    rows: np.ndarray,
+) -> FloatArray:
+    """The wrist dampers' term [W] of each row: ``F_k`` is the spring's and the damper's
+    wrench, ``K_s δ_k + B_s δ̇_k``, so ``ė_f,k`` holds ``B_s δ̈_k`` besides the spring's
+    rate, and V̇ the term ``Σ_k e_f,kᵀ K_s⁻¹ B_s δ̈_k``; ``relative`` (T, N, 6) is δ̇_k, the
+    handle's twist (the object's at grasp k) less the end-effector's."""
+    damping = np.array(
+        [np.r_[np.full(3, g.compliance.damping), np.full(3, g.compliance.torsional_damping)]
+         for g in setup.scene.grasps]
+    )  # fmt: skip
+    return np.einsum("tki,i,ki,tki->t", ef, ks_inv, damping, rate_on_rows(relative, t, rows))
+
+
+class References(NamedTuple):
+    """:meth:`~tandem.control.carry_motion.CarryMotion.references` on every row (T, …),
+    NaN outside the carry."""
+
+    leader_target: FloatArray  # (T, 4, 4)
+    twists: FloatArray  # (T, N, 6)
+    accelerations: FloatArray  # (T, N, 6)
+    object_velocity: FloatArray  # (T, 3)
+    object_rotation: FloatArray  # (T, 3)
+    object_acceleration: FloatArray  # (T, 6)
+
+
+def references_on_rows(
+    controller: CarryMotion,
+    t: FloatArray,
+    rows: np.ndarray,
+    held: FloatArray,
+    offsets: FloatArray,
+    count: int,
+) -> References:
+    """:func:`~tandem.control.carry_references.references_many` on the carry's rows."""
+    shapes = ((4, 4), (count, 6), (count, 6), (3,), (3,), (6,))
+    out = References(*(np.full((t.size, *shape), np.nan) for shape in shapes))
+    if rows.size:
+        refs = references_many(controller, t[rows], held[rows], offsets[rows])
+        for column, value in zip(out, refs[:6], strict=True):
+            column[rows] = value
+    return out
+
+
+@dataclass(frozen=True)
+class ArmRows:
+    """One arm's task-space terms on the carry's rows (T, …; NaN elsewhere), the plant's:
+    ``error`` ė_k = J q̇ − ẋ_r,k (6), ``momentum`` Λ ė_k (6), ``xi`` J̄ ė_k (n),
+    ``kinetic`` ½ ė_kᵀ Λ ė_k [J], ``pose`` (4×4), and the arm's plant terms per row."""
+
+    error: FloatArray
+    momentum: FloatArray
+    xi: FloatArray
+    kinetic: FloatArray
+    pose: FloatArray
+    terms: list[ControlTerms | None]
+    push: FloatArray
+    jacobian: FloatArray
+
+    @classmethod
+    def of(
+        cls, setup: CarrySetup, log: CarryLog, k: int, rows: np.ndarray, twist: FloatArray
+    ) -> ArmRows:
+        arm = setup.scene.arms[k]
+        chain = arm.chain_terms()
+        q, qd = log.q[k], log.qd[k]
+        size, n = log.t.size, q.shape[1]
+        terms: list[ControlTerms | None] = [None] * size
+        jac, mass = np.zeros((rows.size, 6, n)), np.zeros((rows.size, n, n))
+        pose = np.full((size, 4, 4), np.nan)
+        for i, j in enumerate(rows):
+            terms[j] = found = arm_terms(arm, chain, q[j], qd[j])
+            jac[i], mass[i], pose[j] = found.jacobian, found.mass, found.ee_pose
+        error, momentum = np.full((size, 6), np.nan), np.full((size, 6), np.nan)
+        xi = np.full((size, n), np.nan)
+        if rows.size:
+            x = np.linalg.solve(mass, np.swapaxes(jac, 1, 2))  # M⁻¹ Jᵀ (R, n, 6)
+            error[rows] = np.einsum("rij,rj->ri", jac, qd[rows]) - twist[rows]
+            momentum[rows] = np.linalg.solve(jac @ x, error[rows][..., None])[..., 0]
+            xi[rows] = np.einsum("rij,rj->ri", x, momentum[rows])
+        push = np.full((size, n), np.nan)
+        if rows.size:
+            push[rows] = np.einsum("rji,rj->ri", jac, momentum[rows])  # Jᵀ Λ ė = M ξ
+        kinetic = 0.5 * np.einsum("ti,ti->t", error, momentum)
+        jacobians = np.full((size, 6, n), np.nan)
+        jacobians[rows] = jac
+        return cls(error, momentum, xi, kinetic, pose, terms, push, jacobians)
+
+    def task_acceleration(self, qd: FloatArray, t: FloatArray) -> FloatArray:
+        """``J q̈`` of each step j → j+1 (row j; (T, 6)), ``q̈ = (q̇_j+1 − q̇_j)/Δt`` (the
+        step's acceleration) through the step's mean Jacobian (no ``J̇ q̇``)."""
+        out = np.full((t.size, 6), np.nan)
+        if t.size > 1:
+            acceleration = np.diff(qd, axis=0) / np.diff(t)[:, None]
+            mean = 0.5 * (self.jacobian[:-1] + self.jacobian[1:])
+            out[:-1] = np.einsum("tij,tj->ti", mean, acceleration)
+        return out
+
+
+def hold_work(
+    t: FloatArray, torques: list[FloatArray], arms: list[ArmRows], weights: FloatArray
+) -> FloatArray:
+    """H_j [W] of each step j → j+1 (row j): the zero-order hold's work. The plant holds
+    τ_j over the step where the laws would move with the state to τ_j+1, so the step's
+    mean V̇ is the trapezoid of the bound plus ``−½ Σ_k w_k ξ̄_kᵀ (τ_k,j+1 − τ_k,j)``
+    (ξ̄ the step's mean of ξ_k = J̄_k ė_k), to second order in the step."""
+    out = np.full(t.shape, np.nan)
+    if t.size < 2:
+        return out
+    out[:-1] = 0.0
+    for w, arm, tau in zip(weights, arms, torques, strict=True):
+        mean = 0.5 * (arm.xi[:-1] + arm.xi[1:])
+        out[:-1] -= 0.5 * w * np.einsum("ti,ti->t", mean, np.diff(tau, axis=0))
+    return out
+
+
+def model_work(
+    setup: CarrySetup,
+    log: CarryLog,
+    arms: list[ArmRows],
+    refs: References,
+    weights: FloatArray,
+    rows: np.ndarray,
+) -> FloatArray:
+    """W = Σ_k w_k ξ_kᵀ Δτ_k [W] on the carry's rows (zero when the controller's model is
+    the plant's; see :func:`model_torque_error`)."""
+    plant_arms, model_arms = setup.scene.arms, setup.controller_arms
+    out = np.full(log.t.shape, np.nan)
+    out[rows] = 0.0
+    if all(a is b for a, b in zip(plant_arms, model_arms, strict=True)):
+        return out
+    feedforward = setup.gains.feedforward
+    for k, (plant_arm, model_arm) in enumerate(zip(plant_arms, model_arms, strict=True)):
+        chain = model_arm.chain_terms()
+        for j in rows:
+            q, qd = log.q[k][j], log.qd[k][j]
+            model = arm_terms(model_arm, chain, q, qd)
+            acc = refs.accelerations[j, k] if feedforward else None
+            plant = arms[k].terms[j]
+            assert plant is not None
+            tau = model_torque_error(plant, model, acc, q, qd, (model_arm, plant_arm))
+            out[j] += weights[k] * float(arms[k].xi[j] @ tau)
+    return out
+
+
+def rotation_logs(rotations: FloatArray) -> FloatArray:
+    """:func:`~tandem.control.path.rotation_log` of a stack of rotations (R, 3, 3) → (R, 3)
+    (vectorised; the scalar formula near a half turn)."""
+    r = rotations
+    axis2 = np.stack(
+        (r[:, 2, 1] - r[:, 1, 2], r[:, 0, 2] - r[:, 2, 0], r[:, 1, 0] - r[:, 0, 1]), axis=1
+    )
+    cos_angle = np.clip(0.5 * (np.trace(r, axis1=1, axis2=2) - 1.0), -1.0, 1.0)
+    angle = np.arccos(cos_angle)
+    small = cos_angle > 1.0 - 1e-12
+    scale = np.where(small, 0.5, angle / (2.0 * np.sin(np.where(small, 1.0, angle))))
+    out = scale[:, None] * axis2
+    for i in np.flatnonzero(cos_angle <= -0.99):
+        out[i] = rotation_log(r[i])
+    return out
+
+
+def rate_on_rows(values: FloatArray, t: FloatArray, rows: np.ndarray) -> FloatArray:
+    """The time derivative of ``values`` (T, …) on the carry's rows (central differences
+    inside, one-sided at the ends), NaN elsewhere."""
+    out = np.full(values.shape, np.nan)
+    if rows.size > 1:
+        out[rows] = np.gradient(values[rows], t[rows], axis=0)
+    return out
+
+
+def object_twist(
+    t: FloatArray,
+    centre: FloatArray,
+    points: FloatArray,
+    rows: np.ndarray,
+    spin: FloatArray | None = None,
+) -> FloatArray:
+    """The object's twist ``[v; ω]`` at its centre of mass (T, 6) [m/s, rad/s] on the
+    carry's rows, from the logged true positions (``obj_*``, ``true_p{a}_*``): ``v`` by
+    central differences of the centre, ``ω`` the least-squares (minimum-norm) solution of
+    ``ṙ_k = ω × r_k`` over the grasps' levers ``r_k = p_k − c`` (the grippers are welded
+    to the object). Grasps on one line (two of them) leave the spin about that line
+    unseen by the levers; ``spin`` (T, 3) [rad/s], an angular velocity from elsewhere,
+    fills that part (its projection on the levers' null space; None: left at zero)."""
+    out = np.full((t.size, 6), np.nan)
+    if rows.size < 2:
+        return out
+    levers = points[rows] - centre[rows, None, :]  # (R, N, 3)
+    out[rows, :3] = np.gradient(centre[rows], t[rows], axis=0)
+    lever_rates = np.gradient(levers, t[rows], axis=0)
+    # Σ_k [r_k]×ᵀ [r_k]× ω = Σ_k r_k × ṙ_k  (from ṙ = ω × r)
+    gram = np.einsum("rk,ij->rij", np.einsum("rki,rki->rk", levers, levers), np.eye(3))
+    gram -= np.einsum("rki,rkj->rij", levers, levers)
+    moment = np.cross(levers, lever_rates).sum(axis=1)
+    inverse = np.linalg.pinv(gram, rcond=1e-6, hermitian=True)
+    out[rows, 3:] = np.einsum("rij,rj->ri", inverse, moment)
+    if spin is not None:  # the null space's projector, I − G⁺G, on the given spin
+        unseen = np.eye(3) - inverse @ gram
+        out[rows, 3:] += np.einsum("rij,rj->ri", unseen, spin[rows])
+    return out
+
+
+def target_power(
+    t: FloatArray,
+    positions: FloatArray,
+    rotations: FloatArray,
+    push: FloatArray,
+    twist: FloatArray,
+) -> FloatArray:
+    """P = (K_p e1)ᵀ (ẋ1d − ẋ_r,1) [W] on consecutive rows: the target's own twist ẋ1d by
+    central differences of its poses (``log(R_j+1 R_j−1ᵀ)`` for the rotation; one-sided
+    at the ends), ``rotations`` (R, 3, 3)."""
+    rate = np.empty((t.size, 6))
+    rate[:, :3] = np.gradient(positions, t, axis=0)
+    index = np.arange(t.size)
+    before, after = np.maximum(index - 1, 0), np.minimum(index + 1, t.size - 1)
+    turns = np.einsum("tij,tkj->tik", rotations[after], rotations[before])
+    rate[:, 3:] = rotation_logs(turns) / (t[after] - t[before])[:, None]
+    return np.einsum("ti,ti->t", push, rate - twist)
+
+
+def model_torque_error(
+    plant: ControlTerms,
+    model: ControlTerms,
+    acceleration: FloatArray | None,
+    q: FloatArray,
+    qd: FloatArray,
+    arms: tuple[Any, Any],
+) -> FloatArray:
+    """Δτ_k: an arm's gravity compensation and feed-forward (``acceleration``, None
+    without it) as the controller's model ``arms[0]`` gives them, less the same with the
+    plant's ``arms[1]`` [N m] (the laws' Jᵀ terms agree: the kinematics are exact)."""
+    tau = model.gravity - plant.gravity
+    if acceleration is not None:
+        jdot = arms[1].dynamics(q, qd).jacobian_dot_qd
+        tau = tau + feedforward_torques(
+            model, acceleration, np.array(arms[0].damping, dtype=float), qd, jdot
+        ) - feedforward_torques(
+            plant, acceleration, np.array(arms[1].damping, dtype=float), qd, jdot
+        )  # fmt: skip
+    return tau
