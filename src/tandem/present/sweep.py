@@ -160,8 +160,8 @@ def plot_placement_map(found: PlacementMap, path: Path) -> None:
 
 _KIND_MARKERS = (
     ("x", True), ("X", True), ("s", True), ("P", True), ("v", True), ("<", False),
-    ("*", True), ("o", True), ("^", True), ("D", False), (">", False), ("o", False),
-    ("s", False), ("d", True), ("h", False),
+    (">", True), ("*", True), ("o", True), ("^", True), ("D", False), (">", False),
+    ("o", False), ("s", False), ("d", True), ("h", False),
 )  # fmt: skip
 """Each failure kind's marker and whether it is filled, in the order of the map's kinds."""
 

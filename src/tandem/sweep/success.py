@@ -60,6 +60,7 @@ FAILURE_KINDS = (
     ("force error after settling", "final force"),
     ("V rose", "V rose in hold"),
     ("no final hold", "V rose in hold"),
+    ("V̇ above its certificate", "V̇ above its certificate"),
     ("the optimal split cost more", "energy"),
     ("object path error", "path"),
     ("follower force error", "follower force"),
@@ -69,8 +70,8 @@ FAILURE_KINDS = (
     ("held wrench's (F_d with its blend) force jump", "force jump"),
     ("held wrench's (F_d with its blend) moment jump", "moment jump"),
 )
-"""How a verdict's failure string begins, and the kind it is; the end state's failures
-first, then the tracking's in motion."""
+"""How a verdict's failure string begins, and the kind it is; the end state's and the
+certificates' failures first, then the tracking's in motion."""
 
 KINDS = (
     "invalid",
