@@ -1,10 +1,10 @@
 """The success map of a MuJoCo sweep: per cell, how many carries passed, the worst
 tracking figure, and what failed.
 
-The map's cells are the values of the sweep's first two grid axes (x, then y) and its
-panels the values of the third, when there is one with at most :data:`MAX_PANELS`
-values; every other swept key (a seed, a random axis) lies within a cell, whose figures
-are the worst over its runs. For each run:
+The map's cells are the values of the sweep's first two grid axes of numbers (x, then
+y) and its panels the values of the third, when there is one with at most
+:data:`MAX_PANELS` values; every other swept key (a seed, a random axis, a listed
+vector) lies within a cell, whose figures are the worst over its runs. For each run:
 
 - *passed*: the carry's verdict (``summary.passed``);
 - the worst tracking figure, as a ratio to its tolerance (≤ 1: within it): the largest of
