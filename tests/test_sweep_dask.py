@@ -1,5 +1,6 @@
 """tandem sweep on a real dask cluster: a `dask scheduler` and two `dask worker`
-processes on 127.0.0.1; one worker is killed in the middle of a sweep."""
+processes on 127.0.0.1; point-model runs and MuJoCo carries through it, and one worker
+killed in the middle of a sweep."""
 
 from __future__ import annotations
 
@@ -19,7 +20,10 @@ from tandem.sweep import parse_sweep, run_sweep
 from tandem.sweep.store import RECORDS
 from test_sweep import sweep_text
 
-pytestmark = pytest.mark.skipif(shutil.which("dask") is None, reason="no dask command")
+pytestmark = pytest.mark.skipif(
+    shutil.which("dask") is None,
+    reason="the `dask` command (dask scheduler, dask worker) is not installed on PATH",
+)
 START_TIMEOUT = 60.0  # [s] for the scheduler and workers to come up
 
 
