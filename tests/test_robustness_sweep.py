@@ -248,3 +248,41 @@ def test_a_worker_killed_mid_mujoco_sweep_loses_nothing(tmp_path: Path, cluster:
         json.dumps(p, sort_keys=True) for p in spec.points()
     )  # every point, each once
     assert summary["ok"] == spec.count and summary["failed"] == 0  # retried, not given up
+
+
+def test_tandem_sweep_stopped_by_sigterm_continues(tmp_path: Path) -> None:
+    """`tandem sweep` of MuJoCo carries, stopped by SIGTERM once it has recorded some runs,
+    and run again: it computes only the rest, and each run has one record."""
+    import shutil
+    import subprocess
+    import time
+
+    text = SHIPPED.read_text(encoding="utf-8")
+    grid = '[sweep]\nbatch = 1\n[sweep.grid]\n"object.mass" = [1.0, 3.0, 5.0]\n'
+    file = tmp_path / "sweep.toml"
+    grid += '"model_error.link_mass" = [0.0, 0.01]\n'
+    file.write_text(text[: text.index("[sweep]")] + grid)
+    out = tmp_path / "out"
+    program = shutil.which("tandem")
+    assert program is not None, "the tandem command is not on PATH (pip install -e .)"
+    command = [program, "sweep", str(file), "--out", str(out)]
+    first = subprocess.Popen([*command, "--workers", "2"], stdout=subprocess.DEVNULL,
+                             stderr=subprocess.DEVNULL)  # fmt: skip
+    try:
+        deadline = time.monotonic() + 300
+        while not ((out / RECORDS).is_file() and len(_records(out)) >= 2):
+            assert first.poll() is None and time.monotonic() < deadline, "no records"
+            time.sleep(0.2)
+        first.send_signal(signal.SIGTERM)
+        assert first.wait(timeout=60) in (143, -signal.SIGTERM)  # stopped by the signal
+    finally:
+        if first.poll() is None:
+            first.kill()
+    stopped = len(_records(out))
+    assert 2 <= stopped < 6
+    done = subprocess.run([*command, "--workers", "2"], capture_output=True, timeout=600)
+    assert done.returncode in (0, 1), done.stderr[-500:]  # 1: some carries did not pass
+    summary = json.loads((out / "summary.json").read_text())
+    keys = [r["key"] for r in _records(out)]
+    assert len(keys) == len(set(keys)) == 6 == summary["recorded"]
+    assert summary["resumed"] == stopped and summary["computed"] == 6 - stopped
