@@ -232,7 +232,8 @@ def test_the_fast_qp_is_the_librarys(constrained_run: Any) -> None:
         assert found is not None
         reference = solve_distribution(split.problem(biases, jacobians, load, offsets))
         assert np.allclose(found[0], reference.wrenches, atol=1e-6)
-        assert math.isclose(found[1], reference.energy, rel_tol=1e-6)
+        torque_energy = sum(float(tau @ tau) for tau in reference.torques)  # Σ|τ|², w |y|² apart
+        assert math.isclose(found[1], torque_energy, rel_tol=1e-6)
         margins = friction_margins(found[0], grasps.normals, 0.5, 30.0, 0.02)
         assert margins.min() >= grasps.margin - 1e-7
 

@@ -2,7 +2,7 @@
  * (tandem.control.carry_split.CarrySplit): the QP in y = F_1 − P_1,
  *   minimise ½ yᵀHy + gᵀy subject to lower ≤ A y ≤ upper,
  * with τ = c − G y (G = [J_1ᵀ; −J_2ᵀ M], M = W_2⁻¹W_1, P_k = ½ W_k⁻¹ F_o, F_2 = P_2 − M y),
- * H = GᵀG, g = −Gᵀc, and A = [G; R_1; −R_2 M] (the torque limits, then each grasp's
+ * H = GᵀG + w I (the torques' energy and w |y|², the internal wrench's), g = −Gᵀc, and A = [G; R_1; −R_2 M] (the torque limits, then each grasp's
  * friction rows R_k), as CarrySplit._matrices builds it in NumPy.
  *
  * pinch_split builds the QP into the caller's arrays and tries the active set of the
@@ -55,8 +55,9 @@ static int pinch_solve(double *a, double *b, int size) {
 static int pinch_core(double *const *bias, double *const *jac, const Py_ssize_t *n,
                       const double *load, const double *off, const double *rows,
                       Py_ssize_t friction, const double *bounds, const double *limits,
-                      const double *active, double *A, double *lower, double *upper, double *c,
-                      double *G, double *P, double *H, double *g, double *out) {
+                      const double *active, double weight, double *A, double *lower,
+                      double *upper, double *c, double *G, double *P, double *H, double *g,
+                      double *out) {
     Py_ssize_t joints = n[0] + n[1], per = friction / 2, m = joints + friction;
     /* P_k = ½ W_k⁻¹ F_o; M's lower-left block [d]×, d = r_1 − r_2 */
     double tmp[3], d[3], M[36] = {0};
@@ -104,7 +105,7 @@ static int pinch_core(double *const *bias, double *const *jac, const Py_ssize_t 
         }
         lower[joints + j] = bounds[j] - moved, upper[joints + j] = bounds[friction + j] - moved;
     }
-    /* H = GᵀG, g = −Gᵀc */
+    /* H = GᵀG + w I (w: the internal wrench's weight), g = −Gᵀc */
     for (int i = 0; i < 6; i++) {
         double s = 0.0;
         for (Py_ssize_t r = 0; r < joints; r++) s -= G[6 * r + i] * c[r];
@@ -112,7 +113,7 @@ static int pinch_core(double *const *bias, double *const *jac, const Py_ssize_t 
         for (int j = i; j < 6; j++) {
             double h = 0.0;
             for (Py_ssize_t r = 0; r < joints; r++) h += G[6 * r + i] * G[6 * r + j];
-            H[6 * i + j] = H[6 * j + i] = h;
+            H[6 * i + j] = H[6 * j + i] = h + (i == j ? weight : 0.0);
         }
     }
     /* the previous active set's KKT system [H Aₛᵀ; Aₛ 0] [y; λ] = [−g; bₛ] */
@@ -190,12 +191,13 @@ static int pinch_take(Buffers *b, PyObject *const *args, const Py_ssize_t *n, do
 }
 
 /* pinch_split(biases (2-tuple of (n_k,)), jacobians (2-tuple of (6, n_k)), load (6),
- *             offsets (2, 3), then pinch_take's 13 arrays)
+ *             offsets (2, 3), then pinch_take's 13 arrays, the weight w of the internal
+ *             wrench)
  * True: the active set gave the optimum (out written); False: it did not (the QP's arrays
  * are written: solve it); None: an argument of another layout. */
 static PyObject *pinch_split(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
-    if (nargs != 17) {
-        PyErr_SetString(PyExc_TypeError, "pinch_split takes 17 arguments");
+    if (nargs != 18) {
+        PyErr_SetString(PyExc_TypeError, "pinch_split takes 18 arguments");
         return NULL;
     }
     if (!PyTuple_Check(args[0]) || PyTuple_GET_SIZE(args[0]) != 2 || !PyTuple_Check(args[1]) ||
@@ -219,24 +221,30 @@ static PyObject *pinch_split(PyObject *self, PyObject *const *args, Py_ssize_t n
         release_all(&b);
         Py_RETURN_NONE;
     }
-    int ok = pinch_core(bias, jac, n, load, off, p[0], friction, p[1], p[2], p[3], p[4], p[5],
-                        p[6], p[7], p[8], p[9], p[10], p[11], p[12]);
+    double weight = PyFloat_AsDouble(args[17]);
+    if (weight == -1.0 && PyErr_Occurred()) {
+        PyErr_Clear();
+        release_all(&b);
+        Py_RETURN_NONE;
+    }
+    int ok = pinch_core(bias, jac, n, load, off, p[0], friction, p[1], p[2], p[3], weight, p[4],
+                        p[5], p[6], p[7], p[8], p[9], p[10], p[11], p[12]);
     release_all(&b);
     if (ok) Py_RETURN_TRUE;
     Py_RETURN_FALSE;
 }
 
 /* pinch_step(params, t, qs, qds, readings (as carry_step's), load (6), offsets (2, 3)
- *            [written], then pinch_take's 13 arrays): pinch_split at the step's own state,
+ *            [written], then pinch_take's 13 arrays, w): pinch_split at the step's own state,
  * the arms' terms, the load F̂_o = m̂ (g − a_ref) and the grasp points computed as
  * carry_step computes them. True, False or None as pinch_split. */
 static PyObject *pinch_step(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
-    if (nargs != 20) {
-        PyErr_SetString(PyExc_TypeError, "pinch_step takes 20 arguments");
+    if (nargs != 21) {
+        PyErr_SetString(PyExc_TypeError, "pinch_step takes 21 arguments");
         return NULL;
     }
-    double t = PyFloat_AsDouble(args[1]);
-    if (t == -1.0 && PyErr_Occurred()) {
+    double t = PyFloat_AsDouble(args[1]), weight = PyFloat_AsDouble(args[20]);
+    if ((t == -1.0 || weight == -1.0) && PyErr_Occurred()) {
         PyErr_Clear();
         Py_RETURN_NONE;
     }
@@ -259,8 +267,8 @@ static PyObject *pinch_step(PyObject *self, PyObject *const *args, Py_ssize_t na
     prep[0] = prm[23], prep[1] = accel[0], prep[2] = accel[1], prep[3] = accel[2];
     prep[4] = prm[21], prep[5] = prm[22];
     prepare_core(2, tm.pose, tm.reading, prm + 24, prep, wrenches, load, off, NULL);
-    ok = pinch_core(tm.bias, tm.jac, tm.n, load, off, p[0], friction, p[1], p[2], p[3], p[4],
-                    p[5], p[6], p[7], p[8], p[9], p[10], p[11], p[12]);
+    ok = pinch_core(tm.bias, tm.jac, tm.n, load, off, p[0], friction, p[1], p[2], p[3], weight,
+                    p[4], p[5], p[6], p[7], p[8], p[9], p[10], p[11], p[12]);
     release_all(&b);
     if (ok) Py_RETURN_TRUE;
     Py_RETURN_FALSE;

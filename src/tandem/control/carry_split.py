@@ -4,7 +4,9 @@ grasps' model and their margin: :mod:`tandem.control.pinch`).
 
 :class:`CarrySplit` serves the controller: the grip command, the margins of every step's
 desired wrenches, and, with ``distribution = "constrained"``, the desired wrenches
-themselves: the energy-optimal distribution of eq 32–33 (``min Σ|τ_k|²``) subject to
+themselves: the distribution that minimises the energy of eq 32–33 and the internal
+wrench's, ``Σ|τ_k|² + w |y|²`` (``y`` below; without ``w`` the optimum rides the cones'
+edge and jumps from one side of it to the other as the arms move), subject to
 ``W F = F̂_o`` (eq 28/29), the arms' torque limits, and every grasp's margin at least
 ``margin`` (the pinch's usages at ``1 − margin``, the friction norm replaced by the
 inscribed polygon of ``facets`` sides, so the linearisation never allows more than the
@@ -87,6 +89,7 @@ class CarrySplit:
         self._rows = rows
         self._lower_rows = np.concatenate([r[1] for r in rows])
         self._upper_rows = np.concatenate([r[2] for r in rows])
+        self._weight = grasps.internal_weight * np.eye(6)  # w |y|² on the internal wrench
         self._buffers = _Buffers(rows[0][0], rows[1][0].shape[0], [len(t) for t in torque_limits])
         self._kernel = (
             _KernelArrays(rows, self._lower_rows, self._upper_rows, self._limits.size)
@@ -198,7 +201,7 @@ class CarrySplit:
         np.matmul(self._rows[1][0], particular[1], out=b.moved[b.rows1.shape[0] :])
         np.subtract(self._lower_rows, b.moved, out=lower[c.size :])  # −1e30 rows stay −1e30
         np.subtract(self._upper_rows, b.moved, out=upper[c.size :])
-        hessian = g_map.T @ g_map
+        hessian = g_map.T @ g_map + self._weight
         gradient = -(c @ g_map)
         return hessian, gradient, constraints, lower, upper, c, g_map, particular
 
@@ -218,7 +221,7 @@ class CarrySplit:
         if k is not None and _pinch_split is not None:
             done = _pinch_split(
                 (biases[0], biases[1]), (jacobians[0], jacobians[1]), load, offsets, k.rows,
-                k.bounds, self._limits, k.active, *k.qp, k.out,
+                k.bounds, self._limits, k.active, *k.qp, k.out, self.grasps.internal_weight,
             )  # fmt: skip
         if done is None:
             return self._solve(self._matrices(biases, jacobians, load, offsets), offsets)
@@ -380,7 +383,7 @@ class ConstrainedStep:
         done = _pinch_step(
             self._step.params, t, (joint_states[0][0], joint_states[1][0]),
             (joint_states[0][1], joint_states[1][1]), tuple(readings), self._load, self._offsets,
-            k.rows, k.bounds, split._limits, k.active, *k.qp, k.out,
+            k.rows, k.bounds, split._limits, k.active, *k.qp, k.out, split.grasps.internal_weight,
         )  # fmt: skip
         if done is None:
             return None

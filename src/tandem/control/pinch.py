@@ -45,6 +45,9 @@ class PinchGrasps:
         margin: the least friction margin the constrained split keeps, in [0, 1).
         facets: sides of the polygon inscribed in the friction norm (4 to 64).
         open_force: [N] the opening force commanded before the grasp closes.
+        internal_weight: ``w`` of the constrained split's ``w |y|²`` next to ``Σ|τ_k|²``,
+            ``y`` the internal wrench [N, N m] (≥ 0; 1 N of internal force, or 1 N m of
+            internal moment, weighs as 1 N m of joint torque).
     """
 
     friction: float
@@ -54,6 +57,7 @@ class PinchGrasps:
     margin: float = 0.2
     facets: int = 8
     open_force: float = 1.0
+    internal_weight: float = 1.0
 
     def __post_init__(self) -> None:
         normals = np.array(self.normals, dtype=float, ndmin=2)
@@ -65,6 +69,11 @@ class PinchGrasps:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0.0):
                 raise InputError(f"PinchGrasps.{name} must be a finite number > 0, got {value}")
+        weight = self.internal_weight
+        if not (math.isfinite(weight) and weight >= 0.0):
+            raise InputError(
+                f"PinchGrasps.internal_weight must be a finite number ≥ 0, got {weight}"
+            )
         if not 0.0 <= self.margin < 1.0:
             raise InputError(f"PinchGrasps.margin must be in [0, 1), got {self.margin}")
         if type(self.facets) is not int or not 4 <= self.facets <= 64:
