@@ -369,6 +369,26 @@ def test_a_pad_that_does_not_fit_on_the_face_is_refused() -> None:
     _refused(_grasp("pad_size", "0.08"), "grasp.pad_size")
 
 
+def test_a_grip_above_the_range_is_refused() -> None:
+    _refused(_grasp("grip", "2e4"), "grasp.grip")
+
+
+def test_a_torsional_friction_above_the_range_is_refused() -> None:
+    text = _text().replace("pad_size = 0.02", "pad_size = 0.02\ntorsional_friction = 0.5")
+    _refused(text, "grasp.torsional_friction")
+
+
+def test_a_negative_friction_margin_is_refused() -> None:
+    text = _text().replace("friction_margin = 0.2", "friction_margin = -0.1")
+    _refused(text, "load.friction_margin")
+
+
+def test_a_constrained_split_of_three_arms_is_refused() -> None:
+    third = '[[arms]]\nmodel = "panda"\nbase = [0.6, 0.8, 0.0]\nyaw = -1.5707963\ngrasp = [0.0, 0.0, 0.0]\n\n'
+    text = _text().replace("[sensor]", third + "[sensor]", 1)
+    assert "two arms, got 3" in _refused(text, "load.distribution")
+
+
 def test_a_condim_of_five_is_refused() -> None:
     _refused(_text().replace("pad_size = 0.02", "pad_size = 0.02\ncondim = 5"), "grasp.condim")
 
