@@ -384,7 +384,10 @@ def test_a_negative_friction_margin_is_refused() -> None:
 
 
 def test_a_constrained_split_of_three_arms_is_refused() -> None:
-    third = '[[arms]]\nmodel = "panda"\nbase = [0.6, 0.8, 0.0]\nyaw = -1.5707963\ngrasp = [0.0, 0.0, 0.0]\n\n'
+    third = (
+        '[[arms]]\nmodel = "panda"\nbase = [0.6, 0.8, 0.0]\nyaw = -1.5707963\n'
+        "grasp = [0.0, 0.0, 0.0]\n\n"
+    )
     text = _text().replace("[sensor]", third + "[sensor]", 1)
     assert "two arms, got 3" in _refused(text, "load.distribution")
 
