@@ -348,3 +348,33 @@ def test_the_scenarios_tables_reach_the_controller_and_the_verdict() -> None:
     assert gains.follower_damping_rot == defaults["follower_damping_rot"]
     assert gains.blend_force_rate == defaults["blend_force_rate"]
     assert tolerances(scenario).path == 0.01 and tolerances(scenario).settle == 0.5
+
+
+@given(
+    control_dt=st.sampled_from([0.001, 0.0015, 0.002]),
+    mass=st.floats(0.5, 5.0),
+    seconds=st.floats(0.8, 4.0),
+)
+@settings(max_examples=40, deadline=None)
+def test_the_blend_leaves_the_path_its_share_of_each_steps_jump(
+    control_dt: float, mass: float, seconds: float
+) -> None:
+    """blend_rates: one control step of the blend at its peak plus the path's own
+    inertial change, m j Δt, stays within [tracking]'s force jump; the moment's step is
+    the same share of its budget; and neither rate exceeds the scenario's."""
+    from tandem.sim.mujoco.tracking import blend_rates
+
+    text = (ROOT / "scenarios" / "beam_carry.toml").read_text()
+    text = text.replace("control_dt = 0.001", f"control_dt = {control_dt}")
+    text = text.replace("mass = 2.0  ", f"mass = {mass}  ").replace(
+        "durations = [2.0, 4.0]", f"durations = [{seconds}, {2.0 * seconds}]"
+    )
+    s = read_scenario(text)
+    force, moment = blend_rates(s)
+    jerk = 60.0 * 0.2 / seconds**3  # the lift's, the larger of the two segments'
+    own = mass * jerk * control_dt
+    share = max(0.5, 1.0 - own / s.tracking.jump_force)
+    assert force <= 30.0 and moment <= 4.0
+    assert force * control_dt <= share * s.tracking.jump_force + 1e-12
+    assert moment * control_dt <= share * s.tracking.jump_moment + 1e-12
+    assert force == pytest.approx(min(30.0, share * s.tracking.jump_force / control_dt))

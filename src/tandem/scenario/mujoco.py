@@ -78,7 +78,7 @@ Every key, with its unit::
     [feedforward]               # optional: what the carry adds to eqs 3, 4 in motion
     enabled = true              # false: the laws are eqs 3 and 4 exactly
     blend_force_rate = 30.0     # [N/s] F_d's blend from the hold's reading to the split
-    blend_moment_rate = 4.0     # [N m/s]
+    blend_moment_rate = 4.0     # [N m/s] (both capped by [tracking]'s per-step jumps)
     blend_pose_time = 0.2       # [s] the leader's target joins the path from its hold
 
     [tracking]                  # optional: the verdict's tolerances in motion

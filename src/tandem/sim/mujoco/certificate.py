@@ -74,6 +74,7 @@ from tandem.sim.mujoco.certificate_terms import (
     references_on_rows,
     rotation_logs,
     target_power,
+    to_row_state,
     update_work,
 )
 from tandem.sim.mujoco.parts import HANDLE_INERTIA
@@ -203,8 +204,11 @@ def tracking_energy(setup: CarrySetup, log: CarryLog, controller: CarryMotion) -
     damping = damping if gains.feedforward else np.zeros(6)
     laws = [kv] + [damping * w for w in weights[1:]]  # D's weight per arm
     held = np.stack(log.held, axis=1)  # (T, N, 6)
-    true = np.stack(log.true_grasp_wrench, axis=1)
-    points = np.stack(log.true_grasp_point, axis=1)
+    # a row's true wrench and grasp point are its period's last physics step's (the state
+    # at t_j + Δt − h): back to the row's state by the step's difference
+    lag = s.control_dt - s.physics_dt
+    true = to_row_state(np.stack(log.true_grasp_wrench, axis=1), rows, lag / s.control_dt)
+    points = to_row_state(np.stack(log.true_grasp_point, axis=1), rows, lag / s.control_dt)
     refs = references_on_rows(controller, t, rows, held, np.stack(log.offsets, axis=1), count)
     arms = [ArmRows.of(setup, log, k, rows, refs.twists[:, k]) for k in range(count)]
     accelerations = [a.task_acceleration(qd, t) for a, qd in zip(arms, log.qd, strict=True)]
@@ -296,7 +300,7 @@ def certificate_summary(
     excess = energy.excess(t)
     mask = np.asarray(counted, dtype=bool).copy()
     mask[:-1] &= counted[1:]
-    mask[-1] = False
+    mask[-2:] = False  # the log's last row holds the final state's own truth, no step's
     summary: dict[str, Any] = dict.fromkeys(VDOT_KEYS)
     if not mask.any():
         return summary, []

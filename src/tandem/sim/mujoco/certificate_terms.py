@@ -39,6 +39,7 @@ __all__ = [
     "references_on_rows",
     "rotation_logs",
     "target_power",
+    "to_row_state",
     "update_work",
 ]
 
@@ -288,6 +289,22 @@ def rate_on_rows(values: FloatArray, t: FloatArray, rows: np.ndarray) -> FloatAr
     out = np.full(values.shape, np.nan)
     if rows.size > 1:
         out[rows] = np.gradient(values[rows], t[rows], axis=0)
+    return out
+
+
+def to_row_state(values: FloatArray, rows: np.ndarray, fraction: float) -> FloatArray:
+    """Values (T, …) logged ``fraction`` of a row's period after its state (the period's
+    last physics step, with several per period), moved back to the row's state on the
+    carry's rows: ``x_j − fraction (x_j − x_j−1)`` (the next step's difference at the
+    carry's first row); unchanged for ``fraction`` 0, and at the log's last row, whose
+    truth is its own state's (no period follows it)."""
+    if not fraction > 0.0 or rows.size < 2:
+        return values
+    out = values.copy()
+    steps = np.diff(values[rows], axis=0)
+    moved = rows[1:] if rows[-1] < values.shape[0] - 1 else rows[1:-1]
+    out[moved] -= fraction * steps[: moved.size]
+    out[rows[0]] -= fraction * steps[0]
     return out
 
 

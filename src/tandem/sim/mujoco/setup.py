@@ -39,6 +39,7 @@ from tandem.sim.mujoco.scene import (
     max_stable_timestep,
 )
 from tandem.sim.mujoco.sensors import check_sensor, controller_filter, controller_offset
+from tandem.sim.mujoco.tracking import blend_rates
 
 __all__ = ["READY", "CarrySetup", "build_setup"]
 
@@ -320,10 +321,11 @@ def _gains(s: MujocoScenario) -> CarryGains:
     lead = s.leader
     with keyed("follower.kf"):  # the one k_f rule (no opt-in here: the carry needs eq 14)
         kf = scalar_kf(s.follower.kf, "follower.kf", unproven=None)
+    force_rate, moment_rate = blend_rates(s)
     given: dict[str, Any] = {
         "feedforward": s.feedforward.enabled,
-        "blend_force_rate": s.feedforward.blend_force_rate,
-        "blend_moment_rate": s.feedforward.blend_moment_rate,
+        "blend_force_rate": force_rate,
+        "blend_moment_rate": moment_rate,
         "blend_pose_time": s.feedforward.blend_pose_time,
         "follower_damping": s.follower.damping,
         "follower_damping_rot": s.follower.torsional_damping,

@@ -28,17 +28,17 @@ the carry's goals; a figure beyond its tolerance gives one failure string.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Any
 
 import numpy as np
 
 from tandem._checks import FloatArray
-from tandem.control.carry_plan import CarryPlan
-from tandem.scenario.mujoco import TrackingSection
+from tandem.control.carry_plan import CarryGains, CarryPlan
+from tandem.scenario.mujoco import MujocoScenario, TrackingSection
 from tandem.sim.mujoco.loop import CarryLog
 
-__all__ = ["SETTLE_TIME", "TrackingTolerances", "carry_tracking", "counted_rows"]
+__all__ = ["SETTLE_TIME", "TrackingTolerances", "blend_rates", "carry_tracking", "counted_rows"]
 
 SETTLE_TIME = TrackingSection().settle_time
 """[s] the settling window after each phase switch (the carry's start, the final hold's
@@ -224,3 +224,31 @@ SUMMARY_KEYS = (
 
 def _finite(value: float) -> float | None:
     return float(value) if math.isfinite(value) else None
+
+
+def blend_rates(s: MujocoScenario) -> tuple[float, float]:
+    """The blend's fastest rates of F_d [N/s], [N m/s]: ``[feedforward]``'s (CarryGains'
+    defaults when left out), capped so that one control step of the blend and the path's
+    own change of F_d stay within ``[tracking]``'s jumps per control step.
+
+    The tolerances are per control step Δt (``control_dt``), so a rate r moves F_d by
+    ``r Δt`` in a step at the blend's peak. The path's own change in a step is at most the
+    load's inertial wrench's, ``m j Δt`` (m the object's mass, j the path's largest jerk,
+    ``60 |Δ|/T³`` of a minimum-jerk segment); the blend gets what it leaves of the force
+    budget, the share ``φ = 1 − m j Δt / jump_force`` (at least half), of either budget:
+    ``r_f ≤ φ jump_force / Δt``, ``r_m ≤ φ jump_moment / Δt``."""
+    defaults = {f.name: f.default for f in fields(CarryGains)}
+    force = float(s.feedforward.blend_force_rate or defaults["blend_force_rate"])  # type: ignore[arg-type]
+    moment = float(s.feedforward.blend_moment_rate or defaults["blend_moment_rate"])  # type: ignore[arg-type]
+    dt, jumps = s.control_dt, s.tracking
+    points = np.vstack([np.zeros(3), np.asarray(s.path.displacements, dtype=float)])
+    lengths = np.linalg.norm(np.diff(points, axis=0), axis=1)
+    jerk = float(np.max(60.0 * lengths / np.asarray(s.path.durations, dtype=float) ** 3))
+    share = 1.0
+    if jumps.jump_force > 0.0:
+        share = max(0.5, 1.0 - s.object.mass * jerk * dt / jumps.jump_force)
+    if jumps.jump_force > 0.0:
+        force = min(force, share * jumps.jump_force / dt)
+    if jumps.jump_moment > 0.0:
+        moment = min(moment, share * jumps.jump_moment / dt)
+    return float(force), float(moment)
