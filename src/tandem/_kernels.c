@@ -24,7 +24,8 @@
  *   loop_block       -> tandem.sim.mujoco.fastloop (many control steps with MuJoCo's
  *                       mj_step between them, MuJoCo found at run time)
  *   pinch_split,
- *   pinch_step       -> tandem.control.carry_split (the friction grasps' constrained split)
+ *   pinch_step,
+ *   pinch_carry      -> tandem.control.carry_split (the friction grasps' constrained split)
  */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
@@ -114,6 +115,7 @@ static PyMethodDef methods[] = {
     {"loop_block", (PyCFunction)(void (*)(void))loop_block, METH_FASTCALL, "Run the MuJoCo carry loop's control steps up to an event."},
     {"pinch_split", (PyCFunction)(void (*)(void))pinch_split, METH_FASTCALL, "The friction grasps' constrained split: its QP, and the last active set's optimum."},
     {"pinch_step", (PyCFunction)(void (*)(void))pinch_step, METH_FASTCALL, "pinch_split at a carry step's own state, terms and load."},
+    {"pinch_carry", (PyCFunction)(void (*)(void))pinch_carry, METH_FASTCALL, "pinch_step, then the fused carry step at that split."},
     {NULL, NULL, 0, NULL},
 };
 

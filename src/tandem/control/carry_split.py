@@ -37,6 +37,7 @@ import numpy as np
 
 from tandem._checks import FloatArray
 from tandem._native import kernel
+from tandem.control.carry_step import StepResult
 from tandem.control.pinch import (
     PinchGrasps,
     contact_bases,
@@ -63,6 +64,7 @@ DISTRIBUTIONS = ("paper", "constrained")
 _daqp_solve = daqp.solve
 _pinch_split = kernel("pinch_split")
 _pinch_step = kernel("pinch_step")
+_pinch_carry = kernel("pinch_carry")
 
 
 class CarrySplit:
@@ -344,6 +346,8 @@ class ConstrainedStep:
         self._prepare = kernel("team_prepare")
         self._wrenches, self._load, self._offsets = np.empty((2, 6)), np.empty(6), np.empty((2, 3))
         self._params = np.empty(6)  # team_prepare's [m̂, a_ref (3), 1/k_s, 1/k_r]
+        self._carry_out: FloatArray | None = None  # pinch_carry's carry step
+        self._tail: tuple[Any, ...] = ()  # pinch_carry's arguments after the state's
 
     def __getattr__(self, name: str) -> Any:
         return getattr(self._step, name)
@@ -354,21 +358,54 @@ class ConstrainedStep:
     ) -> Any:  # fmt: skip
         """:meth:`~tandem.control.carry_step.CarryStep.command` with the constrained split
         in the carry (None: the NumPy path decides the step)."""
-        if phase == "carry":
-            internal = self._in_c(t, joint_states, readings)
-            if internal is None:
-                internal = self._internal(t, joint_states, readings)
-            if internal is None:
-                return None
-            self._step.set_split(internal if internal.size else None)
+        if phase != "carry":
+            return self._step.command(t, phase, readings_to, approach_time, joint_states, readings)
+        command = self._in_one_call(t, joint_states, readings)
+        if command is not None:
+            return command
+        internal = self._in_c(t, joint_states, readings)
+        if internal is None:
+            internal = self._internal(t, joint_states, readings)
+        if internal is None:
+            return None
+        self._step.set_split(internal if internal.size else None)
         command = self._step.command(t, phase, readings_to, approach_time, joint_states, readings)
+        self._step.set_split(None)  # the parameters as planned again (pinch_carry reads F_i)
         k = self._split._kernel
-        if phase == "carry" and command is not None and k is not None:
+        if command is not None and k is not None:
             # E(½) of eqs 32–33 with the plan's F_i, as the NumPy path logs it (the kernel's
             # is the split's own at θ = ½): τ = c − G F_i in the QP's coordinates
             tau = k.qp[3] - k.qp[4] @ self._step.plan_internal
             command.energy_even = float(tau @ tau)
         return command
+
+    def _in_one_call(
+        self, t: float, joint_states: Sequence[tuple[FloatArray, FloatArray]],
+        readings: Sequence[FloatArray],
+    ) -> Any:  # fmt: skip
+        """The whole carry step in one C call (``pinch_carry``: the QP's warm start, then
+        the fused step at its split), or None where that does not apply (a layout, or an
+        active set that did not hold: then :meth:`_in_c` solves the QP the call built)."""
+        split, step = self._split, self._step
+        k = split._kernel
+        if _pinch_carry is None or k is None or len(joint_states) != 2:
+            return None
+        out = self._carry_out
+        if out is None or out.size != step.out_size:
+            out = self._carry_out = np.empty(step.out_size)
+            self._tail = (
+                k.rows, k.bounds, split._limits, k.active, *k.qp, k.out,
+                split.grasps.internal_weight, out,
+            )  # fmt: skip
+        done = _pinch_carry(
+            step.params, t, (joint_states[0][0], joint_states[1][0]),
+            (joint_states[0][1], joint_states[1][1]), tuple(readings), self._load, self._offsets,
+            *self._tail,
+        )  # fmt: skip
+        if not done:
+            return None
+        split._finish(True, self._offsets)
+        return step.carry_command(StepResult(out, step.sizes))
 
     def _in_c(
         self, t: float, joint_states: Sequence[tuple[FloatArray, FloatArray]],

@@ -286,14 +286,7 @@ class CarryStep:
         readings = tuple(readings)
         if phase == "carry":
             fused = self(t, qs, qds, readings)
-            if fused is None:
-                return None
-            energy, energy_even, lyapunov, position_error, force_error = fused.scalars.tolist()
-            return CarryCommand(
-                list(fused.torques), False, "carry", float(fused.shares[0]), fused.desired,
-                fused.load, energy, energy_even, lyapunov, position_error, force_error,
-                fused.wrenches, fused.offsets, fused.shares, fused.held,
-            )  # fmt: skip
+            return None if fused is None else self.carry_command(fused)
         if phase == "approach":
             s, ds, _ = min_jerk(t / approach_time)
             result = self.position(False, s, ds / approach_time, qs, qds, readings)
@@ -307,6 +300,20 @@ class CarryStep:
         return CarryCommand.positioning(
             list(result.torques), False, phase, energy, position_error, result.wrenches
         )
+
+    @property
+    def out_size(self) -> int:
+        """The length of a carry step's output array (:class:`StepResult`'s layout)."""
+        return self._out_size
+
+    def carry_command(self, fused: StepResult) -> CarryCommand:
+        """The carry's command from one fused step's outputs."""
+        energy, energy_even, lyapunov, position_error, force_error = fused.scalars.tolist()
+        return CarryCommand(
+            list(fused.torques), False, "carry", float(fused.shares[0]), fused.desired,
+            fused.load, energy, energy_even, lyapunov, position_error, force_error,
+            fused.wrenches, fused.offsets, fused.shares, fused.held,
+        )  # fmt: skip
 
     def position(
         self,
