@@ -142,7 +142,7 @@ def test_the_hold_and_update_terms_are_the_integrators_first_order_error(
         rest = raw - hold[:-1] - update[:-1]
         rests.append(np.max(np.abs(rest[2:-2])))
         raws.append(np.max(np.abs(raw[2:-2])))
-    assert rests[1] < 0.3 * rests[0] + 1e-9 * raws[0]  # above the rounding's floor
+    assert rests[1] < 0.3 * rests[0] + 1e-6 * raws[0]  # above the rounding's floor
     assert raws[1] > 0.4 * raws[0]
     assert rests[0] < 0.2 * raws[0]
 

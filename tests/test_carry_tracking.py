@@ -360,8 +360,9 @@ def test_the_blend_leaves_the_path_its_share_of_each_steps_jump(
     control_dt: float, mass: float, seconds: float
 ) -> None:
     """blend_rates: one control step of the blend at its peak plus the path's own
-    inertial change, m j Δt, stays within [tracking]'s force jump; the moment's step is
-    the same share of its budget; and neither rate exceeds the scenario's."""
+    inertial change, m j Δt of force and ℓ m j Δt of moment at the farthest grasp (0.3 m),
+    stays within [tracking]'s jumps (the blend keeping at least half of each); and neither
+    rate exceeds the scenario's."""
     from tandem.sim.mujoco.tracking import blend_rates
 
     text = (ROOT / "scenarios" / "beam_carry.toml").read_text()
@@ -374,7 +375,9 @@ def test_the_blend_leaves_the_path_its_share_of_each_steps_jump(
     jerk = 60.0 * 0.2 / seconds**3  # the lift's, the larger of the two segments'
     own = mass * jerk * control_dt
     share = max(0.5, 1.0 - own / s.tracking.jump_force)
+    turn = max(0.5, 1.0 - 0.3 * own / s.tracking.jump_moment)
     assert force <= 30.0 and moment <= 4.0
     assert force * control_dt <= share * s.tracking.jump_force + 1e-12
-    assert moment * control_dt <= share * s.tracking.jump_moment + 1e-12
+    assert moment * control_dt <= turn * s.tracking.jump_moment + 1e-12
     assert force == pytest.approx(min(30.0, share * s.tracking.jump_force / control_dt))
+    assert moment == pytest.approx(min(4.0, turn * s.tracking.jump_moment / control_dt))

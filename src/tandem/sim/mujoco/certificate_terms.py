@@ -24,6 +24,7 @@ if TYPE_CHECKING:
     from tandem.sim.mujoco.setup import CarrySetup
 
 __all__ = [
+    "SEEN",
     "ArmRows",
     "References",
     "arm_terms",
@@ -332,12 +333,23 @@ def object_twist(
     gram = np.einsum("rk,ij->rij", np.einsum("rki,rki->rk", levers, levers), np.eye(3))
     gram -= np.einsum("rki,rkj->rij", levers, levers)
     moment = np.cross(levers, lever_rates).sum(axis=1)
-    inverse = np.linalg.pinv(gram, rcond=1e-6, hermitian=True)
-    out[rows, 3:] = np.einsum("rij,rj->ri", inverse, moment)
-    if spin is not None:  # the null space's projector, I − G⁺G, on the given spin
-        unseen = np.eye(3) - inverse @ gram
-        out[rows, 3:] += np.einsum("rij,rj->ri", unseen, spin[rows])
+    # the directions the points resolve: the Gram's eigenvalues above SEEN of its largest
+    # (grasps on one line up to a few per cent of their levers leave the line's spin unseen)
+    values, vectors = np.linalg.eigh(gram)
+    seen = values > SEEN * values[:, -1:]
+    weights = np.where(seen, 1.0 / np.where(seen, values, 1.0), 0.0)
+    along = np.einsum("rij,ri->rj", vectors, moment)  # Vᵀ m
+    out[rows, 3:] = np.einsum("rij,rj->ri", vectors, weights * along)
+    if spin is not None:  # the unseen directions from the given spin
+        given = np.einsum("rij,ri->rj", vectors, spin[rows])
+        out[rows, 3:] += np.einsum("rij,rj->ri", vectors, np.where(seen, 0.0, given))
     return out
+
+
+SEEN = 1e-3
+"""The smallest eigenvalue of the levers' Gram matrix, relative to its largest, that
+:func:`object_twist` takes as resolved by the grasp points (a lever spread across the
+line of the grasps below about 3 % of the levers counts as one line)."""
 
 
 def target_power(

@@ -233,10 +233,11 @@ def blend_rates(s: MujocoScenario) -> tuple[float, float]:
 
     The tolerances are per control step Δt (``control_dt``), so a rate r moves F_d by
     ``r Δt`` in a step at the blend's peak. The path's own change in a step is at most the
-    load's inertial wrench's, ``m j Δt`` (m the object's mass, j the path's largest jerk,
-    ``60 |Δ|/T³`` of a minimum-jerk segment); the blend gets what it leaves of the force
-    budget, the share ``φ = 1 − m j Δt / jump_force`` (at least half), of either budget:
-    ``r_f ≤ φ jump_force / Δt``, ``r_m ≤ φ jump_moment / Δt``."""
+    load's inertial wrench's: ``m j Δt`` of force (m the object's mass, j the path's
+    largest jerk, ``60 |Δ|/T³`` of a minimum-jerk segment) and ``ℓ m j Δt`` of moment at a
+    grasp ``ℓ`` from the centre of mass (the farthest); the blend gets what each leaves of
+    its budget, at least half: ``r_f ≤ max(½, 1 − m j Δt / jump_force) jump_force / Δt``,
+    ``r_m ≤ max(½, 1 − ℓ m j Δt / jump_moment) jump_moment / Δt``."""
     defaults = {f.name: f.default for f in fields(CarryGains)}
     force = float(s.feedforward.blend_force_rate or defaults["blend_force_rate"])  # type: ignore[arg-type]
     moment = float(s.feedforward.blend_moment_rate or defaults["blend_moment_rate"])  # type: ignore[arg-type]
@@ -244,11 +245,11 @@ def blend_rates(s: MujocoScenario) -> tuple[float, float]:
     points = np.vstack([np.zeros(3), np.asarray(s.path.displacements, dtype=float)])
     lengths = np.linalg.norm(np.diff(points, axis=0), axis=1)
     jerk = float(np.max(60.0 * lengths / np.asarray(s.path.durations, dtype=float) ** 3))
-    share = 1.0
+    own = s.object.mass * jerk * dt  # [N] the inertial wrench's change in one step
+    lever = max(float(np.linalg.norm(a.grasp)) for a in s.arms)
     if jumps.jump_force > 0.0:
-        share = max(0.5, 1.0 - s.object.mass * jerk * dt / jumps.jump_force)
-    if jumps.jump_force > 0.0:
-        force = min(force, share * jumps.jump_force / dt)
+        force = min(force, max(0.5, 1.0 - own / jumps.jump_force) * jumps.jump_force / dt)
     if jumps.jump_moment > 0.0:
+        share = max(0.5, 1.0 - lever * own / jumps.jump_moment)
         moment = min(moment, share * jumps.jump_moment / dt)
     return float(force), float(moment)
