@@ -19,7 +19,9 @@
  *   on (0/1), blend on (0/1), the blend's start t0 [s], its duration T [s], the leader's
  *   pose blend duration T_p [s], 0], the pose offset δ (6) [m, rad], the followers'
  *   damping k_d (6) [N s/m, N m s/rad], then the wrench blend's offset Δ_k (N × 6)
- *   [N, N m]; then each arm's chain (tandem.robots.chain);
+ *   [N, N m], then the plan's grasp wrenches F_p,k (N × 6) [N, N m] and whether they are
+ *   set (1) (CarryStep.plan_wrenches; carry_core writes each step's held wrenches
+ *   there); then each arm's chain (tandem.robots.chain);
  *   then each arm's joint damping d_k (n_k) [N m s/rad] (for the feed-forward).
  * carry_step's out (float64): torques (Σ n_k), wrenches (N,6), desired (N,6), load (6),
  *   offsets (N,3), shares (N), scalars (5): E(θ), E(1/N), V, |e1 position|, the worst
@@ -146,12 +148,12 @@ static int team_layout(const double *prm, Py_ssize_t size, Team *team) {
     Py_ssize_t count = (Py_ssize_t)prm[0];
     int segments = (int)prm[1];
     Py_ssize_t at = STEP_FIXED + 8 * (Py_ssize_t)segments + 3;
-    if (count < 2 || count > MAX_ARMS || segments < 1 || at + 42 * count + 18 > size) return 0;
+    if (count < 2 || count > MAX_ARMS || segments < 1 || at + 48 * count + 19 > size) return 0;
     team->count = count, team->segments = segments, team->prm = prm, team->size = size;
     team->targets = prm + at, team->total = 0;
     at += 36 * count;
     team->tracking = prm + at;
-    at += 18 + 6 * count;
+    at += 19 + 12 * count;
     for (Py_ssize_t k = 0; k < count; k++) {
         team->chain[k] = prm + at;
         Py_ssize_t n = chain_length(team->chain[k], size - at);
@@ -204,6 +206,29 @@ static int all_finite(const double *out, Py_ssize_t size) {
     return 1;
 }
 
+/* The plan's grasp points from the last held wrenches F_p,k, not the readings
+ * (HeldPlan._plan_grasps): each gripper at R_ee exp(k_r⁻¹ R_eeᵀ M_p,k), p_ee + k_s⁻¹ f_p,k,
+ * and r_k from the estimated COM as prepare_core; prm: 1/k_s [21], 1/k_r [22], ĉ [24:27]. */
+static void plan_offsets(Py_ssize_t count, double *const *pose, const double *planned,
+                         const double *prm, double *offsets) {
+    double grip_p[MAX_ARMS][3], rvec[3], rdef[9], first_r[9];
+    const double *t0 = pose[0], *com = prm + 24;
+    for (Py_ssize_t k = 0; k < count; k++)
+        for (int i = 0; i < 3; i++) grip_p[k][i] = pose[k][4 * i + 3] + planned[6 * k + i] * prm[21];
+    for (int i = 0; i < 3; i++)
+        rvec[i] = (t0[i] * planned[3] + t0[4 + i] * planned[4] + t0[8 + i] * planned[5]) * prm[22];
+    rotation_exp3(rvec, rdef);
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++)
+            first_r[3 * i + j] =
+                t0[4 * i] * rdef[j] + t0[4 * i + 1] * rdef[3 + j] + t0[4 * i + 2] * rdef[6 + j];
+    for (int i = 0; i < 3; i++) {
+        double c = first_r[3 * i] * com[0] + first_r[3 * i + 1] * com[1] +
+                   first_r[3 * i + 2] * com[2] + grip_p[0][i];
+        for (Py_ssize_t k = 0; k < count; k++) offsets[3 * k + i] = grip_p[k][i] - c;
+    }
+}
+
 /* The carry step at t of a team whose terms are in (team_terms): writes out (the layout
  * of carry_step's); 1, or 0 for a case the Python path decides. */
 static int carry_core(Team *tm, double t, double *out) {
@@ -220,6 +245,10 @@ static int carry_core(Team *tm, double t, double *out) {
     prep[0] = prm[23], prep[1] = accel[0], prep[2] = accel[1], prep[3] = accel[2];
     prep[4] = prm[21], prep[5] = prm[22];
     prepare_core(count, tm->pose, tm->reading, prm + 24, prep, wrenches, load, offsets, NULL);
+    /* the plan's grasp points from the last held wrenches (not with a split given) */
+    double *planned = (double *)tm->tracking + 18 + 6 * count; /* the params' own memory */
+    int plan = tm->tracking[5] == 0.0 && planned[6 * count] != 0.0;
+    if (plan) plan_offsets(count, tm->pose, planned, prm, offsets);
     /* the shares: θ* of eq 37 for two arms, the simplex optimum for N */
     const double *internal = prm + 27;
     static const double zero6[6] = {0, 0, 0, 0, 0, 0};
@@ -325,7 +354,9 @@ static int carry_core(Team *tm, double t, double *out) {
             feedforward_core(tm->mass[k], tm->jac[k], tm->bias[k], tm->grav[k], tm->qd[k], damping[k],
                              tm->n[k], ref_a, tau[k]);
         }
-    return all_finite(out, carry_out_size(tm));
+    int done = all_finite(out, carry_out_size(tm));
+    if (plan && done) memcpy(planned, held, 6 * (size_t)count * sizeof(double));
+    return done;
 }
 
 /* carry_step(params, t, qs (N-tuple), qds (N-tuple), readings (N-tuple), out) -> True or

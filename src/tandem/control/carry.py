@@ -199,6 +199,7 @@ class CarryController(CarryMotion):
             self._start_blend(t, first, joint_states)
         command = self._offset(t, joint_states, self._command(
             t, phase, close, reading_window, joint_states, readings))  # fmt: skip
+        self.hold_reading(t, command.wrenches)  # F_h's mean over the hold's tail
         return command if self.split is None else self.split.annotate(command, self._closed)
 
     def _command(
@@ -254,10 +255,9 @@ class CarryController(CarryMotion):
             return CarryCommand.positioning(
                 torques, close, phase, energy, _norm3(errors[0][:3]), wrenches
             )
-        assert grasps is not None
-        if self.count == 2:
-            return self._carry(t, dyns, qds, wrenches, grasps)
-        return self._carry_team(t, dyns, qds, wrenches, grasps)
+        grasps = self._plan_grasps(dyns, grasps)  # the plan's, from the last held wrenches
+        carry = self._carry if self.count == 2 else self._carry_team
+        return self._keep_plan(carry(t, dyns, qds, wrenches, grasps))
 
     def _terms(self, k: int, q: FloatArray, qd: FloatArray) -> ControlTerms:
         """Arm k's ``D, C q̇ + G, G, J`` and pose at ``(q, q̇)``: from its C kernel when it

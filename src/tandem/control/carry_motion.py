@@ -11,9 +11,11 @@ exactly):
   ``Λ2 (ẍ2 − a_ref) + … = (1 + k_f)(F_2 − F_d,2)``: the follower's own inertia no longer
   shows as a force error;
 * a smooth blend of ``F_d`` at the switch from the identification hold to the split: at
-  the carry's first step t0 the arms hold what they read, ``F_h``, and the split asks
-  ``F_s(t0)``; their gap ``Δ = F_h − F_s(t0)`` (mostly internal, in null(W): the rest is
-  the estimate's error against the load the sensors carried at rest) is faded out,
+  the carry's first step t0 the arms hold ``F_h``, the mean of what they read over the
+  hold's last :data:`~tandem.control.carry_held.HELD_MEAN_TIME` (no single reading: its
+  noise would enter F_d), and the split asks ``F_s(t0)``; their gap
+  ``Δ = F_h − F_s(t0)`` (mostly internal, in null(W): the rest is the estimate's error
+  against the load the sensors carried at rest) is faded out,
   ``F_d = F_s(t) + (1 − s(τ)) Δ`` with the minimum-jerk phase s of ``τ = (t − t0)/T``,
   and T as short as the blend rates allow; the leader's target likewise starts at its
   end-effector's pose and joins the path's target in ``blend_pose_time``;
@@ -36,6 +38,7 @@ import numpy as np
 
 from tandem._checks import FloatArray, vector
 from tandem._so3 import cross3
+from tandem.control.carry_held import HeldPlan
 from tandem.control.carry_plan import CarryCommand, CarryGains, CarryPlan
 from tandem.control.path import min_jerk, rotation_exp, rotation_log
 from tandem.control.torque_offset import TorqueOffset
@@ -147,7 +150,7 @@ class LawReferences(NamedTuple):
     """(N, 6) the blend's rate of F_h [N/s, N m/s] (zero without a blend)."""
 
 
-class CarryMotion:
+class CarryMotion(HeldPlan):
     """The motion steps of the carry controller (a base of
     :class:`~tandem.control.carry.CarryController`, which builds the state below)."""
 
@@ -197,9 +200,15 @@ class CarryMotion:
         self, t: float, first: CarryCommand, joint_states: Sequence[tuple[FloatArray, FloatArray]]
     ) -> None:
         """The blend from what the arms held to the split (see the module docstring), from
-        the carry's first command without it: Δ, and T from the blend rates."""
+        the carry's first command without it: Δ = F_h − F_s(t0), F_h the mean reading over
+        the hold's tail (:meth:`held_mean`; the first step's reading when the hold had none),
+        and T from the blend rates. The plan takes no single reading, so that the sensors'
+        noise stays out of F_d (docs/mujoco.md, *The verdict under noise*)."""
         count = self.count
-        delta = first.wrenches - first.desired_wrenches  # the first command has no blend
+        mean = self.held_mean()
+        held_start = first.wrenches if mean is None else mean
+        self._plan_from_hold()  # the first command kept its own held wrenches: the hold's
+        delta = held_start - first.desired_wrenches  # the first command has no blend
         forces = np.linalg.norm(delta[:, :3], axis=1) / self.gains.blend_force_rate
         moments = np.linalg.norm(delta[:, 3:], axis=1) / self.gains.blend_moment_rate
         duration = 1.875 * float(max(forces.max(), moments.max()))  # max ds/dτ = 15/8

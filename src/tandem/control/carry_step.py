@@ -164,12 +164,18 @@ class CarryStep:
             for a, (_, end) in zip(targets, approach, strict=True)
         ]
         count = len(chains)
-        tracking = np.zeros(18 + 6 * count)  # [feed-forward, blend, t0, T, T_p, split], δ, k_d, Δ
+        tracking = np.zeros(19 + 12 * count)  # [ff, blend, t0, T, T_p, split], δ, k_d, Δ, F_p, set
         if damping is None:
             damping = [np.zeros(int(c[0])) for c in chains]
         self._params = np.concatenate([fixed, *targets, tracking, *chains, *damping])
         at = _FIXED + 8 * segments + 3 + 36 * count
-        self._tracking = self._params[at : at + 18 + 6 * count]
+        self._tracking = self._params[at : at + 19 + 12 * count]
+        self.plan_wrenches = self._tracking[18 + 6 * count : 19 + 12 * count]
+        """The plan's grasp wrenches F_p (N × 6, then 1 when set) [N, N m], a view of the
+        parameters: the wrenches whose deflection of each wrist places the split's grasp
+        points at the next carry step, which the carry step reads and then writes with
+        its held wrenches (:class:`~tandem.control.carry_held.HeldPlan` sets them from the
+        hold; unset, the readings place the grasp points)."""
         self.sizes = tuple(int(c[0]) for c in chains)
         self._out_size = sum(self.sizes) + 18 * count + 6 + 3 * count + count + _SCALARS
         self._position_size = sum(self.sizes) + 22 * count + 8
@@ -247,11 +253,11 @@ class CarryStep:
         track = self._tracking
         if offset is None:
             track[1:5] = track[6:12] = 0.0  # (track[5] is set_split's)
-            track[18:] = 0.0
+            track[18 : 18 + 6 * len(self.sizes)] = 0.0
             return
         track[1:5] = (1.0, start, duration, pose_time if pose_offset is not None else 0.0)
         track[6:12] = 0.0 if pose_offset is None else pose_offset
-        track[18:] = np.asarray(offset, dtype=float).reshape(-1)
+        track[18 : 18 + 6 * len(self.sizes)] = np.asarray(offset, dtype=float).reshape(-1)
 
     def __call__(
         self,

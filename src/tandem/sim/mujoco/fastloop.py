@@ -21,7 +21,9 @@ true_grasps_raw`) and reads MuJoCo's instability counters. It returns to Python:
   bindings raise it).
 
 The identification's readings that the C steps kept are handed to the controller after
-each call, in step order, before the carry's first step uses them. The log is the
+each call, in step order, before the carry's first step uses them: the summed wrench to
+the load's hold, each arm's wrench (the log's row) to the blend's mean F_h
+(:meth:`~tandem.control.carry_held.HeldPlan.hold_reading`). The log is the
 reference's row for row (the same numbers: the same kernels, the same MuJoCo calls),
 except ``controller_us``: here it is the time of the fused step alone, without the
 Python call around it. The progress observer is called from C at the same steps, at the
@@ -193,10 +195,15 @@ class FastLoop:
         done = next_step  # the rows written: first … done − 1
         codes = self.codes[first:done].astype(int).tolist()
         run.phases.extend(_PHASES[c] for c in codes)
+        wrench = run.table.blocks["wrench"][0]  # the hold's F_k, for the blend's F_h
         for i, code in enumerate(codes):
             if code == 3:
                 row = self.hold[first + i]
                 self.hold_to.add(row[:6].copy(), row[6:].reshape(4, 4).copy())
+                step = first + i
+                run.controller.hold_reading(
+                    step * run.control_dt, run.table.data[step, wrench].reshape(-1, 6)
+                )
         if run.frame_every:
             every = run.frame_every
             for index in range(-(-first // every), -(-done // every)):
