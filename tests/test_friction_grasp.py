@@ -18,8 +18,14 @@ from tandem.control.carry_split import CarrySplit, PinchGrasps, friction_margins
 from tandem.errors import ScenarioError
 from tandem.load import solve_distribution
 from tandem.scenario.read import read_scenario
-from tandem.sim.mujoco.pads import SlipMeter, add_pads, contact_wrench, set_contact_options
-from tandem.sim.mujoco.parts import Compliance, Grasp, ObjectBody, Pads
+from tandem.sim.mujoco.pads import (
+    PAD_MASS,
+    SlipMeter,
+    add_pads,
+    contact_wrench,
+    set_contact_options,
+)
+from tandem.sim.mujoco.parts import HANDLE_MASS, Compliance, Grasp, ObjectBody, Pads
 from tandem.sim.mujoco.run import run_carry_setup
 from tandem.sim.mujoco.setup import build_setup
 
@@ -105,6 +111,38 @@ def test_the_pads_contact_wrench_matches_the_constraint_forces(constrained_run: 
             assert normal > 0.0
             checked += 1
     assert checked >= 10
+
+
+def test_the_true_grasp_wrench_is_the_next_wrist_reading_pads_included(
+    constrained_run: Any,
+) -> None:
+    """As with welds, a friction grasp's truth during period k is what the wrist sensor
+    reads at step k + 1: what the gripper, its pads included, exerts on the flange. The
+    pads' contacts alone (``true_contact``) carry less by the gripper's own weight, the
+    handle's and both pads', which the held wrench and the identified load include."""
+    log, columns = constrained_run.log, constrained_run.columns
+    closed = log.grasp_closed[:-1] > 0.5
+    still = (log.t > 0.45) & (log.t < 0.6)  # identifying the load: the arms at rest
+    gripper = HANDLE_MASS + 2.0 * PAD_MASS
+    for k in range(2):
+        true, read = log.true_grasp_wrench[k], log.wrench[k]
+        assert np.abs(true[:-1][closed] - read[1:][closed]).max() < 2e-2
+        contact = np.column_stack([columns[f"true_contact{k + 1}_{j}"] for j in range(6)])
+        gap = (true - contact)[still].mean(axis=0)
+        assert gap[2] == pytest.approx(-gripper * 9.81, abs=1e-2)
+        assert np.abs(gap[[0, 1, 3, 4, 5]]).max() < 1e-2
+        assert np.abs(log.true_weld_wrench[k]).max() == 0.0  # no weld
+
+
+def test_the_shipped_constrained_run_passes_its_verdict() -> None:
+    """The shipped cell (its 12 s) under the constrained split: every figure of the
+    verdict within its tolerance, the carry's tracking in motion included, and no slip
+    beyond a millimetre."""
+    text = SHIPPED.replace("video = true", "video = false")
+    run = run_carry_setup(_setup(text))
+    assert run.summary["failures"] == []
+    assert run.summary["passed"] and run.summary["tracking_passed"]
+    assert run.summary["friction"]["max_slip"] < 1e-3
 
 
 def _bar_scene(mu: float, grip: float, mass: float) -> tuple[Any, Any, Any]:

@@ -64,8 +64,11 @@ def friction_log(
     held open), ``friction_margin{a}`` [-] the margin planned for the step's desired
     wrench ``Fd{a}_*`` (:func:`~tandem.control.carry_split.friction_margins`; NaN before
     the carry), and the privileged ``true_slip{a}`` [m], ``true_slip_rate{a}`` [m/s] (its
-    central difference over the control period) and ``true_normal{a}`` [N] (the pads'
-    total normal force). Rows the loop did not reach are NaN.
+    central difference over the control period), ``true_normal{a}`` [N] (the pads'
+    total normal force) and ``true_contact{a}_j`` [N, N m] (the wrench the object exerts
+    on the gripper through its pads' contacts alone, world-aligned at the grasp point:
+    ``true_F{a}_j`` less the gripper's own weight and inertia). Rows the loop did not
+    reach are NaN.
     """
     count = split.grasps.normals.shape[0]
 
@@ -87,6 +90,8 @@ def friction_log(
         columns[f"true_slip{k + 1}"] = slip[:, k]
         columns[f"true_slip_rate{k + 1}"] = rate[:, k]
         columns[f"true_normal{k + 1}"] = pads[:, k, 7]
+        for j in range(6):
+            columns[f"true_contact{k + 1}_{j}"] = pads[:, k, j]
     t = control_dt * np.arange(steps)
     summary: dict[str, Any] = {
         "distribution": split.distribution,

@@ -291,8 +291,9 @@ class Plant:
           on end-effector k, world-aligned at the grasp point [N, N m] (the convention's ``F_k``:
           what an ideal sensor without latency would read). It is the weld's wrench below
           plus the gripper's own weight and inertia, ``m_h (g − a_h)`` and
-          ``−(I_h ω̇_h + ω_h × I_h ω_h)``: the gripper (the handle) belongs to the object
-          once the grasp is closed, as the scene's masses say;
+          ``−(I_h ω̇_h + ω_h × I_h ω_h)``: the gripper (the handle, and a friction grasp's
+          pads, whose contact wrench takes the weld's place) belongs to the object once
+          the grasp is closed, as the scene's masses say;
         * ``[6:12]`` the *true weld wrench*: what the object's body exerts on gripper k
           through the grasp weld ``arm{k}/grasp``, world-aligned at the grasp point [N, N m]
           (MuJoCo's ``cfrc_ext`` of the handle, which holds the weld rows' ``efc_force``
@@ -310,21 +311,19 @@ class Plant:
         """MuJoCo's own rows behind :meth:`true_grasps`, copied into ``out`` (N, 18) for
         :func:`grasp_truth` (a few copies: the loop calls it every control period).
 
-        Friction grasps have no weld: the rows are written so that :func:`grasp_truth`
-        gives the pads' contact wrench (:meth:`true_pads`) as the true grasp wrench and a
-        zero weld wrench, and each call appends :meth:`true_pads`' row to
-        :attr:`pad_log` (the loop calls it once per control step)."""
+        Welds and friction grasps alike: the true grasp wrench is ``−cfrc_int`` of the
+        handle, the wrench the gripper (the handle and what hangs from it: a friction
+        grasp's pads, their contacts with the object, their weight and inertia) exerts on
+        the flange, which is what the wrist sensor on the handle reads. A friction grasp's
+        ``cfrc_ext`` of the handle is 0 (there is no weld), and each call appends
+        :meth:`true_pads`' row (the pads' contact wrench alone, the slip, the normal force)
+        to :attr:`pad_log` (the loop calls it once per control step)."""
+        np.concatenate(self._raw_rows, out=out.reshape(-1))
         if self._slip is None:
-            np.concatenate(self._raw_rows, out=out.reshape(-1))
             return
         pads = np.empty((len(self._handles), PAD_WIDTH))
         self.true_pads(pads)
         self.pad_log.append(pads)
-        out[:, 0:6] = 0.0
-        out[:, 6:9] = -pads[:, 3:6]  # −cfrc_int's [torque, force] about the grasp point
-        out[:, 9:12] = -pads[:, 0:3]
-        out[:, 12:15] = self.data.xpos[self._handles]
-        out[:, 15:18] = out[:, 12:15]
 
     def true_pads(self, out: FloatArray) -> None:
         """Friction grasps: per arm k, ``out[k]`` (:data:`~tandem.sim.mujoco.pads.PAD_WIDTH`)
