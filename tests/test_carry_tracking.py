@@ -295,7 +295,7 @@ def test_carry_tracking_reports_the_worst_after_the_settling_windows() -> None:
     log.true_grasp_wrench[1][1700, 4] = 0.3  # counted: a follower moment error
     log.true_grasp_wrench[1][2100, 0] = 9.0  # inside the final hold's window (t = 2.0 s)
     log.true_object_position[2600] = (0.0, 0.003, 0.0)  # a 3 mm path error
-    log.wrench[0][carry_from - 1, 3] = 0.02  # what the leader read before the switch
+    log.true_grasp_wrench[0][carry_from - 1, 3] = 0.02  # what the leader held before the switch
     summary, failures = carry_tracking(log, plan)
     assert summary["max_follower_force_error"] == pytest.approx(0.0)
     assert summary["max_follower_moment_error"] == pytest.approx(0.3)

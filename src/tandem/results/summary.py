@@ -294,6 +294,8 @@ class MujocoSummary(Summary):
     shares_final: list[Number] = _key("each arm's share of the load at the end", "–")
     V_nonincreasing_in_hold: bool = _key("V climbed back at most 5 % of V0 in the hold")
     max_V_rise_in_hold: Number = _key("that climb", "J")  # noqa: N815
+    final_force_error_mean: Number = _key("a follower's mean measured error, settled", "N")
+    final_force_error_allowance: float = _key("that mean's noise allowance", "N")
     grasp_time: float = _key("when the grasp closed", "s")
     carry_start: float = _key("when the carry began", "s")
     hold_start: float = _key("when the final hold begins", "s")
@@ -325,6 +327,7 @@ class MujocoSummary(Summary):
     max_held_moment_jump: Number = _key("largest change of a held moment in one step", "N m")
     max_held_moment_jump_t: Number = _key("when", "s")
     max_held_moment_jump_arm: int | None = _key("which arm", "–")
+    start_jump_allowance: list[float] | None = _key("the first jump's noise allowance", "N, N m")
     max_Vdot_excess: Number = _key("worst measured V̇ − its bound − allowance", "W")  # noqa: N815
     max_Vdot_excess_t: Number = _key("when", "s")  # noqa: N815
     max_Vdot_excess_phase: str | None = _key("path or hold", "–")  # noqa: N815

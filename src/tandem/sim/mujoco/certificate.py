@@ -42,7 +42,8 @@ The bound's terms, each a power [W]:
 The plant is integrated in steps, so each step j → j+1 adds the discretisation's
 first-order terms ``H_j`` (docs/stability.md, *The certificate on a sampled plant*): the
 zero-order hold of the torques, the semi-implicit position update against the leader's
-pose spring, and the wrist wrenches held over each physics step
+pose spring, the wrist wrenches held over each physics step, and the hold's remainder
+where the torques jitter from step to step (:func:`jitter_work`: the readings' noise)
 (:mod:`tandem.sim.mujoco.certificate_terms`). The per-step check, from the logged rows j
 (times t_j, control period Δt): the measured ``V̇_j = (V_j+1 − V_j)/Δt`` (the finite
 difference of the logged V: it measures what the plant did, where the analytic V̇ on the
@@ -274,6 +275,7 @@ def tracking_energy(setup: CarrySetup, log: CarryLog, controller: CarryMotion) -
         update_work(t, kp * e1, accelerations[0], h),
         frozen_work(t, weights[None, :, None] * (ee_twists - refs.twists) - (handles - grasp_twist),
                      true, h),
+        jitter_work(t, arms, weights),
     )  # fmt: skip
     value = out["leader"] + out["followers"] + out["object"] + out["springs"]
     bound = np.sum([power[k] for k in ("D", "L", "R", "P", "W", "A", "S")], axis=0)
@@ -287,6 +289,30 @@ def tracking_energy(setup: CarrySetup, log: CarryLog, controller: CarryMotion) -
         sensing=power["S"], hold=np.sum(steps, axis=0),
         allowance=step_allowance(bound, *steps, offset),
     )  # fmt: skip
+
+
+def jitter_work(t: FloatArray, arms: list[ArmRows], weights: FloatArray) -> FloatArray:
+    """N_j [W] of each step j → j+1 (row j): the zero-order hold's remainder where the
+    torques jump from one step to the next by more than the state moves them (the wrist
+    readings' white noise through eq 4's ``k_f F̃``). With the step's task-space
+    acceleration ``a_j = (ė_j+1 − ė_j)/Δt`` constant over it, the kinetic term of V
+    changes by ``Δt ½ (ė_j + ė_j+1)ᵀ Λ a_j``, which the trapezoid of the rows' powers with
+    the hold's work H gives less ``¼ Δt a_jᵀ Λ (a_j − a_j+1)``::
+
+        N_j = ¼ Σ_k w_k Δė_k,jᵀ (Δp_k,j − Δp_k,j+1) / Δt,    p_k = Λ_k ė_k
+
+    (Λ's own change over a step is of the next order). For smooth torques it is of
+    second order in the step; under noise its mean is the noise's heating,
+    ``¼ Δt Σ_k w_k E[a_kᵀ Λ_k a_k] ≥ 0``, of the order σ² (docs/stability.md)."""
+    out = np.full(t.shape, np.nan)
+    if t.size < 3:
+        return out
+    out[:-1] = 0.0
+    step = np.diff(t)
+    for w, arm in zip(weights, arms, strict=True):
+        rate, push = np.diff(arm.error, axis=0), np.diff(arm.momentum, axis=0)
+        out[:-2] += 0.25 * w * np.einsum("ti,ti->t", rate[:-1], push[:-1] - push[1:]) / step[:-1]
+    return out
 
 
 def certificate_summary(

@@ -18,7 +18,10 @@ ends):
 * the object's path error: its true centre of mass against the planned path [m];
 * the jump of ``F_h,k`` between two control steps, per arm (force [N], moment [N m]),
   over the whole carry (no settling window): at the carry's first step, against the
-  wrench the arm's sensor read at the hold's last step (what the arm held).
+  true wrench the arm held at the hold's last step. The controller's F_h there is the
+  mean of noisy readings, so that step's tolerance adds the noise's allowance
+  (``start_force_allowance``, ``start_moment_allowance``); every later step is the plan's
+  own, which takes no reading (:mod:`tandem.control.carry_held`).
 
 Each worst figure comes with where (the arm, counting from 0 for the leader) and when
 (``t`` [s]) it happened. The tolerances (:class:`TrackingTolerances`) are the defaults of
@@ -63,6 +66,10 @@ class TrackingTolerances:
         path: the object's path error [m].
         jump_force, jump_moment: the F_d change between two control steps [N], [N m].
         settle: the settling window after each phase switch [s].
+        start_force_allowance, start_moment_allowance: what the carry's first step may
+            add to ``jump_force``, ``jump_moment`` [N], [N m]: that step is against the
+            true wrench the arm held, and F_h is the mean of noisy readings
+            (:func:`tandem.sim.mujoco.verdict.noise_allowances`; 0 for ideal sensors).
     """
 
     follower_force: float = _DEFAULT.follower_force
@@ -74,6 +81,8 @@ class TrackingTolerances:
     jump_force: float = _DEFAULT.jump_force
     jump_moment: float = _DEFAULT.jump_moment
     settle: float = _DEFAULT.settle_time
+    start_force_allowance: float = 0.0
+    start_moment_allowance: float = 0.0
 
 
 def _norms(values: FloatArray) -> tuple[FloatArray, FloatArray]:
@@ -133,15 +142,18 @@ def carry_tracking(
     path_error = np.full(t.shape, np.nan)
     if carry.any():
         path_error = np.linalg.norm(log.true_object_position - planned, axis=1)
-    # F_d's step-to-step change in the carry; at its first step, against what was read
+    # F_d's step-to-step change in the carry; at its first step, against the true wrench
+    # the arm held at the hold's last step (privileged: the readings' noise is not in it)
     previous = np.empty_like(held)
     previous[1:] = held[:-1]
     previous[0] = held[0]
     starts = carry & ~np.r_[False, carry[:-1]]
-    read = np.stack(log.wrench, axis=1)
     for row in np.flatnonzero(starts):
-        previous[row] = read[row - 1] if row > 0 else held[row]
+        previous[row] = true[row - 1] if row > 0 else held[row]
     jump_force, jump_moment = _norms(held - previous)
+    start_allowance = starts.astype(float)[:, None]  # the first step's limit is widened
+    jump_limits = (tol.jump_force + tol.start_force_allowance * start_allowance,
+                   tol.jump_moment + tol.start_moment_allowance * start_allowance)  # fmt: skip
 
     summary: dict[str, Any] = {"tracking_settle_time": tol.settle}
     failures: list[str] = []
@@ -199,10 +211,22 @@ def carry_tracking(
             f"object path error in the carry {1e3 * value:.3g} mm > {1e3 * tol.path:g} mm "
             f"(t = {when:.4g} s)"
         )
-    put("max_held_force_jump", jump_force, carry, tol.jump_force, "N",
-        "held wrench's (F_d with its blend) force jump between two control steps")  # fmt: skip
-    put("max_held_moment_jump", jump_moment, carry, tol.jump_moment, "N m",
-        "held wrench's (F_d with its blend) moment jump between two control steps")  # fmt: skip
+    put("max_held_force_jump", jump_force, carry, None, "N", "")
+    put("max_held_moment_jump", jump_moment, carry, None, "N m", "")
+    summary["start_jump_allowance"] = [tol.start_force_allowance, tol.start_moment_allowance]
+    for values, limit, unit, what in zip((jump_force, jump_moment), jump_limits, ("N", "N m"),
+                                         ("force", "moment"), strict=True):  # fmt: skip
+        with np.errstate(divide="ignore", invalid="ignore"):  # a zero tolerance: any jump
+            ratio = np.where(limit > 0.0, values / limit, np.where(values > 0.0, np.inf, 0.0))
+        value, when, arm = _worst(ratio, carry, t)
+        if not value <= 1.0:
+            at = int(np.argmin(np.abs(t - when)))
+            first = " (the carry's first step, against the true wrench held)" if starts[at] else ""
+            failures.append(
+                f"held wrench's (F_d with its blend) {what} jump between two control steps "
+                f"{values[at, arm]:.3g} {unit} > {limit[at, 0]:.3g} {unit}{first} "
+                f"(arm {arm}, t = {when:.4g} s)"
+            )
     summary["tracking_passed"] = not failures
     return summary, failures
 
@@ -217,7 +241,7 @@ SUMMARY_KEYS = (
     "max_path_error", "max_path_error_t",
     "max_held_force_jump", "max_held_force_jump_t", "max_held_force_jump_arm",
     "max_held_moment_jump", "max_held_moment_jump_t", "max_held_moment_jump_arm",
-    "tracking_passed",
+    "start_jump_allowance", "tracking_passed",
 )  # fmt: skip
 """The summary keys :func:`carry_tracking` adds (besides ``tracking_settle_time``)."""
 

@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 
 from tandem._checks import FloatArray
+from tandem.control.carry_held import HELD_MEAN_TIME
 from tandem.control.carry_motion import CarryMotion
 from tandem.scenario.mujoco import MujocoScenario
 from tandem.sim.mujoco.certificate import VDOT_KEYS, certificate_summary, tracking_energy
@@ -16,7 +17,14 @@ from tandem.sim.mujoco.loop import CarryLog
 from tandem.sim.mujoco.setup import CarrySetup
 from tandem.sim.mujoco.tracking import TrackingTolerances, carry_tracking, counted_rows
 
-__all__ = ["SETTLE_FRACTION", "V_RISE_RTOL", "carry_summary", "tolerances"]
+__all__ = [
+    "NOISE_K",
+    "SETTLE_FRACTION",
+    "V_RISE_RTOL",
+    "carry_summary",
+    "noise_allowances",
+    "tolerances",
+]
 
 SETTLE_FRACTION = 0.1  # the last 10 % of the hold after the path is "settled"
 V_RISE_RTOL = 0.05
@@ -24,7 +32,14 @@ V_RISE_RTOL = 0.05
 V at the start of the hold. V here is computed from the sensor readings, which carry the
 sensors' damping and the grippers' inertia; F_d follows θ*(q); and a load estimate that
 is off by δm leaves the load-balance work ẋ_oᵀ(w − Σ F_d) of the N-arm derivation: so V is
-exact only at rest, and the check allows this much (the summary reports the rise)."""
+exact only at rest, and the check allows this much (the summary reports the rise). Its
+springs' term is on the true grasp wrench (``½ Σ_k e_f,kᵀ K_s⁻¹ e_f,k`` with
+``e_f,k = true_F − Fh``), so the readings' noise is not in it."""
+
+NOISE_K = 4.0
+"""How many standard deviations per axis a measured mean may be off by its sensors' noise:
+over the three axes of a force or a moment, ``√3 k σ_mean`` (a 3-axis Gaussian's norm
+passes 4√3 σ with a probability below 1e-9)."""
 
 
 def _finite(value: float) -> float | None:
@@ -40,9 +55,11 @@ def carry_summary(
 ) -> dict[str, Any]:
     """The run's summary (docs/summary.md, the ``mujoco`` rows) and its verdict:
     ``passed`` requires a complete run, the object within 5 mm of its target at the end,
-    the force error after settling below 1 N, V non-increasing in the final hold, the
-    optimal split never dearer than the even one, the carry's tracking in motion
-    within the scenario's ``[tracking]`` tolerances (:mod:`tandem.sim.mujoco.tracking`),
+    each follower's mean measured force error after settling below 1 N and its noise
+    allowance (:func:`noise_allowances`), V non-increasing in the final hold (its springs
+    on the true wrench), the optimal split never dearer than the even one, the carry's
+    tracking in motion within the scenario's ``[tracking]`` tolerances
+    (:mod:`tandem.sim.mujoco.tracking`),
     and the measured V̇ within its certificate at every counted step of the carry
     (:mod:`tandem.sim.mujoco.certificate`, from ``controller``'s references:
     ``max_Vdot_excess``, ``Vdot_within_certificate``, ``Vdot_certificate_failure``).
@@ -69,9 +86,18 @@ def carry_summary(
     static = settled if settled.any() else hold
     balance = float(np.mean(sum(w[static, 2] for w in log.wrench))) if static.any() else math.nan
     force_error = float(np.max(log.force_error[settled])) if settled.any() else math.nan
+    # the check: each follower's mean measured error over the settled rows, within 1 N and
+    # the mean's noise allowance (a sample's max would hold the noise's extremes to 1 N)
+    measured = [w[settled, :3] - h[settled, :3] for w, h in zip(log.wrench[1:], log.held[1:],
+                                                                strict=True)]  # fmt: skip
+    mean_error = math.nan
+    if settled.any():
+        norms = [float(np.linalg.norm(e.mean(axis=0))) for e in measured]
+        mean_error = max(norms, default=math.nan)
+    mean_allowance = noise_allowances(s, int(settled.sum()))["final_force"]
     internal = log.true_internal_force[carry] if carry.any() else np.full((1, 3), np.nan)
     internal_error = float(np.max(np.linalg.norm(internal - plan.internal_wrench[:3], axis=1)))
-    v_hold = log.lyapunov[hold]
+    v_hold = _true_lyapunov(setup, log)[hold]
     climb = float((v_hold - np.minimum.accumulate(v_hold)).max()) if v_hold.size else math.nan
     v0 = float(v_hold[0]) if v_hold.size else math.nan
     v_ok = bool(v_hold.size > 1 and climb <= V_RISE_RTOL * v0 + 1e-12)
@@ -80,8 +106,11 @@ def carry_summary(
         failures.append(log.stop_reason or "the run stopped early")
     if not final_error < 5e-3:
         failures.append(f"final object error {final_error:.3g} m ≥ 5 mm")
-    if not force_error < 1.0:
-        failures.append(f"force error after settling {force_error:.3g} N ≥ 1 N")
+    if not mean_error < 1.0 + mean_allowance:
+        failures.append(
+            f"force error after settling (a follower's mean) {mean_error:.3g} N ≥ 1 N + "
+            f"{mean_allowance:.3g} N (the mean's noise allowance)"
+        )
     if not v_ok:
         failures.append(
             f"V rose by {climb:.3g} J during the final hold (allowed: {V_RISE_RTOL:g} V0)"
@@ -123,6 +152,8 @@ def carry_summary(
         "com_estimate_object": None,
         "final_object_error": final_error,
         "final_force_error": _finite(force_error),
+        "final_force_error_mean": _finite(mean_error),
+        "final_force_error_allowance": mean_allowance,
         "max_internal_force_error": _finite(internal_error),
         "static_sensor_sum_z": _finite(balance),
         "weight_z": weight,
@@ -169,10 +200,62 @@ def _certificate(
 
 
 def tolerances(s: MujocoScenario) -> TrackingTolerances:
-    """The carry's tracking tolerances, from the scenario's ``[tracking]`` table."""
+    """The carry's tracking tolerances, from the scenario's ``[tracking]`` table, and the
+    carry's first jump's noise allowances (:func:`noise_allowances`)."""
     values = s.tracking.model_dump()
     values["settle"] = values.pop("settle_time")
+    allowance = noise_allowances(s, 1)
+    values["start_force_allowance"] = allowance["start_force"]
+    values["start_moment_allowance"] = allowance["start_moment"]
     return TrackingTolerances(**values)
+
+
+def noise_allowances(s: MujocoScenario, settled_rows: int) -> dict[str, float]:
+    """What the verdict allows the measured means it checks for the wrist sensors'
+    configured noise (``[sensor]``), :data:`NOISE_K` standard deviations per axis over the
+    norm of three, ``√3 k σ_mean`` [N], [N m] (0 for ideal sensors):
+
+    * ``start_force``, ``start_moment``: the blend's F_h (the mean of the n readings of
+      the hold's last :data:`~tandem.control.carry_held.HELD_MEAN_TIME`) against the true
+      wrench held: ``σ_mean² = σ²/n + σ²/n_b + d² T``, with σ the white noise per axis,
+      n_b the bias estimate's readings (that term only with the estimate), d the drift's
+      intensity and T the time from the bias estimate's middle (from 0 without it) to
+      the tail's middle. A first-order low-pass of unit gain leaves a mean's variance
+      σ²/n (its output's variance ``σ² a/(2 − a)`` times its correlation sum
+      ``(2 − a)/a``), so the filter is not in it. A bias the controller does not
+      estimate is a genuine error and has no allowance.
+    * ``final_force``: the mean measured follower force error over the ``settled_rows``
+      last rows of the hold, ``σ_mean² = σ²/settled_rows`` (its bias and drift are the
+      follower loop's to hold, as any error of the reading's)."""
+    sensor, dt, plan = s.sensor, s.control_dt, s.path
+    tail_time = min(HELD_MEAN_TIME, 0.5 * plan.identify_time)
+    tail = max(1, round(tail_time / dt))
+    carry_time = plan.close_time + plan.identify_time
+    mid = carry_time - 0.5 * tail_time
+    estimated = sensor.bias_estimate_time > 0.0
+    rows_b = max(1, round(sensor.bias_estimate_time / dt))
+    since = mid - (plan.close_time - 0.5 * sensor.bias_estimate_time if estimated else 0.0)
+    root3k = math.sqrt(3.0) * NOISE_K
+    out = {}
+    for name, white, drift in (("force", sensor.noise_force, sensor.drift_force),
+                               ("moment", sensor.noise_moment, sensor.drift_moment)):  # fmt: skip
+        variance = white**2 / tail + (white**2 / rows_b if estimated else 0.0)
+        out[f"start_{name}"] = root3k * math.sqrt(variance + drift**2 * max(since, 0.0))
+    out["final_force"] = root3k * sensor.noise_force / math.sqrt(max(settled_rows, 1))
+    return out
+
+
+def _true_lyapunov(setup: CarrySetup, log: CarryLog) -> FloatArray:
+    """The controller's V (``log.lyapunov``) with its springs' term on the true grasp
+    wrench: ``V − ½ Σ_k e_kᵀ K_s⁻¹ e_k + ½ Σ_k ẽ_kᵀ K_s⁻¹ ẽ_k``, e_k the read wrench less
+    the held one (the controller's), ẽ_k the true one less the held one [J] (T,)."""
+    gains = setup.gains
+    ks_inv = np.r_[np.full(3, 1.0 / gains.stiffness), np.full(3, 1.0 / gains.torsional_stiffness)]
+    held = np.stack(log.held, axis=1)
+    read = np.stack(log.wrench, axis=1) - held
+    true = np.stack(log.true_grasp_wrench, axis=1) - held
+    springs = np.einsum("tki,i,tki->t", true, ks_inv, true)
+    return log.lyapunov + 0.5 * (springs - np.einsum("tki,i,tki->t", read, ks_inv, read))
 
 
 def _model_error(setup: CarrySetup) -> dict[str, Any]:
