@@ -195,3 +195,32 @@ def test_an_uncompensated_bias_fails_by_what_it_does() -> None:
         2.0 * math.sqrt(3.0), rel=0.02
     )
     assert any(f.startswith("follower force error in the carry") for f in failures)
+
+
+# --- the imperfect cell (scenarios/imperfect_beam_carry.toml) --------------------------
+
+
+def test_the_shipped_imperfect_cell_passes_within_its_derived_tolerances() -> None:
+    """The cell's [tracking] table is what its comments derive (the internal moment is the
+    follower's moment plus the 0.6 m between the grasps times its force; the path the
+    beam's turn on the leader's 50 N m/rad in series plus the leader's own give), the run
+    passes within it, and the certificate's W is its named parts: the model error, the
+    torque offset and the joints' friction, which hold most of the carry's work."""
+    from tandem.sim.mujoco.verdict import tolerances
+
+    text = (ROOT / "scenarios" / "imperfect_beam_carry.toml").read_text()
+    s = parse_scenario(text.replace("video = true", "video = false"))
+    tol, lead = tolerances(s), s.leader
+    grasps = float(np.linalg.norm(np.subtract(s.arms[1].grasp, s.arms[0].grasp)))
+    assert tol.internal_force == tol.follower_force
+    assert tol.internal_moment == pytest.approx(tol.follower_moment + grasps * tol.follower_force)
+    series = 1.0 / (1.0 / lead.kp_rot + 1.0 / s.sensor.torsional_stiffness)
+    turn = 0.5 * grasps * grasps * tol.follower_force / series  # the centre of mass at ℓ/2
+    own = tol.follower_force / lead.kp + tol.follower_force / s.sensor.stiffness
+    assert turn + own <= tol.path < turn + own + 1e-3
+    summary = run_carry_setup(build_setup(s)).summary
+    assert summary["passed"], summary["failures"]
+    assert summary["final_object_error"] < 5e-3 and summary["max_follower_force_error"] <= 2.0
+    work = summary["certificate_work"]
+    assert work["W"] == pytest.approx(work["model"] + work["offset"] + work["friction"], rel=1e-9)
+    assert work["friction"] > 0.5 * work["W"] > 0.0 and abs(work["jitter"]) < 1e-3 * work["W"]

@@ -329,6 +329,7 @@ class MujocoSummary(Summary):
     max_held_moment_jump_arm: int | None = _key("which arm", "–")
     start_jump_allowance: list[float] | None = _key("the first jump's noise allowance", "N, N m")
     max_Vdot_excess: Number = _key("worst measured V̇ − its bound − allowance", "W")  # noqa: N815
+    certificate_work: dict[str, float] | None = _key("each bound term's work, counted", "J")
     max_Vdot_excess_t: Number = _key("when", "s")  # noqa: N815
     max_Vdot_excess_phase: str | None = _key("path or hold", "–")  # noqa: N815
     max_Vdot_excess_measured: Number = _key("the measured V̇ there", "W")  # noqa: N815

@@ -30,7 +30,8 @@ The bound's terms, each a power [W]:
   ``k_s⁻¹ F_d,1`` faster than the twist its damping acts about;
 * ``W = Σ_k w_k ξ_kᵀ Δτ_k``: the work of the controller's model error, ``Δτ_k`` its
   gravity and feed-forward torques less the plant's (zero when the controller's model is
-  the plant's);
+  the plant's), with the torque offset the controller adds and the plant's joint friction
+  beyond the models' (its Coulomb part at its bound; :func:`unmodelled_work`);
 * ``A = Σ_k w_k ė_kᵀ Λ_k (a_ff,k − d/dt ẋ_r,k)``: the part of the reference's acceleration
   that the feed-forward does not supply (the sensor deflection's, while the blend moves
   F_h; the whole of it without ``feedforward``), the residual of the proof's
@@ -56,7 +57,7 @@ step of the carry after the settling windows.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -129,6 +130,11 @@ class TrackingEnergy:
     sensing: FloatArray
     hold: FloatArray
     allowance: FloatArray
+    parts: dict[str, FloatArray] = field(default_factory=dict)
+    """What the cell's imperfections add to the bound [W] (T,), named: ``model`` (W's
+    model error), ``offset`` (W's torque offset), ``friction`` (W's joint friction),
+    ``reading`` (S's reading less the truth: noise, bias, filter, latency) and ``jitter``
+    (H's torque jitter, the noise's heating)."""
 
     @property
     def bound(self) -> FloatArray:
@@ -229,6 +235,9 @@ def tracking_energy(setup: CarrySetup, log: CarryLog, controller: CarryMotion) -
         targets[rows] = target[:, :3, :3]
     out["leader"] += 0.5 * np.einsum("ti,i,ti->t", e1, kp, e1)
     power["W"] = model_work(setup, log, arms, refs, weights, rows)
+    parts = {"model": power["W"].copy()}
+    parts["offset"], parts["friction"] = unmodelled_work(setup, log, controller, arms, weights)
+    power["W"] = power["W"] + parts["offset"] + parts["friction"]
     wrench = np.stack(log.wrench, axis=1)
     power["S"] = np.sum(  # the laws' reading less the truth: eq 4's k_f (F_k − F_h,k) term
         [gains.kf * weights[k] * np.einsum("ti,ti->t", arms[k].error, wrench[:, k] - true[:, k])
@@ -254,6 +263,7 @@ def tracking_energy(setup: CarrySetup, log: CarryLog, controller: CarryMotion) -
     ef = true - held
     out["springs"] = 0.5 * np.einsum("tki,i,tki->t", ef, ks_inv, ef)
     handles = at_grasps(twists, points - centre[:, None])  # the object's twist at each grasp
+    parts["reading"] = power["S"].copy()
     power["S"] += damper_work(setup, ef, ks_inv, handles - ee_twists, t, rows)
     grasp_twist = at_grasps(  # G_kᵀ ẏ_d at the true grasp points
         np.c_[refs.object_velocity, refs.object_rotation], points - points[:, :1]
@@ -287,8 +297,36 @@ def tracking_energy(setup: CarrySetup, log: CarryLog, controller: CarryMotion) -
         V=value, terms=out, dissipation=power["D"], load_balance=power["L"],
         reference=power["R"], target=power["P"], model=power["W"], acceleration=power["A"],
         sensing=power["S"], hold=np.sum(steps, axis=0),
-        allowance=step_allowance(bound, *steps, offset),
+        allowance=step_allowance(bound, *steps, offset), parts={**parts, "jitter": steps[3]},
     )  # fmt: skip
+
+
+def unmodelled_work(
+    setup: CarrySetup, log: CarryLog, controller: CarryMotion, arms: list[ArmRows],
+    weights: FloatArray,
+) -> tuple[FloatArray, FloatArray]:  # fmt: skip
+    """Two torques the laws and the model error's Δτ leave out [W] (T,) each, added to W:
+    the joint-torque offset the controller adds from the grasp on
+    (:mod:`tandem.control.torque_offset`: ``Σ_k w_k ξ_kᵀ τ_off,k``, ramped in as it is),
+    and the plant's joint friction beyond the models' (``[model_error]``): its viscous
+    part d exactly, ``−d Σ_k w_k ξ_kᵀ q̇_k``, and its Coulomb part c, which the log does
+    not hold, at its bound: ``|τ_f,i| ≤ c`` on each joint, so its work
+    ``Σ_k w_k ξ_kᵀ τ_f,k ≤ c Σ_k w_k Σ_i |ξ_k,i|`` (zero without friction)."""
+    from tandem.control.torque_offset import RAMP_TIME
+
+    t = log.t
+    offset_power, friction = np.zeros(t.shape), np.zeros(t.shape)
+    found = getattr(controller, "torque_offset", None)
+    offsets = None if found is None else found.offsets
+    share = np.clip((t - setup.plan.close_time) / RAMP_TIME, 0.0, 1.0)
+    error = setup.scenario.model_error
+    for k, (w, arm) in enumerate(zip(weights, arms, strict=True)):
+        if offsets is not None:
+            offset_power += w * share * (arm.xi @ offsets[k])
+        viscous = np.einsum("ti,ti->t", arm.xi, log.qd[k])
+        friction += w * (error.joint_coulomb * np.abs(arm.xi).sum(axis=1)
+                         - error.joint_viscous * viscous)  # fmt: skip
+    return offset_power, friction
 
 
 def jitter_work(t: FloatArray, arms: list[ArmRows], weights: FloatArray) -> FloatArray:
@@ -338,7 +376,16 @@ def certificate_summary(
     above = np.flatnonzero(picked > 0.0)
     first = float(t[above[0]]) if above.size else None
     measured = (energy.V[j + 1] - energy.V[j]) / (t[j + 1] - t[j])
+    bound_terms = {
+        "D": energy.dissipation, "L": energy.load_balance, "R": energy.reference,
+        "P": energy.target, "W": energy.model, "A": energy.acceleration, "S": energy.sensing,
+        "H": energy.hold, **energy.parts,
+    }  # fmt: skip
+    step = np.r_[np.diff(t), 0.0]
     summary.update(
+        certificate_work={
+            name: float(np.sum((term * step)[mask])) for name, term in bound_terms.items()
+        },
         max_Vdot_excess=_finite(value),
         max_Vdot_excess_t=float(t[j]),
         max_Vdot_excess_phase=phase,
@@ -364,7 +411,7 @@ def certificate_summary(
 VDOT_KEYS = (
     "max_Vdot_excess", "max_Vdot_excess_t", "max_Vdot_excess_phase", "max_Vdot_excess_measured",
     "max_Vdot_excess_bound", "max_Vdot_excess_allowance", "Vdot_within_certificate",
-    "max_tracking_V", "first_Vdot_excess_t", "first_Vdot_excess_phase",
+    "max_tracking_V", "first_Vdot_excess_t", "first_Vdot_excess_phase", "certificate_work",
 )  # fmt: skip
 """The summary keys :func:`certificate_summary` adds."""
 
