@@ -5,16 +5,21 @@ costs. Prints one JSON object.
   beam) under ``[load] distribution = "paper"`` (eq 31/37 at F_i = 0) and
   ``"constrained"``: per arm the worst slip of its pads on the beam [mm] and the least
   friction margin planned over the carry, the carry steps the QP had no solution, and the
-  controller step over the carry, P50 and P99 [µs] (timed inside the run; the
-  constrained split runs in the fused C step, its QP built in C, warm-started from the
-  last active set, DAQP when that fails);
+  controller step over the carry, P50 and P99 [µs] (timed inside the run as the loop runs
+  it: on the loop's C path the fused C step alone, the constrained split's QP built in C
+  and warm-started from the last active set; a step whose active set does not hold goes
+  back to the Python step, DAQP), ``c_path_fraction`` (the share of the run's steps the
+  C path ran) and the run's wall time [s];
 * ``constrained_split_us``: the constrained split alone (the QP built and solved by
   :meth:`~tandem.control.carry_split.CarrySplit.distribute`) on 500 of the run's carry
   states, P50 and P99 [µs];
 * ``weld_controller_step_us``: the same cell with welded grasps and the paper's split, in
-  the same Python reference loop (the friction runs' loop), P50 and P99 [µs], and
-  ``constrained_over_weld_p50``, the ratio of the P50s measured in this one process (the
-  VM's load moves every figure; ``load_average`` says how loaded it was);
+  the same loop, P50 and P99 [µs], and ``constrained_over_weld_p50``, the ratio of the
+  P50s measured in this one process (the VM's load moves every figure; ``load_average``
+  says how loaded it was, before and after);
+* ``reference_loop``: the constrained and the welded runs again in the Python reference
+  loop (``TANDEM_REFERENCE_LOOP=1``), their controller step (the Python call around the
+  fused step) and wall time;
 * ``replayed_controller_step_us``: per split (and welded), the controller alone on one
   run's recorded inputs, stepped back to back without the physics between its steps (in
   the loop the contacts' physics and the slip monitor run between two controller steps
@@ -40,6 +45,7 @@ from typing import Any
 import numpy as np
 
 from tandem.scenario.read import read_scenario, read_scenario_file
+from tandem.sim.mujoco.fastloop import FastLoop
 from tandem.sim.mujoco.run import CarryRun, run_carry_setup
 from tandem.sim.mujoco.setup import build_setup
 
@@ -48,9 +54,9 @@ SCENARIO = ROOT / "scenarios" / "friction_beam_carry.toml"
 GOAL_P50_US = 30.0
 
 
-def run(distribution: str) -> CarryRun:
-    """The shipped cell with this split ("weld": welded grasps and the paper's split, in
-    the Python reference loop as the friction runs are)."""
+def run(distribution: str, reference: bool = False) -> CarryRun:
+    """The shipped cell with this split ("weld": welded grasps and the paper's split), in
+    the loop as it runs (``reference``: the Python reference loop)."""
     text, folder = read_scenario_file(SCENARIO)
     if distribution == "weld":
         text = text.replace('kind = "friction"', 'kind = "weld"')
@@ -58,11 +64,34 @@ def run(distribution: str) -> CarryRun:
     text = text.replace('distribution = "constrained"', f'distribution = "{distribution}"')
     text = text.replace("video = true", "video = false")
     setup = build_setup(read_scenario(text, source=folder))
-    os.environ["TANDEM_REFERENCE_LOOP"] = "1"  # the loop every friction run takes
+    os.environ["TANDEM_REFERENCE_LOOP"] = "1" if reference else "0"
+    original, ran = FastLoop._block, [0]
+
+    def counted(self: FastLoop, first: int, stop: int) -> tuple[int, int, str | None]:
+        result = original(self, first, stop)
+        ran[0] += result[0] - first  # the steps this block of the C path ran
+        return result
+
+    FastLoop._block = counted  # type: ignore[method-assign]
     try:
-        return run_carry_setup(setup)
+        carry = run_carry_setup(setup)
     finally:
         del os.environ["TANDEM_REFERENCE_LOOP"]
+        FastLoop._block = original  # type: ignore[method-assign]
+    C_PATH_STEPS[id(carry)] = ran[0]
+    return carry
+
+
+C_PATH_STEPS: dict[int, int] = {}  # per run: the steps its loop's C path ran
+
+
+def loop_figures(carry: CarryRun) -> dict[str, Any]:
+    """The controller step, the share of steps the C path ran and the wall time [s]."""
+    return {
+        "controller_step_us": step_us(carry),
+        "c_path_fraction": round(C_PATH_STEPS[id(carry)] / carry.log.steps, 4),
+        "wall_s": round(carry.log.wall_time, 2),
+    }
 
 
 def step_us(carry: CarryRun) -> dict[str, float]:
@@ -83,7 +112,9 @@ def figures(carry: CarryRun) -> dict[str, Any]:
             round(float(np.nanmin(columns[f"friction_margin{a}"][carrying])), 4) for a in arms
         ],
         "fallback_steps": carry.summary["friction"]["fallback_steps"],
-        "controller_step_us": step_us(carry),
+        **loop_figures(carry),
+        "passed": carry.summary["passed"],
+        "failures": carry.summary["failures"],
         "stop_reason": carry.log.stop_reason,
     }
 
@@ -149,13 +180,16 @@ def split_alone(carry: CarryRun, count: int = 500) -> dict[str, float]:
 
 
 def main(argv: list[str]) -> None:
+    before = [round(x, 2) for x in os.getloadavg()]
     weld = run("weld")
     runs = {name: run(name) for name in ("paper", "constrained")}
     out: dict[str, Any] = {
         "python": platform.python_version(),
-        "load_average": [round(x, 2) for x in os.getloadavg()],
+        "load_average": before,
         "runs": {name: figures(carry) for name, carry in runs.items()},
         "weld_controller_step_us": step_us(weld),
+        "weld_c_path_fraction": loop_figures(weld)["c_path_fraction"],
+        "reference_loop": {name: loop_figures(run(name, True)) for name in ("constrained", "weld")},
         "constrained_split_us": split_alone(runs["constrained"]),
     }
     steps = 4500  # through the carry's first 1.5 s
@@ -169,6 +203,7 @@ def main(argv: list[str]) -> None:
         replay["constrained"]["p50"] / replay["weld"]["p50"], 2
     )
     out["goal"] = {"constrained_controller_step_p50_us": GOAL_P50_US, "met": p50 <= GOAL_P50_US}
+    out["load_average_after"] = [round(x, 2) for x in os.getloadavg()]
     if "--figure" in argv:
         from tandem import _mpl
         from tandem.present.slip import compare_slip_figure

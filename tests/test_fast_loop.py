@@ -81,16 +81,23 @@ def _short(
 
 
 def _run(
-    setup: CarrySetup, reference: bool, load: float | None = None, **options: Any
+    setup: CarrySetup,
+    reference: bool,
+    load: float | None = None,
+    kept: list[Any] | None = None,
+    **options: Any,
 ) -> tuple[CarryLog, list[float]]:
     """One loop of the setup, by the reference or the C path; its log and progress calls
     (and, last, the controller's load estimate after the run). ``load``: the controller
-    assumes this mass [kg] (at the leader's grasp) instead of identifying it."""
+    assumes this mass [kg] (at the leader's grasp) instead of identifying it; ``kept``
+    gets the controller."""
     s = setup.scenario
     calls: list[float] = []
     monkey = pytest.MonkeyPatch()
     monkey.setenv("TANDEM_REFERENCE_LOOP", "1" if reference else "0")
     controller = setup.controller()
+    if kept is not None:
+        kept.append(controller)
     if load is not None:
         controller.assume_load(load, np.zeros(3))
     try:
@@ -149,6 +156,69 @@ def test_the_c_path_logs_what_the_reference_logs(text: str) -> None:
     _assert_same(reference, fast)
     assert fast_calls == reference_calls
     assert set(reference.phase) >= {"approach", "identify"}
+
+
+FRICTION = (ROOT / "scenarios" / "friction_beam_carry.toml").read_text()
+
+
+@st.composite
+def friction_carries(draw: st.DrawFn) -> str:
+    """Short friction carries: the shipped cell's lift and side move shortened, its mass,
+    μ, grip and split drawn, control periods of one or two physics steps."""
+    text = FRICTION.replace("video = true", "video = false")
+    control_dt = draw(st.sampled_from([0.001, 0.002]))
+    lift, side = draw(st.floats(0.0, 0.08)), draw(st.floats(-0.08, 0.08))
+    for key, value in (
+        ("duration", "1.3"), ("control_dt", repr(control_dt)), ("approach_time", "0.2"),
+        ("close_time", "0.3"), ("identify_time", "0.3"), ("durations", "[0.3, 0.3]"),
+        ("displacements", f"[[0.0, 0.0, {lift!r}], [0.0, {side!r}, {lift!r}]]"),
+        ("mass", repr(draw(st.floats(0.5, 3.0)))), ("friction", repr(draw(st.floats(0.3, 1.0)))),
+        ("grip", repr(draw(st.floats(15.0, 40.0)))),
+        ("distribution", '"' + draw(st.sampled_from(["constrained", "paper"])) + '"'),
+    ):  # fmt: skip
+        text = _set(text, key, value)
+    return text.replace("approach_time = 0.2", "approach_time = 0.2\napproach_height = 0.02")
+
+
+@settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(text=friction_carries())
+def test_friction_carries_log_on_the_c_path_what_the_reference_logs(text: str) -> None:
+    """Friction grasps on the C path (the grip motors held at their command, the pads'
+    rows, the constrained split's carry step in C): the same log as the reference, the
+    pads' contact wrench, slip and normal force included, the same grips, solved steps
+    and planned margins; and the C path ran the steps (those whose last active set did
+    not hold go back to the reference, which solves their QP)."""
+    try:
+        setup = build_setup(parse_scenario(text))  # type: ignore[arg-type]
+    except ScenarioError:
+        reject()
+    ran: list[int] = []
+    original = fastloop.FastLoop._block
+
+    def counted(self: fastloop.FastLoop, first: int, stop: int) -> Any:
+        result = original(self, first, stop)
+        ran.append(result[0] - first)
+        return result
+
+    controllers: list[Any] = []
+    monkey = pytest.MonkeyPatch()
+    monkey.setattr(fastloop.FastLoop, "_block", counted)
+    try:
+        reference, reference_calls = _run(setup, True, kept=controllers, frame_every=7)
+        assert not ran
+        fast, fast_calls = _run(setup, False, kept=controllers, frame_every=7)
+    finally:
+        monkey.undo()
+    _assert_same(reference, fast)
+    assert fast_calls == reference_calls
+    assert fast.true_pads.shape == (fast.steps, 2, 8) and np.isfinite(fast.true_pads).all()
+    assert sum(ran) >= 0.9 * fast.steps
+    first, second = (c.split for c in controllers)
+    assert len(first.grips) == len(second.grips) == fast.steps
+    assert all(np.array_equal(a, b) for a, b in zip(first.grips, second.grips, strict=True))
+    assert first.solved == second.solved
+    np.testing.assert_allclose(second.margins, first.margins, rtol=0, atol=1e-12)
+    assert any(first.solved) == first.constrained
 
 
 @pytest.fixture(scope="module")
@@ -431,12 +501,13 @@ def test_a_library_without_mj_step_is_named_and_changes_nothing(beam: CarrySetup
     _assert_same(reference, fast)
 
 
-@pytest.mark.parametrize("stage", ["wrist_filter", "torque_offset", "split"])
+@pytest.mark.parametrize("stage", ["wrist_filter", "torque_offset"])
 def test_a_controller_stage_around_the_fused_step_turns_the_c_path_off(
     beam: CarrySetup, stage: str
 ) -> None:
-    """The wrist filter, the torque offset and friction grasps' split act in
-    ``CarryController.step`` around the fused step, which the C path calls alone."""
+    """The wrist filter and the torque offset act in ``CarryController.step`` around the
+    fused step, which the C path calls alone (friction grasps' split is the C path's:
+    :func:`test_friction_carries_log_on_the_c_path_what_the_reference_logs`)."""
     controller = beam.controller()
     assert loop_entry(controller) is not None
     setattr(controller, stage, object())

@@ -84,6 +84,10 @@ def _efc_wrench(model: Any, data: Any, pads: tuple[int, int], obj: int, point: A
 
 
 def test_the_pads_contact_wrench_matches_the_constraint_forces(constrained_run: Any) -> None:
+    """``mj_contactForce`` summed over a gripper's pads is ``J_efcᵀ efc_force`` over their
+    contact rows, and the run's ``true_contact`` and ``true_normal`` columns (from the
+    pads' ``cfrc_ext``) are that sum and its pads' parts against their closing axes,
+    replayed state by state."""
     setup = constrained_run.setup
     scene = setup.scene
     model = scene.model
@@ -109,6 +113,18 @@ def test_the_pads_contact_wrench_matches_the_constraint_forces(constrained_run: 
             expected = _efc_wrench(model, data, pads, scene.object_geom, point)
             assert np.allclose(wrench, expected, atol=1e-6 * (1 + np.abs(expected).max()))
             assert normal > 0.0
+            # the logged column (the pads' cfrc_ext) is mj_contactForce's sum, and the
+            # logged normal force each pad's contact force against its closing axis
+            logged = np.array([columns[f"true_contact{k + 1}_{j}"][row] for j in range(6)])
+            assert np.allclose(logged, wrench, rtol=0, atol=1e-9 * (1 + np.abs(wrench).max()))
+            against = 0.0
+            for j, side in enumerate((1.0, -1.0)):
+                alone = (pads[j], pads[j])  # pad j's contacts only
+                force = contact_wrench(model, data, alone, scene.object_geom, point, scratch)[0]
+                closing = data.xmat[scene.pad_bodies[k][j]].reshape(3, 3)[:, 1] * -side
+                against -= float(force[:3] @ closing)
+            assert columns[f"true_normal{k + 1}"][row] == pytest.approx(against, rel=1e-9)
+            assert against == pytest.approx(normal, rel=1e-3)  # the contact frames' normal
             checked += 1
     assert checked >= 10
 

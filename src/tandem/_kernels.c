@@ -95,8 +95,8 @@ static Py_ssize_t extent(Buffers *b, int i, int axis) { return b->views[i].shape
 #include "_kernels_chain.c"
 #include "_kernels_feedforward.c"
 #include "_kernels_step.c"
-#include "_kernels_loop.c"
 #include "_kernels_pinch.c"
+#include "_kernels_loop.c"
 
 static PyMethodDef methods[] = {
     {"bias_terms", bias_terms, METH_VARARGS, "C q̇ + G and J̇ q̇."},

@@ -1,8 +1,8 @@
 /*
  * tandem._kernels, part: the MuJoCo carry loop's control steps in C
  * (tandem.sim.mujoco.fastloop), many control steps per call.
- * Not compiled on its own: _kernels.c includes it after the step part, whose cores
- * (team_terms, carry_core, position_core) it calls.
+ * Not compiled on its own: _kernels.c includes it after the step and pinch parts, whose
+ * cores (team_terms, carry_core, position_core, pinch_carry_core) it calls.
  *
  * MuJoCo is reached at run time, not at build time: loop_open(path) dlopens the shared
  * library the mujoco package loaded and looks up mj_step and the thread-local log
@@ -13,13 +13,18 @@
  * buffer protocol; the model and data are passed as the bindings' raw addresses.
  *
  * loop_block(layout, params, views, table, hold, frames, codes, model, data, warnings,
- *            first, stop, progress) -> (next step, event, message)
+ *            first, stop, progress, pinch) -> (next step, event, message)
  *   runs control steps first, first + 1, ... < stop, each as tandem.sim.mujoco.loop's
  *   reference step does it (read the encoders and sensors, the controller's fused step,
  *   the effort clamp, the log row, the progress observer (a callable or None, called with
  *   t [s] every 100th step), the frames, the bounds, the wall budget, the held torques for
  *   substeps physics steps, the privileged rows, MuJoCo's instability counters), and
- *   returns at the first event:
+ *   With friction grasps it also holds each gripper's grip motor at its command (the
+ *   opening force, or the grip once the grasp closed) and writes the pads' privileged
+ *   rows; with pinch (None, or the constrained split's arrays: load (6), offsets (2, 3),
+ *   pinch_take's 13, the internal wrench's weight w) the carry step is the constrained
+ *   one (pinch_carry_core; where the last active set does not hold, the step is declined:
+ *   the caller's controller solves its QP). It returns at the first event:
  *     0  stop reached (the next step is the caller's);
  *     1  the fused step declined step `next` (nothing of it done: the caller runs it);
  *     2  the bounds failed at step next − 1 (its row written, no physics step);
@@ -31,14 +36,17 @@
  *   [7] the wrist force limit [N], [8] the wall budget [s], [9] what is left of it when
  *   the call starts [s] (the call's own clock counts from there), [10] frame_every, [11] the grasp closed (0/1), [12] the table's
  *   width, [13] the object body, [14] its first dof, then the table's column starts
- *   (15 .. 15 + 16: q, qd, tau, wrench, desired, offsets, held, shares, scalars, load,
- *   object, closed, us, true, twist, tau_cmd; −1 for a block the table lacks), then per
- *   arm: n, its handle body, that body's root; then per joint, in the arms' order (Σ n
+ *   (15 .. 15 + 17: q, qd, tau, wrench, desired, offsets, held, shares, scalars, load,
+ *   object, closed, us, true, twist, tau_cmd, pads; −1 for a block the table lacks), then
+ *   per arm: n, its handle body, that body's root, its pads' bodies (two; −1: a weld), its
+ *   grip motor (−1: none), the grip open and closed [N]; then per joint, in the arms' order (Σ n
  *   each): its qpos address, its dof address, its actuator, its effort limits low and
  *   high [N m]; then per arm its wrist sensor's six sensordata addresses.
  * codes (float64, one per row): the phase each step ran, 0 approach, 1 identify, 2 carry,
  *   3 identify with the readings kept for the identification (hold's row: the wrenches
  *   summed at the leader's grasp (6) and the leader's grasp pose (16)).
+ * The pads' rows (per arm LOOP_PAD_WIDTH, Plant.true_pads_raw's): each pad's cfrc_ext (6,
+ *   pad0 then pad1), xpos (3 each), xmat (9 each), then the object's xpos (3), xmat (9).
  */
 
 #include <setjmp.h>
@@ -48,9 +56,10 @@
 #endif
 
 #define LOOP_HEADER 15
-#define LOOP_COLUMNS 16 /* q, qd, tau, wrench, desired, offsets, held, shares, scalars, load,
-                           object, closed, us, true, twist, tau_cmd (−1: no such block) */
-#define LOOP_ARM 3
+#define LOOP_COLUMNS 17 /* q, qd, tau, wrench, desired, offsets, held, shares, scalars, load,
+                           object, closed, us, true, twist, tau_cmd, pads (−1: no such block) */
+#define LOOP_ARM 8
+#define LOOP_PAD_WIDTH 48 /* tandem.sim.mujoco.pads.PAD_RAW_WIDTH */
 #define MAX_JOINT_SPEED 50.0 /* tandem.sim.mujoco.loop.MAX_JOINT_SPEED [rad/s] */
 
 typedef void (*mj_step_fn)(const void *, void *);
@@ -183,14 +192,44 @@ static int loop_within(const double *row, const Py_ssize_t *col, Py_ssize_t coun
     return 1;
 }
 
+/* Friction grasps' pads' rows of the state reached (the header's layout), per arm. */
+static void loop_pad_rows(double *const *view, const double *arm, Py_ssize_t count,
+                          Py_ssize_t body, double *out) {
+    for (Py_ssize_t k = 0; k < count; k++, out += LOOP_PAD_WIDTH) {
+        for (int j = 0; j < 2; j++) {
+            Py_ssize_t pad = (Py_ssize_t)arm[LOOP_ARM * k + 3 + j];
+            memcpy(out + 6 * j, view[4] + 6 * pad, 6 * sizeof(double));
+            memcpy(out + 12 + 3 * j, view[6] + 3 * pad, 3 * sizeof(double));
+            memcpy(out + 18 + 9 * j, view[8] + 9 * pad, 9 * sizeof(double));
+        }
+        memcpy(out + 36, view[6] + 3 * body, 3 * sizeof(double));
+        memcpy(out + 39, view[8] + 9 * body, 9 * sizeof(double));
+    }
+}
+
+/* The constrained split's arrays of loop_block's pinch (see the header): 1 taken, 0 not
+ * (a layout that does not fit). */
+static int loop_pinch(Buffers *b, PyObject *pinch, const Team *tm, double **load,
+                      double **off, double **p, Py_ssize_t *friction, double *weight) {
+    if (!PyTuple_Check(pinch) || PyTuple_GET_SIZE(pinch) != 16 || !pinch_fits(tm)) return 0;
+    *weight = PyFloat_AsDouble(PyTuple_GET_ITEM(pinch, 15));
+    if (*weight == -1.0 && PyErr_Occurred()) {
+        PyErr_Clear();
+        return 0;
+    }
+    *load = take(b, PyTuple_GET_ITEM(pinch, 0), 1, 1, 6, -1);
+    *off = *load ? take(b, PyTuple_GET_ITEM(pinch, 1), 1, 2, 2, 3) : NULL;
+    return *off != NULL && pinch_take(b, &PyTuple_GET_ITEM(pinch, 2), tm->n, p, friction);
+}
+
 static PyObject *loop_result(Py_ssize_t next, int event) {
     if (event == 5) return Py_BuildValue("nis", next, event, loop_message);
     return Py_BuildValue("niO", next, event, Py_None);
 }
 
 static PyObject *loop_block(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
-    if (nargs != 13) {
-        PyErr_SetString(PyExc_TypeError, "loop_block takes 13 arguments");
+    if (nargs != 14) {
+        PyErr_SetString(PyExc_TypeError, "loop_block takes 14 arguments");
         return NULL;
     }
     if (loop_mj_step == NULL) {
@@ -246,6 +285,14 @@ static PyObject *loop_block(PyObject *self, PyObject *const *args, Py_ssize_t na
         PyErr_SetString(PyExc_ValueError, "loop_block: the tables' rows do not match");
         return NULL;
     }
+    double *pinch_load = NULL, *pinch_off = NULL, *pinch[13], weight = 0.0;
+    Py_ssize_t friction = 0;
+    if (args[13] != Py_None &&
+        !loop_pinch(&b, args[13], &tm, &pinch_load, &pinch_off, pinch, &friction, &weight)) {
+        release_all(&b);
+        PyErr_SetString(PyExc_ValueError, "loop_block: the constrained split's arrays");
+        return NULL;
+    }
     double dt = lay[1], close_time = lay[3], carry_time = lay[4], window = lay[5];
     double approach_time = lay[6], force_limit = lay[7], budget = lay[9], start = loop_clock();
     long substeps = (long)lay[2], frame_every = (long)lay[10];
@@ -273,7 +320,10 @@ static PyObject *loop_block(PyObject *self, PyObject *const *args, Py_ssize_t na
         double tick = loop_clock();
         team_terms(&tm);
         int done;
-        if (phase == 2) {
+        if (phase == 2 && pinch_load != NULL) { /* the constrained split's carry step */
+            done = pinch_carry_core(&tm, t, pinch_load, pinch_off, pinch, friction, weight,
+                                    out) == 1;
+        } else if (phase == 2) {
             done = carry_core(&tm, t, out);
         } else if (phase == 0) {
             double mj[3];
@@ -332,6 +382,10 @@ static PyObject *loop_block(PyObject *self, PyObject *const *args, Py_ssize_t na
             break;
         }
         for (Py_ssize_t i = 0; i < total; i++) view[3][(Py_ssize_t)actuator[i]] = row[col[2] + i];
+        for (Py_ssize_t k = 0; k < count; k++) { /* friction grasps: the grip commanded */
+            const double *a = arm + LOOP_ARM * k;
+            if (a[5] >= 0.0) view[3][(Py_ssize_t)a[5]] = lay[11] != 0.0 ? a[7] : a[6];
+        }
         if (!loop_physics(model, data, substeps)) {
             event = 5;
             break;
@@ -345,6 +399,7 @@ static PyObject *loop_block(PyObject *self, PyObject *const *args, Py_ssize_t na
             memcpy(truth + 15, view[7] + 3 * r, 3 * sizeof(double));
             truth += 18;
         }
+        if (col[16] >= 0) loop_pad_rows(view, arm, count, object / 3, row + col[16]);
         if (*warnings[0] > 0 || *warnings[1] > 0 || *warnings[2] > 0) {
             event = 4;
             break;

@@ -277,12 +277,53 @@ static PyObject *pinch_step(PyObject *self, PyObject *const *args, Py_ssize_t na
 #define PINCH_MAX_PARAMS 16384
 static double pinch_params[PINCH_MAX_PARAMS]; /* carry_step's parameters with the split set */
 
+/* Whether a team's layout fits the constrained split's arrays (two arms, bounded sizes). */
+static int pinch_fits(const Team *tm) {
+    return tm->count == 2 && tm->size <= PINCH_MAX_PARAMS && tm->n[0] <= PINCH_MAX_JOINTS &&
+           tm->n[1] <= PINCH_MAX_JOINTS;
+}
+
+/* The constrained carry step of a team whose terms are in (team_terms): pinch_core at the
+ * step's load and grasp points (written into load, off), then, when the active set gave
+ * the optimum, carry_core on a copy of the parameters with θ = ½ and F_i = y
+ * (CarryStep.set_split's) into carry_out (carry_step's layout), energy_even the even
+ * split's with the plan's F_i. p: pinch_take's 13 arrays. Returns 1 done, 0 the active set
+ * did not hold (the QP's arrays are written: the caller solves it), −1 carry_core
+ * declined. Also the MuJoCo loop's C path's carry step (_kernels_loop.c). */
+static int pinch_carry_core(Team *tm, double t, double *load, double *off, double *const *p,
+                            Py_ssize_t friction, double weight, double *carry_out) {
+    const double *prm = tm->prm;
+    double position[3], velocity[3], accel[3], prep[6], wrenches[12];
+    path_at(prm + STEP_FIXED, tm->segments, t, position, velocity, accel);
+    prep[0] = prm[23], prep[1] = accel[0], prep[2] = accel[1], prep[3] = accel[2];
+    prep[4] = prm[21], prep[5] = prm[22];
+    prepare_core(2, tm->pose, tm->reading, prm + 24, prep, wrenches, load, off, NULL);
+    if (!pinch_core(tm->bias, tm->jac, tm->n, load, off, p[0], friction, p[1], p[2], p[3],
+                    weight, p[4], p[5], p[6], p[7], p[8], p[9], p[10], p[11], p[12]))
+        return 0;
+    memcpy(pinch_params, prm, (size_t)tm->size * sizeof(double));
+    memcpy(pinch_params + 27, p[12] + 13, 6 * sizeof(double)); /* F_i = y */
+    Team given = *tm;
+    given.prm = pinch_params;
+    given.tracking = pinch_params + (tm->tracking - prm);
+    pinch_params[(tm->tracking - prm) + 5] = 1.0; /* θ = ½ with that F_i */
+    if (!carry_core(&given, t, carry_out)) return -1;
+    /* E(½) of eqs 32–33 with the plan's F_i (prm + 27), not the split's */
+    const double *c = p[7], *G = p[8], *fi = prm + 27;
+    double even = 0.0;
+    for (Py_ssize_t r = 0; r < tm->n[0] + tm->n[1]; r++) {
+        double v = c[r];
+        for (int j = 0; j < 6; j++) v -= G[6 * r + j] * fi[j];
+        even += v * v;
+    }
+    carry_out[tm->total + 16 * 2 + 6 + 1] = even; /* scalars[1]: carry_step's layout */
+    return 1;
+}
+
 /* pinch_carry(params, t, qs, qds, readings, load, offsets, pinch_take's 13 arrays, w,
- *             carry_out): pinch_step, then, when the active set gave the optimum, the fused
- * carry step itself at that split (carry_core on a copy of the parameters with θ = ½ and
- * F_i = y: CarryStep.set_split's), its terms computed once, into carry_out (carry_step's
- * layout). True: both done; False: the active set did not hold (the QP's arrays are
- * written: solve it, then call carry_step); None: a layout that does not fit. */
+ *             carry_out): pinch_carry_core, its terms computed once. True: both done;
+ * False: the active set did not hold (the QP's arrays are written: solve it, then call
+ * carry_step); None: a layout that does not fit, or carry_core declined. */
 static PyObject *pinch_carry(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
     if (nargs != 22) {
         PyErr_SetString(PyExc_TypeError, "pinch_carry takes 22 arguments");
@@ -298,8 +339,7 @@ static PyObject *pinch_carry(PyObject *self, PyObject *const *args, Py_ssize_t n
     PyObject *const state[3] = {args[2], args[3], args[4]};
     double *load = NULL, *off = NULL, *carry_out = NULL, *p[13];
     Py_ssize_t friction;
-    int ok = team_take(&b, args[0], state, &tm) && tm.count == 2 && tm.size <= PINCH_MAX_PARAMS &&
-             tm.n[0] <= PINCH_MAX_JOINTS && tm.n[1] <= PINCH_MAX_JOINTS;
+    int ok = team_take(&b, args[0], state, &tm) && pinch_fits(&tm);
     if (ok) load = take(&b, args[5], 1, 1, 6, -1);
     if (load) off = take(&b, args[6], 1, 2, 2, 3);
     if (off && pinch_take(&b, args + 7, tm.n, p, &friction))
@@ -308,36 +348,9 @@ static PyObject *pinch_carry(PyObject *self, PyObject *const *args, Py_ssize_t n
         release_all(&b);
         Py_RETURN_NONE;
     }
-    const double *prm = tm.prm;
-    double position[3], velocity[3], accel[3], prep[6], wrenches[12];
-    path_at(prm + STEP_FIXED, tm.segments, t, position, velocity, accel);
-    prep[0] = prm[23], prep[1] = accel[0], prep[2] = accel[1], prep[3] = accel[2];
-    prep[4] = prm[21], prep[5] = prm[22];
-    prepare_core(2, tm.pose, tm.reading, prm + 24, prep, wrenches, load, off, NULL);
-    ok = pinch_core(tm.bias, tm.jac, tm.n, load, off, p[0], friction, p[1], p[2], p[3], weight,
-                    p[4], p[5], p[6], p[7], p[8], p[9], p[10], p[11], p[12]);
-    int done = 0;
-    if (ok) {
-        memcpy(pinch_params, prm, (size_t)tm.size * sizeof(double));
-        memcpy(pinch_params + 27, p[12] + 13, 6 * sizeof(double)); /* F_i = y */
-        Team given = tm;
-        given.prm = pinch_params;
-        given.tracking = pinch_params + (tm.tracking - prm);
-        pinch_params[(tm.tracking - prm) + 5] = 1.0; /* θ = ½ with that F_i */
-        done = carry_core(&given, t, carry_out);
-        if (done) { /* E(½) of eqs 32–33 with the plan's F_i (prm + 27), not the split's */
-            const double *c = p[7], *G = p[8], *fi = prm + 27;
-            double even = 0.0;
-            for (Py_ssize_t r = 0; r < tm.n[0] + tm.n[1]; r++) {
-                double v = c[r];
-                for (int j = 0; j < 6; j++) v -= G[6 * r + j] * fi[j];
-                even += v * v;
-            }
-            carry_out[tm.total + 16 * 2 + 6 + 1] = even; /* scalars[1]: carry_step's layout */
-        }
-    }
+    int done = pinch_carry_core(&tm, t, load, off, p, friction, weight, carry_out);
     release_all(&b);
-    if (!ok) Py_RETURN_FALSE;
-    if (!done) Py_RETURN_NONE;
+    if (done == 0) Py_RETURN_FALSE;
+    if (done < 0) Py_RETURN_NONE;
     Py_RETURN_TRUE;
 }

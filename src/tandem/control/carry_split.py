@@ -39,7 +39,9 @@ from tandem._checks import FloatArray
 from tandem._native import kernel
 from tandem.control.carry_step import StepResult
 from tandem.control.pinch import (
+    KernelArrays,
     PinchGrasps,
+    QPBuffers,
     contact_bases,
     cross3,
     friction_margins,
@@ -92,9 +94,9 @@ class CarrySplit:
         self._lower_rows = np.concatenate([r[1] for r in rows])
         self._upper_rows = np.concatenate([r[2] for r in rows])
         self._weight = grasps.internal_weight * np.eye(6)  # w |y|² on the internal wrench
-        self._buffers = _Buffers(rows[0][0], rows[1][0].shape[0], [len(t) for t in torque_limits])
+        self._buffers = QPBuffers(rows[0][0], rows[1][0].shape[0], [len(t) for t in torque_limits])
         self._kernel = (
-            _KernelArrays(rows, self._lower_rows, self._upper_rows, self._limits.size)
+            KernelArrays(rows, self._lower_rows, self._upper_rows, self._limits.size)
             if _pinch_split is not None and len(rows) == 2
             else None
         )  # the C build and warm start (None: the NumPy build)
@@ -157,6 +159,18 @@ class CarrySplit:
         self._desired.append(self._nan6 if desired is None else desired.copy())
         self.grips.append(grip)
         self.solved.append(solved)
+
+    def record_rows(self, desired: FloatArray, carrying: np.ndarray, closed: bool) -> None:
+        """Log control steps that the MuJoCo loop's C path ran, in order: each row's
+        desired wrenches ``desired`` (R, N, 6), whether it carried ``carrying`` (R,; a C
+        carry step of a constrained split is its QP's optimum), the grip of ``closed``."""
+        grip = self.grip_command(closed)
+        for row, carry in zip(desired, carrying.tolist(), strict=True):
+            self._desired.append(row.copy() if carry else self._nan6)
+        self.grips.extend([grip] * len(carrying))
+        self.solved.extend(bool(c) and self.constrained for c in carrying.tolist())
+        if self.constrained and carrying.any() and self._kernel is not None:
+            self.internal = self._kernel.out[13:19]  # the last step's y, as _finish keeps it
 
     @property
     def margins(self) -> FloatArray:
@@ -292,40 +306,6 @@ class CarrySplit:
         )  # fmt: skip
 
 
-class _KernelArrays:
-    """The arrays of the C kernel ``pinch_split`` (:meth:`CarrySplit.distribute`)."""
-
-    def __init__(
-        self, rows: list[tuple[FloatArray, FloatArray, FloatArray]], lower: FloatArray,
-        upper: FloatArray, joints: int,
-    ) -> None:  # fmt: skip
-        self.rows = np.ascontiguousarray(np.vstack([r[0] for r in rows]))
-        self.bounds = np.ascontiguousarray(np.vstack((lower, upper)))
-        m = joints + self.rows.shape[0]
-        self.active = np.zeros(m)  # the last active set: −1 lower, +1 upper, 0 not
-        self.qp = (
-            np.empty((m, 6)), np.empty(m), np.empty(m), np.empty(joints), np.empty((joints, 6)),
-            np.empty((2, 6)), np.empty((6, 6)), np.empty(6),
-        )  # fmt: skip
-        self.out = np.empty(19)  # F* (2 × 6), Σ|τ|², y = F*_1 − P_1
-
-
-class _Buffers:
-    """The QP's arrays of :meth:`CarrySplit._matrices`, made once and filled every step
-    (grasp 1's rows ``rows1`` are constant)."""
-
-    def __init__(self, rows1: FloatArray, rows2: int, sizes: list[int]) -> None:
-        joints = sum(sizes)
-        self.n1, self.rows1 = sizes[0], rows1
-        self.at2 = joints + rows1.shape[0]
-        self.particular, self.shift = np.empty((2, 6)), np.eye(6)
-        self.g_map, self.c = np.empty((joints, 6)), np.empty(joints)
-        self.constraints = np.empty((self.at2 + rows2, 6))
-        self.constraints[joints : self.at2] = rows1
-        self.rows2, self.moved = np.empty((rows2, 6)), np.empty(rows1.shape[0] + rows2)
-        self.lower, self.upper = np.empty(self.at2 + rows2), np.empty(self.at2 + rows2)
-
-
 class ConstrainedStep:
     """The fused C carry step with the constrained split: each carry step solves the QP
     (:meth:`CarrySplit.distribute`) on the arms' terms and the load at that step, then
@@ -351,6 +331,19 @@ class ConstrainedStep:
 
     def __getattr__(self, name: str) -> Any:
         return getattr(self._step, name)
+
+    def loop_pinch(self) -> tuple[Any, ...] | None:
+        """The arrays the MuJoCo loop's C path takes this split's carry step with (the
+        C kernel ``pinch_carry_core`` on the same arrays as :meth:`command`'s one call:
+        the load, the grasp points, the QP's and the warm start's, the internal wrench's
+        weight), or None where the split has no C build."""
+        k = self._split._kernel
+        if _pinch_carry is None or k is None:
+            return None
+        return (
+            self._load, self._offsets, k.rows, k.bounds, self._split._limits, k.active, *k.qp,
+            k.out, float(self._split.grasps.internal_weight),
+        )  # fmt: skip
 
     def command(
         self, t: float, phase: str, readings_to: Any, approach_time: float,

@@ -384,12 +384,12 @@ def loop_entry(controller: Any) -> tuple[CarryStep, LoadHold] | None:
     that path reads (the controller's own steps set them), and its identification's hold,
     which gets the readings of the steps that path ran. None when the controller's step
     has no fused path (the kernels off, an arm without its chain terms) or a stage that
-    path lacks (a wrist filter, a torque offset, friction grasps' grip)."""
+    path lacks (a wrist filter, a torque offset). With friction grasps' split the fused
+    step is its (:class:`~tandem.control.carry_split.ConstrainedStep` for a constrained
+    split): that path also holds the grip and logs the split's steps."""
     fused = controller._fused
     if not controller.use_kernels or fused is None:
         return None
     if any(getattr(controller, s, None) is not None for s in ("wrist_filter", "torque_offset")):
-        return None
-    if getattr(controller, "split", None) is not None:
         return None
     return fused, controller._id

@@ -30,7 +30,16 @@ from tandem._checks import FloatArray
 from tandem.errors import InputError
 from tandem.load.limits import NO_BOUND
 
-__all__ = ["PinchGrasps", "contact_bases", "cross3", "friction_margins", "margins", "pinch_rows"]
+__all__ = [
+    "KernelArrays",
+    "PinchGrasps",
+    "QPBuffers",
+    "contact_bases",
+    "cross3",
+    "friction_margins",
+    "margins",
+    "pinch_rows",
+]
 
 
 @dataclass(frozen=True)
@@ -165,3 +174,38 @@ def pinch_rows(grasps: PinchGrasps, k: int) -> tuple[FloatArray, FloatArray, Flo
     lower = -upper
     lower[3:] = -NO_BOUND
     return rows, lower, upper
+
+
+class KernelArrays:
+    """The arrays of the C kernels ``pinch_split``, ``pinch_step`` and ``pinch_carry``
+    (:meth:`tandem.control.carry_split.CarrySplit.distribute`)."""
+
+    def __init__(
+        self, rows: list[tuple[FloatArray, FloatArray, FloatArray]], lower: FloatArray,
+        upper: FloatArray, joints: int,
+    ) -> None:  # fmt: skip
+        self.rows = np.ascontiguousarray(np.vstack([r[0] for r in rows]))
+        self.bounds = np.ascontiguousarray(np.vstack((lower, upper)))
+        m = joints + self.rows.shape[0]
+        self.active = np.zeros(m)  # the last active set: −1 lower, +1 upper, 0 not
+        self.qp = (
+            np.empty((m, 6)), np.empty(m), np.empty(m), np.empty(joints), np.empty((joints, 6)),
+            np.empty((2, 6)), np.empty((6, 6)), np.empty(6),
+        )  # fmt: skip
+        self.out = np.empty(19)  # F* (2 × 6), Σ|τ|², y = F*_1 − P_1
+
+
+class QPBuffers:
+    """The QP's arrays of :meth:`tandem.control.carry_split.CarrySplit._matrices`, made
+    once and filled every step (grasp 1's rows ``rows1`` are constant)."""
+
+    def __init__(self, rows1: FloatArray, rows2: int, sizes: list[int]) -> None:
+        joints = sum(sizes)
+        self.n1, self.rows1 = sizes[0], rows1
+        self.at2 = joints + rows1.shape[0]
+        self.particular, self.shift = np.empty((2, 6)), np.eye(6)
+        self.g_map, self.c = np.empty((joints, 6)), np.empty(joints)
+        self.constraints = np.empty((self.at2 + rows2, 6))
+        self.constraints[joints : self.at2] = rows1
+        self.rows2, self.moved = np.empty((rows2, 6)), np.empty(rows1.shape[0] + rows2)
+        self.lower, self.upper = np.empty(self.at2 + rows2), np.empty(self.at2 + rows2)

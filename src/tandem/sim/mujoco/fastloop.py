@@ -50,6 +50,7 @@ import numpy as np
 
 from tandem._native import kernel
 from tandem.control.carry import CarryController
+from tandem.control.carry_split import ConstrainedStep
 from tandem.control.carry_step import loop_entry
 from tandem.sim.mujoco.plant import Plant
 
@@ -58,11 +59,11 @@ __all__ = ["FastLoop", "unavailable"]
 _PHASES = ("approach", "identify", "carry", "identify")  # loop_block's phase codes
 _COLUMNS = (
     "q", "qd", "tau", "wrench", "desired", "offsets", "held", "shares", "scalars", "load",
-    "object", "closed", "us", "true", "twist", "tau_cmd",
+    "object", "closed", "us", "true", "twist", "tau_cmd", "pads",
 )  # fmt: skip
 _PLANT_STAGES = (
     "joint_state", "sensor_reading", "applied", "step", "true_grasps_raw", "unstable",
-    "true_object_position", "close_grasp", "grasp_closed",
+    "true_object_position", "close_grasp", "grasp_closed", "set_grip", "true_pads_raw",
 )  # fmt: skip
 Stop = tuple[bool, str | None]  # a step's (whether the run stops, why)
 _loop_open = kernel("loop_open")
@@ -98,7 +99,16 @@ def _supported(run: Any) -> bool:
         return False
     if any(getattr(type(plant), name) is not getattr(Plant, name) for name in _PLANT_STAGES):
         return False
-    return bool(plant.fast_path_supported()) and loop_entry(controller) is not None
+    entry = loop_entry(controller)
+    if entry is None or not plant.fast_path_supported():
+        return False
+    split = controller.split  # a constrained split runs in C where it has its C build
+    return split is None or not split.constrained or _pinch(entry[0]) is not None
+
+
+def _pinch(fused: Any) -> tuple[Any, ...] | None:
+    """The constrained split's arrays for ``loop_block`` (None: not a constrained step)."""
+    return fused.loop_pinch() if isinstance(fused, ConstrainedStep) else None
 
 
 class FastLoop:
@@ -125,8 +135,18 @@ class FastLoop:
         blocks = table.blocks
         header += [blocks[name][0].start if name in blocks else -1 for name in _COLUMNS]
         roots = model.body_rootid[list(scene.handle_body)]
-        for n, handle, root in zip(table.sizes, scene.handle_body, roots, strict=True):
+        split = controller.split  # friction grasps: the grip held, the split's steps logged
+        grips = (split.grip_command(False), split.grip_command(True)) if split else ((), ())
+        for k, (n, handle, root) in enumerate(zip(table.sizes, scene.handle_body, roots,
+                                                  strict=True)):  # fmt: skip
             header += [n, handle, int(root)]
+            if split is None:
+                header += [-1, -1, -1, 0.0, 0.0]
+            else:
+                header += [*scene.pad_bodies[k], scene.grip_actuator[k]]
+                header += [float(grips[0][k]), float(grips[1][k])]
+        self.split = split
+        self.pinch = _pinch(self.fused)
         low, high = plant.effort_limits
         joints = [np.concatenate(scene.qpos_arm), np.concatenate(scene.dof_arm)]
         joints += [np.concatenate(scene.actuator_arm), low, high]
@@ -191,10 +211,17 @@ class FastLoop:
         next_step, event, message = _loop_block(
             self.layout, self.fused.params, self.views, run.table.data, self.hold,
             self.frames, self.codes, *self.addresses, self.warnings, first, stop, run.progress,
+            self.pinch,
         )  # fmt: skip
         done = next_step  # the rows written: first … done − 1
         codes = self.codes[first:done].astype(int).tolist()
         run.phases.extend(_PHASES[c] for c in codes)
+        if self.split is not None and done > first:  # the split's log of these steps
+            desired = run.table.data[first:done, run.table.blocks["desired"][0]]
+            self.split.record_rows(
+                desired.reshape(done - first, -1, 6), self.codes[first:done] == 2,
+                bool(self.layout[11]),
+            )  # fmt: skip
         wrench = run.table.blocks["wrench"][0]  # the hold's F_k, for the blend's F_h
         for i, code in enumerate(codes):
             if code == 3:

@@ -56,19 +56,20 @@ def pinch_grasps(s: MujocoScenario, grasps: list[Grasp], body: ObjectBody) -> Pi
 
 
 def friction_log(
-    pad_log: list[FloatArray], split: CarrySplit, steps: int, control_dt: float
+    pad_log: FloatArray, split: CarrySplit, steps: int, control_dt: float
 ) -> tuple[dict[str, FloatArray], dict[str, Any]]:
-    """A friction run's columns and its summary's ``friction`` table.
+    """A friction run's columns and its summary's ``friction`` table, from its pads'
+    figures ``pad_log`` (T, N, 8: :attr:`~tandem.sim.mujoco.loop.CarryLog.true_pads`).
 
     Columns, per arm a (1 the leader): ``grip{a}`` [N] the grip commanded (negative:
     held open), ``friction_margin{a}`` [-] the margin planned for the step's desired
     wrench ``Fd{a}_*`` (:func:`~tandem.control.carry_split.friction_margins`; NaN before
     the carry), and the privileged ``true_slip{a}`` [m], ``true_slip_rate{a}`` [m/s] (its
     central difference over the control period), ``true_normal{a}`` [N] (the pads'
-    total normal force) and ``true_contact{a}_j`` [N, N m] (the wrench the object exerts
-    on the gripper through its pads' contacts alone, world-aligned at the grasp point:
-    ``true_F{a}_j`` less the gripper's own weight and inertia). Rows the loop did not
-    reach are NaN.
+    total normal force, each pad's contact force against its closing axis) and
+    ``true_contact{a}_j`` [N, N m] (the wrench the object exerts on the gripper through
+    its pads' contacts alone, world-aligned at the grasp point: ``true_F{a}_j`` less the
+    gripper's own weight and inertia). Rows the loop did not reach are NaN.
     """
     count = split.grasps.normals.shape[0]
 

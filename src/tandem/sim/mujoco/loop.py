@@ -7,9 +7,11 @@ with one line naming the time and the cause, and keeps what it logged.
 
 Besides what the controller saw and did, each row holds what only the plant knows, named
 ``true_…`` (privileged; :meth:`~tandem.sim.mujoco.plant.Plant.true_grasps`): the wrench
-each grasp exerts during that control period, from MuJoCo's constraint forces on the grasp
-welds, the grasp points, and the object's internal wrench, the part of the grasp wrenches
-in the null space of the grasp matrix W of eq 29 (:func:`internal_part`).
+each gripper exerts on its flange during that control period (``−cfrc_int``), the grasp
+points, and the object's internal wrench, the part of the grasp wrenches in the null
+space of the grasp matrix W of eq 29 (:func:`internal_part`); with friction grasps also
+the pads' rows (:meth:`~tandem.sim.mujoco.plant.Plant.true_pads_raw`), turned into the
+contact wrench, slip and normal force of :attr:`CarryLog.true_pads` at the end.
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ import numpy as np
 from tandem._checks import FloatArray
 from tandem.control.carry import CarryCommand, CarryController
 from tandem.sim.mujoco.bounds import MAX_JOINT_SPEED, MAX_WRENCH_FACTOR, Bounds, diverged
+from tandem.sim.mujoco.pads import PAD_RAW_WIDTH, PAD_WIDTH
 from tandem.sim.mujoco.plant import RAW_WIDTH, Plant, grasp_truth
 
 __all__ = ["MAX_JOINT_SPEED", "MAX_WRENCH_FACTOR", "CarryLog", "internal_part", "run_loop"]
@@ -73,6 +76,8 @@ class CarryLog:
     true_readings: list[FloatArray] = field(default_factory=list)  # per arm (T, 6): ideal
     sensor_error: list[FloatArray] = field(default_factory=list)  # per arm (T, 6): added
     filtered: list[FloatArray] = field(default_factory=list)  # per arm (T, 6): the laws'
+    true_pads: FloatArray = field(default_factory=lambda: np.zeros((0, 0, PAD_WIDTH)))
+    """Friction grasps (T, N, 8), privileged: :meth:`Plant.pad_truth` (empty: welds)."""
 
 
 _SCALARS = ("theta", "energy", "energy_even", "lyapunov", "position_error", "force_error")
@@ -106,7 +111,7 @@ def run_loop(
     rows = round(duration / control_dt) + 1
     sizes = [int(a.nv) for a in plant.scene.arms]
     wrist = getattr(controller, "wrist_filter", None)  # the controller's, when it has one
-    table = _Table(sizes, rows, plant.sensors is not None, wrist is not None)
+    table = _Table(sizes, rows, plant.sensors is not None, wrist is not None, plant.friction)
     limit = MAX_WRENCH_FACTOR * max(weight_scale, 10.0)
     run = _Run(
         plant, controller, table, Bounds(sizes, limit), table.bounded(), rows, control_dt,
@@ -123,10 +128,17 @@ def run_loop(
         used, reason = fast.run(_reference_step) if fast else _reference_loop(run)
     finally:
         gc.unfreeze()
-    return table.log(
+    log = table.log(
         used, control_dt, run.phases[:used], run.frames,
         incomplete=reason is not None, stop_reason=reason, wall_time=run.clock() - run.start,
     )  # fmt: skip
+    if "pads" in table.blocks:  # friction grasps: the pads' figures, all rows at once
+        data = table.data[:used]
+        log.true_pads = plant.pad_truth(
+            data[:, table.blocks["pads"][0]].reshape(used, -1, PAD_RAW_WIDTH),
+            data[:, table.blocks["true"][0]].reshape(used, -1, RAW_WIDTH), log.grasp_closed,
+        )  # fmt: skip
+    return log
 
 
 @dataclass
@@ -217,10 +229,10 @@ def _reference_step(run: _Run, step: int) -> tuple[bool, str | None]:
         return True, run.out_of_time(step)
     if step == run.rows - 1:
         plant.forward()  # no period follows: the truth of the state reached
-        plant.true_grasps_raw(table.truth(step))
+        table.record_truth(step, plant)
         return True, None
     plant.step(command.torques, run.substeps)
-    plant.true_grasps_raw(table.truth(step))
+    table.record_truth(step, plant)
     if plant.unstable():
         return True, run.unstable(step)  # the state reached is MuJoCo's reset, not a row
     return False, None
@@ -230,7 +242,9 @@ class _Table:
     """The log as one table, a row per control step (one copy per step into it), read
     back as :class:`CarryLog`'s arrays at the end. Rows not reached stay NaN."""
 
-    def __init__(self, sizes: list[int], rows: int, sensors: bool, wrist: bool) -> None:
+    def __init__(
+        self, sizes: list[int], rows: int, sensors: bool, wrist: bool, pads: bool = False
+    ) -> None:
         self.sizes, count = sizes, len(sizes)
         widths = [("q", n) for n in sizes] + [("qd", n) for n in sizes]
         widths += [("tau", n) for n in sizes]
@@ -246,6 +260,8 @@ class _Table:
             widths += [("sensor_error", 6 * count)]
         if wrist:
             widths += [("filtered", 6 * count)]
+        if pads:  # friction grasps: Plant.true_pads_raw's
+            widths += [("pads", PAD_RAW_WIDTH * count)]
         self.blocks: dict[str, list[slice]] = {}
         at = 0
         for index, (name, width) in enumerate(widths):
@@ -256,6 +272,9 @@ class _Table:
         self.data = np.full((rows, at), np.nan)
         truth = self.blocks["true"][0]
         self._truth = self.data[:, truth].reshape(rows, count, RAW_WIDTH)
+        self._pads = None
+        if pads:
+            self._pads = self.data[:, self.blocks["pads"][0]].reshape(rows, count, PAD_RAW_WIDTH)
 
     def bounded(self) -> np.ndarray:
         """The columns of a row that :class:`Bounds` tests: every arm's joint speeds,
@@ -286,9 +305,11 @@ class _Table:
         if "filtered" in blocks:
             row[blocks["filtered"][0]] = wrist.last.reshape(-1)  # type: ignore[attr-defined]
 
-    def truth(self, step: int) -> FloatArray:
-        """The row's privileged block, (N, 18), for :meth:`Plant.true_grasps_raw`."""
-        return self._truth[step]
+    def record_truth(self, step: int, plant: Plant) -> None:
+        """The row's privileged blocks from the plant: the grasps' (and the pads')."""
+        plant.true_grasps_raw(self._truth[step])
+        if self._pads is not None:
+            plant.true_pads_raw(self._pads[step])
 
     def record(
         self,

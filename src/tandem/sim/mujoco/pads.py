@@ -27,9 +27,14 @@ default) and :data:`NOSLIP_ITERATIONS` of MuJoCo's no-slip solver, which removes
 creep that soft friction constraints otherwise allow inside the cone (a held 1 kg bar
 creeps millimetres per second without it); weld scenes keep MuJoCo's defaults.
 
-Measured here (privileged, :func:`pad_wrenches`, :class:`SlipMeter`): the wrench the
-object exerts on each gripper through its pads, from ``mj_contactForce``, and the pads'
-slip on the object.
+Measured here (privileged): the wrench the object exerts on each gripper through its
+pads, the pads' normal force and their slip on the object. The loop logs, per control
+step, MuJoCo's rows behind them (:data:`PAD_RAW_WIDTH`: each pad's ``cfrc_ext``, which
+``mj_rnePostConstraint`` sums from ``mj_contactForce`` of the pads' contacts, the only
+forces on a pad from outside its gripper, and the pads' and the object's poses), and
+:func:`pad_truth` turns a run's rows into the figures at once; :func:`pad_wrenches`
+sums ``mj_contactForce`` itself (the check of those rows), :class:`SlipMeter` measures
+slip on a live ``MjData``.
 """
 
 from __future__ import annotations
@@ -52,6 +57,7 @@ __all__ = [
     "OPEN_FORCE",
     "PAD_GAP",
     "PAD_MASS",
+    "PAD_RAW_WIDTH",
     "PAD_THICKNESS",
     "PAD_TRAVEL",
     "PAD_WIDTH",
@@ -60,7 +66,9 @@ __all__ = [
     "add_pads",
     "check_pads",
     "contact_wrench",
+    "grasp_corners",
     "pad_corners",
+    "pad_truth",
     "pad_wrenches",
     "set_contact_options",
 ]
@@ -80,8 +88,12 @@ NOSLIP_ITERATIONS = 10
 SOLIMP = (0.99, 0.999, 0.001, 0.5, 2.0)
 """The pads' contact impedance (MuJoCo's ``solimp``)."""
 PAD_WIDTH = 8
-"""Numbers per grasp of :meth:`Plant.true_pads`: the contact wrench (6), the slip [m] and
-the pads' total normal force [N]."""
+"""Numbers per grasp of :func:`pad_truth`: the contact wrench (6), the slip [m] and the
+pads' total normal force [N]."""
+PAD_RAW_WIDTH = 48
+"""Numbers per grasp of :meth:`Plant.true_pads_raw`: each pad's ``cfrc_ext`` (6, pad0
+then pad1; ``[torque, force]`` about the arm's tree's ``subtree_com``), ``xpos`` (3 each),
+``xmat`` (9 each), then the object's ``xpos`` (3) and ``xmat`` (9)."""
 _PAD_INERTIA = 2e-6  # [kg m²] about each axis
 _SIDES = (1.0, -1.0)  # pad0 on the object's +y face, pad1 on its −y face
 
@@ -114,6 +126,13 @@ def pad_corners(pads: Pads, side: float) -> FloatArray:
     a = 0.5 * pads.pad_size
     face = -side * 0.5 * PAD_THICKNESS
     return np.array([[x, face, z] for x in (-a, a) for z in (-a, a)])
+
+
+def grasp_corners(grasps: tuple[Grasp, ...]) -> FloatArray:
+    """Every friction grasp's pads' face corners (N, 2, 4, 3), each pad's frame [m]."""
+    return np.array(
+        [[pad_corners(g.pads, side) for side in _SIDES] for g in grasps if g.pads is not None]
+    )
 
 
 def add_pads(spec: MjSpec, k: int, grasp: Grasp, body: ObjectBody, timeconst: float) -> None:
@@ -267,6 +286,68 @@ def contact_wrench(
     return wrenches[0], float(normals[0])
 
 
+def _in_object(
+    positions: FloatArray, frames: FloatArray, corners: FloatArray, origin: FloatArray,
+    rotation: FloatArray,
+) -> FloatArray:  # fmt: skip
+    """The pads' corners (…, N, 2, 4, 3) in the object's frame [m]: pads at ``positions``
+    (…, N, 2, 3) turned by ``frames`` (…, N, 2, 3, 3), the corners (N, 2, 4, 3) in each
+    pad's frame, the object at ``origin`` (…, 3) turned by ``rotation`` (…, 3, 3)."""
+    world = positions[..., None, :] + np.einsum("...npij,npcj->...npci", frames, corners)
+    moved = world - origin[..., None, None, None, :]
+    return np.einsum("...npci,...ij->...npcj", moved, rotation)
+
+
+def _slip_from(now: FloatArray, reference: FloatArray) -> FloatArray:
+    """Each arm's slip [m]: its pads' corners' largest displacement from ``reference``
+    within the face's plane (the object's x–z plane), (…, N, 2, 4, 3) → (…, N)."""
+    moved = now - reference
+    moved[..., 1] = 0.0  # within the face's plane
+    return np.sqrt((moved * moved).sum(axis=-1)).max(axis=(-2, -1))
+
+
+def pad_truth(
+    raw: FloatArray, points: FloatArray, centres: FloatArray, closed: FloatArray,
+    corners: FloatArray,
+) -> FloatArray:  # fmt: skip
+    """A run's friction-grasp figures (T, N, :data:`PAD_WIDTH`) from its logged rows
+    ``raw`` (T, N, :data:`PAD_RAW_WIDTH`), the grasp points ``points`` (T, N, 3) and the
+    centres ``centres`` (T, N, 3) the ``cfrc_ext`` torques are about, whether the grasp
+    was closed ``closed`` (T,), and the pads' face corners ``corners`` (N, 2, 4, 3, each
+    pad's frame: :func:`pad_corners`):
+
+    * ``[0:6]`` the wrench the object exerts on gripper k through its pads' contacts,
+      world-aligned at the grasp point [N, N m]: the pads' ``cfrc_ext`` summed, the
+      torque moved from the centre to the point;
+    * ``[6]`` the slip [m] (:class:`SlipMeter`'s: since the first row with the grasp
+      closed and both pads touching, a pad touching when a force acts on it);
+    * ``[7]`` the pads' total normal force [N]: each pad's force against its closing
+      direction (its slide's axis), summed.
+    """
+    steps, count = raw.shape[:2]
+    torques = raw[..., 0:3] + raw[..., 6:9]
+    forces = raw[..., 3:6] + raw[..., 9:12]
+    out = np.empty((steps, count, PAD_WIDTH))
+    out[..., 0:3] = forces
+    out[..., 3:6] = torques + _cross(centres - points, forces)
+    frames = raw[..., 18:36].reshape(steps, count, 2, 3, 3)
+    pad_forces = np.stack((raw[..., 3:6], raw[..., 9:12]), axis=2)  # (T, N, 2, 3)
+    closing = -np.asarray(_SIDES)[:, None] * frames[..., :, 1]  # R e_y (−side): (T, N, 2, 3)
+    out[..., 7] = -np.einsum("tnpi,tnpi->tn", pad_forces, closing)
+    pushed = np.stack((raw[..., 0:6], raw[..., 6:12]), axis=2)
+    touching = (pushed != 0.0).any(axis=-1).all(axis=-1) & (np.asarray(closed) > 0.5)[:, None]
+    now = _in_object(
+        raw[..., 12:18].reshape(steps, count, 2, 3), frames, corners, raw[:, 0, 36:39],
+        raw[:, 0, 39:48].reshape(steps, 3, 3),
+    )  # fmt: skip
+    started = touching.any(axis=0)
+    first = np.argmax(touching, axis=0)  # (N,): the first row touching, where it does
+    reference = now[first, np.arange(count)]  # (N, 2, 4, 3)
+    slip = _slip_from(now, reference[None])
+    out[..., 6] = np.where(started & (np.arange(steps)[:, None] >= first), slip, 0.0)
+    return out
+
+
 class SlipMeter:
     """The pads' slip on the object since the grasp closed, per arm [m] (privileged).
 
@@ -279,28 +360,23 @@ class SlipMeter:
 
     def __init__(self, grasps: tuple[Grasp, ...], pad_bodies: tuple[tuple[int, int], ...]):
         self._bodies = np.asarray(pad_bodies, dtype=np.int64)  # (N, 2)
-        self._corners = np.array(
-            [[pad_corners(g.pads, side) for side in _SIDES] for g in grasps if g.pads is not None]
-        )  # (N, 2, 4, 3), each pad's frame
+        self._corners = grasp_corners(grasps)
         self._reference = np.full(self._corners.shape, np.nan)
         self._started = np.zeros(len(pad_bodies), dtype=bool)
 
     def slips(self, data: MjData, object_body: int, touching: FloatArray) -> FloatArray:
         """Every arm's slip [m] at the data's state (``touching``: per arm, both its pads
         in contact, which starts its measurement the first time it holds)."""
-        rotation = data.xmat[object_body].reshape(3, 3)
         bodies = self._bodies
         frames = data.xmat[bodies].reshape(*bodies.shape, 3, 3)
-        world = data.xpos[bodies][:, :, None, :] + np.einsum(
-            "npij,npcj->npci", frames, self._corners
-        )
-        now = (world - data.xpos[object_body]) @ rotation  # in the object's frame
+        now = _in_object(
+            data.xpos[bodies], frames, self._corners, data.xpos[object_body],
+            data.xmat[object_body].reshape(3, 3),
+        )  # fmt: skip
         start = np.asarray(touching, dtype=bool) & ~self._started
         self._reference[start] = now[start]
         self._started |= start
-        moved = now - self._reference
-        moved[..., 1] = 0.0  # within the face's plane
-        slip = np.sqrt((moved * moved).sum(axis=-1)).max(axis=(1, 2))
+        slip = _slip_from(now, self._reference)
         return np.where(self._started, slip, 0.0)
 
     def slip(self, data: MjData, k: int, object_body: int, touching: bool) -> float:

@@ -32,7 +32,7 @@ import numpy as np
 
 from tandem._checks import FloatArray
 from tandem.sim.mujoco.actuators import TorqueLimits
-from tandem.sim.mujoco.pads import PAD_WIDTH, SlipMeter, pad_wrenches
+from tandem.sim.mujoco.pads import grasp_corners, pad_truth
 from tandem.sim.mujoco.scene import Scene
 from tandem.sim.mujoco.sensors import WristSensors
 
@@ -144,10 +144,16 @@ class Plant:
         d = self.data
         self._closed = False  # friction grasps (no weld to read it from)
         self._grip = np.array(scene.grip_actuator, dtype=np.intp)
-        self._slip = SlipMeter(scene.grasps, scene.pad_bodies) if scene.friction else None
-        self._scratch = np.zeros(6)
-        self.pad_log: list[FloatArray] = []
-        """Friction grasps: :meth:`true_pads`' rows, one per :meth:`true_grasps_raw` call."""
+        self.friction = bool(scene.friction)
+        """Whether the grasps are friction pads (:mod:`~tandem.sim.mujoco.pads`)."""
+        self._corners = grasp_corners(scene.grasps) if self.friction else np.zeros(0)
+        obj = scene.object_body
+        self._pad_rows = [  # views of MuJoCo's rows, in true_pads_raw's order
+            row
+            for pads in scene.pad_bodies
+            for row in (*(d.cfrc_ext[b] for b in pads), *(d.xpos[b] for b in pads),
+                        *(d.xmat[b] for b in pads), d.xpos[obj], d.xmat[obj])
+        ]  # fmt: skip
         self._raw_rows = [  # views of MuJoCo's own rows, in true_grasps_raw's order
             row
             for h, root in zip(self._handles.tolist(), self._handle_roots.tolist(), strict=True)
@@ -204,7 +210,7 @@ class Plant:
 
     @property
     def grasp_closed(self) -> bool:
-        if self._slip is not None:
+        if self.friction:
             return self._closed
         return bool(self.data.eq_active[self.scene.grasp_eq[0]])
 
@@ -244,11 +250,12 @@ class Plant:
         """Whether the loop's C path (:mod:`tandem.sim.mujoco.fastloop`) may stand in for
         this plant's stages: it implements the ideal plant only (the encoders and wrist
         sensors read as MuJoCo has them, the torques clipped to the effort limits and held
-        for the substeps, weld grasps). A stage that changes :meth:`joint_state`,
-        :meth:`sensor_reading`, :meth:`applied`, :meth:`step`, :meth:`close_grasp` or
+        for the substeps, the grip motors held at their command, welds or friction
+        grasps). A stage that changes :meth:`joint_state`, :meth:`sensor_reading`,
+        :meth:`applied`, :meth:`step`, :meth:`close_grasp`, :meth:`set_grip` or
         :attr:`grasp_closed` must make this False: the loop then runs its reference
-        step in Python. Today: neither :attr:`imperfect` nor friction grasps."""
-        return not self.imperfect and self._slip is None
+        step in Python. Today: not :attr:`imperfect`."""
+        return not self.imperfect
 
     @property
     def bad_state_warnings(self) -> tuple[int, ...]:
@@ -315,36 +322,26 @@ class Plant:
         handle, the wrench the gripper (the handle and what hangs from it: a friction
         grasp's pads, their contacts with the object, their weight and inertia) exerts on
         the flange, which is what the wrist sensor on the handle reads. A friction grasp's
-        ``cfrc_ext`` of the handle is 0 (there is no weld), and each call appends
-        :meth:`true_pads`' row (the pads' contact wrench alone, the slip, the normal force)
-        to :attr:`pad_log` (the loop calls it once per control step)."""
+        ``cfrc_ext`` of the handle is 0 (there is no weld); its pads' rows are
+        :meth:`true_pads_raw`'s."""
         np.concatenate(self._raw_rows, out=out.reshape(-1))
-        if self._slip is None:
-            return
-        pads = np.empty((len(self._handles), PAD_WIDTH))
-        self.true_pads(pads)
-        self.pad_log.append(pads)
 
-    def true_pads(self, out: FloatArray) -> None:
-        """Friction grasps: per arm k, ``out[k]`` (:data:`~tandem.sim.mujoco.pads.PAD_WIDTH`)
-        gets the wrench the object exerts on end-effector k through its pads,
-        world-aligned at the grasp point (the handle's origin) [N, N m]
-        (:func:`~tandem.sim.mujoco.pads.pad_wrenches`: ``mj_contactForce`` summed), the
-        pads' slip on the object since the grasp closed [m]
-        (:class:`~tandem.sim.mujoco.pads.SlipMeter`), and the pads' total normal force
-        [N]: privileged. Call it after :meth:`step`: the contact forces are those of the
-        last physics step's start, the slip that of the state reached."""
-        assert self._slip is not None
-        scene, data = self.scene, self.data
-        points = data.xpos[self._handles]
-        wrenches, normals, touching = pad_wrenches(
-            self.model, data, scene.pad_geoms, scene.object_geom, points, self._scratch
-        )
-        out[:, :6] = wrenches
-        out[:, 6] = self._slip.slips(
-            data, scene.object_body, touching if self._closed else ~touching & touching
-        )
-        out[:, 7] = normals
+    def true_pads_raw(self, out: FloatArray) -> None:
+        """Friction grasps: MuJoCo's rows behind the pads' figures, copied into ``out``
+        (N, :data:`~tandem.sim.mujoco.pads.PAD_RAW_WIDTH`) for :meth:`pad_truth`: each
+        pad's ``cfrc_ext`` (the object's contacts on it), both pads' and the object's poses.
+        Call it after :meth:`step`, as :meth:`true_grasps_raw`: privileged."""
+        np.concatenate(self._pad_rows, out=out.reshape(-1))
+
+    def pad_truth(self, raw: FloatArray, truth: FloatArray, closed: FloatArray) -> FloatArray:
+        """A run's pads' figures (T, N, :data:`~tandem.sim.mujoco.pads.PAD_WIDTH`) from its
+        :meth:`true_pads_raw` rows ``raw`` (T, N, 48), :meth:`true_grasps_raw` rows
+        ``truth`` (T, N, 18) and grasp states ``closed`` (T,)
+        (:func:`~tandem.sim.mujoco.pads.pad_truth`): per arm the wrench the object exerts
+        on end-effector k through its pads' contacts, world-aligned at the grasp point
+        [N, N m], the pads' slip on the object since the grasp closed [m], and their total
+        normal force [N]: privileged."""
+        return pad_truth(raw, truth[..., 12:15], truth[..., 15:18], closed, self._corners)
 
     def forward(self) -> None:
         """Recompute the derived quantities (sensors, constraint forces) at the current

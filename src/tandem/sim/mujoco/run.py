@@ -223,7 +223,7 @@ def run_carry_setup(
     extra: dict[str, FloatArray] = {}
     if controller.split is not None:  # friction grasps: grip, margins, slip
         extra, summary["friction"] = friction_log(
-            plant.pad_log, controller.split, log.steps, scenario.control_dt
+            log.true_pads, controller.split, log.steps, scenario.control_dt
         )
     run = CarryRun(setup, log, scene_xml, log.frames, frame_every * scenario.control_dt, summary)
     run.columns.update(extra)
