@@ -23,6 +23,7 @@ from tandem.sim.mujoco.pads import (
     SlipMeter,
     add_pads,
     contact_wrench,
+    pad_wrenches,
     set_contact_options,
 )
 from tandem.sim.mujoco.parts import HANDLE_MASS, Compliance, Grasp, ObjectBody, Pads
@@ -360,6 +361,9 @@ def test_the_fused_constrained_step_is_the_numpy_one() -> None:
 
 
 def test_scene_xml_and_the_logged_commands_replay_the_run(constrained_run: Any) -> None:
+    """Replayed in plain MuJoCo, the logged commands give the logged states, and the
+    logged slip (computed from the run's rows at the end) is the slip a meter measures
+    live on the replay, step by step."""
     model = mujoco.MjModel.from_xml_string(constrained_run.scene_xml)
     data = mujoco.MjData(model)
     mujoco.mj_resetDataKeyframe(model, data, model.key("initial").id)
@@ -374,12 +378,20 @@ def test_scene_xml_and_the_logged_commands_replay_the_run(constrained_run: Any) 
     tau = np.column_stack([columns[f"tau{a}_{i}"] for a in (1, 2) for i in range(7)])
     q = np.column_stack([columns[f"q{a}_{i}"] for a in (1, 2) for i in range(7)])
     rows = len(columns["t"])
+    scene = constrained_run.setup.scene
+    meter = SlipMeter(scene.grasps, scene.pad_bodies)  # slip measured live, step by step
+    logged = np.column_stack([columns["true_slip1"], columns["true_slip2"]])
     for row in range(rows - 1):
         data.ctrl[motors] = tau[row]
         data.ctrl[grips] = [columns["grip1"][row], columns["grip2"][row]]
         data.eq_active[fixture] = 0 if columns["grasp_closed"][row] else 1
         mujoco.mj_step(model, data, nstep=constrained_run.setup.substeps)
         assert np.allclose(data.qpos[qpos], q[row + 1], atol=1e-9), row
+        points = data.xpos[list(scene.handle_body)]
+        touching = pad_wrenches(model, data, scene.pad_geoms, scene.object_geom, points,
+                                np.zeros(6))[2] & bool(columns["grasp_closed"][row])  # fmt: skip
+        live = meter.slips(data, scene.object_body, touching)
+        assert np.allclose(logged[row], live, rtol=0, atol=1e-9), row
     obj = np.array([columns["obj_x"][-1], columns["obj_y"][-1], columns["obj_z"][-1]])
     assert np.allclose(data.xpos[model.body("object").id], obj, atol=1e-9)
 

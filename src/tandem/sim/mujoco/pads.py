@@ -335,7 +335,8 @@ def pad_truth(
     closing = -np.asarray(_SIDES)[:, None] * frames[..., :, 1]  # R e_y (−side): (T, N, 2, 3)
     out[..., 7] = -np.einsum("tnpi,tnpi->tn", pad_forces, closing)
     pushed = np.stack((raw[..., 0:6], raw[..., 6:12]), axis=2)
-    touching = (pushed != 0.0).any(axis=-1).all(axis=-1) & (np.asarray(closed) > 0.5)[:, None]
+    acted = (np.abs(pushed) > 0.0).any(axis=-1)  # a force on the pad (NaN: a row not reached)
+    touching = acted.all(axis=-1) & (np.asarray(closed) > 0.5)[:, None]
     now = _in_object(
         raw[..., 12:18].reshape(steps, count, 2, 3), frames, corners, raw[:, 0, 36:39],
         raw[:, 0, 39:48].reshape(steps, 3, 3),
