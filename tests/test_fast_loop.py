@@ -3,8 +3,9 @@
 The reference is the loop in Python, one ``loop._reference_step`` per control step
 (``TANDEM_REFERENCE_LOOP=1``). On random short carries (the object's mass, the grasps,
 the path, Pandas and a UR5, two and three arms, control periods of one to three physics
-steps) the C path must log the same rows (every CarryLog array to 1e-12, the phases, the
-frames, the progress calls), and stop for the same reason at the same step when a bound
+steps; friction carries under both splits) the C path must log the same rows (every
+CarryLog array to 1e-12, the phases, the frames, the progress calls; a friction split's
+grips, solved steps and margins), and stop for the same reason at the same step when a bound
 is crossed, the wall-clock budget runs out or MuJoCo finds the state unstable; a plant
 or controller stage that the C path does not implement, or a MuJoCo library without a
 symbol it needs, runs the reference instead.

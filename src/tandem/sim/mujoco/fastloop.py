@@ -9,7 +9,16 @@ before the carry, the carry of eqs 3, 4, 31, 37), clips the torques to the effor
 (:meth:`~tandem.sim.mujoco.plant.Plant.applied`), writes the log row, tests the bounds
 and the wall-clock budget, holds the torques for ``substeps`` calls of MuJoCo's
 ``mj_step``, writes the privileged rows (:meth:`~tandem.sim.mujoco.plant.Plant.
-true_grasps_raw`) and reads MuJoCo's instability counters. It returns to Python:
+true_grasps_raw`) and reads MuJoCo's instability counters. With friction grasps it also
+holds each gripper's grip motor at the controller's command
+(:meth:`~tandem.control.carry_split.CarrySplit.grip_command`: the opening force, the grip
+once the grasp closed), writes the pads' rows
+(:meth:`~tandem.sim.mujoco.plant.Plant.true_pads_raw`) and, with a constrained split,
+takes the carry step in C (:meth:`~tandem.control.carry_split.ConstrainedStep.
+loop_pinch`'s arrays; a step whose last active set does not hold is declined, below, and
+the controller's own step solves its QP); the split's log of the steps it ran is written
+after each call (:meth:`~tandem.control.carry_split.CarrySplit.record_rows`). It returns
+to Python:
 
 * for the steps that change the controller's state (the grasp's closing, the carry's
   first step, where the load's estimate and the blends are set) and the run's last
@@ -36,7 +45,8 @@ build time), the controller is a :class:`~tandem.control.carry.CarryController` 
 fused step, and the plant says its stages are the ideal ones
 (:meth:`~tandem.sim.mujoco.plant.Plant.fast_path_supported`) and does not override what
 the C path stands in for. Otherwise, or with ``TANDEM_REFERENCE_LOOP=1`` in the
-environment, the loop runs the reference step in Python for every control step.
+environment, the loop runs the reference step in Python for every control step. A
+constrained split runs here only where it has its C build.
 """
 
 from __future__ import annotations
