@@ -267,14 +267,17 @@ def test_tandem_sweep_stopped_by_sigterm_continues(tmp_path: Path) -> None:
     assert program is not None, "the tandem command is not on PATH (pip install -e .)"
     command = [program, "sweep", str(file), "--out", str(out)]
     first = subprocess.Popen([*command, "--workers", "2"], stdout=subprocess.DEVNULL,
-                             stderr=subprocess.DEVNULL)  # fmt: skip
+                             stderr=subprocess.PIPE, text=True)  # fmt: skip
     try:
         deadline = time.monotonic() + 300
         while not ((out / RECORDS).is_file() and len(_records(out)) >= 2):
             assert first.poll() is None and time.monotonic() < deadline, "no records"
             time.sleep(0.2)
         first.send_signal(signal.SIGTERM)
-        assert first.wait(timeout=60) in (143, -signal.SIGTERM)  # stopped by the signal
+        assert first.wait(timeout=60) == 143  # 128 + SIGTERM, as a stopped `simulate`
+        assert first.stderr is not None
+        said = first.stderr.read()
+        assert "INTERRUPTED: SIGTERM stopped the sweep" in said and "Traceback" not in said
     finally:
         if first.poll() is None:
             first.kill()

@@ -328,14 +328,25 @@ def sweep(
         parse(text, name=str(file), kind="toml", error=ScenarioError, dates=False)
     except ScenarioError as exc:
         raise _fail(str(exc), EXIT_BAD_FILE) from None
+    from tandem.cli.signals import Terminated, signals_interrupt
     from tandem.sweep import SweepError, parse_sweep, run_sweep
 
     try:
-        summary = run_sweep(
-            parse_sweep(text, source=file.parent, filename=str(file)), out,
-            scheduler=scheduler, workers=workers, oversubscribe=oversubscribe, yes=yes,
-            on_note=_note,
-        )  # fmt: skip
+        with signals_interrupt():
+            summary = run_sweep(
+                parse_sweep(text, source=file.parent, filename=str(file)), out,
+                scheduler=scheduler, workers=workers, oversubscribe=oversubscribe, yes=yes,
+                on_note=_note,
+            )  # fmt: skip
+    except KeyboardInterrupt as exc:  # the records so far are flushed; the cluster is closed
+        killed = isinstance(exc, Terminated)
+        what = "SIGTERM" if killed else "Ctrl-C"
+        typer.echo(
+            f"INTERRUPTED: {what} stopped the sweep; the runs recorded in {out}/ are kept "
+            "(run the same command again to do only the rest)",
+            err=True,
+        )
+        raise typer.Exit(128 + Terminated.signal_number if killed else EXIT_INTERRUPTED) from None
     except (ScenarioError, SweepError) as exc:
         code = EXIT_FAILED if type(exc) is SweepError else EXIT_BAD_FILE
         raise _fail(str(exc), code) from None
