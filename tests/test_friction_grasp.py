@@ -20,9 +20,11 @@ from tandem.load import solve_distribution
 from tandem.scenario.read import read_scenario
 from tandem.sim.mujoco.pads import (
     PAD_MASS,
+    PAD_RAW_WIDTH,
     SlipMeter,
     add_pads,
     contact_wrench,
+    pad_truth,
     pad_wrenches,
     set_contact_options,
 )
@@ -160,6 +162,40 @@ def test_the_shipped_constrained_run_passes_its_verdict() -> None:
     assert run.summary["failures"] == []
     assert run.summary["passed"] and run.summary["tracking_passed"]
     assert run.summary["friction"]["max_slip"] < 1e-3
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), start=st.integers(1, 6))
+def test_pad_truth_sums_the_pads_and_starts_the_slip_where_both_touch(
+    seed: int, start: int
+) -> None:
+    """pad_truth on drawn rows: the contact wrench is both pads' cfrc_ext, its torque moved
+    from the centre to the grasp point; no slip before the first closed row where a force
+    acts on both pads (a row not reached, NaN, does not count), and slip there is 0."""
+    rng = np.random.default_rng(seed)
+    steps, count = 8, 2
+    raw = rng.normal(size=(steps, count, PAD_RAW_WIDTH))
+    for block in (18, 27, 39):  # rotations: the pads' and the object's frames
+        for t in range(steps):
+            for k in range(count):
+                q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+                raw[t, k, block : block + 9] = q.reshape(-1)
+    raw[:, 1, 36:48] = raw[:, 0, 36:48]  # one object
+    raw[:start, :, 0:6] = 0.0  # pad0 untouched before `start`
+    raw[start - 1, :, :] = np.nan if start > 1 else raw[start - 1, :, :]
+    points, centres = rng.normal(size=(steps, count, 3)), rng.normal(size=(steps, count, 3))
+    closed = np.ones(steps)
+    corners = rng.normal(size=(count, 2, 4, 3))
+    out = pad_truth(raw, points, centres, closed, corners)
+    force = raw[..., 3:6] + raw[..., 9:12]
+    torque = raw[..., 0:3] + raw[..., 6:9] + np.cross(centres - points, force)
+    good = np.isfinite(raw).all(axis=(1, 2))
+    assert np.allclose(out[good][..., :3], force[good]) and np.allclose(
+        out[good][..., 3:6], torque[good]
+    )
+    assert (out[:start, :, 6][good[:start]] == 0.0).all()  # not both pads touching yet
+    assert (out[start, :, 6] == 0.0).all()  # the reference row itself
+    assert (out[start + 1 :, :, 6] > 0.0).all()  # the drawn poses move the corners
 
 
 def _bar_scene(mu: float, grip: float, mass: float) -> tuple[Any, Any, Any]:
