@@ -22,9 +22,9 @@ costs. Prints one JSON object.
   fused step) and wall time;
 * ``replayed_controller_step_us``: per split (and welded), the controller alone on one
   run's recorded inputs, stepped back to back without the physics between its steps (in
-  the loop the contacts' physics and the slip monitor run between two controller steps
-  and leave the caches cold), P50 and P99 over the carry's first 1.5 s [µs], and
-  ``replayed_constrained_over_weld_p50``;
+  the loop the contacts' physics runs between two controller steps and leaves the caches
+  cold; here each step is the Python call ``CarryController.step``), P50 and P99 over
+  the carry's first 1.5 s [µs], and ``replayed_constrained_over_weld_p50``;
 * ``goal``: the constrained controller step's P50 goal [µs] and whether it is met (in the
   loop).
 
