@@ -30,8 +30,10 @@ The bound's terms, each a power [W]:
   ``k_s⁻¹ F_d,1`` faster than the twist its damping acts about;
 * ``W = Σ_k w_k ξ_kᵀ Δτ_k``: the work of the controller's model error, ``Δτ_k`` its
   gravity and feed-forward torques less the plant's (zero when the controller's model is
-  the plant's), with the torque offset the controller adds and the plant's joint friction
-  beyond the models' (its Coulomb part at its bound; :func:`unmodelled_work`);
+  the plant's, but for the compiled scene's rounding of the arms' inertial parameters:
+  :func:`~tandem.sim.mujoco.certificate_plant.compiled_work`), with the torque offset
+  the controller adds and the plant's joint friction beyond the models' (its Coulomb
+  part at its bound; :func:`unmodelled_work`);
 * ``A = Σ_k w_k ė_kᵀ Λ_k (a_ff,k − d/dt ẋ_r,k)``: the part of the reference's acceleration
   that the feed-forward does not supply (the sensor deflection's, while the blend moves
   F_h; the whole of it without ``feedforward``), the residual of the proof's
@@ -63,6 +65,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from tandem._checks import FloatArray
+from tandem.sim.mujoco.certificate_plant import compiled_object, compiled_work
 from tandem.sim.mujoco.certificate_terms import (
     ArmRows,
     at_grasps,
@@ -79,7 +82,6 @@ from tandem.sim.mujoco.certificate_terms import (
     to_row_state,
     update_work,
 )
-from tandem.sim.mujoco.parts import HANDLE_INERTIA
 
 if TYPE_CHECKING:
     from tandem.control.carry_motion import CarryMotion
@@ -195,7 +197,9 @@ def tracking_energy(setup: CarrySetup, log: CarryLog, controller: CarryMotion) -
     """V in the tracking errors and the bound's terms at every carry row of ``log``.
 
     The arms' M, J, G are the plant's (``setup.scene.arms``: privileged, as V is the
-    plant's energy); the references are the controller's own
+    plant's energy; W holds what the compiled scene's rounding changes, and the object's
+    mass and inertia are the compiled scene's, :mod:`~tandem.sim.mujoco.certificate_plant`);
+    the references are the controller's own
     (:meth:`~tandem.control.carry_motion.CarryMotion.references`, after the run); the
     wrenches the true ones (``true_grasp_wrench``), the object's state its true twist and
     centre of mass. Rows outside the carry hold NaN."""
@@ -235,6 +239,7 @@ def tracking_energy(setup: CarrySetup, log: CarryLog, controller: CarryMotion) -
         targets[rows] = target[:, :3, :3]
     out["leader"] += 0.5 * np.einsum("ti,i,ti->t", e1, kp, e1)
     power["W"] = model_work(setup, log, arms, refs, weights, rows)
+    power["W"] += compiled_work(setup, log, arms, weights, rows)  # the scene as compiled
     parts = {"model": power["W"].copy()}
     parts["offset"], parts["friction"] = unmodelled_work(setup, log, controller, arms, weights)
     power["W"] = power["W"] + parts["offset"] + parts["friction"]
@@ -243,9 +248,7 @@ def tracking_energy(setup: CarrySetup, log: CarryLog, controller: CarryMotion) -
         [gains.kf * weights[k] * np.einsum("ti,ti->t", arms[k].error, wrench[:, k] - true[:, k])
          for k in range(1, count)], axis=0, initial=0.0,
     )  # fmt: skip
-    body = setup.scene.body
-    inertia = body.rotation_world @ np.diag(body.inertia + count * HANDLE_INERTIA)
-    inertia = inertia @ body.rotation_world.T  # about the centre of mass, world axes
+    mass, inertia = compiled_object(setup)  # the plant's: the scene as MuJoCo compiled it
     # the handles' spin, seen from the wrists: ω_EE,k + k_r⁻¹ Ṁ_k (the torsional spring's rate)
     spin = (ee_twists[..., 3:] + ks_inv[3] * rate_on_rows(true[..., 3:], t, rows)).mean(axis=1)
     twists = object_twist(t, log.true_object_position, points, rows, spin)
@@ -255,10 +258,10 @@ def tracking_energy(setup: CarrySetup, log: CarryLog, controller: CarryMotion) -
     error_y[:, :3] -= refs.object_velocity + np.cross(refs.object_rotation, lever)
     error_y[:, 3:] -= refs.object_rotation
     out["object"] = 0.5 * (
-        s.object.mass * np.einsum("ti,ti->t", error_y[:, :3], error_y[:, :3])
+        mass * np.einsum("ti,ti->t", error_y[:, :3], error_y[:, :3])
         + np.einsum("ti,ij,tj->t", error_y[:, 3:], inertia, error_y[:, 3:])
     )
-    power["L"] = np.einsum("ti,ti->t", error_y, imbalance(s.object.mass, inertia, refs, held,
+    power["L"] = np.einsum("ti,ti->t", error_y, imbalance(mass, inertia, refs, held,
                                                            points, centre))  # fmt: skip
     ef = true - held
     out["springs"] = 0.5 * np.einsum("tki,i,tki->t", ef, ks_inv, ef)

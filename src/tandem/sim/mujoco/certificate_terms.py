@@ -247,7 +247,8 @@ def model_work(
     rows: np.ndarray,
 ) -> FloatArray:
     """W = Σ_k w_k ξ_kᵀ Δτ_k [W] on the carry's rows (zero when the controller's model is
-    the plant's; see :func:`model_torque_error`)."""
+    the plant's; see :func:`model_torque_error`; the compiled scene's own share is
+    :func:`tandem.sim.mujoco.certificate_plant.compiled_work`)."""
     plant_arms, model_arms = setup.scene.arms, setup.controller_arms
     out = np.full(log.t.shape, np.nan)
     out[rows] = 0.0
