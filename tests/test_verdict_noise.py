@@ -224,3 +224,4 @@ def test_the_shipped_imperfect_cell_passes_within_its_derived_tolerances() -> No
     work = summary["certificate_work"]
     assert work["W"] == pytest.approx(work["model"] + work["offset"] + work["friction"], rel=1e-9)
     assert work["friction"] > 0.5 * work["W"] > 0.0 and abs(work["jitter"]) < 1e-3 * work["W"]
+    assert summary["hold_explained_work"] > 0.0 and summary["V_nonincreasing_in_hold"]

@@ -12,7 +12,12 @@ from tandem._checks import FloatArray
 from tandem.control.carry_held import HELD_MEAN_TIME
 from tandem.control.carry_motion import CarryMotion
 from tandem.scenario.mujoco import MujocoScenario
-from tandem.sim.mujoco.certificate import VDOT_KEYS, certificate_summary, tracking_energy
+from tandem.sim.mujoco.certificate import (
+    VDOT_KEYS,
+    TrackingEnergy,
+    certificate_summary,
+    tracking_energy,
+)
 from tandem.sim.mujoco.loop import CarryLog
 from tandem.sim.mujoco.setup import CarrySetup
 from tandem.sim.mujoco.tracking import TrackingTolerances, carry_tracking, counted_rows
@@ -29,12 +34,13 @@ __all__ = [
 SETTLE_FRACTION = 0.1  # the last 10 % of the hold after the path is "settled"
 V_RISE_RTOL = 0.05
 """How far V may climb back above its running minimum during the final hold, relative to
-V at the start of the hold. V here is computed from the sensor readings, which carry the
-sensors' damping and the grippers' inertia; F_d follows θ*(q); and a load estimate that
-is off by δm leaves the load-balance work ẋ_oᵀ(w − Σ F_d) of the N-arm derivation: so V is
-exact only at rest, and the check allows this much (the summary reports the rise). Its
-springs' term is on the true grasp wrench (``½ Σ_k e_f,kᵀ K_s⁻¹ e_f,k`` with
-``e_f,k = true_F − Fh``), so the readings' noise is not in it."""
+V at the start of the hold. V is the certificate's tracking V on the plant's truth (the
+readings' noise is not in it), less the work its bound's terms L, W, S and H did over the
+hold (the load estimate, the model error with the torque offset and the joints' friction,
+the readings' error, the sampling: :func:`_hold_energy`): what climbs is what those do
+not explain, and the check allows this much of it (the summary reports the climb). Where
+the certificate is not checked (friction grasps) V is the controller's, its springs on
+the true wrench, and no work is taken off."""
 
 NOISE_K = 4.0
 """How many standard deviations per axis a measured mean may be off by its sensors' noise:
@@ -56,10 +62,10 @@ def carry_summary(
     """The run's summary (docs/summary.md, the ``mujoco`` rows) and its verdict:
     ``passed`` requires a complete run, the object within 5 mm of its target at the end,
     each follower's mean measured force error after settling below 1 N and its noise
-    allowance (:func:`noise_allowances`), V non-increasing in the final hold (its springs
-    on the true wrench), the optimal split never dearer than the even one, the carry's
-    tracking in motion within the scenario's ``[tracking]`` tolerances
-    (:mod:`tandem.sim.mujoco.tracking`),
+    allowance (:func:`noise_allowances`), V non-increasing in the final hold (less the
+    work the certificate's imperfection terms did, :data:`V_RISE_RTOL`), the optimal split
+    never dearer than the even one, the carry's tracking in motion within the scenario's
+    ``[tracking]`` tolerances (:mod:`tandem.sim.mujoco.tracking`),
     and the measured V̇ within its certificate at every counted step of the carry
     (:mod:`tandem.sim.mujoco.certificate`, from ``controller``'s references:
     ``max_Vdot_excess``, ``Vdot_within_certificate``, ``Vdot_certificate_failure``).
@@ -97,8 +103,13 @@ def carry_summary(
     mean_allowance = noise_allowances(s, int(settled.sum()))["final_force"]
     internal = log.true_internal_force[carry] if carry.any() else np.full((1, 3), np.nan)
     internal_error = float(np.max(np.linalg.norm(internal - plan.internal_wrench[:3], axis=1)))
-    v_hold = _true_lyapunov(setup, log)[hold]
-    climb = float((v_hold - np.minimum.accumulate(v_hold)).max()) if v_hold.size else math.nan
+    tolerance = tolerances(s)
+    certificate, broken, energy = _certificate(setup, log, controller, tolerance.settle, columns)
+    v_hold, explained = _hold_energy(setup, log, hold, energy)
+    unexplained = v_hold - explained
+    climb = (
+        float((unexplained - np.minimum.accumulate(unexplained)).max()) if v_hold.size else math.nan
+    )
     v0 = float(v_hold[0]) if v_hold.size else math.nan
     v_ok = bool(v_hold.size > 1 and climb <= V_RISE_RTOL * v0 + 1e-12)
     failures: list[str] = []
@@ -113,16 +124,15 @@ def carry_summary(
         )
     if not v_ok:
         failures.append(
-            f"V rose by {climb:.3g} J during the final hold (allowed: {V_RISE_RTOL:g} V0)"
+            f"V rose by {climb:.3g} J during the final hold beyond the work its bound's L, W, "
+            f"S, H did (allowed: {V_RISE_RTOL:g} V0)"
             if v_hold.size > 1
             else "no final hold to certify"
         )
     if carry.any() and not max_ratio <= 1.0 + 1e-9:
         failures.append("the optimal split cost more than the even one at some step")
-    tolerance = tolerances(s)
     tracking, missed = carry_tracking(log, plan, tolerance)
     failures += missed
-    certificate, broken = _certificate(setup, log, controller, tolerance.settle, columns)
     certificate["Vdot_certificate_failure"] = broken[0] if broken else None
     if certificate["Vdot_within_certificate"] is not None or controller is None:
         failures += broken
@@ -166,6 +176,7 @@ def carry_summary(
         "V_final": _finite(float(v_hold[-1])) if v_hold.size else None,
         "V_nonincreasing_in_hold": v_ok,
         "max_V_rise_in_hold": _finite(climb),
+        "hold_explained_work": _finite(float(explained[-1])) if v_hold.size else None,
         "grasp_time": plan.close_time,
         "carry_start": plan.carry_time,
         "hold_start": plan.path.end_time,
@@ -182,8 +193,9 @@ def _certificate(
     controller: CarryMotion | None,
     settle: float,
     columns: dict[str, FloatArray] | None,
-) -> tuple[dict[str, Any], list[str]]:
-    """The certificate's summary keys and failures (:mod:`tandem.sim.mujoco.certificate`)."""
+) -> tuple[dict[str, Any], list[str], TrackingEnergy | None]:
+    """The certificate's summary keys and failures (:mod:`tandem.sim.mujoco.certificate`),
+    and its V and terms (None where it is not checked)."""
     friction = any(g.pads is not None for g in setup.scene.grasps)
     if controller is None or friction or not any(p == "carry" for p in log.phase):
         why = (
@@ -191,12 +203,32 @@ def _certificate(
             else "friction grasps (the certificate's V welds the grippers to the object)"
             if friction else "no carry"
         )  # fmt: skip
-        return dict.fromkeys(VDOT_KEYS), [f"V̇ not checked along the carry: {why}"]
+        return dict.fromkeys(VDOT_KEYS), [f"V̇ not checked along the carry: {why}"], None
     energy = tracking_energy(setup, log, controller)
     if columns is not None:
         columns.update(energy.columns())
     _, counted = counted_rows(log, setup.plan, settle)
-    return certificate_summary(energy, log.t, counted, setup.plan.path.end_time)
+    summary, failures = certificate_summary(energy, log.t, counted, setup.plan.path.end_time)
+    return summary, failures, energy
+
+
+def _hold_energy(
+    setup: CarrySetup, log: CarryLog, hold: np.ndarray, energy: TrackingEnergy | None
+) -> tuple[FloatArray, FloatArray]:
+    """V on the final hold's rows [J] and the work [J] that the cell's imperfections and
+    the sampling did on it from the hold's start: with the certificate, its tracking V
+    (all on the plant's truth) and the integral of its bound's terms L (the load
+    estimate), W (the model error, the torque offset, the joints' friction), S (the
+    readings less the truth) and H (the discretisation) over the hold's steps (the
+    trapezoid, as the per-step check); without it (friction grasps, no controller's
+    references), the controller's V with its springs on the true wrench and no work."""
+    rows = np.flatnonzero(hold)
+    if energy is None or not rows.size:
+        return _true_lyapunov(setup, log)[hold], np.zeros(rows.size)
+    power = energy.load_balance + energy.model + energy.sensing
+    step = np.diff(log.t[rows])
+    work = (0.5 * (power[rows][:-1] + power[rows][1:]) + energy.hold[rows][:-1]) * step
+    return energy.V[rows], np.r_[0.0, np.cumsum(work)]
 
 
 def tolerances(s: MujocoScenario) -> TrackingTolerances:
