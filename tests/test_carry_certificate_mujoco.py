@@ -123,3 +123,88 @@ def test_the_vectorised_references_are_the_controllers_own(picks: list[int]) -> 
         assert many.leader_target[i, :3] == pytest.approx(one.leader_target[:3], abs=1e-12)
         for field in one._fields[1:]:
             assert getattr(many, field)[i] == pytest.approx(getattr(one, field), abs=1e-12)
+
+
+def test_the_compiled_plants_torques_are_what_the_plant_does_beyond_the_model() -> None:
+    """At the final hold's rest, each arm's logged torque balanced against the model's
+    dynamics and the true wrist wrench leaves a residual torque: it is the compiled
+    scene's Δτ (sign reversed), to within a twentieth of it (2 % measured), on a Panda whose
+    link masses the scene's XML rounds (up to 4e-5 N m)."""
+    from tandem.sim.mujoco.certificate_plant import compiled_torques
+    from tandem.sim.mujoco.certificate_terms import arm_terms
+
+    run = _run(False)
+    log, setup = run.log, run.setup
+    rows = np.flatnonzero(log.t > log.t[-1] - 0.3)[:-1]
+    torques = compiled_torques(setup, log, rows)
+    for k, arm in enumerate(setup.scene.arms):
+        damping = np.asarray(arm.damping, dtype=float)
+        qdd = np.gradient(log.qd[k], log.t, axis=0)
+        for i, j in enumerate(rows):
+            terms = arm_terms(arm, arm.chain_terms(), log.q[k][j], log.qd[k][j])
+            wrench = log.true_grasp_wrench[k][j]
+            lever = log.true_grasp_point[k][j] - terms.ee_pose[:3, 3]
+            at_flange = np.r_[wrench[:3], wrench[3:] + np.cross(lever, wrench[:3])]
+            residual = (log.tau[k][j] + terms.jacobian.T @ at_flange - damping * log.qd[k][j]
+                        - terms.mass @ qdd[j] - terms.bias)  # fmt: skip
+            size = float(np.abs(torques[k][i]).max())
+            assert 1e-5 < size < 1e-4
+            assert np.abs(residual + torques[k][i]).max() < 0.05 * size
+
+
+def test_a_ur5_leader_with_a_panda_follower_is_within_its_certificate_in_the_hold() -> None:
+    """beam_carry's carry with a UR5 leader: the compiled Panda's gravity torques did work
+    on the final hold's slow motion (1.8 nW above the bound without W_c)."""
+    text = (
+        (ROOT / "scenarios" / "beam_carry.toml")
+        .read_text()
+        .replace("video = true", "video = false")
+    )
+    text = text.replace('model = "panda"\nbase = [0.0', 'model = "ur5"\nbase = [0.0', 1)
+    scenario = read_scenario(text, source=ROOT / "scenarios")
+    assert isinstance(scenario, MujocoScenario)
+    summary = run_carry_setup(build_setup(scenario)).summary
+    assert summary["Vdot_within_certificate"] is True, summary["Vdot_certificate_failure"]
+    assert summary["passed"], summary["failures"]
+
+
+@given(mass=st.floats(0.6, 4.0))
+@settings(max_examples=5, deadline=None)
+def test_the_certificates_object_is_the_compiled_scenes(mass: float) -> None:
+    """The object's mass and inertia the certificate takes are the compiled scene's (its
+    body and grippers), within the XML's six digits of the scenario's."""
+    import mujoco
+
+    from tandem.sim.mujoco.certificate_plant import compiled_object
+    from tandem.sim.mujoco.parts import HANDLE_INERTIA
+
+    text = (
+        (ROOT / "scenarios" / "beam_carry.toml")
+        .read_text()
+        .replace("video = true", "video = false")
+    )
+    scenario = read_scenario(
+        text.replace("mass = 2.0 ", f"mass = {mass!r} "), source=ROOT / "scenarios"
+    )
+    assert isinstance(scenario, MujocoScenario)
+    setup = build_setup(scenario)
+    scene = setup.scene
+    found, inertia = compiled_object(setup)
+    model = scene.model
+    compiled = model.body_mass[scene.object_body] + sum(
+        model.body_mass[h] for h in scene.handle_body
+    )
+    assert found == pytest.approx(compiled, abs=1e-12)
+    assert found == pytest.approx(mass, rel=5e-6)
+    body = scene.body
+    planned = (
+        body.rotation_world @ np.diag(body.inertia + 2 * HANDLE_INERTIA) @ body.rotation_world.T
+    )
+    assert np.abs(inertia - planned).max() <= 1e-5 * np.abs(planned).max()
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    assert found == pytest.approx(
+        float(data.cinert[scene.object_body][9])
+        + sum(float(data.cinert[h][9]) for h in scene.handle_body),
+        abs=1e-12,
+    )

@@ -12,13 +12,13 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from tandem._checks import FloatArray
-from tandem.sim.mujoco.certificate_terms import ArmRows, rate_on_rows
+from tandem.sim.mujoco.certificate_terms import ArmRows, arm_terms, rate_on_rows
 
 if TYPE_CHECKING:
     from tandem.sim.mujoco.loop import CarryLog
     from tandem.sim.mujoco.setup import CarrySetup
 
-__all__ = ["compiled_object", "compiled_work"]
+__all__ = ["compiled_object", "compiled_torques", "compiled_work"]
 
 
 def compiled_object(setup: CarrySetup) -> tuple[float, FloatArray]:
@@ -47,21 +47,29 @@ def compiled_work(
     setup: CarrySetup, log: CarryLog, arms: list[ArmRows], weights: FloatArray, rows: np.ndarray
 ) -> FloatArray:
     """The compiled plant's share of W [W] on the carry's rows: ``Σ_k w_k ξ_kᵀ Δτ_k`` with
-    ``Δτ_k = (M_k q̈_k + b_k) − (M̃_k q̈_k + b̃_k)``, the arm's model (M with its armature,
-    ``b = C q̇ + G``: what V and the laws are written in) less MuJoCo's own on the scene
-    it runs (M̃, b̃ by MuJoCo's RNE on ``setup.scene.model``, the grippers massless: their
-    weight and inertia are the object's, in the true wrench). The scene is compiled from
-    its XML, which keeps six significant digits of each link's mass, centre of mass and
-    inertia and of each base's placement; the plant is then the model with the extra
-    generalised force Δτ_k (docs/stability.md, *The certificate on a sampled plant*). q̈
-    is the rows' central difference of q̇."""
+    ``Δτ_k`` of :func:`compiled_torques` (docs/stability.md, *The compiled plant*)."""
+    out = np.full(log.t.shape, np.nan)
+    out[rows] = 0.0
+    for w, arm, torque in zip(weights, arms, compiled_torques(setup, log, rows, arms), strict=True):
+        out[rows] += w * np.einsum("ri,ri->r", arm.xi[rows], torque)
+    return out
+
+
+def compiled_torques(
+    setup: CarrySetup, log: CarryLog, rows: np.ndarray, arms: list[ArmRows] | None = None
+) -> list[FloatArray]:
+    """Per arm, on the carry's rows (R, n) [N m]: ``Δτ_k = (M_k q̈_k + b_k) − (M̃_k q̈_k +
+    b̃_k)``, the arm's model (``setup.scene.arms``: M with its armature, ``b = C q̇ + G``,
+    what V and the laws are written in) less MuJoCo's own on the scene it runs (M̃, b̃ by
+    MuJoCo's RNE on ``setup.scene.model``, its armature added, the grippers massless:
+    their weight and inertia are the object's, in the true wrench). The plant is the
+    model with the extra generalised force Δτ_k; q̈ is the rows' central difference of q̇
+    (``arms``: the rows' model terms where computed already)."""
     import mujoco
 
     scene, t = setup.scene, log.t
-    out = np.full(t.shape, np.nan)
-    out[rows] = 0.0
     if not rows.size:
-        return out
+        return [np.empty((0, q.shape[1])) for q in log.q]
     model = copy.copy(scene.model)
     for body in (*scene.handle_body, *(b for pads in scene.pad_bodies for b in pads)):
         model.body_mass[body], model.body_inertia[body] = 0.0, 0.0
@@ -69,21 +77,25 @@ def compiled_work(
     qpos, dof = (np.concatenate([np.asarray(i, dtype=int) for i in index])
                  for index in (scene.qpos_arm, scene.dof_arm))  # fmt: skip
     q, qd = np.concatenate(log.q, axis=1), np.concatenate(log.qd, axis=1)
-    qdd = rate_on_rows(qd, t, rows)
+    qdd = rate_on_rows(qd, t, rows)[rows]
     plant = np.empty((rows.size, model.nv))
     for i, j in enumerate(rows):
-        data.qpos[qpos], data.qvel[dof], data.qacc[dof] = q[j], qd[j], qdd[j]
+        data.qpos[qpos], data.qvel[dof], data.qacc[dof] = q[j], qd[j], qdd[i]
         mujoco.mj_kinematics(model, data)
         mujoco.mj_comPos(model, data)
         mujoco.mj_comVel(model, data)
         mujoco.mj_rne(model, data, 1, plant[i])
-    plant = plant[:, dof] + model.dof_armature[dof] * qdd[rows]  # RNE leaves out the armature
-    start = 0
-    for w, arm in zip(weights, arms, strict=True):
-        own = slice(start, start + arm.xi.shape[1])
+    plant = plant[:, dof] + model.dof_armature[dof] * qdd  # RNE leaves out the armature
+    out, start = [], 0
+    for k, arm in enumerate(scene.arms):
+        own = slice(start, start + int(arm.nv))
         start = own.stop
-        terms = [arm.terms[j] for j in rows]
-        model_torques = np.array([c.mass @ a + c.bias for c, a in  # type: ignore[union-attr]
-                                  zip(terms, qdd[rows, own], strict=True)])  # fmt: skip
-        out[rows] += w * np.einsum("ri,ri->r", arm.xi[rows], model_torques - plant[:, own])
+        chain, known = arm.chain_terms(), None if arms is None else arms[k].terms
+        terms = [
+            arm_terms(arm, chain, log.q[k][j], log.qd[k][j]) if known is None or known[j] is None
+            else known[j] for j in rows
+        ]  # fmt: skip
+        mass = np.stack([c.mass for c in terms])  # type: ignore[union-attr]
+        bias = np.stack([c.bias for c in terms])  # type: ignore[union-attr]
+        out.append(np.einsum("rij,rj->ri", mass, qdd[:, own]) + bias - plant[:, own])
     return out
