@@ -206,6 +206,12 @@ def tracking_energy(setup: CarrySetup, log: CarryLog, controller: CarryMotion) -
     s, gains = setup.scenario, setup.gains
     t = log.t
     rows = np.flatnonzero([p == "carry" for p in log.phase])
+    # a run stopped early (its wall budget, a divergence) holds no truth at its last row
+    truth = np.stack(log.true_grasp_point, axis=1)[rows]
+    rows = rows[
+        np.isfinite(truth).all(axis=(1, 2))
+        & np.isfinite(log.true_object_position[rows]).all(axis=1)
+    ]
     count = len(log.q)
     weights = np.r_[1.0, np.full(count - 1, 1.0 / (1.0 + gains.kf))]
     kp = np.r_[np.full(3, gains.kp), np.full(3, gains.kp_rot)]
