@@ -116,6 +116,20 @@ def test_an_unseen_carry_within_the_envelope_meets_its_tracking_tolerances(
     assert not summary["incomplete"]
 
 
+def test_an_unseen_carry_that_the_rounded_scene_pushed_off_its_certificate_now_passes() -> None:
+    """A 1.6 kg beam (Panda pair, 1 ms) that failed only the certificate in the final hold,
+    by 0.06 nW, before the certificate took the compiled scene's object mass (its core
+    3.7e-6 kg lighter than the scenario's) and arms' torques: its whole verdict passes."""
+    summary = _summary(
+        mass=1.615563709610318, length=0.6813484285289242, leader_grasp=0.23142423105815418,
+        follower_grasp=0.1717815603916079, follower="panda", lift=0.16411831768752239,
+        move=0.007945364671191701, lift_time=2.2907434721399738, move_time=1.0,
+        control_dt=0.001,
+    )  # fmt: skip
+    assert summary["Vdot_within_certificate"] is True, summary["Vdot_certificate_failure"]
+    assert summary["passed"] is True, summary["failures"]
+
+
 def test_a_path_three_times_the_shipped_speed_fails_its_verdict_saying_which_figure() -> None:
     """0.2 m in 0.8 s, 0.3 m in 1.2 s: the follower's moment at the segments' junction."""
     summary = _summary(
