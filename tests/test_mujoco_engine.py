@@ -277,13 +277,21 @@ def test_a_blow_up_stops_with_one_line_and_keeps_the_log() -> None:
     assert np.isfinite(log.q[0][: log.steps - 1]).all()
 
 
-def test_the_wall_clock_budget_stops_a_run() -> None:
-    text = SHORT.replace(
-        "video = false", "video = false\nwall_budget = 0.31"
-    )  # < the run, > half its estimate
-    summary = run_carry(parse_scenario(text)).summary
+@pytest.mark.parametrize("reference", [False, True], ids=["c_path", "python_loop"])
+def test_the_wall_clock_budget_stops_a_run(reference: bool, monkeypatch) -> None:
+    """A budget above half the up-front estimate (the setup refuses less) stops a run that
+    outlasts it, on either loop: the progress observer, called every 100 control steps,
+    takes 5 ms of wall time, so the 10 s carry takes at least 0.5 s whatever the machine's
+    speed, against its 0.31 s budget."""
+    import time
+
+    monkeypatch.setenv("TANDEM_REFERENCE_LOOP", "1" if reference else "0")
+    text = SHORT.replace("video = false", "video = false\nwall_budget = 0.31")
+    run = run_carry(parse_scenario(text), progress=lambda t: time.sleep(0.005))
+    summary = run.summary
     assert summary["incomplete"] and not summary["passed"]
     assert "wall-clock budget" in summary["stop_reason"]
+    assert run.log.t[-1] < 10.0  # stopped before the end
 
 
 @pytest.mark.parametrize("speed", [1e12, np.inf, np.nan])

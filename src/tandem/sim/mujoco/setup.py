@@ -367,7 +367,8 @@ def _configurations(
 
 STEP_SECONDS_ESTIMATE = 60e-6
 """[s] a conservative wall time per control step (physics, control, logging) for the
-up-front estimate; the beam carry takes about 80-100 µs per 1 ms step on two cores."""
+up-front estimate; on a 2-core VM the beam carry takes about 30-40 µs per 1 ms step on
+the loop's C path and 70-100 µs on the Python loop (an imperfect plant's)."""
 
 
 def _check_size(s: MujocoScenario, arms: list[ArmModel], substeps: int) -> None:
