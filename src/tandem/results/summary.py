@@ -235,6 +235,25 @@ class CalibrationInfo(_Model):
     torque_offset_samples: int = _key("the control steps it averaged", "–")
 
 
+class CertificateWork(_Model):
+    """``certificate_work``: each bound term's work over the counted steps, and the
+    imperfections' parts by name (null where the certificate is not checked)."""
+
+    D: Number = _key("the laws' damping", "J")
+    L: Number = _key("the load balance (the load estimate's error)", "J")
+    R: Number = _key("the reference mismatch", "J")
+    P: Number = _key("the leader's moving target", "J")
+    W: Number = _key("the model error with the offset and friction", "J")
+    A: Number = _key("the unfed reference acceleration", "J")
+    S: Number = _key("the sensing", "J")
+    H: Number = _key("the discretisation", "J")
+    model: Number = _key("W's model error", "J")
+    offset: Number = _key("W's torque offset", "J")
+    friction: Number = _key("W's joint friction", "J")
+    reading: Number = _key("S's reading less the truth", "J")
+    jitter: Number = _key("H's torque jitter", "J")
+
+
 class ActuatorInfo(_Model):
     """``actuators``: the motors' limits and what happened at them, per arm."""
 
@@ -330,7 +349,7 @@ class MujocoSummary(Summary):
     max_held_moment_jump_arm: int | None = _key("which arm", "–")
     start_jump_allowance: list[float] | None = _key("the first jump's noise allowance", "N, N m")
     max_Vdot_excess: Number = _key("worst measured V̇ − its bound − allowance", "W")  # noqa: N815
-    certificate_work: dict[str, float] | None = _key("each bound term's work, counted", "J")
+    certificate_work: CertificateWork = _key("each bound term's work, counted")
     max_Vdot_excess_t: Number = _key("when", "s")  # noqa: N815
     max_Vdot_excess_phase: str | None = _key("path or hold", "–")  # noqa: N815
     max_Vdot_excess_measured: Number = _key("the measured V̇ there", "W")  # noqa: N815

@@ -91,11 +91,13 @@ if TYPE_CHECKING:
 __all__ = [
     "CERTIFICATE_COLUMNS",
     "VDOT_KEYS",
+    "WORK_KEYS",
     "TrackingEnergy",
     "certificate_summary",
     "object_twist",
     "step_allowance",
     "tracking_energy",
+    "unchecked_summary",
 ]
 
 CERTIFICATE_COLUMNS = (
@@ -374,7 +376,7 @@ def certificate_summary(
     mask = np.asarray(counted, dtype=bool).copy()
     mask[:-1] &= counted[1:]
     mask[-2:] = False  # the log's last row holds the final state's own truth, no step's
-    summary: dict[str, Any] = dict.fromkeys(VDOT_KEYS)
+    summary: dict[str, Any] = unchecked_summary()
     if not mask.any():
         return summary, []
     picked = np.where(mask, excess, -np.inf)
@@ -415,6 +417,17 @@ def certificate_summary(
             f"{energy.allowance[j]:.3g} W; t = {t[j]:.4g} s, {phase})"
         )
     return summary, failures
+
+
+WORK_KEYS = ("D", "L", "R", "P", "W", "A", "S", "H", "model", "offset", "friction", "reading",
+             "jitter")  # fmt: skip
+"""The keys of the summary's ``certificate_work``: the bound's terms, then the parts."""
+
+
+def unchecked_summary() -> dict[str, Any]:
+    """The certificate's summary keys where it is not checked: null, ``certificate_work``'s
+    values null."""
+    return {**dict.fromkeys(VDOT_KEYS), "certificate_work": dict.fromkeys(WORK_KEYS)}
 
 
 VDOT_KEYS = (

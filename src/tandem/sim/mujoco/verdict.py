@@ -13,10 +13,10 @@ from tandem.control.carry_held import HELD_MEAN_TIME
 from tandem.control.carry_motion import CarryMotion
 from tandem.scenario.mujoco import MujocoScenario
 from tandem.sim.mujoco.certificate import (
-    VDOT_KEYS,
     TrackingEnergy,
     certificate_summary,
     tracking_energy,
+    unchecked_summary,
 )
 from tandem.sim.mujoco.loop import CarryLog
 from tandem.sim.mujoco.setup import CarrySetup
@@ -203,7 +203,7 @@ def _certificate(
             else "friction grasps (the certificate's V welds the grippers to the object)"
             if friction else "no carry"
         )  # fmt: skip
-        return dict.fromkeys(VDOT_KEYS), [f"V̇ not checked along the carry: {why}"], None
+        return unchecked_summary(), [f"V̇ not checked along the carry: {why}"], None
     energy = tracking_energy(setup, log, controller)
     if columns is not None:
         columns.update(energy.columns())
