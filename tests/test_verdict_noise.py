@@ -225,3 +225,27 @@ def test_the_shipped_imperfect_cell_passes_within_its_derived_tolerances() -> No
     assert work["W"] == pytest.approx(work["model"] + work["offset"] + work["friction"], rel=1e-9)
     assert work["friction"] > 0.5 * work["W"] > 0.0 and abs(work["jitter"]) < 1e-3 * work["W"]
     assert summary["hold_explained_work"] > 0.0 and summary["V_nonincreasing_in_hold"]
+
+
+def test_the_plans_grasp_points_are_the_same_in_c_and_numpy() -> None:
+    """A noisy short carry through the fused C step and through the controller's NumPy
+    path (HeldPlan._plan_grasps, _keep_plan): the same held wrenches, grasp levers and
+    torques at every row, the plan's grasp points following the held wrenches in both."""
+    from tandem.sim.mujoco.loop import run_loop
+    from tandem.sim.mujoco.plant import Plant
+    from tandem.sim.mujoco.sensors import plant_sensors
+
+    setup = build_setup(parse_scenario(_short(0.05, 3)))
+    s, logs = setup.scenario, []
+    for kernels in (True, False):
+        controller = setup.controller()
+        controller.use_kernels = kernels
+        plant = Plant(setup.scene, plant_sensors(s, 2), None, s.control_dt)
+        logs.append(
+            run_loop(plant, controller, duration=s.duration, control_dt=s.control_dt,
+                     substeps=setup.substeps, weight_scale=9.81 * s.object.mass)
+        )  # fmt: skip
+    fast, slow = logs
+    for name, atol in (("held", 1e-9), ("offsets", 1e-11), ("tau", 1e-8)):
+        a, b = np.stack(getattr(fast, name), axis=1), np.stack(getattr(slow, name), axis=1)
+        assert np.allclose(a, b, rtol=0.0, atol=atol, equal_nan=True), name
