@@ -45,15 +45,15 @@ The bound's terms, each a power [W]:
 The plant is integrated in steps, so each step j → j+1 adds the discretisation's
 first-order terms ``H_j`` (docs/stability.md, *The certificate on a sampled plant*): the
 zero-order hold of the torques, the semi-implicit position update against the leader's
-pose spring, the wrist wrenches held over each physics step, and the hold's remainder
-where the torques jitter from step to step (:func:`jitter_work`: the readings' noise)
-(:mod:`tandem.sim.mujoco.certificate_terms`). The per-step check, from the logged rows j
-(times t_j, control period Δt): the measured ``V̇_j = (V_j+1 − V_j)/Δt`` (the finite
-difference of the logged V: it measures what the plant did, where the analytic V̇ on the
-logged states would only restate the formula), the step's bound
-``B_j = ½(b_j + b_j+1) + H_j``, and the numerical allowance :func:`step_allowance`; the
-excess is ``V̇_j − B_j − allowance_j``, and the certificate holds where it is ≤ 0 at every
-step of the carry after the settling windows.
+pose spring and against the wrist springs, the wrist wrenches held over each physics
+step, and the hold's remainder where the torques jitter from step to step
+(:func:`jitter_work`: the readings' noise) (:mod:`tandem.sim.mujoco.certificate_terms`).
+The per-step check, from the logged rows j (times t_j, control period Δt): the measured
+``V̇_j = (V_j+1 − V_j)/Δt`` (the finite difference of the logged V: it measures what the
+plant did, where the analytic V̇ on the logged states would only restate the formula), the
+step's bound ``B_j = ½(b_j + b_j+1) + H_j``, and the numerical allowance
+:func:`step_allowance`; the excess is ``V̇_j − B_j − allowance_j``, and the certificate
+holds where it is ≤ 0 at every step of the carry after the settling windows.
 """
 
 from __future__ import annotations
@@ -294,6 +294,7 @@ def tracking_energy(setup: CarrySetup, log: CarryLog, controller: CarryMotion) -
     steps = (  # the discretisation's first-order terms of each step
         hold_work(t, log.tau, arms, weights),
         update_work(t, kp * e1, accelerations[0], h),
+        update_work(t, ef, np.stack(accelerations, axis=1), h),  # the wrist springs'
         frozen_work(t, weights[None, :, None] * (ee_twists - refs.twists) - (handles - grasp_twist),
                      true, h),
         jitter_work(t, arms, weights),
@@ -308,7 +309,7 @@ def tracking_energy(setup: CarrySetup, log: CarryLog, controller: CarryMotion) -
         V=value, terms=out, dissipation=power["D"], load_balance=power["L"],
         reference=power["R"], target=power["P"], model=power["W"], acceleration=power["A"],
         sensing=power["S"], hold=np.sum(steps, axis=0),
-        allowance=step_allowance(bound, *steps, offset), parts={**parts, "jitter": steps[3]},
+        allowance=step_allowance(bound, *steps, offset), parts={**parts, "jitter": steps[-1]},
     )  # fmt: skip
 
 

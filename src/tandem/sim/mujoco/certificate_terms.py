@@ -92,11 +92,18 @@ def update_work(t: FloatArray, push: FloatArray, acceleration: FloatArray, h: fl
     against the pose spring's force ``K_p e1`` (``push``, (T, 6)), so the step's mean V̇ is
     the trapezoid plus ``−½ h (K_p ē1)ᵀ J_1 q̈_1`` to first order in h, ``acceleration``
     the step's ``J_1 q̈_1`` (T, 6). Its mean over a control period of several physics
-    steps is the same expression."""
+    steps is the same expression.
+
+    The wrist springs' end-effector ends move the same way: with ``push`` the springs'
+    ``e_f,k`` (T, N, 6; the gradient of ``½ e_f,kᵀ K_s⁻¹ e_f,k`` in the deflection) and
+    ``acceleration`` each arm's ``J_k q̈_k`` (T, N, 6), the step holds
+    ``−½ h Σ_k ē_f,kᵀ J_k q̈_k`` more (the handles' end is the object's, whose twist is
+    taken from its positions: the step's mean already)."""
     out = np.full(t.shape, np.nan)
     if t.size > 1:
         mean = 0.5 * (push[:-1] + push[1:])
-        out[:-1] = -0.5 * h * np.einsum("ti,ti->t", mean, acceleration[:-1])
+        work = (mean * acceleration[:-1]).reshape(t.size - 1, -1).sum(axis=1)
+        out[:-1] = -0.5 * h * work
     return out
 
 
