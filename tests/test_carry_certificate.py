@@ -1,6 +1,5 @@
 """The carry's certificate in motion (tandem.sim.mujoco.certificate) on synthetic signals:
-the per-step check of the measured V̇ against its bound, and the object's twist from the
-logged positions."""
+the per-step check of the measured V̇ against its bound."""
 
 from __future__ import annotations
 
@@ -12,7 +11,6 @@ from hypothesis import strategies as st
 from tandem.sim.mujoco.certificate import (
     TrackingEnergy,
     certificate_summary,
-    object_twist,
     step_allowance,
 )
 
@@ -70,30 +68,6 @@ def test_steps_outside_the_counted_rows_are_not_checked() -> None:
     assert failures == [] and summary["max_Vdot_excess_t"] >= 1.0
     summary, failures = certificate_summary(_energy(t, V, bound), t, np.zeros(t.size, bool), 2.0)
     assert failures == [] and summary["max_Vdot_excess"] is None
-
-
-@given(
-    omega=st.lists(st.floats(-1.0, 1.0), min_size=3, max_size=3),
-    velocity=st.lists(st.floats(-0.5, 0.5), min_size=3, max_size=3),
-)
-@settings(max_examples=30, deadline=None)
-def test_the_objects_twist_is_recovered_from_three_grasp_points(
-    omega: list[float], velocity: list[float]
-) -> None:
-    """A rigid body turning at a constant ω and moving at a constant v: v and ω from the
-    centre and three grasp points to the accuracy of central differences."""
-    from scipy.spatial.transform import Rotation
-
-    dt = 1e-3
-    t = dt * np.arange(200)
-    w, v = np.array(omega), np.array(velocity)
-    levers = np.array([[0.3, 0.0, 0.0], [-0.15, 0.26, 0.0], [-0.15, -0.26, 0.02]])
-    rotations = Rotation.from_rotvec(t[:, None] * w[None]).as_matrix()
-    centre = 0.5 + t[:, None] * v[None]
-    points = centre[:, None] + np.einsum("tij,kj->tki", rotations, levers)
-    twist = object_twist(t, centre, points, np.arange(t.size))
-    assert twist[1:-1, :3] == pytest.approx(np.broadcast_to(v, (198, 3)), abs=1e-9)
-    assert twist[5:-5, 3:] == pytest.approx(np.broadcast_to(w, (190, 3)), abs=1e-5)
 
 
 def _semi_implicit(
@@ -169,30 +143,3 @@ def test_a_kink_of_the_bound_within_a_step_is_covered_and_nothing_more(
     )
     assert summary["first_Vdot_excess_t"] == pytest.approx(t[at + 49])
     assert summary["first_Vdot_excess_phase"] == "path" and len(failures) == 1
-
-
-@given(spin=st.floats(-2.0, 2.0), omega=st.lists(st.floats(-1.0, 1.0), min_size=2, max_size=2))
-@settings(max_examples=30, deadline=None)
-def test_two_grasps_see_the_spin_about_their_line_only_from_the_wrists(
-    spin: float, omega: list[float]
-) -> None:
-    """A beam turning about its own axis (x) and about y, z: the points give ω less the
-    spin about the grasp line; the wrists' estimate fills that part, and no other."""
-    from scipy.spatial.transform import Rotation
-
-    dt = 1e-3
-    t = dt * np.arange(200)
-    w = np.array([spin, *omega])
-    levers = np.array([[0.3, 0.0, 0.0], [-0.3, 0.0, 0.0]])
-    rotations = Rotation.from_rotvec(t[:, None] * w[None]).as_matrix()
-    centre = np.zeros((t.size, 3))
-    points = np.einsum("tij,kj->tki", rotations, levers)
-    rows = np.arange(t.size)
-    line = points[:, 0] - points[:, 1]
-    line /= np.linalg.norm(line, axis=1)[:, None]
-    seen = object_twist(t, centre, points, rows)[5:-5, 3:]
-    along = np.einsum("ti,ti->t", seen, line[5:-5])
-    assert along == pytest.approx(np.zeros(190), abs=1e-9)
-    wrists = w + 5.0 * np.cross(line, [0.0, 0.0, 1.0])  # wrong off the line, right along it
-    full = object_twist(t, centre, points, rows, wrists)[5:-5, 3:]
-    assert full == pytest.approx(np.broadcast_to(w, (190, 3)), abs=1e-5)

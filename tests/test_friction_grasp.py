@@ -429,7 +429,8 @@ def test_scene_xml_and_the_logged_commands_replay_the_run(constrained_run: Any) 
         live = meter.slips(data, scene.object_body, touching)
         assert np.allclose(logged[row], live, rtol=0, atol=1e-9), row
     obj = np.array([columns["obj_x"][-1], columns["obj_y"][-1], columns["obj_z"][-1]])
-    assert np.allclose(data.xpos[model.body("object").id], obj, atol=1e-9)
+    start = model.joint("object").qposadr[0]  # the centre at the state reached
+    assert np.allclose(data.qpos[start : start + 3], obj, atol=1e-9)
 
 
 # --- the keys ------------------------------------------------------------------------

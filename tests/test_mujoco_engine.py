@@ -75,8 +75,26 @@ def test_results_reload_with_the_issue_columns(carried: tuple[object, Path]) -> 
     assert (out / "scene.xml").is_file()
 
 
+def _wrist_rates_from_joints(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
+    """Each wrist's δ̇ (2, 6) from its own joints at the state in ``data``: the slides'
+    velocities along their world axes and the ball's angular velocity (in the gripper's
+    frame) turned to the world; ``[v, ω]``."""
+    mujoco.mj_kinematics(model, data)
+    out = np.zeros((2, 6))
+    for k in range(2):
+        for axis in "xyz":
+            joint = model.joint(f"arm{k}/tandem_sensor_{axis}")
+            out[k, :3] += data.qvel[joint.dofadr[0]] * data.xaxis[joint.id]
+        ball = model.joint(f"arm{k}/tandem_sensor_rot").dofadr[0]
+        gripper = data.xmat[model.body(f"arm{k}/tandem_handle").id].reshape(3, 3)
+        out[k, 3:] = gripper @ data.qvel[ball : ball + 3]
+    return out
+
+
 def test_replay_through_scene_xml_reproduces_the_log(carried: tuple[object, Path]) -> None:
-    """Plain MuJoCo, the saved scene and the logged torques give the logged trajectory."""
+    """Plain MuJoCo, the saved scene and the logged torques give the logged trajectory:
+    the joints, the object's centre and twist at each row's state, and each wrist's
+    deflection rate, from the wrist's own joints, at the period's last physics step."""
     _, out = carried
     model = mujoco.MjModel.from_xml_path(str(out / "scene.xml"))
     data = mujoco.MjData(model)
@@ -92,11 +110,19 @@ def test_replay_through_scene_xml_reproduces_the_log(carried: tuple[object, Path
     grasps = [model.equality(f"arm{k}/grasp").id for k in range(2)]
     fixture = model.equality("fixture").id
     rows = len(cols["t"])
-    worst = 0.0
+    obj = model.joint("object")
+    names = ("x", "y", "z", "vx", "vy", "vz", "wx", "wy", "wz")
+    worst = np.zeros(3)  # the joints [rad], the object's state, the wrists' rates
     for row in range(rows):
         for k in range(2):
             logged = np.array([cols[f"q{k + 1}_{i}"][row] for i in range(7)])
-            worst = max(worst, float(np.abs(data.qpos[qadr[k]] - logged).max()))
+            worst[0] = max(worst[0], float(np.abs(data.qpos[qadr[k]] - logged).max()))
+        pose, v = data.qpos[obj.qposadr[0] :], data.qvel[obj.dofadr[0] :]
+        turn = np.empty(9)
+        mujoco.mju_quat2Mat(turn, pose[3:7])
+        state = np.r_[pose[:3], v[:3], turn.reshape(3, 3) @ v[3:6]]
+        logged = np.array([cols[f"obj_{n}"][row] for n in names])
+        worst[1] = max(worst[1], float(np.abs(state - logged).max()))
         if row == rows - 1:
             break
         data.ctrl[:] = [cols[f"tau{k + 1}_{i}"][row] for k in range(2) for i in range(7)]
@@ -104,8 +130,15 @@ def test_replay_through_scene_xml_reproduces_the_log(carried: tuple[object, Path
         for index in grasps:
             data.eq_active[index] = closed
         data.eq_active[fixture] = not closed
-        mujoco.mj_step(model, data, nstep=substeps)
-    assert worst < 1e-6  # the CSV keeps 17 digits: the replay is the run
+        if substeps > 1:
+            mujoco.mj_step(model, data, nstep=substeps - 1)
+        rates = _wrist_rates_from_joints(model, data)
+        logged = np.array([[cols[f"true_dwrist{k + 1}_{j}"][row] for j in range(6)]
+                           for k in range(2)])  # fmt: skip
+        worst[2] = max(worst[2], float(np.abs(rates - logged).max()))
+        mujoco.mj_step(model, data)
+    assert worst[0] < 1e-6  # the CSV keeps 17 digits: the replay is the run
+    assert worst[1] < 1e-9 and worst[2] < 1e-9, worst
 
 
 def test_static_sensors_carry_the_weight(carried: tuple[object, Path]) -> None:

@@ -9,7 +9,7 @@
  * handler hooks (those the Python bindings use to turn mju_error into an exception; other
  * messages go on to the handler that was in force, as the bindings pass them on).
  * The arrays it reads and writes (qpos, qvel, sensordata, ctrl, cfrc_ext, cfrc_int,
- * xpos, subtree_com) are the bindings' own NumPy views of MjData, taken through the
+ * xpos, subtree_com, xmat, cvel) are the bindings' own NumPy views of MjData, taken through the
  * buffer protocol; the model and data are passed as the bindings' raw addresses.
  *
  * loop_block(layout, params, views, table, hold, frames, codes, model, data, warnings,
@@ -55,10 +55,10 @@
 #include <dlfcn.h>
 #endif
 
-#define LOOP_HEADER 15
+#define LOOP_HEADER 16
 #define LOOP_COLUMNS 17 /* q, qd, tau, wrench, desired, offsets, held, shares, scalars, load,
                            object, closed, us, true, twist, tau_cmd, pads (−1: no such block) */
-#define LOOP_ARM 8
+#define LOOP_ARM 9 /* n, handle, root, pads (2), grip motor, grips (2), flange */
 #define LOOP_PAD_WIDTH 48 /* tandem.sim.mujoco.pads.PAD_RAW_WIDTH */
 #define MAX_JOINT_SPEED 50.0 /* tandem.sim.mujoco.loop.MAX_JOINT_SPEED [rad/s] */
 
@@ -242,8 +242,8 @@ static PyObject *loop_block(PyObject *self, PyObject *const *args, Py_ssize_t na
     void *data = PyLong_AsVoidPtr(args[8]);
     if (PyErr_Occurred()) return NULL;
     if (!PyTuple_Check(args[9]) || PyTuple_GET_SIZE(args[9]) != 3 || !PyTuple_Check(args[2]) ||
-        PyTuple_GET_SIZE(args[2]) != 9) {
-        PyErr_SetString(PyExc_TypeError, "loop_block: views (9) and warnings (3) are tuples");
+        PyTuple_GET_SIZE(args[2]) != 10) {
+        PyErr_SetString(PyExc_TypeError, "loop_block: views (10) and warnings (3) are tuples");
         return NULL;
     }
     int *warnings[3];
@@ -262,13 +262,13 @@ static PyObject *loop_block(PyObject *self, PyObject *const *args, Py_ssize_t na
         return NULL;
     }
     Py_ssize_t count = tm.count, total = tm.total, width = (Py_ssize_t)lay[12];
-    double *view[9]; /* qpos, qvel, sensordata, ctrl, cfrc_ext, cfrc_int, xpos, subtree_com,
-                        xmat */
-    for (int i = 0; i < 9; i++) {
+    double *view[10]; /* qpos, qvel, sensordata, ctrl, cfrc_ext, cfrc_int, xpos, subtree_com,
+                         xmat, cvel */
+    for (int i = 0; i < 10; i++) {
         view[i] = take(&b, PyTuple_GET_ITEM(args[2], i), i == 3, i < 4 ? 1 : 2, -1, -1);
         if (!view[i]) break;
     }
-    double *table = view[8] ? take(&b, args[3], 1, 2, -1, width) : NULL;
+    double *table = view[9] ? take(&b, args[3], 1, 2, -1, width) : NULL;
     double *hold = table ? take(&b, args[4], 1, 2, -1, 22) : NULL;
     double *frames = hold ? take(&b, args[5], 1, 2, -1, -1) : NULL;
     double *codes = frames ? take(&b, args[6], 1, 1, -1, -1) : NULL;
@@ -277,10 +277,10 @@ static PyObject *loop_block(PyObject *self, PyObject *const *args, Py_ssize_t na
         PyErr_SetString(PyExc_ValueError, "loop_block: an array without its layout");
         return NULL;
     }
-    Py_ssize_t rows = extent(&b, 11, 0), nq = extent(&b, 2, 0);
-    Py_ssize_t frame_rows = extent(&b, 13, 0);
-    if (first < 0 || stop > rows || extent(&b, 12, 0) != rows || extent(&b, 14, 0) != rows ||
-        (frame_rows > 0 && extent(&b, 13, 1) != nq)) {
+    Py_ssize_t rows = extent(&b, 12, 0), nq = extent(&b, 2, 0);
+    Py_ssize_t frame_rows = extent(&b, 14, 0);
+    if (first < 0 || stop > rows || extent(&b, 13, 0) != rows || extent(&b, 15, 0) != rows ||
+        (frame_rows > 0 && extent(&b, 14, 1) != nq)) {
         release_all(&b);
         PyErr_SetString(PyExc_ValueError, "loop_block: the tables' rows do not match");
         return NULL;
@@ -352,7 +352,9 @@ static PyObject *loop_block(PyObject *self, PyObject *const *args, Py_ssize_t na
                 phase = 3;
             }
         }
-        memcpy(row + col[10], view[6] + object, 3 * sizeof(double));
+        /* the object's centre at the row's state: its free joint's position (xpos is a
+           physics step older) */
+        memcpy(row + col[10], view[0] + (Py_ssize_t)lay[15], 3 * sizeof(double));
         row[col[11]] = lay[11], row[col[12]] = elapsed_us;
         if (col[14] >= 0) { /* the object's true [v, ω] at its centre of mass, world */
             const double *v = view[1] + (Py_ssize_t)lay[14], *xmat = view[8] + 3 * object;
@@ -393,11 +395,14 @@ static PyObject *loop_block(PyObject *self, PyObject *const *args, Py_ssize_t na
         double *truth = row + col[13];
         for (Py_ssize_t k = 0; k < count; k++) {
             Py_ssize_t h = (Py_ssize_t)arm[LOOP_ARM * k + 1], r = (Py_ssize_t)arm[LOOP_ARM * k + 2];
+            Py_ssize_t flange = (Py_ssize_t)arm[LOOP_ARM * k + 8];
             memcpy(truth, view[4] + 6 * h, 6 * sizeof(double));
             memcpy(truth + 6, view[5] + 6 * h, 6 * sizeof(double));
             memcpy(truth + 12, view[6] + 3 * h, 3 * sizeof(double));
             memcpy(truth + 15, view[7] + 3 * r, 3 * sizeof(double));
-            truth += 18;
+            memcpy(truth + 18, view[9] + 6 * h, 6 * sizeof(double));
+            memcpy(truth + 24, view[9] + 6 * flange, 6 * sizeof(double));
+            truth += 30; /* tandem.sim.mujoco.plant.RAW_WIDTH */
         }
         if (col[16] >= 0) loop_pad_rows(view, arm, count, object / 3, row + col[16]);
         if (*warnings[0] > 0 || *warnings[1] > 0 || *warnings[2] > 0) {

@@ -40,14 +40,18 @@ The bound's terms, each a power [W]:
   ``feed_forward`` premise;
 * ``S = Σ_k≥2 k_f w_k ė_kᵀ (F̃_k − F_k) + Σ_k e_f,kᵀ K_s⁻¹ B_s δ̈_k``: the sensing, eq 4
   on the reading F̃ (``F``) rather than the true wrench, and the wrist dampers' share of
-  ``ė_f`` (``F_k = K_s δ_k + B_s δ̇_k``, δ̇_k the handle's twist less the end-effector's).
+  ``ė_f`` (``F_k = K_s δ_k + B_s δ̇_k``, δ̇_k the gripper's twist less its flange's).
 
 The plant is integrated in steps, so each step j → j+1 adds the discretisation's
 first-order terms ``H_j`` (docs/stability.md, *The certificate on a sampled plant*): the
 zero-order hold of the torques, the semi-implicit position update against the leader's
 pose spring and against the wrist springs, the wrist wrenches held over each physics
 step, and the hold's remainder where the torques jitter from step to step
-(:func:`jitter_work`: the readings' noise) (:mod:`tandem.sim.mujoco.certificate_terms`).
+(:func:`~tandem.sim.mujoco.certificate_terms.jitter_work`: the readings' noise)
+(:mod:`tandem.sim.mujoco.certificate_terms`). The object's twist, the wrists' deflection
+rates and the object's centre are the plant's own at each row's state (privileged), not
+differences of logged positions: under noise a difference spreads each step's jolt over
+its neighbours, which the per-step check would see as V̇ leaving its bound.
 The per-step check, from the logged rows j (times t_j, control period Δt): the measured
 ``V̇_j = (V_j+1 − V_j)/Δt`` (the finite difference of the logged V: it measures what the
 plant did, where the analytic V̇ on the logged states would only restate the formula), the
@@ -73,11 +77,12 @@ from tandem.sim.mujoco.certificate_terms import (
     frozen_work,
     hold_work,
     imbalance,
+    jitter_work,
     model_work,
-    object_twist,
     rate_on_rows,
     references_on_rows,
     rotation_logs,
+    step_rate,
     target_power,
     to_row_state,
     update_work,
@@ -94,7 +99,6 @@ __all__ = [
     "WORK_KEYS",
     "TrackingEnergy",
     "certificate_summary",
-    "object_twist",
     "step_allowance",
     "tracking_energy",
     "unchecked_summary",
@@ -203,8 +207,10 @@ def tracking_energy(setup: CarrySetup, log: CarryLog, controller: CarryMotion) -
     mass and inertia are the compiled scene's, :mod:`~tandem.sim.mujoco.certificate_plant`);
     the references are the controller's own
     (:meth:`~tandem.control.carry_motion.CarryMotion.references`, after the run); the
-    wrenches the true ones (``true_grasp_wrench``), the object's state its true twist and
-    centre of mass. Rows outside the carry hold NaN."""
+    wrenches the true ones (``true_grasp_wrench``), the wrists' deflection rates the true
+    ones (``true_wrist_rate``), the object's state its true twist and centre of mass at
+    each row's state (``true_object_twist``, ``true_object_position``). Rows outside the
+    carry hold NaN."""
     s, gains = setup.scenario, setup.gains
     t = log.t
     rows = np.flatnonzero([p == "carry" for p in log.phase])
@@ -228,6 +234,7 @@ def tracking_energy(setup: CarrySetup, log: CarryLog, controller: CarryMotion) -
     lag = s.control_dt - s.physics_dt
     true = to_row_state(np.stack(log.true_grasp_wrench, axis=1), rows, lag / s.control_dt)
     points = to_row_state(np.stack(log.true_grasp_point, axis=1), rows, lag / s.control_dt)
+    rates = to_row_state(np.stack(log.true_wrist_rate, axis=1), rows, lag / s.control_dt)
     refs = references_on_rows(controller, t, rows, held, np.stack(log.offsets, axis=1), count)
     arms = [ArmRows.of(setup, log, k, rows, refs.twists[:, k]) for k in range(count)]
     accelerations = [a.task_acceleration(qd, t) for a, qd in zip(arms, log.qd, strict=True)]
@@ -257,9 +264,8 @@ def tracking_energy(setup: CarrySetup, log: CarryLog, controller: CarryMotion) -
          for k in range(1, count)], axis=0, initial=0.0,
     )  # fmt: skip
     mass, inertia = compiled_object(setup)  # the plant's: the scene as MuJoCo compiled it
-    # the handles' spin, seen from the wrists: ω_EE,k + k_r⁻¹ Ṁ_k (the torsional spring's rate)
-    spin = (ee_twists[..., 3:] + ks_inv[3] * rate_on_rows(true[..., 3:], t, rows)).mean(axis=1)
-    twists = object_twist(t, log.true_object_position, points, rows, spin)
+    twists = np.full((t.size, 6), np.nan)  # the object's true twist at its centre
+    twists[rows] = log.true_object_twist[rows]
     centre = log.true_object_position
     lever = centre - points[:, 0]  # from the leader's grasp to the centre of mass
     error_y = twists.copy()  # the object's twist less the reference's at its centre
@@ -275,7 +281,7 @@ def tracking_energy(setup: CarrySetup, log: CarryLog, controller: CarryMotion) -
     out["springs"] = 0.5 * np.einsum("tki,i,tki->t", ef, ks_inv, ef)
     handles = at_grasps(twists, points - centre[:, None])  # the object's twist at each grasp
     parts["reading"] = power["S"].copy()
-    power["S"] += damper_work(setup, ef, ks_inv, handles - ee_twists, t, rows)
+    power["S"] += damper_work(setup, ef, ks_inv, rates, t, rows)
     grasp_twist = at_grasps(  # G_kᵀ ẏ_d at the true grasp points
         np.c_[refs.object_velocity, refs.object_rotation], points - points[:, :1]
     )
@@ -291,13 +297,15 @@ def tracking_energy(setup: CarrySetup, log: CarryLog, controller: CarryMotion) -
             t[rows], refs.leader_target[rows, :3, 3], targets[rows], kp * e1[rows],
             refs.twists[rows, 0],
         )  # fmt: skip
+    jitter = jitter_work(t, arms, weights)
     steps = (  # the discretisation's first-order terms of each step
         hold_work(t, log.tau, arms, weights),
         update_work(t, kp * e1, accelerations[0], h),
-        update_work(t, ef, np.stack(accelerations, axis=1), h),  # the wrist springs'
+        # the wrist springs, between the end-effector and the object's point at the grasp
+        update_work(t, ef, np.stack(accelerations, axis=1) - step_rate(handles, t), h),
         frozen_work(t, weights[None, :, None] * (ee_twists - refs.twists) - (handles - grasp_twist),
                      true, h),
-        jitter_work(t, arms, weights),
+        jitter[0],
     )  # fmt: skip
     value = out["leader"] + out["followers"] + out["object"] + out["springs"]
     bound = np.sum([power[k] for k in ("D", "L", "R", "P", "W", "A", "S")], axis=0)
@@ -309,7 +317,8 @@ def tracking_energy(setup: CarrySetup, log: CarryLog, controller: CarryMotion) -
         V=value, terms=out, dissipation=power["D"], load_balance=power["L"],
         reference=power["R"], target=power["P"], model=power["W"], acceleration=power["A"],
         sensing=power["S"], hold=np.sum(steps, axis=0),
-        allowance=step_allowance(bound, *steps, offset), parts={**parts, "jitter": steps[-1]},
+        allowance=step_allowance(bound, *steps[:-1], jitter[1], offset),
+        parts={**parts, "jitter": jitter[0]},
     )  # fmt: skip
 
 
@@ -339,30 +348,6 @@ def unmodelled_work(
         friction += w * (error.joint_coulomb * np.abs(arm.xi).sum(axis=1)
                          - error.joint_viscous * viscous)  # fmt: skip
     return offset_power, friction
-
-
-def jitter_work(t: FloatArray, arms: list[ArmRows], weights: FloatArray) -> FloatArray:
-    """N_j [W] of each step j → j+1 (row j): the zero-order hold's remainder where the
-    torques jump from one step to the next by more than the state moves them (the wrist
-    readings' white noise through eq 4's ``k_f F̃``). With the step's task-space
-    acceleration ``a_j = (ė_j+1 − ė_j)/Δt`` constant over it, the kinetic term of V
-    changes by ``Δt ½ (ė_j + ė_j+1)ᵀ Λ a_j``, which the trapezoid of the rows' powers with
-    the hold's work H gives less ``¼ Δt a_jᵀ Λ (a_j − a_j+1)``::
-
-        N_j = ¼ Σ_k w_k Δė_k,jᵀ (Δp_k,j − Δp_k,j+1) / Δt,    p_k = Λ_k ė_k
-
-    (Λ's own change over a step is of the next order). For smooth torques it is of
-    second order in the step; under noise its mean is the noise's heating,
-    ``¼ Δt Σ_k w_k E[a_kᵀ Λ_k a_k] ≥ 0``, of the order σ² (docs/stability.md)."""
-    out = np.full(t.shape, np.nan)
-    if t.size < 3:
-        return out
-    out[:-1] = 0.0
-    step = np.diff(t)
-    for w, arm in zip(weights, arms, strict=True):
-        rate, push = np.diff(arm.error, axis=0), np.diff(arm.momentum, axis=0)
-        out[:-2] += 0.25 * w * np.einsum("ti,ti->t", rate[:-1], push[:-1] - push[1:]) / step[:-1]
-    return out
 
 
 def certificate_summary(

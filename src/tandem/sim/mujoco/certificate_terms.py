@@ -24,7 +24,6 @@ if TYPE_CHECKING:
     from tandem.sim.mujoco.setup import CarrySetup
 
 __all__ = [
-    "SEEN",
     "ArmRows",
     "References",
     "arm_terms",
@@ -33,12 +32,13 @@ __all__ = [
     "frozen_work",
     "hold_work",
     "imbalance",
+    "jitter_work",
     "model_torque_error",
     "model_work",
-    "object_twist",
     "rate_on_rows",
     "references_on_rows",
     "rotation_logs",
+    "step_rate",
     "target_power",
     "to_row_state",
     "update_work",
@@ -94,11 +94,11 @@ def update_work(t: FloatArray, push: FloatArray, acceleration: FloatArray, h: fl
     the step's ``J_1 q̈_1`` (T, 6). Its mean over a control period of several physics
     steps is the same expression.
 
-    The wrist springs' end-effector ends move the same way: with ``push`` the springs'
-    ``e_f,k`` (T, N, 6; the gradient of ``½ e_f,kᵀ K_s⁻¹ e_f,k`` in the deflection) and
-    ``acceleration`` each arm's ``J_k q̈_k`` (T, N, 6), the step holds
-    ``−½ h Σ_k ē_f,kᵀ J_k q̈_k`` more (the handles' end is the object's, whose twist is
-    taken from its positions: the step's mean already)."""
+    The wrist springs' two ends move the same way: with ``push`` the springs' ``e_f,k``
+    (T, N, 6; the gradient of ``½ e_f,kᵀ K_s⁻¹ e_f,k`` in the deflection) and
+    ``acceleration`` each arm's ``J_k q̈_k`` less the step's acceleration ``a_k`` of the
+    object's point at grasp k (T, N, 6), the step holds ``−½ h Σ_k ē_f,kᵀ (J_k q̈_k − a_k)``
+    more: the end-effector's advance shortens the deflection, the object's lengthens it."""
     out = np.full(t.shape, np.nan)
     if t.size > 1:
         mean = 0.5 * (push[:-1] + push[1:])
@@ -135,7 +135,8 @@ def damper_work(
     """The wrist dampers' term [W] of each row: ``F_k`` is the spring's and the damper's
     wrench, ``K_s δ_k + B_s δ̇_k``, so ``ė_f,k`` holds ``B_s δ̈_k`` besides the spring's
     rate, and V̇ the term ``Σ_k e_f,kᵀ K_s⁻¹ B_s δ̈_k``; ``relative`` (T, N, 6) is δ̇_k, the
-    handle's twist (the object's at grasp k) less the end-effector's."""
+    wrist's own deflection rate (the plant's ``true_wrist_rate``: the gripper's twist less
+    its flange's, the rate the dampers act on), δ̈_k its central difference."""
     damping = np.array(
         [np.r_[np.full(3, g.compliance.damping), np.full(3, g.compliance.torsional_damping)]
          for g in setup.scene.grasps]
@@ -292,6 +293,48 @@ def rotation_logs(rotations: FloatArray) -> FloatArray:
     return out
 
 
+def jitter_work(
+    t: FloatArray, arms: list[ArmRows], weights: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """N_j [W] of each step j → j+1 (row j), and the bound N̄_j ≥ |N_j| the allowance takes:
+    the zero-order hold's remainder where the torques jump from one step to the next by
+    more than the state moves them (the wrist readings' white noise through eq 4's
+    ``k_f F̃``). With the step's task-space acceleration ``a_j = (ė_j+1 − ė_j)/Δt``
+    constant over it, the kinetic term of V changes by ``Δt ½ (ė_j + ė_j+1)ᵀ Λ a_j``,
+    which the trapezoid of the rows' powers with the hold's work H gives less
+    ``¼ Δt a_jᵀ Λ (a_j − a_j+1)``::
+
+        N_j = ¼ Σ_k w_k Δė_k,jᵀ (Δp_k,j − Δp_k,j+1) / Δt,    p_k = Λ_k ė_k
+
+    (Λ's own change over a step is of the next order). For smooth torques it is of
+    second order in the step; under noise its mean is the noise's heating,
+    ``¼ Δt Σ_k w_k E[a_kᵀ Λ_k a_k] ≥ 0``, of the order σ² (docs/stability.md). Its
+    remainder scales with the jumps themselves, not with their product, which two
+    near-equal or crossed jumps can cancel: the allowance takes it at
+    ``N̄_j = ¼ Σ_k w_k |Δė_k,j| |Δp_k,j − Δp_k,j+1| / Δt`` (Cauchy–Schwarz)."""
+    out, bound = np.full(t.shape, np.nan), np.full(t.shape, np.nan)
+    if t.size < 3:
+        return out, bound
+    out[:-1] = bound[:-1] = 0.0
+    step = np.diff(t)
+    for w, arm in zip(weights, arms, strict=True):
+        rate, push = np.diff(arm.error, axis=0), np.diff(arm.momentum, axis=0)
+        change = push[:-1] - push[1:]
+        out[:-2] += 0.25 * w * np.einsum("ti,ti->t", rate[:-1], change) / step[:-1]
+        bound[:-2] += (0.25 * w * np.linalg.norm(rate[:-1], axis=1)
+                       * np.linalg.norm(change, axis=1) / step[:-1])  # fmt: skip
+    return out, bound
+
+
+def step_rate(values: FloatArray, t: FloatArray) -> FloatArray:
+    """Each step's rate of ``values`` (T, …): row j holds ``(x_j+1 − x_j)/Δt`` (NaN at
+    the last row)."""
+    out = np.full(values.shape, np.nan)
+    if t.size > 1:
+        out[:-1] = np.diff(values, axis=0) / np.diff(t).reshape(-1, *([1] * (values.ndim - 1)))
+    return out
+
+
 def rate_on_rows(values: FloatArray, t: FloatArray, rows: np.ndarray) -> FloatArray:
     """The time derivative of ``values`` (T, …) on the carry's rows (central differences
     inside, one-sided at the ends), NaN elsewhere."""
@@ -315,49 +358,6 @@ def to_row_state(values: FloatArray, rows: np.ndarray, fraction: float) -> Float
     out[moved] -= fraction * steps[: moved.size]
     out[rows[0]] -= fraction * steps[0]
     return out
-
-
-def object_twist(
-    t: FloatArray,
-    centre: FloatArray,
-    points: FloatArray,
-    rows: np.ndarray,
-    spin: FloatArray | None = None,
-) -> FloatArray:
-    """The object's twist ``[v; ω]`` at its centre of mass (T, 6) [m/s, rad/s] on the
-    carry's rows, from the logged true positions (``obj_*``, ``true_p{a}_*``): ``v`` by
-    central differences of the centre, ``ω`` the least-squares (minimum-norm) solution of
-    ``ṙ_k = ω × r_k`` over the grasps' levers ``r_k = p_k − c`` (the grippers are welded
-    to the object). Grasps on one line (two of them) leave the spin about that line
-    unseen by the levers; ``spin`` (T, 3) [rad/s], an angular velocity from elsewhere,
-    fills that part (its projection on the levers' null space; None: left at zero)."""
-    out = np.full((t.size, 6), np.nan)
-    if rows.size < 2:
-        return out
-    levers = points[rows] - centre[rows, None, :]  # (R, N, 3)
-    out[rows, :3] = np.gradient(centre[rows], t[rows], axis=0)
-    lever_rates = np.gradient(levers, t[rows], axis=0)
-    # Σ_k [r_k]×ᵀ [r_k]× ω = Σ_k r_k × ṙ_k  (from ṙ = ω × r)
-    gram = np.einsum("rk,ij->rij", np.einsum("rki,rki->rk", levers, levers), np.eye(3))
-    gram -= np.einsum("rki,rkj->rij", levers, levers)
-    moment = np.cross(levers, lever_rates).sum(axis=1)
-    # the directions the points resolve: the Gram's eigenvalues above SEEN of its largest
-    # (grasps on one line up to a few per cent of their levers leave the line's spin unseen)
-    values, vectors = np.linalg.eigh(gram)
-    seen = values > SEEN * values[:, -1:]
-    weights = np.where(seen, 1.0 / np.where(seen, values, 1.0), 0.0)
-    along = np.einsum("rij,ri->rj", vectors, moment)  # Vᵀ m
-    out[rows, 3:] = np.einsum("rij,rj->ri", vectors, weights * along)
-    if spin is not None:  # the unseen directions from the given spin
-        given = np.einsum("rij,ri->rj", vectors, spin[rows])
-        out[rows, 3:] += np.einsum("rij,rj->ri", vectors, np.where(seen, 0.0, given))
-    return out
-
-
-SEEN = 1e-3
-"""The smallest eigenvalue of the levers' Gram matrix, relative to its largest, that
-:func:`object_twist` takes as resolved by the grasp points (a lever spread across the
-line of the grasps below about 3 % of the levers counts as one line)."""
 
 
 def target_power(

@@ -140,13 +140,14 @@ class FastLoop:
         header = [
             len(table.sizes), run.control_dt, run.substeps, self.close_time, self.carry_time,
             window, plan.approach_time, run.limit, run.wall_budget, 0.0, run.frame_every,
-            0.0, table.data.shape[1], scene.object_body, scene.dof_object,
+            0.0, table.data.shape[1], scene.object_body, scene.dof_object, scene.qpos_object,
         ]  # fmt: skip
         blocks = table.blocks
         header += [blocks[name][0].start if name in blocks else -1 for name in _COLUMNS]
         roots = model.body_rootid[list(scene.handle_body)]
         split = controller.split  # friction grasps: the grip held, the split's steps logged
         grips = (split.grip_command(False), split.grip_command(True)) if split else ((), ())
+        flanges = model.body_parentid[list(scene.handle_body)]
         for k, (n, handle, root) in enumerate(zip(table.sizes, scene.handle_body, roots,
                                                   strict=True)):  # fmt: skip
             header += [n, handle, int(root)]
@@ -155,6 +156,7 @@ class FastLoop:
             else:
                 header += [*scene.pad_bodies[k], scene.grip_actuator[k]]
                 header += [float(grips[0][k]), float(grips[1][k])]
+            header += [int(flanges[k])]
         self.split = split
         self.pinch = _pinch(self.fused)
         low, high = plant.effort_limits
@@ -164,7 +166,7 @@ class FastLoop:
         self.layout = np.concatenate([np.array(header, dtype=float), *joints, *sensors])
         self.views = (
             data.qpos, data.qvel, data.sensordata, data.ctrl, data.cfrc_ext, data.cfrc_int,
-            data.xpos, data.subtree_com, data.xmat,
+            data.xpos, data.subtree_com, data.xmat, data.cvel,
         )  # fmt: skip
         number = data.warning.number  # a live view of MuJoCo's counters
         self.warnings = tuple(

@@ -8,7 +8,9 @@ with one line naming the time and the cause, and keeps what it logged.
 Besides what the controller saw and did, each row holds what only the plant knows, named
 ``true_…`` (privileged; :meth:`~tandem.sim.mujoco.plant.Plant.true_grasps`): the wrench
 each gripper exerts on its flange during that control period (``−cfrc_int``), the grasp
-points, and the object's internal wrench, the part of the grasp wrenches in the null
+points, each wrist's deflection rate (the handle's twist less its flange's,
+:func:`~tandem.sim.mujoco.plant.wrist_rates`), the object's twist and centre at the row's
+state, and the object's internal wrench, the part of the grasp wrenches in the null
 space of the grasp matrix W of eq 29 (:func:`internal_part`); with friction grasps also
 the pads' rows (:meth:`~tandem.sim.mujoco.plant.Plant.true_pads_raw`), turned into the
 contact wrench, slip and normal force of :attr:`CarryLog.true_pads` at the end.
@@ -28,7 +30,7 @@ from tandem._checks import FloatArray
 from tandem.control.carry import CarryCommand, CarryController
 from tandem.sim.mujoco.bounds import MAX_JOINT_SPEED, MAX_WRENCH_FACTOR, Bounds, diverged
 from tandem.sim.mujoco.pads import PAD_RAW_WIDTH, PAD_WIDTH
-from tandem.sim.mujoco.plant import RAW_WIDTH, Plant, grasp_truth
+from tandem.sim.mujoco.plant import RAW_WIDTH, Plant, grasp_truth, wrist_rates
 
 __all__ = ["MAX_JOINT_SPEED", "MAX_WRENCH_FACTOR", "CarryLog", "internal_part", "run_loop"]
 
@@ -55,7 +57,8 @@ class CarryLog:
     force_error: FloatArray
     phase: list[str]
     grasp_closed: FloatArray
-    true_object_position: FloatArray  # (T, 3), privileged
+    true_object_position: FloatArray  # (T, 3), privileged: the row's state
+    true_object_twist: FloatArray  # (T, 6), privileged: [v, ω] at the centre, world
     true_internal_force: (
         FloatArray  # (T, 3): the leader's reading minus its load share (not privileged)
     )
@@ -64,6 +67,7 @@ class CarryLog:
     true_grasp_point: list[FloatArray]  # per arm (T, 3), privileged: the grasp point [m]
     true_internal_wrench: list[FloatArray]  # per arm (T, 6), privileged: null(W) part of F_k
     true_internal_held: list[FloatArray]  # per arm (T, 6): null(W) part of the held (true W)
+    true_wrist_rate: list[FloatArray]  # per arm (T, 6), privileged: δ̇_k, the wrist's rate
     steps: int
     incomplete: bool
     stop_reason: str | None
@@ -215,7 +219,7 @@ def _reference_step(run: _Run, step: int) -> tuple[bool, str | None]:
     if command.grip is not None:  # friction grasps: the grip the controller commands
         plant.set_grip(command.grip)
     table.record(step, states, command, plant.grasp_closed, plant.true_object_position(),
-                 elapsed_us)  # fmt: skip
+                 elapsed_us, plant.true_object_twist())  # fmt: skip
     run.phases.append(command.phase)
     if run.progress is not None and step % 100 == 0:
         run.progress(t)
@@ -254,6 +258,7 @@ class _Table:
         widths += [("closed", 1), ("us", 1)]
         controller_blocks = len(widths)
         widths += [("true", RAW_WIDTH * count)]  # Plant.true_grasps_raw's
+        widths += [("twist", 6)]  # Plant.true_object_twist's, at the row's state
         widths += [("tau_cmd", n) for n in sizes]  # record_sensors' blocks
         if sensors:  # the sensors as they are: measured, ideal, and what was added
             widths += [("reading", 6 * count), ("true_reading", 6 * count)]
@@ -319,7 +324,9 @@ class _Table:
         closed: bool,
         true_object_position: FloatArray,
         elapsed_us: float,
+        true_object_twist: FloatArray,
     ) -> None:
+        self.data[step, self.blocks["twist"][0]] = true_object_twist
         np.concatenate(
             [
                 *(q for q, _ in states), *(qd for _, qd in states), *command.torques,
@@ -352,7 +359,8 @@ class _Table:
         desired = block("desired").reshape(used, count, 6)
         offsets = block("offsets").reshape(used, count, 3)
         scalars, load, step_us = block("scalars"), block("load"), block("us")[:, 0]
-        truth = grasp_truth(block("true").reshape(used, count, RAW_WIDTH))
+        raw = block("true").reshape(used, count, RAW_WIDTH)
+        truth, rates = grasp_truth(raw), wrist_rates(raw)
         points = truth[:, :, 12:15]
         internal = internal_part(truth[:, :, :6], points)
         held = block("held").reshape(used, count, 6)
@@ -384,12 +392,14 @@ class _Table:
             phase=phases,
             grasp_closed=block("closed")[:, 0],
             true_object_position=block("object"),
+            true_object_twist=block("twist"),
             true_internal_force=wrenches[:, 0, :3] - scalars[:, :1] * load[:, :3],
             true_grasp_wrench=[truth[:, k, :6] for k in range(count)],
             true_weld_wrench=[truth[:, k, 6:12] for k in range(count)],
             true_grasp_point=[points[:, k] for k in range(count)],
             true_internal_wrench=[internal[:, k] for k in range(count)],
             true_internal_held=[internal_held[:, k] for k in range(count)],
+            true_wrist_rate=[rates[:, k] for k in range(count)],
             steps=used,
             incomplete=incomplete,
             stop_reason=stop_reason,

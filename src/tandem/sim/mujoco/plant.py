@@ -36,16 +36,17 @@ from tandem.sim.mujoco.pads import grasp_corners, pad_truth
 from tandem.sim.mujoco.scene import Scene
 from tandem.sim.mujoco.sensors import WristSensors
 
-__all__ = ["RAW_WIDTH", "Plant", "grasp_truth"]
+__all__ = ["RAW_WIDTH", "Plant", "grasp_truth", "wrist_rates"]
 
-RAW_WIDTH = 18
+RAW_WIDTH = 30
 """Numbers per grasp of :meth:`Plant.true_grasps_raw`: the handle's ``cfrc_ext`` (6),
-``cfrc_int`` (6), ``xpos`` (3) and its tree's ``subtree_com`` (3)."""
+``cfrc_int`` (6), ``xpos`` (3), its tree's ``subtree_com`` (3), and the ``cvel`` (6) of the
+handle and of the flange it hangs from (6)."""
 
 
 def grasp_truth(raw: FloatArray) -> FloatArray:
     """:meth:`Plant.true_grasps`' (…, N, 15) from :meth:`Plant.true_grasps_raw`'s rows
-    (…, N, 18): the true grasp wrench (``−cfrc_int`` of the handle, which has no child
+    (…, N, 30): the true grasp wrench (``−cfrc_int`` of the handle, which has no child
     body: the weld's wrench less the handle's own inertial and gravity wrench), the true
     weld wrench (``cfrc_ext``), each moved from the tree's centre of mass to the grasp
     point and turned into ``[force, torque]``, and the grasp point. MuJoCo's ``cfrc_*``
@@ -59,6 +60,20 @@ def grasp_truth(raw: FloatArray) -> FloatArray:
         out[..., at : at + 3] = force
         out[..., at + 3 : at + 6] = sign * source[..., :3] + np.cross(arm, force)
     out[..., 12:15] = points
+    return out
+
+
+def wrist_rates(raw: FloatArray) -> FloatArray:
+    """Each wrist's deflection rate δ̇_k (…, N, 6) from :meth:`Plant.true_grasps_raw`'s
+    rows (…, N, 30): the handle's twist less its flange's, both at the grasp point (the
+    handle's origin), world-aligned ``[v, ω]`` [m/s, rad/s], the rate the wrist's slide and
+    ball joints move at, which their dampers act on: privileged. MuJoCo's ``cvel`` is
+    ``[ω, v]`` about ``subtree_com[root]``, one point for the handle and its flange."""
+    points, com = raw[..., 12:15], raw[..., 15:18]
+    relative = raw[..., 18:24] - raw[..., 24:30]
+    out = np.empty((*raw.shape[:-1], 6))
+    out[..., 3:] = relative[..., :3]
+    out[..., :3] = relative[..., 3:] + np.cross(relative[..., :3], points - com)
     return out
 
 
@@ -154,10 +169,20 @@ class Plant:
             for row in (*(d.cfrc_ext[b] for b in pads), *(d.xpos[b] for b in pads),
                         *(d.xmat[b] for b in pads), d.xpos[obj], d.xmat[obj])
         ]  # fmt: skip
+        flanges = self.model.body_parentid[self._handles].tolist()
         self._raw_rows = [  # views of MuJoCo's own rows, in true_grasps_raw's order
             row
-            for h, root in zip(self._handles.tolist(), self._handle_roots.tolist(), strict=True)
-            for row in (d.cfrc_ext[h], d.cfrc_int[h], d.xpos[h], d.subtree_com[root])
+            for h, root, flange in zip(
+                self._handles.tolist(), self._handle_roots.tolist(), flanges, strict=True
+            )
+            for row in (
+                d.cfrc_ext[h],
+                d.cfrc_int[h],
+                d.xpos[h],
+                d.subtree_com[root],
+                d.cvel[h],
+                d.cvel[flange],
+            )
         ]
         if sensors is not None and sensors.latency > 1:  # the history before t = 0
             sensors.record(self.true_readings())
@@ -271,8 +296,12 @@ class Plant:
     # --- privileged (monitors and results only) --------------------------------------
 
     def true_object_position(self) -> FloatArray:
-        """The object's true centre-of-mass position in the world [m]: privileged."""
-        return self.data.xpos[self.scene.object_body]
+        """The object's true centre-of-mass position in the world [m], at the state the
+        plant is in (its free joint's position: the body's origin is the centre of mass of
+        the object and its grippers; MuJoCo's ``xpos`` is a physics step older after a
+        step): privileged."""
+        q = self.scene.qpos_object
+        return self._qpos[q : q + 3]
 
     def true_object_pose(self) -> FloatArray:
         """The object's true pose in the world (4×4): privileged."""
@@ -283,11 +312,14 @@ class Plant:
         return pose
 
     def true_object_twist(self) -> FloatArray:
-        """The object's true ``[v, ω]`` at its centre of mass, world frame: privileged."""
+        """The object's true ``[v, ω]`` at its centre of mass, world frame, at the state the
+        plant is in (``ω`` turned by ``xmat``, a physics step older: the integrator turned
+        the body by ``h ω`` about ``ω`` itself since, which leaves ``ω`` where it was):
+        privileged. The sums run in the loop's C path's order, so both log the same bits."""
         dof = self.scene.dof_object
-        v = self._qvel[dof : dof + 3].copy()
-        omega_body = self._qvel[dof + 3 : dof + 6]
-        return np.r_[v, self.data.xmat[self.scene.object_body].reshape(3, 3) @ omega_body]
+        v = self._qvel[dof : dof + 6]
+        turn = self.data.xmat[self.scene.object_body].reshape(3, 3)
+        return np.r_[v[:3], turn[:, 0] * v[3] + turn[:, 1] * v[4] + turn[:, 2] * v[5]]
 
     def true_grasps(self, out: FloatArray) -> None:
         """The grasps' true wrenches and points, from MuJoCo's constraint forces: privileged.
@@ -315,8 +347,9 @@ class Plant:
         out[...] = grasp_truth(raw)
 
     def true_grasps_raw(self, out: FloatArray) -> None:
-        """MuJoCo's own rows behind :meth:`true_grasps`, copied into ``out`` (N, 18) for
-        :func:`grasp_truth` (a few copies: the loop calls it every control period).
+        """MuJoCo's own rows behind :meth:`true_grasps`, copied into ``out`` (N, 30) for
+        :func:`grasp_truth` and :func:`wrist_rates` (a few copies: the loop calls it every
+        control period).
 
         Welds and friction grasps alike: the true grasp wrench is ``−cfrc_int`` of the
         handle, the wrench the gripper (the handle and what hangs from it: a friction
@@ -336,7 +369,7 @@ class Plant:
     def pad_truth(self, raw: FloatArray, truth: FloatArray, closed: FloatArray) -> FloatArray:
         """A run's pads' figures (T, N, :data:`~tandem.sim.mujoco.pads.PAD_WIDTH`) from its
         :meth:`true_pads_raw` rows ``raw`` (T, N, 48), :meth:`true_grasps_raw` rows
-        ``truth`` (T, N, 18) and grasp states ``closed`` (T,)
+        ``truth`` (T, N, 30) and grasp states ``closed`` (T,)
         (:func:`~tandem.sim.mujoco.pads.pad_truth`): per arm the wrench the object exerts
         on end-effector k through its pads' contacts, world-aligned at the grasp point
         [N, N m], the pads' slip on the object since the grasp closed [m], and their total

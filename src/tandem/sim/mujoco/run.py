@@ -10,12 +10,14 @@ estimated centre of mass, world [m]: eq 29's offsets); ``Fo_j`` (the estimated l
 ``V``; ``position_error``, ``force_error``; ``grasp_closed``; ``Fh{a}_j`` (the wrench
 arm a is asked to hold: ``Fd`` plus the blend at the switch to the carry); and the
 privileged (the plant's own, never the controller's) ``obj_x, obj_y, obj_z`` (the
-object's true centre of mass), ``true_F{a}_j`` (the wrench the object, gripper included,
+object's true centre of mass at the row's state), ``obj_vx … obj_vz, obj_wx … obj_wz``
+(its true twist there, world), ``true_F{a}_j`` (the wrench the object, gripper included,
 exerts on end-effector a, world-aligned at the grasp point, from MuJoCo's constraint
 force on the grasp weld), ``true_weld{a}_j`` (that weld's own wrench), ``true_p{a}_j``
 (the grasp point, world [m]), ``true_Fi{a}_j`` and ``true_Fih{a}_j`` (the part of the
 true and of the held wrenches in the null space of the true grasp matrix W of eq 29: the
-object's internal wrench, true and planned).
+object's internal wrench, true and planned), ``true_dwrist{a}_j`` (the wrist's deflection
+rate δ̇: the gripper's twist less its flange's at the grasp point, ``[v, ω]``).
 
 Replaying: load ``scene.xml``, reset to its keyframe ``initial``, and for each row set
 ``ctrl`` to the row's ``tau1_*, tau2_*`` (actuators in that order), set the grasps to
@@ -100,6 +102,7 @@ def carry_columns(log: CarryLog) -> dict[str, FloatArray]:
             ("true_p", log.true_grasp_point[a]),
             ("true_Fi", log.true_internal_wrench[a]),
             ("true_Fih", log.true_internal_held[a]),
+            ("true_dwrist", log.true_wrist_rate[a]),
         ):
             for j in range(values.shape[1]):
                 columns[f"{prefix}{a + 1}_{j}"] = values[:, j]
@@ -128,6 +131,8 @@ def carry_columns(log: CarryLog) -> dict[str, FloatArray]:
         obj_y=log.true_object_position[:, 1],
         obj_z=log.true_object_position[:, 2],
     )
+    for j, name in enumerate(("obj_vx", "obj_vy", "obj_vz", "obj_wx", "obj_wy", "obj_wz")):
+        columns[name] = log.true_object_twist[:, j]
     return columns
 
 
