@@ -313,7 +313,7 @@ class MujocoSummary(Summary):
     shares_final: list[Number] = _key("each arm's share of the load at the end", "–")
     V_nonincreasing_in_hold: bool = _key("V climbed back at most 5 % of V0 in the hold")
     max_V_rise_in_hold: Number = _key("that climb", "J")  # noqa: N815
-    hold_explained_work: Number = _key("the hold's work of L, W, S, H", "J")
+    hold_explained_work: Number = _key("the hold's work of the bound's terms but D", "J")
     final_force_error_mean: Number = _key("a follower's mean measured error, settled", "N")
     final_force_error_allowance: float = _key("that mean's noise allowance", "N")
     grasp_time: float = _key("when the grasp closed", "s")

@@ -69,7 +69,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from tandem._checks import FloatArray
-from tandem.sim.mujoco.certificate_plant import compiled_object, compiled_work
+from tandem.sim.mujoco.certificate_plant import compiled_centre, compiled_object, compiled_work
 from tandem.sim.mujoco.certificate_terms import (
     ArmRows,
     at_grasps,
@@ -85,6 +85,7 @@ from tandem.sim.mujoco.certificate_terms import (
     step_rate,
     target_power,
     to_row_state,
+    turn_work,
     update_work,
 )
 
@@ -264,9 +265,13 @@ def tracking_energy(setup: CarrySetup, log: CarryLog, controller: CarryMotion) -
          for k in range(1, count)], axis=0, initial=0.0,
     )  # fmt: skip
     mass, inertia = compiled_object(setup)  # the plant's: the scene as MuJoCo compiled it
-    twists = np.full((t.size, 6), np.nan)  # the object's true twist at its centre
+    # the plant's centre of mass: the object body's origin moved by the compiled scene's
+    # digits, and the true twist there
+    offset_c = compiled_centre(setup)
+    centre = log.true_object_position + offset_c
+    twists = np.full((t.size, 6), np.nan)
     twists[rows] = log.true_object_twist[rows]
-    centre = log.true_object_position
+    twists[:, :3] += np.cross(twists[:, 3:], offset_c)
     lever = centre - points[:, 0]  # from the leader's grasp to the centre of mass
     error_y = twists.copy()  # the object's twist less the reference's at its centre
     error_y[:, :3] -= refs.object_velocity + np.cross(refs.object_rotation, lever)
@@ -282,6 +287,7 @@ def tracking_energy(setup: CarrySetup, log: CarryLog, controller: CarryMotion) -
     handles = at_grasps(twists, points - centre[:, None])  # the object's twist at each grasp
     parts["reading"] = power["S"].copy()
     power["S"] += damper_work(setup, ef, ks_inv, rates, t, rows)
+    power["S"] += turn_work(setup, ef, true, ee_twists, rates)
     grasp_twist = at_grasps(  # G_kᵀ ẏ_d at the true grasp points
         np.c_[refs.object_velocity, refs.object_rotation], points - points[:, :1]
     )

@@ -18,15 +18,23 @@ if TYPE_CHECKING:
     from tandem.sim.mujoco.loop import CarryLog
     from tandem.sim.mujoco.setup import CarrySetup
 
-__all__ = ["compiled_object", "compiled_torques", "compiled_work"]
+__all__ = [
+    "compiled_centre",
+    "compiled_grippers",
+    "compiled_object",
+    "compiled_torques",
+    "compiled_work",
+]
 
 
 def compiled_object(setup: CarrySetup) -> tuple[float, FloatArray]:
-    """The object's mass [kg] and inertia about its centre (world axes at the start)
-    [kg m²] as the plant has them: the compiled scene's object body and grippers (its XML
-    keeps six significant digits, so the core's mass is the scenario's less the grippers'
-    to within 5e-6 of it), each gripper at its grasp point with its own (isotropic)
-    inertia: welded, they are the object's once closed."""
+    """The object's mass [kg] and inertia about its centre of mass (world axes at the
+    start) [kg m²] as the plant has them: the compiled scene's object body and grippers
+    (its XML keeps six significant digits, so the core's mass is the scenario's less the
+    grippers' to within 5e-6 of it), each gripper where the compiled scene holds it
+    (:func:`compiled_grippers`) with its own (isotropic) inertia: welded, they are the
+    object's once closed. The centre is :func:`compiled_centre`'s, not the body's origin
+    (the digits move it by up to about 1e-7 m)."""
     import mujoco
 
     scene, body = setup.scene, setup.scene.body
@@ -35,12 +43,50 @@ def compiled_object(setup: CarrySetup) -> tuple[float, FloatArray]:
     mujoco.mju_quat2Mat(axes, model.body_iquat[core])
     inertia = axes.reshape(3, 3) @ np.diag(model.body_inertia[core]) @ axes.reshape(3, 3).T
     parts = [(float(model.body_mass[core]), np.asarray(model.body_ipos[core]))]
-    for handle, grasp in zip(scene.handle_body, scene.grasps, strict=True):
+    for handle, at in zip(scene.handle_body, compiled_grippers(setup), strict=True):
         inertia = inertia + np.diag(model.body_inertia[handle])
-        parts.append((float(model.body_mass[handle]), np.asarray(grasp.offset_object)))
-    for m, r in parts:  # parallel axes, to the object's origin (its centre of mass)
+        parts.append((float(model.body_mass[handle]), at))
+    mass = sum(m for m, _ in parts)
+    centre = sum(m * r for m, r in parts) / mass
+    for m, r in parts:  # parallel axes, to the compiled centre of mass
+        r = r - centre
         inertia = inertia + m * (float(r @ r) * np.eye(3) - np.outer(r, r))
-    return sum(m for m, _ in parts), body.rotation_world @ inertia @ body.rotation_world.T
+    return mass, body.rotation_world @ inertia @ body.rotation_world.T
+
+
+def compiled_grippers(setup: CarrySetup) -> list[FloatArray]:
+    """Each gripper's place in the object's frame [m] (3,) as the compiled scene holds it:
+    its grasp weld's pose (the XML's six digits of the object's place in the handle's
+    frame, which put the handle up to a few 1e-7 m off the scenario's grasp point; a
+    friction grasp, which has no weld: the grasp point)."""
+    import mujoco
+
+    scene, model = setup.scene, setup.scene.model
+    out = []
+    for k, grasp in enumerate(scene.grasps):
+        if grasp.pads is not None or k >= len(scene.grasp_eq):
+            out.append(np.asarray(grasp.offset_object, dtype=float))
+            continue
+        data = model.eq_data[scene.grasp_eq[k]]  # the object's pose in the handle's frame
+        rotation = np.empty(9)
+        mujoco.mju_quat2Mat(rotation, data[6:10])
+        out.append(-rotation.reshape(3, 3).T @ data[3:6])
+    return out
+
+
+def compiled_centre(setup: CarrySetup) -> FloatArray:
+    """The plant's centre of mass of the object and its grippers less the object body's
+    origin (``true_object_position``), world axes at the start [m] (3,): the scenario puts
+    the two together, and the compiled scene's digits (the core's centre, the grippers'
+    welds, :func:`compiled_grippers`) move the centre off the origin by up to about
+    1e-7 m, a lever on which the object's weight has a constant moment about the origin."""
+    scene = setup.scene
+    model, core = scene.model, scene.object_body
+    parts = [(float(model.body_mass[core]), np.asarray(model.body_ipos[core]))]
+    for handle, at in zip(scene.handle_body, compiled_grippers(setup), strict=True):
+        parts.append((float(model.body_mass[handle]), at))
+    centre = sum(m * r for m, r in parts) / sum(m for m, _ in parts)
+    return scene.body.rotation_world @ centre
 
 
 def compiled_work(

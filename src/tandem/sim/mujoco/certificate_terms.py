@@ -41,6 +41,7 @@ __all__ = [
     "step_rate",
     "target_power",
     "to_row_state",
+    "turn_work",
     "update_work",
 ]
 
@@ -142,6 +143,44 @@ def damper_work(
          for g in setup.scene.grasps]
     )  # fmt: skip
     return np.einsum("tki,i,ki,tki->t", ef, ks_inv, damping, rate_on_rows(relative, t, rows))
+
+
+def turn_work(
+    setup: CarrySetup,
+    ef: FloatArray,
+    true: FloatArray,
+    ee_twists: FloatArray,
+    relative: FloatArray,
+) -> FloatArray:
+    """The torsional springs' turn [W] of each row: a wrist's moment is its ball joint's,
+    ``M_k = k_r θ_k + b_r ω_rel,k`` with ``θ_k`` the handle's rotation from the flange,
+    carried in the end-effector's frame, so in the world its spring part
+    ``M_s,k = k_r θ_k`` turns with the end-effector, and ``θ_k`` moves with the relative
+    spin through SO(3)'s left Jacobian (``θ̇ = J_l⁻¹(θ) ω_rel``)::
+
+        Ṁ_s,k = k_r ω_rel,k + ω_EE,k × M_s,k − ½ M_s,k × ω_rel,k
+                + c(θ) k_r⁻¹ M_s,k × (M_s,k × ω_rel,k),   c = 1/θ² − (1 + cos θ)/(2θ sin θ)
+
+    where the bound's other terms take ``k_r ω_rel,k`` alone (R and the kinetic cross
+    terms; the damper's ``b_r ω̇_rel,k`` is :func:`damper_work`'s). V̇ then holds
+    ``Σ_k k_r⁻¹ e_m,kᵀ (Ṁ_s,k − k_r ω_rel,k)`` more (``e_m,k`` the moment's part of
+    ``e_f,k``). The force's part has no such term: its spring's end moves with the
+    flange's turn too, ``ω_EE × R δ``, and the two cancel. ``true`` (T, N, 6) the true
+    wrenches, ``ee_twists`` (T, N, 6) ``J_k q̇_k``, ``relative`` (T, N, 6) the handles'
+    twists less the end-effector's."""
+    stiffness = np.array([g.compliance.torsional_stiffness for g in setup.scene.grasps])
+    damping = np.array([g.compliance.torsional_damping for g in setup.scene.grasps])
+    spin = relative[..., 3:]
+    spring = true[..., 3:] - damping[None, :, None] * spin  # M_s,k = k_r θ_k
+    angle = np.linalg.norm(spring, axis=-1) / stiffness[None, :]
+    small = angle < 1e-4
+    safe = np.where(small, 1.0, angle)
+    factor = np.where(
+        small, 1.0 / 12.0, 1.0 / safe**2 - (1.0 + np.cos(safe)) / (2.0 * safe * np.sin(safe))
+    )
+    turn = np.cross(ee_twists[..., 3:], spring) - 0.5 * np.cross(spring, spin)
+    turn += (factor / stiffness[None, :])[..., None] * np.cross(spring, np.cross(spring, spin))
+    return np.einsum("tki,tki->t", ef[..., 3:] / stiffness[None, :, None], turn)
 
 
 class References(NamedTuple):
@@ -337,10 +376,13 @@ def step_rate(values: FloatArray, t: FloatArray) -> FloatArray:
 
 def rate_on_rows(values: FloatArray, t: FloatArray, rows: np.ndarray) -> FloatArray:
     """The time derivative of ``values`` (T, …) on the carry's rows (central differences
-    inside, one-sided at the ends), NaN elsewhere."""
+    inside, second-order one-sided at the ends where three rows allow), NaN elsewhere."""
     out = np.full(values.shape, np.nan)
     if rows.size > 1:
-        out[rows] = np.gradient(values[rows], t[rows], axis=0)
+        if rows.size > 2:
+            out[rows] = np.gradient(values[rows], t[rows], axis=0, edge_order=2)
+        else:
+            out[rows] = np.gradient(values[rows], t[rows], axis=0)
     return out
 
 

@@ -35,12 +35,11 @@ SETTLE_FRACTION = 0.1  # the last 10 % of the hold after the path is "settled"
 V_RISE_RTOL = 0.05
 """How far V may climb back above its running minimum during the final hold, relative to
 V at the start of the hold. V is the certificate's tracking V on the plant's truth (the
-readings' noise is not in it), less the work its bound's terms L, W, S and H did over the
-hold (the load estimate, the model error with the torque offset and the joints' friction,
-the readings' error, the sampling: :func:`_hold_energy`): what climbs is what those do
-not explain, and the check allows this much of it (the summary reports the climb). Where
-the certificate is not checked (friction grasps) V is the controller's, its springs on
-the true wrench, and no work is taken off."""
+readings' noise is not in it), less the work its bound's terms other than the laws'
+damping did over the hold (:func:`_hold_energy`): with the damping ≤ 0, what climbs is
+what the bound does not explain, and the check allows this much of it (the summary
+reports the climb). Where the certificate is not checked (friction grasps) V is the
+controller's, its springs on the true wrench, and no work is taken off."""
 
 NOISE_K = 4.0
 """How many standard deviations per axis a measured mean may be off by its sensors' noise:
@@ -124,8 +123,8 @@ def carry_summary(
         )
     if not v_ok:
         failures.append(
-            f"V rose by {climb:.3g} J during the final hold beyond the work its bound's L, W, "
-            f"S, H did (allowed: {V_RISE_RTOL:g} V0)"
+            f"V rose by {climb:.3g} J during the final hold beyond the work its bound's terms "
+            f"but the damping did (allowed: {V_RISE_RTOL:g} V0)"
             if v_hold.size > 1
             else "no final hold to certify"
         )
@@ -217,15 +216,17 @@ def _hold_energy(
 ) -> tuple[FloatArray, FloatArray]:
     """V on the final hold's rows [J] and the work [J] that the cell's imperfections and
     the sampling did on it from the hold's start: with the certificate, its tracking V
-    (all on the plant's truth) and the integral of its bound's terms L (the load
-    estimate), W (the model error, the torque offset, the joints' friction), S (the
-    readings less the truth) and H (the discretisation) over the hold's steps (the
-    trapezoid, as the per-step check); without it (friction grasps, no controller's
-    references), the controller's V with its springs on the true wrench and no work."""
+    (all on the plant's truth) and the integral of every bound term but the laws'
+    damping D, which the derivation signs (L the load estimate, R, P and A the references
+    that still move as F_d follows θ*(q), W the model error, the torque offset, the
+    joints' friction, S the readings less the truth and the wrists, H the
+    discretisation), over the hold's steps (the trapezoid, as the per-step check); without
+    it (friction grasps, no controller's references), the controller's V with its springs
+    on the true wrench and no work."""
     rows = np.flatnonzero(hold)
     if energy is None or not rows.size:
         return _true_lyapunov(setup, log)[hold], np.zeros(rows.size)
-    power = energy.load_balance + energy.model + energy.sensing
+    power = energy.bound - energy.dissipation
     step = np.diff(log.t[rows])
     work = (0.5 * (power[rows][:-1] + power[rows][1:]) + energy.hold[rows][:-1]) * step
     return energy.V[rows], np.r_[0.0, np.cumsum(work)]
