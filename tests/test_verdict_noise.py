@@ -9,6 +9,7 @@ the arms held.
 
 from __future__ import annotations
 
+import functools
 import math
 from pathlib import Path
 
@@ -32,9 +33,12 @@ BEAM = BEAM.replace("duration = 12.0", "duration = 10.0")  # a 1 s final hold
 SENSOR_LINE = "torsional_damping = 0.5      # [N m s/rad]"
 
 
-def _short(noise: float, seed: int) -> str:
-    """robustness_beam's short carry (no filter) with white force noise [N rms]."""
+def _short(noise: float, seed: int, mass: float = 2.0) -> str:
+    """robustness_beam's short carry (no filter) with white force noise [N rms] on a beam
+    of ``mass`` [kg]."""
     text = SHORT.replace("noise_force = 0.0 ", f"noise_force = {noise!r} ")
+    text = text.replace("mass = 2.0                # [kg]", f"mass = {mass!r} # [kg]")
+    assert f"mass = {mass!r} #" in text and f"noise_force = {noise!r}" in text
     return text.replace("seed = 0                  # the noise", f"seed = {seed} # the noise")
 
 
@@ -163,6 +167,24 @@ def test_the_plan_is_as_smooth_under_noise_as_without(
     assert run.summary["tracking_passed"]  # type: ignore[attr-defined]
 
 
+@functools.cache
+def _quiet_passed(mass: float) -> bool:
+    return bool(_run(_short(0.0, 0, mass)).summary["passed"])  # type: ignore[attr-defined]
+
+
+@settings(max_examples=5, deadline=None)
+@given(st.sampled_from([1.0, 2.0, 4.0]), st.floats(0.01, 0.3), st.integers(0, 2**16))
+def test_noise_alone_does_not_fail_a_carry_that_passes_without_it(
+    mass: float, noise: float, seed: int
+) -> None:
+    """White force noise up to 0.3 N rms, unfiltered, on the short carry of a 1–4 kg
+    beam that passes without noise: its whole verdict passes, the certificate in motion
+    included (its per-step check under noise, docs/stability.md *The plant's own rates*)."""
+    assert _quiet_passed(mass)
+    summary = _run(_short(noise, seed, mass)).summary  # type: ignore[attr-defined]
+    assert summary["passed"], (mass, noise, seed, summary["failures"])
+
+
 # --- passed under noise, and a genuine error (beam_carry, a 1 s final hold) ------------
 
 
@@ -172,15 +194,12 @@ def test_the_quiet_beam_carry_passes() -> None:
 
 
 @pytest.mark.parametrize(("noise", "seed"), [(0.02, 1), (0.05, 2)])
-def test_noise_leaves_every_check_but_the_certificates_nanowatts(noise: float, seed: int) -> None:
+def test_noise_leaves_the_beam_carrys_verdict_passing(noise: float, seed: int) -> None:
     """White force noise of 0.02–0.05 N rms on the beam carry that passes without it:
-    every check holds, the certificate in motion but by nanowatts at most (its per-step
-    bound on a noisy plant is the gap docs/mujoco.md states: *The verdict under noise*)."""
+    every check holds, the certificate in motion included."""
     summary = _run(_beam(f"noise_force = {noise}\nseed = {seed}")).summary  # type: ignore[attr-defined]
-    others = [f for f in summary["failures"] if not f.startswith("V̇ above its certificate")]
-    assert not others, others
-    assert summary["tracking_passed"] and summary["V_nonincreasing_in_hold"]
-    assert summary["max_Vdot_excess"] < 1e-8
+    assert summary["passed"], summary["failures"]
+    assert summary["max_Vdot_excess"] < 0.0
 
 
 def test_an_uncompensated_bias_fails_by_what_it_does() -> None:
