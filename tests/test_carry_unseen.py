@@ -1,7 +1,8 @@
 """Carries nobody shipped: other masses, grasps, paths, arm pairs and control periods,
-within the envelope docs/mujoco.md states (*Carries beyond the shipped ones*). Each meets
-its [tracking] tolerances at every control step and ends on target; and a carry beyond the
-envelope fails its verdict, saying which figure."""
+within the envelope docs/mujoco.md states (*Carries beyond the shipped ones*). Each passes
+its whole verdict: its [tracking] tolerances at every control step, its end on target, and
+the certificate in motion; and a carry beyond the envelope fails its verdict, saying which
+figure."""
 
 from __future__ import annotations
 
@@ -107,13 +108,17 @@ def carries(draw: st.DrawFn) -> dict[str, Any]:
 @pytest.mark.slow
 @given(carry=carries())
 @settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-def test_an_unseen_carry_within_the_envelope_meets_its_tracking_tolerances(
+def test_an_unseen_carry_within_the_envelope_passes_its_whole_verdict(
     carry: dict[str, Any],
 ) -> None:
+    """Its [tracking] tolerances at every control step, its end state, and the certificate
+    in motion (V̇ within its bound at every counted step, V in the final hold)."""
     summary = _summary(**carry)
     assert summary["tracking_passed"] is True, (carry, summary["failures"])
     assert summary["final_object_error"] < 5e-3 and summary["final_force_error"] < 1.0
     assert not summary["incomplete"]
+    assert summary["Vdot_within_certificate"] is True, (carry, summary["failures"])
+    assert summary["passed"] is True, (carry, summary["failures"])
 
 
 def test_an_unseen_carry_that_the_rounded_scene_pushed_off_its_certificate_now_passes() -> None:

@@ -40,7 +40,10 @@ The bound's terms, each a power [W]:
   ``feed_forward`` premise;
 * ``S = Σ_k≥2 k_f w_k ė_kᵀ (F̃_k − F_k) + Σ_k e_f,kᵀ K_s⁻¹ B_s δ̈_k``: the sensing, eq 4
   on the reading F̃ (``F``) rather than the true wrench, and the wrist dampers' share of
-  ``ė_f`` (``F_k = K_s δ_k + B_s δ̇_k``, δ̇_k the gripper's twist less its flange's).
+  ``ė_f`` (``F_k = K_s δ_k + B_s δ̇_k``, δ̇_k the gripper's twist less its flange's),
+  with the wrists' turn (:func:`~tandem.sim.mujoco.certificate_terms.turn_work`) and the
+  grasps' give, ``Σ_k e_f,kᵀ (δ̇_k − (ẏ_k − ẋ_f,k))``: the gripper moves with the object
+  only to within its soft weld (:func:`~tandem.sim.mujoco.certificate_terms.weld_work`).
 
 The plant is integrated in steps, so each step j → j+1 adds the discretisation's
 first-order terms ``H_j`` (docs/stability.md, *The certificate on a sampled plant*): the
@@ -87,6 +90,7 @@ from tandem.sim.mujoco.certificate_terms import (
     to_row_state,
     turn_work,
     update_work,
+    weld_work,
 )
 
 if TYPE_CHECKING:
@@ -288,6 +292,8 @@ def tracking_energy(setup: CarrySetup, log: CarryLog, controller: CarryMotion) -
     parts["reading"] = power["S"].copy()
     power["S"] += damper_work(setup, ef, ks_inv, rates, t, rows)
     power["S"] += turn_work(setup, ef, true, ee_twists, rates)
+    ee_origins = np.stack([a.pose[:, :3, 3] for a in arms], axis=1)
+    power["S"] += weld_work(ef, rates, handles, ee_twists, points - ee_origins)
     grasp_twist = at_grasps(  # G_kᵀ ẏ_d at the true grasp points
         np.c_[refs.object_velocity, refs.object_rotation], points - points[:, :1]
     )

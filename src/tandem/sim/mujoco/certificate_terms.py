@@ -43,6 +43,7 @@ __all__ = [
     "to_row_state",
     "turn_work",
     "update_work",
+    "weld_work",
 ]
 
 
@@ -56,11 +57,12 @@ def arm_terms(arm: Any, chain: Any, q: FloatArray, qd: FloatArray) -> ControlTer
 
 
 def at_grasps(twist: FloatArray, levers: FloatArray) -> FloatArray:
-    """A rigid body's twist (T, 6) moved to points at ``levers`` (T, N, 3) from where it
-    is given: ``[v + ω × r; ω]`` (T, N, 6)."""
+    """A rigid body's twist (T, 6), or each arm's own (T, N, 6), moved to points at
+    ``levers`` (T, N, 3) from where it is given: ``[v + ω × r; ω]`` (T, N, 6)."""
+    given = twist[:, None] if twist.ndim == 2 else twist
     out = np.empty((*levers.shape[:2], 6))
-    out[..., :3] = twist[:, None, :3] + np.cross(twist[:, None, 3:], levers)
-    out[..., 3:] = twist[:, None, 3:]
+    out[..., :3] = given[..., :3] + np.cross(given[..., 3:], levers)
+    out[..., 3:] = given[..., 3:]
     return out
 
 
@@ -181,6 +183,28 @@ def turn_work(
     turn = np.cross(ee_twists[..., 3:], spring) - 0.5 * np.cross(spring, spin)
     turn += (factor / stiffness[None, :])[..., None] * np.cross(spring, np.cross(spring, spin))
     return np.einsum("tki,tki->t", ef[..., 3:] / stiffness[None, :, None], turn)
+
+
+def weld_work(
+    ef: FloatArray,
+    relative: FloatArray,
+    handles: FloatArray,
+    ee_twists: FloatArray,
+    levers: FloatArray,
+) -> FloatArray:
+    """The grasps' give [W] of each row: a wrist's spring and damper act between the
+    flange and the gripper, whose twist is the object's at the grasp only to within the
+    grasp's own compliance (a weld is a soft constraint, its time constant twice the
+    physics step; a friction grasp's pads). The deflection rate is the gripper's twist
+    less the flange's (``relative``, the plant's δ̇_k), where the kinetic cross terms of
+    the bound take the object's twist at the grasp (``handles``) less the flange's
+    (``ee_twists`` ``J_k q̇_k`` at the end-effector's origin, moved to the grasp point by
+    ``levers``, the grasp point less that origin (T, N, 3)), so V̇ holds
+    ``Σ_k e_f,kᵀ (δ̇_k − (ẏ_k − ẋ_flange,k))`` more: the spring's error on the grasp's give
+    rate."""
+    flange = at_grasps(ee_twists, levers)
+    give = relative - (handles - flange)
+    return np.einsum("tki,tki->t", ef, give)
 
 
 class References(NamedTuple):
