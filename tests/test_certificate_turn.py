@@ -1,4 +1,4 @@
-"""The torsional spring's turn in the MuJoCo certificate (``certificate_terms.turn_work``)
+"""The torsional spring's turn in the MuJoCo certificate (``certificate_wrists.turn_work``)
 against MuJoCo's own ball joint: the world moment's rate, by finite differences of the
 joint's spring moment, is ``k_r ω_rel`` plus the turn."""
 
@@ -11,7 +11,7 @@ import pytest
 
 mujoco = pytest.importorskip("mujoco")
 
-from tandem.sim.mujoco.certificate_terms import turn_work  # noqa: E402
+from tandem.sim.mujoco.certificate_wrists import turn_work  # noqa: E402
 
 STIFFNESS = 100.0
 XML = f"""<mujoco><option gravity="0 0 0"/><worldbody>

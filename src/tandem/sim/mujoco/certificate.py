@@ -38,12 +38,12 @@ The bound's terms, each a power [W]:
   that the feed-forward does not supply (the sensor deflection's, while the blend moves
   F_h; the whole of it without ``feedforward``), the residual of the proof's
   ``feed_forward`` premise;
-* ``S = Σ_k≥2 k_f w_k ė_kᵀ (F̃_k − F_k) + Σ_k e_f,kᵀ K_s⁻¹ B_s δ̈_k``: the sensing, eq 4
-  on the reading F̃ (``F``) rather than the true wrench, and the wrist dampers' share of
-  ``ė_f`` (``F_k = K_s δ_k + B_s δ̇_k``, δ̇_k the gripper's twist less its flange's),
-  with the wrists' turn (:func:`~tandem.sim.mujoco.certificate_terms.turn_work`) and the
-  grasps' give, ``Σ_k e_f,kᵀ (δ̇_k − (ẏ_k − ẋ_f,k))``: the gripper moves with the object
-  only to within its soft weld (:func:`~tandem.sim.mujoco.certificate_terms.weld_work`).
+* ``S = Σ_k≥2 k_f w_k ė_kᵀ (F̃_k − F_k)``: the sensing, eq 4 on the reading F̃ (``F``)
+  rather than the true wrench, with the wrists' turn
+  (:func:`~tandem.sim.mujoco.certificate_wrists.turn_work`) and the grasps' give,
+  ``Σ_k e_f,kᵀ (δ̇_k − (ẏ_k − ẋ_f,k))`` (δ̇_k the gripper's twist less its flange's): the
+  gripper moves with the object only to within its soft weld
+  (:func:`~tandem.sim.mujoco.certificate_wrists.weld_work`).
 
 The plant is integrated in steps, so each step j → j+1 adds the discretisation's
 first-order terms ``H_j`` (docs/stability.md, *The certificate on a sampled plant*): the
@@ -51,10 +51,13 @@ zero-order hold of the torques, the semi-implicit position update against the le
 pose spring and against the wrist springs, the wrist wrenches held over each physics
 step, and the hold's remainder where the torques jitter from step to step
 (:func:`~tandem.sim.mujoco.certificate_terms.jitter_work`: the readings' noise)
-(:mod:`tandem.sim.mujoco.certificate_terms`). The object's twist, the wrists' deflection
-rates and the object's centre are the plant's own at each row's state (privileged), not
-differences of logged positions: under noise a difference spreads each step's jolt over
-its neighbours, which the per-step check would see as V̇ leaving its bound.
+(:mod:`tandem.sim.mujoco.certificate_terms`); and the wrist dampers' share of ``ė_f``
+(``F_k = K_s δ_k + B_s δ̇_k``, δ̇_k the gripper's twist less its flange's), on the step's
+own change of δ̇_k (:func:`~tandem.sim.mujoco.certificate_wrists.damper_work`).
+The object's twist, the wrists' deflection rates and the object's centre are the plant's
+own at each row's state (privileged), not differences of logged positions: under noise a
+difference spreads each step's jolt over its neighbours, which the per-step check would
+see as V̇ leaving its bound.
 The per-step check, from the logged rows j (times t_j, control period Δt): the measured
 ``V̇_j = (V_j+1 − V_j)/Δt`` (the finite difference of the logged V: it measures what the
 plant did, where the analytic V̇ on the logged states would only restate the formula), the
@@ -76,7 +79,6 @@ from tandem.sim.mujoco.certificate_plant import compiled_centre, compiled_object
 from tandem.sim.mujoco.certificate_terms import (
     ArmRows,
     at_grasps,
-    damper_work,
     frozen_work,
     hold_work,
     imbalance,
@@ -88,10 +90,9 @@ from tandem.sim.mujoco.certificate_terms import (
     step_rate,
     target_power,
     to_row_state,
-    turn_work,
     update_work,
-    weld_work,
 )
+from tandem.sim.mujoco.certificate_wrists import damper_work, turn_work, weld_work
 
 if TYPE_CHECKING:
     from tandem.control.carry_motion import CarryMotion
@@ -127,8 +128,9 @@ class TrackingEnergy:
             ``springs`` (T,) each.
         dissipation, load_balance, reference, target, model, acceleration, sensing: the
             bound's D, L, R, P, W, A, S [W].
-        hold: the zero-order hold's work H of each step [W] (T,): row j holds step
-            j → j+1 (:func:`hold_work`).
+        hold: the step's terms H [W] (T,): row j holds step j → j+1 (the zero-order
+            hold's work, :func:`hold_work`, the discretisation's other first-order terms
+            and the wrist dampers' :func:`damper_work`).
         allowance: :func:`step_allowance` of each step [W] (T,): row j holds step j → j+1.
     """
 
@@ -290,7 +292,6 @@ def tracking_energy(setup: CarrySetup, log: CarryLog, controller: CarryMotion) -
     out["springs"] = 0.5 * np.einsum("tki,i,tki->t", ef, ks_inv, ef)
     handles = at_grasps(twists, points - centre[:, None])  # the object's twist at each grasp
     parts["reading"] = power["S"].copy()
-    power["S"] += damper_work(setup, ef, ks_inv, rates, t, rows)
     power["S"] += turn_work(setup, ef, true, ee_twists, rates)
     ee_origins = np.stack([a.pose[:, :3, 3] for a in arms], axis=1)
     power["S"] += weld_work(ef, rates, handles, ee_twists, points - ee_origins)
@@ -319,6 +320,9 @@ def tracking_energy(setup: CarrySetup, log: CarryLog, controller: CarryMotion) -
                      true, h),
         jitter[0],
     )  # fmt: skip
+    # the wrist dampers on the step's own change of δ̇: exact for the springs' quadratic
+    # term, not a first-order estimate, so no share of the allowance
+    dampers = damper_work(setup, ef, ks_inv, rates, t)
     value = out["leader"] + out["followers"] + out["object"] + out["springs"]
     bound = np.sum([power[k] for k in ("D", "L", "R", "P", "W", "A", "S")], axis=0)
     offset = np.sum(  # D's first-order sensitivity to the integrator's velocity offset
@@ -328,7 +332,7 @@ def tracking_energy(setup: CarrySetup, log: CarryLog, controller: CarryMotion) -
     return TrackingEnergy(
         V=value, terms=out, dissipation=power["D"], load_balance=power["L"],
         reference=power["R"], target=power["P"], model=power["W"], acceleration=power["A"],
-        sensing=power["S"], hold=np.sum(steps, axis=0),
+        sensing=power["S"], hold=np.sum(steps, axis=0) + dampers,
         allowance=step_allowance(bound, *steps[:-1], jitter[1], offset),
         parts={**parts, "jitter": jitter[0]},
     )  # fmt: skip

@@ -219,10 +219,10 @@ def _hold_energy(
     (all on the plant's truth) and the integral of every bound term but the laws'
     damping D, which the derivation signs (L the load estimate, R, P and A the references
     that still move as F_d follows θ*(q), W the model error, the torque offset, the
-    joints' friction, S the readings less the truth and the wrists, H the
-    discretisation), over the hold's steps (the trapezoid, as the per-step check); without
-    it (friction grasps, no controller's references), the controller's V with its springs
-    on the true wrench and no work."""
+    joints' friction, S the readings less the truth and the wrists' turn, H the
+    discretisation and the wrist dampers), over the hold's steps (the trapezoid, as the
+    per-step check); without it (friction grasps, no controller's references), the
+    controller's V with its springs on the true wrench and no work."""
     rows = np.flatnonzero(hold)
     if energy is None or not rows.size:
         return _true_lyapunov(setup, log)[hold], np.zeros(rows.size)
