@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from tandem.sim import parse_scenario
@@ -55,6 +55,11 @@ def test_a_command_within_both_limits_is_applied_as_it_is(start: list[float], se
 
 @settings(max_examples=40, deadline=None)
 @given(sequence=commands, rate=st.floats(10.0, 3000.0))
+@example(  # a step of exactly rate·dt back to (nearly) zero: the band's edge, rounded
+    sequence=[[0.0] * 7, [0.0, 0.0, -1.0, 0.0, 0.0, 0.0, 0.0],
+              [0.0, 0.0, 4.4570279491595314e-69, 0.0, 0.0, 0.0, 0.0]],
+    rate=10.0,
+)  # fmt: skip
 def test_the_saturation_figures_count_what_the_limits_did(
     sequence: list[list[float]], rate: float
 ) -> None:
@@ -77,7 +82,11 @@ def test_the_saturation_figures_count_what_the_limits_did(
     assert table["rate_saturated_steps"] == [int(cut.sum())]
     assert table["rate_saturated_fraction"][0] == int(cut.sum()) / len(commanded)
     # where the rate limit did not cut, the applied torque is the effort-clipped command
-    same = np.r_[True, ~cut]
+    # (not cut: inside the band [previous − rate·dt, previous + rate·dt] as the limiter
+    # rounds it, which a step of exactly rate·dt may leave by one rounding)
+    clipped, step = np.clip(commanded[1:], -PANDA_HIGH, PANDA_HIGH), rate * dt
+    inside = (clipped <= applied[:-1] + step) & (clipped >= applied[:-1] - step)
+    same = np.r_[True, inside.all(axis=1)]
     assert np.array_equal(applied[same], np.clip(commanded[same], -PANDA_HIGH, PANDA_HIGH))
 
 
