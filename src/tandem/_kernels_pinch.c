@@ -234,6 +234,39 @@ static PyObject *pinch_split(PyObject *self, PyObject *const *args, Py_ssize_t n
     Py_RETURN_FALSE;
 }
 
+/* The arguments pinch_step and pinch_carry share: (params, t, qs, qds, readings, load (6),
+ * offsets (2, 3) [written], pinch_take's 13 arrays, w) taken into b, tm, load, off, p,
+ * friction, t and w. 0 where any does not parse (the caller returns None). */
+static int pinch_step_args(Buffers *b, PyObject *const *args, Team *tm, double *t,
+                           double *weight, double **load, double **off, double **p,
+                           Py_ssize_t *friction) {
+    *t = PyFloat_AsDouble(args[1]), *weight = PyFloat_AsDouble(args[20]);
+    if ((*t == -1.0 || *weight == -1.0) && PyErr_Occurred()) {
+        PyErr_Clear();
+        return 0;
+    }
+    PyObject *const state[3] = {args[2], args[3], args[4]};
+    if (!team_take(b, args[0], state, tm)) return 0;
+    *load = take(b, args[5], 1, 1, 6, -1);
+    *off = *load ? take(b, args[6], 1, 2, 2, 3) : NULL;
+    return *off != NULL && pinch_take(b, args + 7, tm->n, p, friction);
+}
+
+/* pinch_split at a team's state at t (its terms in, team_terms): the load F̂_o = m̂ (g −
+ * a_ref) and the grasp points as carry_step computes them (written into load, off), then
+ * pinch_core on them. 1: the active set gave the optimum. */
+static int pinch_at_step(Team *tm, double t, double *load, double *off, double *const *p,
+                         Py_ssize_t friction, double weight) {
+    const double *prm = tm->prm;
+    double position[3], velocity[3], accel[3], prep[6], wrenches[12];
+    path_at(prm + STEP_FIXED, tm->segments, t, position, velocity, accel);
+    prep[0] = prm[23], prep[1] = accel[0], prep[2] = accel[1], prep[3] = accel[2];
+    prep[4] = prm[21], prep[5] = prm[22];
+    prepare_core(2, tm->pose, tm->reading, prm + 24, prep, wrenches, load, off, NULL);
+    return pinch_core(tm->bias, tm->jac, tm->n, load, off, p[0], friction, p[1], p[2], p[3],
+                      weight, p[4], p[5], p[6], p[7], p[8], p[9], p[10], p[11], p[12]);
+}
+
 /* pinch_step(params, t, qs, qds, readings (as carry_step's), load (6), offsets (2, 3)
  *            [written], then pinch_take's 13 arrays, w): pinch_split at the step's own state,
  * the arms' terms, the load F̂_o = m̂ (g − a_ref) and the grasp points computed as
@@ -243,32 +276,16 @@ static PyObject *pinch_step(PyObject *self, PyObject *const *args, Py_ssize_t na
         PyErr_SetString(PyExc_TypeError, "pinch_step takes 21 arguments");
         return NULL;
     }
-    double t = PyFloat_AsDouble(args[1]), weight = PyFloat_AsDouble(args[20]);
-    if ((t == -1.0 || weight == -1.0) && PyErr_Occurred()) {
-        PyErr_Clear();
-        Py_RETURN_NONE;
-    }
     Buffers b = {.count = 0};
     Team tm;
-    PyObject *const state[3] = {args[2], args[3], args[4]};
-    double *load = NULL, *off = NULL, *p[13];
+    double t, weight, *load = NULL, *off = NULL, *p[13];
     Py_ssize_t friction;
-    int ok = team_take(&b, args[0], state, &tm) && tm.count == 2 &&
-             tm.n[0] <= PINCH_MAX_JOINTS && tm.n[1] <= PINCH_MAX_JOINTS;
-    if (ok) load = take(&b, args[5], 1, 1, 6, -1);
-    if (load) off = take(&b, args[6], 1, 2, 2, 3);
-    if (!off || !pinch_take(&b, args + 7, tm.n, p, &friction)) {
+    if (!pinch_step_args(&b, args, &tm, &t, &weight, &load, &off, p, &friction) ||
+        tm.count != 2 || tm.n[0] > PINCH_MAX_JOINTS || tm.n[1] > PINCH_MAX_JOINTS) {
         release_all(&b);
         Py_RETURN_NONE;
     }
-    const double *prm = tm.prm;
-    double position[3], velocity[3], accel[3], prep[6], wrenches[12];
-    path_at(prm + STEP_FIXED, tm.segments, t, position, velocity, accel);
-    prep[0] = prm[23], prep[1] = accel[0], prep[2] = accel[1], prep[3] = accel[2];
-    prep[4] = prm[21], prep[5] = prm[22];
-    prepare_core(2, tm.pose, tm.reading, prm + 24, prep, wrenches, load, off, NULL);
-    ok = pinch_core(tm.bias, tm.jac, tm.n, load, off, p[0], friction, p[1], p[2], p[3], weight,
-                    p[4], p[5], p[6], p[7], p[8], p[9], p[10], p[11], p[12]);
+    int ok = pinch_at_step(&tm, t, load, off, p, friction, weight);
     release_all(&b);
     if (ok) Py_RETURN_TRUE;
     Py_RETURN_FALSE;
@@ -293,14 +310,7 @@ static int pinch_fits(const Team *tm) {
 static int pinch_carry_core(Team *tm, double t, double *load, double *off, double *const *p,
                             Py_ssize_t friction, double weight, double *carry_out) {
     const double *prm = tm->prm;
-    double position[3], velocity[3], accel[3], prep[6], wrenches[12];
-    path_at(prm + STEP_FIXED, tm->segments, t, position, velocity, accel);
-    prep[0] = prm[23], prep[1] = accel[0], prep[2] = accel[1], prep[3] = accel[2];
-    prep[4] = prm[21], prep[5] = prm[22];
-    prepare_core(2, tm->pose, tm->reading, prm + 24, prep, wrenches, load, off, NULL);
-    if (!pinch_core(tm->bias, tm->jac, tm->n, load, off, p[0], friction, p[1], p[2], p[3],
-                    weight, p[4], p[5], p[6], p[7], p[8], p[9], p[10], p[11], p[12]))
-        return 0;
+    if (!pinch_at_step(tm, t, load, off, p, friction, weight)) return 0;
     memcpy(pinch_params, prm, (size_t)tm->size * sizeof(double));
     memcpy(pinch_params + 27, p[12] + 13, 6 * sizeof(double)); /* F_i = y */
     Team given = *tm;
@@ -329,20 +339,12 @@ static PyObject *pinch_carry(PyObject *self, PyObject *const *args, Py_ssize_t n
         PyErr_SetString(PyExc_TypeError, "pinch_carry takes 22 arguments");
         return NULL;
     }
-    double t = PyFloat_AsDouble(args[1]), weight = PyFloat_AsDouble(args[20]);
-    if ((t == -1.0 || weight == -1.0) && PyErr_Occurred()) {
-        PyErr_Clear();
-        Py_RETURN_NONE;
-    }
     Buffers b = {.count = 0};
     Team tm;
-    PyObject *const state[3] = {args[2], args[3], args[4]};
-    double *load = NULL, *off = NULL, *carry_out = NULL, *p[13];
+    double t, weight, *load = NULL, *off = NULL, *carry_out = NULL, *p[13];
     Py_ssize_t friction;
-    int ok = team_take(&b, args[0], state, &tm) && pinch_fits(&tm);
-    if (ok) load = take(&b, args[5], 1, 1, 6, -1);
-    if (load) off = take(&b, args[6], 1, 2, 2, 3);
-    if (off && pinch_take(&b, args + 7, tm.n, p, &friction))
+    if (pinch_step_args(&b, args, &tm, &t, &weight, &load, &off, p, &friction) &&
+        pinch_fits(&tm))
         carry_out = take(&b, args[21], 1, 1, carry_out_size(&tm), -1);
     if (!carry_out) {
         release_all(&b);
