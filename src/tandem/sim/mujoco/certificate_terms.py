@@ -118,9 +118,8 @@ def frozen_work(t: FloatArray, errors: FloatArray, true: FloatArray, h: float) -
     true wrenches, Ḟ_k their step's difference)."""
     out = np.full(t.shape, np.nan)
     if t.size > 1:
-        rate = np.diff(true, axis=0) / np.diff(t)[:, None, None]
         mean = 0.5 * (errors[:-1] + errors[1:])
-        out[:-1] = -0.5 * h * np.einsum("tki,tki->t", mean, rate)
+        out[:-1] = -0.5 * h * np.einsum("tki,tki->t", mean, step_rate(true, t)[:-1])
     return out
 
 
@@ -203,9 +202,8 @@ class ArmRows:
         step's acceleration) through the step's mean Jacobian (no ``J̇ q̇``)."""
         out = np.full((t.size, 6), np.nan)
         if t.size > 1:
-            acceleration = np.diff(qd, axis=0) / np.diff(t)[:, None]
             mean = 0.5 * (self.jacobian[:-1] + self.jacobian[1:])
-            out[:-1] = np.einsum("tij,tj->ti", mean, acceleration)
+            out[:-1] = np.einsum("tij,tj->ti", mean, step_rate(qd, t)[:-1])
         return out
 
 

@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from tandem._checks import FloatArray
-from tandem.sim.mujoco.certificate_terms import at_grasps
+from tandem.sim.mujoco.certificate_terms import at_grasps, step_rate
 
 if TYPE_CHECKING:
     from tandem.sim.mujoco.setup import CarrySetup
@@ -46,7 +46,7 @@ def damper_work(
     out = np.full(t.shape, np.nan)
     if t.size > 1:
         mean = 0.5 * (ef[:-1] + ef[1:])
-        rate = np.diff(relative, axis=0) / np.diff(t)[:, None, None]
+        rate = step_rate(relative, t)[:-1]
         out[:-1] = np.einsum("tki,i,ki,tki->t", mean, ks_inv, damping, rate)
     return out
 
